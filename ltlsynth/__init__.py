@@ -1,0 +1,10 @@
+"""ltlsynth: LTL-constrained policy synthesis (LCNFQ) and certification.
+
+The public API is re-exported here explicitly.  Importing ``ltlsynth`` never imports torch.
+"""
+
+from ltlsynth.errors import LtlsynthError as LtlsynthError
+from ltlsynth.errors import ParseError as ParseError
+from ltlsynth.ltl.formula import Formula as Formula
+
+__version__ = "0.1.0"

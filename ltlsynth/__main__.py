@@ -1,0 +1,5 @@
+"""Run the command line: ``python -m ltlsynth``."""
+
+from ltlsynth.cli import main
+
+main()

@@ -1,0 +1,1 @@
+"""Labelled continuous-state environments: the protocol, regions, TOML maps, the Mars tasks."""

@@ -1,0 +1,72 @@
+"""The labelled continuous-state MDP protocol (LCNFQ, Def. 2.1).
+
+An environment has states in R^n, a finite set of named actions, a start distribution and a
+labelling L: S -> 2^AP given as a fixed tuple of label names.  The batched methods are the
+primary interface: training and checking simulate thousands of runs at once with numpy.  The
+per-step methods (:meth:`reset`, :meth:`step`, :meth:`labels`) are derived from them.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+
+import numpy as np
+
+__all__ = ["LabelledEnv"]
+
+
+class LabelledEnv(ABC):
+    """A labelled continuous-state MDP with a finite action set."""
+
+    #: Dimension n of the state space R^n.
+    state_dim: int
+    #: Action names; an action is its index in this tuple.
+    actions: tuple[str, ...]
+    #: Label names; ``labels_batch`` returns one column per name, in this order.
+    label_names: tuple[str, ...]
+    #: A short reference that :func:`ltlsynth.envs.registry.load_env` resolves again
+    #: (a registry name, a map path, or ``package.module:factory``).
+    ref: str = ""
+
+    @property
+    def num_actions(self) -> int:
+        """The number of actions."""
+        return len(self.actions)
+
+    @abstractmethod
+    def reset_batch(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """Draw ``n`` start states, shape ``(n, state_dim)``, float64."""
+
+    @abstractmethod
+    def step_batch(
+        self, states: np.ndarray, actions: np.ndarray, rng: np.random.Generator
+    ) -> np.ndarray:
+        """Return successor states, shape ``(N, state_dim)``, for ``actions`` (int, shape (N,))."""
+
+    @abstractmethod
+    def labels_batch(self, states: np.ndarray) -> np.ndarray:
+        """Return the labelling as ``bool[N, len(label_names)]``."""
+
+    # ------------------------------------------------------------------ per-step forms
+    def reset(self, seed: int | None = None) -> np.ndarray:
+        """Draw one start state."""
+        return self.reset_batch(1, np.random.default_rng(seed))[0]
+
+    def step(
+        self, state: np.ndarray, action: int, rng: np.random.Generator | None = None
+    ) -> np.ndarray:
+        """Return one successor state of ``state`` under ``action``."""
+        rng = rng if rng is not None else np.random.default_rng()
+        s = np.asarray(state, dtype=np.float64).reshape(1, self.state_dim)
+        return self.step_batch(s, np.array([action], dtype=np.int64), rng)[0]
+
+    def labels(self, state: np.ndarray) -> frozenset[str]:
+        """Return L(s) as a set of label names."""
+        row = self.labels_batch(np.asarray(state, dtype=np.float64).reshape(1, self.state_dim))[0]
+        return frozenset(n for n, v in zip(self.label_names, row, strict=True) if v)
+
+    def label_index(self, names: Sequence[str]) -> np.ndarray:
+        """Column indices of ``names`` in :attr:`label_names` (KeyError on an unknown name)."""
+        index = {n: i for i, n in enumerate(self.label_names)}
+        return np.array([index[n] for n in names], dtype=np.int64)

@@ -1,0 +1,1 @@
+"""The LTL front end: formulas, parser, printers, rewriting, and lasso semantics."""
