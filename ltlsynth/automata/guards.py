@@ -70,3 +70,31 @@ def valuation_of(letter: Iterable[str], aps: Sequence[str]) -> int:
 def letter_of(valuation: int, aps: Sequence[str]) -> frozenset[str]:
     """The set of AP names true in ``valuation``."""
     return frozenset(p for i, p in enumerate(aps) if valuation >> i & 1)
+
+
+def lift(guard: int, src_aps: Sequence[str], dst_aps: Sequence[str]) -> int:
+    """Re-express a guard over ``src_aps`` as a guard over the superset ``dst_aps``.
+
+    The new guard ignores the APs that ``src_aps`` lacks.  When ``src_aps`` is a prefix of
+    ``dst_aps`` this is a repetition of the bit pattern (one multiplication).
+    """
+    src, dst = tuple(src_aps), tuple(dst_aps)
+    if src == dst:
+        return guard
+    k, n = len(src), len(dst)
+    if dst[:k] == src:
+        block, reps = 1 << k, 1 << (n - k)
+        return guard * (((1 << (block * reps)) - 1) // ((1 << block) - 1))
+    try:
+        index = [dst.index(p) for p in src]
+    except ValueError as exc:
+        raise FormulaError(f"cannot lift a guard over {src} to {dst}: {exc}") from None
+    out = 0
+    for v in range(1 << n):
+        sv = 0
+        for i, j in enumerate(index):
+            if v >> j & 1:
+                sv |= 1 << i
+        if guard >> sv & 1:
+            out |= 1 << v
+    return out

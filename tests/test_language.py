@@ -1,0 +1,292 @@
+"""Tests of lasso membership, product, emptiness and counterexamples (automata/language.py)."""
+
+from __future__ import annotations
+
+import itertools
+
+import networkx as nx
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from ltlsynth.automata import guards as G
+from ltlsynth.automata.automaton import Automaton, Edge
+from ltlsynth.automata.language import (
+    accepts,
+    find_accepting_lasso,
+    intersects,
+    is_empty,
+    product,
+)
+from ltlsynth.errors import AutomatonError
+
+A, B = frozenset({"a"}), frozenset({"b"})
+AB, NONE = frozenset({"a", "b"}), frozenset()
+
+
+def lit(aps: tuple[str, ...], name: str, positive: bool = True) -> int:
+    return G.literal(aps.index(name), len(aps), positive)
+
+
+def gf_a() -> Automaton:
+    """The deterministic Büchi automaton of ``G F a``."""
+    aps = ("a",)
+    return Automaton(
+        aps,
+        1,
+        (0,),
+        (Edge(0, lit(aps, "a"), 0, frozenset({0})), Edge(0, lit(aps, "a", False), 0)),
+    )
+
+
+def fg_a_ldba() -> Automaton:
+    """``F G a`` as an LDBA: wait in 0, jump to 1, read ``a`` forever."""
+    aps = ("a",)
+    return Automaton(
+        aps,
+        2,
+        (0,),
+        (Edge(0, G.full(1), 0), Edge(1, lit(aps, "a"), 1, frozenset({0}))),
+        jumps=((0, 1),),
+        accepting_part=frozenset({1}),
+    )
+
+
+def gf_a_and_gf_b() -> Automaton:
+    """``G F a & G F b`` with two acceptance sets on one state."""
+    aps = ("a", "b")
+    a, b = lit(aps, "a"), lit(aps, "b")
+    na, nb = lit(aps, "a", False), lit(aps, "b", False)
+    return Automaton(
+        aps,
+        1,
+        (0,),
+        (
+            Edge(0, a & b, 0, frozenset({0, 1})),
+            Edge(0, a & nb, 0, frozenset({0})),
+            Edge(0, na & b, 0, frozenset({1})),
+            Edge(0, na & nb, 0),
+        ),
+        num_sets=2,
+    )
+
+
+def g_a_safety() -> Automaton:
+    """``G a`` with no acceptance sets: every infinite run accepts."""
+    return Automaton(("a",), 1, (0,), (Edge(0, lit(("a",), "a"), 0),), num_sets=0)
+
+
+def union_gfa_gfb() -> Automaton:
+    """``G F a | G F b`` as a disjoint union with two initial states."""
+    aps = ("a", "b")
+    a, b = lit(aps, "a"), lit(aps, "b")
+    full = G.full(2)
+    return Automaton(
+        aps,
+        2,
+        (0, 1),
+        (
+            Edge(0, a, 0, frozenset({0})),
+            Edge(0, full & ~a, 0),
+            Edge(1, b, 1, frozenset({0})),
+            Edge(1, full & ~b, 1),
+        ),
+    )
+
+
+letters_ab = st.sampled_from([NONE, A, B, AB])
+lassos_ab = st.tuples(
+    st.lists(letters_ab, max_size=4), st.lists(letters_ab, min_size=1, max_size=4)
+)
+
+
+# ----------------------------------------------------------------- hand-built automata
+@given(lassos_ab)
+def test_accepts_gf_a(lasso):
+    u, v = lasso
+    assert accepts(gf_a(), u, v) == any("a" in x for x in v)
+
+
+@given(lassos_ab)
+def test_accepts_fg_a_with_jump(lasso):
+    u, v = lasso
+    assert accepts(fg_a_ldba(), u, v) == all("a" in x for x in v)
+
+
+@given(lassos_ab)
+def test_accepts_generalised(lasso):
+    u, v = lasso
+    expected = any("a" in x for x in v) and any("b" in x for x in v)
+    assert accepts(gf_a_and_gf_b(), u, v) == expected
+
+
+@given(lassos_ab)
+def test_accepts_no_sets(lasso):
+    u, v = lasso
+    assert accepts(g_a_safety(), u, v) == all("a" in x for x in (*u, *v))
+
+
+@given(lassos_ab)
+def test_accepts_several_initial_states(lasso):
+    u, v = lasso
+    expected = any("a" in x for x in v) or any("b" in x for x in v)
+    assert accepts(union_gfa_gfb(), u, v) == expected
+
+
+def test_accepts_lasso_forms_and_letters():
+    aut = gf_a()
+    assert accepts(aut, ([], [{"a", "zzz"}]))
+    assert accepts(aut, [], [{"a": True}])
+    assert not accepts(aut, [], [{"a": False, "b": True}])
+    assert not accepts(aut, [A, A], [{"zzz"}])
+
+    class Lasso:
+        prefix = (NONE,)
+        loop = (A, NONE)
+
+    assert accepts(aut, Lasso())
+
+
+def test_accepts_rejects_bad_lassos():
+    with pytest.raises(AutomatonError, match="non-empty"):
+        accepts(gf_a(), [A], [])
+    with pytest.raises(AutomatonError):
+        accepts(gf_a(), [A])
+    with pytest.raises(AutomatonError, match="string"):
+        accepts(gf_a(), [], ["a"])
+
+
+def test_jump_cycles_alone_accept_nothing():
+    aut = Automaton(("a",), 2, (0,), (), num_sets=0, jumps=((0, 1), (1, 0)))
+    assert not accepts(aut, [], [A])
+    assert is_empty(aut)
+    assert find_accepting_lasso(aut) is None
+
+
+def test_jumps_in_the_prefix_and_loop():
+    # 0 -a-> 1, 1 =ε=> 2, 2 -b / {0}-> 0 : accepts (a b)^ω only through the jump.
+    aps = ("a", "b")
+    aut = Automaton(
+        aps,
+        3,
+        (0,),
+        (Edge(0, lit(aps, "a"), 1), Edge(2, lit(aps, "b"), 0, frozenset({0}))),
+        jumps=((1, 2),),
+    )
+    assert accepts(aut, [], [A, B])
+    assert accepts(aut, [AB, B], [AB, AB])
+    assert not accepts(aut, [], [A, A])
+    assert not accepts(aut.with_(jumps=()), [], [A, B])
+
+
+# ----------------------------------------------------------------- random automata
+@st.composite
+def automata(draw, max_states=4, aps=("a", "b"), max_sets=2, jumps=True):
+    """Small random automata: any guards, marks, jumps, several initial states."""
+    n = draw(st.integers(1, max_states))
+    k = len(aps)
+    sets = draw(st.integers(0, max_sets))
+    full = G.full(k)
+    edges = draw(
+        st.lists(
+            st.builds(
+                Edge,
+                st.integers(0, n - 1),
+                st.integers(0, full),
+                st.integers(0, n - 1),
+                st.frozensets(st.integers(0, sets - 1), max_size=sets)
+                if sets
+                else st.just(frozenset()),
+            ),
+            max_size=3 * n,
+        )
+    )
+    js = (
+        draw(st.lists(st.tuples(st.integers(0, n - 1), st.integers(0, n - 1)), max_size=2))
+        if jumps
+        else []
+    )
+    init = draw(st.lists(st.integers(0, n - 1), min_size=1, max_size=2, unique=True))
+    return Automaton(tuple(aps), n, tuple(init), tuple(edges), sets, tuple(js))
+
+
+def accepts_nx(aut: Automaton, u, v) -> bool:
+    """An independent oracle: the lasso product as a networkx graph."""
+    word = [G.valuation_of(x, aut.aps) for x in (*u, *v)]
+    m, n = len(u), len(u) + len(v)
+    g = nx.DiGraph()
+    for q in range(aut.num_states):
+        for i in range(n):
+            g.add_node((q, i))
+    marks: dict = {}
+    letter_edges = set()
+    for e in aut.edges:
+        for i in range(n):
+            if G.contains(e.guard, word[i]):
+                d = (e.dst, i + 1 if i + 1 < n else m)
+                g.add_edge((e.src, i), d)
+                marks.setdefault(((e.src, i), d), set()).update(e.marks)
+                letter_edges.add(((e.src, i), d))
+    for s, d in aut.jumps:
+        for i in range(n):
+            g.add_edge((s, i), (d, i))
+    reach = set()
+    for q in aut.initial:
+        reach |= nx.descendants(g, (q, 0)) | {(q, 0)}
+    for comp in nx.strongly_connected_components(g.subgraph(reach)):
+        inner = [(x, y) for x, y in g.subgraph(comp).edges]
+        if not any(e in letter_edges for e in inner):
+            continue
+        seen = set().union(*(marks.get(e, set()) for e in inner))
+        if seen >= set(range(aut.num_sets)):
+            return True
+    return False
+
+
+@given(automata(), lassos_ab)
+def test_accepts_matches_networkx_oracle(aut, lasso):
+    u, v = lasso
+    assert accepts(aut, u, v) == accepts_nx(aut, u, v)
+
+
+def short_lassos(max_prefix=2, max_loop=3):
+    letters = [NONE, frozenset({"a"})]
+    for lu in range(max_prefix + 1):
+        for u in itertools.product(letters, repeat=lu):
+            for lv in range(1, max_loop + 1):
+                for v in itertools.product(letters, repeat=lv):
+                    yield u, v
+
+
+SHORT = list(short_lassos())
+
+
+@given(automata(max_states=3, aps=("a",)))
+def test_emptiness_agrees_with_short_lassos(aut):
+    lasso = find_accepting_lasso(aut)
+    assert (lasso is None) == is_empty(aut)
+    if lasso is None:
+        assert not any(accepts(aut, u, v) for u, v in SHORT)
+    else:
+        assert accepts(aut, *lasso)
+        assert all(isinstance(x, frozenset) for x in (*lasso[0], *lasso[1]))
+
+
+@given(automata(), st.integers(0, 2**16))
+def test_random_lassos_are_accepted(aut, seed):
+    lasso = find_accepting_lasso(aut, seed=seed)
+    assert (lasso is None) == is_empty(aut)
+    if lasso is not None:
+        assert accepts(aut, *lasso)
+
+
+@given(automata(max_states=3), automata(max_states=3, aps=("b", "c")), lassos_ab)
+def test_product_is_intersection(a1, a2, lasso):
+    u, v = lasso
+    p = product(a1, a2)
+    assert p.aps == ("a", "b", "c")
+    assert accepts(p, u, v) == (accepts(a1, u, v) and accepts(a2, u, v))
+    assert intersects(a1, a2) == (not is_empty(p))
+    lasso2 = find_accepting_lasso(p)
+    if lasso2 is not None:
+        assert accepts(a1, *lasso2) and accepts(a2, *lasso2)
