@@ -13,9 +13,14 @@ from ltlsynth.automata import guards as G
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.automata.language import (
     accepts,
+    check_language,
+    complete,
+    equivalent,
     find_accepting_lasso,
+    find_counterexample,
     intersects,
     is_empty,
+    isomorphic,
     product,
 )
 from ltlsynth.errors import AutomatonError
@@ -290,3 +295,79 @@ def test_product_is_intersection(a1, a2, lasso):
     lasso2 = find_accepting_lasso(p)
     if lasso2 is not None:
         assert accepts(a1, *lasso2) and accepts(a2, *lasso2)
+
+
+# ----------------------------------------------------------------- counterexamples
+def test_counterexample_between_hand_built_automata():
+    res = check_language(gf_a(), fg_a_ldba())
+    cex = res.counterexample
+    assert cex is not None
+    first, second = accepts(gf_a(), *cex.lasso), accepts(fg_a_ldba(), *cex.lasso)
+    assert first != second
+    assert (cex.accepted_by == "first") == first
+    # the other direction alone: FG a ⊆ GF a holds, GF a ⊄ FG a
+    cex2 = find_counterexample(fg_a_ldba(), gf_a())
+    assert cex2 is not None and cex2.accepted_by == "second"
+    assert accepts(gf_a(), *cex2.lasso) and not accepts(fg_a_ldba(), *cex2.lasso)
+
+
+def test_equal_automata_have_no_counterexample():
+    for aut in (gf_a(), fg_a_ldba(), gf_a_and_gf_b(), union_gfa_gfb(), g_a_safety()):
+        assert find_counterexample(aut, aut) is None
+        assert equivalent(aut, aut)
+    assert check_language(gf_a(), gf_a()).exact
+    assert not check_language(fg_a_ldba(), fg_a_ldba()).exact
+    with pytest.raises(AutomatonError, match="sampled"):
+        equivalent(fg_a_ldba(), fg_a_ldba(), strict=True)
+
+
+def test_safety_counterexample_through_dead_subset():
+    # G a (no sets) against "true": the subset construction of G a dies on !a.
+    true_aut = Automaton(("a",), 1, (0,), (Edge(0, G.full(1), 0),), num_sets=0)
+    nd = g_a_safety().with_(jumps=((0, 0),))  # a self-jump makes it nondeterministic
+    cex = find_counterexample(nd, true_aut)
+    assert cex is not None and cex.accepted_by == "second"
+    assert not accepts(nd, *cex.lasso)
+
+
+def test_complete_adds_a_sink():
+    c = complete(g_a_safety())
+    assert c.is_complete() and c.num_states == 2 and c.num_sets == 1
+    assert not accepts(c, [], [NONE]) and accepts(c, [], [A])
+    assert complete(gf_a()) is gf_a() or complete(gf_a()).num_states == 1
+
+
+@given(automata(max_states=3, aps=("a",), jumps=False), automata(max_states=3, aps=("a",)))
+def test_counterexamples_really_separate(a1, a2):
+    res = check_language(a1, a2, samples=30)
+    cex = res.counterexample
+    if cex is not None:
+        acc1, acc2 = accepts(a1, *cex.lasso), accepts(a2, *cex.lasso)
+        assert acc1 != acc2
+        assert cex.accepted_by == ("first" if acc1 else "second")
+    elif res.exact:
+        assert all(accepts(a1, u, v) == accepts(a2, u, v) for u, v in SHORT)
+
+
+@given(automata(max_states=3, aps=("a",), jumps=False))
+def test_deterministic_comparisons_are_exact(aut):
+    # Compare a deterministic automaton with itself made explicit-complete: same language.
+    if not aut.is_deterministic():
+        return
+    res = check_language(aut, complete(aut))
+    assert res.exact and res.counterexample is None
+
+
+def test_isomorphic():
+    a = union_gfa_gfb()
+    perm = {0: 1, 1: 0}
+    b = a.with_(
+        initial=(1, 0),
+        edges=tuple(Edge(perm[e.src], e.guard, perm[e.dst], e.marks) for e in reversed(a.edges)),
+    )
+    assert isomorphic(a, b)
+    assert not isomorphic(a, b.with_(edges=b.edges[1:]))
+    assert not isomorphic(a, b.with_(initial=(1,)))
+    assert isomorphic(fg_a_ldba(), fg_a_ldba())
+    assert not isomorphic(fg_a_ldba(), fg_a_ldba().with_(jumps=()))
+    assert not isomorphic(fg_a_ldba(), fg_a_ldba().with_(accepting_part=None))

@@ -23,6 +23,7 @@ from __future__ import annotations
 import random
 from collections import deque
 from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from ltlsynth.automata import guards as G
@@ -30,14 +31,21 @@ from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.errors import AutomatonError
 
 if TYPE_CHECKING:
-    pass
+    from ltlsynth.ltl.formula import Formula
 
 __all__ = [
+    "Counterexample",
+    "LanguageCheck",
     "Letter",
     "accepts",
+    "check_language",
+    "complete",
+    "equivalent",
     "find_accepting_lasso",
+    "find_counterexample",
     "intersects",
     "is_empty",
+    "isomorphic",
     "product",
 ]
 
@@ -217,6 +225,16 @@ def _lasso_in(
     entry, prefix_path = found
     cycle: list[tuple[int, int]] = []
     covered, has_letter, cur = 0, False, entry
+    if rng is not None:
+        # A random detour inside the component, so that sampled loops vary beyond the
+        # shortest covering cycle.
+        for _ in range(rng.randrange(2 * len(comp) + 3)):
+            moves = [i for i in range(len(succ[cur])) if inside(cur, i)]
+            i = rng.choice(moves)
+            cycle.append((cur, i))
+            covered |= succ[cur][i][1]
+            has_letter = has_letter or succ[cur][i][2] is not None
+            cur = succ[cur][i][0]
     while covered & need != need or not has_letter:
         missing = need & ~covered
 
@@ -427,3 +445,459 @@ def find_accepting_lasso(
 def intersects(a: Automaton, b: Automaton) -> bool:
     """Decide whether some word is accepted by both ``a`` and ``b``."""
     return not is_empty(product(a, b))
+
+
+# ===================================================================== isomorphism
+def isomorphic(a: Automaton, b: Automaton) -> bool:
+    """Decide whether ``a`` and ``b`` are equal up to a renumbering of the states.
+
+    APs (in order), acceptance-set indices, initial states, the multiset of letter edges with
+    their guards and marks, the jumps and the LDBA partition must all correspond; state names
+    and the automaton name are ignored.  Uses networkx's VF2 matcher.
+    """
+    from networkx.algorithms import isomorphism as iso
+
+    if (a.aps, a.num_states, a.num_sets, len(a.edges), len(set(a.jumps))) != (
+        b.aps,
+        b.num_states,
+        b.num_sets,
+        len(b.edges),
+        len(set(b.jumps)),
+    ):
+        return False
+    if (a.accepting_part is None) != (b.accepting_part is None):
+        return False
+
+    def graph(x: Automaton) -> object:
+        g = x.with_(jumps=tuple(sorted(set(x.jumps)))).to_networkx()
+        acc = x.accepting_part or frozenset()
+        init = set(x.initial)
+        for q in range(x.num_states):
+            g.nodes[q]["tag"] = (q in init, q in acc)
+        return g
+
+    edge_match = iso.generic_multiedge_match(
+        ["guard", "marks", "jump"], [None, frozenset(), False], [_eq, _eq, _eq]
+    )
+    return bool(
+        iso.MultiDiGraphMatcher(
+            graph(a),
+            graph(b),
+            node_match=lambda x, y: x["tag"] == y["tag"],
+            edge_match=edge_match,
+        ).is_isomorphic()
+    )
+
+
+def _eq(x: object, y: object) -> bool:
+    return x == y
+
+
+# ===================================================================== counterexamples
+@dataclass(frozen=True)
+class Counterexample:
+    """A lasso word ``prefix · loop^ω`` on which two languages disagree.
+
+    ``accepted_by`` names the side whose language contains the word: ``"automaton"`` (the
+    automaton accepts it, the formula does not hold) or ``"formula"`` when comparing with a
+    formula; ``"first"`` or ``"second"`` when comparing two automata.  ``exact`` says whether
+    the word came from an exact product check or from sampling; either way it has been
+    re-checked on both sides, so it really separates them.
+    """
+
+    prefix: Word
+    loop: Word
+    accepted_by: str
+    message: str
+    exact: bool = True
+
+    @property
+    def lasso(self) -> tuple[Word, Word]:
+        """The word as a ``(prefix, loop)`` pair."""
+        return self.prefix, self.loop
+
+
+@dataclass(frozen=True)
+class LanguageCheck:
+    """The outcome of :func:`check_language`.
+
+    ``exact`` is true when both inclusions were decided exactly, so ``counterexample is None``
+    proves equality of the languages (relative to the translations used for a formula);
+    when false, the inclusion named in ``method`` was only sampled and ``None`` is evidence,
+    not proof.
+    """
+
+    counterexample: Counterexample | None
+    exact: bool
+    method: str
+
+
+def complete(a: Automaton) -> Automaton:
+    """Add a rejecting sink (when needed) so every state has an edge for every valuation.
+
+    The language is unchanged.  An automaton with no acceptance sets gets one (on all of its
+    own edges) when a sink is added, since with none the sink would accept.
+    """
+    full = G.full(a.num_aps)
+    missing = []
+    for q in range(a.num_states):
+        g = 0
+        for e in a.out[q]:
+            g |= e.guard
+        if g != full:
+            missing.append((q, full & ~g))
+    if not missing and a.initial:
+        return a
+    sink, sets, edges0 = a.num_states, a.num_sets, a.edges
+    if sets == 0:
+        # Without acceptance sets every run accepts, the sink's too: add one set on every
+        # original edge so that only the sink rejects.
+        sets, edges0 = 1, tuple(Edge(e.src, e.guard, e.dst, frozenset({0})) for e in a.edges)
+    edges = [*edges0, *(Edge(q, g, sink) for q, g in missing), Edge(sink, full, sink)]
+    names = None if a.state_names is None else (*a.state_names, "sink")
+    return a.with_(
+        num_states=sink + 1,
+        num_sets=sets,
+        initial=a.initial or (sink,),
+        edges=tuple(edges),
+        state_names=names,
+        accepting_part=None if a.accepting_part is None else a.accepting_part | {sink},
+    )
+
+
+def _det_complement_parts(a: Automaton) -> Automaton:
+    """Complete a deterministic ``a`` and add set ``k`` on every edge that avoids the sink.
+
+    ``a`` rejects a word iff the completed automaton's unique run satisfies
+    ``Fin(0) | ... | Fin(k)``: it reaches the sink (where set ``k`` stops) or sees some
+    original set finitely often.
+    """
+    c = complete(a)
+    k = c.num_sets
+    sink_edges = c.num_states > a.num_states
+    sink = a.num_states
+    edges = tuple(
+        e if sink_edges and (e.dst == sink) else Edge(e.src, e.guard, e.dst, e.marks | {k})
+        for e in c.edges
+    )
+    return c.with_(edges=edges, num_sets=k + 1, accepting_part=None)
+
+
+def _difference_exact(x: Automaton, y: Automaton) -> tuple[Word, Word] | None:
+    """A word of ``L(x) \\ L(y)`` for deterministic ``y`` (exact), or ``None``."""
+    yc = _det_complement_parts(y)
+    p = product(x, yc)
+    need = (1 << x.num_sets) - 1
+    for j in range(yc.num_sets):
+        lasso = _find_lasso(p, need, 1 << (x.num_sets + j))
+        if lasso is not None:
+            return lasso
+    return None
+
+
+def _live_lassos(a: Automaton) -> tuple[_Succ, dict[int, tuple[list[int], list[int]]]]:
+    """For each state from which ``a`` accepts something, one short accepted lasso from it."""
+    succ = _graph(a)
+    need = (1 << a.num_sets) - 1
+    comps = []
+    for comp in _tarjan(succ, range(a.num_states), lambda x, i: True):
+        members = set(comp)
+        seen, letter = 0, False
+        for s in comp:
+            for dst, mask, guard in succ[s]:
+                if dst in members:
+                    seen |= mask
+                    letter = letter or guard is not None
+        if letter and seen & need == need:
+            comps.append(members)
+    lassos: dict[int, tuple[list[int], list[int]]] = {}
+    good: set[int] = set().union(*comps) if comps else set()
+    if not good:
+        return succ, lassos
+    # states that can reach a good component: backward BFS
+    pred: list[list[int]] = [[] for _ in range(a.num_states)]
+    for s in range(a.num_states):
+        for dst, _, _ in succ[s]:
+            pred[dst].append(s)
+    live = set(good)
+    queue = deque(good)
+    while queue:
+        s = queue.popleft()
+        for t in pred[s]:
+            if t not in live:
+                live.add(t)
+                queue.append(t)
+    comp_of = {s: c for c in comps for s in c}
+    for s in sorted(live):
+        hit = _bfs_path(succ, [s], comp_of.__contains__, lambda x, i: True, None)
+        assert hit is not None
+        comp = comp_of[hit[0]]
+        lassos[s] = _lasso_in(succ, [s], comp, lambda x, i: True, need)
+    return succ, lassos
+
+
+def _closure(a: Automaton, states: Iterable[int]) -> frozenset[int]:
+    seen = set(states)
+    stack = list(seen)
+    while stack:
+        q = stack.pop()
+        for d in a.jumps_from[q]:
+            if d not in seen:
+                seen.add(d)
+                stack.append(d)
+    return frozenset(seen)
+
+
+def _difference_sampled(
+    x: Automaton, y: Automaton, *, samples: int, max_nodes: int, rng: random.Random
+) -> tuple[Word, Word] | None:
+    """Search ``L(x) \\ L(y)`` without complementing ``y`` (a sound but incomplete search).
+
+    Explores the product of ``x`` with the subset construction of ``y`` (ε-closed sets of
+    ``y``-states reached on the same prefix).  A node ``(p, ∅)`` with ``p`` live in ``x`` is a
+    certain counterexample (``y`` has no run left).  Otherwise every explored node ``(p, S)``
+    yields a candidate: its prefix followed by an accepted lasso of ``x`` from ``p``; the
+    first ``samples`` candidates (sink nodes first, then breadth-first, then random walks) are
+    checked against ``y`` by :func:`accepts`.
+    """
+    aps = _unified_aps(x, y)
+    G.check_ap_count(len(aps))
+    xl = (
+        x
+        if x.aps == aps
+        else x.with_(
+            aps=aps,
+            edges=tuple(Edge(e.src, G.lift(e.guard, x.aps, aps), e.dst, e.marks) for e in x.edges),
+        )
+    )
+    yl = (
+        y
+        if y.aps == aps
+        else y.with_(
+            aps=aps,
+            edges=tuple(Edge(e.src, G.lift(e.guard, y.aps, aps), e.dst, e.marks) for e in y.edges),
+        )
+    )
+    succ, lassos = _live_lassos(xl)
+    if not lassos:
+        return None
+    start = [(p, _closure(yl, yl.initial)) for p in dict.fromkeys(xl.initial) if p in lassos]
+    parent: dict[tuple[int, frozenset[int]], tuple[tuple[int, frozenset[int]], int] | None] = {
+        s: None for s in start
+    }
+    order = list(start)
+    queue = deque(start)
+    post_cache: dict[tuple[frozenset[int], int], frozenset[int]] = {}
+    while queue and len(order) < max_nodes:
+        node = queue.popleft()
+        p, s = node
+        for dst, _, guard in succ[p]:
+            if dst not in lassos:
+                continue
+            if guard is None:
+                nxt = (dst, s)
+                if nxt not in parent:
+                    parent[nxt] = (node, -1)
+                    order.append(nxt)
+                    queue.append(nxt)
+                continue
+            for v in G.valuations(guard):
+                key = (s, v)
+                t = post_cache.get(key)
+                if t is None:
+                    t = post_cache[key] = _closure(
+                        yl, (e.dst for q in s for e in yl.out[q] if e.guard >> v & 1)
+                    )
+                nxt = (dst, t)
+                if nxt not in parent:
+                    parent[nxt] = (node, v)
+                    order.append(nxt)
+                    queue.append(nxt)
+
+    def word_to(node: tuple[int, frozenset[int]]) -> list[int]:
+        out: list[int] = []
+        while (step := parent[node]) is not None:
+            node, v = step
+            if v >= 0:
+                out.append(v)
+        out.reverse()
+        return out
+
+    def candidate(node: tuple[int, frozenset[int]]) -> tuple[Word, Word]:
+        pre, loop = lassos[node[0]]
+        return _lasso_letters(xl, word_to(node) + pre, loop)
+
+    dead = [n for n in order if not n[1]]
+    cands = dead[:1] + [n for n in order if n[1]]
+    tried = 0
+    for node in cands:
+        if tried >= samples:
+            break
+        tried += 1
+        w = candidate(node)
+        if not accepts(y, *w):
+            return w
+    for _ in range(max(0, samples - tried)):
+        w2 = find_accepting_lasso(xl, seed=rng)
+        if w2 is None:
+            break
+        walk = []
+        p = rng.choice([q for q in xl.initial if q in lassos])
+        for _ in range(rng.randrange(6)):
+            opts = [(d, g) for d, _, g in succ[p] if d in lassos]
+            d, g = rng.choice(opts)
+            if g is not None:
+                walk.append(_pick(g, rng))
+            p = d
+        pre, loop = lassos[p]
+        w = _lasso_letters(xl, walk + pre, loop)
+        if not accepts(y, *w):
+            return w
+        if not accepts(y, *w2):
+            return w2
+    return None
+
+
+def _holds(formula: Formula, w: tuple[Word, Word]) -> bool | None:
+    try:
+        from ltlsynth.ltl.semantics import holds
+    except ImportError:  # pragma: no cover - the semantics module ships with the parser
+        return None
+    return bool(holds(formula, w))
+
+
+def check_language(
+    a: Automaton,
+    target: Automaton | Formula,
+    *,
+    samples: int = 200,
+    max_nodes: int = 5000,
+    seed: int = 0,
+) -> LanguageCheck:
+    """Compare the language of ``a`` with a formula or another automaton, ltlcross-style.
+
+    Against a formula φ (translated by :func:`ltlsynth.automata.translate.translate` to a
+    TGBA ``P`` for φ and ``N`` for ¬φ):
+
+    * ``L(a) ⊆ L(φ)`` is decided exactly: ``a ⊗ N`` must be empty (Spot's ltlcross test
+      ``P_i ⊗ N_j = ∅``), its lasso is the counterexample.
+    * ``L(φ) ⊆ L(a)`` needs the complement of ``a``.  If ``a`` is deterministic its
+      complement is exact (complete ``a``; the run rejects iff ``Fin(0) | ... | Fin(k)``), and
+      ``P ⊗ ¬a`` is checked for ``Inf(P's sets) & Fin(j)`` per ``j``.  Otherwise (jumps or
+      nondeterminism) this direction is *sampled*: the product of ``P`` with the subset
+      construction of ``a`` finds every prefix after which ``a`` has no run left (exact for
+      such "finite" failures) and supplies candidate lassos through each of its nodes, plus
+      random accepted lassos of ``P``; each is checked with :func:`accepts`.
+
+    Every counterexample is verified with the lasso semantics
+    (:func:`ltlsynth.ltl.semantics.holds`), so a wrong translation of φ or ¬φ cannot produce
+    a false alarm; a word found by a product but refuted there is skipped.  Between two
+    automata, each inclusion is exact when the automaton on the right of ``⊆`` is
+    deterministic and sampled otherwise.
+    """
+    from ltlsynth.ltl.formula import Formula as _Formula
+
+    rng = random.Random(seed)
+    if isinstance(target, _Formula):
+        return _check_formula(a, target, samples=samples, max_nodes=max_nodes, rng=rng)
+    if not isinstance(target, Automaton):
+        raise AutomatonError(
+            f"can compare an automaton with a formula or an automaton, not {type(target).__name__}"
+        )
+    exact = True
+    methods = []
+    for x, y, side in ((a, target, "first"), (target, a, "second")):
+        if y.is_deterministic():
+            w = _difference_exact(x, y)
+            methods.append(f"L({side}) ⊆ other: exact (deterministic complement)")
+        else:
+            w = _difference_sampled(x, y, samples=samples, max_nodes=max_nodes, rng=rng)
+            exact = False
+            methods.append(f"L({side}) ⊆ other: sampled")
+        if w is not None and accepts(x, *w) and not accepts(y, *w):
+            return LanguageCheck(
+                Counterexample(
+                    w[0],
+                    w[1],
+                    side,
+                    f"the {side} automaton accepts {_show(w)}, the other one rejects it",
+                    exact=y.is_deterministic(),
+                ),
+                exact,
+                "; ".join(methods),
+            )
+    return LanguageCheck(None, exact, "; ".join(methods))
+
+
+def _check_formula(
+    a: Automaton, phi: Formula, *, samples: int, max_nodes: int, rng: random.Random
+) -> LanguageCheck:
+    from ltlsynth.automata.translate import translate
+    from ltlsynth.ltl.formula import Not
+
+    neg = translate(Not(phi), kind="tgba")
+    pos = translate(phi, kind="tgba")
+    methods = ["L(A) ⊆ L(φ): exact (A ⊗ A_¬φ)"]
+    w = find_accepting_lasso(product(a, neg))
+    if w is not None and _holds(phi, w) is not True and accepts(a, *w):
+        return LanguageCheck(
+            Counterexample(
+                w[0], w[1], "automaton", f"the automaton accepts {_show(w)}, which violates {phi}"
+            ),
+            a.is_deterministic(),
+            methods[0],
+        )
+    exact = a.is_deterministic()
+    if exact:
+        w = _difference_exact(pos, a)
+        methods.append("L(φ) ⊆ L(A): exact (A_φ ⊗ complement of deterministic A)")
+    else:
+        w = _difference_sampled(pos, a, samples=samples, max_nodes=max_nodes, rng=rng)
+        methods.append("L(φ) ⊆ L(A): sampled (A_φ ⊗ subset construction of A)")
+    if w is not None and _holds(phi, w) is not False and not accepts(a, *w):
+        return LanguageCheck(
+            Counterexample(
+                w[0],
+                w[1],
+                "formula",
+                f"{_show(w)} satisfies {phi}, the automaton rejects it",
+                exact=exact,
+            ),
+            exact,
+            "; ".join(methods),
+        )
+    return LanguageCheck(None, exact, "; ".join(methods))
+
+
+def _show(w: tuple[Word, Word]) -> str:
+    def letter(x: frozenset[str]) -> str:
+        return "{" + ",".join(sorted(x)) + "}"
+
+    pre = " ".join(letter(x) for x in w[0])
+    loop = " ".join(letter(x) for x in w[1])
+    return f"{pre} ({loop})^ω" if pre else f"({loop})^ω"
+
+
+def find_counterexample(
+    a: Automaton, target: Automaton | Formula, *, samples: int = 200, seed: int = 0
+) -> Counterexample | None:
+    """Return a lasso word on which ``a`` and ``target`` disagree, or ``None``.
+
+    See :func:`check_language` for which inclusions are decided exactly and which are
+    sampled; a returned word always really separates the two.
+    """
+    return check_language(a, target, samples=samples, seed=seed).counterexample
+
+
+def equivalent(
+    a: Automaton, b: Automaton | Formula, *, strict: bool = False, samples: int = 200
+) -> bool:
+    """Whether ``a`` and ``b`` have the same language (no counterexample was found).
+
+    With ``strict=True`` a comparison that could only be sampled raises
+    :class:`AutomatonError` instead of answering.
+    """
+    result = check_language(a, b, samples=samples)
+    if strict and result.counterexample is None and not result.exact:
+        raise AutomatonError(f"equivalence could only be sampled ({result.method})")
+    return result.counterexample is None
