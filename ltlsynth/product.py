@@ -355,12 +355,11 @@ class Product:
     def labels_to_valuation(self, labels: np.ndarray) -> np.ndarray:
         """Map the environment's labels ``bool[N, L]`` to the automaton letters ``int64[N]``."""
         labels = np.asarray(labels, dtype=bool)
-        sub = labels[:, self.label_columns]
-        return (
-            sub.astype(np.int64) @ self._pow2
-            if self._pow2.size
-            else np.zeros(labels.shape[0], dtype=np.int64)
-        )
+        out = np.zeros(labels.shape[0], dtype=np.int64)
+        # One shifted OR per AP beats a gather + matrix product for the few APs of a spec.
+        for i, c in enumerate(self.label_columns.tolist()):
+            out |= labels[:, c].astype(np.int64) << i
+        return out
 
     def run_word(self, word: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Run the automaton from ``q0`` on letters ``word`` (int, shape (T,)); no jumps taken.
