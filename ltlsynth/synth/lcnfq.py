@@ -1,0 +1,519 @@
+"""Logically-Constrained Neural Fitted Q-iteration (Hasanbeig, Abate, Kroening, arXiv 1809.07823).
+
+The algorithm of Section 3, as this module runs it, one *cycle* at a time:
+
+1. **Collect.**  Run ``episodes`` episodes of at most ``episode_length`` steps on the on-the-fly
+   product, ε-greedy on the current nets (the first round uniformly random), and add every
+   transition ``(s, q, a, s', q', r, done)`` to the experience set E
+   (:mod:`ltlsynth.synth.experience`), within the sample budget.
+2. **Fit, backwards.**  For each automaton state q in ``product.backward_order()`` (accepting
+   states first, the initial state last) build the pattern set of E_q with targets
+   ``r + γ · max_{a' valid at q'} B_q'(s', a')`` read from the nets as they are at that moment
+   (so values flow backwards through the automaton within one cycle); a transition into the
+   rejecting sink has target ``r``.  Fit B_q on it, full batch, with ``epochs`` epochs of Rprop
+   (Riedmiller & Braun 1993; ``torch.optim.Rprop``) on the squared error of the taken action.
+3. **Evaluate.**  Run the greedy policy on a fixed, seeded set of ``test_runs`` runs of
+   ``test_horizon`` steps and record its *success* (see :func:`rollout`), the value
+   ``U(s0) = max_a B_q0(s0, a)`` (mean over the test runs' start states), the samples used and
+   the time.
+4. **Stop** when the greedy success has not improved for ``patience`` cycles, or at a budget
+   (cycles, samples, seconds).  The result is the best greedy policy seen (highest test
+   success; the later one on ties).
+
+Success, exactly: a run *succeeds* when, within the horizon, it hit the accepting frontier at
+least once (the product reported ``hit``) and at the horizon it is still alive (it never
+entered the rejecting sink).  For reach-and-stay properties (``F t & G (t -> G t)``) this is
+"reached t and has stayed there"; for the rover tasks it is the paper's success rate.  It is a
+finite-horizon proxy of the H-bounded property, not of the infinite-trace one.
+
+Everything random is drawn from one ``numpy.random.Generator`` seeded with ``config.seed``
+(exploration, env noise) and one seeded ``torch.Generator`` (initial weights), so the same seed
+on the same machine gives the same weights.  A :class:`Trainer` can be snapshot between
+cycles (:meth:`Trainer.state_dict`) and resumed to the same result.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any
+
+import numpy as np
+import torch
+
+from ltlsynth.errors import LtlsynthError
+from ltlsynth.synth.experience import ExperienceSet, collect_episodes, mask_table
+from ltlsynth.synth.qnets import QNets
+
+__all__ = [
+    "CycleRecord",
+    "LcnfqConfig",
+    "LcnfqResult",
+    "RolloutResult",
+    "Trainer",
+    "rollout",
+    "train",
+]
+
+
+@dataclass(frozen=True)
+class LcnfqConfig:
+    """The knobs of LCNFQ; defaults are small and fast."""
+
+    hidden: int = 32
+    activation: str = "tanh"
+    gamma: float = 0.95
+    episodes: int = 8
+    episode_length: int = 100
+    cycles: int = 40
+    epochs: int = 40
+    sweeps: int = 1
+    epsilon_start: float = 1.0
+    epsilon_end: float = 0.1
+    epsilon_decay: int = 10
+    explore_hold: float = 1.0
+    patience: int = 10
+    max_samples: int | None = None
+    max_seconds: float | None = None
+    test_runs: int = 20
+    test_horizon: int | None = None
+    collect_every: int = 1
+    rprop_lr: float = 0.01
+    seed: int = 0
+    device: str = "cpu"
+
+    def __post_init__(self) -> None:
+        checks: list[tuple[bool, str]] = [
+            (self.hidden >= 1, "hidden must be >= 1"),
+            (0.0 <= self.gamma < 1.0, "gamma (the discount) must be in [0, 1)"),
+            (self.episodes >= 1, "episodes must be >= 1"),
+            (self.episode_length >= 1, "episode_length must be >= 1"),
+            (self.cycles >= 1, "cycles must be >= 1"),
+            (self.epochs >= 0, "epochs must be >= 0"),
+            (self.sweeps >= 1, "sweeps must be >= 1"),
+            (
+                0.0 <= self.epsilon_end <= self.epsilon_start <= 1.0,
+                "need 0 <= eps_end <= eps_start <= 1",
+            ),
+            (self.epsilon_decay >= 1, "epsilon_decay must be >= 1"),
+            (self.explore_hold >= 1.0, "explore_hold must be >= 1"),
+            (self.patience >= 1, "patience must be >= 1"),
+            (self.max_samples is None or self.max_samples >= 1, "max_samples must be >= 1"),
+            (self.max_seconds is None or self.max_seconds > 0, "max_seconds must be > 0"),
+            (self.test_runs >= 1, "test_runs must be >= 1"),
+            (self.test_horizon is None or self.test_horizon >= 1, "test_horizon must be >= 1"),
+            (self.collect_every >= 1, "collect_every must be >= 1"),
+            (self.rprop_lr > 0, "rprop_lr must be > 0"),
+            (
+                self.device in ("cpu", "cuda") or self.device.startswith("cuda:"),
+                "device must be cpu or cuda",
+            ),
+        ]
+        for ok, msg in checks:
+            if not ok:
+                raise LtlsynthError(f"bad LCNFQ option: {msg}")
+
+    @property
+    def horizon(self) -> int:
+        """The test horizon H (defaults to the episode length)."""
+        return self.test_horizon if self.test_horizon is not None else self.episode_length
+
+    def epsilon(self, cycle: int) -> float:
+        """The exploration rate of the collection round in ``cycle`` (linear decay)."""
+        if cycle <= 0:
+            return self.epsilon_start
+        frac = min(1.0, cycle / self.epsilon_decay)
+        return self.epsilon_start + frac * (self.epsilon_end - self.epsilon_start)
+
+    def to_dict(self) -> dict[str, Any]:
+        """A plain dict (numbers, strings, None) for the policy file."""
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> LcnfqConfig:
+        """Rebuild from :meth:`to_dict`, ignoring unknown keys."""
+        names = {f.name for f in fields(cls)}
+        return cls(**{k: v for k, v in d.items() if k in names})
+
+
+@dataclass(frozen=True)
+class CycleRecord:
+    """What one cycle of LCNFQ did."""
+
+    cycle: int
+    samples: int
+    epsilon: float
+    value_s0: float
+    success_rate: float
+    loss: float
+    seconds: float
+
+    def to_dict(self) -> dict[str, float | int]:
+        """A plain dict for the training history."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class RolloutResult:
+    """Per-run outcomes of a batch of greedy runs."""
+
+    success: np.ndarray  # bool[N]
+    hits: np.ndarray  # int[N]
+    alive: np.ndarray  # bool[N]
+
+    @property
+    def success_rate(self) -> float:
+        """The fraction of successful runs."""
+        return float(self.success.mean()) if self.success.size else 0.0
+
+
+def rollout(
+    product: Any,
+    chooser: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    runs: int,
+    horizon: int,
+    rng: np.random.Generator,
+) -> RolloutResult:
+    """Run ``chooser`` for ``horizon`` steps on ``runs`` product runs; judge each one.
+
+    Success = at least one accepting-frontier hit within the horizon and alive at the horizon
+    (see the module docstring).
+    """
+    batch = product.reset(runs, rng)
+    hits = np.zeros(runs, dtype=np.int64)
+    for _ in range(horizon):
+        alive = np.asarray(batch.alive, dtype=bool)
+        if not alive.any():
+            break
+        actions = np.zeros(runs, dtype=np.int64)
+        actions[alive] = chooser(batch.s[alive], batch.q[alive])
+        res = product.step(batch, actions, rng)
+        hits += np.asarray(res.hit, dtype=bool) & alive
+        batch = res.batch
+    alive = np.asarray(batch.alive, dtype=bool)
+    return RolloutResult(success=(hits > 0) & alive, hits=hits, alive=alive)
+
+
+@dataclass
+class LcnfqResult:
+    """The outcome of :func:`train`: the best nets and the history."""
+
+    nets: QNets
+    history: list[CycleRecord]
+    best_cycle: int
+    samples: int
+    seconds: float
+    stop_reason: str
+
+    @property
+    def best(self) -> CycleRecord:
+        """The record of the cycle whose nets were kept."""
+        return next(r for r in self.history if r.cycle == self.best_cycle)
+
+
+def _input_box(env: Any) -> tuple[np.ndarray, np.ndarray] | None:
+    for name in ("bounds", "state_bounds", "box"):
+        b = getattr(env, name, None)
+        if callable(b):
+            b = b()
+        if b is not None:
+            lo, hi = (np.asarray(x, dtype=np.float64).reshape(-1) for x in b)
+            if lo.shape == hi.shape == (env.state_dim,):
+                return lo, hi
+    return None
+
+
+@dataclass
+class Trainer:
+    """LCNFQ on one product, one cycle at a time (so the CLI can show progress and checkpoint).
+
+    ``product`` follows :class:`ltlsynth.product.Product`'s interface.  Call :meth:`run` for the
+    whole algorithm, or :meth:`step` repeatedly until :attr:`finished`.
+    """
+
+    product: Any
+    config: LcnfqConfig
+    nets: QNets = field(init=False)
+    best_nets: QNets = field(init=False)
+    experience: ExperienceSet = field(init=False)
+    history: list[CycleRecord] = field(default_factory=list)
+    cycle: int = 0
+    best_cycle: int = -1
+    best_success: float = -1.0
+    since_improvement: int = 0
+    seconds: float = 0.0
+    stop_reason: str = ""
+
+    def __post_init__(self) -> None:
+        p, cfg = self.product, self.config
+        self.device = torch.device(cfg.device)
+        if self.device.type == "cuda" and not torch.cuda.is_available():
+            raise LtlsynthError("--device cuda: CUDA is not available on this machine")
+        self.rng = np.random.default_rng(cfg.seed)
+        gen = torch.Generator().manual_seed(cfg.seed)
+        env = p.env
+        box = _input_box(env)
+        if box is None:
+            # no declared bounds: scale from a seeded sample of start states and one random step
+            probe_rng = np.random.default_rng([cfg.seed, 7])
+            s0 = np.asarray(env.reset_batch(256, probe_rng), dtype=np.float64)
+            lo, hi = s0.min(axis=0), s0.max(axis=0)
+            span = np.maximum(hi - lo, 1.0)
+            box = (lo - span, hi + span)
+        self.nets = QNets(
+            p.num_q,
+            env.state_dim,
+            p.num_actions,
+            cfg.hidden,
+            activation=cfg.activation,
+            low=box[0],
+            high=box[1],
+            generator=gen,
+        ).to(self.device)
+        self.best_nets = copy.deepcopy(self.nets)
+        self.experience = ExperienceSet(env.state_dim)
+        self.mask = mask_table(p)
+        self._mask_t = torch.as_tensor(self.mask, device=self.device)
+        dead = np.asarray(getattr(p, "dead", np.zeros(p.num_q, dtype=bool)), dtype=bool)
+        self._dead_t = torch.as_tensor(dead, device=self.device)
+        self.order = [int(q) for q in p.backward_order()]
+
+    # ------------------------------------------------------------------ acting
+    def greedy(self, nets: QNets | None = None) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+        """The greedy chooser ``(s, q) -> argmax_{a valid at q} B_q(s, a)`` of ``nets``."""
+        n = self.nets if nets is None else nets
+        return make_greedy(n, self.mask, self.device)
+
+    def value_s0(self, nets: QNets | None = None) -> float:
+        """``U(s0) = max_a B_q0(s0, a)``, averaged over the fixed test runs' start states."""
+        n = self.nets if nets is None else nets
+        batch = self.product.reset(self.config.test_runs, self._test_rng())
+        with torch.no_grad():
+            v = _max_valid(n, batch.s, batch.q, self._mask_t, self.device)
+        return float(v.mean())
+
+    def _test_rng(self) -> np.random.Generator:
+        return np.random.default_rng([self.config.seed, 1])
+
+    # ------------------------------------------------------------------ one cycle
+    @property
+    def finished(self) -> bool:
+        """Whether a stopping rule has fired."""
+        return bool(self.stop_reason)
+
+    def step(self) -> CycleRecord:
+        """Run one cycle (collect, fit backwards, evaluate) and apply the stopping rules."""
+        cfg, p = self.config, self.product
+        t0 = time.perf_counter()
+        eps = cfg.epsilon(self.cycle)
+        budget = None if cfg.max_samples is None else cfg.max_samples - len(self.experience)
+        if self.cycle % cfg.collect_every == 0 and (budget is None or budget > 0):
+            collect_episodes(
+                p,
+                self.experience,
+                episodes=cfg.episodes,
+                length=cfg.episode_length,
+                epsilon=eps,
+                greedy=None if self.cycle == 0 else self.greedy(),
+                rng=self.rng,
+                max_new=budget,
+                hold=cfg.explore_hold,
+            )
+        loss = math.nan
+        for _ in range(cfg.sweeps):
+            loss = self._fit_backwards()
+        res = rollout(p, self.greedy(), cfg.test_runs, cfg.horizon, self._test_rng())
+        rec = CycleRecord(
+            cycle=self.cycle,
+            samples=len(self.experience),
+            epsilon=eps,
+            value_s0=self.value_s0(),
+            success_rate=res.success_rate,
+            loss=loss,
+            seconds=self.seconds + (time.perf_counter() - t0),
+        )
+        self.seconds = rec.seconds
+        self.history.append(rec)
+        if rec.success_rate > self.best_success:
+            self.since_improvement = 0
+        else:
+            self.since_improvement += 1
+        if rec.success_rate >= self.best_success:
+            self.best_success = rec.success_rate
+            self.best_cycle = rec.cycle
+            self.best_nets.load_state_dict(self.nets.state_dict())
+        self.cycle += 1
+        if self.since_improvement >= cfg.patience:
+            self.stop_reason = f"no improvement for {cfg.patience} cycles"
+        elif self.cycle >= cfg.cycles:
+            self.stop_reason = f"cycle budget ({cfg.cycles})"
+        elif cfg.max_seconds is not None and self.seconds >= cfg.max_seconds:
+            self.stop_reason = f"time budget ({cfg.max_seconds:g} s)"
+        elif (
+            cfg.max_samples is not None
+            and len(self.experience) >= cfg.max_samples
+            and self.since_improvement >= max(1, cfg.patience // 2)
+        ):
+            self.stop_reason = f"sample budget ({cfg.max_samples}) spent, no improvement"
+        return rec
+
+    def _fit_backwards(self) -> float:
+        """Fit every B_q on E_q, accepting states first (Section 3); return the mean loss."""
+        cfg, e = self.config, self.experience
+        if len(e) == 0:
+            return math.nan
+        dev = self.device
+        s = torch.as_tensor(e.s, dtype=torch.float32, device=dev)
+        s2 = torch.as_tensor(e.s2, dtype=torch.float32, device=dev)
+        q2 = torch.as_tensor(e.q2, device=dev)
+        a = torch.as_tensor(e.a, device=dev)
+        r = torch.as_tensor(e.r, dtype=torch.float32, device=dev)
+        done = torch.as_tensor(e.done, device=dev)
+        losses: list[float] = []
+        for q in self.order:
+            idx_np = e.projection(q)
+            if idx_np.size == 0:
+                continue
+            idx = torch.as_tensor(idx_np, device=dev)
+            with torch.no_grad():
+                q2i = q2[idx]
+                # q' = -1 is the rejecting sink (the product folds dead states into it)
+                stop = done[idx] | (q2i < 0) | self._dead_t[q2i.clamp(min=0)]
+                nxt = _max_valid(self.nets, s2[idx], q2i.clamp(min=0), self._mask_t, dev)
+                target = r[idx] + cfg.gamma * torch.where(stop, torch.zeros_like(nxt), nxt)
+            xs, acts = s[idx], a[idx]
+            opt = torch.optim.Rprop(self.nets.parameters(), lr=cfg.rprop_lr)
+            loss = torch.zeros(())
+            for _ in range(cfg.epochs):
+                opt.zero_grad(set_to_none=False)
+                pred = self.nets.forward_one(xs, q).gather(1, acts[:, None]).squeeze(1)
+                loss = torch.mean((pred - target) ** 2)
+                loss.backward()
+                opt.step()
+            losses.append(float(loss.detach()))
+        return float(np.mean(losses)) if losses else math.nan
+
+    def run(self, on_cycle: Callable[[Trainer, CycleRecord], None] | None = None) -> LcnfqResult:
+        """Run cycles until a stopping rule fires; call ``on_cycle`` after each."""
+        while not self.finished:
+            rec = self.step()
+            if on_cycle is not None:
+                on_cycle(self, rec)
+        return self.result()
+
+    def result(self) -> LcnfqResult:
+        """The best nets and the history so far."""
+        return LcnfqResult(
+            nets=self.best_nets,
+            history=list(self.history),
+            best_cycle=self.best_cycle,
+            samples=len(self.experience),
+            seconds=self.seconds,
+            stop_reason=self.stop_reason,
+        )
+
+    # ------------------------------------------------------------------ snapshots
+    def state_dict(self) -> dict[str, Any]:
+        """Everything needed to resume: nets, best nets, experience, RNG state, counters.
+
+        Only tensors, numbers, strings, lists and dicts (``torch.load(weights_only=True)``).
+        """
+        return {
+            "config": self.config.to_dict(),
+            "nets": {k: v.detach().cpu() for k, v in self.nets.state_dict().items()},
+            "best_nets": {k: v.detach().cpu() for k, v in self.best_nets.state_dict().items()},
+            "experience": {
+                k: (torch.from_numpy(np.ascontiguousarray(v)) if isinstance(v, np.ndarray) else v)
+                for k, v in self.experience.to_dict().items()
+            },
+            "rng": _rng_state_to_plain(dict(self.rng.bit_generator.state)),
+            "history": [r.to_dict() for r in self.history],
+            "cycle": self.cycle,
+            "best_cycle": self.best_cycle,
+            "best_success": self.best_success,
+            "since_improvement": self.since_improvement,
+            "seconds": self.seconds,
+            "stop_reason": self.stop_reason,
+        }
+
+    def load_state_dict(self, d: dict[str, Any]) -> None:
+        """Restore a snapshot taken by :meth:`state_dict` (same product and architecture)."""
+        self.nets.load_state_dict({k: v.to(self.device) for k, v in d["nets"].items()})
+        self.best_nets.load_state_dict({k: v.to(self.device) for k, v in d["best_nets"].items()})
+        ex = {
+            k: (v.numpy() if isinstance(v, torch.Tensor) else v) for k, v in d["experience"].items()
+        }
+        self.experience = ExperienceSet.from_dict(ex)
+        self.rng.bit_generator.state = _rng_state_from_plain(d["rng"])
+        self.history = [CycleRecord(**r) for r in d["history"]]
+        self.cycle = int(d["cycle"])
+        self.best_cycle = int(d["best_cycle"])
+        self.best_success = float(d["best_success"])
+        self.since_improvement = int(d["since_improvement"])
+        self.seconds = float(d["seconds"])
+        self.stop_reason = str(d["stop_reason"])
+
+
+def _rng_state_to_plain(state: dict[str, Any]) -> dict[str, Any]:
+    # 128-bit PCG64 words do not survive every serialiser as ints; keep them as decimal strings.
+    def conv(x: Any) -> Any:
+        if isinstance(x, dict):
+            return {k: conv(v) for k, v in x.items()}
+        if isinstance(x, int) and not isinstance(x, bool):
+            return {"int": str(x)}
+        return x
+
+    return dict(conv(state))
+
+
+def _rng_state_from_plain(state: dict[str, Any]) -> dict[str, Any]:
+    def conv(x: Any) -> Any:
+        if isinstance(x, dict):
+            if set(x) == {"int"}:
+                return int(x["int"])
+            return {k: conv(v) for k, v in x.items()}
+        return x
+
+    return dict(conv(state))
+
+
+def _max_valid(
+    nets: QNets, s: Any, q: Any, mask_t: torch.Tensor, device: torch.device
+) -> torch.Tensor:
+    st = torch.as_tensor(s, dtype=torch.float32, device=device)
+    qt = torch.as_tensor(q, device=device).long()
+    vals = nets(st, qt)
+    m = mask_t[qt]
+    vals = torch.where(m, vals, torch.full_like(vals, -math.inf))
+    best = vals.max(dim=1).values
+    return torch.where(torch.isfinite(best), best, torch.zeros_like(best))
+
+
+def make_greedy(
+    nets: QNets, mask: np.ndarray, device: torch.device | str = "cpu"
+) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """A chooser ``(s, q) -> argmax_{a: mask[q, a]} B_q(s, a)`` (ties: the lowest action)."""
+    dev = torch.device(device)
+    mask_t = torch.as_tensor(mask, device=dev)
+
+    def choose(s: np.ndarray, q: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            st = torch.as_tensor(s, dtype=torch.float32, device=dev)
+            qt = torch.as_tensor(q, device=dev).long()
+            vals = nets(st, qt)
+            vals = torch.where(mask_t[qt], vals, torch.full_like(vals, -math.inf))
+            return vals.argmax(dim=1).cpu().numpy().astype(np.int64)
+
+    return choose
+
+
+def train(
+    product: Any,
+    config: LcnfqConfig | None = None,
+    on_cycle: Callable[[Trainer, CycleRecord], None] | None = None,
+) -> LcnfqResult:
+    """Synthesise a policy for ``product`` with LCNFQ (see the module docstring)."""
+    return Trainer(product, config or LcnfqConfig()).run(on_cycle)

@@ -1,0 +1,399 @@
+"""The synthesised policy and the ``policy.pt`` file format.
+
+A :class:`Policy` is the greedy policy of the LCNFQ nets on the product: in product state
+``(s, q)`` it takes ``argmax_{a valid at q} B_q(s, a)``, where the actions are the env's
+actions followed by the ε-jumps of the LDBA (so a policy decides *when* to jump, as in
+LCNFQ, Def. 3.1).
+
+The file is a ``dict`` that ``torch.load(path, weights_only=True)`` reads: tensors, numbers,
+strings, lists and dicts only, so a policy file from a stranger cannot run code.  Keys:
+
+``format`` ("ltlsynth-policy"), ``format_version`` (:data:`FORMAT_VERSION`), ``spec``
+(``text``, ``sha256``, ``path``), ``automaton_hoa`` (HOA v1 text, for other tools),
+``automaton`` (the exact automaton as plain lists, what :func:`load_policy` rebuilds from),
+``env`` (the environment reference), ``binding`` (AP -> env label), ``action_names``,
+``num_env_actions``, ``action_mask`` (``bool[Q, A]``), ``architecture`` (the nets'
+shape and input box), ``weights`` (name -> tensor), ``config`` (the LCNFQ options),
+``history`` (one dict per cycle), ``summary``, ``provenance`` (versions of ltlsynth, torch,
+numpy, python; seed; UTC date).
+
+:func:`load_policy` refuses anything else — a missing, truncated or foreign file, a pickled
+object, a wrong format or version, missing or ill-typed keys — with :class:`PolicyError`; it
+always loads with ``weights_only=True``, so nothing inside the file is executed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as _dt
+import os
+import pickle
+import platform
+import re
+import tempfile
+import warnings
+import zipfile
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from ltlsynth.automata.automaton import Automaton, Edge
+from ltlsynth.errors import LtlsynthError, PolicyError
+from ltlsynth.synth.qnets import QNets
+
+__all__ = [
+    "CHECKPOINT_FORMAT",
+    "FORMAT",
+    "FORMAT_VERSION",
+    "Policy",
+    "automaton_from_plain",
+    "automaton_to_plain",
+    "load_policy",
+    "plain",
+    "policy_from_nets",
+    "read_torch_dict",
+    "save_policy",
+    "write_torch_atomic",
+]
+
+FORMAT = "ltlsynth-policy"
+CHECKPOINT_FORMAT = "ltlsynth-checkpoint"
+FORMAT_VERSION = 1
+
+
+@dataclass
+class Policy:
+    """The greedy policy of a set of LCNFQ nets, with everything needed to rerun and audit it."""
+
+    nets: QNets
+    automaton: Automaton
+    action_mask: np.ndarray
+    num_env_actions: int
+    action_names: tuple[str, ...] = ()
+    env_ref: str = ""
+    binding: Mapping[str, str] = field(default_factory=dict)
+    spec_text: str = ""
+    spec_sha256: str = ""
+    spec_path: str = ""
+    config: dict[str, Any] = field(default_factory=dict)
+    history: list[dict[str, Any]] = field(default_factory=list)
+    summary: dict[str, Any] = field(default_factory=dict)
+    provenance: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.action_mask = np.asarray(self.action_mask, dtype=bool)
+        self._mask_t = torch.as_tensor(self.action_mask)
+
+    @property
+    def num_actions(self) -> int:
+        """Env actions plus jump actions."""
+        return int(self.action_mask.shape[1])
+
+    def values(self, states: np.ndarray, qs: np.ndarray) -> np.ndarray:
+        """``B_q(s, ·)`` for each row, ``float[N, num_actions]`` (invalid actions: -inf)."""
+        qs = np.asarray(qs, dtype=np.int64)
+        if qs.size and (qs.min() < 0 or qs.max() >= self.nets.num_q):
+            raise PolicyError(f"automaton state out of range 0..{self.nets.num_q - 1}")
+        dev = self.nets.w1.device
+        with torch.no_grad():
+            st = torch.as_tensor(np.asarray(states), dtype=torch.float32, device=dev)
+            qt = torch.as_tensor(qs, device=dev)
+            vals = self.nets(st, qt)
+            m = self._mask_t.to(dev)[qt]
+            vals = torch.where(m, vals, torch.full_like(vals, -torch.inf))
+        return vals.cpu().double().numpy()
+
+    def act(self, states: np.ndarray, qs: np.ndarray) -> np.ndarray:
+        """The greedy actions ``int64[N]`` for env states ``[N, n]`` at automaton states ``[N]``.
+
+        Dead runs (``q = -1``) get action 0; the product ignores it.
+        """
+        qs = np.asarray(qs, dtype=np.int64)
+        out = np.zeros(qs.shape[0], dtype=np.int64)
+        live = qs >= 0
+        if live.any():
+            out[live] = np.argmax(self.values(np.asarray(states)[live], qs[live]), axis=1)
+        return out
+
+    def act_one(self, state: np.ndarray, q: int) -> int:
+        """The greedy action in one product state."""
+        return int(self.act(np.asarray(state, dtype=np.float64).reshape(1, -1), np.array([q]))[0])
+
+    def __call__(self, states: np.ndarray, qs: np.ndarray) -> np.ndarray:
+        return self.act(states, qs)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``policy.pt`` dict (see the module docstring)."""
+        lo, hi = self.nets.input_box()
+        return {
+            "format": FORMAT,
+            "format_version": FORMAT_VERSION,
+            "spec": {"text": self.spec_text, "sha256": self.spec_sha256, "path": self.spec_path},
+            "automaton_hoa": _hoa_text(self.automaton),
+            "automaton": automaton_to_plain(self.automaton),
+            "env": self.env_ref,
+            "binding": dict(self.binding),
+            "action_names": list(self.action_names),
+            "num_env_actions": int(self.num_env_actions),
+            "action_mask": torch.as_tensor(self.action_mask.copy()),
+            "architecture": {
+                **self.nets.config(),
+                "low": [float(x) for x in lo],
+                "high": [float(x) for x in hi],
+            },
+            "weights": {k: v.detach().cpu().clone() for k, v in self.nets.state_dict().items()},
+            "config": plain(self.config),
+            "history": plain(self.history),
+            "summary": plain(self.summary),
+            "provenance": plain(self.provenance),
+        }
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any], source: str = "<policy>") -> Policy:
+        """Rebuild a policy from its file dict; :class:`PolicyError` if anything is off."""
+        _check_header(d, FORMAT, source)
+        try:
+            arch = _get(d, "architecture", dict, source)
+            nets = QNets(
+                int(arch["num_q"]),
+                int(arch["state_dim"]),
+                int(arch["num_actions"]),
+                int(arch["hidden"]),
+                activation=str(arch["activation"]),
+                low=np.asarray(arch["low"], dtype=np.float64),
+                high=np.asarray(arch["high"], dtype=np.float64),
+            )
+            weights = _get(d, "weights", dict, source)
+            if any(not isinstance(v, torch.Tensor) for v in weights.values()):
+                raise PolicyError(f"{source}: weights must be tensors")
+            nets.load_state_dict(weights)
+            automaton = automaton_from_plain(_get(d, "automaton", dict, source))
+            mask = _get(d, "action_mask", torch.Tensor, source).numpy().astype(bool)
+            if mask.shape != (nets.num_q, nets.num_actions) or automaton.num_states != nets.num_q:
+                raise PolicyError(f"{source}: action mask, automaton and nets disagree in shape")
+            spec = _get(d, "spec", dict, source)
+            return cls(
+                nets=nets,
+                automaton=automaton,
+                action_mask=mask,
+                num_env_actions=int(d["num_env_actions"]),
+                action_names=tuple(str(a) for a in d.get("action_names", [])),
+                env_ref=str(_get(d, "env", str, source)),
+                binding={str(k): str(v) for k, v in _get(d, "binding", dict, source).items()},
+                spec_text=str(spec.get("text", "")),
+                spec_sha256=str(spec.get("sha256", "")),
+                spec_path=str(spec.get("path", "")),
+                config=dict(_get(d, "config", dict, source)),
+                history=[dict(h) for h in _get(d, "history", list, source)],
+                summary=dict(d.get("summary", {})),
+                provenance=dict(_get(d, "provenance", dict, source)),
+            )
+        except PolicyError:
+            raise
+        except (LtlsynthError, KeyError, TypeError, ValueError, RuntimeError) as exc:
+            raise PolicyError(f"{source}: malformed policy file ({exc})") from None
+
+
+def policy_from_nets(
+    nets: QNets,
+    product: Any,
+    *,
+    config: Mapping[str, Any] | None = None,
+    history: list[dict[str, Any]] | None = None,
+    summary: Mapping[str, Any] | None = None,
+    spec_text: str = "",
+    spec_sha256: str = "",
+    spec_path: str = "",
+    env_ref: str | None = None,
+    seed: int = 0,
+) -> Policy:
+    """Wrap trained nets for ``product`` (a :class:`ltlsynth.product.Product`) as a Policy."""
+    import copy
+
+    mask = np.asarray(product.action_mask(np.arange(product.num_q)), dtype=bool)
+    env = product.env
+    jumps = [f"jump{i}" for i in range(product.num_actions - product.num_env_actions)]
+    return Policy(
+        nets=copy.deepcopy(nets).cpu(),
+        automaton=product.automaton,
+        action_mask=mask,
+        num_env_actions=int(product.num_env_actions),
+        action_names=(*tuple(env.actions), *jumps),
+        env_ref=str(env_ref if env_ref is not None else getattr(env, "ref", "")),
+        binding=dict(product.binding),
+        spec_text=spec_text,
+        spec_sha256=spec_sha256,
+        spec_path=spec_path,
+        config=dict(config or {}),
+        history=list(history or []),
+        summary=dict(summary or {}),
+        provenance=provenance(seed),
+    )
+
+
+def plain(x: Any) -> Any:
+    """Convert to what ``weights_only`` loading accepts: dicts, lists, str, int, float, bool, None.
+
+    numpy scalars become Python numbers, tuples and numpy arrays become lists; tensors stay.
+    """
+    if isinstance(x, Mapping):
+        return {str(k): plain(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [plain(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return plain(x.tolist())
+    if isinstance(x, np.bool_):
+        return bool(x)
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, np.floating):
+        return float(x)
+    if x is None or isinstance(x, str | int | float | bool | torch.Tensor):
+        return x
+    return str(x)
+
+
+# ---------------------------------------------------------------------- automaton as plain data
+def automaton_to_plain(a: Automaton) -> dict[str, Any]:
+    """The automaton as lists/strings/ints (guards as hex strings: they can exceed 64 bits)."""
+    return {
+        "aps": list(a.aps),
+        "num_states": a.num_states,
+        "initial": list(a.initial),
+        "edges": [[e.src, format(e.guard, "x"), e.dst, sorted(e.marks)] for e in a.edges],
+        "num_sets": a.num_sets,
+        "jumps": [list(j) for j in a.jumps],
+        "accepting_part": None if a.accepting_part is None else sorted(a.accepting_part),
+        "state_based": a.state_based,
+        "state_names": None if a.state_names is None else list(a.state_names),
+        "name": a.name,
+    }
+
+
+def automaton_from_plain(d: Mapping[str, Any]) -> Automaton:
+    """Inverse of :func:`automaton_to_plain`."""
+    acc = d.get("accepting_part")
+    names = d.get("state_names")
+    return Automaton(
+        aps=tuple(str(x) for x in d["aps"]),
+        num_states=int(d["num_states"]),
+        initial=tuple(int(x) for x in d["initial"]),
+        edges=tuple(
+            Edge(int(s), int(str(g), 16), int(t), frozenset(int(m) for m in mk))
+            for s, g, t, mk in d["edges"]
+        ),
+        num_sets=int(d["num_sets"]),
+        jumps=tuple((int(s), int(t)) for s, t in d["jumps"]),
+        accepting_part=None if acc is None else frozenset(int(x) for x in acc),
+        state_based=bool(d.get("state_based", False)),
+        state_names=None if names is None else tuple(str(x) for x in names),
+        name=str(d.get("name", "")),
+    )
+
+
+def _hoa_text(a: Automaton) -> str:
+    try:
+        from ltlsynth.automata.hoa import write_hoa
+    except ImportError:  # the HOA writer is optional for the file; the plain form is exact
+        return ""
+    try:
+        return str(write_hoa(a))
+    except LtlsynthError:
+        return ""
+
+
+def provenance(seed: int) -> dict[str, Any]:
+    """Versions of ltlsynth, torch, numpy and python, the seed and the UTC date."""
+    import ltlsynth
+
+    return {
+        "ltlsynth": ltlsynth.__version__,
+        "torch": str(torch.__version__),
+        "numpy": np.__version__,
+        "python": platform.python_version(),
+        "seed": int(seed),
+        "date": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+    }
+
+
+# ---------------------------------------------------------------------- files
+def write_torch_atomic(obj: dict[str, Any], path: str | os.PathLike[str]) -> None:
+    """``torch.save`` to a temporary file in the same directory, fsync, then rename over ``path``.
+
+    A reader (or a crash) never sees a half-written file at ``path``.
+    """
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            torch.save(obj, fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+def read_torch_dict(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """Read a torch file safely (``weights_only=True``); refuse anything that is not a dict."""
+    p = Path(path)
+    if not p.is_file():
+        raise PolicyError(f"{p}: no such file")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            obj = torch.load(p, map_location="cpu", weights_only=True)
+    except (pickle.UnpicklingError, EOFError, zipfile.BadZipFile, RuntimeError, ValueError) as exc:
+        msg = str(exc)
+        m = re.search(r"Unsupported global: GLOBAL (\S+)", msg)
+        why = (
+            f"it holds a pickled object ({m.group(1)})"
+            if m
+            else (msg.strip().splitlines() or [type(exc).__name__])[0][:160]
+        )
+        raise PolicyError(
+            f"{p}: not a readable ltlsynth file (refused to load it: {why})"
+        ) from None
+    except Exception as exc:  # any other unpickling failure: refuse, never run
+        raise PolicyError(f"{p}: not a readable ltlsynth file ({type(exc).__name__})") from None
+    if not isinstance(obj, dict):
+        raise PolicyError(f"{p}: not an ltlsynth file (holds a {type(obj).__name__})")
+    return obj
+
+
+def save_policy(policy: Policy, path: str | os.PathLike[str]) -> None:
+    """Write ``policy`` to ``path`` atomically in the ``policy.pt`` format."""
+    write_torch_atomic(policy.to_dict(), path)
+
+
+def load_policy(path: str | os.PathLike[str]) -> Policy:
+    """Load a ``policy.pt`` written by :func:`save_policy`; refuse anything else (PolicyError)."""
+    return Policy.from_dict(read_torch_dict(path), source=str(path))
+
+
+def _check_header(d: Mapping[str, Any], fmt: str, source: str) -> None:
+    got = d.get("format")
+    if got != fmt:
+        raise PolicyError(f"{source}: not an {fmt} file (format field: {got!r})")
+    ver = d.get("format_version")
+    if ver != FORMAT_VERSION:
+        raise PolicyError(
+            f"{source}: format version {ver!r} is not supported (this ltlsynth reads "
+            f"version {FORMAT_VERSION})"
+        )
+
+
+def _get(d: Mapping[str, Any], key: str, typ: type, source: str) -> Any:
+    if key not in d:
+        raise PolicyError(f"{source}: malformed policy file (no {key!r})")
+    v = d[key]
+    if not isinstance(v, typ):
+        raise PolicyError(f"{source}: malformed policy file ({key!r} is a {type(v).__name__})")
+    return v

@@ -1,0 +1,238 @@
+"""LCNFQ engine tests: experience projections, exploration masks, determinism, optimality."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ltlsynth.automata.automaton import Automaton, Edge
+from ltlsynth.envs.base import LabelledEnv
+from ltlsynth.errors import LtlsynthError
+from ltlsynth.product import Product, RewardConfig
+from ltlsynth.synth.experience import (
+    ExperienceSet,
+    collect_episodes,
+    mask_table,
+    random_valid_actions,
+)
+from ltlsynth.synth.lcnfq import LcnfqConfig, Trainer, rollout, train
+
+# guards over aps (t, u): valuation v has bit0 = t, bit1 = u; guard bit v set iff v satisfies
+NT_NU = 1 << 0b00
+T_NU = 1 << 0b01
+
+
+class Bridge(LabelledEnv):
+    """x in {0..3} on a bridge; 'right' (+1) falls off (y = 1, unsafe) with probability 0.1.
+
+    'dash' jumps straight to x = 3 but falls with probability 0.5; 'stay' is safe.  For
+    ``F t & G !u`` (t: x >= 3) the optimal probability is 0.9^3 = 0.729 (walk, never dash).
+    """
+
+    state_dim = 2
+    actions = ("right", "dash", "stay")
+    label_names = ("t", "u")
+    bounds = (np.array([0.0, 0.0]), np.array([3.0, 1.0]))
+    ref = "tests:bridge"
+
+    def reset_batch(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        return np.zeros((n, 2))
+
+    def step_batch(self, s: np.ndarray, a: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        s = s.copy()
+        u = rng.random(len(a))
+        on = s[:, 1] < 0.5
+        walk = on & (a == 0) & (s[:, 0] < 3)
+        dash = on & (a == 1) & (s[:, 0] < 3)
+        s[walk, 0] += 1.0
+        s[walk & (u < 0.1), 1] = 1.0
+        s[dash, 0] = 3.0
+        s[dash & (u < 0.5), 1] = 1.0
+        return s
+
+    def labels_batch(self, s: np.ndarray) -> np.ndarray:
+        return np.stack([s[:, 0] >= 3, s[:, 1] >= 0.5], axis=1)
+
+
+def reach_avoid() -> Automaton:
+    """F t & G !u: q0 waits (no t, no u), q1 = reached t, stays while !u (marked)."""
+    g_not_u = NT_NU | T_NU
+    return Automaton(
+        aps=("t", "u"),
+        num_states=2,
+        initial=(0,),
+        edges=(Edge(0, NT_NU, 0), Edge(0, T_NU, 1), Edge(1, g_not_u, 1, frozenset({0}))),
+        num_sets=1,
+        accepting_part=frozenset({1}),
+    )
+
+
+def fg_t() -> Automaton:
+    """F G (t & !u) as an LDBA: q0 loops on anything and may jump to q1 (t & !u forever)."""
+    full = (1 << 4) - 1
+    return Automaton(
+        aps=("t", "u"),
+        num_states=2,
+        initial=(0,),
+        edges=(Edge(0, full, 0), Edge(1, T_NU, 1, frozenset({0}))),
+        num_sets=1,
+        jumps=((0, 1),),
+        accepting_part=frozenset({1}),
+    )
+
+
+def bridge_product(aut: Automaton | None = None) -> Product:
+    return Product(Bridge(), aut or reach_avoid(), reward=RewardConfig())
+
+
+FAST = LcnfqConfig(
+    hidden=16,
+    gamma=0.9,
+    episodes=16,
+    episode_length=12,
+    cycles=12,
+    epochs=40,
+    sweeps=2,
+    epsilon_decay=4,
+    patience=12,
+    test_runs=20,
+    seed=3,
+)
+
+
+# ---------------------------------------------------------------------- experience
+def test_projection_partitions_experience() -> None:
+    p = bridge_product()
+    e = ExperienceSet(2)
+    added = collect_episodes(
+        p, e, episodes=8, length=10, epsilon=1.0, greedy=None, rng=np.random.default_rng(0)
+    )
+    assert added == len(e) > 0
+    parts = e.projections(p.num_q)
+    assert sorted(np.concatenate(parts).tolist()) == list(range(len(e)))
+    for q, idx in enumerate(parts):
+        assert (e.q[idx] == q).all()
+    # transitions into the sink are exactly the ones marked done
+    assert ((e.q2 < 0) == e.done).all()
+
+
+def test_sample_budget_is_exact() -> None:
+    p = bridge_product()
+    e = ExperienceSet(2)
+    added = collect_episodes(
+        p,
+        e,
+        episodes=8,
+        length=10,
+        epsilon=1.0,
+        greedy=None,
+        rng=np.random.default_rng(0),
+        max_new=13,
+    )
+    assert added == len(e) == 13
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), hold=st.sampled_from([1.0, 3.0]))
+def test_exploration_takes_jumps_only_where_offered(seed: int, hold: float) -> None:
+    p = bridge_product(fg_t())
+    e = ExperienceSet(2)
+    collect_episodes(
+        p,
+        e,
+        episodes=6,
+        length=8,
+        epsilon=1.0,
+        greedy=None,
+        rng=np.random.default_rng(seed),
+        hold=hold,
+    )
+    mask = mask_table(p)
+    assert mask[e.q, e.a].all()
+    jumps = e.a >= p.num_env_actions
+    assert (e.q[jumps] == 0).all()
+    assert (e.q2[jumps] == 1).all()
+
+
+@given(seed=st.integers(0, 2**32 - 1))
+def test_random_valid_actions_respect_mask(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    mask = rng.random((4, 6)) < 0.5
+    mask[:, 0] = True
+    q = rng.integers(0, 4, size=50)
+    a = random_valid_actions(mask, q, rng)
+    assert mask[q, a].all()
+
+
+# ---------------------------------------------------------------------- the algorithm
+def _weights(tr: Trainer) -> dict[str, torch.Tensor]:
+    return {k: v.clone() for k, v in tr.best_nets.state_dict().items()}
+
+
+def test_same_seed_same_weights() -> None:
+    cfg = LcnfqConfig(**{**FAST.to_dict(), "cycles": 4})
+    a = Trainer(bridge_product(), cfg)
+    a.run()
+    b = Trainer(bridge_product(), cfg)
+    b.run()
+    wa, wb = _weights(a), _weights(b)
+    assert all(torch.equal(wa[k], wb[k]) for k in wa)
+    assert [r.value_s0 for r in a.history] == [r.value_s0 for r in b.history]
+    c = Trainer(bridge_product(), LcnfqConfig(**{**cfg.to_dict(), "seed": cfg.seed + 1}))
+    c.run()
+    assert not all(torch.equal(wa[k], c.best_nets.state_dict()[k]) for k in wa)
+
+
+def test_resume_from_snapshot_gives_the_same_result() -> None:
+    cfg = LcnfqConfig(**{**FAST.to_dict(), "cycles": 5})
+    full = Trainer(bridge_product(), cfg)
+    full.run()
+    part = Trainer(bridge_product(), cfg)
+    part.step()
+    part.step()
+    snap = part.state_dict()
+    resumed = Trainer(bridge_product(), cfg)
+    resumed.load_state_dict(snap)
+    resumed.run()
+    wa, wb = _weights(full), _weights(resumed)
+    assert all(torch.equal(wa[k], wb[k]) for k in wa)
+    assert [r.success_rate for r in full.history] == [r.success_rate for r in resumed.history]
+
+
+def test_history_records_every_cycle() -> None:
+    res = train(bridge_product(), LcnfqConfig(**{**FAST.to_dict(), "cycles": 3}))
+    assert [r.cycle for r in res.history] == [0, 1, 2]
+    samples = [r.samples for r in res.history]
+    assert samples == sorted(samples) and samples[0] > 0
+    assert all(0.0 <= r.success_rate <= 1.0 for r in res.history)
+    assert res.stop_reason.startswith("cycle budget")
+
+
+def test_bridge_reaches_the_optimal_probability() -> None:
+    """Optimum 0.729 (walk); dashing gives 0.5.  Monte Carlo over 4000 runs, tolerance 0.04."""
+    p = bridge_product()
+    res = train(p, FAST)
+    from ltlsynth.synth.lcnfq import make_greedy
+
+    out = rollout(p, make_greedy(res.nets, mask_table(p)), 4000, 12, np.random.default_rng(99))
+    assert out.success_rate == pytest.approx(0.729, abs=0.04)
+
+
+def test_fg_policy_learns_to_jump() -> None:
+    """F G (t & !u): walk to t, then jump; optimum 0.729 again."""
+    p = bridge_product(fg_t())
+    res = train(p, FAST)
+    from ltlsynth.synth.lcnfq import make_greedy
+
+    out = rollout(p, make_greedy(res.nets, mask_table(p)), 4000, 12, np.random.default_rng(5))
+    assert out.success_rate == pytest.approx(0.729, abs=0.04)
+
+
+def test_bad_options_are_refused() -> None:
+    with pytest.raises(LtlsynthError, match="gamma"):
+        LcnfqConfig(gamma=1.0)
+    with pytest.raises(LtlsynthError, match="hidden"):
+        LcnfqConfig(hidden=0)
