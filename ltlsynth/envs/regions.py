@@ -1,0 +1,473 @@
+"""Labelled regions of a continuous state space: immutable shapes with vectorised membership.
+
+A region is a closed (disc, box) or even-odd/nonzero (polygon) subset of R^n; composites
+(union, intersection, complement) combine them.  ``contains(points[N, n]) -> bool[N]`` is
+numpy-vectorised; a polygon first tests its bounding box so that the crossing test runs only
+on the points that can be inside.  Every region converts to and from a plain dict (the TOML
+form of :mod:`ltlsynth.envs.maps`).
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ltlsynth.errors import MapError
+
+__all__ = [
+    "SHAPES",
+    "Box",
+    "Complement",
+    "Disc",
+    "Intersection",
+    "Polygon",
+    "Region",
+    "Union",
+    "region_from_dict",
+]
+
+#: The shape names of the dict/TOML form, in the order error messages list them.
+SHAPES = ("disc", "box", "polygon", "union", "intersection", "complement")
+
+#: Samples used for the Monte Carlo estimate of a composite region's area.
+_AREA_SAMPLES = 200_000
+
+
+def _points(points: np.ndarray, dim: int) -> np.ndarray:
+    p = np.asarray(points, dtype=np.float64)
+    if p.ndim == 1:
+        p = p.reshape(-1, dim) if dim > 1 else p.reshape(-1, 1)
+    if p.ndim != 2 or p.shape[1] != dim:
+        raise ValueError(f"expected points of shape (N, {dim}), got {p.shape}")
+    return p
+
+
+class Region(ABC):
+    """A subset of R^n with vectorised membership."""
+
+    @property
+    @abstractmethod
+    def dim(self) -> int:
+        """The dimension n of the space the region lives in."""
+
+    @abstractmethod
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        """Return ``bool[N]``: which of ``points`` (shape ``(N, dim)``) lie in the region."""
+
+    @abstractmethod
+    def bounding_box(self) -> tuple[np.ndarray, np.ndarray]:
+        """Return ``(lo, hi)``, each of shape ``(dim,)``; infinite for unbounded regions."""
+
+    @abstractmethod
+    def to_dict(self) -> dict[str, Any]:
+        """Return the plain-dict (TOML) form; :func:`region_from_dict` inverts it."""
+
+    def area(self) -> float:
+        """Return the n-dimensional volume (exact for primitives, Monte Carlo for composites).
+
+        The estimate samples a fixed number of points uniformly in the bounding box with a
+        fixed seed, so it is deterministic; its relative error is about 1/sqrt(200000)
+        of the box's volume.  An unbounded region has area ``inf``.
+        """
+        lo, hi = self.bounding_box()
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+            return math.inf
+        box_volume = float(np.prod(np.maximum(hi - lo, 0.0)))
+        if box_volume == 0.0:
+            return 0.0
+        rng = np.random.default_rng(0)
+        pts = rng.uniform(lo, hi, size=(_AREA_SAMPLES, self.dim))
+        return box_volume * float(self.contains(pts).mean())
+
+    def __or__(self, other: Region) -> Union:
+        return Union((self, other))
+
+    def __and__(self, other: Region) -> Intersection:
+        return Intersection((self, other))
+
+    def __invert__(self) -> Complement:
+        return Complement(self)
+
+
+def _floats(values: Sequence[float], what: str) -> tuple[float, ...]:
+    out = tuple(float(v) for v in values)
+    if not all(math.isfinite(v) for v in out):
+        raise ValueError(f"{what} must be finite numbers, got {list(values)}")
+    return out
+
+
+@dataclass(frozen=True)
+class Disc(Region):
+    """The closed ball ``|x - center| <= radius`` (a disc in 2-D, an interval in 1-D)."""
+
+    center: tuple[float, ...]
+    radius: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "center", _floats(self.center, "center"))
+        object.__setattr__(self, "radius", float(self.radius))
+        if not self.center:
+            raise ValueError("center must have at least one coordinate")
+        if not (math.isfinite(self.radius) and self.radius >= 0):
+            raise ValueError(f"radius must be a finite number >= 0, got {self.radius}")
+
+    @property
+    def dim(self) -> int:
+        return len(self.center)
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        p = _points(points, self.dim)
+        d = p - np.asarray(self.center)
+        return np.einsum("ij,ij->i", d, d) <= self.radius * self.radius
+
+    def bounding_box(self) -> tuple[np.ndarray, np.ndarray]:
+        c = np.asarray(self.center)
+        return c - self.radius, c + self.radius
+
+    def area(self) -> float:
+        n = self.dim
+        return math.pi ** (n / 2) / math.gamma(n / 2 + 1) * self.radius**n
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"shape": "disc", "center": list(self.center), "radius": self.radius}
+
+
+@dataclass(frozen=True)
+class Box(Region):
+    """The closed axis-aligned box ``lo <= x <= hi`` (componentwise)."""
+
+    lo: tuple[float, ...]
+    hi: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "lo", _floats(self.lo, "min"))
+        object.__setattr__(self, "hi", _floats(self.hi, "max"))
+        if len(self.lo) != len(self.hi) or not self.lo:
+            raise ValueError(f"min and max must have the same length >= 1: {self.lo}, {self.hi}")
+        if any(a > b for a, b in zip(self.lo, self.hi, strict=True)):
+            raise ValueError(f"min must be <= max componentwise: {list(self.lo)} > {list(self.hi)}")
+
+    @classmethod
+    def from_bounds(cls, xmin: float, ymin: float, xmax: float, ymax: float) -> Box:
+        """Build the 2-D box ``[xmin, xmax] x [ymin, ymax]``."""
+        return cls((xmin, ymin), (xmax, ymax))
+
+    @property
+    def dim(self) -> int:
+        return len(self.lo)
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        p = _points(points, self.dim)
+        return np.all((p >= np.asarray(self.lo)) & (p <= np.asarray(self.hi)), axis=1)
+
+    def bounding_box(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.asarray(self.lo), np.asarray(self.hi)
+
+    def area(self) -> float:
+        return float(np.prod(np.asarray(self.hi) - np.asarray(self.lo)))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"shape": "box", "min": list(self.lo), "max": list(self.hi)}
+
+
+@dataclass(frozen=True)
+class Polygon(Region):
+    """A 2-D polygon given by its vertices (closed implicitly), even-odd or nonzero rule.
+
+    Membership is the crossing-number test (even-odd) or the winding number (nonzero); a
+    point exactly on an edge may fall either way.  For a simple polygon both rules agree and
+    :meth:`area` (the shoelace formula) is exact; for a self-intersecting one the area is
+    estimated by Monte Carlo.
+    """
+
+    vertices: tuple[tuple[float, float], ...]
+    rule: str = "evenodd"
+
+    def __post_init__(self) -> None:
+        verts = tuple(_floats(v, "vertex") for v in self.vertices)
+        if len(verts) < 3:
+            raise ValueError(f"a polygon needs at least 3 vertices, got {len(verts)}")
+        if any(len(v) != 2 for v in verts):
+            raise ValueError("polygon vertices must be [x, y] pairs")
+        if self.rule not in ("evenodd", "nonzero"):
+            raise ValueError(f"unknown fill rule {self.rule!r} (expected evenodd, nonzero)")
+        object.__setattr__(self, "vertices", verts)
+        v = np.asarray(verts)
+        w = np.roll(v, -1, axis=0)
+        # Precomputed edge arrays (not fields: excluded from eq/hash/repr).
+        object.__setattr__(self, "_x0", v[:, 0].copy())
+        object.__setattr__(self, "_y0", v[:, 1].copy())
+        object.__setattr__(self, "_y1", w[:, 1].copy())
+        dy = w[:, 1] - v[:, 1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            slope = np.where(dy != 0, (w[:, 0] - v[:, 0]) / np.where(dy != 0, dy, 1.0), 0.0)
+        object.__setattr__(self, "_slope", slope)
+        object.__setattr__(self, "_lo", v.min(axis=0))
+        object.__setattr__(self, "_hi", v.max(axis=0))
+
+    @property
+    def dim(self) -> int:
+        return 2
+
+    def _inside(self, p: np.ndarray) -> np.ndarray:
+        x = p[:, 0]
+        y = p[:, 1]
+        x0: np.ndarray = self._x0  # type: ignore[attr-defined]
+        y0: np.ndarray = self._y0  # type: ignore[attr-defined]
+        y1: np.ndarray = self._y1  # type: ignore[attr-defined]
+        slope: np.ndarray = self._slope  # type: ignore[attr-defined]
+        if self.rule == "evenodd":
+            odd = np.zeros(len(p), dtype=bool)
+            for k in range(len(x0)):
+                up = (y0[k] <= y) != (y1[k] <= y)  # half-open: each vertex counted once
+                cross = up & (x < x0[k] + (y - y0[k]) * slope[k])
+                odd ^= cross
+            return odd
+        wind = np.zeros(len(p), dtype=np.int64)
+        for k in range(len(x0)):
+            right = x < x0[k] + (y - y0[k]) * slope[k]
+            wind += ((y0[k] <= y) & (y1[k] > y) & right).astype(np.int64)
+            wind -= ((y1[k] <= y) & (y0[k] > y) & right).astype(np.int64)
+        return wind != 0
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        p = _points(points, 2)
+        lo: np.ndarray = self._lo  # type: ignore[attr-defined]
+        hi: np.ndarray = self._hi  # type: ignore[attr-defined]
+        cand = (p[:, 0] >= lo[0]) & (p[:, 0] <= hi[0]) & (p[:, 1] >= lo[1]) & (p[:, 1] <= hi[1])
+        out = np.zeros(len(p), dtype=bool)
+        idx = np.flatnonzero(cand)
+        if len(idx):
+            out[idx] = self._inside(p[idx])
+        return out
+
+    def bounding_box(self) -> tuple[np.ndarray, np.ndarray]:
+        return self._lo.copy(), self._hi.copy()  # type: ignore[attr-defined]
+
+    def is_simple(self) -> bool:
+        """Return True when no two non-adjacent edges intersect (O(E^2))."""
+        v = np.asarray(self.vertices)
+        n = len(v)
+        edges = [(v[i], v[(i + 1) % n]) for i in range(n)]
+
+        def orient(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
+            return float((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))
+
+        for i in range(n):
+            for j in range(i + 1, n):
+                if j == i + 1 or (i == 0 and j == n - 1):
+                    continue
+                a, b = edges[i]
+                c, d = edges[j]
+                o1, o2, o3, o4 = orient(a, b, c), orient(a, b, d), orient(c, d, a), orient(c, d, b)
+                if o1 * o2 <= 0 and o3 * o4 <= 0:
+                    return False
+        return True
+
+    def signed_area(self) -> float:
+        """Return the shoelace sum (positive for counter-clockwise vertex order)."""
+        v = np.asarray(self.vertices)
+        w = np.roll(v, -1, axis=0)
+        return 0.5 * float(np.sum(v[:, 0] * w[:, 1] - w[:, 0] * v[:, 1]))
+
+    def area(self) -> float:
+        if self.is_simple():
+            return abs(self.signed_area())
+        return super().area()
+
+    def to_dict(self) -> dict[str, Any]:
+        d: dict[str, Any] = {"shape": "polygon", "vertices": [list(v) for v in self.vertices]}
+        if self.rule != "evenodd":
+            d["rule"] = self.rule
+        return d
+
+
+def _parts(parts: Sequence[Region], what: str) -> tuple[Region, ...]:
+    out = tuple(parts)
+    if not out:
+        raise ValueError(f"{what} needs at least one part")
+    if not all(isinstance(p, Region) for p in out):
+        raise ValueError(f"{what} parts must be regions")
+    dims = {p.dim for p in out}
+    if len(dims) != 1:
+        raise ValueError(f"{what} parts have different dimensions {sorted(dims)}")
+    return out
+
+
+@dataclass(frozen=True)
+class Union(Region):
+    """The union of its parts."""
+
+    parts: tuple[Region, ...]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "parts", _parts(self.parts, "union"))
+
+    @property
+    def dim(self) -> int:
+        return self.parts[0].dim
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        p = _points(points, self.dim)
+        out = self.parts[0].contains(p)
+        for part in self.parts[1:]:
+            out |= part.contains(p)
+        return out
+
+    def bounding_box(self) -> tuple[np.ndarray, np.ndarray]:
+        boxes = [p.bounding_box() for p in self.parts]
+        return np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0)
+
+    def area(self) -> float:
+        boxes = [p.bounding_box() for p in self.parts]
+        disjoint = all(
+            np.any(boxes[i][1] < boxes[j][0]) or np.any(boxes[j][1] < boxes[i][0])
+            for i in range(len(boxes))
+            for j in range(i + 1, len(boxes))
+        )
+        if disjoint:  # parts with disjoint bounding boxes: exact when the parts are
+            return float(sum(p.area() for p in self.parts))
+        return super().area()
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"shape": "union", "parts": [p.to_dict() for p in self.parts]}
+
+
+@dataclass(frozen=True)
+class Intersection(Region):
+    """The intersection of its parts."""
+
+    parts: tuple[Region, ...]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "parts", _parts(self.parts, "intersection"))
+
+    @property
+    def dim(self) -> int:
+        return self.parts[0].dim
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        p = _points(points, self.dim)
+        out = self.parts[0].contains(p)
+        for part in self.parts[1:]:
+            out &= part.contains(p)
+        return out
+
+    def bounding_box(self) -> tuple[np.ndarray, np.ndarray]:
+        boxes = [p.bounding_box() for p in self.parts]
+        lo = np.max([b[0] for b in boxes], axis=0)
+        hi = np.min([b[1] for b in boxes], axis=0)
+        return lo, np.maximum(hi, lo)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"shape": "intersection", "parts": [p.to_dict() for p in self.parts]}
+
+
+@dataclass(frozen=True)
+class Complement(Region):
+    """Everything outside ``region`` (unbounded: its area is infinite)."""
+
+    region: Region
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.region, Region):
+            raise ValueError("complement needs a region")
+
+    @property
+    def dim(self) -> int:
+        return self.region.dim
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        return ~self.region.contains(points)
+
+    def bounding_box(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.full(self.dim, -np.inf), np.full(self.dim, np.inf)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"shape": "complement", "of": self.region.to_dict()}
+
+
+# ---------------------------------------------------------------------------- dict form
+_KEYS: dict[str, tuple[set[str], set[str]]] = {  # shape -> (required keys, optional keys)
+    "disc": ({"center", "radius"}, set()),
+    "box": ({"min", "max"}, set()),
+    "polygon": ({"vertices"}, {"rule"}),
+    "union": ({"parts"}, set()),
+    "intersection": ({"parts"}, set()),
+    "complement": ({"of"}, set()),
+}
+
+
+def region_from_dict(
+    d: Mapping[str, Any], *, where: str = "region", extra: Sequence[str] = ()
+) -> Region:
+    """Build a region from its dict form; errors are :class:`MapError` naming the key path.
+
+    ``where`` is the key path of ``d`` in the enclosing document (e.g. ``region[2]``) and
+    ``extra`` the keys the caller handles itself (e.g. ``name``, ``labels``).
+    """
+    if not isinstance(d, Mapping):
+        raise MapError(f"{where}: expected a table, got {type(d).__name__}")
+    shape = d.get("shape")
+    if shape is None:
+        raise MapError(f"{where}.shape: missing (expected one of {', '.join(SHAPES)})")
+    if shape not in _KEYS:
+        raise MapError(f"{where}.shape: unknown shape {shape!r} (expected {', '.join(SHAPES)})")
+    required, optional = _KEYS[shape]
+    for key in sorted(required):
+        if key not in d:
+            raise MapError(
+                f"{where}.{key}: missing (a {shape} needs {', '.join(sorted(required))})"
+            )
+    allowed = required | optional | {"shape"} | set(extra)
+    for key in d:
+        if key not in allowed:
+            raise MapError(f"{where}.{key}: unknown key for a {shape}")
+
+    def nums(key: str, length: int | None = None) -> list[float]:
+        v = d[key]
+        if not isinstance(v, list | tuple) or not all(_is_num(x) for x in v):
+            raise MapError(f"{where}.{key}: expected a list of numbers, got {v!r}")
+        if length is not None and len(v) != length:
+            raise MapError(f"{where}.{key}: expected {length} numbers, got {len(v)}")
+        return [float(x) for x in v]
+
+    try:
+        if shape == "disc":
+            r = d["radius"]
+            if not _is_num(r):
+                raise MapError(f"{where}.radius: expected a number, got {r!r}")
+            return Disc(tuple(nums("center")), float(r))
+        if shape == "box":
+            lo = nums("min")
+            return Box(tuple(lo), tuple(nums("max", len(lo))))
+        if shape == "polygon":
+            verts = d["vertices"]
+            if not isinstance(verts, list | tuple):
+                raise MapError(f"{where}.vertices: expected a list of [x, y] pairs")
+            pairs = []
+            for i, v in enumerate(verts):
+                if not (isinstance(v, list | tuple) and len(v) == 2 and all(map(_is_num, v))):
+                    raise MapError(f"{where}.vertices[{i}]: expected [x, y], got {v!r}")
+                pairs.append((float(v[0]), float(v[1])))
+            return Polygon(tuple(pairs), str(d.get("rule", "evenodd")))
+        if shape in ("union", "intersection"):
+            parts = d["parts"]
+            if not isinstance(parts, list | tuple) or not parts:
+                raise MapError(f"{where}.parts: expected a non-empty list of shapes")
+            built = tuple(
+                region_from_dict(p, where=f"{where}.parts[{i}]") for i, p in enumerate(parts)
+            )
+            return Union(built) if shape == "union" else Intersection(built)
+        return Complement(region_from_dict(d["of"], where=f"{where}.of"))
+    except ValueError as exc:
+        raise MapError(f"{where}: {exc}") from None
+
+
+def _is_num(x: object) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool)

@@ -1,0 +1,456 @@
+"""Small tasks with exactly known optimal satisfaction probabilities, for fast tests.
+
+The states are really continuous (float positions), but every move shifts a position by a
+whole unit, so the fractional part of a coordinate never changes and the process seen at
+the level of unit cells is a finite Markov decision process whose optimum is exact:
+
+- :class:`Corridor`: 1-D, the gambler's-ruin formula.
+- :class:`Room`: 2-D grid room with holes and a goal; value iteration on the cells.
+- :func:`patrol`: a 2-D map with two regions ``a``, ``b`` and a hazard ``h``, for
+  recurrence properties such as ``G F a & G F b`` (optimal probability 1).
+
+:func:`optimal_probability` looks up the known optimum of a task and a formula.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Sequence
+
+import numpy as np
+
+from ltlsynth.envs.base import LabelledEnv
+from ltlsynth.envs.maps import Dynamics, MapEnv, MapSpec, NamedRegion
+from ltlsynth.envs.regions import Box
+from ltlsynth.errors import EnvError
+
+__all__ = [
+    "REACH_AVOID",
+    "Corridor",
+    "Room",
+    "formula_key",
+    "optimal_probability",
+    "patrol",
+    "patrol_spec",
+]
+
+#: The formula the tasks are built for: reach the goal, never touch the hole.
+REACH_AVOID = "F goal & G !hole"
+
+# Offsets of a start point inside its cell: away from the cell's integer walls, so that the
+# fractional part (which moves never change) keeps every boundary test strict.
+_CELL_LO, _CELL_SPAN = 0.01, 0.98
+
+
+def formula_key(formula: object) -> str:
+    """Normalise a formula text for the tables: no blanks or parentheses, conjuncts sorted.
+
+    Only meant for the small conjunctions of the tables (``F goal & G !hole`` and
+    ``G !hole & F goal`` get the same key); anything else is compared verbatim.
+    """
+    text = re.sub(r"[\s()]", "", str(formula))
+    return "&".join(sorted(text.split("&")))
+
+
+class Corridor(LabelledEnv):
+    r"""A 1-D corridor ``[0, L]`` with a hole at the left end and the goal at the right end.
+
+    State ``x`` (a float).  ``goal`` holds for ``x >= L``, ``hole`` for ``x <= 0``; both ends
+    are absorbing (the state no longer moves).  Actions: ``left``, ``right`` move by exactly
+    1 in their direction with probability ``1 - p`` and by 1 the other way (a slip) with
+    probability ``p``; ``stay`` keeps ``x``.  A run starts uniformly in the interior of cell
+    ``c``: ``x0 in [c + 0.01, c + 0.99)``.
+
+    **Exact optimum of** ``F goal & G !hole``.  Moves are ±1, so ``f = x - floor(x)`` (in
+    ``(0, 1)``) never changes and ``k = floor(x)`` is a random walk on the integers from
+    ``c``: ``hole`` iff ``k <= -1``, ``goal`` iff ``k >= L``.  Let ``q = max(p, 1 - p)`` be
+    the best one-step chance of moving towards the goal and ``r = (1 - q) / q``.  The
+    optimal value V(k) of hitting ``L`` before ``-1`` satisfies V(k) = max(q V(k+1) +
+    (1-q) V(k-1), V(k)) (the second term is ``stay``, which never helps: staying forever
+    never reaches the goal), with V(-1) = 0, V(L) = 1.  V is increasing in k, so the best
+    move always maximises the chance of stepping up, and the walk is the gambler's ruin
+    with up-probability q, a = c + 1 steps above the hole, N = L + 1 between the ends:
+
+        V(c) = (1 - r^a) / (1 - r^N)   if q != 1/2,      V(c) = a / N   if q = 1/2.
+
+    (Feller, An Introduction to Probability Theory, Vol. 1, XIV.2.)  The formula ``F goal``
+    has the same optimum (the hole is absorbing and disjoint from the goal), and
+    ``G !hole`` has optimum 1 (``stay`` forever).
+    """
+
+    state_dim = 1
+    actions = ("left", "right", "stay")
+    label_names = ("goal", "hole")
+
+    def __init__(self, length: int = 6, slip: float = 0.2, start_cell: int = 2) -> None:
+        if not (isinstance(length, int) and length >= 1):
+            raise EnvError(f"corridor: length must be an integer >= 1, got {length!r}")
+        if not (0.0 <= slip < 1.0):
+            raise EnvError(f"corridor: slip must be in [0, 1), got {slip!r}")
+        if not (isinstance(start_cell, int) and 0 <= start_cell < length):
+            raise EnvError(f"corridor: start_cell must be in 0..{length - 1}, got {start_cell!r}")
+        self.length = length
+        self.slip = float(slip)
+        self.start_cell = start_cell
+        self.ref = "corridor"
+
+    @property
+    def start_state(self) -> np.ndarray | None:
+        """None: the start is uniform in the interior of the start cell."""
+        return None
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every reachable state lies in ``[-1, L + 1]``."""
+        return np.array([-1.0]), np.array([self.length + 1.0])
+
+    def reset_batch(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        x = self.start_cell + _CELL_LO + _CELL_SPAN * rng.random(n)
+        return x.reshape(n, 1)
+
+    def step_batch(
+        self, states: np.ndarray, actions: np.ndarray, rng: np.random.Generator
+    ) -> np.ndarray:
+        x = np.asarray(states, dtype=np.float64).reshape(-1)
+        a = np.asarray(actions, dtype=np.int64)
+        direction = np.where(a == 0, -1.0, np.where(a == 1, 1.0, 0.0))
+        slipped = rng.random(len(x)) < self.slip
+        move = np.where(slipped, -direction, direction)
+        done = (x <= 0.0) | (x >= self.length)
+        return np.where(done, x, x + move).reshape(-1, 1)
+
+    def labels_batch(self, states: np.ndarray) -> np.ndarray:
+        x = np.asarray(states, dtype=np.float64).reshape(-1)
+        return np.stack([x >= self.length, x <= 0.0], axis=1)
+
+    # ------------------------------------------------------------------ exact answers
+    def exact_value(self, formula: object) -> float | None:
+        """Return the optimal satisfaction probability of ``formula`` from the start, if known."""
+        key = formula_key(formula)
+        if key in (formula_key(REACH_AVOID), formula_key("F goal")):
+            q = max(self.slip, 1.0 - self.slip)
+            a, n = self.start_cell + 1, self.length + 1
+            if q == 1.0:
+                return 1.0
+            r = (1.0 - q) / q
+            if math.isclose(r, 1.0):
+                return a / n
+            return (1.0 - r**a) / (1.0 - r**n)
+        if key == formula_key("G !hole"):
+            return 1.0
+        return None
+
+    def bounded_value(self, formula: object, horizon: int) -> float | None:
+        """Return the optimal probability of ``formula`` within ``horizon`` steps, if known.
+
+        Dynamic programming on the integer walk: V_0 = [k = L], V_{t+1}(k) = q V_t(k+1) +
+        (1 - q) V_t(k-1) on the interior (always moving towards the goal is optimal at every
+        horizon for the same monotonicity reason as in the infinite case).
+        """
+        key = formula_key(formula)
+        if key == formula_key("G !hole"):
+            return 1.0
+        if key not in (formula_key(REACH_AVOID), formula_key("F goal")):
+            return None
+        q = max(self.slip, 1.0 - self.slip)
+        v = np.zeros(self.length + 2)  # index k + 1 for k = -1..L
+        v[-1] = 1.0
+        for _ in range(horizon):
+            nv = v.copy()
+            nv[1:-1] = q * v[2:] + (1.0 - q) * v[:-2]
+            v = nv
+        return float(v[self.start_cell + 1])
+
+    def optimal_actions(self, states: np.ndarray, formula: object = REACH_AVOID) -> np.ndarray:
+        """Return an optimal action for each state (for the formulas of :meth:`exact_value`)."""
+        n = len(np.asarray(states).reshape(-1))
+        if formula_key(formula) == formula_key("G !hole"):
+            return np.full(n, 2, dtype=np.int64)
+        return np.full(n, 1 if self.slip <= 0.5 else 0, dtype=np.int64)
+
+    def __repr__(self) -> str:
+        return f"Corridor(length={self.length}, slip={self.slip}, start_cell={self.start_cell})"
+
+
+class Room(LabelledEnv):
+    """A 2-D room of ``width x height`` unit cells with hole cells and goal cells.
+
+    State ``(x, y)`` (floats); its cell is ``(floor x, floor y)``.  Actions ``left``,
+    ``right``, ``up``, ``down`` move by exactly 1 in their direction with probability
+    ``1 - p`` and to each perpendicular direction with probability ``p / 2``; a move that
+    would leave the room keeps the state (the wall); ``stay`` keeps the state.  Hole and goal
+    cells are absorbing.  A run starts uniformly in the interior of the start cell.
+
+    The optimum of ``F goal & G !hole`` is the maximal probability of reaching a goal cell
+    before a hole cell in the finite cell MDP (moves keep the fractional offsets): computed
+    by value iteration from 0 (which converges to the least fixed point, the maximal
+    reachability probability; Puterman, Markov Decision Processes, 7.2) until the change is
+    below 1e-15, then the greedy policy (without ``stay``, which never helps a reachability
+    objective) is evaluated exactly by a linear solve.
+
+    The default room is a river of holes across row 2 with one bridge cell ``(2, 2)``, the
+    goal in the far corner ``(4, 4)`` and the start in ``(0, 0)``: crossing the bridge
+    (moving up from ``(2, 1)``) slips sideways into the river with probability ``p``, and
+    every other step can be made safe, so the optimum is exactly ``1 - p`` (0.8 for the
+    default ``p = 0.2``), which value iteration reproduces.  :meth:`bounded_value` gives
+    the optimum of the H-step bounded property (0.8 already for H = 50).
+    """
+
+    state_dim = 2
+    actions = ("left", "right", "up", "down", "stay")
+    label_names = ("goal", "hole")
+    _MOVES = np.array([[-1, 0], [1, 0], [0, 1], [0, -1], [0, 0]], dtype=np.int64)
+
+    def __init__(
+        self,
+        width: int = 5,
+        height: int = 5,
+        holes: Sequence[tuple[int, int]] = ((0, 2), (1, 2), (3, 2), (4, 2)),
+        goals: Sequence[tuple[int, int]] = ((4, 4),),
+        start: tuple[int, int] = (0, 0),
+        slip: float = 0.2,
+    ) -> None:
+        if not (width >= 1 and height >= 1):
+            raise EnvError(f"room: width and height must be >= 1, got {width} x {height}")
+        if not (0.0 <= slip < 1.0):
+            raise EnvError(f"room: slip must be in [0, 1), got {slip!r}")
+        cells = {*map(tuple, holes), *map(tuple, goals), tuple(start)}
+        for c in cells:
+            if not (0 <= c[0] < width and 0 <= c[1] < height):
+                raise EnvError(f"room: cell {c} lies outside the {width} x {height} room")
+        if set(map(tuple, holes)) & set(map(tuple, goals)):
+            raise EnvError("room: a cell cannot be both a hole and a goal")
+        self.width, self.height = int(width), int(height)
+        self.holes = tuple(tuple(map(int, h)) for h in holes)
+        self.goals = tuple(tuple(map(int, g)) for g in goals)
+        self.start = (int(start[0]), int(start[1]))
+        self.slip = float(slip)
+        self.ref = "room"
+        self._hole = np.zeros((self.width, self.height), dtype=bool)
+        self._goal = np.zeros((self.width, self.height), dtype=bool)
+        for i, j in self.holes:
+            self._hole[i, j] = True
+        for i, j in self.goals:
+            self._goal[i, j] = True
+        self._value: np.ndarray | None = None
+        self._policy: np.ndarray | None = None
+
+    @property
+    def start_state(self) -> np.ndarray | None:
+        """None: the start is uniform in the interior of the start cell."""
+        return None
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """The room ``[0, width] x [0, height]``."""
+        return np.zeros(2), np.array([float(self.width), float(self.height)])
+
+    def reset_batch(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        return np.asarray(self.start, dtype=np.float64) + _CELL_LO + _CELL_SPAN * rng.random((n, 2))
+
+    def _cells(self, s: np.ndarray) -> np.ndarray:
+        c = np.floor(s).astype(np.int64)
+        np.clip(c[:, 0], 0, self.width - 1, out=c[:, 0])
+        np.clip(c[:, 1], 0, self.height - 1, out=c[:, 1])
+        return c
+
+    def step_batch(
+        self, states: np.ndarray, actions: np.ndarray, rng: np.random.Generator
+    ) -> np.ndarray:
+        s = np.asarray(states, dtype=np.float64).reshape(-1, 2)
+        a = np.asarray(actions, dtype=np.int64)
+        u = rng.random(len(s))
+        # 0: as intended, 1/2: the two perpendicular directions (swap the components).
+        move = self._MOVES[a].copy()
+        perp = move[:, ::-1].copy()
+        side1 = (u >= 1.0 - self.slip) & (u < 1.0 - self.slip / 2)
+        side2 = u >= 1.0 - self.slip / 2
+        move[side1] = perp[side1]
+        move[side2] = -perp[side2]
+        c = self._cells(s)
+        dst = c + move
+        inside = (
+            (dst[:, 0] >= 0)
+            & (dst[:, 0] < self.width)
+            & (dst[:, 1] >= 0)
+            & (dst[:, 1] < self.height)
+        )
+        absorbed = self._hole[c[:, 0], c[:, 1]] | self._goal[c[:, 0], c[:, 1]]
+        ok = inside & ~absorbed
+        return s + move * ok[:, None]
+
+    def labels_batch(self, states: np.ndarray) -> np.ndarray:
+        c = self._cells(np.asarray(states, dtype=np.float64).reshape(-1, 2))
+        return np.stack([self._goal[c[:, 0], c[:, 1]], self._hole[c[:, 0], c[:, 1]]], axis=1)
+
+    # ------------------------------------------------------------------ exact answers
+    def cell_transitions(self) -> np.ndarray:
+        """Return ``P[a, i, j]``: the cell MDP (cells numbered ``x * height + y``)."""
+        w, h, p = self.width, self.height, self.slip
+        n = w * h
+        P = np.zeros((len(self.actions), n, n))
+        for a, mv in enumerate(self._MOVES):
+            outcomes = (
+                [(mv, 1.0)]
+                if not mv.any()
+                else [(mv, 1 - p), (mv[::-1], p / 2), (-mv[::-1], p / 2)]
+            )
+            for x in range(w):
+                for y in range(h):
+                    i = x * h + y
+                    if self._hole[x, y] or self._goal[x, y]:
+                        P[a, i, i] = 1.0
+                        continue
+                    for d, pr in outcomes:
+                        tx, ty = x + d[0], y + d[1]
+                        j = tx * h + ty if (0 <= tx < w and 0 <= ty < h) else i
+                        P[a, i, j] += pr
+        return P
+
+    def _solve(self) -> tuple[np.ndarray, np.ndarray]:
+        if self._value is not None and self._policy is not None:
+            return self._value, self._policy
+        P = self.cell_transitions()[:4]  # stay never helps reachability
+        goal = self._goal.reshape(-1)
+        hole = self._hole.reshape(-1)
+        v = goal.astype(np.float64)
+        for _ in range(100_000):
+            q = P @ v  # (actions, cells)
+            nv = np.where(goal, 1.0, np.where(hole, 0.0, q.max(axis=0)))
+            if np.max(np.abs(nv - v)) < 1e-15:
+                v = nv
+                break
+            v = nv
+        policy = _proper_greedy(P, v, goal)
+        # exact evaluation of the greedy policy: v = P_pi v on transient cells, fixed ends
+        n = len(v)
+        Ppi = P[policy, np.arange(n), :]
+        trans = ~(goal | hole)
+        A = np.eye(n) - np.where(trans[:, None], Ppi, 0.0)
+        b = goal.astype(np.float64)
+        exact = np.linalg.solve(A, b)
+        self._value = exact.reshape(self.width, self.height)
+        self._policy = policy.reshape(self.width, self.height)
+        self._vi_value = v.reshape(self.width, self.height)
+        return self._value, self._policy
+
+    def bounded_value(self, formula: object, horizon: int) -> float | None:
+        """Return the optimal probability of ``formula`` within ``horizon`` steps, if known.
+
+        Finite-horizon value iteration on the cells (the optimal policy may depend on time).
+        """
+        key = formula_key(formula)
+        if key not in (formula_key(REACH_AVOID), formula_key("F goal")):
+            return 1.0 if key == formula_key("G !hole") and self.start not in self.holes else None
+        P = self.cell_transitions()[:4]
+        goal = self._goal.reshape(-1)
+        hole = self._hole.reshape(-1)
+        v = goal.astype(np.float64)
+        for _ in range(horizon):
+            v = np.where(goal, 1.0, np.where(hole, 0.0, (P @ v).max(axis=0)))
+        return float(v.reshape(self.width, self.height)[self.start])
+
+    def cell_values(self) -> np.ndarray:
+        """Return the optimal value of ``F goal & G !hole`` per cell, shape (width, height)."""
+        return self._solve()[0].copy()
+
+    def exact_value(self, formula: object) -> float | None:
+        """Return the optimal satisfaction probability of ``formula`` from the start, if known."""
+        key = formula_key(formula)
+        if key in (formula_key(REACH_AVOID), formula_key("F goal")):
+            return float(self._solve()[0][self.start])
+        if key == formula_key("G !hole"):
+            return 0.0 if self.start in self.holes else 1.0
+        return None
+
+    def optimal_actions(self, states: np.ndarray, formula: object = REACH_AVOID) -> np.ndarray:
+        """Return an optimal action for each state (for the formulas of :meth:`exact_value`)."""
+        c = self._cells(np.asarray(states, dtype=np.float64).reshape(-1, 2))
+        if formula_key(formula) == formula_key("G !hole"):
+            return np.full(len(c), 4, dtype=np.int64)
+        policy = self._solve()[1]
+        return policy[c[:, 0], c[:, 1]].astype(np.int64)
+
+    def __repr__(self) -> str:
+        return f"Room({self.width} x {self.height}, holes={self.holes}, goals={self.goals})"
+
+
+def _proper_greedy(P: np.ndarray, v: np.ndarray, goal: np.ndarray) -> np.ndarray:
+    """Pick, among the value-optimal actions, one that makes progress towards the goal.
+
+    Greedy choice alone can loop (e.g. pushing against a wall ties with moving on when
+    the value is 1).  Rank the cells backwards from the goal over the optimal actions'
+    positive-probability edges and let each cell take the optimal action most likely to
+    reach a cell of smaller rank (Baier & Katoen, Principles of Model Checking, 10.6.1);
+    preferring the likeliest step keeps the policy fast (no waiting for a lucky slip).
+    """
+    q = P @ v
+    optimal = q >= q.max(axis=0) - 1e-12  # (actions, cells)
+    policy = np.argmax(q, axis=0)
+    ranked = goal.copy()
+    while True:
+        mass = np.where(optimal, P[:, :, ranked].sum(axis=2), 0.0)  # (actions, cells)
+        new = (mass > 0).any(axis=0) & ~ranked
+        if not new.any():
+            break
+        idx = np.flatnonzero(new)
+        policy[idx] = np.argmax(mass[:, idx], axis=0)  # the likeliest step down the ranks
+        ranked |= new
+    return policy
+
+
+def patrol_spec() -> MapSpec:
+    """Return the patrol map: regions ``a`` (west) and ``b`` (east), hazard ``h`` between.
+
+    Area 10 x 4; moves go a uniform distance in (0, 1] in their direction (no noise; the
+    boundary clips); ``h`` is a wall ``[4.5, 5.5] x [0, 2.5]`` with a pass above it.  The
+    optimal probability of ``G F a & G F b`` (and of ``G F a & G F b & G !h``) is 1: a
+    policy that shuttles between the two regions through the pass, never entering ``h``,
+    reaches each region again within finitely many steps with probability 1, since every
+    step advances a uniform (0, 1] distance (so a finite-length route is completed with
+    probability 1 and with no chance of straying: directions are exact).
+    """
+    return MapSpec(
+        width=10.0,
+        height=4.0,
+        regions=(
+            NamedRegion("a", Box((0.5, 1.0), (2.0, 3.0)), ("a",)),
+            NamedRegion("b", Box((8.0, 1.0), (9.5, 3.0)), ("b",)),
+            NamedRegion("h", Box((4.5, 0.0), (5.5, 2.5)), ("h",)),
+        ),
+        dynamics=Dynamics(step="uniform", step_max=1.0, stay_radius=0.01, boundary="clip"),
+        start_point=(1.25, 2.0),
+        unit="m",
+        name="patrol",
+        description="shuttle between a and b through the pass above the hazard h",
+    )
+
+
+def patrol() -> MapEnv:
+    """Return the patrol task as a :class:`MapEnv` (see :func:`patrol_spec`)."""
+    env = MapEnv(patrol_spec(), ref="patrol")
+    return env
+
+
+_PATROL_OPTIMA = {
+    formula_key(f): 1.0
+    for f in ("G F a & G F b", "G F a & G F b & G !h", "F a & F b", "G !h", "F (a & F b)")
+}
+
+
+def optimal_probability(env: LabelledEnv | str, formula: object) -> float:
+    """Return the known optimal satisfaction probability of ``formula`` on a small task.
+
+    ``env`` is a task object or a registry name (``corridor``, ``room``, ``patrol`` with their
+    default parameters).  EnvError when the optimum is not known.
+    """
+    if isinstance(env, str):
+        from ltlsynth.envs.registry import load_env
+
+        env = load_env(env)
+    hook = getattr(env, "exact_value", None)
+    value = hook(formula) if callable(hook) else None
+    if value is None and env.ref == "patrol":
+        value = _PATROL_OPTIMA.get(formula_key(formula))
+    if value is None:
+        raise EnvError(f"no known optimal probability of {formula!s} on {env.ref or env!r}")
+    return float(value)
