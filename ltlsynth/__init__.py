@@ -6,6 +6,7 @@ The public API is re-exported here explicitly.  Importing ``ltlsynth`` never imp
 from ltlsynth.errors import LtlsynthError as LtlsynthError
 from ltlsynth.errors import ParseError as ParseError
 from ltlsynth.ltl.formula import Formula as Formula
+from ltlsynth.ltl.parser import parse as parse
 from ltlsynth.ltl.semantics import holds as holds
 
 __version__ = "0.1.0"

@@ -1,36 +1,299 @@
-"""Print formulas (placeholder Spot printer; the full printers land with the parser)."""
+"""Print formulas in Spot, spin, LBT, LaTeX and Unicode syntax.
+
+:func:`to_spot` (what ``str(f)`` prints) and :func:`to_unicode` print minimal parentheses for
+Spot's precedences (see :mod:`ltlsynth.ltl.parser`) and read back exactly:
+``parse(to_spot(f)) == f``.  :func:`to_spin` and :func:`to_lbt` target tools without some
+operators and expand them first with :func:`expand_weak` (``a W b`` is ``b R (a | b)``,
+``a M b`` is ``b U (a & b)``; spin also loses ``xor``: ``a xor b`` is ``!(a <-> b)``); those
+expansions repeat an operand, so nested ``W``/``M`` can grow the text.
+
+All printers are iterative (no recursion on the formula's depth) and share strings of
+repeated subformulas.
+"""
 
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 
-from ltlsynth.ltl.formula import Ap, Binary, Constant, Formula, Unary, _NAry
+from ltlsynth.errors import FormulaError
+from ltlsynth.ltl.formula import (
+    And,
+    Ap,
+    Binary,
+    Constant,
+    Equiv,
+    Formula,
+    M,
+    Not,
+    Or,
+    R,
+    U,
+    Unary,
+    W,
+    Xor,
+    _NAry,
+)
 
-_PLAIN = re.compile(r"[a-zA-Z_][a-zA-Z0-9_.]*\Z")
-_RESERVED = {"true", "false", "U", "R", "W", "M", "V", "xor"}
+__all__ = [
+    "expand_weak",
+    "quote_ap",
+    "to_latex",
+    "to_lbt",
+    "to_spin",
+    "to_spot",
+    "to_unicode",
+]
+
+# Binding levels, loosest first (Spot's parsetl.yy); atoms bind tightest.
+_LEVEL = {
+    "->": 1,
+    "<->": 1,
+    "|": 2,
+    "xor": 3,
+    "&": 4,
+    "U": 5,
+    "R": 5,
+    "W": 5,
+    "M": 5,
+}
+_RIGHT_ASSOC = {1, 5}
+_UNARY_LEVEL = 6
+_ATOM_LEVEL = 7
+
+# Names Spot's scanner reads as an atomic proposition without quotes (its <INITIAL> rules).
+_BARE = re.compile(r"(?:[a-zA-EH-WYZ_.][a-zA-Z0-9_.]*|[FGX][0-9][a-zA-Z0-9_.]*)\Z")
+_KEYWORDS = {"U", "R", "V", "W", "M", "xor", "first_match"}
 
 
-def _ap(name: str) -> str:
-    if _PLAIN.match(name) and name not in _RESERVED and name[0] not in "FGX":
+def quote_ap(name: str) -> str:
+    """Return ``name`` as Spot reads it back: bare if it is a plain identifier, else quoted."""
+    if _BARE.match(name) and name not in _KEYWORDS and name.lower() not in ("true", "false"):
         return name
     return '"' + name.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
+def _infix(
+    f: Formula,
+    *,
+    ops: dict[str, str],
+    unary: dict[str, str],
+    const: tuple[str, str],
+    ap: Callable[[str], str],
+    lpar: str = "(",
+    rpar: str = ")",
+) -> str:
+    """Print ``f`` infix with minimal parentheses for Spot's precedences."""
+    memo: dict[Formula, tuple[str, int]] = {}
+    for node in f.subformulas():
+        if isinstance(node, Constant):
+            memo[node] = (const[0] if node.value else const[1], _ATOM_LEVEL)
+        elif isinstance(node, Ap):
+            memo[node] = (ap(node.name), _ATOM_LEVEL)
+        elif isinstance(node, Unary):
+            s, lvl = memo[node.arg]
+            if lvl < _UNARY_LEVEL:
+                s = f"{lpar}{s}{rpar}"
+            memo[node] = (unary[node.kind] + s, _UNARY_LEVEL)
+        elif isinstance(node, Binary):
+            lvl = _LEVEL[node.kind]
+            ls, ll = memo[node.left]
+            rs, rl = memo[node.right]
+            right_assoc = lvl in _RIGHT_ASSOC
+            if ll < lvl or (ll == lvl and right_assoc):
+                ls = f"{lpar}{ls}{rpar}"
+            if rl < lvl or (rl == lvl and not right_assoc):
+                rs = f"{lpar}{rs}{rpar}"
+            memo[node] = (f"{ls} {ops[node.kind]} {rs}", lvl)
+        elif isinstance(node, _NAry):
+            lvl = _LEVEL[node.kind]
+            parts = []
+            for a in node.args:
+                s, al = memo[a]
+                parts.append(f"{lpar}{s}{rpar}" if al <= lvl else s)
+            memo[node] = (f" {ops[node.kind]} ".join(parts), lvl)
+        else:  # pragma: no cover - every node class is handled above
+            raise TypeError(type(node).__name__)
+    return memo[f][0]
+
+
+_SPOT_OPS = {k: k for k in _LEVEL}
+_SPOT_UNARY = {"!": "!", "X": "X ", "F": "F ", "G": "G "}
+
+
 def to_spot(f: Formula) -> str:
-    """Return ``f`` in Spot syntax (fully parenthesised binary operands)."""
-    if isinstance(f, Constant):
-        return "true" if f.value else "false"
-    if isinstance(f, Ap):
-        return _ap(f.name)
-    if isinstance(f, Unary):
-        return f"{f.kind}{_wrap(f.arg)}" if f.kind == "!" else f"{f.kind} {_wrap(f.arg)}"
-    if isinstance(f, Binary):
-        return f"{_wrap(f.left)} {f.kind} {_wrap(f.right)}"
-    if isinstance(f, _NAry):
-        return f" {f.kind} ".join(_wrap(a) for a in f.args)
-    raise TypeError(type(f).__name__)
+    """Return ``f`` in Spot syntax with minimal parentheses; ``parse`` reads it back exactly."""
+    return _infix(f, ops=_SPOT_OPS, unary=_SPOT_UNARY, const=("true", "false"), ap=quote_ap)
 
 
-def _wrap(f: Formula) -> str:
-    s = to_spot(f)
-    return f"({s})" if isinstance(f, Binary | _NAry) else s
+_UNICODE_OPS = {
+    "->": "→",
+    "<->": "↔",
+    "|": "∨",
+    "xor": "⊕",
+    "&": "∧",
+    "U": "U",
+    "R": "R",
+    "W": "W",
+    "M": "M",
+}
+_UNICODE_UNARY = {"!": "¬", "X": "○", "F": "◇", "G": "□"}
+
+
+def to_unicode(f: Formula) -> str:
+    """Return ``f`` with Unicode symbols (□ ◇ ○ ¬ ∧ ∨ → ↔ ⊕); Spot's parser reads them back."""
+    return _infix(f, ops=_UNICODE_OPS, unary=_UNICODE_UNARY, const=("true", "false"), ap=quote_ap)
+
+
+_LATEX_OPS = {
+    "->": r"\rightarrow",
+    "<->": r"\leftrightarrow",
+    "|": r"\lor",
+    "xor": r"\oplus",
+    "&": r"\land",
+    "U": r"\mathbin{\mathsf{U}}",
+    "R": r"\mathbin{\mathsf{R}}",
+    "W": r"\mathbin{\mathsf{W}}",
+    "M": r"\mathbin{\mathsf{M}}",
+}
+_LATEX_UNARY = {
+    "!": r"\lnot ",
+    "X": r"\mathsf{X} ",
+    "F": r"\mathsf{F} ",
+    "G": r"\mathsf{G} ",
+}
+_LATEX_ESCAPES = {
+    "\\": r"\backslash{}",
+    "{": r"\{",
+    "}": r"\}",
+    "_": r"\_",
+    "#": r"\#",
+    "$": r"\$",
+    "%": r"\%",
+    "&": r"\&",
+    "^": r"\hat{}",
+    "~": r"\sim{}",
+}
+
+
+def _latex_ap(name: str) -> str:
+    if len(name) == 1 and name.isascii() and name.isalpha():
+        return name
+    return r"\mathit{" + "".join(_LATEX_ESCAPES.get(c, c) for c in name) + "}"
+
+
+def to_latex(f: Formula) -> str:
+    r"""Return ``f`` as a LaTeX math-mode string (``\mathsf{G}``, ``\land``, ...)."""
+    return _infix(
+        f,
+        ops=_LATEX_OPS,
+        unary=_LATEX_UNARY,
+        const=(r"\top", r"\bot"),
+        ap=_latex_ap,
+        lpar=r"\left(",
+        rpar=r"\right)",
+    )
+
+
+def expand_weak(f: Formula, *, xor: bool = False) -> Formula:
+    """Rewrite ``W`` and ``M`` (and, if ``xor``, ``xor``) into ``U``, ``R``, ``<->`` and ``!``.
+
+    ``a W b`` becomes ``b R (a | b)``, ``a M b`` becomes ``b U (a & b)``, ``a xor b`` becomes
+    ``!(a <-> b)``: language-preserving identities, applied bottom-up.
+    """
+    memo: dict[Formula, Formula] = {}
+    for node in f.subformulas():
+        if isinstance(node, Unary):
+            new: Formula = type(node)(memo[node.arg])
+        elif isinstance(node, Binary):
+            left, right = memo[node.left], memo[node.right]
+            if isinstance(node, W):
+                new = R(right, Or(left, right))
+            elif isinstance(node, M):
+                new = U(right, And(left, right))
+            elif isinstance(node, Xor) and xor:
+                new = Not(Equiv(left, right))
+            else:
+                new = type(node)(left, right)
+        elif isinstance(node, _NAry):
+            new = type(node)(*(memo[a] for a in node.args))
+        else:
+            new = node
+        memo[node] = new
+    return memo[f]
+
+
+_SPIN_NAME = re.compile(r"[a-z][a-zA-Z0-9_]*\Z")
+_SPIN_OPS = {"&": "&&", "|": "||", "->": "->", "<->": "<->", "U": "U", "R": "V"}
+_SPIN_UNARY = {"!": "!", "X": "X ", "F": "<> ", "G": "[] "}
+
+
+def _spin_ap(name: str) -> str:
+    if not _SPIN_NAME.match(name) or name in ("true", "false"):
+        raise FormulaError(
+            f"atomic proposition {name!r} cannot be written in spin syntax "
+            "(spin names are [a-z][a-zA-Z0-9_]*)"
+        )
+    return name
+
+
+def to_spin(f: Formula) -> str:
+    """Return ``f`` in spin's LTL syntax (``[] <> X U V ! && || -> <->``).
+
+    spin has no ``W``, ``M`` or ``xor``; they are expanded first (:func:`expand_weak`).
+    Binary operands are always parenthesised, so spin's own precedences do not matter.
+    Raises :class:`~ltlsynth.errors.FormulaError` for an AP name spin cannot read.
+    """
+    g = expand_weak(f, xor=True)
+    memo: dict[Formula, tuple[str, bool]] = {}  # text, needs parentheses as an operand
+    for node in g.subformulas():
+        if isinstance(node, Constant):
+            memo[node] = ("true" if node.value else "false", False)
+        elif isinstance(node, Ap):
+            memo[node] = (_spin_ap(node.name), False)
+        elif isinstance(node, Unary):
+            s, wrap = memo[node.arg]
+            memo[node] = (_SPIN_UNARY[node.kind] + (f"({s})" if wrap else s), False)
+        elif isinstance(node, Binary | _NAry):
+            parts = []
+            for c in node.children:
+                s, wrap = memo[c]
+                parts.append(f"({s})" if wrap else s)
+            memo[node] = (f" {_SPIN_OPS[node.kind]} ".join(parts), True)
+    return memo[g][0]
+
+
+_LBT_NAME = re.compile(r"p[0-9]+\Z")
+_LBT_BINARY = {"&": "&", "|": "|", "->": "i", "<->": "e", "xor": "^", "U": "U", "R": "V"}
+_LBT_UNARY = {"!": "!", "X": "X", "F": "F", "G": "G"}
+
+
+def _lbt_ap(name: str) -> str:
+    if _LBT_NAME.match(name):
+        return name
+    return '"' + name.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def to_lbt(f: Formula) -> str:
+    """Return ``f`` in LBT's prefix syntax (``! & | i e ^ X F G U V t f``).
+
+    Names ``p0``, ``p1``, ... print as they are (LBT's own convention); any other name is
+    double-quoted, as ltl2dstar and Spot accept.  ``W`` and ``M`` are expanded first
+    (:func:`expand_weak`); n-ary ``&``/``|`` become nested binary ones.
+    """
+    g = expand_weak(f)
+    memo: dict[Formula, str] = {}
+    for node in g.subformulas():
+        if isinstance(node, Constant):
+            memo[node] = "t" if node.value else "f"
+        elif isinstance(node, Ap):
+            memo[node] = _lbt_ap(node.name)
+        elif isinstance(node, Unary):
+            memo[node] = f"{_LBT_UNARY[node.kind]} {memo[node.arg]}"
+        elif isinstance(node, Binary):
+            memo[node] = f"{_LBT_BINARY[node.kind]} {memo[node.left]} {memo[node.right]}"
+        elif isinstance(node, _NAry):
+            op = _LBT_BINARY[node.kind]
+            args = [memo[a] for a in node.args]
+            memo[node] = " ".join([op] * (len(args) - 1) + args)
+    return memo[g]
