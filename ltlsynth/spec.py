@@ -1,0 +1,959 @@
+"""The ``.ltl`` spec file: an environment, a binding of the formula's APs, options, a formula.
+
+The format is documented in ``docs/spec-format.md``; in short::
+
+    # comments run from '#' to the end of the line (outside double quotes)
+    env mars-melas                  # registry name, maps/x.toml, or package.module:factory
+    ap t1 = target1                 # bind an AP to a label of the environment ...
+    ap home = disc(30, 40, 5)       # ... or to a region written inline
+    option seed = 7                 # typed options, see OPTIONS
+    formula                         # the rest of the file is the formula (Spot syntax)
+      F (t1 & F t2) & G (t2 -> G t2) & G (u -> G u)
+
+An AP of the formula without an ``ap`` line is bound *implicitly* to the environment's label
+of the same name (``u`` above, if the environment has a label ``u``).  Every error is a
+:class:`~ltlsynth.errors.SpecError` (or a :class:`~ltlsynth.errors.ParseError` for the
+formula) naming ``file:line:column``.  :func:`load_spec` resolves the environment when it
+loads the file, so an unknown environment or label is refused before anything else happens.
+"""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+import math
+import os
+import re
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ltlsynth.envs.base import LabelledEnv
+from ltlsynth.envs.regions import Box, Complement, Disc, Intersection, Polygon, Region, Union
+from ltlsynth.errors import LtlsynthError, ParseError, SpecError
+from ltlsynth.ltl.formula import Formula
+
+if TYPE_CHECKING:
+    from ltlsynth.automata.automaton import Automaton
+    from ltlsynth.product import Product, RewardConfig
+
+__all__ = [
+    "OPTIONS",
+    "Binding",
+    "Options",
+    "Spec",
+    "WithRegions",
+    "build_product",
+    "load_spec",
+    "parse_spec",
+]
+
+#: Resolves ``(env_ref, base_dir)`` to an environment; the default is the registry's.
+EnvLoader = Callable[[str, "str | None"], LabelledEnv]
+
+KEYWORDS = ("env", "ap", "option", "formula")
+#: The prefix of the label column a region bound inline gets in :class:`WithRegions`.
+REGION_LABEL_PREFIX = "@"
+
+
+# ------------------------------------------------------------------------------ options
+@dataclass(frozen=True)
+class Options:
+    """The typed options of a spec, with their defaults (see :data:`OPTIONS`)."""
+
+    seed: int = 0
+    discount: float = 0.9
+    episode_length: int = 200
+    episodes: int = 100
+    cycles: int = 40
+    samples: int = 10_000
+    runs: int = 1_000
+    horizon: int = 200
+    confidence: float = 0.99
+    threshold: float | None = None
+    random_reward: bool = False
+
+    def non_default(self) -> dict[str, Any]:
+        """The options whose value differs from the default, in declaration order."""
+        base = Options()
+        return {
+            f.name: getattr(self, f.name)
+            for f in fields(self)
+            if getattr(self, f.name) != getattr(base, f.name)
+        }
+
+
+@dataclass(frozen=True)
+class OptionInfo:
+    """One option: its type, the allowed range (in words and as a check) and its meaning."""
+
+    kind: type
+    allowed: str
+    check: Callable[[Any], bool]
+    doc: str
+    optional: bool = False
+
+
+#: Every option a spec may set.
+OPTIONS: dict[str, OptionInfo] = {
+    "seed": OptionInfo(int, "an integer >= 0", lambda v: v >= 0, "seed of every random choice"),
+    "discount": OptionInfo(
+        float, "a number in (0, 1]", lambda v: 0 < v <= 1, "discount factor gamma of LCNFQ"
+    ),
+    "episode_length": OptionInfo(
+        int, "an integer >= 1", lambda v: v >= 1, "steps of one exploration episode"
+    ),
+    "episodes": OptionInfo(
+        int, "an integer >= 1", lambda v: v >= 1, "exploration episodes per LCNFQ cycle"
+    ),
+    "cycles": OptionInfo(int, "an integer >= 1", lambda v: v >= 1, "most LCNFQ cycles"),
+    "samples": OptionInfo(
+        int, "an integer >= 1", lambda v: v >= 1, "most experience samples kept for training"
+    ),
+    "runs": OptionInfo(int, "an integer >= 1", lambda v: v >= 1, "Monte Carlo runs of a check"),
+    "horizon": OptionInfo(
+        int, "an integer >= 1", lambda v: v >= 1, "steps H of a checked run (H-bounded property)"
+    ),
+    "confidence": OptionInfo(
+        float, "a number in (0, 1)", lambda v: 0 < v < 1, "confidence of the statistical bounds"
+    ),
+    "threshold": OptionInfo(
+        float,
+        "a number in [0, 1] or none",
+        lambda v: 0 <= v <= 1,
+        "probability bound theta for the judgement P >= theta",
+        optional=True,
+    ),
+    "random_reward": OptionInfo(
+        bool, "true or false", lambda v: True, "add LCNFQ's random term y*m*rand to rewards"
+    ),
+}
+
+
+# ------------------------------------------------------------------------------ bindings
+@dataclass(frozen=True)
+class Binding:
+    """How an AP of the formula is read: as a label of the environment or as a region.
+
+    ``implicit``: no ``ap`` line; the AP reads the label of its own name.  ``line`` and
+    ``column`` locate the binding's value in the file (not part of equality).
+    """
+
+    ap: str
+    label: str | None = None
+    region: Region | None = None
+    text: str = field(default="", compare=False)
+    implicit: bool = False
+    line: int | None = field(default=None, compare=False)
+    column: int | None = field(default=None, compare=False)
+
+    @property
+    def env_label(self) -> str:
+        """The label column of the (region-extended) environment that this AP reads."""
+        if self.region is not None:
+            return REGION_LABEL_PREFIX + self.ap
+        assert self.label is not None
+        return self.label
+
+
+class WithRegions(LabelledEnv):
+    """An environment with extra label columns, one per region bound inline in a spec.
+
+    The extra labels are named ``@ap`` and follow the wrapped environment's own labels.
+    """
+
+    def __init__(self, env: LabelledEnv, regions: Mapping[str, Region]) -> None:
+        self.env = env
+        self.regions = dict(regions)
+        self.state_dim = env.state_dim
+        self.actions = tuple(env.actions)
+        self.label_names = tuple(env.label_names) + tuple(self.regions)
+        self.ref = env.ref
+        self._shapes = tuple(self.regions.values())
+
+    def reset_batch(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        return self.env.reset_batch(n, rng)
+
+    def step_batch(
+        self, states: np.ndarray, actions: np.ndarray, rng: np.random.Generator
+    ) -> np.ndarray:
+        return self.env.step_batch(states, actions, rng)
+
+    def labels_batch(self, states: np.ndarray) -> np.ndarray:
+        own = self.env.labels_batch(states)
+        if not self._shapes:
+            return own
+        extra = np.stack([r.contains(states) for r in self._shapes], axis=1)
+        return np.concatenate([own, extra], axis=1)
+
+    def __getattr__(self, name: str) -> Any:
+        # Everything else (bounds, start_state, spec, ...) is the wrapped environment's.
+        if name == "env":
+            raise AttributeError(name)
+        return getattr(self.env, name)
+
+
+# ------------------------------------------------------------------------------ the spec
+def _default_loader(ref: str, base_dir: str | None) -> LabelledEnv:
+    from ltlsynth.envs.registry import load_env
+
+    return load_env(ref, base_dir=base_dir)
+
+
+@dataclass(frozen=True)
+class Spec:
+    """A parsed spec file.  Two specs are equal when they say the same thing.
+
+    ``bindings`` has one entry per AP of the formula, in sorted AP order (implicit ones
+    included); ``text`` and ``sha256`` are the file's own, ``source`` its name, ``base_dir``
+    the folder a relative map path is resolved against.
+    """
+
+    formula: Formula
+    formula_text: str = field(compare=False)
+    env_ref: str = ""
+    bindings: tuple[Binding, ...] = ()
+    options: Options = Options()
+    source: str = field(default="<spec>", compare=False)
+    text: str = field(default="", compare=False, repr=False)
+    sha256: str = field(default="", compare=False, repr=False)
+    base_dir: str | None = field(default=None, compare=False, repr=False)
+    env_position: tuple[int, int] | None = field(default=None, compare=False, repr=False)
+    formula_position: tuple[int, int] | None = field(default=None, compare=False, repr=False)
+    loader: EnvLoader | None = field(default=None, compare=False, repr=False)
+    _cache: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+
+    # ------------------------------------------------------------------ views
+    def binding(self, ap: str) -> Binding:
+        """The binding of ``ap`` (KeyError if the formula has no such AP)."""
+        for b in self.bindings:
+            if b.ap == ap:
+                return b
+        raise KeyError(ap)
+
+    def binding_map(self) -> dict[str, str]:
+        """AP -> label column of :meth:`load_env`'s environment, for :class:`Product`."""
+        return {b.ap: b.env_label for b in self.bindings}
+
+    def regions(self) -> dict[str, Region]:
+        """The regions bound inline, by their label column name (``@ap``)."""
+        return {b.env_label: b.region for b in self.bindings if b.region is not None}
+
+    # ------------------------------------------------------------------ environment
+    def load_env(self) -> LabelledEnv:
+        """Load the environment (once), extended with the regions bound inline."""
+        env = self._cache.get("env")
+        if env is None:
+            env = self._resolve_env()
+            self.validate(env)
+            regions = self.regions()
+            if regions:
+                env = WithRegions(env, regions)
+            self._cache["env"] = env
+        return env
+
+    def _resolve_env(self) -> LabelledEnv:
+        loader = self.loader or _default_loader
+        line, column = self.env_position or (None, None)
+        try:
+            env = loader(self.env_ref, self.base_dir)
+        except LtlsynthError as exc:
+            raise SpecError(
+                f"environment {self.env_ref!r} cannot be loaded: {exc}",
+                source=self.source,
+                line=line,
+                column=column,
+            ) from exc
+        except Exception as exc:  # a user's factory may fail in any way
+            raise SpecError(
+                f"environment {self.env_ref!r} cannot be loaded: {type(exc).__name__}: {exc}",
+                source=self.source,
+                line=line,
+                column=column,
+            ) from exc
+        if not isinstance(env, LabelledEnv):
+            raise SpecError(
+                f"environment {self.env_ref!r} is a {type(env).__name__}, not a LabelledEnv",
+                source=self.source,
+                line=line,
+                column=column,
+            )
+        return env
+
+    def validate(self, env: LabelledEnv | None = None) -> None:
+        """Check every binding against the environment (loaded if not given).
+
+        Refuses an implicit binding to a label the environment lacks, an explicit binding to
+        an unknown label, and a region whose dimension is not the environment's.
+        """
+        if env is None:
+            env = self._resolve_env()
+        labels = tuple(env.label_names)
+        have = ", ".join(labels) or "none"
+        for b in self.bindings:
+
+            def err(message: str, b: Binding = b) -> SpecError:
+                return SpecError(message, source=self.source, line=b.line, column=b.column)
+
+            if b.region is not None:
+                if b.region.dim != env.state_dim:
+                    raise err(
+                        f"region of {b.ap!r} is {b.region.dim}-dimensional but the states of "
+                        f"{self.env_ref!r} are {env.state_dim}-dimensional",
+                    )
+            elif b.label not in labels:
+                if b.implicit:
+                    raise err(
+                        f"atomic proposition {b.ap!r} is not bound (no 'ap {b.ap} = ...' line) "
+                        f"and environment {self.env_ref!r} has no label {b.ap!r} "
+                        f"(its labels: {have})",
+                    )
+                hint = difflib.get_close_matches(str(b.label), labels, n=1)
+                raise err(
+                    f"environment {self.env_ref!r} has no label {b.label!r}"
+                    + (f" (did you mean {hint[0]!r}?)" if hint else f" (its labels: {have})"),
+                )
+
+    # ------------------------------------------------------------------ products
+    def automaton(self) -> Automaton:
+        """The product-ready LDBA of the formula (translated once)."""
+        aut = self._cache.get("automaton")
+        if aut is None:
+            from ltlsynth.automata.translate import translate
+
+            aut = translate(self.formula, kind="ldba")
+            self._cache["automaton"] = aut
+        return aut
+
+    def product(self, reward: RewardConfig | None = None) -> Product:
+        """The on-the-fly product of the environment and the formula's LDBA."""
+        from ltlsynth.product import Product, RewardConfig
+
+        if reward is None:
+            reward = RewardConfig(random=self.options.random_reward)
+        return Product(self.load_env(), self.automaton(), self.binding_map(), reward)
+
+    # ------------------------------------------------------------------ editing, printing
+    def with_options(self, **changes: Any) -> Spec:
+        """A copy with some options replaced (checked like the file's own)."""
+        opts = self.options
+        for name, value in changes.items():
+            if name not in OPTIONS:
+                raise SpecError(f"unknown option {name!r}")
+            opts = replace(opts, **{name: _check_option_value(name, value)})
+        return replace(self, options=opts, _cache={})
+
+    def to_text(self) -> str:
+        """Print the spec in the file format; ``parse_spec(spec.to_text()) == spec``."""
+        lines = [f"env {_quote_if_needed(self.env_ref, _ENV_RE)}"]
+        for b in self.bindings:
+            if not b.implicit:
+                lines.append(f"ap {_quote_if_needed(b.ap, _NAME_RE)} = {_binding_text(b)}")
+        for name, value in self.options.non_default().items():
+            lines.append(f"option {name} = {_format_value(value)}")
+        lines.append("formula")
+        lines.append(f"  {self.formula}")
+        return "\n".join(lines) + "\n"
+
+
+def build_product(spec: Spec, reward: RewardConfig | None = None) -> Product:
+    """Load the spec's environment, translate its formula to an LDBA, return the product."""
+    return spec.product(reward)
+
+
+# ------------------------------------------------------------------------------ lexing
+_NAME_RE = re.compile(r"[A-Za-z_.][A-Za-z0-9_.]*")
+_LABEL_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_.\-]*")
+_ENV_RE = re.compile(r"[^\s\"#]+")
+_NUMBER_RE = re.compile(r"[-+]?(?:\d[\d_]*\.?[\d_]*|\.\d[\d_]*)(?:[eE][-+]?\d+)?")
+_WORD_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+
+@dataclass(frozen=True)
+class _Tok:
+    kind: str  # "num", "name", "str", or the punctuation itself
+    value: str
+    column: int  # 1-based
+
+
+def _strip_comment(line: str) -> str:
+    """Blank out a ``#`` comment (outside double quotes), keeping every column in place."""
+    in_quotes = False
+    i = 0
+    while i < len(line):
+        c = line[i]
+        if in_quotes:
+            if c == "\\":
+                i += 1
+            elif c == '"':
+                in_quotes = False
+        elif c == '"':
+            in_quotes = True
+        elif c == "#":
+            return line[:i] + " " * (len(line) - i)
+        i += 1
+    return line
+
+
+class _Line:
+    """One header line with a cursor; errors name the file, the line and the column."""
+
+    def __init__(self, text: str, raw: str, number: int, source: str) -> None:
+        self.text = text
+        self.raw = raw
+        self.number = number
+        self.source = source
+        self.pos = 0
+
+    def error(self, message: str, column: int | None = None) -> SpecError:
+        col = column if column is not None else self.pos + 1
+        return SpecError(message, source=self.source, line=self.number, column=col)
+
+    def skip_blanks(self) -> None:
+        while self.pos < len(self.text) and self.text[self.pos] in " \t":
+            self.pos += 1
+
+    def at_end(self) -> bool:
+        self.skip_blanks()
+        return self.pos >= len(self.text)
+
+    def column(self) -> int:
+        self.skip_blanks()
+        return self.pos + 1
+
+    def quoted(self) -> str:
+        """Read a double-quoted string at the cursor (a backslash escapes the next char)."""
+        start = self.pos
+        i = start + 1
+        out = []
+        while i < len(self.text):
+            c = self.text[i]
+            if c == "\\" and i + 1 < len(self.text):
+                out.append(self.text[i + 1])
+                i += 2
+                continue
+            if c == '"':
+                self.pos = i + 1
+                return "".join(out)
+            out.append(c)
+            i += 1
+        raise self.error("unterminated string (a '\"' is missing)", start + 1)
+
+    def match(self, pattern: re.Pattern[str]) -> str | None:
+        self.skip_blanks()
+        m = pattern.match(self.text, self.pos)
+        if not m:
+            return None
+        self.pos = m.end()
+        return m.group(0)
+
+    def expect(self, char: str, what: str) -> None:
+        self.skip_blanks()
+        if self.text.startswith(char, self.pos):
+            self.pos += len(char)
+            return
+        found = self.text[self.pos] if self.pos < len(self.text) else "end of line"
+        raise self.error(f"expected {what}, found {found!r}")
+
+    def name(self, pattern: re.Pattern[str], what: str) -> tuple[str, int]:
+        col = self.column()
+        if self.pos < len(self.text) and self.text[self.pos] == '"':
+            value = self.quoted()
+            if not value:
+                raise self.error(f"empty {what}", col)
+            return value, col
+        word = self.match(pattern)
+        if word is None:
+            found = self.text[self.pos] if self.pos < len(self.text) else "end of line"
+            raise self.error(f"expected {what}, found {found!r}", col)
+        return word, col
+
+    def end(self) -> None:
+        if not self.at_end():
+            raise self.error(f"unexpected text {self.text[self.pos :].strip()!r}")
+
+    def tokens(self) -> list[_Tok]:
+        """Tokenise the rest of the line for a binding value."""
+        out: list[_Tok] = []
+        while not self.at_end():
+            col = self.pos + 1
+            c = self.text[self.pos]
+            if c in "(),|&!":
+                out.append(_Tok(c, c, col))
+                self.pos += 1
+            elif c == '"':
+                out.append(_Tok("str", self.quoted(), col))
+            elif (m := _NUMBER_RE.match(self.text, self.pos)) and (
+                c.isdigit() or (c in "-+." and m.end() > self.pos + 1)
+            ):
+                out.append(_Tok("num", m.group(0), col))
+                self.pos = m.end()
+            elif m := _LABEL_RE.match(self.text, self.pos):
+                out.append(_Tok("name", m.group(0), col))
+                self.pos = m.end()
+            else:
+                raise self.error(f"unexpected character {c!r}", col)
+        return out
+
+
+# ------------------------------------------------------------------------------ values
+def _check_option_value(name: str, value: Any) -> Any:
+    info = OPTIONS[name]
+    if value is None:
+        if info.optional:
+            return None
+        raise SpecError(f"option {name} must be {info.allowed}, not none")
+    if info.kind is bool:
+        if not isinstance(value, bool):
+            raise SpecError(f"option {name} must be {info.allowed}, not {value!r}")
+    elif info.kind is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise SpecError(f"option {name} must be {info.allowed}, not {value!r}")
+    else:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise SpecError(f"option {name} must be {info.allowed}, not {value!r}")
+        value = float(value)
+        if not math.isfinite(value):
+            raise SpecError(f"option {name} must be {info.allowed}, not {value!r}")
+    if not info.check(value):
+        raise SpecError(f"option {name} must be {info.allowed}, not {value!r}")
+    return value
+
+
+def _parse_option_value(name: str, text: str) -> Any:
+    """Read an option's value from its text (SpecError without position on failure)."""
+    info = OPTIONS[name]
+    word = text.strip()
+    if not word:
+        raise SpecError(f"option {name} needs a value ({info.allowed})")
+    low = word.lower()
+    if info.kind is bool:
+        if low not in ("true", "false"):
+            raise SpecError(f"option {name} must be {info.allowed}, not {word!r}")
+        return low == "true"
+    if low == "none" and info.optional:
+        return None
+    if info.kind is int:
+        if not re.fullmatch(r"[-+]?\d[\d_]*", word) or "__" in word or word.endswith("_"):
+            raise SpecError(f"option {name} must be {info.allowed}, not {word!r}")
+        return _check_option_value(name, int(word))
+    try:
+        if not re.fullmatch(_NUMBER_RE, word) or "_" in word:
+            raise ValueError(word)
+        value = float(word)
+    except ValueError:
+        raise SpecError(f"option {name} must be {info.allowed}, not {word!r}") from None
+    return _check_option_value(name, value)
+
+
+def _format_value(value: Any) -> str:
+    if value is None:
+        return "none"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return repr(value)
+
+
+def _quote_if_needed(text: str, pattern: re.Pattern[str]) -> str:
+    if pattern.fullmatch(text) and text not in KEYWORDS:
+        return text
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+# ------------------------------------------------------------------------------ regions
+class _RegionParser:
+    """``expr := term ('|' term)*``, ``term := factor ('&' factor)*``,
+    ``factor := '!' factor | '(' expr ')' | shape '(' args ')'``."""
+
+    SHAPES = ("disc", "box", "polygon")
+
+    def __init__(self, toks: list[_Tok], line: _Line) -> None:
+        self.toks = toks
+        self.i = 0
+        self.line = line
+
+    def peek(self) -> _Tok | None:
+        return self.toks[self.i] if self.i < len(self.toks) else None
+
+    def take(self, kind: str, what: str) -> _Tok:
+        t = self.peek()
+        if t is None or t.kind != kind:
+            found = "end of line" if t is None else repr(t.value)
+            col = t.column if t is not None else len(self.line.text.rstrip()) + 1
+            raise self.line.error(f"expected {what}, found {found}", col)
+        self.i += 1
+        return t
+
+    def parse(self) -> Region:
+        r = self.expr()
+        t = self.peek()
+        if t is not None:
+            raise self.line.error(f"unexpected {t.value!r} after the region", t.column)
+        return r
+
+    def expr(self) -> Region:
+        parts = [self.term()]
+        while (t := self.peek()) is not None and t.kind == "|":
+            self.i += 1
+            parts.append(self.term())
+        return parts[0] if len(parts) == 1 else self.build(Union, tuple(parts))
+
+    def term(self) -> Region:
+        parts = [self.factor()]
+        while (t := self.peek()) is not None and t.kind == "&":
+            self.i += 1
+            parts.append(self.factor())
+        return parts[0] if len(parts) == 1 else self.build(Intersection, tuple(parts))
+
+    def factor(self) -> Region:
+        t = self.peek()
+        if t is None:
+            raise self.line.error(
+                "expected a region (disc, box, polygon), found end of line",
+                len(self.line.text.rstrip()) + 1,
+            )
+        if t.kind == "!":
+            self.i += 1
+            return Complement(self.factor())
+        if t.kind == "(":
+            self.i += 1
+            r = self.expr()
+            self.take(")", "')'")
+            return r
+        if t.kind == "name" and t.value in self.SHAPES:
+            self.i += 1
+            return self.shape(t)
+        raise self.line.error(
+            f"expected a region (disc, box, polygon), found {t.value!r}", t.column
+        )
+
+    def number(self) -> float:
+        t = self.take("num", "a number")
+        try:
+            v = float(t.value.replace("_", ""))
+        except ValueError:
+            raise self.line.error(f"bad number {t.value!r}", t.column) from None
+        if not math.isfinite(v):
+            raise self.line.error(f"number {t.value!r} is not finite", t.column)
+        return v
+
+    def args(self, allow_pairs: bool) -> list[float | tuple[float, float]]:
+        self.take("(", "'('")
+        out: list[float | tuple[float, float]] = []
+        t = self.peek()
+        if t is not None and t.kind == ")":
+            self.i += 1
+            return out
+        while True:
+            t = self.peek()
+            if allow_pairs and t is not None and t.kind == "(":
+                self.i += 1
+                x = self.number()
+                self.take(",", "','")
+                y = self.number()
+                self.take(")", "')'")
+                out.append((x, y))
+            else:
+                out.append(self.number())
+            t = self.take(",", "',' or ')'") if self.peek_is(",") else self.take(")", "')'")
+            if t.kind == ")":
+                return out
+
+    def peek_is(self, kind: str) -> bool:
+        t = self.peek()
+        return t is not None and t.kind == kind
+
+    def shape(self, name: _Tok) -> Region:
+        args = self.args(allow_pairs=name.value == "polygon")
+        col = name.column
+        try:
+            if name.value == "disc":
+                nums = [float(a) for a in args if not isinstance(a, tuple)]
+                if len(nums) < 2:
+                    raise ValueError("disc(x, y, r) needs a centre and a radius")
+                return Disc(tuple(nums[:-1]), nums[-1])
+            if name.value == "box":
+                nums = [float(a) for a in args if not isinstance(a, tuple)]
+                if len(nums) < 2 or len(nums) % 2:
+                    raise ValueError(
+                        "box(xmin, ymin, xmax, ymax) needs the lower then the upper corner"
+                    )
+                half = len(nums) // 2
+                return Box(tuple(nums[:half]), tuple(nums[half:]))
+            pairs = [a for a in args if isinstance(a, tuple)]
+            flat = [a for a in args if not isinstance(a, tuple)]
+            if pairs and flat:
+                raise ValueError("polygon vertices: write all as (x, y) or all as x, y, ...")
+            if flat:
+                if len(flat) % 2:
+                    raise ValueError("polygon needs an even count of coordinates")
+                pairs = list(zip(flat[0::2], flat[1::2], strict=True))
+            return Polygon(tuple(pairs))
+        except (ValueError, TypeError, LtlsynthError) as exc:
+            msg = exc.message if isinstance(exc, LtlsynthError) else str(exc)
+            raise self.line.error(f"bad {name.value}: {msg}", col) from None
+
+    def build(self, cls: type, parts: tuple[Region, ...]) -> Region:
+        try:
+            return cls(parts)
+        except (ValueError, TypeError) as exc:
+            raise self.line.error(f"bad region: {exc}", self.toks[0].column) from None
+
+
+def _region_text(r: Region) -> str:
+    if isinstance(r, Disc):
+        return f"disc({', '.join(map(repr, (*r.center, r.radius)))})"
+    if isinstance(r, Box):
+        return f"box({', '.join(map(repr, (*r.lo, *r.hi)))})"
+    if isinstance(r, Polygon):
+        return "polygon(" + ", ".join(f"({x!r}, {y!r})" for x, y in r.vertices) + ")"
+    if isinstance(r, Union):
+        return " | ".join(
+            f"({_region_text(p)})" if isinstance(p, Union) else _region_text(p) for p in r.parts
+        )
+    if isinstance(r, Intersection):
+        return " & ".join(
+            f"({_region_text(p)})" if isinstance(p, Union | Intersection) else _region_text(p)
+            for p in r.parts
+        )
+    if isinstance(r, Complement):
+        inner = _region_text(r.region)
+        simple = isinstance(r.region, Disc | Box | Polygon | Complement)
+        return "!" + (inner if simple else f"({inner})")
+    raise SpecError(f"a {type(r).__name__} region cannot be written inline")
+
+
+def _binding_text(b: Binding) -> str:
+    if b.region is not None:
+        return _region_text(b.region)
+    assert b.label is not None
+    if _LABEL_RE.fullmatch(b.label) and b.label not in _RegionParser.SHAPES:
+        return b.label
+    return '"' + b.label.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+# ------------------------------------------------------------------------------ parsing
+def _ap_position(name: str, formula_lines: Sequence[tuple[int, int, str]]) -> tuple[int, int]:
+    """Find where ``name`` first occurs as a proposition in the formula (best effort)."""
+    quoted = '"' + name.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    bare = re.compile(r"(?<![A-Za-z0-9_.\"])" + re.escape(name) + r"(?![A-Za-z0-9_.])")
+    for number, offset, text in formula_lines:
+        i = text.find(quoted)
+        if i >= 0:
+            return number, offset + i + 1
+        m = bare.search(text)
+        if m:
+            return number, offset + m.start() + 1
+    number, offset, _ = formula_lines[0]
+    return number, offset + 1
+
+
+def parse_spec(
+    text: str,
+    source: str = "<spec>",
+    *,
+    base_dir: str | os.PathLike[str] | None = None,
+    resolve: bool = True,
+    loader: EnvLoader | None = None,
+) -> Spec:
+    """Parse a spec from its text; with ``resolve``, load the environment and check bindings.
+
+    ``base_dir`` is where a relative map path is looked up (default: the folder of
+    ``source`` if that is a path, else the current folder).  ``loader`` replaces the
+    registry's :func:`~ltlsynth.envs.registry.load_env` (for tests and embedding).
+    """
+    from ltlsynth.ltl.parser import parse
+
+    if not isinstance(text, str):
+        raise SpecError(f"a spec must be text, not {type(text).__name__}", source=source)
+    if base_dir is None and source and not source.startswith("<"):
+        base_dir = str(Path(source).resolve().parent)
+    raw_lines = text.splitlines()
+    env_ref: str | None = None
+    env_pos: tuple[int, int] | None = None
+    explicit: dict[str, Binding] = {}
+    ap_name_pos: dict[str, tuple[int, int]] = {}
+    option_values: dict[str, Any] = {}
+    formula_start: tuple[int, int] | None = None
+    for idx, raw in enumerate(raw_lines):
+        number = idx + 1
+        line = _Line(_strip_comment(raw), raw, number, source)
+        if line.at_end():
+            continue
+        kw_col = line.column()
+        word = line.match(_WORD_RE)
+        if word is None or word not in KEYWORDS:
+            shown = word if word is not None else line.text[line.pos]
+            hint = difflib.get_close_matches(shown, KEYWORDS, n=1)
+            raise line.error(
+                f"unknown keyword {shown!r}: expected "
+                + (f"{hint[0]!r}" if hint else "env, ap, option or formula"),
+                kw_col,
+            )
+        if word == "formula":
+            formula_start = (number, line.pos + 1)
+            break
+        if line.pos < len(line.text) and line.text[line.pos] not in " \t":
+            raise line.error(f"expected a blank after {word!r}")
+        if word == "env":
+            col = line.column()
+            if env_ref is not None:
+                raise line.error(
+                    f"a second env line (the first is on line {env_pos[0] if env_pos else '?'})",
+                    kw_col,
+                )
+            if line.at_end():
+                raise line.error(
+                    "env needs a reference: a registry name, a .toml map path "
+                    "or package.module:factory"
+                )
+            env_ref, _ = line.name(_ENV_RE, "an environment reference")
+            line.end()
+            env_pos = (number, col)
+        elif word == "ap":
+            ap, ap_col = line.name(_NAME_RE, "an atomic proposition name")
+            if ap in explicit:
+                first = ap_name_pos[ap][0]
+                raise line.error(
+                    f"atomic proposition {ap!r} is bound twice (first on line {first})", ap_col
+                )
+            line.expect("=", "'='")
+            val_col = line.column()
+            toks = line.tokens()
+            if not toks:
+                raise line.error(f"'ap {ap} =' needs a label or a region", val_col)
+            value_text = line.text[val_col - 1 :].strip()
+            if len(toks) == 1 and toks[0].kind in ("name", "str"):
+                if toks[0].kind == "name" and toks[0].value in _RegionParser.SHAPES:
+                    _RegionParser(toks, line).parse()  # raises: a shape needs its arguments
+                if not toks[0].value:
+                    raise line.error("empty label name", val_col)
+                binding = Binding(
+                    ap, label=toks[0].value, text=value_text, line=number, column=val_col
+                )
+            else:
+                region = _RegionParser(toks, line).parse()
+                binding = Binding(ap, region=region, text=value_text, line=number, column=val_col)
+            explicit[ap] = binding
+            ap_name_pos[ap] = (number, ap_col)
+        else:  # option
+            name_col = line.column()
+            name = line.match(_WORD_RE)
+            if name is None:
+                raise line.error("expected an option name", name_col)
+            if name not in OPTIONS:
+                hint = difflib.get_close_matches(name, OPTIONS, n=1)
+                raise line.error(
+                    f"unknown option {name!r}"
+                    + (
+                        f" (did you mean {hint[0]!r}?)"
+                        if hint
+                        else f" (options: {', '.join(OPTIONS)})"
+                    ),
+                    name_col,
+                )
+            if name in option_values:
+                raise line.error(f"option {name!r} is set twice", name_col)
+            line.expect("=", "'='")
+            val_col = line.column()
+            try:
+                option_values[name] = _parse_option_value(name, line.text[line.pos :])
+            except SpecError as exc:
+                raise line.error(exc.message, val_col) from None
+    # ------------------------------------------------------------------ the formula
+    if formula_start is None:
+        raise SpecError(
+            "no formula: the last section must start with the keyword 'formula'",
+            source=source,
+            line=len(raw_lines) + 1 if raw_lines else 1,
+            column=1,
+        )
+    if env_ref is None or env_pos is None:
+        raise SpecError(
+            "no env line: name the environment with 'env NAME'",
+            source=source,
+            line=formula_start[0],
+            column=1,
+        )
+    f_line, f_col = formula_start
+    body = []
+    formula_lines: list[tuple[int, int, str]] = []
+    for j in range(f_line - 1, len(raw_lines)):
+        stripped = _strip_comment(raw_lines[j])
+        if j == f_line - 1:
+            stripped = " " * (f_col - 1) + stripped[f_col - 1 :]
+        body.append(stripped)
+        if stripped.strip():
+            formula_lines.append((j + 1, 0, stripped))
+    formula_text = "\n".join(body)
+    if not formula_text.strip():
+        raise SpecError(
+            "the formula is empty", source=source, line=f_line, column=max(1, f_col - 7)
+        )
+    try:
+        formula = parse(formula_text, source=source, line=f_line)
+    except ParseError as exc:
+        row = exc.line if exc.line is not None else f_line
+        line_text = raw_lines[row - 1] if 0 < row <= len(raw_lines) else exc.text
+        raise ParseError(
+            exc.message, text=line_text, source=source, line=row, column=exc.column
+        ) from None
+    # ------------------------------------------------------------------ bindings
+    aps = formula.aps()
+    for ap, (number, col) in ap_name_pos.items():
+        if ap not in aps:
+            raise SpecError(
+                f"atomic proposition {ap!r} is bound but does not occur in the formula",
+                source=source,
+                line=number,
+                column=col,
+            )
+    bindings = []
+    for ap in sorted(aps):
+        if ap in explicit:
+            bindings.append(explicit[ap])
+        else:
+            number, col = _ap_position(ap, formula_lines)
+            bindings.append(Binding(ap, label=ap, implicit=True, line=number, column=col))
+    options = Options(**option_values)
+    spec = Spec(
+        formula=formula,
+        formula_text=" ".join(formula_text.split()),
+        env_ref=env_ref,
+        bindings=tuple(bindings),
+        options=options,
+        source=source,
+        text=text,
+        sha256=hashlib.sha256(text.encode("utf-8")).hexdigest(),
+        base_dir=None if base_dir is None else str(base_dir),
+        env_position=env_pos,
+        formula_position=formula_start,
+        loader=loader,
+    )
+    if resolve:
+        env = spec._resolve_env()
+        spec.validate(env)
+        regions = spec.regions()
+        spec._cache["env"] = WithRegions(env, regions) if regions else env
+    return spec
+
+
+def load_spec(
+    path: str | os.PathLike[str], *, resolve: bool = True, loader: EnvLoader | None = None
+) -> Spec:
+    """Read and parse a ``.ltl`` spec file (see :func:`parse_spec`)."""
+    p = Path(path)
+    try:
+        data = p.read_bytes()
+    except OSError as exc:
+        raise SpecError(f"cannot read spec file: {exc.strerror or exc}", source=str(p)) from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise SpecError(f"spec file is not UTF-8 text (byte {exc.start})", source=str(p)) from None
+    return parse_spec(
+        text, source=str(p), base_dir=str(p.resolve().parent), resolve=resolve, loader=loader
+    )
