@@ -115,8 +115,11 @@ for _d in _DIAMOND:
     _lit("psl", "PSL", *(_d + a for a in _ARROWL + _DARROWL))
 del _b, _d
 
-_BY_LENGTH = sorted(_LITERALS, key=len, reverse=True)
-_FIRST_CHARS = frozenset(s[0] for s in _LITERALS)
+# first character -> the literals starting with it, longest first
+_BY_FIRST: dict[str, list[str]] = {}
+for _s in sorted(_LITERALS, key=len, reverse=True):
+    _BY_FIRST.setdefault(_s[0], []).append(_s)
+del _s
 
 _CONST_WORD = re.compile(r"[tT][rR][uU][eE]|[fF][aA][lL][sS][eE]")
 # Spot's <INITIAL> identifier rules.
@@ -197,17 +200,16 @@ def _tokens(src: _Source) -> Iterator[_Tok]:
             continue
         # longest literal, constant word or bounded-operator opening
         lit_len, lit = 0, None
-        if c in _FIRST_CHARS:
-            for s in _BY_LENGTH:
-                if text.startswith(s, i):
-                    lit_len, lit = len(s), _LITERALS[s]
-                    break
-        m = _CONST_WORD.match(text, i)
+        for s in _BY_FIRST.get(c, ()):
+            if text.startswith(s, i):
+                lit_len, lit = len(s), _LITERALS[s]
+                break
+        m = _CONST_WORD.match(text, i) if c in "tTfF" else None
         if m and len(m.group()) > lit_len:
             lit_len = len(m.group())
             lit = ("const", TRUE if m.group().lower() == "true" else FALSE)
         rep = None
-        if not _REP_EMPTY.match(text, i):
+        if c in "XFG" and not _REP_EMPTY.match(text, i):
             rep = _REP.match(text, i)
             if rep and rep.end() - i > lit_len:
                 lit_len, lit = rep.end() - i, ("rep", rep.group(1))
