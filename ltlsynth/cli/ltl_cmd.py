@@ -1,0 +1,97 @@
+"""``ltlsynth ltl``: parse, rewrite, classify and print LTL formulas."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+
+import click
+
+from ltlsynth.ltl.formula import Formula
+
+_PRINTERS = ("spot", "spin", "latex", "unicode", "lbt")
+
+
+def _printer(name: str) -> Callable[[Formula], str]:
+    from ltlsynth.ltl import printer
+
+    return {
+        "spot": printer.to_spot,
+        "spin": printer.to_spin,
+        "latex": printer.to_latex,
+        "unicode": printer.to_unicode,
+        "lbt": printer.to_lbt,
+    }[name]
+
+
+@click.command("ltl")
+@click.argument("formulas", nargs=-1)
+@click.option(
+    "-F",
+    "--file",
+    "files",
+    multiple=True,
+    metavar="FILE",
+    help="Read formulas from FILE, one per line ('#' comments, blank lines skipped; '-' is stdin).",
+)
+@click.option("--nnf", is_flag=True, help="Push negations to the atoms (negation normal form).")
+@click.option("--simplify", is_flag=True, help="Apply the language-preserving simplifier.")
+@click.option(
+    "--to",
+    "syntax",
+    type=click.Choice(_PRINTERS),
+    default="spot",
+    show_default=True,
+    help="Output syntax.",
+)
+@click.option(
+    "--classify",
+    is_flag=True,
+    help="Append the hierarchy class and the syntactic fragments (tab-separated).",
+)
+def ltl(
+    formulas: tuple[str, ...],
+    files: tuple[str, ...],
+    nnf: bool,
+    simplify: bool,
+    syntax: str,
+    classify: bool,
+) -> None:
+    """Parse LTL FORMULAS (Spot syntax) and print them, one output line per formula.
+
+    With --simplify and --nnf both, the formula is simplified first, then put in NNF.
+    Every input is parsed before anything is printed, so a syntax error prints nothing but
+    the error (file:line:column and a caret) and exits with status 2.
+    """
+    from ltlsynth.ltl.parser import iter_lines, parse, read_formula_file
+
+    if not formulas and not files:
+        raise click.UsageError("give at least one FORMULA or -F FILE")
+    parsed: list[Formula] = [parse(text) for text in formulas]
+    for path in files:
+        if path == "-":
+            text, source = sys.stdin.read(), "<stdin>"
+        else:
+            text, source = read_formula_file(path), path
+        parsed.extend(f for _, f in iter_lines(text, source=source))
+
+    show = _printer(syntax)
+    lines = []
+    for f in parsed:
+        if simplify:
+            from ltlsynth.ltl.rewrite import simplify as simplify_formula
+
+            f = simplify_formula(f)
+        if nnf:
+            from ltlsynth.ltl.rewrite import nnf as nnf_formula
+
+            f = nnf_formula(f)
+        line = show(f)
+        if classify:
+            from ltlsynth.ltl.rewrite import classify as classify_formula
+
+            c = classify_formula(f)
+            line = f"{line}\t{c.hierarchy}\t{str(c) or '-'}"
+        lines.append(line)
+    for line in lines:
+        click.echo(line)
