@@ -763,7 +763,7 @@ def _holds(formula: Formula, w: tuple[Word, Word]) -> bool | None:
         from ltlsynth.ltl.semantics import holds
     except ImportError:  # pragma: no cover - the semantics module ships with the parser
         return None
-    return bool(holds(formula, w))
+    return bool(holds(formula, *w))
 
 
 def check_language(
