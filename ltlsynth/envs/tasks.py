@@ -189,11 +189,11 @@ class Room(LabelledEnv):
     objective) is evaluated exactly by a linear solve.
 
     The default room is a river of holes across row 2 with one bridge cell ``(2, 2)``, the
-    goal in the far corner ``(4, 4)`` and the start in ``(0, 0)``: crossing the bridge
-    (moving up from ``(2, 1)``) slips sideways into the river with probability ``p``, and
+    goal in the far corner ``(4, 4)`` and the start in ``(0, 0)``: stepping off the bridge
+    (moving up from ``(2, 2)``) slips sideways into the river with probability ``p``, and
     every other step can be made safe, so the optimum is exactly ``1 - p`` (0.8 for the
     default ``p = 0.2``), which value iteration reproduces.  :meth:`bounded_value` gives
-    the optimum of the H-step bounded property (0.8 already for H = 50).
+    the optimum of the H-step bounded property (within 1e-5 of it for H = 50).
     """
 
     state_dim = 2
