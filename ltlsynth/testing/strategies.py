@@ -167,3 +167,4 @@ def spot_strings(
     from ltlsynth.ltl.printer import to_spot
 
     return formulas(aps, max_depth).map(to_spot)
+from ltlsynth.testing.automata_strategies import automata as automata, ldbas as ldbas  # noqa: E402, I001
