@@ -473,8 +473,20 @@ class MapEnv(LabelledEnv):
         return None if sp is None else np.array(sp, dtype=np.float64)
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """The area ``[0, width] x [0, height]`` (absorbed states may lie outside it)."""
-        return np.zeros(2), self._hi.copy()
+        """Return a box that holds every reachable state.
+
+        The area ``[0, width] x [0, height]``, except with ``absorb``, where a state leaves it
+        by at most one move (so the box grows by the longest move or the stay jitter;
+        Gaussian noise makes it unbounded).
+        """
+        dy = self.spec.dynamics
+        if dy.boundary != "absorb":
+            return np.zeros(2), self._hi.copy()
+        if dy.noise == "gaussian" and dy.noise_sigma > 0:
+            return np.full(2, -np.inf), np.full(2, np.inf)
+        reach = dy.step_length if dy.step == "fixed" else dy.step_max
+        margin = max(reach, dy.stay_radius)
+        return np.full(2, -margin), self._hi + margin
 
     def reset_batch(self, n: int, rng: np.random.Generator) -> np.ndarray:
         spec = self.spec
