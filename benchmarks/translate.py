@@ -1,0 +1,139 @@
+"""Benchmark the LTL → LDBA translation against Owl's state counts.
+
+Usage::
+
+    python benchmarks/translate.py --owl PATH/owl-sizes.tsv [--formulas DIR] [--jobs N]
+
+The TSV has a header line and one formula per line with Owl's state counts per construction;
+we compare our product-ready LDBA (``translate(f, kind="ldba")``) with the columns
+``ldba.asymmetric`` and ``ldba.asymmetric.portfolio``.  Formulas are grouped by the
+``*.ltl`` file of ``--formulas`` (default: ``formulas/`` next to the TSV) whose line parses to
+the same formula, else by their top operator.  Prints totals, a per-family table, the formulas
+where we are larger than Owl's portfolio, and our time per formula.  Exits 1 if any
+translation fails.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import statistics
+import sys
+import time
+from multiprocessing import Pool
+from pathlib import Path
+
+
+def _one(text: str) -> tuple[str, int | None, float, str]:
+    from ltlsynth.automata.translate import translate
+    from ltlsynth.ltl.parser import parse
+
+    t0 = time.perf_counter()
+    try:
+        a = translate(parse(text), kind="ldba")
+        ok = a.is_product_ready()
+        err = "" if ok else "not product-ready"
+        n: int | None = a.num_states
+    except Exception as exc:
+        n, err = None, f"{type(exc).__name__}: {exc}"
+    return text, n, time.perf_counter() - t0, err
+
+
+def _families(formulas_dir: Path) -> dict[object, str]:
+    from ltlsynth.ltl.parser import parse
+
+    fam: dict[object, str] = {}
+    if not formulas_dir.is_dir():
+        return fam
+    for path in sorted(formulas_dir.glob("*.ltl")):
+        for line in path.read_text().splitlines():
+            line = line.strip()
+            if not line or line.startswith("#"):
+                continue
+            try:
+                fam.setdefault(parse(line), path.stem)
+            except Exception:
+                continue
+    return fam
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--owl", required=True, type=Path, help="owl-sizes.tsv")
+    ap.add_argument("--formulas", type=Path, default=None, help="directory of *.ltl files")
+    ap.add_argument("--jobs", type=int, default=1, help="worker processes")
+    ap.add_argument("--larger", type=int, default=60, help="list at most this many formulas")
+    args = ap.parse_args(argv)
+
+    from ltlsynth.ltl.parser import parse
+
+    with args.owl.open(newline="") as fh:
+        rows = list(csv.DictReader(fh, delimiter="\t"))
+    texts = [r["formula"] for r in rows]
+    fam_of = _families(args.formulas or args.owl.parent / "formulas")
+    t_all = time.perf_counter()
+    if args.jobs > 1:
+        with Pool(args.jobs) as pool:
+            results = pool.map(_one, texts, chunksize=4)
+    else:
+        results = [_one(t) for t in texts]
+    wall = time.perf_counter() - t_all
+
+    fams: dict[str, list[int]] = {}
+    totals = [0, 0, 0]
+    larger: list[tuple[str, int, int, int]] = []
+    failures = []
+    times = []
+    for r, (text, n, dt, err) in zip(rows, results, strict=True):
+        times.append(dt)
+        if n is None or err:
+            failures.append((text, err))
+            continue
+        asym, port = int(r["ldba.asymmetric"]), int(r["ldba.asymmetric.portfolio"])
+        try:
+            f = parse(text)
+            fam = fam_of.get(f) or f"other:{type(f).__name__}"
+        except Exception:
+            fam = "other"
+        acc = fams.setdefault(fam, [0, 0, 0, 0, 0])
+        acc[0] += 1
+        acc[1] += n
+        acc[2] += asym
+        acc[3] += port
+        acc[4] += n > port
+        totals[0] += n
+        totals[1] += asym
+        totals[2] += port
+        if n > port:
+            larger.append((text, n, asym, port))
+
+    print(f"{len(rows)} formulas, {len(failures)} failed")
+    print(f"{'family':<24} {'count':>5} {'ours':>7} {'owl.asym':>9} {'owl.port':>9} {'>port':>6}")
+    for fam in sorted(fams):
+        c, o, a, p, g = fams[fam]
+        print(f"{fam:<24} {c:>5} {o:>7} {a:>9} {p:>9} {g:>6}")
+    print(
+        f"{'TOTAL':<24} {len(rows) - len(failures):>5} {totals[0]:>7} {totals[1]:>9} {totals[2]:>9}"
+    )
+    print(f"\nformulas where we are larger than Owl's portfolio ({len(larger)}):")
+    larger.sort(key=lambda x: x[2] - x[1] if False else x[3] - x[1])
+    for text, n, a, p in larger[: args.larger]:
+        print(f"  ours {n:>4}  asym {a:>4}  port {p:>4}  {text}")
+    ts = sorted(times)
+    print(
+        f"\ntime per formula: median {statistics.median(ts) * 1000:.1f} ms, "
+        f"max {ts[-1]:.2f} s, sum {sum(ts):.1f} s, wall {wall:.1f} s ({args.jobs} jobs)"
+    )
+    slow = [(dt, t) for (t, _, dt, _) in results if dt > 1.0]
+    for dt, t in sorted(slow, reverse=True)[:10]:
+        print(f"  {dt:.2f} s  {t}")
+    if failures:
+        print("\nfailures:")
+        for text, err in failures:
+            print(f"  {text}: {err}")
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
