@@ -16,7 +16,9 @@ Conventions (the learner and the checker rely on them):
   (LCNFQ, Def. 2.2), so :meth:`Product.reset` draws ``s0`` and moves the automaton from its
   initial state on ``L(s0)``: after a reset ``q = delta(q0, L(s0))`` and the frontier already
   reflects the marks of that first transition (no reward is paid for it: no action was taken).
-  After ``t`` environment steps the automaton has read exactly ``t + 1`` letters.
+  After ``t`` environment steps the automaton has read exactly ``t + 1`` letters.  A run
+  that must leave the initial part before its first letter takes its jump in
+  :meth:`Product.reset` (``initial_jumps``).
 * **Jumps.**  Action ``a < num_env_actions`` is an environment action; action
   ``num_env_actions + i`` takes the ``i``-th ε-jump of the current automaton state
   (``jump_targets[q, i]``, targets sorted increasingly).  A jump moves ``q`` only: the
@@ -400,12 +402,31 @@ class Product:
         nf = np.where(nq >= 0, nf, frontier)
         return nq, nf, hit
 
-    def reset(self, n: int, rng: np.random.Generator) -> ProductBatch:
-        """Start ``n`` runs: draw ``s0`` and read ``L(s0)`` from ``q0`` (module docstring)."""
+    def reset(
+        self, n: int, rng: np.random.Generator, initial_jumps: np.ndarray | None = None
+    ) -> ProductBatch:
+        """Start ``n`` runs: draw ``s0`` and read ``L(s0)`` from ``q0`` (module docstring).
+
+        ``initial_jumps`` (int, shape (n,), ``-1`` = none) takes jump ``i`` of ``q0`` *before*
+        the first letter is read, for the LDBA runs that leave the initial part at once;
+        without it every run reads ``L(s0)`` from ``q0`` and may jump afterwards.
+        """
         s = np.asarray(self.env.reset_batch(n, rng), dtype=np.float64)
         letters = self.labels_to_valuation(self.env.labels_batch(s))
         q = np.full(n, self.q0, dtype=np.int64)
         f = np.full(n, self.full, dtype=np.int64)
+        if initial_jumps is not None:
+            j = np.asarray(initial_jumps, dtype=np.int64)
+            if j.shape != (n,):
+                raise EnvError(f"expected {n} initial jumps, got an array of shape {j.shape}")
+            rows = np.flatnonzero(j >= 0)
+            if rows.size:
+                if bool((j[rows] >= self.num_jumps).any()):
+                    raise EnvError(f"initial jump out of range 0..{self.num_jumps - 1}")
+                target = self._jumps[self.q0, j[rows]]
+                if bool((target == -1).any()):
+                    raise EnvError("an initial jump that the initial automaton state lacks")
+                q[rows] = np.where(target == -2, -1, target)
         if self.dead[self.q0]:
             q[:] = -1
         q, f, _ = self._advance(q, f, letters)

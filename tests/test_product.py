@@ -524,3 +524,111 @@ def test_all_letters_exercised_by_letter_env():
     assert list(itertools.chain.from_iterable(got.sum(1, keepdims=True))) == [
         bin(v).count("1") for v in range(8)
     ]
+
+
+# ---------------------------------------------------------------------- against LTL semantics
+def _word_ints(letters) -> list[int]:
+    return [(1 if "a" in x else 0) | (2 if "b" in x else 0) for x in letters]
+
+
+def product_accepts_lasso(prod: Product, prefix: list[int], loop: list[int]) -> bool:
+    """Whether some jump schedule makes the product run on ``prefix·loop^ω`` accepting.
+
+    Accepting = alive with infinitely many frontier hits; a hit rule argument (a set visited
+    finitely often blocks the frontier for good) makes "some hit in the last P steps of a
+    long enough run" decide it, with P the number of (state, frontier, loop position)
+    configurations.  Jumps are tried before the first letter and after each of the first
+    J letters, beyond which (state, loop position) pairs repeat.
+    """
+    n, nj = prod.num_q, prod.num_jumps
+    p_conf = n * (1 << prod.num_sets) * len(loop)
+    j_max = len(prefix) + n * len(loop)
+    total = len(prefix) + j_max + 3 * p_conf
+    word = (prefix + loop * (total // len(loop) + 2))[: total + 1]
+    schedules = [(-2, -1)] + [(t, j) for t in range(-1, j_max + 1) for j in range(nj)]
+    rows = len(schedules)
+    when = np.array([t for t, _ in schedules])
+    which = np.array([j for _, j in schedules])
+    prod.env.start = word[0]
+    rng = np.random.default_rng(0)
+    q0_has = prod.jump_targets[prod.q0][np.maximum(which, 0)] >= 0 if nj else which < -1
+    b = prod.reset(rows, rng, initial_jumps=np.where((when == -1) & q0_has, which, -1))
+    jumped = when < 0
+    last_hit = np.full(rows, -1)
+    for _ in range(total + j_max + 2):
+        done = (b.t >= total) | ~b.alive
+        if done.all():
+            break
+        mask = prod.action_mask(b.q)
+        want = ~jumped & (b.t == when) & b.alive
+        col = np.minimum(prod.num_env_actions + np.maximum(which, 0), prod.num_actions - 1)
+        can = want & (which >= 0) & mask[np.arange(rows), col]
+        acts = np.where(can, prod.num_env_actions + which, np.take(word, b.t + 1, mode="clip"))
+        jumped |= want
+        acts = np.where(done, 0, acts)
+        r = prod.step(b, acts, rng)
+        # finished rows must not move: restore them
+        keep = done
+        nb = r.batch
+        b = type(b)(
+            np.where(keep[:, None], b.s, nb.s),
+            np.where(keep, b.q, nb.q),
+            np.where(keep, b.frontier, nb.frontier),
+            np.where(keep, b.alive, nb.alive),
+            np.where(keep, b.t, nb.t),
+        )
+        last_hit = np.where(r.hit & ~keep, b.t, last_hit)
+    assert (b.t[b.alive] >= total).all()
+    ok = b.alive & (last_hit > total - p_conf)
+    return bool(ok.any())
+
+
+@settings(max_examples=60)
+@given(st.data())
+def test_product_acceptance_agrees_with_holds_on_lasso_words(data):
+    from ltlsynth.automata.translate import translate
+    from ltlsynth.errors import ResourceLimitError
+    from ltlsynth.ltl.semantics import holds
+    from ltlsynth.testing.strategies import formulas, lasso_words
+
+    f = data.draw(formulas(aps=("a", "b"), max_depth=3))
+    prefix, loop = data.draw(lasso_words(aps=("a", "b"), max_prefix=3, max_loop=3))
+    try:
+        aut = translate(f, kind="ldba", max_states=40)
+    except ResourceLimitError:
+        return
+    prod = Product(LetterEnv(), aut)
+    expected = holds(f, prefix, loop)
+    assert product_accepts_lasso(prod, _word_ints(prefix), _word_ints(loop)) == expected, (
+        str(f),
+        prefix,
+        loop,
+    )
+
+
+JUMPY = [
+    "F G a",
+    "F G (a | X b)",
+    "G a | F G b",
+    "F (a & X G b)",
+    "(F G a) U b",
+    "G F a -> F G b",
+    "F G a & G F b",
+    "X F G !a | G F b",
+]
+
+
+@settings(max_examples=60)
+@given(st.sampled_from(JUMPY), st.data())
+def test_jumps_make_the_product_accept_exactly_the_formulas_words(text, data):
+    from ltlsynth.automata.translate import translate
+    from ltlsynth.ltl.parser import parse
+    from ltlsynth.ltl.semantics import holds
+    from ltlsynth.testing.strategies import lasso_words
+
+    f = parse(text)
+    prefix, loop = data.draw(lasso_words(aps=("a", "b"), max_prefix=3, max_loop=3))
+    prod = Product(LetterEnv(), translate(f, kind="ldba"))
+    assert prod.num_jumps > 0
+    got = product_accepts_lasso(prod, _word_ints(prefix), _word_ints(loop))
+    assert got == holds(f, prefix, loop), (text, prefix, loop)
