@@ -5,8 +5,8 @@ Usage::
     python benchmarks/product.py [--n 10000] [--steps 200] [--single-steps 5000] [--seed 0]
 
 The environment is ``mars-melas`` from the registry (else ``specs/maps/mars-melas.toml``);
-the automaton is the LDBA of ``specs/mars_exp1.ltl`` from the translator when it is
-available, else a hand-built DBA of the same mission ("reach t1, then reach t2 and stay
+the automaton is the LDBA of ``specs/mars_exp1.ltl`` from the translator when it
+works, else a hand-built DBA of the same mission ("reach t1, then reach t2 and stay
 there, never u").  Actions are uniformly random and drawn before the clock starts; runs that
 die are restarted only between timed blocks, so the batched figure counts every row of every
 step (dead rows are cheap: they still go through the tables).  The table also shows the
@@ -61,17 +61,16 @@ def mission_dba() -> Automaton:
 
 
 def load_automaton() -> tuple[Automaton, str]:
-    """The exp1 LDBA from the translator, or the hand-built DBA."""
+    """The exp1 LDBA from the translator, or the hand-built DBA if translation fails."""
     formula = "F (t1 & F t2) & G (t2 -> G t2) & G (u -> G u)"
     try:
-        from ltlsynth.automata.translate import translate  # type: ignore[import-not-found]
-
-        from ltlsynth.ltl.parser import parse  # type: ignore[import-not-found]
+        from ltlsynth.automata.translate import translate
+        from ltlsynth.ltl.parser import parse
 
         aut = translate(parse(formula), kind="ldba")
         return aut, f"translate({formula!r})"
-    except ImportError:
-        return mission_dba(), "hand-built mission DBA"
+    except Exception as exc:  # a benchmark should still time the product
+        return mission_dba(), f"hand-built mission DBA (translation failed: {exc!r})"
 
 
 class CachedEnv(LabelledEnv):
