@@ -1,0 +1,303 @@
+"""Draw an environment's labelled regions (matplotlib, Agg) and summarise it as text.
+
+matplotlib is imported inside the functions only, so importing this module is cheap.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ltlsynth.envs.base import LabelledEnv
+from ltlsynth.envs.regions import Box, Complement, Disc, Intersection, Polygon, Region, Union
+from ltlsynth.errors import EnvError
+
+__all__ = ["FORMATS", "draw_env", "label_colours", "summary"]
+
+#: File suffixes :func:`draw_env` writes.
+FORMATS = ("svg", "png", "pdf")
+
+_DANGER = ("unsafe", "hole", "hazard", "out", "h", "u")
+_SAFE_COLOURS = ("#2ca02c", "#1f77b4", "#ff7f0e", "#9467bd", "#17becf", "#bcbd22", "#e377c2")
+_DANGER_COLOURS = ("#8c2d04", "#d62728", "#7f7f7f")
+
+
+def label_colours(labels: tuple[str, ...]) -> dict[str, str]:
+    """Give each label a colour: reds/browns for danger-like names, others from a palette."""
+    out: dict[str, str] = {}
+    safe = danger = 0
+    for lab in labels:
+        if lab.lower() in _DANGER or any(d in lab.lower() for d in _DANGER[:3]):
+            out[lab] = _DANGER_COLOURS[danger % len(_DANGER_COLOURS)]
+            danger += 1
+        else:
+            out[lab] = _SAFE_COLOURS[safe % len(_SAFE_COLOURS)]
+            safe += 1
+    return out
+
+
+def summary(env: LabelledEnv) -> str:
+    """Return a short text description: area, regions, labels, actions, start."""
+    from ltlsynth.envs.maps import MapEnv
+    from ltlsynth.envs.tasks import Corridor, Room
+
+    lines = [f"environment: {env.ref or type(env).__name__}"]
+    if isinstance(env, MapEnv):
+        sp = env.spec
+        if sp.description:
+            lines.append(f"description: {sp.description}")
+        unit = f" {sp.unit}" if sp.unit else ""
+        lines.append(f"area: {sp.width:g} x {sp.height:g}{unit}")
+        lines.append(f"regions ({len(sp.regions)}):")
+        for r in sp.regions:
+            shape = r.region.to_dict()["shape"]
+            area = r.region.area()
+            area_txt = "unbounded" if not np.isfinite(area) else f"area {area:.4g}{unit}^2"
+            labs = ", ".join(r.labels) or "(no label)"
+            lines.append(f"  {r.name}: {shape}, {area_txt}, labels {labs}")
+        dy = sp.dynamics
+        step = {
+            "uniform": f"uniform on (0, {dy.step_max:g}]",
+            "fixed": f"fixed {dy.step_length:g}",
+            "normal": f"normal({dy.step_length:g}, {dy.step_sigma:g}) "
+            f"clipped to (0, {dy.step_max:g}]",
+        }[dy.step]
+        noise = "none" if dy.noise == "none" else f"{dy.noise} (sigma {dy.noise_sigma:g})"
+        lines.append(
+            f"dynamics: step {step}; noise {noise}; stay jitter {dy.stay_radius:g}; "
+            f"boundary {dy.boundary}"
+            + (f" (label {dy.boundary_label})" if dy.boundary_label else "")
+        )
+        if sp.start_point is not None:
+            lines.append(f"start: point ({sp.start_point[0]:g}, {sp.start_point[1]:g})")
+        else:
+            assert sp.start_region is not None
+            lines.append(f"start: uniform in {sp.start_region.to_dict()}")
+    elif isinstance(env, Corridor):
+        lines.append(f"area: corridor [0, {env.length}] (1-D), slip {env.slip:g}")
+        lines.append(f"regions: hole x <= 0, goal x >= {env.length}")
+        lines.append(f"start: uniform in cell ({env.start_cell}, {env.start_cell + 1})")
+    elif isinstance(env, Room):
+        lines.append(f"area: room {env.width} x {env.height} cells, slip {env.slip:g}")
+        lines.append(f"regions: holes {list(env.holes)}, goals {list(env.goals)}")
+        lines.append(f"start: uniform in cell {env.start}")
+    lines.append(f"labels: {', '.join(env.label_names) or '(none)'}")
+    lines.append(f"actions: {', '.join(env.actions)}")
+    exact = getattr(env, "exact_value", None)
+    if callable(exact):
+        v = exact("F goal & G !hole")
+        if v is not None:
+            lines.append(f"optimal P(F goal & G !hole): {v:.6g}")
+    return "\n".join(lines)
+
+
+def _patches(
+    region: Region, colour: str, ax: Any, extent: tuple[float, float, float, float]
+) -> None:
+    from matplotlib import patches
+
+    style: dict[str, Any] = {"facecolor": colour, "edgecolor": colour, "alpha": 0.55, "lw": 1.0}
+    if isinstance(region, Disc) and region.dim == 2:
+        ax.add_patch(patches.Circle(region.center, region.radius, **style))
+    elif isinstance(region, Box) and region.dim == 2:
+        (x0, y0), (x1, y1) = region.lo, region.hi
+        ax.add_patch(patches.Rectangle((x0, y0), x1 - x0, y1 - y0, **style))
+    elif isinstance(region, Polygon) and region.rule == "evenodd" and region.is_simple():
+        ax.add_patch(patches.Polygon(np.asarray(region.vertices), closed=True, **style))
+    elif isinstance(region, Union):
+        for part in region.parts:
+            _patches(part, colour, ax, extent)
+    elif isinstance(region, Polygon | Intersection | Complement):
+        x0, x1, y0, y1 = extent
+        xs, ys = np.linspace(x0, x1, 600), np.linspace(y0, y1, 600)
+        xx, yy = np.meshgrid(xs, ys)
+        mask = region.contains(np.stack([xx.ravel(), yy.ravel()], axis=1)).reshape(xx.shape)
+        ax.contourf(xx, yy, mask.astype(float), levels=[0.5, 1.5], colors=[colour], alpha=0.55)
+    else:  # pragma: no cover - every 2-D region is handled above
+        raise EnvError(f"cannot draw region {region!r}")
+
+
+def draw_env(env: LabelledEnv, path: str | os.PathLike[str], *, title: str | None = None) -> None:
+    """Draw ``env`` to ``path`` (.svg, .png or .pdf), atomically.
+
+    Maps show their area, every region in the colour of its first label, region names for
+    the small ones, the start (a star, or the start box/disc dashed) and a legend; the
+    corridor and the room are drawn as their cells.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    from ltlsynth.envs.maps import MapEnv
+    from ltlsynth.envs.tasks import Corridor, Room
+
+    out = Path(path)
+    fmt = out.suffix.lower().lstrip(".")
+    if fmt not in FORMATS:
+        raise EnvError(
+            f"{out}: cannot draw to a .{fmt or '?'} file (expected {', '.join(FORMATS)})"
+        )
+    colours = label_colours(env.label_names)
+    handles: list[Any] = []
+    fig, ax = plt.subplots(figsize=(8, 6), dpi=110)
+    try:
+        if isinstance(env, MapEnv):
+            sp = env.spec
+            extent = (0.0, sp.width, 0.0, sp.height)
+            ax.add_patch(
+                plt.Rectangle((0, 0), sp.width, sp.height, fill=False, edgecolor="black", lw=1.2)
+            )
+            big = 0.05 * sp.width * sp.height
+            window = _mission_window(sp, colours)
+            for r in sp.regions:
+                colour = colours[r.labels[0]] if r.labels else "#cccccc"
+                _patches(r.region, colour, ax, extent)
+                area = r.region.area()
+                lo, hi = r.region.bounding_box()
+                in_window = window is not None and bool(
+                    np.all(lo >= window[0]) and np.all(hi <= window[1])
+                )
+                if np.isfinite(area) and area < big and not in_window:
+                    ax.annotate(
+                        r.name,
+                        ((lo[0] + hi[0]) / 2, hi[1]),
+                        ha="center",
+                        va="bottom",
+                        fontsize=7,
+                        color="black",
+                    )
+            if sp.start_point is not None:
+                ax.plot(*sp.start_point, marker="*", ms=14, color="gold", mec="black", ls="")
+            elif sp.start_region is not None:
+                _patches(sp.start_region, "gold", ax, extent)
+            handles.append(
+                Line2D([], [], marker="*", ms=12, color="gold", mec="black", ls="", label="start")
+            )
+            ax.set_xlim(0, sp.width)
+            ax.set_ylim(0, sp.height)
+            ax.set_aspect("equal")
+            unit = f" [{sp.unit}]" if sp.unit else ""
+            ax.set_xlabel(f"x{unit}")
+            ax.set_ylabel(f"y{unit}")
+            default_title = sp.description or sp.name
+            if window is not None:
+                _inset(ax, env, colours, window[0], window[1])
+        elif isinstance(env, Room):
+            for x in range(env.width):
+                for y in range(env.height):
+                    cell = (x, y)
+                    colour = (
+                        colours["hole"]
+                        if cell in env.holes
+                        else colours["goal"]
+                        if cell in env.goals
+                        else None
+                    )
+                    if colour:
+                        ax.add_patch(plt.Rectangle(cell, 1, 1, color=colour, alpha=0.7))
+            ax.add_patch(plt.Rectangle(env.start, 1, 1, color="gold", alpha=0.5))
+            handles.append(Patch(color="gold", alpha=0.5, label="start cell"))
+            ax.set_xticks(range(env.width + 1))
+            ax.set_yticks(range(env.height + 1))
+            ax.grid(True, color="0.6")
+            ax.set_xlim(0, env.width)
+            ax.set_ylim(0, env.height)
+            ax.set_aspect("equal")
+            ax.set_xlabel("x [cells]")
+            ax.set_ylabel("y [cells]")
+            default_title = f"room {env.width} x {env.height}, slip {env.slip:g}"
+        elif isinstance(env, Corridor):
+            n = env.length
+            ax.add_patch(plt.Rectangle((-1, 0), 1, 1, color=colours["hole"], alpha=0.7))
+            ax.add_patch(plt.Rectangle((n, 0), 1, 1, color=colours["goal"], alpha=0.7))
+            ax.add_patch(plt.Rectangle((env.start_cell, 0), 1, 1, color="gold", alpha=0.5))
+            handles.append(Patch(color="gold", alpha=0.5, label="start cell"))
+            ax.set_xlim(-1, n + 1)
+            ax.set_ylim(0, 1)
+            ax.set_xticks(range(-1, n + 2))
+            ax.set_yticks([])
+            ax.grid(True, axis="x", color="0.6")
+            ax.set_aspect("equal")
+            ax.set_xlabel("x")
+            default_title = f"corridor [0, {n}], slip {env.slip:g}"
+            fig.set_size_inches(9, 2.4)
+        else:
+            raise EnvError(f"cannot draw environment {env.ref or type(env).__name__!r}")
+        handles = [Patch(color=c, alpha=0.6, label=lab) for lab, c in colours.items()] + handles
+        if isinstance(env, Corridor):
+            ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+        else:
+            ax.legend(handles=handles, loc="upper right", fontsize=8, framealpha=0.9)
+        ax.set_title(title or default_title, fontsize=10)
+        fig.tight_layout()
+        _atomic_savefig(fig, out, fmt)
+    finally:
+        plt.close(fig)
+
+
+def _mission_window(sp: Any, colours: dict[str, str]) -> tuple[np.ndarray, np.ndarray] | None:
+    """Return the box around the start and the non-danger regions, if it is small."""
+    if sp.start_point is None:
+        return None
+    danger = set(_DANGER_COLOURS)
+    goals = [
+        r.region
+        for r in sp.regions
+        if r.labels and colours[r.labels[0]] not in danger and np.isfinite(r.region.area())
+    ]
+    if not goals:
+        return None
+    start = np.array(sp.start_point)
+    lo = np.min([g.bounding_box()[0] for g in goals] + [start], axis=0)
+    hi = np.max([g.bounding_box()[1] for g in goals] + [start], axis=0)
+    if float(np.max(hi - lo)) >= 0.3 * max(sp.width, sp.height):
+        return None
+    pad = 0.15 * float(np.max(hi - lo)) + 2.0
+    return lo - pad, hi + pad
+
+
+def _inset(ax: Any, env: Any, colours: dict[str, str], lo: np.ndarray, hi: np.ndarray) -> None:
+    """Add a zoomed inset on the mission area (targets, start and nearby terrain)."""
+    x0, y0 = lo
+    x1, y1 = hi
+    w, h = x1 - x0, y1 - y0
+    sp = env.spec
+    iw = 0.42
+    ih = min(0.42, iw * (h / w) * (sp.width / sp.height))
+    sub = ax.inset_axes([0.02, 0.98 - ih - 0.08, iw, ih])
+    for r in sp.regions:
+        rlo, rhi = r.region.bounding_box()
+        if np.any(rhi < [x0, y0]) or np.any(rlo > [x1, y1]):
+            continue
+        colour = colours[r.labels[0]] if r.labels else "#cccccc"
+        _patches(r.region, colour, sub, (x0, x1, y0, y1))
+        if r.labels and colours[r.labels[0]] not in _DANGER_COLOURS:
+            c = (rlo + rhi) / 2
+            sub.annotate(r.name, (c[0], c[1]), ha="center", va="center", fontsize=6)
+    if sp.start_point is not None:
+        sub.plot(*sp.start_point, marker="*", ms=10, color="gold", mec="black", ls="")
+    sub.set_xlim(x0, x1)
+    sub.set_ylim(y0, y1)
+    sub.set_aspect("equal")
+    sub.tick_params(labelsize=6)
+    sub.set_title("mission area", fontsize=7)
+    ax.indicate_inset_zoom(sub, edgecolor="0.3")
+
+
+def _atomic_savefig(fig: Any, out: Path, fmt: str) -> None:
+    folder = out.parent if str(out.parent) else Path(".")
+    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=f".{fmt}", dir=folder)
+    os.close(fd)
+    try:
+        fig.savefig(tmp, format=fmt, metadata={"Date": None} if fmt == "svg" else None)
+        os.replace(tmp, out)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
