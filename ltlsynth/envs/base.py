@@ -4,6 +4,14 @@ An environment has states in R^n, a finite set of named actions, a start distrib
 labelling L: S -> 2^AP given as a fixed tuple of label names.  The batched methods are the
 primary interface: training and checking simulate thousands of runs at once with numpy.  The
 per-step methods (:meth:`reset`, :meth:`step`, :meth:`labels`) are derived from them.
+
+Optional members, looked up with ``getattr`` by their users (so wrappers that forward
+unknown attributes keep working): ``bounds() -> (lo, hi)``, a box holding every reachable
+state (used for gymnasium observation spaces and plots); ``start_state``, the fixed start
+point or None when the start is a distribution; ``exact_value(formula) -> float | None``,
+the known optimal satisfaction probability from the start (the small tasks of
+:mod:`ltlsynth.envs.tasks`), and ``bounded_value(formula, horizon)``, the same for the
+H-step bounded property.
 """
 
 from __future__ import annotations
