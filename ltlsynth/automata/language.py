@@ -595,45 +595,60 @@ def _difference_exact(x: Automaton, y: Automaton) -> tuple[Word, Word] | None:
     return None
 
 
-def _live_lassos(a: Automaton) -> tuple[_Succ, dict[int, tuple[list[int], list[int]]]]:
-    """For each state from which ``a`` accepts something, one short accepted lasso from it."""
-    succ = _graph(a)
-    need = (1 << a.num_sets) - 1
-    comps = []
-    for comp in _tarjan(succ, range(a.num_states), lambda x, i: True):
-        members = set(comp)
-        seen, letter = 0, False
-        for s in comp:
-            for dst, mask, guard in succ[s]:
-                if dst in members:
-                    seen |= mask
-                    letter = letter or guard is not None
-        if letter and seen & need == need:
-            comps.append(members)
-    lassos: dict[int, tuple[list[int], list[int]]] = {}
-    good: set[int] = set().union(*comps) if comps else set()
-    if not good:
-        return succ, lassos
-    # states that can reach a good component: backward BFS
-    pred: list[list[int]] = [[] for _ in range(a.num_states)]
-    for s in range(a.num_states):
-        for dst, _, _ in succ[s]:
-            pred[dst].append(s)
-    live = set(good)
-    queue = deque(good)
-    while queue:
-        s = queue.popleft()
-        for t in pred[s]:
-            if t not in live:
-                live.add(t)
-                queue.append(t)
-    comp_of = {s: c for c in comps for s in c}
-    for s in sorted(live):
-        hit = _bfs_path(succ, [s], comp_of.__contains__, lambda x, i: True, None)
-        assert hit is not None
-        comp = comp_of[hit[0]]
-        lassos[s] = _lasso_in(succ, [s], comp, lambda x, i: True, need)
-    return succ, lassos
+class _Lassos:
+    """Accepted lassos of ``a`` from each *live* state (one from which ``a`` accepts a word)."""
+
+    def __init__(self, a: Automaton) -> None:
+        succ = self.succ = _graph(a)
+        self.need = need = (1 << a.num_sets) - 1
+        comps: list[set[int]] = []
+        for comp in _tarjan(succ, range(a.num_states), _any_edge):
+            members = set(comp)
+            seen, letter = 0, False
+            for x in comp:
+                for dst, mask, guard in succ[x]:
+                    if dst in members:
+                        seen |= mask
+                        letter = letter or guard is not None
+            if letter and seen & need == need:
+                comps.append(members)
+        self.comps = comps
+        self.comp_of = {x: i for i, c in enumerate(comps) for x in c}
+        pred: list[list[int]] = [[] for _ in range(a.num_states)]
+        for x in range(a.num_states):
+            for dst, _, _ in succ[x]:
+                pred[dst].append(x)
+        live = set(self.comp_of)
+        queue = deque(live)
+        while queue:
+            x = queue.popleft()
+            for t in pred[x]:
+                if t not in live:
+                    live.add(t)
+                    queue.append(t)
+        self.live = live
+        self._short: dict[int, tuple[list[int], list[int]]] = {}
+
+    def shortest(self, x: int) -> tuple[list[int], list[int]]:
+        """A short accepted lasso from live state ``x`` (cached)."""
+        hit = self._short.get(x)
+        if hit is None:
+            found = _bfs_path(self.succ, [x], self.comp_of.__contains__, _any_edge, None)
+            assert found is not None
+            comp = self.comps[self.comp_of[found[0]]]
+            hit = self._short[x] = _lasso_in(self.succ, [x], comp, _any_edge, self.need)
+        return hit
+
+    def random(self, x: int, rng: random.Random) -> tuple[list[int], list[int]]:
+        """A random accepted lasso from live state ``x``: random component, paths, letters."""
+        reach = _reachable(self.succ, [x])
+        ids = sorted({self.comp_of[y] for y in reach if y in self.comp_of})
+        comp = self.comps[rng.choice(ids)]
+        return _lasso_in(self.succ, [x], comp, _any_edge, self.need, rng)
+
+
+def _any_edge(x: int, i: int) -> bool:
+    return True
 
 
 def _closure(a: Automaton, states: Iterable[int]) -> frozenset[int]:
@@ -656,9 +671,10 @@ def _difference_sampled(
     Explores the product of ``x`` with the subset construction of ``y`` (ε-closed sets of
     ``y``-states reached on the same prefix).  A node ``(p, ∅)`` with ``p`` live in ``x`` is a
     certain counterexample (``y`` has no run left).  Otherwise every explored node ``(p, S)``
-    yields a candidate: its prefix followed by an accepted lasso of ``x`` from ``p``; the
-    first ``samples`` candidates (sink nodes first, then breadth-first, then random walks) are
-    checked against ``y`` by :func:`accepts`.
+    yields candidates: its prefix followed by an accepted lasso of ``x`` from ``p``, the
+    shortest one for the first ``samples // 2`` nodes in breadth-first order, then random
+    ones (random accepting component, paths, letters and detours) after random nodes, up to
+    ``samples`` candidates in all, each checked against ``y`` by :func:`accepts`.
     """
     aps = _unified_aps(x, y)
     G.check_ap_count(len(aps))
@@ -678,10 +694,11 @@ def _difference_sampled(
             edges=tuple(Edge(e.src, G.lift(e.guard, y.aps, aps), e.dst, e.marks) for e in y.edges),
         )
     )
-    succ, lassos = _live_lassos(xl)
-    if not lassos:
+    ls = _Lassos(xl)
+    succ, live = ls.succ, ls.live
+    start = [(p, _closure(yl, yl.initial)) for p in dict.fromkeys(xl.initial) if p in live]
+    if not start:
         return None
-    start = [(p, _closure(yl, yl.initial)) for p in dict.fromkeys(xl.initial) if p in lassos]
     parent: dict[tuple[int, frozenset[int]], tuple[tuple[int, frozenset[int]], int] | None] = {
         s: None for s in start
     }
@@ -692,7 +709,7 @@ def _difference_sampled(
         node = queue.popleft()
         p, s = node
         for dst, _, guard in succ[p]:
-            if dst not in lassos:
+            if dst not in live:
                 continue
             if guard is None:
                 nxt = (dst, s)
@@ -723,38 +740,31 @@ def _difference_sampled(
         out.reverse()
         return out
 
-    def candidate(node: tuple[int, frozenset[int]]) -> tuple[Word, Word]:
-        pre, loop = lassos[node[0]]
-        return _lasso_letters(xl, word_to(node) + pre, loop)
+    def try_word(pre: list[int], loop: list[int]) -> tuple[Word, Word] | None:
+        w = _lasso_letters(xl, pre, loop)
+        return None if accepts(y, *w) else w
 
-    dead = [n for n in order if not n[1]]
-    cands = dead[:1] + [n for n in order if n[1]]
-    tried = 0
-    for node in cands:
-        if tried >= samples:
+    # 1. a node where y has no run left: a certain counterexample
+    for node in order:
+        if not node[1]:
+            pre, loop = ls.shortest(node[0])
+            w = try_word(word_to(node) + pre, loop)
+            if w is not None:
+                return w
             break
-        tried += 1
-        w = candidate(node)
-        if not accepts(y, *w):
+    # 2. half the budget: the shortest lasso after each explored node, breadth-first
+    budget = samples
+    for node in order[: max(1, samples // 2)]:
+        pre, loop = ls.shortest(node[0])
+        budget -= 1
+        if (w := try_word(word_to(node) + pre, loop)) is not None:
             return w
-    for _ in range(max(0, samples - tried)):
-        w2 = find_accepting_lasso(xl, seed=rng)
-        if w2 is None:
-            break
-        walk = []
-        p = rng.choice([q for q in xl.initial if q in lassos])
-        for _ in range(rng.randrange(6)):
-            opts = [(d, g) for d, _, g in succ[p] if d in lassos]
-            d, g = rng.choice(opts)
-            if g is not None:
-                walk.append(_pick(g, rng))
-            p = d
-        pre, loop = lassos[p]
-        w = _lasso_letters(xl, walk + pre, loop)
-        if not accepts(y, *w):
+    # 3. the rest: random lassos after random explored nodes
+    for _ in range(max(0, budget)):
+        node = order[rng.randrange(len(order))]
+        pre, loop = ls.random(node[0], rng)
+        if (w := try_word(word_to(node) + pre, loop)) is not None:
             return w
-        if not accepts(y, *w2):
-            return w2
     return None
 
 
@@ -787,7 +797,8 @@ def check_language(
       nondeterminism) this direction is *sampled*: the product of ``P`` with the subset
       construction of ``a`` finds every prefix after which ``a`` has no run left (exact for
       such "finite" failures) and supplies candidate lassos through each of its nodes, plus
-      random accepted lassos of ``P``; each is checked with :func:`accepts`.
+      random accepted lassos of ``P``; each is checked with :func:`accepts`.  Then
+      ``samples // 2`` uniformly random lasso words are compared with the semantics.
 
     Every counterexample is verified with the lasso semantics
     (:func:`ltlsynth.ltl.semantics.holds`), so a wrong translation of φ or ¬φ cannot produce
@@ -866,7 +877,29 @@ def _check_formula(
             exact,
             "; ".join(methods),
         )
+    if not exact:
+        # Uniformly random lasso words against the semantics, in both directions.
+        aps = sorted(phi.aps() | set(a.aps))
+        for _ in range(samples // 2):
+            u = [_random_letter(aps, rng) for _ in range(rng.randrange(5))]
+            v = [_random_letter(aps, rng) for _ in range(1 + rng.randrange(4))]
+            truth = _holds(phi, (tuple(u), tuple(v)))
+            if truth is not None and accepts(a, u, v) != truth:
+                side = "formula" if truth else "automaton"
+                msg = (
+                    f"{_show((tuple(u), tuple(v)))} satisfies {phi}, the automaton rejects it"
+                    if truth
+                    else f"the automaton accepts {_show((tuple(u), tuple(v)))}, "
+                    f"which violates {phi}"
+                )
+                cex = Counterexample(tuple(u), tuple(v), side, msg, exact=False)
+                return LanguageCheck(cex, exact, "; ".join(methods))
+        methods.append("random lasso words against the lasso semantics")
     return LanguageCheck(None, exact, "; ".join(methods))
+
+
+def _random_letter(aps: Sequence[str], rng: random.Random) -> frozenset[str]:
+    return frozenset(p for p in aps if rng.random() < 0.5)
 
 
 def _show(w: tuple[Word, Word]) -> str:

@@ -1,0 +1,106 @@
+"""Tests of the Graphviz export (automata/dot.py)."""
+
+from __future__ import annotations
+
+import shutil
+
+import graphviz
+import pytest
+
+from ltlsynth.automata import guards as G
+from ltlsynth.automata.automaton import Automaton, Edge
+from ltlsynth.automata.dot import render, to_dot
+from ltlsynth.errors import LtlsynthError, ToolError
+
+
+def ldba() -> Automaton:
+    aps = ("a", "b")
+    a, b = G.literal(0, 2), G.literal(1, 2)
+    return Automaton(
+        aps,
+        3,
+        (0,),
+        (
+            Edge(0, G.full(2), 0),
+            Edge(1, a & b, 1, frozenset({0, 1})),
+            Edge(1, a & ~b & G.full(2), 2, frozenset({0})),
+            Edge(2, a, 1),
+        ),
+        num_sets=2,
+        jumps=((0, 1),),
+        accepting_part=frozenset({1, 2}),
+        state_names=("start", "x<y", "z"),
+        name="demo",
+    )
+
+
+def test_dot_contents():
+    text = to_dot(ldba())
+    assert text.startswith("digraph demo {") or text.startswith('digraph "demo"')
+    assert "subgraph cluster_initial" in text and "subgraph cluster_accepting" in text
+    assert 'label="initial part"' in text and 'label="accepting part"' in text
+    assert "__init0 -> 0" in text and "shape=point" in text
+    assert '0 -> 1 [label="ε" style=dashed]' in text
+    assert "a&amp;b {" in text and "<b>0</b>" in text and "<b>1</b>" in text
+    assert "a&amp;!b {" in text
+    assert "0 -> 0 [label=<t>]" in text
+    assert "x&lt;y" in text  # state names are escaped
+    # the initial part holds exactly state 0, the accepting part 1 and 2
+    init_block = text.split("subgraph cluster_initial")[1].split("}")[0]
+    acc_block = text.split("subgraph cluster_accepting")[1].split("}")[0]
+    assert "0 [label=<start>]" in init_block and "1 [" not in init_block
+    assert "1 [label=<x&lt;y>]" in acc_block and "2 [label=<z>]" in acc_block
+
+
+def test_dot_without_partition_and_several_initial_states():
+    aut = ldba().with_(accepting_part=None, initial=(0, 2), state_names=None, name="")
+    text = to_dot(aut)
+    assert "cluster" not in text
+    assert "__init0 -> 0" in text and "__init1 -> 2" in text
+    assert "0 [label=<0>]" in text
+
+
+def test_state_based_marks_are_double_circles():
+    a = G.literal(0, 1)
+    aut = Automaton(
+        ("a",),
+        2,
+        (0,),
+        (Edge(0, a, 1), Edge(1, G.full(1), 0, frozenset({0}))),
+        state_based=True,
+    )
+    text = to_dot(aut)
+    assert "1 [label=<1> shape=doublecircle]" in text
+    assert "0 [label=<0>]" in text
+    assert "{" not in text.split("1 -> 0")[1].split("\n")[0]  # no mark on the edge itself
+    two = aut.with_(num_sets=2, edges=(Edge(0, a, 1), Edge(1, G.full(1), 0, frozenset({0, 1}))))
+    assert "<b>1</b>" in to_dot(two).split("1 [label=")[1].split("\n")[0]
+
+
+def test_dot_parses_with_graphviz():
+    if shutil.which("dot") is None:
+        pytest.skip("graphviz's dot is not installed")
+    out = graphviz.Source(to_dot(ldba())).pipe(format="plain").decode()
+    assert out.startswith("graph") and "node 0" in out
+
+
+@pytest.mark.parametrize("fmt", ["svg", "png"])
+def test_render(tmp_path, fmt):
+    if shutil.which("dot") is None:
+        pytest.skip("graphviz's dot is not installed")
+    target = tmp_path / f"a.{fmt}"
+    assert render(ldba(), target, fmt) == target
+    data = target.read_bytes()
+    assert data.startswith(b"\x89PNG") if fmt == "png" else b"<svg" in data
+    assert [p.name for p in tmp_path.iterdir()] == [target.name]  # no temp file left
+
+
+def test_render_errors(tmp_path, monkeypatch):
+    with pytest.raises(ToolError, match="format"):
+        render(ldba(), tmp_path / "a.pdf", "pdf")
+    with pytest.raises(LtlsynthError, match="cannot write"):
+        render(ldba(), tmp_path / "missing" / "a.svg")
+    monkeypatch.setenv("PATH", str(tmp_path))
+    with pytest.raises(ToolError, match="'dot' program was not found"):
+        render(ldba(), tmp_path / "a.svg")
+    assert not list(tmp_path.iterdir())
