@@ -73,6 +73,13 @@ ALL_OPERATORS: tuple[str, ...] = (
 )
 
 
+def _nary(build: Callable[..., Formula]) -> Callable[[list[Formula]], Formula]:
+    def apply(args: list[Formula]) -> Formula:
+        return build(*args)
+
+    return apply
+
+
 def formulas(
     aps: Sequence[str] = ("a", "b", "c"),
     max_depth: int = 4,
@@ -118,11 +125,8 @@ def formulas(
             elif op in _BINARY:
                 branches.append(st.builds(_BINARY[op], below, below))
             else:
-                build = _NARY[op]
                 branches.append(
-                    st.lists(below, min_size=2, max_size=max_arity).map(
-                        lambda xs, build=build: build(*xs)
-                    )
+                    st.lists(below, min_size=2, max_size=max_arity).map(_nary(_NARY[op]))
                 )
         level = st.one_of(*branches)
     return level
@@ -167,4 +171,6 @@ def spot_strings(
     from ltlsynth.ltl.printer import to_spot
 
     return formulas(aps, max_depth).map(to_spot)
+
+
 from ltlsynth.testing.automata_strategies import automata as automata, ldbas as ldbas  # noqa: E402, I001
