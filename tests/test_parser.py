@@ -309,3 +309,10 @@ def test_parse_file_errors(tmp_path: Path) -> None:
     with pytest.raises(ParseError) as info2:
         parse_file(broken)
     assert info2.value.location() == f"{broken}:2:5"
+
+
+def test_parse_lines_crlf() -> None:
+    assert parse_lines("a U b\r\nG c\r\n") == [U(a, b), G(c)]
+    with pytest.raises(ParseError) as info:
+        parse_lines("a\r\n(b\r\n")
+    assert (info.value.line, info.value.column) == (2, 3)

@@ -533,7 +533,7 @@ def iter_lines(text: str, *, source: str = "<input>") -> Iterator[tuple[int, For
     inside a quoted proposition does not count) are skipped.
     """
     for number, raw in enumerate(text.split("\n"), start=1):
-        body = _strip_comment(raw)
+        body = _strip_comment(raw.removesuffix("\r"))  # CRLF files
         if body.strip():
             yield number, parse(body, source=source, line=number)
 
