@@ -267,6 +267,8 @@ def test_spec_builds_a_product_on_the_patrol_map():
     for _ in range(5):
         b = prod.step(b, rng.integers(0, prod.num_env_actions, size=64), rng).batch
     assert b.t.max() == 5
+    assert not prod.reward.random
+    assert s.with_options(random_reward=True).product().reward.random
     env = s.load_env()
     pts = np.array([[5.0, 3.4], [5.0, 3.95], [1.0, 1.0]])
     assert env.labels_batch(pts)[:, env.label_names.index("@pad")].tolist() == [
