@@ -208,7 +208,7 @@ class ToGym(gymnasium.Env):
             raise EnvError("ToGym: call reset() before step()")
         if not self.action_space.contains(action):
             raise EnvError(
-                f"ToGym: invalid action {action!r} (expected 0..{self.action_space.n - 1})"
+                f"ToGym: invalid action {action!r} (expected 0..{self.env.num_actions - 1})"
             )
         a = np.array([int(action)], dtype=np.int64)
         self._state = self.env.step_batch(self._state.reshape(1, -1), a, self.np_random)[0]

@@ -454,7 +454,9 @@ class MapEnv(LabelledEnv):
         dirs = np.array([d for _, d in spec.dynamics.actions], dtype=np.float64).reshape(-1, 2)
         norms = np.linalg.norm(dirs, axis=1)
         self._is_stay = norms == 0
-        self._dirs = np.where(norms[:, None] > 0, dirs / np.where(norms > 0, norms, 1)[:, None], 0)
+        unit = np.where(norms[:, None] > 0, dirs / np.where(norms > 0, norms, 1)[:, None], 0.0)
+        self._ux = np.ascontiguousarray(unit[:, 0])
+        self._uy = np.ascontiguousarray(unit[:, 1])
         self._hi = np.array([spec.width, spec.height])
         # label column -> the regions that carry it
         cols = {lab: i for i, lab in enumerate(self.label_names)}
@@ -501,48 +503,70 @@ class MapEnv(LabelledEnv):
     def step_batch(
         self, states: np.ndarray, actions: np.ndarray, rng: np.random.Generator
     ) -> np.ndarray:
-        s = np.asarray(states, dtype=np.float64)
+        s = np.asarray(states, dtype=np.float64).reshape(-1, 2)
         a = np.asarray(actions, dtype=np.int64)
         n = len(s)
         dy = self.spec.dynamics
-        d = self._dirs[a]
+        width, height = self.spec.width, self.spec.height
+        x = np.ascontiguousarray(s[:, 0])
+        y = np.ascontiguousarray(s[:, 1])
+        ux = self._ux[a]
+        uy = self._uy[a]
         if dy.noise == "angular" and dy.noise_sigma > 0:
             th = rng.normal(0.0, dy.noise_sigma, size=n)
             c, si = np.cos(th), np.sin(th)
-            d = np.stack([c * d[:, 0] - si * d[:, 1], si * d[:, 0] + c * d[:, 1]], axis=1)
+            ux, uy = c * ux - si * uy, si * ux + c * uy
         if dy.step == "uniform":
-            length = dy.step_max * (1.0 - rng.random(n))  # uniform on (0, max]
+            length = rng.random(n)
+            np.subtract(1.0, length, out=length)  # uniform on (0, 1]
+            length *= dy.step_max
         elif dy.step == "fixed":
             length = np.full(n, dy.step_length)
         else:
             length = np.clip(rng.normal(dy.step_length, dy.step_sigma, size=n), 0.0, dy.step_max)
-        nxt = s + d * length[:, None]
-        if dy.noise == "gaussian" and dy.noise_sigma > 0:
-            nxt += rng.normal(0.0, dy.noise_sigma, size=(n, 2)) * (~self._is_stay[a])[:, None]
+        nx = ux * length
+        nx += x
+        ny = uy * length
+        ny += y
         stay = self._is_stay[a]
-        if stay.any():
-            idx = np.flatnonzero(stay)
-            nxt[idx] = s[idx] + _uniform_disc(rng, len(idx), dy.stay_radius)
+        if dy.noise == "gaussian" and dy.noise_sigma > 0:
+            moving = ~stay
+            nx += rng.normal(0.0, dy.noise_sigma, size=n) * moving
+            ny += rng.normal(0.0, dy.noise_sigma, size=n) * moving
+        idx = np.flatnonzero(stay)
+        if len(idx):
+            jitter = _uniform_disc(rng, len(idx), dy.stay_radius)
+            nx[idx] = x[idx] + jitter[:, 0]
+            ny[idx] = y[idx] + jitter[:, 1]
         if dy.boundary == "clip":
-            np.clip(nxt, 0.0, self._hi, out=nxt)
+            np.clip(nx, 0.0, width, out=nx)
+            np.clip(ny, 0.0, height, out=ny)
         elif dy.boundary == "reflect":
-            nxt = _reflect(nxt, self._hi)
+            nx = _reflect(nx, width)
+            ny = _reflect(ny, height)
         else:
-            outside = np.any((s < 0) | (s > self._hi), axis=1)
+            outside = (x < 0) | (x > width) | (y < 0) | (y > height)
             if outside.any():
-                nxt[outside] = s[outside]
-        return nxt
+                nx[outside] = x[outside]
+                ny[outside] = y[outside]
+        out = np.empty((n, 2))
+        out[:, 0] = nx
+        out[:, 1] = ny
+        return out
 
     def labels_batch(self, states: np.ndarray) -> np.ndarray:
-        s = np.asarray(states, dtype=np.float64)
-        out = np.zeros((len(s), len(self.label_names)), dtype=bool)
+        s = np.asarray(states, dtype=np.float64).reshape(-1, 2)
+        x = np.ascontiguousarray(s[:, 0])
+        y = np.ascontiguousarray(s[:, 1])
+        out = np.zeros((len(self.label_names), len(s)), dtype=bool)  # rows: contiguous ORs
         for region, cols in self._region_cols:
-            inside = region.contains(s)
+            inside = region.contains_xy(x, y)
             for c in cols:
-                out[:, c] |= inside
+                out[c] |= inside
         if self._out_col is not None:
-            out[:, self._out_col] |= np.any((s < 0) | (s > self._hi), axis=1)
-        return out
+            w, h = self.spec.width, self.spec.height
+            out[self._out_col] |= (x < 0) | (x > w) | (y < 0) | (y > h)
+        return out.T
 
     def __repr__(self) -> str:
         return (
@@ -556,7 +580,7 @@ def _uniform_disc(rng: np.random.Generator, n: int, radius: float) -> np.ndarray
     return np.stack([r * np.cos(th), r * np.sin(th)], axis=1)
 
 
-def _reflect(x: np.ndarray, hi: np.ndarray) -> np.ndarray:
+def _reflect(x: np.ndarray, hi: float) -> np.ndarray:
     """Fold coordinates into ``[0, hi]`` by mirror reflection at both walls."""
     period = 2 * hi
     y = np.mod(x, period)

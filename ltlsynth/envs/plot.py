@@ -102,7 +102,7 @@ def _patches(
 
     style: dict[str, Any] = {"facecolor": colour, "edgecolor": colour, "alpha": 0.55, "lw": 1.0}
     if isinstance(region, Disc) and region.dim == 2:
-        ax.add_patch(patches.Circle(region.center, region.radius, **style))
+        ax.add_patch(patches.Circle((region.center[0], region.center[1]), region.radius, **style))
     elif isinstance(region, Box) and region.dim == 2:
         (x0, y0), (x1, y1) = region.lo, region.hi
         ax.add_patch(patches.Rectangle((x0, y0), x1 - x0, y1 - y0, **style))
@@ -193,15 +193,15 @@ def draw_env(env: LabelledEnv, path: str | os.PathLike[str], *, title: str | Non
             for x in range(env.width):
                 for y in range(env.height):
                     cell = (x, y)
-                    colour = (
+                    fill = (
                         colours["hole"]
                         if cell in env.holes
                         else colours["goal"]
                         if cell in env.goals
                         else None
                     )
-                    if colour:
-                        ax.add_patch(plt.Rectangle(cell, 1, 1, color=colour, alpha=0.7))
+                    if fill is not None:
+                        ax.add_patch(plt.Rectangle(cell, 1, 1, color=fill, alpha=0.7))
             ax.add_patch(plt.Rectangle(env.start, 1, 1, color="gold", alpha=0.5))
             handles.append(Patch(color="gold", alpha=0.5, label="start cell"))
             ax.set_xticks(range(env.width + 1))

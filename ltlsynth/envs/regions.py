@@ -38,6 +38,11 @@ SHAPES = ("disc", "box", "polygon", "union", "intersection", "complement")
 _AREA_SAMPLES = 200_000
 
 
+def _columns(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    p = _points(points, 2)
+    return np.ascontiguousarray(p[:, 0]), np.ascontiguousarray(p[:, 1])
+
+
 def _points(points: np.ndarray, dim: int) -> np.ndarray:
     p = np.asarray(points, dtype=np.float64)
     if p.ndim == 1:
@@ -58,6 +63,14 @@ class Region(ABC):
     @abstractmethod
     def contains(self, points: np.ndarray) -> np.ndarray:
         """Return ``bool[N]``: which of ``points`` (shape ``(N, dim)``) lie in the region."""
+
+    def contains_xy(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Return ``bool[N]`` for the 2-D points ``(x[i], y[i])`` (contiguous float arrays).
+
+        The fast path of :meth:`contains` for 2-D regions: column arrays avoid strided
+        access and reductions over the short axis.
+        """
+        return self.contains(np.stack([x, y], axis=1))
 
     @abstractmethod
     def bounding_box(self) -> tuple[np.ndarray, np.ndarray]:
@@ -121,9 +134,21 @@ class Disc(Region):
         return len(self.center)
 
     def contains(self, points: np.ndarray) -> np.ndarray:
+        if self.dim == 2:
+            return self.contains_xy(*_columns(points))
         p = _points(points, self.dim)
         d = p - np.asarray(self.center)
         return np.einsum("ij,ij->i", d, d) <= self.radius * self.radius
+
+    def contains_xy(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        if self.dim != 2:
+            return super().contains_xy(x, y)
+        dx = x - self.center[0]
+        dy = y - self.center[1]
+        dx *= dx
+        dy *= dy
+        dx += dy
+        return dx <= self.radius * self.radius
 
     def bounding_box(self) -> tuple[np.ndarray, np.ndarray]:
         c = np.asarray(self.center)
@@ -162,8 +187,19 @@ class Box(Region):
         return len(self.lo)
 
     def contains(self, points: np.ndarray) -> np.ndarray:
+        if self.dim == 2:
+            return self.contains_xy(*_columns(points))
         p = _points(points, self.dim)
         return np.all((p >= np.asarray(self.lo)) & (p <= np.asarray(self.hi)), axis=1)
+
+    def contains_xy(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        if self.dim != 2:
+            return super().contains_xy(x, y)
+        out = x >= self.lo[0]
+        out &= x <= self.hi[0]
+        out &= y >= self.lo[1]
+        out &= y <= self.hi[1]
+        return out
 
     def bounding_box(self) -> tuple[np.ndarray, np.ndarray]:
         return np.asarray(self.lo), np.asarray(self.hi)
@@ -214,21 +250,19 @@ class Polygon(Region):
     def dim(self) -> int:
         return 2
 
-    def _inside(self, p: np.ndarray) -> np.ndarray:
-        x = p[:, 0]
-        y = p[:, 1]
+    def _inside(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         x0: np.ndarray = self._x0  # type: ignore[attr-defined]
         y0: np.ndarray = self._y0  # type: ignore[attr-defined]
         y1: np.ndarray = self._y1  # type: ignore[attr-defined]
         slope: np.ndarray = self._slope  # type: ignore[attr-defined]
         if self.rule == "evenodd":
-            odd = np.zeros(len(p), dtype=bool)
+            odd = np.zeros(len(x), dtype=bool)
             for k in range(len(x0)):
                 up = (y0[k] <= y) != (y1[k] <= y)  # half-open: each vertex counted once
                 cross = up & (x < x0[k] + (y - y0[k]) * slope[k])
                 odd ^= cross
             return odd
-        wind = np.zeros(len(p), dtype=np.int64)
+        wind = np.zeros(len(x), dtype=np.int64)
         for k in range(len(x0)):
             right = x < x0[k] + (y - y0[k]) * slope[k]
             wind += ((y0[k] <= y) & (y1[k] > y) & right).astype(np.int64)
@@ -236,14 +270,21 @@ class Polygon(Region):
         return wind != 0
 
     def contains(self, points: np.ndarray) -> np.ndarray:
-        p = _points(points, 2)
+        return self.contains_xy(*_columns(points))
+
+    def contains_xy(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         lo: np.ndarray = self._lo  # type: ignore[attr-defined]
         hi: np.ndarray = self._hi  # type: ignore[attr-defined]
-        cand = (p[:, 0] >= lo[0]) & (p[:, 0] <= hi[0]) & (p[:, 1] >= lo[1]) & (p[:, 1] <= hi[1])
-        out = np.zeros(len(p), dtype=bool)
+        cand = x >= lo[0]
+        cand &= x <= hi[0]
+        cand &= y >= lo[1]
+        cand &= y <= hi[1]
         idx = np.flatnonzero(cand)
+        if len(idx) == len(x):
+            return self._inside(x, y)
+        out = np.zeros(len(x), dtype=bool)
         if len(idx):
-            out[idx] = self._inside(p[idx])
+            out[idx] = self._inside(x[idx], y[idx])
         return out
 
     def bounding_box(self) -> tuple[np.ndarray, np.ndarray]:
@@ -313,10 +354,18 @@ class Union(Region):
         return self.parts[0].dim
 
     def contains(self, points: np.ndarray) -> np.ndarray:
+        if self.dim == 2:
+            return self.contains_xy(*_columns(points))
         p = _points(points, self.dim)
         out = self.parts[0].contains(p)
         for part in self.parts[1:]:
             out |= part.contains(p)
+        return out
+
+    def contains_xy(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        out = self.parts[0].contains_xy(x, y)
+        for part in self.parts[1:]:
+            out |= part.contains_xy(x, y)
         return out
 
     def bounding_box(self) -> tuple[np.ndarray, np.ndarray]:
@@ -352,10 +401,18 @@ class Intersection(Region):
         return self.parts[0].dim
 
     def contains(self, points: np.ndarray) -> np.ndarray:
+        if self.dim == 2:
+            return self.contains_xy(*_columns(points))
         p = _points(points, self.dim)
         out = self.parts[0].contains(p)
         for part in self.parts[1:]:
             out &= part.contains(p)
+        return out
+
+    def contains_xy(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        out = self.parts[0].contains_xy(x, y)
+        for part in self.parts[1:]:
+            out &= part.contains_xy(x, y)
         return out
 
     def bounding_box(self) -> tuple[np.ndarray, np.ndarray]:
@@ -384,6 +441,9 @@ class Complement(Region):
 
     def contains(self, points: np.ndarray) -> np.ndarray:
         return ~self.region.contains(points)
+
+    def contains_xy(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        return ~self.region.contains_xy(x, y)
 
     def bounding_box(self) -> tuple[np.ndarray, np.ndarray]:
         return np.full(self.dim, -np.inf), np.full(self.dim, np.inf)
