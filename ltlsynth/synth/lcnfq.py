@@ -75,6 +75,7 @@ class LcnfqConfig:
     epsilon_end: float = 0.1
     epsilon_decay: int = 10
     explore_hold: float = 1.0
+    input_scaling: str = "bounds"
     patience: int = 10
     max_samples: int | None = None
     max_seconds: float | None = None
@@ -84,6 +85,7 @@ class LcnfqConfig:
     rprop_lr: float = 0.01
     seed: int = 0
     device: str = "cpu"
+    threads: int = 1
 
     def __post_init__(self) -> None:
         checks: list[tuple[bool, str]] = [
@@ -100,6 +102,7 @@ class LcnfqConfig:
             ),
             (self.epsilon_decay >= 1, "epsilon_decay must be >= 1"),
             (self.explore_hold >= 1.0, "explore_hold must be >= 1"),
+            (self.input_scaling in ("bounds", "data"), "input_scaling must be bounds or data"),
             (self.patience >= 1, "patience must be >= 1"),
             (self.max_samples is None or self.max_samples >= 1, "max_samples must be >= 1"),
             (self.max_seconds is None or self.max_seconds > 0, "max_seconds must be > 0"),
@@ -107,6 +110,7 @@ class LcnfqConfig:
             (self.test_horizon is None or self.test_horizon >= 1, "test_horizon must be >= 1"),
             (self.collect_every >= 1, "collect_every must be >= 1"),
             (self.rprop_lr > 0, "rprop_lr must be > 0"),
+            (self.threads >= 1, "threads must be >= 1"),
             (
                 self.device in ("cpu", "cuda") or self.device.startswith("cuda:"),
                 "device must be cpu or cuda",
@@ -214,6 +218,15 @@ class LcnfqResult:
         return next(r for r in self.history if r.cycle == self.best_cycle)
 
 
+def _reward_range(product: Any) -> tuple[float, float]:
+    """Bounds on one step's reward, from the product's RewardConfig (if it has one)."""
+    rc = getattr(product, "reward", None)
+    if rc is None:
+        return -math.inf, math.inf
+    noise = rc.y * rc.m if getattr(rc, "random", False) else 0.0
+    return min(0.0, rc.M), max(0.0, rc.M) + noise
+
+
 def _input_box(env: Any) -> tuple[np.ndarray, np.ndarray] | None:
     for name in ("bounds", "state_bounds", "box"):
         b = getattr(env, name, None)
@@ -280,6 +293,8 @@ class Trainer:
         dead = np.asarray(getattr(p, "dead", np.zeros(p.num_q, dtype=bool)), dtype=bool)
         self._dead_t = torch.as_tensor(dead, device=self.device)
         self.order = [int(q) for q in p.backward_order()]
+        r_lo, r_hi = _reward_range(p)
+        self._v_lo, self._v_hi = r_lo / (1.0 - cfg.gamma), r_hi / (1.0 - cfg.gamma)
 
     # ------------------------------------------------------------------ acting
     def greedy(self, nets: QNets | None = None) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
@@ -305,7 +320,20 @@ class Trainer:
         return bool(self.stop_reason)
 
     def step(self) -> CycleRecord:
-        """Run one cycle (collect, fit backwards, evaluate) and apply the stopping rules."""
+        """Run one cycle (collect, fit backwards, evaluate) and apply the stopping rules.
+
+        Torch runs with ``config.threads`` intra-op threads during the cycle (restored after):
+        the nets are small, so one thread is fastest, and a fixed count keeps float
+        reductions, hence the weights, reproducible.
+        """
+        before = torch.get_num_threads()
+        torch.set_num_threads(self.config.threads)
+        try:
+            return self._step()
+        finally:
+            torch.set_num_threads(before)
+
+    def _step(self) -> CycleRecord:
         cfg, p = self.config, self.product
         t0 = time.perf_counter()
         eps = cfg.epsilon(self.cycle)
@@ -322,6 +350,8 @@ class Trainer:
                 max_new=budget,
                 hold=cfg.explore_hold,
             )
+        if self.cycle == 0 and cfg.input_scaling == "data" and len(self.experience):
+            self._scale_from_data()
         loss = math.nan
         for _ in range(cfg.sweeps):
             loss = self._fit_backwards()
@@ -346,19 +376,22 @@ class Trainer:
             self.best_cycle = rec.cycle
             self.best_nets.load_state_dict(self.nets.state_dict())
         self.cycle += 1
-        if self.since_improvement >= cfg.patience:
+        if self.best_success > 0 and self.since_improvement >= cfg.patience:
             self.stop_reason = f"no improvement for {cfg.patience} cycles"
         elif self.cycle >= cfg.cycles:
             self.stop_reason = f"cycle budget ({cfg.cycles})"
         elif cfg.max_seconds is not None and self.seconds >= cfg.max_seconds:
             self.stop_reason = f"time budget ({cfg.max_seconds:g} s)"
-        elif (
-            cfg.max_samples is not None
-            and len(self.experience) >= cfg.max_samples
-            and self.since_improvement >= max(1, cfg.patience // 2)
-        ):
-            self.stop_reason = f"sample budget ({cfg.max_samples}) spent, no improvement"
         return rec
+
+    def _scale_from_data(self) -> None:
+        """Fix the input box to the states seen in the first collection round (+25% margin)."""
+        e = self.experience
+        seen = np.concatenate([e.s, e.s2])
+        lo, hi = seen.min(axis=0), seen.max(axis=0)
+        margin = np.maximum(0.25 * (hi - lo), 1e-3)
+        self.nets.set_input_box(lo - margin, hi + margin)
+        self.best_nets.set_input_box(lo - margin, hi + margin)
 
     def _fit_backwards(self) -> float:
         """Fit every B_q on E_q, accepting states first (Section 3); return the mean loss."""
@@ -384,6 +417,9 @@ class Trainer:
                 stop = done[idx] | (q2i < 0) | self._dead_t[q2i.clamp(min=0)]
                 nxt = _max_valid(self.nets, s2[idx], q2i.clamp(min=0), self._mask_t, dev)
                 target = r[idx] + cfg.gamma * torch.where(stop, torch.zeros_like(nxt), nxt)
+                # Q lies in [r_min, r_max] / (1 - γ); clipping the targets to that box keeps
+                # the fitted iteration a contraction where the nets extrapolate wildly.
+                target = target.clamp(self._v_lo, self._v_hi)
             xs, acts = s[idx], a[idx]
             opt = torch.optim.Rprop(self.nets.parameters(), lr=cfg.rprop_lr)
             loss = torch.zeros(())

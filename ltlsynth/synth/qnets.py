@@ -117,6 +117,14 @@ class QNets(nn.Module):
             "activation": self.activation,
         }
 
+    def set_input_box(self, low: np.ndarray, high: np.ndarray) -> None:
+        """Replace the box the inputs are scaled from."""
+        lo, hi = np.asarray(low, dtype=np.float64), np.asarray(high, dtype=np.float64)
+        half = np.where(hi > lo, (hi - lo) / 2.0, 1.0)
+        with torch.no_grad():
+            self.centre.copy_(torch.as_tensor((lo + hi) / 2.0, dtype=self.centre.dtype))
+            self.inv_half.copy_(torch.as_tensor(1.0 / half, dtype=self.inv_half.dtype))
+
     def input_box(self) -> tuple[np.ndarray, np.ndarray]:
         """The ``(low, high)`` box the inputs are scaled from."""
         centre = self.centre.detach().cpu().double().numpy()
