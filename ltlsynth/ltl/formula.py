@@ -327,7 +327,7 @@ class _NAry(Formula):
             if not isinstance(a, Formula):
                 raise TypeError(f"{cls.__name__} takes Formulas, not {type(a).__name__}")
             if type(a) is cls:
-                flat.extend(a.args)  # type: ignore[attr-defined]
+                flat.extend(a.args)
             else:
                 flat.append(a)
         if not flat:
