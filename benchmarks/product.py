@@ -19,6 +19,7 @@ import argparse
 import os
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -131,12 +132,18 @@ def time_single(prod: Product, steps: int, seed: int) -> float:
     return steps / (time.perf_counter() - t0)
 
 
+def best(timing: Callable[..., float], repeat: int) -> float:
+    """The best of ``repeat`` rates (the machine may be shared)."""
+    return max(timing() for _ in range(max(1, repeat)))
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--n", type=int, default=10_000)
     p.add_argument("--steps", type=int, default=200)
     p.add_argument("--single-steps", type=int, default=5_000)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--repeat", type=int, default=3, help="best of this many timings")
     args = p.parse_args()
 
     env, env_name = load_melas()
@@ -145,15 +152,18 @@ def main() -> None:
     rows = []
     for random in (False, True):
         prod = Product(env, aut, binding, RewardConfig(random=random))
-        batched = time_batched(prod, args.n, args.steps, args.seed)
-        single = time_single(prod, args.single_steps, args.seed)
+        batched = best(lambda p=prod: time_batched(p, args.n, args.steps, args.seed), args.repeat)
+        single = best(lambda p=prod: time_single(p, args.single_steps, args.seed), args.repeat)
         rows.append((f"product (random reward={random})", batched, single))
-    env_rate = time_env_only(env, args.n, args.steps, args.seed)
+    env_rate = best(lambda: time_env_only(env, args.n, args.steps, args.seed), args.repeat)
     cached = Product(CachedEnv(env, args.n, args.seed), aut, binding)
-    layer = time_batched(cached, args.n, args.steps, args.seed)
+    layer = best(lambda: time_batched(cached, args.n, args.steps, args.seed), args.repeat)
 
     print(f"env: {env_name}; automaton: {aut_name} ({aut.num_states} states)")
-    print(f"cpus: {os.cpu_count()}; numpy {np.__version__}; N = {args.n}, {args.steps} steps")
+    print(
+        f"cpus: {os.cpu_count()}; numpy {np.__version__}; "
+        f"N = {args.n}, {args.steps} steps, best of {args.repeat}"
+    )
     print(f"{'what':<34} {'batched steps/s':>16} {'N=1 steps/s':>13} {'ratio':>8}")
     for name, batched, single in rows:
         print(f"{name:<34} {batched:>16.3e} {single:>13.3e} {batched / single:>8.0f}")

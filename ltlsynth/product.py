@@ -398,8 +398,7 @@ class Product:
             hit = np.take(self._hit_table, fi)
         else:
             nf, hit = frontier_update(frontier, mk, self.full)
-        # A move into the sink leaves the frontier as it was.
-        nf = np.where(nq >= 0, nf, frontier)
+        # A move into the sink carries no marks, so it leaves the frontier as it was.
         return nq, nf, hit
 
     def reset(
@@ -449,17 +448,16 @@ class Product:
         alive = batch.alive
         q = batch.q
         n_env = self.num_env_actions
-        is_env = actions < n_env
-        all_env_alive = bool(is_env.all()) and bool(alive.all())
+        all_env_alive = n > 0 and int(actions.max()) < n_env and bool(alive.all())
         if all_env_alive:
-            if bool((actions < 0).any()):
+            if int(actions.min()) < 0:
                 raise EnvError("negative action index")
             s = np.asarray(self.env.step_batch(batch.s, actions, rng), dtype=np.float64)
             letters = self.labels_to_valuation(self.env.labels_batch(s))
             nq, nf, hit = self._advance(q, batch.frontier, letters)
             t = batch.t + 1
         else:
-            nq, nf, hit, s, t = self._step_mixed(batch, actions, is_env, rng)
+            nq, nf, hit, s, t = self._step_mixed(batch, actions, actions < n_env, rng)
         alive_new = nq >= 0
         died = alive & ~alive_new
         rc = self.reward
