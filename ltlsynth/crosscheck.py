@@ -270,7 +270,7 @@ class Tool:
         def run(f: Formula) -> Automaton:
             from ltlsynth.automata.translate import translate
 
-            return translate(f, kind=kind)
+            return translate(f, kind=kind)  # type: ignore[arg-type]
 
         return Tool(name or f"ltlsynth:{kind}", f"ltlsynth:{kind}", run)
 
@@ -301,10 +301,10 @@ def expand_command(command: str, f: Formula, tmpdir: str) -> tuple[str, str | No
         if k == "f":
             return printer.to_spot(g)
         if k == "s":
-            return printer.to_spin(g)  # type: ignore[attr-defined]
+            return printer.to_spin(g)
         mapping = _relabel_map(g)
         back.update({v: k2 for k2, v in mapping.items()})
-        return printer.to_lbt(_rename(g, mapping))  # type: ignore[attr-defined]
+        return printer.to_lbt(_rename(g, mapping))
 
     def sub(m: re.Match[str]) -> str:
         nonlocal out_path
@@ -505,19 +505,6 @@ def _can_accept(succ: _Graph, need: int) -> list[bool]:
                 ok[x] = True
                 queue.append(x)
     return ok
-
-
-def _graph_of(a: Automaton) -> _Graph:
-    succ: _Graph = [[] for _ in range(a.num_states)]
-    for e in a.edges:
-        m = 0
-        for k in e.marks:
-            m |= 1 << k
-        for v in G.valuations(e.guard):
-            succ[e.src].append((e.dst, m, v))
-    for s, d in a.jumps:
-        succ[s].append((d, 0, -1))
-    return succ
 
 
 def _simplest(guard: int) -> int:
@@ -736,7 +723,7 @@ def accepting_states(a: Automaton, space: StateSpace) -> frozenset[int]:
     return frozenset(s for (s, q), x in ids.items() if q in init and ok[x])
 
 
-def _path_lasso(space: StateSpace, s: int, avoid_loop: bool = False) -> Lasso:
+def _path_lasso(space: StateSpace, s: int) -> Lasso:
     """Some lasso path of ``space`` from ``s`` (first successors until a state repeats)."""
     seen: dict[int, int] = {}
     path: list[int] = []
@@ -955,21 +942,26 @@ def check_formula(
     row_of: dict[tuple[str, str], Row] = {}
     names = [t.name for t in tools]
     for pol, g in (("P", f), ("N", neg)):
-        for t in tools:
-            run = run_tool(t, g, timeout)
-            row = Row(str(g), pol, t.name, run.status, run.exit_code, run.time, message=run.message)
+        for tool in tools:
+            run = run_tool(tool, g, timeout)
+            row = Row(
+                str(g), pol, tool.name, run.status, run.exit_code, run.time, message=run.message
+            )
             rows.append(row)
-            row_of[(pol, t.name)] = row
+            row_of[(pol, tool.name)] = row
             if run.automaton is None:
                 failures.append(
                     Failure(
-                        "tool", ftext, (t.name,), f"{pol}({t.name}): {run.status}: {run.message}"
+                        "tool",
+                        ftext,
+                        (tool.name,),
+                        f"{pol}({tool.name}): {run.status}: {run.message}",
                     )
                 )
                 row.failures += 1
                 continue
             a = run.automaton
-            auts[(pol, t.name)] = a
+            auts[(pol, tool.name)] = a
             row.states, row.edges, row.acc = a.num_states, a.num_edges, a.num_sets
             row.transitions = sum(e.guard.bit_count() for e in a.edges)
             row.deterministic, row.complete = a.is_deterministic(), a.is_complete()
@@ -1003,14 +995,14 @@ def check_formula(
     # 2. semantics on random lassos
     words = [_random_lasso(aps, rng) for _ in range(lassos)]
     if lassos:
-        for a in auts.values():
-            words.extend(witness_lassos(a))
+        for aut in auts.values():
+            words.extend(witness_lassos(aut))
         words = list(dict.fromkeys(words))
     for t in names:
         for pol in ("P", "N"):
-            a = auts.get((pol, t))
-            if a is None:
+            if (pol, t) not in auts:
                 continue
+            a = auts[(pol, t)]
             bad = []
             for w in words:
                 truth = _holds(f, w)

@@ -212,11 +212,11 @@ def read_lbtt(text: str, source: str = "<lbtt>") -> Automaton:
     k = len(aps)
     index = {a: i for i, a in enumerate(aps)}
     edges: list[Edge] = []
-    for q, dst, dst_tok, expr, esets in raw:
+    for q, dst, dst_tok, expr, tsets in raw:
         if dst not in state_ids:
             raise r.error(f"transition to undeclared state {dst}", dst_tok)
         guard = _eval(expr, index, k)
-        marks = frozenset(esets) | frozenset(state_sets[q])
+        marks = frozenset(tsets) | frozenset(state_sets[q])
         if guard:
             edges.append(Edge(q, guard, state_ids[dst], marks))
     return Automaton(

@@ -196,7 +196,7 @@ class _Parser:
         start = self.peek()
         if self.accept("atomic"):
             self.expect("{")
-            g = self.expr()
+            matched = self.expr()
             self.expect("->")
             self.expect("assert")
             self.expect("(")
@@ -204,7 +204,7 @@ class _Parser:
             self.expect(")")
             self.accept(";")
             self.expect("}")
-            return g, "<match>", start
+            return matched, "<match>", start
         if self.peek().text == "goto" and self.peek().kind == "kw":
             g: _Expr = ("const", True)
         else:

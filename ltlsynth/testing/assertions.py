@@ -75,8 +75,8 @@ def minimal_separating_lasso(
     for w in _short_lassos(tuple(aps), budget):
         if bad(w):
             return w
-    w = fallback()
-    return None if w is None else _shrink(w, bad)
+    found = fallback()
+    return None if found is None else _shrink(found, bad)
 
 
 def _show(w: Lasso, aps: Sequence[str]) -> str:
