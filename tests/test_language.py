@@ -371,3 +371,119 @@ def test_isomorphic():
     assert isomorphic(fg_a_ldba(), fg_a_ldba())
     assert not isomorphic(fg_a_ldba(), fg_a_ldba().with_(jumps=()))
     assert not isomorphic(fg_a_ldba(), fg_a_ldba().with_(accepting_part=None))
+
+
+# ----------------------------------------------------------------- against formulas
+from ltlsynth.automata.translate import translate  # noqa: E402
+from ltlsynth.ltl.parser import parse  # noqa: E402
+from ltlsynth.ltl.semantics import holds  # noqa: E402
+from ltlsynth.testing.strategies import formulas, lasso_words  # noqa: E402
+
+NONDET = [
+    "F G a",
+    "F G a | G F b",
+    "F (a & X G !b)",
+    "G F a -> F G b",
+    "F G (a | X b)",
+    "a U G b",
+    "F G a | F G b",
+    "(a U b) | F G a",
+]
+
+
+def test_correct_translations_have_no_counterexample():
+    for text in [*NONDET, "G F a", "a U b", "G (a -> X b)", "X X a"]:
+        f = parse(text)
+        for kind in ("ldba", "tgba"):
+            aut = translate(f, kind=kind)
+            res = check_language(aut, f, samples=60)
+            assert res.counterexample is None, (text, kind, res)
+            assert res.exact == aut.is_deterministic()
+
+
+def test_wrong_automaton_for_a_formula():
+    cex = find_counterexample(gf_a(), parse("F G a"))
+    assert cex is not None and cex.accepted_by == "automaton"
+    assert accepts(gf_a(), *cex.lasso) and not holds(parse("F G a"), *cex.lasso)
+    assert "violates" in cex.message
+    cex2 = find_counterexample(fg_a_ldba(), parse("G F a"))
+    assert cex2 is not None and cex2.accepted_by == "formula"
+    assert holds(parse("G F a"), *cex2.lasso) and not accepts(fg_a_ldba(), *cex2.lasso)
+
+
+def mutants(aut: Automaton):
+    """Every single-edge mutation: drop it, toggle its marks, redirect it."""
+    for i, e in enumerate(aut.edges):
+        rest = aut.edges[:i] + aut.edges[i + 1 :]
+        yield "drop", aut.with_(edges=rest)
+        marks = frozenset() if e.marks else frozenset(range(aut.num_sets))
+        yield "marks", aut.with_(edges=(*rest, Edge(e.src, e.guard, e.dst, marks)))
+        for d in range(aut.num_states):
+            if d != e.dst:
+                yield "redirect", aut.with_(edges=(*rest, Edge(e.src, e.guard, d, e.marks)))
+
+
+def random_lassos(aps, n, seed):
+    import random
+
+    rng = random.Random(seed)
+    letters = [frozenset(c) for r in range(len(aps) + 1) for c in itertools.combinations(aps, r)]
+    return [
+        (
+            [rng.choice(letters) for _ in range(rng.randrange(4))],
+            [rng.choice(letters) for _ in range(1 + rng.randrange(4))],
+        )
+        for _ in range(n)
+    ]
+
+
+@pytest.mark.parametrize("text", NONDET[:5])
+@pytest.mark.parametrize("kind", ["ldba", "tgba", "nba"])
+def test_planted_bugs_are_found(text, kind):
+    f = parse(text)
+    aut = translate(f, kind=kind)
+    words = random_lassos(sorted(f.aps()), 150, seed=1)
+    changed_count = 0
+    for _, mutant in itertools.islice(mutants(aut), 0, None, 2):
+        changed = any(accepts(mutant, u, v) != holds(f, u, v) for u, v in words)
+        cex = find_counterexample(mutant, f, samples=100)
+        if cex is not None:
+            acc, truth = accepts(mutant, *cex.lasso), holds(f, *cex.lasso)
+            assert acc != truth
+            assert cex.accepted_by == ("automaton" if acc else "formula")
+        if changed:
+            changed_count += 1
+            assert cex is not None, (text, kind, mutant)
+    assert changed_count > 0
+
+
+@given(
+    formulas(aps=("a", "b"), max_depth=3),
+    st.sampled_from(["ldba", "tgba", "nba"]),
+    st.integers(0, 10**6),
+    st.lists(lasso_words(aps=("a", "b")), min_size=40, max_size=40),
+)
+def test_random_planted_bugs_are_found(f, kind, pick, words):
+    aut = translate(f, kind=kind)
+    ms = list(mutants(aut))
+    if not ms:
+        return
+    _, mutant = ms[pick % len(ms)]
+    cex = find_counterexample(mutant, f, samples=60)
+    if cex is not None:
+        assert accepts(mutant, *cex.lasso) != holds(f, *cex.lasso)
+    if any(accepts(mutant, u, v) != holds(f, u, v) for u, v in words):
+        assert cex is not None
+
+
+@given(formulas(aps=("a", "b"), max_depth=3), formulas(aps=("a", "b"), max_depth=3))
+def test_counterexamples_between_translations(f1, f2):
+    a1, a2 = translate(f1, kind="ldba"), translate(f2, kind="tgba")
+    res = check_language(a1, a2, samples=40)
+    cex = res.counterexample
+    if cex is not None:
+        assert holds(f1, *cex.lasso) != holds(f2, *cex.lasso)
+        assert (cex.accepted_by == "first") == holds(f1, *cex.lasso)
+    elif res.exact:
+        for u, v in random_lassos(["a", "b"], 30, seed=2):
+            assert holds(f1, u, v) == holds(f2, u, v)
