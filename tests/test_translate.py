@@ -92,6 +92,10 @@ FAMILIES = [
     "G(a -> X(b U c))",
     "FG(a -> XXb) & GF(c M b)",
     "(GFa -> GFb) & (GFc -> GFd)",
+    "FG!a & (F(b & X!a) | F(!b & Xa))",
+    "(a U b) & (GFa | FGb)",
+    "GF(a & Xb) & GF(c | XXa) & GFd",
+    "Ga | Gb | FGc | FGd | GF(a & Xc)",
 ]
 
 

@@ -50,7 +50,7 @@ from ltlsynth.automata import minimise as Mn
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.automata.translate import DEFAULT_MAX_STATES, is_cosafety, is_safety, tgba_of
 from ltlsynth.errors import ResourceLimitError
-from ltlsynth.ltl.formula import FALSE, F, Formula, G
+from ltlsynth.ltl.formula import FALSE, And, F, Formula, G, Or
 
 __all__ = ["empty_ldba", "ldba_of", "semi_determinise", "subset_automaton"]
 
@@ -349,31 +349,294 @@ def _fg_safety(f: Formula, max_states: int) -> Automaton:
     )
 
 
+def _is_wait(a: Automaton, q: int) -> bool:
+    """Whether ``q`` only loops on every letter without marks (the waiting state of ``F G``)."""
+    es = a.out[q]
+    return len(es) == 1 and es[0].dst == q and es[0].guard == Gd.full(a.num_aps) and not es[0].marks
+
+
+def _entries(a: Automaton) -> list[int] | None:
+    """Accepting-part states to jump to at any time for a prefix-invariant formula's LDBA."""
+    q0 = a.initial[0]
+    if a.accepting_part is not None and q0 in a.accepting_part:
+        return [q0]
+    if _is_wait(a, q0):
+        return list(a.jumps_from[q0])
+    return None
+
+
+def _lift(a: Automaton, aps: tuple[str, ...]) -> Automaton:
+    """Re-express ``a`` over a superset of its APs."""
+    if a.aps == aps:
+        return a
+    return a.with_(
+        aps=aps,
+        edges=tuple(Edge(e.src, Gd.lift(e.guard, a.aps, aps), e.dst, e.marks) for e in a.edges),
+    )
+
+
+def union_ldba(
+    parts: list[Automaton],
+    prefix_invariant: list[bool],
+    *,
+    what: str = "the formula",
+    max_states: int = DEFAULT_MAX_STATES,
+) -> Automaton:
+    """The product-ready LDBA of a disjunction, from product-ready LDBAs of its disjuncts.
+
+    The initial part runs the disjuncts side by side (tuples of their states, ``None`` once a
+    disjunct has no run), letter-deterministically; from a tuple, a run may jump wherever one
+    of its components may jump, or into the accepting-part state a component is in.  The
+    accepting parts are kept as disjoint copies.  A disjunct whose language is
+    prefix-invariant (``G F ψ``, ``F G ψ``, ...) is not tracked: its entry states are offered
+    as jumps from every tuple, which is exact because entering it later loses nothing.
+    """
+    aps = tuple(sorted({p for a in parts for p in a.aps}))
+    parts = [_lift(a, aps) for a in parts]
+    full = Gd.full(len(aps))
+    tracked, loose = [], []
+    for a, inv in zip(parts, prefix_invariant, strict=True):
+        ent = _entries(a) if inv else None
+        if ent is None:
+            tracked.append(a)
+        else:
+            loose.append((a, ent))
+    b = _Builder(what, max_states)
+    # Accepting parts first (copies), keyed by (part number, state).
+    allp = tracked + [a for a, _ in loose]
+    k = max(a.num_sets for a in allp)
+
+    def widen(m: frozenset[int], a: Automaton) -> frozenset[int]:
+        # A part with fewer sets than k: its edge sets 0..j-1 stand; the missing ones are
+        # implied by set 0 (all of a degeneralised-equivalent run's marks), so copy set 0.
+        if a.num_sets == k or not m:
+            return m
+        return m | frozenset(range(a.num_sets, k)) if 0 in m else m
+
+    def acc_node(i: int, q: int) -> int:
+        return b.node(("A", i, q))
+
+    loose_entries = [(len(tracked) + j, ent) for j, (_, ent) in enumerate(loose)]
+    init = tuple(a.initial[0] for a in tracked)
+    b.node(("T", init))
+    while b.queue:
+        key = b.queue.popleft()
+        src = b.index[key]
+        if key[0] == "A":  # type: ignore[index]
+            _, i, q = key  # type: ignore[misc]
+            a = allp[i]
+            for e in a.out[q]:
+                b.edge(src, e.guard, acc_node(i, e.dst), widen(e.marks, a))
+            continue
+        tup = key[1]  # type: ignore[index]
+        es = [(j, e) for j, x in enumerate(tup) if x is not None for e in tracked[j].out[x]]
+        succ: dict[tuple[int | None, ...], int] = {}
+        for cl in _classes((e.guard for _, e in es), full):
+            v = _low(cl)
+            nxt: list[int | None] = [None] * len(tup)
+            for j, e in es:
+                if e.guard >> v & 1:
+                    nxt[j] = e.dst
+            t2 = tuple(nxt)
+            if any(x is not None for x in t2) or loose:
+                succ[t2] = succ.get(t2, 0) | cl
+        for t2, g in succ.items():
+            b.edge(src, g, b.node(("T", t2)))
+        for j, x in enumerate(tup):
+            if x is None:
+                continue
+            a = tracked[j]
+            if a.accepting_part is not None and x in a.accepting_part:
+                b.jumps.append((src, acc_node(j, x)))
+            for d in a.jumps_from[x]:
+                b.jumps.append((src, acc_node(j, d)))
+        for i, ent in loose_entries:
+            for d in ent:
+                b.jumps.append((src, acc_node(i, d)))
+    n = len(b.keys)
+    return Automaton(
+        aps=aps,
+        num_states=n,
+        initial=(0,),
+        edges=tuple(b.edges),
+        num_sets=k,
+        jumps=tuple(dict.fromkeys(b.jumps)),
+        accepting_part=frozenset(i for i, key in enumerate(b.keys) if key[0] == "A"),  # type: ignore[index]
+    )
+
+
+def product_ldba(
+    parts: list[Automaton], *, what: str = "the formula", max_states: int = DEFAULT_MAX_STATES
+) -> Automaton | None:
+    """The product-ready LDBA of a conjunction, when at most one conjunct is not deterministic.
+
+    Tuples of states, generalised acceptance with the conjuncts' sets side by side; a tuple is
+    in the accepting part when every component is, and only those tuples' edges keep marks
+    (before that the run has finitely many steps).  Jumps are the one nondeterministic
+    conjunct's.  Returns ``None`` when two conjuncts need jumps.
+    """
+    aps = tuple(sorted({p for a in parts for p in a.aps}))
+    parts = [_lift(a, aps) for a in parts]
+    if sum(not a.is_deterministic() for a in parts) > 1:
+        return None
+    full = Gd.full(len(aps))
+    offs, k = [], 0
+    for a in parts:
+        offs.append(k)
+        k += a.num_sets
+    # A deterministic conjunct is a DBA as a whole: all of it counts as accepting part.
+    accs = [
+        frozenset(range(a.num_states))
+        if a.accepting_part is None or a.is_deterministic()
+        else a.accepting_part
+        for a in parts
+    ]
+    b = _Builder(what, max_states)
+    b.node(tuple(a.initial[0] for a in parts))
+    while b.queue:
+        tup = b.queue.popleft()
+        src = b.index[tup]
+        in_acc = all(x in acc for x, acc in zip(tup, accs, strict=True))  # type: ignore[arg-type]
+        es = [(j, e) for j, x in enumerate(tup) for e in parts[j].out[x]]  # type: ignore[arg-type]
+        succ: dict[tuple[tuple[int, ...], frozenset[int]], int] = {}
+        for cl in _classes((e.guard for _, e in es), full):
+            v = _low(cl)
+            nxt = list(tup)  # type: ignore[arg-type]
+            hit = [False] * len(nxt)
+            marks: set[int] = set()
+            for j, e in es:
+                if e.guard >> v & 1:
+                    nxt[j] = e.dst
+                    hit[j] = True
+                    if in_acc:
+                        marks.update(offs[j] + m for m in e.marks)
+            if all(hit):
+                key = (tuple(nxt), frozenset(marks))
+                succ[key] = succ.get(key, 0) | cl
+        for (t2, fm), g in succ.items():
+            b.edge(src, g, b.node(t2), fm)
+        for j, x in enumerate(tup):  # type: ignore[arg-type]
+            for y in parts[j].jumps_from[x]:
+                t2 = list(tup)  # type: ignore[arg-type]
+                t2[j] = y
+                b.jumps.append((src, b.node(tuple(t2))))
+    acc = frozenset(
+        i
+        for i, tup in enumerate(b.keys)
+        if all(x in a for x, a in zip(tup, accs, strict=True))  # type: ignore[arg-type]
+    )
+    return Automaton(
+        aps=aps,
+        num_states=len(b.keys),
+        initial=(0,),
+        edges=tuple(b.edges),
+        num_sets=max(k, 1),
+        jumps=tuple(dict.fromkeys(b.jumps)),
+        accepting_part=acc,
+    )
+
+
+def _round_robin(dfas: list[tuple[Automaton, set[int]]], what: str, max_states: int) -> Automaton:
+    """``GF ψ1 & ... & GF ψn`` (ψi co-safe): wait for ψ1, then ψ2, ...; a full round is marked."""
+    aps = tuple(sorted({p for a, _ in dfas for p in a.aps}))
+    dfas = [(_lift(a, aps), s) for a, s in dfas]
+    n = len(dfas)
+    b = _Builder(what, max_states)
+    b.node((0, dfas[0][0].initial[0]))
+    while b.queue:
+        i, q = b.queue.popleft()  # type: ignore[misc]
+        src = b.index[(i, q)]
+        a, sinks = dfas[i]
+        for e in a.out[q]:
+            if e.dst in sinks:
+                j = (i + 1) % n
+                b.edge(
+                    src,
+                    e.guard,
+                    b.node((j, dfas[j][0].initial[0])),
+                    frozenset({0}) if j == 0 else frozenset(),
+                )
+            else:
+                b.edge(src, e.guard, b.node((i, e.dst)))
+    m = len(b.keys)
+    return Automaton(
+        aps=aps,
+        num_states=m,
+        initial=(0,),
+        edges=tuple(b.edges),
+        num_sets=1,
+        accepting_part=frozenset(range(m)),
+    )
+
+
+def _prefix_invariant(f: Formula) -> bool:
+    from ltlsynth.automata.translate import _suspendable
+
+    return _suspendable(f)
+
+
+def _gf_cosafety(f: Formula) -> bool:
+    return isinstance(f, G) and isinstance(f.arg, F) and is_cosafety(f.arg)
+
+
+def _general(f: Formula, max_states: int, minimise: bool) -> Automaton:
+    what = str(f)
+    t, _, _ = tgba_of(f, max_states=max_states)
+    t = Mn.minimise(t) if minimise else Mn.trim(t)
+    if t.num_states == 0:
+        return empty_ldba(t.aps)
+    if t.num_sets == 0:
+        return subset_automaton(t, what=what, max_states=max_states)
+    if t.is_deterministic():
+        return t.with_(accepting_part=frozenset(range(t.num_states)))
+    return semi_determinise(t, what=what, max_states=max_states)
+
+
 def ldba_of(
     f: Formula, *, max_states: int = DEFAULT_MAX_STATES, minimise: bool = True
 ) -> Automaton:
-    """Build a product-ready LDBA for an NNF formula (see the module docstring's portfolio)."""
+    """Build a product-ready LDBA for an NNF formula (see the module docstring's portfolio).
+
+    Every applicable construction is tried, the smallest result wins; the general one runs
+    last with a state budget derived from the best result so far, so that a blow-up it would
+    suffer is cut short.
+    """
     what = str(f)
     if f is FALSE:
         return empty_ldba(tuple(sorted(f.aps())))
-    if isinstance(f, G) and isinstance(f.arg, F) and is_cosafety(f.arg):
-        d, sinks = _cosafety_dfa(f.arg, max_states)
-        a = d if d.initial[0] in sinks else _restart_on_success(d, sinks)
-    elif isinstance(f, F) and isinstance(f.arg, G) and is_safety(f.arg):
-        a = _fg_safety(f, max_states)
-    else:
-        t, _, _ = tgba_of(f, max_states=max_states)
-        t = Mn.minimise(t) if minimise else Mn.trim(t)
-        if t.num_states == 0:
-            return empty_ldba(t.aps)
-        if t.num_sets == 0:
-            a = subset_automaton(t, what=what, max_states=max_states)
-        elif t.is_deterministic():
-            a = t.with_(accepting_part=frozenset(range(t.num_states)))
-        else:
-            a = semi_determinise(t, what=what, max_states=max_states)
-    if minimise:
-        a = Mn.minimise(a)
-    if a.num_states == 0:
-        return empty_ldba(a.aps)
-    return a
+    cands: list[Automaton] = []
+
+    def finish(a: Automaton) -> Automaton:
+        a = Mn.minimise(a) if minimise else Mn.trim(a)
+        return a if a.num_states else empty_ldba(a.aps)
+
+    try:
+        if _gf_cosafety(f):
+            d, sinks = _cosafety_dfa(f.arg, max_states)  # type: ignore[attr-defined]
+            cands.append(finish(d if d.initial[0] in sinks else _restart_on_success(d, sinks)))
+        elif isinstance(f, F) and isinstance(f.arg, G) and is_safety(f.arg):
+            cands.append(finish(_fg_safety(f, max_states)))
+        elif isinstance(f, And):
+            if all(_gf_cosafety(a) for a in f.args):
+                dfas = [_cosafety_dfa(a.arg, max_states) for a in f.args]  # type: ignore[attr-defined]
+                if all(d.initial[0] not in s for d, s in dfas):
+                    cands.append(finish(_round_robin(dfas, what, max_states)))
+            parts = [ldba_of(a, max_states=max_states, minimise=minimise) for a in f.args]
+            p = product_ldba(parts, what=what, max_states=max_states)
+            if p is not None:
+                cands.append(finish(p))
+        elif isinstance(f, Or):
+            parts = [ldba_of(a, max_states=max_states, minimise=minimise) for a in f.args]
+            inv = [_prefix_invariant(a) for a in f.args]
+            cands.append(finish(union_ldba(parts, inv, what=what, max_states=max_states)))
+    except ResourceLimitError:
+        if not cands:
+            pass
+    best = min(cands, key=lambda a: a.num_states, default=None)
+    budget = max_states if best is None else min(max_states, max(64, 8 * best.num_states))
+    try:
+        cands.append(finish(_general(f, budget, minimise)))
+    except ResourceLimitError:
+        if best is None:
+            raise
+    return min(cands, key=lambda a: a.num_states)

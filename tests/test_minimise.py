@@ -1,0 +1,107 @@
+"""Tests of minimisation and of the acceptance transformations."""
+
+from __future__ import annotations
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ltlsynth.automata.automaton import Automaton, Edge
+from ltlsynth.automata.language import accepts
+from ltlsynth.automata.minimise import merge_bisimilar, minimise, scc_ids, strip_transient, trim
+from ltlsynth.automata.transform import degeneralise, to_state_based
+from ltlsynth.automata.translate import translate
+from ltlsynth.testing.strategies import formulas, lasso_words
+
+APS = ("a", "b")
+lassos = st.lists(lasso_words(APS, 3, 3), min_size=8, max_size=8)
+
+
+@st.composite
+def automata(draw):
+    """Random small TGBAs over two APs (guards are arbitrary sets of the 4 valuations)."""
+    n = draw(st.integers(1, 5))
+    k = draw(st.integers(0, 2))
+    edges = draw(
+        st.lists(
+            st.tuples(
+                st.integers(0, n - 1),
+                st.integers(1, 15),
+                st.integers(0, n - 1),
+                st.frozensets(st.integers(0, k - 1), max_size=k) if k else st.just(frozenset()),
+            ),
+            max_size=10,
+        )
+    )
+    return Automaton(
+        aps=APS, num_states=n, initial=(0,), edges=tuple(Edge(*e) for e in edges), num_sets=k
+    )
+
+
+@settings(max_examples=150)
+@given(automata(), lassos)
+def test_minimise_preserves_language_on_random_automata(a, words):
+    m = minimise(a)
+    assert m.num_states <= a.num_states
+    for step in (trim, strip_transient, merge_bisimilar, degeneralise, to_state_based):
+        b = step(a)
+        for u, v in words:
+            assert accepts(b, u, v) == accepts(a, u, v), step.__name__
+    for u, v in words:
+        assert accepts(m, u, v) == accepts(a, u, v)
+
+
+@settings(max_examples=60)
+@given(formulas(("a", "b"), max_depth=4), lassos)
+def test_minimise_keeps_ldbas_product_ready(f, words):
+    raw = translate(f, minimise=False)
+    m = minimise(raw)
+    assert m.num_states <= raw.num_states
+    # An empty language minimises to no states at all (translate() then returns one state).
+    assert m.num_states == 0 or m.is_product_ready()
+    for u, v in words:
+        assert accepts(m, u, v) == accepts(raw, u, v)
+
+
+@settings(max_examples=60)
+@given(automata())
+def test_transformations_keep_determinism(a):
+    if a.is_deterministic():
+        assert degeneralise(a).is_deterministic()
+        assert to_state_based(a).is_deterministic()
+        assert merge_bisimilar(a).is_deterministic()
+    s = to_state_based(a)
+    for q in range(s.num_states):
+        assert len({e.marks for e in s.out[q]}) <= 1
+
+
+def test_bisimilar_states_merge():
+    # Two copies of an accepting a-loop reached on a and on !a collapse into one.
+    a = Automaton(
+        aps=("a",),
+        num_states=3,
+        initial=(0,),
+        edges=(
+            Edge(0, 0b10, 1),
+            Edge(0, 0b01, 2),
+            Edge(1, 0b11, 1, frozenset({0})),
+            Edge(2, 0b11, 2, frozenset({0})),
+        ),
+    )
+    m = minimise(a)
+    assert m.num_states == 2
+
+
+def test_dead_states_go():
+    a = Automaton(
+        aps=("a",),
+        num_states=3,
+        initial=(0,),
+        edges=(Edge(0, 0b11, 1), Edge(1, 0b11, 1), Edge(0, 0b10, 0, frozenset({0}))),
+    )
+    m = trim(a)
+    assert m.num_states == 1
+
+
+def test_scc_ids():
+    comp = scc_ids(4, [(0, 1), (1, 0), (1, 2), (2, 3), (3, 2)])
+    assert comp[0] == comp[1] != comp[2] == comp[3]
