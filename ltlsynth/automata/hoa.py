@@ -72,7 +72,7 @@ def _closure(a: Automaton, q: int) -> list[int]:
 
 def _jump_copies(a: Automaton) -> list[Edge]:
     """The letter edges that stand for jumps followed by a letter (see the module docstring)."""
-    out = []
+    out: list[Edge] = []
     for q in range(a.num_states):
         for d in _closure(a, q):
             out.extend(Edge(q, e.guard, e.dst, e.marks) for e in a.out[d])
@@ -353,18 +353,18 @@ class _Parser:
                 raise self.fail(qtok, f"state {q} is declared twice")
             declared.add(q)
             max_ref = max(max_ref, q)
-            if (t := self.peek()) is not None and t.kind == "string":
+            if (nt := self.peek()) is not None and nt.kind == "string":
                 self.pos += 1
-                state_names[q] = _unquote(t.text)
+                state_names[q] = _unquote(nt.text)
             if self._at("punct", "{"):
                 state_marks[q] = self._mark_set(sets)
-            while (t := self.peek()) is not None and (
-                t.kind == "int" or (t.kind == "punct" and t.text == "[")
+            while (et := self.peek()) is not None and (
+                et.kind == "int" or (et.kind == "punct" and et.text == "[")
             ):
                 guard: int | None = None
-                if t.kind == "punct":
+                if et.kind == "punct":
                     if state_label is not None:
-                        raise self.fail(t, f"state {q} has a state label and an edge label")
+                        raise self.fail(et, f"state {q} has a state label and an edge label")
                     guard = labels.bracketed()
                 elif state_label is not None:
                     guard = state_label
@@ -449,7 +449,7 @@ class _Parser:
 
     def _mark_set(self, sets: Sequence[int]) -> frozenset[int]:
         self.expect("punct", "{", "'{'")
-        out = []
+        out: list[int] = []
         while True:
             t = self.next("an acceptance set or '}'")
             if t.kind == "punct" and t.text == "}":

@@ -294,7 +294,7 @@ def _valuation(letter: Letter, aps: Sequence[str]) -> int:
 def _split_lasso(prefix: object, loop: object) -> tuple[Sequence[Letter], Sequence[Letter]]:
     if loop is None:
         if hasattr(prefix, "prefix") and hasattr(prefix, "loop"):
-            prefix, loop = prefix.prefix, prefix.loop
+            prefix, loop = prefix.prefix, prefix.loop  # type: ignore[attr-defined]
         elif isinstance(prefix, tuple) and len(prefix) == 2:
             prefix, loop = prefix
         else:
