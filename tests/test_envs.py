@@ -376,3 +376,23 @@ def test_mars_missions_are_feasible_by_a_simple_controller(
         stage += hit
     success = (stage == len(idx)) & ~unsafe
     assert success.mean() >= 0.95
+
+
+@pytest.mark.parametrize("name", ["mars-melas", "mars-coprates"])
+def test_mars_maps_match_the_papers_figures(name: str) -> None:
+    from ltlsynth.envs.mars import PAPER, STAY_RADIUS_KM, STEP_MAX_KM, task_map
+
+    task = PAPER[name]
+    env = task_map(name)
+    assert env.ref == name
+    assert (env.spec.width, env.spec.height) == (task.width_km, task.height_km)
+    assert env.label_names == task.labels
+    assert env.spec.dynamics.step_max == STEP_MAX_KM
+    assert env.spec.dynamics.stay_radius == STAY_RADIUS_KM
+    targets = [r for r in env.spec.regions if r.labels[0] != "unsafe"]
+    assert targets and all(
+        isinstance(r.region, Disc) and r.region.radius * 2 == pytest.approx(task.target_diameter_km)
+        for r in targets
+    )
+    with pytest.raises(EnvError, match="unknown Mars task"):
+        task_map("mars-olympus")

@@ -213,3 +213,35 @@ def test_bad_dicts_name_the_key(d: dict, message: str) -> None:
     with pytest.raises(MapError) as info:
         region_from_dict(d)
     assert message in str(info.value)
+
+
+def _edge_distance(poly: Polygon, p: np.ndarray) -> np.ndarray:
+    v = np.asarray(poly.vertices)
+    w = np.roll(v, -1, axis=0)
+    seg = w - v
+    norm = np.maximum(np.sum(seg**2, axis=1), 1e-300)
+    t = np.clip(np.einsum("nkd,kd->nk", p[:, None, :] - v, seg) / norm, 0, 1)
+    return np.linalg.norm(p[:, None, :] - (v + t[..., None] * seg), axis=2).min(axis=1)
+
+
+@given(
+    st.lists(st.tuples(coord, coord), min_size=3, max_size=8),
+    st.integers(0, 2**32 - 1),
+)
+def test_arbitrary_polygon_rules_agree_with_references(verts: list, seed: int) -> None:
+    """Even-odd agrees with matplotlib; nonzero with the winding number by summed angles."""
+    from matplotlib.path import Path
+
+    even = Polygon(tuple(verts))
+    nonzero = Polygon(tuple(verts), rule="nonzero")
+    p = _sample(even, seed, 300)
+    far = _edge_distance(even, p) > 1e-6
+    p = p[far]
+    assert np.array_equal(even.contains(p), Path(np.asarray(verts)).contains_points(p))
+    v = np.asarray(verts)[None, :, :] - p[:, None, :]
+    ang = np.arctan2(v[..., 1], v[..., 0])
+    turn = np.diff(np.concatenate([ang, ang[:, :1]], axis=1), axis=1)
+    turn = (turn + np.pi) % (2 * np.pi) - np.pi
+    winding = np.rint(turn.sum(axis=1) / (2 * np.pi)).astype(int)
+    assert np.array_equal(nonzero.contains(p), winding != 0)
+    assert np.array_equal(even.contains(p), winding % 2 == 1)

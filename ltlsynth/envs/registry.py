@@ -115,16 +115,16 @@ def _load_factory(ref: str) -> LabelledEnv:
     return env
 
 
-def _bundled_map(file_name: str) -> Callable[[], LabelledEnv]:
-    def factory() -> LabelledEnv:
-        from ltlsynth.envs.maps import load_map
+def _melas() -> LabelledEnv:
+    from ltlsynth.envs.mars import melas
 
-        path = maps_dir() / file_name
-        if not path.is_file():
-            raise EnvError(f"bundled map {file_name!r} not found in {str(maps_dir())!r}")
-        return load_map(path)
+    return melas()
 
-    return factory
+
+def _coprates() -> LabelledEnv:
+    from ltlsynth.envs.mars import coprates
+
+    return coprates()
 
 
 def _corridor() -> LabelledEnv:
@@ -145,8 +145,8 @@ def _patrol() -> LabelledEnv:
     return patrol()
 
 
-register("mars-melas", _bundled_map("mars-melas.toml"), "Melas Chasma rover task (LCNFQ exp. 1)")
-register("mars-coprates", _bundled_map("mars-coprates.toml"), "Coprates Chasma rover task (exp. 2)")
+register("mars-melas", _melas, "Melas Chasma rover task (LCNFQ exp. 1): two RSL sites")
+register("mars-coprates", _coprates, "Coprates Chasma rover task (LCNFQ exp. 2): one RSL site")
 register("corridor", _corridor, "1-D corridor with slip; F goal & G !hole is gambler's ruin")
 register(
     "room", _room, "5 x 5 room, a river of holes with one bridge; F goal & G !hole optimum 1 - p"
