@@ -437,9 +437,11 @@ class Product:
         """Take one product step for every run; the input batch is not modified.
 
         Runs with an environment action step the environment and read the new label; runs with
-        a jump action move ``q`` along the jump.  Dead runs stay as they are, earn 0, and their
-        actions are ignored.  Randomness: the environment's step draws from ``rng`` first,
-        then (with ``RewardConfig.random``) ``N`` uniforms for the reward's random term.
+        a jump action move ``q`` along the jump.  Dead runs stay as they are and earn 0 (when
+        no run takes a jump they are stepped with the others and put back, so their actions
+        must be environment actions; otherwise their actions are ignored).  Randomness: the
+        environment's step draws from ``rng`` first, then (with ``RewardConfig.random``) ``N``
+        uniforms for the reward's random term.
         """
         actions = np.asarray(actions, dtype=np.int64)
         n = len(batch)
@@ -448,14 +450,21 @@ class Product:
         alive = batch.alive
         q = batch.q
         n_env = self.num_env_actions
-        all_env_alive = n > 0 and int(actions.max()) < n_env and bool(alive.all())
-        if all_env_alive:
+        no_jumps = n > 0 and int(actions.max()) < n_env
+        everyone = bool(alive.all())
+        if no_jumps:
             if int(actions.min()) < 0:
                 raise EnvError("negative action index")
+            # Dead runs are stepped too (cheaper than selecting the live ones) and then put
+            # back; their automaton state is the sink, whose row maps every letter to itself.
             s = np.asarray(self.env.step_batch(batch.s, actions, rng), dtype=np.float64)
             letters = self.labels_to_valuation(self.env.labels_batch(s))
             nq, nf, hit = self._advance(q, batch.frontier, letters)
-            t = batch.t + 1
+            if everyone:
+                t = batch.t + 1
+            else:
+                s = np.where(alive[:, None], s, batch.s)
+                t = batch.t + alive
         else:
             nq, nf, hit, s, t = self._step_mixed(batch, actions, actions < n_env, rng)
         alive_new = nq >= 0
@@ -467,7 +476,7 @@ class Product:
             reward = np.where(hit, rc.M, 0.0) + noise
         else:
             reward = np.where(hit, rc.M, 0.0)
-        if not all_env_alive:
+        if not everyone:
             reward[~alive] = 0.0
         return StepResult(ProductBatch(s, nq, nf, alive_new, t), reward, hit, died)
 
