@@ -13,7 +13,7 @@ from ltlsynth.automata import guards as G
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.automata.hoa import read_hoa, read_hoa_many, write_hoa, write_hoa_many
 from ltlsynth.automata.language import accepts, is_empty, isomorphic
-from ltlsynth.errors import FormulaError, ParseError
+from ltlsynth.errors import FormulaError, LtlsynthError, ParseError
 from ltlsynth.ltl.formula import FALSE, TRUE, And, Ap, Equiv, F, Implies, Not, Or, X, Xor
 from ltlsynth.ltl.formula import G as Glob
 from ltlsynth.ltl.semantics import holds
@@ -349,3 +349,28 @@ def test_lift():
     assert G.lift(g, ("a",), ("b", "a")) == G.literal(1, 2)
     with pytest.raises(FormulaError):
         G.lift(g, ("a",), ("b",))
+
+
+FIXTURE_TEXTS = sorted(p.read_text() for p in DATA.glob("*.hoa"))
+
+
+@settings(max_examples=200)
+@given(
+    st.sampled_from(FIXTURE_TEXTS),
+    st.lists(
+        st.tuples(
+            st.integers(0, 2000), st.integers(0, 3), st.sampled_from(list('0 1[]{}&|!"@/*tf\n:-'))
+        ),
+        max_size=4,
+    ),
+)
+def test_damaged_hoa_never_crashes(text, edits):
+    for pos, cut, ch in edits:
+        pos %= len(text) + 1
+        text = text[:pos] + ch + text[pos + cut :]
+    try:
+        read_hoa_many(text, source="fuzz")
+    except ParseError as exc:
+        assert exc.line is not None and exc.source == "fuzz"
+    except LtlsynthError:
+        pass
