@@ -346,7 +346,7 @@ def _waypoint_policy(env: MapEnv, waypoints: list[tuple[float, float]]):
 @pytest.mark.parametrize(
     ("name", "waypoints", "labels_seq"),
     [
-        ("mars-melas", [(214.0, 160.0), (229.0, 160.0), (244.0, 160.0)], ["target1", "target2"]),
+        ("mars-melas", [(214.0, 160.0), (226.0, 160.0), (236.0, 160.0)], ["target1", "target2"]),
         ("mars-coprates", [(162.0, 100.0), (170.0, 100.0), (176.0, 106.0)], ["target"]),
     ],
 )
