@@ -21,6 +21,7 @@ from ltlsynth.automata.language import (
     intersects,
     is_empty,
     isomorphic,
+    jumps_deterministic,
     product,
 )
 from ltlsynth.errors import AutomatonError
@@ -316,9 +317,12 @@ def test_equal_automata_have_no_counterexample():
         assert find_counterexample(aut, aut) is None
         assert equivalent(aut, aut)
     assert check_language(gf_a(), gf_a()).exact
-    assert not check_language(fg_a_ldba(), fg_a_ldba()).exact
+    assert check_language(fg_a_ldba(), fg_a_ldba()).exact
+    nondet = union_gfa_gfb().with_(initial=(0,), edges=(*union_gfa_gfb().edges, Edge(0, 1, 1)))
+    assert not check_language(nondet, nondet).exact
     with pytest.raises(AutomatonError, match="sampled"):
-        equivalent(fg_a_ldba(), fg_a_ldba(), strict=True)
+        equivalent(nondet, nondet, strict=True)
+    assert equivalent(fg_a_ldba(), fg_a_ldba(), strict=True)
 
 
 def test_safety_counterexample_through_dead_subset():
@@ -398,7 +402,9 @@ def test_correct_translations_have_no_counterexample():
             aut = translate(f, kind=kind)
             res = check_language(aut, f, samples=60)
             assert res.counterexample is None, (text, kind, res)
-            assert res.exact == aut.is_deterministic()
+            assert res.exact == jumps_deterministic(aut)
+            if kind == "ldba":
+                assert res.exact  # product-ready LDBAs are complemented exactly
 
 
 def test_wrong_automaton_for_a_formula():
@@ -487,3 +493,34 @@ def test_counterexamples_between_translations(f1, f2):
     elif res.exact:
         for u, v in random_lassos(["a", "b"], 30, seed=2):
             assert holds(f1, u, v) == holds(f2, u, v)
+
+
+@st.composite
+def letter_deterministic(draw, max_states=4, aps=("a",), max_sets=2):
+    """Random letter-deterministic automata with jumps from lower- to higher-numbered states."""
+    n = draw(st.integers(1, max_states))
+    k = len(aps)
+    sets = draw(st.integers(0, max_sets))
+    edges = []
+    for q in range(n):
+        for v in range(1 << k):
+            if draw(st.integers(0, 4)) == 0:
+                continue  # no successor on v
+            dst = draw(st.integers(0, n - 1))
+            marks = draw(st.frozensets(st.integers(0, sets - 1))) if sets else frozenset()
+            edges.append(Edge(q, 1 << v, dst, marks))
+    jumps = draw(st.lists(st.tuples(st.integers(0, n - 1), st.integers(0, n - 1)), max_size=3))
+    init = draw(st.lists(st.integers(0, n - 1), min_size=1, max_size=2, unique=True))
+    return Automaton(tuple(aps), n, tuple(init), tuple(edges), sets, tuple(jumps))
+
+
+@given(automata(max_states=3, aps=("a",)), letter_deterministic())
+def test_exact_complement_of_letter_deterministic_automata(x, y):
+    res = check_language(x, y, samples=20)
+    cex = res.counterexample
+    if cex is not None:
+        assert accepts(x, *cex.lasso) != accepts(y, *cex.lasso)
+    if jumps_deterministic(y) and jumps_deterministic(x):
+        assert res.exact
+        if cex is None:
+            assert all(accepts(x, u, v) == accepts(y, u, v) for u, v in SHORT)

@@ -663,6 +663,152 @@ def _closure(a: Automaton, states: Iterable[int]) -> frozenset[int]:
     return frozenset(seen)
 
 
+class _TooLarge(Exception):
+    pass
+
+
+def jumps_deterministic(a: Automaton) -> bool:
+    """Whether ``a`` is letter-deterministic and no jump lies on a cycle.
+
+    Then every run takes finitely many jumps and follows one deterministic "no-jump
+    continuation" from some point on, which is what the exact complement of
+    :func:`_difference_jumps` needs.  Product-ready LDBAs have this shape, and so do
+    deterministic automata.
+    """
+    for q in range(a.num_states):
+        seen = 0
+        for e in a.out[q]:
+            if seen & e.guard:
+                return False
+            seen |= e.guard
+    if not a.jumps:
+        return True
+    succ = _graph(a)
+    comp_id: dict[int, int] = {}
+    for i, comp in enumerate(_tarjan(succ, range(a.num_states), _any_edge)):
+        for x in comp:
+            comp_id[x] = i
+    return all(comp_id[s] != comp_id[d] for s, d in a.jumps)
+
+
+def _difference_jumps(x: Automaton, y: Automaton, max_nodes: int) -> tuple[Word, Word] | None:
+    """A word of ``L(x) \\ L(y)`` for ``y`` of the :func:`jumps_deterministic` shape (exact).
+
+    The complement of ``y`` follows the NCSB idea for semi-deterministic automata (Blahoudek,
+    Heizmann, Schewe, Strejček, Tsai, TACAS 2016), generalised to several acceptance sets:
+    every run of ``y`` is eventually the no-jump continuation of one of the tracked states,
+    and the word is rejected iff each of these continuations eventually avoids some set
+    ``j``.  A product state is ``(p, C, B, S)``: ``p`` a state of ``x``; ``C`` the tracked
+    ``y``-states not yet declared safe; ``S`` the pairs ``(d, j)`` declared to never see set
+    ``j`` again (seeing it kills the branch); ``B ⊆ C`` the breakpoint.  After each letter
+    the jump targets of all tracked states join ``C`` and any of ``C`` may be declared safe;
+    an edge where ``B`` runs empty is marked (then ``B := C``).  ``x``'s sets and that mark
+    must all recur.  Raises :class:`_TooLarge` past ``max_nodes`` product states.
+    """
+    import itertools
+
+    aps = _unified_aps(x, y)
+    xl, yl = _lift_to(x, aps), _lift_to(y, aps)
+    k = yl.num_sets
+    need = (1 << (x.num_sets + 1)) - 1
+    bp = 1 << x.num_sets
+    closure_cache: dict[int, frozenset[int]] = {}
+
+    def jumps_of(q: int) -> frozenset[int]:
+        c = closure_cache.get(q)
+        if c is None:
+            c = closure_cache[q] = _closure(yl, [q]) - {q}
+        return c
+
+    step_cache: dict[tuple[int, int], tuple[int, int] | None] = {}
+
+    def step(q: int, v: int) -> tuple[int, int] | None:
+        key = (q, v)
+        if key not in step_cache:
+            step_cache[key] = next(
+                ((e.dst, _mask(e.marks)) for e in yl.out[q] if e.guard >> v & 1), None
+            )
+        return step_cache[key]
+
+    Node = tuple[int, frozenset[int], frozenset[int], frozenset[tuple[int, int]]]
+    ids: dict[Node, int] = {}
+    order: list[Node] = []
+
+    def node(n: Node) -> int:
+        i = ids.get(n)
+        if i is None:
+            if len(order) >= max_nodes:
+                raise _TooLarge
+            i = ids[n] = len(order)
+            order.append(n)
+        return i
+
+    start_c = (
+        frozenset().union(*(_closure(yl, [q]) for q in yl.initial)) if yl.initial else frozenset()
+    )
+    init = [node((p, start_c, frozenset(), frozenset())) for p in dict.fromkeys(xl.initial)]
+    succ: _Succ = []
+    i = 0
+    while i < len(order):
+        p, c, b, sf = order[i]
+        out: list[tuple[int, int, int | None]] = []
+        for e in xl.out[p]:
+            pmask = _mask(e.marks)
+            for v in G.valuations(e.guard):
+                s2: dict[int, int] = {}
+                ok = True
+                for d, j in sf:
+                    r = step(d, v)
+                    if r is None:
+                        continue
+                    if r[1] >> j & 1:
+                        ok = False
+                        break
+                    s2.setdefault(r[0], j)
+                if not ok:
+                    continue
+                c2: set[int] = set()
+                b2: set[int] = set()
+                for d in c:
+                    r = step(d, v)
+                    if r is not None:
+                        c2.add(r[0])
+                        if d in b:
+                            b2.add(r[0])
+                for d in list(c2) + list(s2):
+                    c2 |= jumps_of(d)
+                c2 -= s2.keys()
+                b2 &= c2
+                cands = sorted(c2)
+                for choice in itertools.product(range(-1, k), repeat=len(cands)):
+                    moved = {d: j for d, j in zip(cands, choice, strict=True) if j >= 0}
+                    c3 = frozenset(d for d in cands if d not in moved)
+                    b3 = frozenset(d for d in b2 if d not in moved)
+                    mask = pmask
+                    if not b3:
+                        mask |= bp
+                        b3 = c3
+                    s3 = frozenset(s2.items()) | frozenset(moved.items())
+                    out.append((node((e.dst, c3, b3, s3)), mask, 1 << v))
+        succ.append(out)
+        i += 1
+    found = _accepting_component(succ, init, need)
+    if found is None:
+        return None
+    comp, allowed = found
+    pre, loop = _lasso_in(succ, init, comp, allowed, need)
+    return _lasso_letters(xl, pre, loop)
+
+
+def _lift_to(a: Automaton, aps: tuple[str, ...]) -> Automaton:
+    if a.aps == aps:
+        return a
+    return a.with_(
+        aps=aps,
+        edges=tuple(Edge(e.src, G.lift(e.guard, a.aps, aps), e.dst, e.marks) for e in a.edges),
+    )
+
+
 def _difference_sampled(
     x: Automaton, y: Automaton, *, samples: int, max_nodes: int, rng: random.Random
 ) -> tuple[Word, Word] | None:
@@ -776,12 +922,31 @@ def _holds(formula: Formula, w: tuple[Word, Word]) -> bool | None:
     return bool(holds(formula, *w))
 
 
+def _difference(
+    x: Automaton, y: Automaton, *, samples: int, max_nodes: int, rng: random.Random
+) -> tuple[tuple[Word, Word] | None, bool, str]:
+    """Search ``L(x) \\ L(y)``: (a word or None, whether the search was exact, the method)."""
+    if y.is_deterministic():
+        return _difference_exact(x, y), True, "exact (complement of deterministic automaton)"
+    if jumps_deterministic(y):
+        try:
+            return (
+                _difference_jumps(x, y, max_nodes),
+                True,
+                "exact (NCSB-style complement of letter-deterministic automaton with jumps)",
+            )
+        except _TooLarge:
+            pass
+    w = _difference_sampled(x, y, samples=samples, max_nodes=max_nodes, rng=rng)
+    return w, False, "sampled (product with the subset construction, random lassos)"
+
+
 def check_language(
     a: Automaton,
     target: Automaton | Formula,
     *,
     samples: int = 200,
-    max_nodes: int = 5000,
+    max_nodes: int = 20_000,
     seed: int = 0,
 ) -> LanguageCheck:
     """Compare the language of ``a`` with a formula or another automaton, ltlcross-style.
@@ -790,21 +955,28 @@ def check_language(
     TGBA ``P`` for φ and ``N`` for ¬φ):
 
     * ``L(a) ⊆ L(φ)`` is decided exactly: ``a ⊗ N`` must be empty (Spot's ltlcross test
-      ``P_i ⊗ N_j = ∅``), its lasso is the counterexample.
-    * ``L(φ) ⊆ L(a)`` needs the complement of ``a``.  If ``a`` is deterministic its
-      complement is exact (complete ``a``; the run rejects iff ``Fin(0) | ... | Fin(k)``), and
-      ``P ⊗ ¬a`` is checked for ``Inf(P's sets) & Fin(j)`` per ``j``.  Otherwise (jumps or
-      nondeterminism) this direction is *sampled*: the product of ``P`` with the subset
-      construction of ``a`` finds every prefix after which ``a`` has no run left (exact for
-      such "finite" failures) and supplies candidate lassos through each of its nodes, plus
-      random accepted lassos of ``P``; each is checked with :func:`accepts`.  Then
-      ``samples // 2`` uniformly random lasso words are compared with the semantics.
+      ``P_i ⊗ N_j = ∅``); its lasso is the counterexample.
+    * ``L(φ) ⊆ L(a)`` needs the complement of ``a``, which is exact in two cases:
 
-    Every counterexample is verified with the lasso semantics
-    (:func:`ltlsynth.ltl.semantics.holds`), so a wrong translation of φ or ¬φ cannot produce
-    a false alarm; a word found by a product but refuted there is skipped.  Between two
-    automata, each inclusion is exact when the automaton on the right of ``⊆`` is
-    deterministic and sampled otherwise.
+      - ``a`` deterministic: complete it; its run rejects iff ``Fin(0) | ... | Fin(k)``, so
+        ``P ⊗ ¬a`` is checked for ``Inf(P's sets) & Fin(j)`` per ``j``;
+      - ``a`` letter-deterministic with jumps, no jump on a cycle (every product-ready LDBA):
+        an NCSB-style complement (:func:`_difference_jumps`), while its product with ``P``
+        stays below ``max_nodes`` states.
+
+      Otherwise (nondeterministic letter edges, e.g. a TGBA, or a product too large) this
+      direction is *sampled*: the product of ``P`` with the subset construction of ``a``
+      finds every prefix after which ``a`` has no run left and supplies candidate lassos
+      through its nodes, plus random accepted lassos of ``P`` (``samples`` in all, each
+      checked with :func:`accepts`); then ``samples // 2`` uniformly random lasso words are
+      compared with the semantics.
+
+    ``exact`` in the result says whether both directions were decided (relative to the
+    translations of φ and ¬φ).  Every counterexample is verified with the lasso semantics
+    (:func:`ltlsynth.ltl.semantics.holds`), so a wrong translation of φ or ¬φ cannot raise a
+    false alarm (a word a product found but the semantics refutes is dropped).  Between two
+    automata, ``L(x) ⊆ L(y)`` is decided by the same three methods, chosen by the shape of
+    ``y``, in both directions.
     """
     from ltlsynth.ltl.formula import Formula as _Formula
 
@@ -818,25 +990,18 @@ def check_language(
     exact = True
     methods = []
     for x, y, side in ((a, target, "first"), (target, a, "second")):
-        if y.is_deterministic():
-            w = _difference_exact(x, y)
-            methods.append(f"L({side}) ⊆ other: exact (deterministic complement)")
-        else:
-            w = _difference_sampled(x, y, samples=samples, max_nodes=max_nodes, rng=rng)
-            exact = False
-            methods.append(f"L({side}) ⊆ other: sampled")
+        w, ex, how = _difference(x, y, samples=samples, max_nodes=max_nodes, rng=rng)
+        exact = exact and ex
+        methods.append(f"L({side}) ⊆ L(other): {how}")
         if w is not None and accepts(x, *w) and not accepts(y, *w):
-            return LanguageCheck(
-                Counterexample(
-                    w[0],
-                    w[1],
-                    side,
-                    f"the {side} automaton accepts {_show(w)}, the other one rejects it",
-                    exact=y.is_deterministic(),
-                ),
-                exact,
-                "; ".join(methods),
+            cex = Counterexample(
+                w[0],
+                w[1],
+                side,
+                f"the {side} automaton accepts {_show(w)}, the other one rejects it",
+                exact=ex,
             )
+            return LanguageCheck(cex, exact, "; ".join(methods))
     return LanguageCheck(None, exact, "; ".join(methods))
 
 
@@ -847,52 +1012,33 @@ def _check_formula(
     from ltlsynth.ltl.formula import Not
 
     neg = translate(Not(phi), kind="tgba")
-    pos = translate(phi, kind="tgba")
     methods = ["L(A) ⊆ L(φ): exact (A ⊗ A_¬φ)"]
     w = find_accepting_lasso(product(a, neg))
     if w is not None and _holds(phi, w) is not True and accepts(a, *w):
-        return LanguageCheck(
-            Counterexample(
-                w[0], w[1], "automaton", f"the automaton accepts {_show(w)}, which violates {phi}"
-            ),
-            a.is_deterministic(),
-            methods[0],
-        )
-    exact = a.is_deterministic()
-    if exact:
-        w = _difference_exact(pos, a)
-        methods.append("L(φ) ⊆ L(A): exact (A_φ ⊗ complement of deterministic A)")
-    else:
-        w = _difference_sampled(pos, a, samples=samples, max_nodes=max_nodes, rng=rng)
-        methods.append("L(φ) ⊆ L(A): sampled (A_φ ⊗ subset construction of A)")
+        msg = f"the automaton accepts {_show(w)}, which violates {phi}"
+        return LanguageCheck(Counterexample(w[0], w[1], "automaton", msg), False, methods[0])
+    pos = translate(phi, kind="tgba")
+    w, exact, how = _difference(pos, a, samples=samples, max_nodes=max_nodes, rng=rng)
+    methods.append(f"L(φ) ⊆ L(A): {how}")
     if w is not None and _holds(phi, w) is not False and not accepts(a, *w):
-        return LanguageCheck(
-            Counterexample(
-                w[0],
-                w[1],
-                "formula",
-                f"{_show(w)} satisfies {phi}, the automaton rejects it",
-                exact=exact,
-            ),
-            exact,
-            "; ".join(methods),
-        )
+        msg = f"{_show(w)} satisfies {phi}, the automaton rejects it"
+        cex = Counterexample(w[0], w[1], "formula", msg, exact=exact)
+        return LanguageCheck(cex, exact, "; ".join(methods))
     if not exact:
         # Uniformly random lasso words against the semantics, in both directions.
         aps = sorted(phi.aps() | set(a.aps))
         for _ in range(samples // 2):
-            u = [_random_letter(aps, rng) for _ in range(rng.randrange(5))]
-            v = [_random_letter(aps, rng) for _ in range(1 + rng.randrange(4))]
-            truth = _holds(phi, (tuple(u), tuple(v)))
+            u = tuple(_random_letter(aps, rng) for _ in range(rng.randrange(5)))
+            v = tuple(_random_letter(aps, rng) for _ in range(1 + rng.randrange(4)))
+            truth = _holds(phi, (u, v))
             if truth is not None and accepts(a, u, v) != truth:
-                side = "formula" if truth else "automaton"
                 msg = (
-                    f"{_show((tuple(u), tuple(v)))} satisfies {phi}, the automaton rejects it"
+                    f"{_show((u, v))} satisfies {phi}, the automaton rejects it"
                     if truth
-                    else f"the automaton accepts {_show((tuple(u), tuple(v)))}, "
-                    f"which violates {phi}"
+                    else f"the automaton accepts {_show((u, v))}, which violates {phi}"
                 )
-                cex = Counterexample(tuple(u), tuple(v), side, msg, exact=False)
+                side = "formula" if truth else "automaton"
+                cex = Counterexample(u, v, side, msg, exact=False)
                 return LanguageCheck(cex, exact, "; ".join(methods))
         methods.append("random lasso words against the lasso semantics")
     return LanguageCheck(None, exact, "; ".join(methods))
