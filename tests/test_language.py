@@ -524,3 +524,44 @@ def test_exact_complement_of_letter_deterministic_automata(x, y):
         assert res.exact
         if cex is None:
             assert all(accepts(x, u, v) == accepts(y, u, v) for u, v in SHORT)
+
+
+SWEEP = [
+    *NONDET,
+    "(F G a) & (G F b)",
+    "F G a & F G b",
+    "F(a & G b) | G F a",
+    "G(a | F G b)",
+    "X F G a",
+    "F (G a | G b)",
+]
+
+
+@pytest.mark.slow
+def test_mutation_sweep(capsys):
+    """Every single-edge mutant of 14 translations x 3 kinds whose language changed is caught.
+
+    Prints the counts (run with ``pytest -m slow -s -k mutation_sweep``).
+    """
+    import time
+
+    words = random_lassos(["a", "b"], 400, seed=0)
+    counts = {"mutants": 0, "changed": 0, "caught": 0, "exact": 0}
+    start = time.perf_counter()
+    for text in SWEEP:
+        f = parse(text)
+        for kind in ("ldba", "tgba", "nba"):
+            for _, mutant in mutants(translate(f, kind=kind)):
+                counts["mutants"] += 1
+                res = check_language(mutant, f)
+                counts["exact"] += res.exact
+                cex = res.counterexample
+                if cex is not None:
+                    assert accepts(mutant, *cex.lasso) != holds(f, *cex.lasso)
+                if any(accepts(mutant, u, v) != holds(f, u, v) for u, v in words):
+                    counts["changed"] += 1
+                    assert cex is not None, (text, kind)
+                    counts["caught"] += 1
+    ms = (time.perf_counter() - start) * 1000 / counts["mutants"]
+    with capsys.disabled():
+        print(f"\nmutation sweep: {counts}, {ms:.1f} ms per mutant (incl. 400-word oracle)")

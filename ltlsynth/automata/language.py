@@ -46,6 +46,7 @@ __all__ = [
     "intersects",
     "is_empty",
     "isomorphic",
+    "jumps_deterministic",
     "product",
 ]
 
