@@ -107,8 +107,7 @@ def nnf(f: Formula) -> Formula:
     ``a <-> b`` becomes ``(a & b) | (!a & !b)`` and ``a xor b`` ``(a & !b) | (!a & b)``.
     Constants are folded under negation only (``!true = false``); nothing else is simplified.
     """
-    memo: dict[tuple[Formula, bool], Formula] = {}
-    return _nnf(f, True, memo)
+    return _nnf(f, True, _memo())
 
 
 _DUAL: dict[type[Formula], Callable[[Formula, Formula], Formula]] = {U: R, R: U, W: M, M: W}
@@ -167,9 +166,19 @@ def is_nnf(f: Formula) -> bool:
     return True
 
 
+_NNF_MEMO: dict[tuple[Formula, bool], Formula] = {}
+
+
+def _memo() -> dict[tuple[Formula, bool], Formula]:
+    """Return the NNF memo shared by all calls (formulas are interned, so sharing is safe)."""
+    if len(_NNF_MEMO) > 1 << 18:
+        _NNF_MEMO.clear()
+    return _NNF_MEMO
+
+
 def _neg(f: Formula) -> Formula:
-    """Return the NNF of ``!f`` for an NNF formula ``f``."""
-    return _nnf(f, False, {})
+    """Return the NNF of ``!f``."""
+    return _nnf(f, False, _memo())
 
 
 # ------------------------------------------------------- eventualities and universalities
@@ -225,63 +234,74 @@ def is_suspendable(f: Formula) -> bool:
 # ------------------------------------------------------------------- syntactic implication
 
 
-@functools.lru_cache(maxsize=1 << 18)
 def syntactic_implies(f: Formula, g: Formula) -> bool:
     """Return True only if ``f -> g`` is valid, judged by syntax (NNF inputs).
 
     A sound, incomplete check in the style of Somenzi & Bloem (CAV 2000, §4): it recurses
     through ``& |`` and relates the temporal operators by their monotonicity and by facts such
     as ``G a -> a``, ``a -> F a``, ``b -> a U b``, ``a R b -> b``.  False means "not shown".
+    The search stops 12 operators deep, which keeps the simplifier linear on deep formulas.
     """
+    return _implies(f, g, _IMPLIES_DEPTH)
+
+
+_IMPLIES_DEPTH = 12
+
+
+@functools.lru_cache(maxsize=1 << 18)
+def _implies(f: Formula, g: Formula, budget: int) -> bool:
     if f == g or f is FALSE or g is TRUE:
         return True
+    if budget <= 0:
+        return False
+    k = budget - 1
     if isinstance(g, And):
-        return all(syntactic_implies(f, c) for c in g.args)
+        return all(_implies(f, c, k) for c in g.args)
     if isinstance(f, Or):
-        return all(syntactic_implies(c, g) for c in f.args)
-    if isinstance(f, And) and any(syntactic_implies(c, g) for c in f.args):
+        return all(_implies(c, g, k) for c in f.args)
+    if isinstance(f, And) and any(_implies(c, g, k) for c in f.args):
         return True
-    if isinstance(g, Or) and any(syntactic_implies(f, c) for c in g.args):
+    if isinstance(g, Or) and any(_implies(f, c, k) for c in g.args):
         return True
     # What f implies at position 0: G a -> a, a R b -> b, a M b -> b, (a U b) -> a | b.
-    if isinstance(f, G) and syntactic_implies(f.arg, g):
+    if isinstance(f, G) and _implies(f.arg, g, k):
         return True
-    if isinstance(f, R | M) and syntactic_implies(f.right, g):
+    if isinstance(f, R | M) and _implies(f.right, g, k):
         return True
-    if isinstance(f, U | W) and syntactic_implies(f.left, g) and syntactic_implies(f.right, g):
+    if isinstance(f, U | W) and _implies(f.left, g, k) and _implies(f.right, g, k):
         return True
     if isinstance(g, F):
         h = g.arg
-        if syntactic_implies(f, h):
+        if _implies(f, h, k):
             return True
         if isinstance(f, F):
-            return syntactic_implies(f.arg, h)
+            return _implies(f.arg, h, k)
         if isinstance(f, U):
-            return syntactic_implies(f.right, h)
+            return _implies(f.right, h, k)
         if isinstance(f, M):
-            return syntactic_implies(And(f.left, f.right), h)
+            return _implies(And(f.left, f.right), h, k)
         return False
     if isinstance(g, G):
         if isinstance(f, G):
-            return syntactic_implies(f.arg, g.arg)
+            return _implies(f.arg, g.arg, k)
         return False
     if isinstance(g, X):
-        return isinstance(f, X) and syntactic_implies(f.arg, g.arg)
+        return isinstance(f, X) and _implies(f.arg, g.arg, k)
     if isinstance(g, U | W):
-        if syntactic_implies(f, g.right):
+        if _implies(f, g.right, k):
             return True  # b -> a U b, b -> a W b
-        if isinstance(g, W) and isinstance(f, G) and syntactic_implies(f.arg, g.left):
+        if isinstance(g, W) and isinstance(f, G) and _implies(f.arg, g.left, k):
             return True  # G a -> a W b
         if isinstance(f, U) or (isinstance(g, W) and isinstance(f, W)):
-            return syntactic_implies(f.left, g.left) and syntactic_implies(f.right, g.right)
+            return _implies(f.left, g.left, k) and _implies(f.right, g.right, k)
         return False
     if isinstance(g, R | M):
-        if syntactic_implies(f, g.left) and syntactic_implies(f, g.right):
+        if _implies(f, g.left, k) and _implies(f, g.right, k):
             return True  # a & b -> a R b, a & b -> a M b
-        if isinstance(g, R) and isinstance(f, G) and syntactic_implies(f.arg, g.right):
+        if isinstance(g, R) and isinstance(f, G) and _implies(f.arg, g.right, k):
             return True  # G b -> a R b
         if isinstance(f, M) or (isinstance(g, R) and isinstance(f, R)):
-            return syntactic_implies(f.left, g.left) and syntactic_implies(f.right, g.right)
+            return _implies(f.left, g.left, k) and _implies(f.right, g.right, k)
     return False
 
 
@@ -629,7 +649,7 @@ def simplify(f: Formula) -> Formula:
     ``simplify(simplify(f)) == simplify(f)``, and ``&``/``|`` operands are in a canonical
     order.
     """
-    g = _nnf(f, True, {})
+    g = _nnf(f, True, _memo())
     for _ in range(_MAX_ROUNDS):
         h = _pass(g)
         if h == g:
@@ -758,7 +778,7 @@ def _leaf_shape(
 
 @_deep
 def _nnf_checked(f: Formula) -> Formula:
-    return _nnf(f, True, {})
+    return _nnf(f, True, _memo())
 
 
 def classify(f: Formula) -> Classification:
