@@ -39,6 +39,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--timeout", type=float, default=60.0)
     ap.add_argument("--csv")
+    ap.add_argument("-v", "--verbose", action="store_true", help="print each formula on stderr")
     args = ap.parse_args(argv)
 
     formulas, skipped_x, skipped_names = [], 0, 0
@@ -68,6 +69,9 @@ def main(argv: list[str] | None = None) -> int:
         state_space_size=args.states,
         seed=args.seed,
         timeout=args.timeout,
+        progress=(lambda t: print(f"[{time.perf_counter() - start:7.1f}s] {t}", file=sys.stderr))
+        if args.verbose
+        else None,
     )
     elapsed = time.perf_counter() - start
     for x in res.failures:
