@@ -236,3 +236,30 @@ def test_bad_options_are_refused() -> None:
         LcnfqConfig(gamma=1.0)
     with pytest.raises(LtlsynthError, match="hidden"):
         LcnfqConfig(hidden=0)
+
+
+# ---------------------------------------------------------------------- the exact tasks
+def test_corridor_reaches_its_optimum() -> None:
+    """Gambler's ruin: the bounded optimum (H = 40) within 0.05, 4000 Monte Carlo runs."""
+    from ltlsynth.envs.registry import load_env
+    from ltlsynth.synth.lcnfq import make_greedy
+
+    env = load_env("corridor")
+    horizon = 40
+    optimum = env.bounded_value("F goal & G !hole", horizon)
+    p = Product(env, reach_avoid(), {"t": "goal", "u": "hole"})
+    config = LcnfqConfig(
+        hidden=16,
+        gamma=0.95,
+        epochs=40,
+        patience=6,
+        test_horizon=horizon,
+        episodes=16,
+        episode_length=30,
+        cycles=10,
+        explore_hold=4.0,
+        seed=0,
+    )
+    res = train(p, config)
+    out = rollout(p, make_greedy(res.nets, mask_table(p)), 4000, horizon, np.random.default_rng(7))
+    assert out.success_rate == pytest.approx(optimum, abs=0.05)
