@@ -42,11 +42,13 @@ Portfolio (in the spirit of Owl's: Křetínský, Meggendorfer, Sickert, CAV'18 a
 
 from __future__ import annotations
 
+import contextlib
 from collections import deque
 from collections.abc import Hashable, Iterable
 
 from ltlsynth.automata import guards as Gd
 from ltlsynth.automata import minimise as Mn
+from ltlsynth.automata.af import asymmetric_ldba
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.automata.translate import DEFAULT_MAX_STATES, is_cosafety, is_safety, tgba_of
 from ltlsynth.errors import ResourceLimitError
@@ -632,6 +634,10 @@ def ldba_of(
     except ResourceLimitError:
         if not cands:
             pass
+    best = min(cands, key=lambda a: a.num_states, default=None)
+    budget = max_states if best is None else min(max_states, max(64, 8 * best.num_states))
+    with contextlib.suppress(ResourceLimitError):
+        cands.append(finish(asymmetric_ldba(f, max_states=budget)))
     best = min(cands, key=lambda a: a.num_states, default=None)
     budget = max_states if best is None else min(max_states, max(64, 8 * best.num_states))
     try:

@@ -1,0 +1,669 @@
+"""The "after" function af and the asymmetric LDBA construction built on it.
+
+af (Esparza, Křetínský, Sickert, JACM 2020, "A unified translation of linear temporal logic to
+ω-automata", Sec. 3) unrolls a formula by one letter: ``af(F ψ, σ) = af(ψ, σ) | F ψ``,
+``af(G ψ, σ) = af(ψ, σ) & G ψ``, ``af(X ψ, σ) = ψ``, ``af(ψ1 U ψ2, σ) = af(ψ2, σ) | (af(ψ1, σ) &
+ψ1 U ψ2)`` and so on; a word ``σ w`` satisfies ``φ`` iff ``w`` satisfies ``af(φ, σ)``.  Its
+values are Boolean combinations of *atoms* (literals and formulas with a temporal top
+operator), kept here as a DNF (a set of clauses, each a set of atoms) with subsumed and
+contradictory clauses removed, and identified up to propositional equivalence by their truth
+table over the atoms (:func:`canonical`).
+
+:func:`asymmetric_ldba` is the LDBA of the Master Theorem (Esparza, Křetínský, Sickert, LICS'18,
+"One theorem to rule them all", Thm. 7 and Sec. 5; Owl's ``ldba.asymmetric``): a word ``w``
+satisfies ``φ`` iff for some set ``X`` of μ-subformulas (``F U M``) and ``Y`` of ν-subformulas
+(``G R W``)
+
+1. for some ``i``, ``w_i`` satisfies ``af(φ, w_0..w_{i-1})[X]ν``,
+2. every ``ψ ∈ X`` has ``G F (ψ[Y]μ)``, and
+3. every ``ψ ∈ Y`` has ``F G (ψ[X]ν)``,
+
+where ``ψ[X]ν`` replaces a μ-subformula outside ``X`` by ``false`` and one inside by its weak
+version (``F χ ↦ true``, ``U ↦ W``, ``M ↦ R``), and ``ψ[Y]μ`` replaces a ν-subformula inside
+``Y`` by ``true`` and one outside by its strong version (``G χ ↦ false``, ``W ↦ U``, ``R ↦
+M``).  The initial part runs af on ``φ`` (deterministic); a jump guesses ``(X, Y)`` (over the
+subformulas of the current state only) and the time ``i``; the accepting part checks the
+safety formula ``af(φ, u)[X]ν & ⋀_{ψ∈Y} G (ψ[X]ν)`` by af (dead once it is false) and the
+``G F`` obligations one after the other, each by af on ``F (ψ[Y]μ)`` restarted when it
+becomes true; a completed round is marked.  Every guess is sound by the theorem, and the right
+guess at a late enough time is accepting, so the language is exact.
+
+States without ν-subformulas are co-safe (accepted iff af reaches ``true``) and states
+without μ-subformulas are safe (accepted iff af never reaches ``false``): those need no
+guesses, and safe states are put straight into the accepting part.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Hashable, Iterable
+from itertools import chain, combinations
+
+from ltlsynth.automata import guards as Gd
+from ltlsynth.automata.automaton import Automaton, Edge
+from ltlsynth.errors import ResourceLimitError
+from ltlsynth.ltl.formula import (
+    FALSE,
+    TRUE,
+    And,
+    Ap,
+    Constant,
+    F,
+    Formula,
+    G,
+    M,
+    Not,
+    Or,
+    R,
+    U,
+    W,
+    X,
+)
+
+__all__ = ["AfEngine", "Dnf", "asymmetric_ldba", "dnf_and", "dnf_or", "to_dnf"]
+
+Clause = frozenset[Formula]
+Dnf = frozenset[Clause]
+
+D_TRUE: Dnf = frozenset({frozenset()})
+D_FALSE: Dnf = frozenset()
+
+#: Truth tables are used as state keys up to this many propositional variables.
+MAX_TABLE_VARS = 14
+#: Guesses are enumerated up to this many μ- and ν-subformulas in one state ...
+MAX_GUESS_ATOMS = 12
+#: ... and up to this many guesses in all (the construction gives up beyond).
+MAX_GUESSES = 40_000
+
+
+def _negation(a: Formula) -> Formula | None:
+    if isinstance(a, Ap):
+        return Not(a)
+    if isinstance(a, Not):
+        return a.arg
+    return None
+
+
+def _reduce(clauses: Iterable[Clause]) -> Dnf:
+    """Drop contradictory clauses and clauses that another one subsumes."""
+    cs = [
+        c
+        for c in set(clauses)
+        if not any(isinstance(a, Not) and a.arg in c for a in c)  # type: ignore[attr-defined]
+    ]
+    if len(cs) <= 1:
+        return frozenset(cs)
+    cs.sort(key=len)
+    if not cs[0]:
+        return D_TRUE
+    kept: list[Clause] = []
+    for c in cs:
+        if not any(k <= c for k in kept):
+            kept.append(c)
+    return frozenset(kept)
+
+
+def dnf_or(a: Dnf, b: Dnf) -> Dnf:
+    """The disjunction of two DNFs."""
+    if not a:
+        return b
+    if not b:
+        return a
+    return _reduce(chain(a, b))
+
+
+def dnf_and(a: Dnf, b: Dnf) -> Dnf:
+    """The conjunction of two DNFs (clauses multiplied out)."""
+    if not a or not b:
+        return D_FALSE
+    if a == D_TRUE:
+        return b
+    if b == D_TRUE:
+        return a
+    return _reduce(x | y for x in a for y in b)
+
+
+def to_dnf(f: Formula) -> Dnf:
+    """The DNF of a formula over its atoms (literals and temporal subformulas)."""
+    if f is TRUE:
+        return D_TRUE
+    if f is FALSE:
+        return D_FALSE
+    if isinstance(f, And):
+        r = D_TRUE
+        for a in f.args:
+            r = dnf_and(r, to_dnf(a))
+            if not r:
+                break
+        return r
+    if isinstance(f, Or):
+        r = D_FALSE
+        for a in f.args:
+            r = dnf_or(r, to_dnf(a))
+        return r
+    return frozenset({frozenset({f})})
+
+
+def dnf_formula(d: Dnf) -> Formula:
+    """The formula a DNF stands for (clauses and atoms in a deterministic order)."""
+    return Or(*(And(*sorted(c, key=_s)) for c in sorted(d, key=lambda c: sorted(map(_s, c)))))
+
+
+_STR: dict[Formula, str] = {}
+
+
+def _s(f: Formula) -> str:
+    """``str(f)``, memoised (printing is the slow part of sorting formulas)."""
+    r = _STR.get(f)
+    if r is None:
+        if len(_STR) > 1 << 16:
+            _STR.clear()
+        r = _STR[f] = str(f)
+    return r
+
+
+def dnf_key(d: Dnf) -> tuple[tuple[str, ...], ...]:
+    """A sort key for DNFs that does not depend on hash randomisation."""
+    return tuple(sorted(tuple(sorted(map(_s, c))) for c in d))
+
+
+_IMPL: dict[tuple[Formula, Formula], bool] = {}
+
+
+def _implied(a: Formula, b: Formula) -> bool:
+    key = (a, b)
+    r = _IMPL.get(key)
+    if r is None:
+        from ltlsynth.ltl.rewrite import syntactic_implies
+
+        if len(_IMPL) > 1 << 18:
+            _IMPL.clear()
+        r = _IMPL[key] = a is not b and syntactic_implies(a, b)
+    return r
+
+
+def simplify_dnf(d: Dnf) -> Dnf:
+    """Drop atoms implied by another atom of their clause, and clauses implied by another.
+
+    Implication is :func:`ltlsynth.ltl.rewrite.syntactic_implies` (sound, incomplete), so
+    the result is equivalent to ``d``: ``(b | F b) & G F b`` becomes ``G F b``.
+    """
+    if len(d) <= 1 and all(len(c) <= 1 for c in d):
+        return d
+    cl = []
+    for c in d:
+        if len(c) > 1:
+            c = frozenset(a for a in c if not any(_implied(b, a) for b in c))
+        cl.append(c)
+    cs = sorted(set(cl), key=len)
+    kept: list[Clause] = []
+    for c in cs:
+        # c implies k when every atom of k is implied by an atom of c: then c | k = k.
+        if not any(all(a in c or any(_implied(b, a) for b in c) for a in k) for k in kept):
+            kept.append(c)
+    return _reduce(kept)
+
+
+def _atoms(d: Dnf) -> set[Formula]:
+    return {a for c in d for a in c}
+
+
+def canonical(d: Dnf) -> tuple[Hashable, Dnf]:
+    """A key that identifies ``d`` up to propositional equivalence, and a simplified ``d``.
+
+    The variables are the APs of the literals and the temporal atoms; with at most
+    ``MAX_TABLE_VARS`` of them the key is the truth table over those the function depends on
+    (the others are cofactored away), else the DNF itself (equal keys still mean equivalent
+    formulas, only fewer equivalences are found).
+    """
+    if d in (D_TRUE, D_FALSE):
+        return d, d
+    hit = _CANON.get(d)
+    if hit is None:
+        if len(_CANON) > 1 << 16:
+            _CANON.clear()
+        hit = _CANON[d] = _canonical(simplify_dnf(d))
+    return hit
+
+
+_CANON: dict[Dnf, tuple[Hashable, Dnf]] = {}
+
+
+def _canonical(d: Dnf) -> tuple[Hashable, Dnf]:
+    vs = sorted({a.arg if isinstance(a, Not) else a for a in _atoms(d)}, key=_s)
+    if len(vs) > MAX_TABLE_VARS:
+        return d, d
+    while True:
+        n = len(vs)
+        idx = {v: i for i, v in enumerate(vs)}
+        size = 1 << n
+        full = (1 << size) - 1
+        masks = [_var_mask(i, n) for i in range(n)]
+        tt = 0
+        for c in d:
+            m = full
+            for a in c:
+                if isinstance(a, Not):
+                    m &= ~masks[idx[a.arg]]
+                else:
+                    m &= masks[idx[a]]
+            tt |= m
+        tt &= full
+        if tt == 0:
+            return D_FALSE, D_FALSE
+        if tt == full:
+            return D_TRUE, D_TRUE
+        free = [v for i, v in enumerate(vs) if (tt & masks[i]) >> (1 << i) == tt & ~masks[i] & full]
+        if not free:
+            return (tuple(vs), tt), d
+        # Cofactor every variable the function does not depend on (set it true).
+        drop = set(free)
+        cl = []
+        for c in d:
+            if any(isinstance(a, Not) and a.arg in drop for a in c):
+                continue
+            cl.append(frozenset(a for a in c if a not in drop))
+        d = _reduce(cl)
+        vs = [v for v in vs if v not in drop]
+        if d in (D_TRUE, D_FALSE):
+            return d, d
+
+
+_MASKS: dict[tuple[int, int], int] = {}
+
+
+def _var_mask(i: int, n: int) -> int:
+    """The truth table of variable ``i`` over ``n`` variables (bit ``v`` = valuation ``v``)."""
+    key = (i, n)
+    m = _MASKS.get(key)
+    if m is None:
+        block = ((1 << (1 << i)) - 1) << (1 << i)  # 2^i ones above 2^i zeros
+        period = 1 << (i + 1)
+        m = 0
+        for start in range(0, 1 << n, period):
+            m |= block << start
+        _MASKS[key] = m
+    return m
+
+
+class AfEngine:
+    """af on DNFs, with memo tables; letters are sets of true AP names."""
+
+    def __init__(self) -> None:
+        self._aps: dict[Formula, frozenset[str]] = {}
+        self._memo: dict[tuple[Formula, frozenset[str]], Dnf] = {}
+        self._susp: dict[Formula, bool] = {}
+        self._now: dict[Formula, frozenset[str]] = {}
+        self._clause_aps: dict[Clause, frozenset[str]] = {}
+        self._cmemo: dict[tuple[Clause, frozenset[str]], Dnf] = {}
+
+    def suspendable(self, f: Formula) -> bool:
+        """Whether ``f`` is prefix-invariant (then ``af(f, σ) = f`` is a valid unrolling)."""
+        r = self._susp.get(f)
+        if r is None:
+            from ltlsynth.automata.translate import _suspendable
+
+            r = self._susp[f] = _suspendable(f)
+        return r
+
+    def aps(self, f: Formula) -> frozenset[str]:
+        """The APs of ``f`` (memoised)."""
+        r = self._aps.get(f)
+        if r is None:
+            r = self._aps[f] = f.aps()
+        return r
+
+    def now_aps(self, f: Formula) -> frozenset[str]:
+        """The APs that ``af(f, ·)`` reads: those not under an ``X`` (memoised)."""
+        r = self._now.get(f)
+        if r is None:
+            if isinstance(f, Ap):
+                r = frozenset({f.name})
+            elif isinstance(f, Not):
+                r = self.now_aps(f.arg)
+            elif isinstance(f, X | Constant) or self.suspendable(f):
+                r = frozenset()
+            else:
+                r = frozenset().union(*(self.now_aps(c) for c in f.children))
+            self._now[f] = r
+        return r
+
+    def dnf_aps(self, d: Dnf) -> frozenset[str]:
+        """The APs that af of a DNF reads."""
+        out: set[str] = set()
+        for a in _atoms(d):
+            out |= self.now_aps(a)
+        return frozenset(out)
+
+    def step(self, f: Formula, letter: frozenset[str]) -> Dnf:
+        """``af(f, letter)`` as a DNF."""
+        letter = letter & self.now_aps(f)
+        key = (f, letter)
+        r = self._memo.get(key)
+        if r is not None:
+            return r
+        if isinstance(f, Constant):
+            r = to_dnf(f)
+        elif isinstance(f, Ap):
+            r = D_TRUE if f.name in letter else D_FALSE
+        elif isinstance(f, Not):
+            r = D_FALSE if f.arg.name in letter else D_TRUE  # type: ignore[attr-defined]
+        elif isinstance(f, And):
+            r = D_TRUE
+            for a in f.args:
+                r = dnf_and(r, self.step(a, letter))
+                if not r:
+                    break
+        elif isinstance(f, Or):
+            r = D_FALSE
+            for a in f.args:
+                r = dnf_or(r, self.step(a, letter))
+        elif isinstance(f, X):
+            r = to_dnf(f.arg)
+        elif self.suspendable(f):
+            r = to_dnf(f)
+        else:
+            me = frozenset({frozenset({f})})
+            if isinstance(f, F):
+                r = dnf_or(self.step(f.arg, letter), me)
+            elif isinstance(f, G):
+                r = dnf_and(self.step(f.arg, letter), me)
+            elif isinstance(f, U | W):
+                r = dnf_or(self.step(f.right, letter), dnf_and(self.step(f.left, letter), me))
+            elif isinstance(f, R | M):
+                r = dnf_and(self.step(f.right, letter), dnf_or(self.step(f.left, letter), me))
+            else:  # pragma: no cover - NNF has nothing else
+                raise TypeError(f"af: not in negation normal form: {f}")
+        self._memo[key] = r
+        return r
+
+    def step_dnf(self, d: Dnf, letter: frozenset[str]) -> Dnf:
+        """``af`` of a DNF: the union over clauses of the product over atoms."""
+        out: Dnf = D_FALSE
+        for c in d:
+            out = dnf_or(out, self._step_clause(c, letter))
+            if out == D_TRUE:
+                break
+        return out
+
+    def _step_clause(self, c: Clause, letter: frozenset[str]) -> Dnf:
+        ca = self._clause_aps.get(c)
+        if ca is None:
+            ca = self._clause_aps[c] = frozenset().union(*(self.now_aps(a) for a in c))
+        key = (c, letter & ca)
+        r = self._cmemo.get(key)
+        if r is None:
+            r = D_TRUE
+            for a in sorted(c, key=lambda a: len(self.step(a, letter))):
+                r = dnf_and(r, self.step(a, letter))
+                if not r:
+                    break
+            self._cmemo[key] = r
+        return r
+
+
+# ===================================================================== [X]ν and [Y]μ
+def _is_mu(f: Formula) -> bool:
+    return isinstance(f, F | U | M)
+
+
+def _is_nu(f: Formula) -> bool:
+    return isinstance(f, G | R | W)
+
+
+def _sub_nu(f: Formula, xs: frozenset[Formula], memo: dict[Formula, Formula]) -> Formula:
+    """``f[X]ν``: μ-subformulas in ``X`` weakened, the others ``false``."""
+    from ltlsynth.automata.translate import _and, _g, _or, _r, _w, _x
+
+    hit = memo.get(f)
+    if hit is not None:
+        return hit
+    r: Formula
+    if isinstance(f, Constant | Ap | Not):
+        r = f
+    elif isinstance(f, And):
+        r = _and(_sub_nu(a, xs, memo) for a in f.args)
+    elif isinstance(f, Or):
+        r = _or(_sub_nu(a, xs, memo) for a in f.args)
+    elif isinstance(f, X):
+        r = _x(_sub_nu(f.arg, xs, memo))
+    elif isinstance(f, F):
+        r = TRUE if f in xs else FALSE
+    elif isinstance(f, U):
+        r = _w(_sub_nu(f.left, xs, memo), _sub_nu(f.right, xs, memo)) if f in xs else FALSE
+    elif isinstance(f, M):
+        r = _r(_sub_nu(f.left, xs, memo), _sub_nu(f.right, xs, memo)) if f in xs else FALSE
+    elif isinstance(f, G):
+        r = _g(_sub_nu(f.arg, xs, memo))
+    elif isinstance(f, R):
+        r = _r(_sub_nu(f.left, xs, memo), _sub_nu(f.right, xs, memo))
+    elif isinstance(f, W):
+        r = _w(_sub_nu(f.left, xs, memo), _sub_nu(f.right, xs, memo))
+    else:  # pragma: no cover
+        raise TypeError(f"not in negation normal form: {f}")
+    memo[f] = r
+    return r
+
+
+def _sub_mu(f: Formula, ys: frozenset[Formula], memo: dict[Formula, Formula]) -> Formula:
+    """``f[Y]μ``: ν-subformulas in ``Y`` are ``true``, the others strengthened."""
+    from ltlsynth.automata.translate import _and, _f, _m, _or, _u, _x
+
+    hit = memo.get(f)
+    if hit is not None:
+        return hit
+    r: Formula
+    if isinstance(f, Constant | Ap | Not):
+        r = f
+    elif isinstance(f, And):
+        r = _and(_sub_mu(a, ys, memo) for a in f.args)
+    elif isinstance(f, Or):
+        r = _or(_sub_mu(a, ys, memo) for a in f.args)
+    elif isinstance(f, X):
+        r = _x(_sub_mu(f.arg, ys, memo))
+    elif isinstance(f, G):
+        r = TRUE if f in ys else FALSE
+    elif isinstance(f, R):
+        r = TRUE if f in ys else _m(_sub_mu(f.left, ys, memo), _sub_mu(f.right, ys, memo))
+    elif isinstance(f, W):
+        r = TRUE if f in ys else _u(_sub_mu(f.left, ys, memo), _sub_mu(f.right, ys, memo))
+    elif isinstance(f, F):
+        r = _f(_sub_mu(f.arg, ys, memo))
+    elif isinstance(f, U):
+        r = _u(_sub_mu(f.left, ys, memo), _sub_mu(f.right, ys, memo))
+    elif isinstance(f, M):
+        r = _m(_sub_mu(f.left, ys, memo), _sub_mu(f.right, ys, memo))
+    else:  # pragma: no cover
+        raise TypeError(f"not in negation normal form: {f}")
+    memo[f] = r
+    return r
+
+
+def _subsets(xs: list[Formula]) -> Iterable[frozenset[Formula]]:
+    return (frozenset(c) for k in range(len(xs) + 1) for c in combinations(xs, k))
+
+
+# ===================================================================== the LDBA
+class _Build:
+    def __init__(self, what: str, max_states: int) -> None:
+        self.what, self.max_states = what, max_states
+        self.index: dict[Hashable, int] = {}
+        self.rep: list[tuple[object, ...]] = []
+        self.queue: deque[int] = deque()
+
+    def node(self, key: Hashable, rep: tuple[object, ...]) -> int:
+        x = self.index.get(key)
+        if x is None:
+            if len(self.rep) >= self.max_states:
+                raise ResourceLimitError(
+                    f"the automaton of {self.what} exceeds {self.max_states} states "
+                    "(raise max_states / --max-states to allow more)"
+                )
+            x = self.index[key] = len(self.rep)
+            self.rep.append(rep)
+            self.queue.append(x)
+        return x
+
+
+def asymmetric_ldba(
+    f: Formula, *, aps: tuple[str, ...] | None = None, max_states: int = 10_000
+) -> Automaton:
+    """Build the product-ready asymmetric LDBA of an NNF formula (see the module docstring).
+
+    One acceptance set; jumps are the guesses ``(X, Y)``.  Not minimised.  Past
+    ``max_states`` states, or with more than ``MAX_GUESS_ATOMS`` μ/ν-subformulas in one
+    state, a :class:`ResourceLimitError` is raised.
+    """
+    aps = tuple(sorted(f.aps())) if aps is None else aps
+    k = len(aps)
+    Gd.check_ap_count(k)
+    pos = {p: i for i, p in enumerate(aps)}
+    eng = AfEngine()
+    b = _Build(str(f), max_states)
+    edges: list[Edge] = []
+    jumps: list[tuple[int, int]] = []
+    accepting: set[int] = set()
+    mark = frozenset({0})
+    cube_memo: dict[tuple[tuple[str, ...], int], int] = {}
+
+    def letters(names: frozenset[str]) -> Iterable[tuple[frozenset[str], int]]:
+        """Each valuation of ``names`` as a letter, with its guard over all APs."""
+        ns = tuple(sorted(names, key=pos.__getitem__))
+        for v in range(1 << len(ns)):
+            g = cube_memo.get((ns, v))
+            if g is None:
+                g = Gd.full(k)
+                for j, p in enumerate(ns):
+                    g &= Gd.literal(pos[p], k, bool(v >> j & 1))
+                cube_memo[(ns, v)] = g
+            yield frozenset(p for j, p in enumerate(ns) if v >> j & 1), g
+
+    kind_memo: dict[Formula, tuple[frozenset[Formula], frozenset[Formula]]] = {}
+
+    def kinds(d: Dnf) -> tuple[list[Formula], list[Formula]]:
+        mus: set[Formula] = set()
+        nus: set[Formula] = set()
+        for a in _atoms(d):
+            km = kind_memo.get(a)
+            if km is None:
+                sub = list(a.subformulas())
+                km = kind_memo[a] = (
+                    frozenset(x for x in sub if _is_mu(x)),
+                    frozenset(x for x in sub if _is_nu(x)),
+                )
+            mus |= km[0]
+            nus |= km[1]
+        return sorted(mus, key=_s), sorted(nus, key=_s)
+
+    def acc_node(safety: Dnf, mons: tuple[Dnf, ...], j: int, cur: Dnf) -> int:
+        ks, safety = canonical(safety)
+        if mons:
+            kc, cur = canonical(cur)
+        else:
+            kc = None
+        x = b.node(("A", ks, mons, j, kc), ("A", safety, mons, j, cur))
+        accepting.add(x)
+        return x
+
+    def init_node(d: Dnf) -> int | None:
+        key, d = canonical(d)
+        if not d:
+            return None
+        mus, _ = kinds(d)
+        if not mus:  # safe (or true): accepted iff af never reaches false
+            return acc_node(d, (), 0, D_TRUE)
+        return b.node(("I", key), ("I", d))
+
+    spent = [0]
+
+    def guesses(d: Dnf) -> set[tuple[Dnf, tuple[Dnf, ...]]]:
+        mus, nus = kinds(d)
+        if len(mus) + len(nus) > MAX_GUESS_ATOMS:
+            raise ResourceLimitError(
+                f"the asymmetric automaton of {f} needs too many guesses "
+                f"({len(mus)} μ- and {len(nus)} ν-subformulas in one state)"
+            )
+        spent[0] += 1 << (len(mus) + len(nus))
+        if spent[0] > MAX_GUESSES:
+            raise ResourceLimitError(f"the asymmetric automaton of {f} needs too many guesses")
+        phi = dnf_formula(d)
+        out: set[tuple[Dnf, tuple[Dnf, ...]]] = set()
+        from ltlsynth.automata.translate import _and, _f, _g
+
+        for xs in _subsets(mus):
+            nu_memo: dict[Formula, Formula] = {}
+            base = _sub_nu(phi, xs, nu_memo)
+            if base is FALSE:
+                continue
+            for ys in _subsets(nus):
+                safety = _and([base, *(_g(_sub_nu(y, xs, nu_memo)) for y in sorted(ys, key=_s))])
+                sd = to_dnf(safety)
+                if not sd:
+                    continue
+                mu_memo: dict[Formula, Formula] = {}
+                mons = set()
+                for x in xs:
+                    m = _f(_sub_mu(x, ys, mu_memo))
+                    if m is FALSE:
+                        break
+                    if m is not TRUE:
+                        mons.add(m)
+                else:
+                    ms = tuple(to_dnf(m) for m in sorted(mons, key=_s))
+                    out.add((canonical(sd)[1], ms))
+        return out
+
+    start = init_node(to_dnf(f))
+    if start is None:
+        return Automaton(
+            aps=aps, num_states=1, initial=(0,), edges=(), num_sets=1, accepting_part=frozenset({0})
+        )
+    while b.queue:
+        src = b.queue.popleft()
+        rep = b.rep[src]
+        if rep[0] == "I":
+            d: Dnf = rep[1]  # type: ignore[assignment]
+            succ: dict[int, int] = {}
+            for letter, g in letters(eng.dnf_aps(d)):
+                nd = init_node(eng.step_dnf(d, letter))
+                if nd is not None:
+                    succ[nd] = succ.get(nd, 0) | g
+            for nd, g in succ.items():
+                edges.append(Edge(src, g, nd))
+            _, nus = kinds(d)
+            if nus:  # a co-safe state needs no guess: it is accepted iff af reaches true
+                order = sorted(guesses(d), key=lambda g: (dnf_key(g[0]), list(map(dnf_key, g[1]))))
+                for sd, ms in order:
+                    jumps.append((src, acc_node(sd, ms, 0, ms[0] if ms else D_TRUE)))
+        else:
+            _, safety, mons, j, cur = rep
+            names = eng.dnf_aps(safety) | (eng.dnf_aps(cur) if mons else frozenset())  # type: ignore[arg-type]
+            succ2: dict[tuple[int, bool], int] = {}
+            for letter, g in letters(names):
+                s2 = eng.step_dnf(safety, letter)  # type: ignore[arg-type]
+                if not s2:
+                    continue
+                if not mons:
+                    key2 = (acc_node(s2, (), 0, D_TRUE), True)
+                else:
+                    c2 = eng.step_dnf(cur, letter)  # type: ignore[arg-type]
+                    hit = False
+                    j2 = j
+                    if c2 == D_TRUE:
+                        j2 = (j + 1) % len(mons)  # type: ignore[operator, arg-type]
+                        hit = j2 == 0
+                        c2 = mons[j2]  # type: ignore[index]
+                    key2 = (acc_node(s2, mons, j2, c2), hit)  # type: ignore[arg-type]
+                succ2[key2] = succ2.get(key2, 0) | g
+            for (nd, hit), g in succ2.items():
+                edges.append(Edge(src, g, nd, mark if hit else frozenset()))
+    n = len(b.rep)
+    return Automaton(
+        aps=aps,
+        num_states=n,
+        initial=(start,),
+        edges=tuple(edges),
+        num_sets=1,
+        jumps=tuple(dict.fromkeys(jumps)),
+        accepting_part=frozenset(accepting),
+    )

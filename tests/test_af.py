@@ -1,0 +1,80 @@
+"""Tests of af and of the asymmetric (Master Theorem) LDBA: differential against the semantics."""
+
+from __future__ import annotations
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ltlsynth.automata.af import (
+    D_FALSE,
+    D_TRUE,
+    AfEngine,
+    asymmetric_ldba,
+    canonical,
+    dnf_formula,
+    to_dnf,
+)
+from ltlsynth.automata.language import accepts
+from ltlsynth.automata.minimise import minimise
+from ltlsynth.automata.translate import normalise
+from ltlsynth.ltl.formula import FALSE
+from ltlsynth.ltl.parser import parse
+from ltlsynth.ltl.semantics import holds
+from ltlsynth.testing.strategies import formulas, lasso_words
+
+APS = ("a", "b", "c")
+lassos = st.lists(lasso_words(APS, 3, 3), min_size=6, max_size=6)
+
+
+@settings(max_examples=100)
+@given(formulas(APS, max_depth=4), lassos)
+def test_asymmetric_ldba_is_exact(f, words):
+    g = normalise(f)
+    if g is FALSE:
+        return
+    a = asymmetric_ldba(g)
+    assert a.is_product_ready()
+    m = minimise(a)
+    assert m.num_states == 0 or m.is_product_ready()
+    for u, v in words:
+        t = holds(f, u, v)
+        assert accepts(a, u, v) == t, (str(g), u, v)
+        assert accepts(m, u, v) == t, (str(g), u, v)
+
+
+@settings(max_examples=100)
+@given(formulas(APS, max_depth=3), lasso_words(APS, 3, 3), st.sets(st.sampled_from(APS)))
+def test_af_unrolls_one_letter(f, word, letter):
+    """``σ w ⊨ φ`` iff ``w ⊨ af(φ, σ)``."""
+    g = normalise(f)
+    u, v = word
+    d = AfEngine().step_dnf(to_dnf(g), frozenset(letter))
+    after = dnf_formula(d)
+    assert holds(after, u, v) == holds(g, [set(letter), *u], v)
+
+
+@settings(max_examples=100)
+@given(formulas(APS, max_depth=3), lassos)
+def test_canonical_form_is_equivalent(f, words):
+    d = to_dnf(normalise(f))
+    _, c = canonical(d)
+    for u, v in words:
+        assert holds(dnf_formula(c), u, v) == holds(dnf_formula(d), u, v)
+
+
+def test_canonical_keys_identify_equivalent_dnfs():
+    a, b = to_dnf(parse("Fa & (Gb | Fa)")), to_dnf(parse("Fa"))
+    assert canonical(a)[0] == canonical(b)[0]
+    assert canonical(to_dnf(parse("Ga | !Ga")))[0] == canonical(D_TRUE)[0]
+    assert canonical(to_dnf(parse("b & !b")))[0] == canonical(D_FALSE)[0]
+
+
+def test_shapes():
+    # Owl's portfolio reaches 72 states on this one; the asymmetric construction stays small.
+    a = minimise(asymmetric_ldba(normalise(parse("G((a & Fb) | (c & Fd) | (e & Ff))"))))
+    assert a.is_product_ready()
+    assert a.num_states <= 40
+    s = asymmetric_ldba(normalise(parse("G(a | X b)")))  # safe: all accepting part, no jumps
+    assert not s.jumps and s.accepting_part == frozenset(range(s.num_states))
+    c = asymmetric_ldba(normalise(parse("a U (b & X c)")))  # co-safe: deterministic
+    assert c.is_deterministic()
