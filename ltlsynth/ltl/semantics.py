@@ -32,6 +32,7 @@ The same bit layout is used with nothing after the last position.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterable, Mapping, Sequence
 
 from ltlsynth.errors import FormulaError
@@ -93,14 +94,46 @@ def _check_formula(formula: object) -> Formula:
     return formula
 
 
-def _ap_vectors(formula: Formula, letters: Sequence[frozenset[str]]) -> dict[str, int]:
+_OPS = {Ap: 0, Constant: 1, Not: 2, And: 3, Or: 4, X: 5, F: 6, G: 7, U: 8, R: 9, W: 10, M: 11}
+_OPS.update({Implies: 12, Equiv: 13, Xor: 14})
+
+# A formula compiled to straight-line code over its distinct subformulas, children first:
+# (AP names, [(opcode, operand)]) where the operand is an AP index, a constant, or the
+# indices of the children's instructions.
+_Program = tuple[tuple[str, ...], tuple[tuple[int, object], ...]]
+
+
+@functools.lru_cache(maxsize=4096)
+def _compile(formula: Formula) -> _Program:
+    index: dict[Formula, int] = {}
+    aps: dict[str, int] = {}
+    code: list[tuple[int, object]] = []
+    for node in formula.subformulas():
+        op = _OPS.get(type(node))
+        if op is None:
+            raise FormulaError(f"unknown formula node {type(node).__name__}")
+        arg: object
+        if isinstance(node, Ap):
+            arg = aps.setdefault(node.name, len(aps))
+        elif isinstance(node, Constant):
+            arg = node.value
+        else:
+            arg = tuple(index[c] for c in node.children)
+        index[node] = len(code)
+        code.append((op, arg))
+    return tuple(aps), tuple(code)
+
+
+def _ap_vectors(names: tuple[str, ...], letters: Sequence[frozenset[str]]) -> list[int]:
     n = len(letters)
-    vec = dict.fromkeys(formula.aps(), 0)
+    where = {name: i for i, name in enumerate(names)}
+    vec = [0] * len(names)
     for i, letter in enumerate(letters):
         bit = 1 << (n - 1 - i)
         for name in letter:
-            if name in vec:
-                vec[name] |= bit
+            j = where.get(name)
+            if j is not None:
+                vec[j] |= bit
     return vec
 
 
@@ -120,7 +153,8 @@ def _evaluate(formula: Formula, letters: Sequence[frozenset[str]], loop_start: i
     """
     n = len(letters)
     mask = (1 << n) - 1
-    aps = _ap_vectors(formula, letters)
+    names, code = _compile(formula)
+    aps = _ap_vectors(names, letters)
 
     if loop_start is None:
 
@@ -144,50 +178,50 @@ def _evaluate(formula: Formula, letters: Sequence[frozenset[str]], loop_start: i
             eb = (b << period) | (b & loop_mask)
             return _until(ea, eb) >> period
 
-    val: dict[Formula, int] = {}
-    for node in formula.subformulas():
-        t = type(node)
-        if t is Ap:
-            v = aps[node.name]  # type: ignore[attr-defined]
-        elif t is Constant:
-            v = mask if node.value else 0  # type: ignore[attr-defined]
-        elif t is Not:
-            v = mask ^ val[node.arg]  # type: ignore[attr-defined]
-        elif t is And:
-            v = mask
-            for c in node.args:  # type: ignore[attr-defined]
-                v &= val[c]
-        elif t is Or:
-            v = 0
-            for c in node.args:  # type: ignore[attr-defined]
-                v |= val[c]
-        elif t is X:
-            v = nxt(val[node.arg])  # type: ignore[attr-defined]
-        elif t is F:
-            v = until(mask, val[node.arg])  # type: ignore[attr-defined]
-        elif t is G:
-            v = mask ^ until(mask, mask ^ val[node.arg])  # type: ignore[attr-defined]
+    vals: list[int] = []
+    push = vals.append
+    for op, arg in code:
+        if op == 0:
+            v = aps[arg]  # type: ignore[call-overload]
+        elif op == 1:
+            v = mask if arg else 0
         else:
-            a = val[node.left]  # type: ignore[attr-defined]
-            b = val[node.right]  # type: ignore[attr-defined]
-            if t is U:
-                v = until(a, b)
-            elif t is R:
-                v = mask ^ until(mask ^ a, mask ^ b)
-            elif t is W:
-                v = until(a, b) | (mask ^ until(mask, mask ^ a))
-            elif t is M:
-                v = until(b, a & b)
-            elif t is Implies:
-                v = (mask ^ a) | b
-            elif t is Equiv:
-                v = mask ^ (a ^ b)
-            elif t is Xor:
-                v = a ^ b
-            else:  # pragma: no cover - every Formula class is handled above
-                raise FormulaError(f"unknown formula node {t.__name__}")
-        val[node] = v
-    return val[formula]
+            kids: tuple[int, ...] = arg  # type: ignore[assignment]
+            a = vals[kids[0]]
+            if op == 2:
+                v = mask ^ a
+            elif op == 3:
+                for c in kids[1:]:
+                    a &= vals[c]
+                v = a
+            elif op == 4:
+                for c in kids[1:]:
+                    a |= vals[c]
+                v = a
+            elif op == 5:
+                v = nxt(a)
+            elif op == 6:
+                v = until(mask, a)
+            elif op == 7:
+                v = mask ^ until(mask, mask ^ a)
+            else:
+                b = vals[kids[1]]
+                if op == 8:
+                    v = until(a, b)
+                elif op == 9:
+                    v = mask ^ until(mask ^ a, mask ^ b)
+                elif op == 10:
+                    v = until(a, b) | (mask ^ until(mask, mask ^ a))
+                elif op == 11:
+                    v = until(b, a & b)
+                elif op == 12:
+                    v = (mask ^ a) | b
+                elif op == 13:
+                    v = mask ^ (a ^ b)
+                else:
+                    v = a ^ b
+        push(v)
+    return vals[-1]
 
 
 def _lasso(prefix: object, loop: object) -> tuple[list[frozenset[str]], int]:
