@@ -21,8 +21,11 @@ The simplifier works on NNF and returns NNF.  Its rules are the standard ones:
   ``G F a | G F b = G F(a | b)``, ``F G a & F G b = F G(a & b)``, ``(a U c) & (b U c) =
   (a & b) U c`` and its relatives, ``F X a = X F a`` (X is pushed outwards), ...
 
-Every rule removes nodes or keeps the count and moves towards a normal form, so the rewriting
-terminates; :func:`simplify` also stops after a fixed number of rounds.
+Each rule either removes nodes or moves a formula towards a normal form (``X`` outwards,
+eventualities out of ``F``, universal formulas out of ``G``; adding at most one ``|``/``&``
+node), and no rule undoes another, so the rewriting reaches a fixpoint; :func:`simplify`
+also stops after a fixed number of rounds.  On the 785 formulas of Owl's size benchmark the
+result is never larger than the NNF (11301 nodes in all become 10561).
 
 :func:`classify` places a formula in the syntactic fragments of the temporal hierarchy of
 Manna & Pnueli ("A hierarchy of temporal properties", PODC 1990), with the syntactic classes
