@@ -78,3 +78,34 @@ def test_shapes():
     assert not s.jumps and s.accepting_part == frozenset(range(s.num_states))
     c = asymmetric_ldba(normalise(parse("a U (b & X c)")))  # co-safe: deterministic
     assert c.is_deterministic()
+
+
+@st.composite
+def g_cosafe(draw):
+    """``G ψ`` with ψ co-safe (NNF, no G/R/W)."""
+    from ltlsynth.automata.translate import is_cosafety
+    from ltlsynth.ltl.formula import G
+
+    f = draw(formulas(APS, max_depth=3))
+    g = normalise(f)
+    if not is_cosafety(g):
+        g = normalise(parse("a U (b & X c)"))
+    return G(g)
+
+
+@settings(max_examples=100)
+@given(g_cosafe(), lassos)
+def test_g_cosafety_dba_is_exact_and_deterministic(f, words):
+    from ltlsynth.automata.af import g_cosafety_dba
+
+    a = g_cosafety_dba(f)
+    assert a.is_deterministic() and a.is_product_ready()
+    for u, v in words:
+        assert accepts(a, u, v) == holds(f, u, v), (str(f), u, v)
+
+
+def test_g_cosafety_dba_sizes():
+    from ltlsynth.automata.af import g_cosafety_dba
+
+    assert minimise(g_cosafety_dba(normalise(parse("G(a | F b)")))).num_states == 2
+    assert minimise(g_cosafety_dba(normalise(parse("G(a | Fb | XFc)")))).num_states == 2

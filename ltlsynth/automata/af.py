@@ -60,7 +60,16 @@ from ltlsynth.ltl.formula import (
     X,
 )
 
-__all__ = ["AfEngine", "Dnf", "asymmetric_ldba", "dnf_and", "dnf_or", "to_dnf"]
+__all__ = [
+    "AfEngine",
+    "Dnf",
+    "asymmetric_ldba",
+    "canonical",
+    "dnf_and",
+    "dnf_or",
+    "g_cosafety_dba",
+    "to_dnf",
+]
 
 Clause = frozenset[Formula]
 Dnf = frozenset[Clause]
@@ -590,12 +599,22 @@ def asymmetric_ldba(
         out: set[tuple[Dnf, tuple[Dnf, ...]]] = set()
         from ltlsynth.automata.translate import _and, _f, _g
 
+        # Only guesses closed as the true sets are (X = what holds infinitely often, Y = what
+        # holds almost always): ψ ∈ X and ψ → F χ give χ ∈ X; ψ ∈ Y and ψ → χ give χ ∈ Y;
+        # ψ ∈ Y and ψ → F χ give χ ∈ X.  The completeness argument uses only the true sets.
+        need_x = {p: {c for c in mus if c is not p and _implied(p, F(c))} for p in mus}
+        need_y = {p: {c for c in nus if c is not p and _implied(p, c)} for p in nus}
+        need_yx = {p: {c for c in mus if _implied(p, F(c))} for p in nus}
         for xs in _subsets(mus):
+            if any(not need_x[p] <= xs for p in xs):
+                continue
             nu_memo: dict[Formula, Formula] = {}
             base = _sub_nu(phi, xs, nu_memo)
             if base is FALSE:
                 continue
             for ys in _subsets(nus):
+                if any(not (need_y[p] <= ys and need_yx[p] <= xs) for p in ys):
+                    continue
                 safety = _and([base, *(_g(_sub_nu(y, xs, nu_memo)) for y in sorted(ys, key=_s))])
                 sd = to_dnf(safety)
                 if not sd:
@@ -666,4 +685,74 @@ def asymmetric_ldba(
         num_sets=1,
         jumps=tuple(dict.fromkeys(jumps)),
         accepting_part=frozenset(accepting),
+    )
+
+
+def g_cosafety_dba(
+    f: Formula, *, aps: tuple[str, ...] | None = None, max_states: int = 10_000
+) -> Automaton:
+    """Build a deterministic Büchi automaton for ``G ψ`` with ``ψ`` co-safe (NNF).
+
+    A state ``(O, N)`` holds the af of the ψ-instances started before the last breakpoint
+    (``O``) and since (``N``); each letter starts a new instance in ``N``.  When ``O`` reaches
+    ``true`` the edge is marked and ``N`` becomes the new ``O``.  An instance that fails
+    reaches ``false`` (the run dies) or never reaches ``true`` (no more marks); every
+    satisfied co-safe instance reaches ``true`` after finitely many letters, so a word is
+    accepted iff all instances hold.  When ``O`` implies ``N`` (propositionally), ``N`` is
+    dropped: its instances hold once ``O`` is met.  (The breakpoint idea of Miyano and
+    Hayashi, 1984, on af; cf. the Π2 fragment of Esparza, Křetínský, Sickert, JACM 2020.)
+    """
+    if not isinstance(f, G):
+        raise ValueError("g_cosafety_dba needs a formula G ψ")
+    aps = tuple(sorted(f.aps())) if aps is None else aps
+    k = len(aps)
+    Gd.check_ap_count(k)
+    pos = {p: i for i, p in enumerate(aps)}
+    eng = AfEngine()
+    psi = to_dnf(f.arg)
+    b = _Build(str(f), max_states)
+    edges: list[Edge] = []
+    mark = frozenset({0})
+
+    def node(o: Dnf, n: Dnf) -> int:
+        ko, o = canonical(o)
+        kn, n = canonical(n)
+        return b.node((ko, kn), (o, n))
+
+    node(D_TRUE, D_TRUE)
+    while b.queue:
+        src = b.queue.popleft()
+        o, n = b.rep[src]
+        on = dnf_and(n, psi)  # type: ignore[arg-type]
+        names = sorted(eng.dnf_aps(o) | eng.dnf_aps(on), key=pos.__getitem__)  # type: ignore[arg-type]
+        succ: dict[tuple[int, bool], int] = {}
+        for v in range(1 << len(names)):
+            letter = frozenset(p for j, p in enumerate(names) if v >> j & 1)
+            o2 = eng.step_dnf(o, letter)  # type: ignore[arg-type]
+            n2 = eng.step_dnf(on, letter)
+            if not o2 or not n2:
+                continue
+            ko = canonical(o2)[0]
+            hit = ko == D_TRUE
+            if hit:
+                key = (node(n2, D_TRUE), True)
+            elif canonical(dnf_and(o2, n2))[0] == ko:
+                # O implies N: the new instances hold once the old ones do.
+                key = (node(o2, D_TRUE), False)
+            else:
+                key = (node(o2, n2), False)
+            g = Gd.full(k)
+            for j, p in enumerate(names):
+                g &= Gd.literal(pos[p], k, bool(v >> j & 1))
+            succ[key] = succ.get(key, 0) | g
+        for (dst, hit), g in succ.items():
+            edges.append(Edge(src, g, dst, mark if hit else frozenset()))
+    nst = len(b.rep)
+    return Automaton(
+        aps=aps,
+        num_states=nst,
+        initial=(0,),
+        edges=tuple(edges),
+        num_sets=1,
+        accepting_part=frozenset(range(nst)),
     )

@@ -48,7 +48,7 @@ from collections.abc import Hashable, Iterable
 
 from ltlsynth.automata import guards as Gd
 from ltlsynth.automata import minimise as Mn
-from ltlsynth.automata.af import asymmetric_ldba
+from ltlsynth.automata.af import asymmetric_ldba, g_cosafety_dba
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.automata.translate import DEFAULT_MAX_STATES, is_cosafety, is_safety, tgba_of
 from ltlsynth.errors import ResourceLimitError
@@ -616,6 +616,8 @@ def ldba_of(
         if _gf_cosafety(f):
             d, sinks = _cosafety_dfa(f.arg, max_states)  # type: ignore[attr-defined]
             cands.append(finish(d if d.initial[0] in sinks else _restart_on_success(d, sinks)))
+        elif isinstance(f, G) and is_cosafety(f.arg):
+            cands.append(finish(g_cosafety_dba(f, max_states=max_states)))
         elif isinstance(f, F) and isinstance(f.arg, G) and is_safety(f.arg):
             cands.append(finish(_fg_safety(f, max_states)))
         elif isinstance(f, And):
