@@ -109,3 +109,12 @@ def test_g_cosafety_dba_sizes():
 
     assert minimise(g_cosafety_dba(normalise(parse("G(a | F b)")))).num_states == 2
     assert minimise(g_cosafety_dba(normalise(parse("G(a | Fb | XFc)")))).num_states == 2
+
+
+def test_equivalent_atoms_are_not_both_dropped():
+    # G(a | G a) and G a imply each other: the clause keeps one of them.
+    d = to_dnf(parse("a W G a & G (a | G a) & G a"))
+    assert canonical(d)[0] != canonical(D_TRUE)[0]
+    a = asymmetric_ldba(normalise(parse("a U b | a W G a")))
+    assert not accepts(a, [], [set()])
+    assert accepts(a, [], [{"a"}])

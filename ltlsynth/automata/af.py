@@ -202,7 +202,12 @@ def simplify_dnf(d: Dnf) -> Dnf:
     cl = []
     for c in d:
         if len(c) > 1:
-            c = frozenset(a for a in c if not any(_implied(b, a) for b in c))
+            # One at a time: of two equivalent atoms only one may go.
+            left = set(c)
+            for a in sorted(c, key=_s):
+                if any(_implied(b, a) for b in left if b is not a):
+                    left.discard(a)
+            c = frozenset(left)
         cl.append(c)
     cs = sorted(set(cl), key=len)
     kept: list[Clause] = []
