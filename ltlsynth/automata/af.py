@@ -393,12 +393,13 @@ class AfEngine:
 
     def step_dnf(self, d: Dnf, letter: frozenset[str]) -> Dnf:
         """``af`` of a DNF: the union over clauses of the product over atoms."""
-        out: Dnf = D_FALSE
+        parts: list[Clause] = []
         for c in d:
-            out = dnf_or(out, self._step_clause(c, letter))
-            if out == D_TRUE:
-                break
-        return out
+            r = self._step_clause(c, letter)
+            if r == D_TRUE:
+                return D_TRUE
+            parts.extend(r)
+        return _reduce(parts)
 
     def _step_clause(self, c: Clause, letter: frozenset[str]) -> Dnf:
         ca = self._clause_aps.get(c)

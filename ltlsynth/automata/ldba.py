@@ -15,6 +15,10 @@ Portfolio (in the spirit of Owl's: Křetínský, Meggendorfer, Sickert, CAV'18 a
   each success, a deterministic Büchi automaton;
 * ``F G ψ`` with ``G ψ`` safe: one waiting state that jumps into the deterministic safety
   automaton of ``G ψ``, every edge of which is accepting;
+* ``G ψ`` with ``ψ`` co-safe: a deterministic Büchi automaton, the breakpoint construction on
+  af (:func:`ltlsynth.automata.af.g_cosafety_dba`);
+* for every formula, the asymmetric LDBA of the Master Theorem (Esparza, Křetínský, Sickert,
+  LICS'18; :func:`ltlsynth.automata.af.asymmetric_ldba`), when its guesses stay few;
 * a deterministic TGBA is its own LDBA;
 * otherwise the breakpoint semi-determinisation of the TGBA (Courcoubetis, Yannakakis, JACM
   1995; as in Seminator, Blahoudek et al. CAV'17, and Owl's nba2ldba), made product-ready by
