@@ -118,3 +118,25 @@ def test_equivalent_atoms_are_not_both_dropped():
     a = asymmetric_ldba(normalise(parse("a U b | a W G a")))
     assert not accepts(a, [], [set()])
     assert accepts(a, [], [{"a"}])
+
+
+def test_same_automaton_under_any_hash_seed():
+    """State numbering must not depend on Python's string-hash randomisation."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "from ltlsynth.automata.translate import translate\n"
+        "for t in ['((FGa | GFb) & (FGc | GFa) & (FGd | GFc))', 'G((a & Fb) | (c & Fd))',"
+        " 'a U b | a W G a', 'F((a | Gb) & (c | Gd))']:\n"
+        "    a = translate(t)\n"
+        "    print(a.num_states, a.edges, a.jumps)\n"
+    )
+    outs = set()
+    for seed in ("1", "2"):
+        env = {**os.environ, "PYTHONHASHSEED": seed}
+        r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        outs.add(r.stdout)
+    assert len(outs) == 1

@@ -209,7 +209,7 @@ def simplify_dnf(d: Dnf) -> Dnf:
                     left.discard(a)
             c = frozenset(left)
         cl.append(c)
-    cs = sorted(set(cl), key=len)
+    cs = sorted(set(cl), key=lambda c: (len(c), sorted(map(_s, c))))  # hash-independent order
     kept: list[Clause] = []
     for c in cs:
         # c implies k when every atom of k is implied by an atom of c: then c | k = k.

@@ -31,6 +31,7 @@ from collections.abc import Iterable
 from typing import Literal
 
 from ltlsynth.automata import guards as Gd
+from ltlsynth.automata.af import _s
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.errors import FormulaError, ResourceLimitError
 from ltlsynth.ltl.formula import (
@@ -382,7 +383,8 @@ class Tableau:
                 for c in a.args if isinstance(a, And) else (a,):
                     if c in parts:
                         drop.add(c)
-        return tuple(sorted(self.fid(f) for f in parts if f not in drop))
+        # Ids in a hash-independent order, so that state numbering is the same in every run.
+        return tuple(sorted(self.fid(f) for f in sorted(parts, key=_s) if f not in drop))
 
     def canon(self, state: tuple[int, ...]) -> tuple[int, ...]:
         """Re-canonicalise a union of states (drop obligations that a ``G`` regenerates)."""
