@@ -95,11 +95,7 @@ def _negation(a: Formula) -> Formula | None:
 
 def _reduce(clauses: Iterable[Clause]) -> Dnf:
     """Drop contradictory clauses and clauses that another one subsumes."""
-    cs = [
-        c
-        for c in set(clauses)
-        if not any(isinstance(a, Not) and a.arg in c for a in c)  # type: ignore[attr-defined]
-    ]
+    cs = [c for c in set(clauses) if not any(isinstance(a, Not) and a.arg in c for a in c)]
     if len(cs) <= 1:
         return frozenset(cs)
     cs.sort(key=len)
