@@ -7,7 +7,14 @@ from hypothesis import strategies as st
 
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.automata.language import accepts
-from ltlsynth.automata.minimise import merge_bisimilar, minimise, scc_ids, strip_transient, trim
+from ltlsynth.automata.minimise import (
+    drop_redundant_sets,
+    merge_bisimilar,
+    minimise,
+    scc_ids,
+    strip_transient,
+    trim,
+)
 from ltlsynth.automata.transform import degeneralise, to_state_based
 from ltlsynth.automata.translate import translate
 from ltlsynth.testing.strategies import formulas, lasso_words
@@ -17,10 +24,10 @@ lassos = st.lists(lasso_words(APS, 3, 3), min_size=8, max_size=8)
 
 
 @st.composite
-def automata(draw):
+def automata(draw, max_sets=2):
     """Random small TGBAs over two APs (guards are arbitrary sets of the 4 valuations)."""
     n = draw(st.integers(1, 5))
-    k = draw(st.integers(0, 2))
+    k = draw(st.integers(0, max_sets))
     edges = draw(
         st.lists(
             st.tuples(
@@ -42,7 +49,8 @@ def automata(draw):
 def test_minimise_preserves_language_on_random_automata(a, words):
     m = minimise(a)
     assert m.num_states <= a.num_states
-    for step in (trim, strip_transient, merge_bisimilar, degeneralise, to_state_based):
+    steps = (trim, strip_transient, drop_redundant_sets, merge_bisimilar, degeneralise)
+    for step in (*steps, to_state_based):
         b = step(a)
         for u, v in words:
             assert accepts(b, u, v) == accepts(a, u, v), step.__name__
@@ -105,3 +113,35 @@ def test_dead_states_go():
 def test_scc_ids():
     comp = scc_ids(4, [(0, 1), (1, 0), (1, 2), (2, 3), (3, 2)])
     assert comp[0] == comp[1] != comp[2] == comp[3]
+
+
+@settings(max_examples=150)
+@given(automata(max_sets=4), lassos)
+def test_dropping_redundant_sets_keeps_the_language(a, words):
+    b = drop_redundant_sets(a)
+    assert b.num_states == a.num_states and b.num_sets <= a.num_sets
+    assert (b.num_sets == 0) == (a.num_sets == 0)
+    for u, v in words:
+        assert accepts(b, u, v) == accepts(a, u, v)
+
+
+def test_sets_on_the_same_edges_collapse_to_one():
+    # One self-loop carrying three sets, another carrying only set 1: set 1 implies nothing
+    # smaller, sets 0 and 2 lie above it.
+    a = Automaton(
+        aps=("a",),
+        num_states=1,
+        initial=(0,),
+        edges=(Edge(0, 0b10, 0, frozenset({0, 1, 2})), Edge(0, 0b01, 0, frozenset({0, 2}))),
+        num_sets=3,
+    )
+    b = drop_redundant_sets(a)
+    assert b.num_sets == 1
+    # Inf(0)&Inf(1)&Inf(2) is Inf(1) here: a must hold infinitely often.
+    assert accepts(b, [], [{"a"}]) and not accepts(b, [{"a"}], [set()])
+    assert accepts(b, [], [{"a"}, set()])
+
+
+def test_mars_reach_and_stay_needs_one_set():
+    f = "F (t1 & F t2) & G (t2 -> G t2) & G (u -> G u)"
+    assert translate(f).num_sets == 1

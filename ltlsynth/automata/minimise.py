@@ -8,7 +8,10 @@
 2. :func:`strip_transient`: remove the marks of edges between SCCs (a run takes such an edge at
    most once, so its marks never matter; kept for state-based automata so that the
    state-based shape survives);
-3. :func:`merge_bisimilar`: quotient by the coarsest bisimulation that respects marks, jumps
+3. :func:`drop_redundant_sets`: remove acceptance set ``i`` when another set ``j`` is carried
+   by a subset of ``i``'s edges inside SCCs (then ``Inf(j)`` implies ``Inf(i)``, so ``i`` adds
+   nothing); fewer sets also mean a simpler accepting frontier for the product's reward;
+4. :func:`merge_bisimilar`: quotient by the coarsest bisimulation that respects marks, jumps
    and the LDBA partition (signature-based partition refinement, as in Moore's algorithm: a
    state's signature maps each (successor block, marks) to the union of its guards).  On a
    deterministic part this is Moore minimisation with marks on transitions; merging never
@@ -24,6 +27,7 @@ from ltlsynth.automata.automaton import Automaton, Edge
 
 __all__ = [
     "accepting_sccs",
+    "drop_redundant_sets",
     "merge_bisimilar",
     "minimise",
     "scc_ids",
@@ -187,6 +191,44 @@ def strip_transient(aut: Automaton) -> Automaton:
     return aut.with_(edges=tuple(edges)) if changed else aut
 
 
+def drop_redundant_sets(aut: Automaton) -> Automaton:
+    """Drop acceptance sets implied by others and renumber the rest (at least one is kept).
+
+    Only edges inside an SCC matter for ``Inf``: the infinite part of a run stays in one SCC
+    and uses its internal edges.  If, on those edges, set ``j`` occurs only where set ``i``
+    does, every run that sees ``j`` infinitely often sees ``i`` too.  Of two sets on exactly
+    the same edges the one with the smaller index stays.
+    """
+    k = aut.num_sets
+    if k <= 1:
+        return aut
+    comp = scc_ids(aut.num_states, [(e.src, e.dst) for e in aut.edges])
+    carried: list[set[int]] = [set() for _ in range(k)]
+    for idx, e in enumerate(aut.edges):
+        if comp[e.src] == comp[e.dst]:
+            for m in e.marks:
+                carried[m].add(idx)
+    # Keep the minimal sets of the order "fewer edges, then smaller index"; every dropped set
+    # lies above a kept one by a chain of inclusions, so the kept ones imply it.
+    keep = [
+        i
+        for i in range(k)
+        if not any(
+            carried[j] < carried[i] or (carried[j] == carried[i] and j < i)
+            for j in range(k)
+            if j != i
+        )
+    ]
+    if len(keep) == k:
+        return aut
+    new_index = {old: new for new, old in enumerate(keep)}
+    edges = tuple(
+        Edge(e.src, e.guard, e.dst, frozenset(new_index[m] for m in e.marks if m in new_index))
+        for e in aut.edges
+    )
+    return aut.with_(edges=edges, num_sets=len(keep))
+
+
 def merge_bisimilar(aut: Automaton) -> Automaton:
     """Quotient by the coarsest mark-respecting bisimulation (see the module docstring)."""
     n = aut.num_states
@@ -261,5 +303,6 @@ def minimise(aut: Automaton) -> Automaton:
     """Trim, strip transient marks and merge bisimilar states (see the module docstring)."""
     a = trim(aut)
     a = strip_transient(a)
+    a = drop_redundant_sets(a)
     a = merge_bisimilar(a)
     return trim(a)
