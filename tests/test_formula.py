@@ -47,10 +47,7 @@ def test_pickle_and_copy_preserve_identity() -> None:
 
 def test_hash_is_structural_not_by_id() -> None:
     # The same formula built in a fresh interpreter with the same hash seed hashes equal.
-    code = (
-        "from ltlsynth.ltl.formula import *;"
-        "print(hash(G(Implies(Ap('a'), F(Ap('b'))))))"
-    )
+    code = "from ltlsynth.ltl.formula import *;print(hash(G(Implies(Ap('a'), F(Ap('b'))))))"
     env = {"PYTHONHASHSEED": "7"}
     outs = {
         subprocess.run(

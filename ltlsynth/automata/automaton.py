@@ -73,9 +73,7 @@ class Automaton:
         for s, d in self.jumps:
             if not (0 <= s < n and 0 <= d < n):
                 raise AutomatonError(f"jump {s}->{d} out of range 0..{n - 1}")
-        if self.accepting_part is not None and any(
-            not 0 <= q < n for q in self.accepting_part
-        ):
+        if self.accepting_part is not None and any(not 0 <= q < n for q in self.accepting_part):
             raise AutomatonError("accepting part names a state out of range")
         if self.state_names is not None and len(self.state_names) != n:
             raise AutomatonError("state_names must name every state")

@@ -49,6 +49,7 @@ from __future__ import annotations
 import contextlib
 from collections import deque
 from collections.abc import Hashable, Iterable
+from typing import Any, cast
 
 from ltlsynth.automata import guards as Gd
 from ltlsynth.automata import minimise as Mn
@@ -86,9 +87,10 @@ class _Builder:
 
     def __init__(self, what: str, max_states: int) -> None:
         self.what, self.max_states = what, max_states
-        self.index: dict[Hashable, int] = {}
-        self.keys: list[Hashable] = []
-        self.queue: deque[Hashable] = deque()
+        # Keys are tuples of several shapes; Any keeps the unpacking sites readable.
+        self.index: dict[Any, int] = {}
+        self.keys: list[Any] = []
+        self.queue: deque[Any] = deque()
         self.edges: list[Edge] = []
         self.jumps: list[tuple[int, int]] = []
 
@@ -166,7 +168,7 @@ def subset_automaton(
     while b.queue:
         s = b.queue.popleft()
         src = b.index[s]
-        es = [e for q in sorted(s) for e in out[q]]  # type: ignore[attr-defined]
+        es = [e for q in sorted(s) for e in out[q]]
         succ: dict[frozenset[int], int] = {}
         for c in _classes((e.guard for e in es), full):
             v = _low(c)
@@ -244,19 +246,19 @@ def semi_determinise(
     while b.queue:
         key = b.queue.popleft()
         src = b.index[key]
-        tag = key[0]  # type: ignore[index]
+        tag = key[0]
         if tag == "D":
-            q = key[1]  # type: ignore[index]
+            q = key[1]
             for e in out[q]:
                 b.edge(src, e.guard, b.node(("D", e.dst)), e.marks)
         elif tag == "C":
-            q = key[1]  # type: ignore[index]
+            q = key[1]
             c = comp[q]
             for e in out[q]:
                 if comp[e.dst] == c:
                     b.edge(src, e.guard, b.node(("C", e.dst)), e.marks)
         elif tag == "S":
-            s: frozenset[int] = key[1]  # type: ignore[index]
+            s: frozenset[int] = key[1]
             order = sorted(s)
             es = [e for q in order for e in out[q]]
             succ: dict[Hashable, int] = {}
@@ -280,7 +282,7 @@ def semi_determinise(
                     target = ("B", c, frozenset({q}), frozenset(), 0)
                 b.jumps.append((src, b.node(target)))
         else:  # breakpoint state
-            _, c, r, bs, lvl = key  # type: ignore[misc]
+            _, c, r, bs, lvl = key
             es = [e for q in sorted(r) for e in out[q] if comp[e.dst] == c]
             succ2: dict[Hashable, tuple[int, bool]] = {}
             for cl in _classes((e.guard for e in es), full):
@@ -298,7 +300,7 @@ def semi_determinise(
             for dk, (g, hit) in succ2.items():
                 b.edge(src, g, b.node(dk), allm if hit else frozenset())
     n = len(b.keys)
-    acc = frozenset(i for i, key in enumerate(b.keys) if key[0] != "S")  # type: ignore[index]
+    acc = frozenset(i for i, key in enumerate(b.keys) if key[0] != "S")
     return Automaton(
         aps=t.aps,
         num_states=n,
@@ -428,13 +430,13 @@ def union_ldba(
     while b.queue:
         key = b.queue.popleft()
         src = b.index[key]
-        if key[0] == "A":  # type: ignore[index]
-            _, i, q = key  # type: ignore[misc]
+        if key[0] == "A":
+            _, i, q = key
             a = allp[i]
             for e in a.out[q]:
                 b.edge(src, e.guard, acc_node(i, e.dst), widen(e.marks, a))
             continue
-        tup = key[1]  # type: ignore[index]
+        tup = key[1]
         es = [(j, e) for j, x in enumerate(tup) if x is not None for e in tracked[j].out[x]]
         succ: dict[tuple[int | None, ...], int] = {}
         for cl in _classes((e.guard for _, e in es), full):
@@ -467,7 +469,7 @@ def union_ldba(
         edges=tuple(b.edges),
         num_sets=k,
         jumps=tuple(dict.fromkeys(b.jumps)),
-        accepting_part=frozenset(i for i, key in enumerate(b.keys) if key[0] == "A"),  # type: ignore[index]
+        accepting_part=frozenset(i for i, key in enumerate(b.keys) if key[0] == "A"),
     )
 
 
@@ -500,14 +502,14 @@ def product_ldba(
     b = _Builder(what, max_states)
     b.node(tuple(a.initial[0] for a in parts))
     while b.queue:
-        tup = b.queue.popleft()
+        tup = cast(tuple[int, ...], b.queue.popleft())
         src = b.index[tup]
-        in_acc = all(x in acc for x, acc in zip(tup, accs, strict=True))  # type: ignore[arg-type]
-        es = [(j, e) for j, x in enumerate(tup) for e in parts[j].out[x]]  # type: ignore[arg-type]
+        in_acc = all(x in acc for x, acc in zip(tup, accs, strict=True))
+        es = [(j, e) for j, x in enumerate(tup) for e in parts[j].out[x]]
         succ: dict[tuple[tuple[int, ...], frozenset[int]], int] = {}
         for cl in _classes((e.guard for _, e in es), full):
             v = _low(cl)
-            nxt = list(tup)  # type: ignore[arg-type]
+            nxt = list(tup)
             hit = [False] * len(nxt)
             marks: set[int] = set()
             for j, e in es:
@@ -521,15 +523,15 @@ def product_ldba(
                 succ[key] = succ.get(key, 0) | cl
         for (t2, fm), g in succ.items():
             b.edge(src, g, b.node(t2), fm)
-        for j, x in enumerate(tup):  # type: ignore[arg-type]
+        for j, x in enumerate(tup):
             for y in parts[j].jumps_from[x]:
-                t2 = list(tup)  # type: ignore[arg-type]
-                t2[j] = y
-                b.jumps.append((src, b.node(tuple(t2))))
+                t3 = list(tup)
+                t3[j] = y
+                b.jumps.append((src, b.node(tuple(t3))))
     acc = frozenset(
         i
-        for i, tup in enumerate(b.keys)
-        if all(x in a for x, a in zip(tup, accs, strict=True))  # type: ignore[arg-type]
+        for i, key in enumerate(b.keys)
+        if all(x in a for x, a in zip(cast(tuple[int, ...], key), accs, strict=True))
     )
     return Automaton(
         aps=aps,
@@ -550,7 +552,7 @@ def _round_robin(dfas: list[tuple[Automaton, set[int]]], what: str, max_states: 
     b = _Builder(what, max_states)
     b.node((0, dfas[0][0].initial[0]))
     while b.queue:
-        i, q = b.queue.popleft()  # type: ignore[misc]
+        i, q = cast(tuple[int, int], b.queue.popleft())
         src = b.index[(i, q)]
         a, sinks = dfas[i]
         for e in a.out[q]:

@@ -270,8 +270,8 @@ def merge_bisimilar(aut: Automaton) -> Automaton:
     agg2: dict[tuple[int, int, tuple[int, ...]], int] = {}
     for b, q in rep.items():
         for e in out[q]:
-            key = (b, block[e.dst], marks_key[eidx[id(e)]])
-            agg2[key] = agg2.get(key, 0) | e.guard
+            k3 = (b, block[e.dst], marks_key[eidx[id(e)]])
+            agg2[k3] = agg2.get(k3, 0) | e.guard
     edges = tuple(Edge(s, g, d, frozenset(m)) for (s, d, m), g in sorted(agg2.items()))
     jset = sorted({(block[s], block[d]) for s, d in aut.jumps})
     names = (

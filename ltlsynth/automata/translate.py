@@ -602,12 +602,9 @@ def _prepare(formula: Formula | str, simplify: bool) -> Formula:
     if not isinstance(formula, Formula):
         raise FormulaError(f"translate() takes a Formula or a string, not {type(formula).__name__}")
     if simplify:
-        try:
-            from ltlsynth.ltl.rewrite import simplify as _simplify
-        except ImportError:  # pragma: no cover - the rewriter is optional here
-            _simplify = None
-        if _simplify is not None:
-            formula = _simplify(formula)
+        from ltlsynth.ltl.rewrite import simplify as _simplify
+
+        formula = _simplify(formula)
     return normalise(formula)
 
 
