@@ -108,7 +108,7 @@ def test_projection_partitions_experience() -> None:
     p = bridge_product()
     e = ExperienceSet(2)
     added = collect_episodes(
-        p, e, episodes=8, length=10, epsilon=1.0, greedy=None, rng=np.random.default_rng(0)
+        p, e, episodes=8, length=10, epsilon=1.0, values=None, rng=np.random.default_rng(0)
     )
     assert added == len(e) > 0
     parts = e.projections(p.num_q)
@@ -128,7 +128,7 @@ def test_sample_budget_is_exact() -> None:
         episodes=8,
         length=10,
         epsilon=1.0,
-        greedy=None,
+        values=None,
         rng=np.random.default_rng(0),
         max_new=13,
     )
@@ -146,7 +146,7 @@ def test_exploration_takes_jumps_only_where_offered(seed: int, hold: float) -> N
         episodes=6,
         length=8,
         epsilon=1.0,
-        greedy=None,
+        values=None,
         rng=np.random.default_rng(seed),
         hold=hold,
     )
@@ -263,3 +263,16 @@ def test_corridor_reaches_its_optimum() -> None:
     res = train(p, config)
     out = rollout(p, make_greedy(res.nets, mask_table(p)), 4000, horizon, np.random.default_rng(7))
     assert out.success_rate == pytest.approx(optimum, abs=0.05)
+
+
+@given(seed=st.integers(0, 2**32 - 1))
+def test_ties_are_broken_at_random_among_the_best(seed: int) -> None:
+    from ltlsynth.synth.experience import argmax_random_ties
+
+    rng = np.random.default_rng(seed)
+    vals = rng.integers(0, 3, size=(40, 5)).astype(float)
+    vals[:, 4] = -np.inf
+    a = argmax_random_ties(vals, rng)
+    assert (vals[np.arange(40), a] == vals.max(axis=1)).all()
+    flat = np.zeros((2000, 4))
+    assert set(np.unique(argmax_random_ties(flat, rng))) == {0, 1, 2, 3}

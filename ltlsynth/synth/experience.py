@@ -20,10 +20,16 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["ExperienceSet", "collect_episodes", "mask_table", "random_valid_actions"]
+__all__ = [
+    "ExperienceSet",
+    "argmax_random_ties",
+    "collect_episodes",
+    "mask_table",
+    "random_valid_actions",
+]
 
-#: Greedy chooser: (env states [N, n], automaton states [N]) -> actions [N].
-Chooser = Callable[[np.ndarray, np.ndarray], np.ndarray]
+#: Action values: (env states [N, n], automaton states [N]) -> float[N, A], -inf where invalid.
+Values = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
 @dataclass
@@ -105,6 +111,14 @@ def mask_table(product: Any) -> np.ndarray:
     return np.stack([np.asarray(product.action_mask(q), dtype=bool) for q in range(product.num_q)])
 
 
+def argmax_random_ties(vals: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Row-wise argmax of ``vals`` (float[N, A]), ties broken uniformly at random."""
+    best = vals.max(axis=1, keepdims=True)
+    keys = rng.random(vals.shape)
+    keys[~(vals >= best)] = -1.0
+    return np.argmax(keys, axis=1).astype(np.int64)
+
+
 def random_valid_actions(mask: np.ndarray, q: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Draw, for each row, an action uniformly among those valid at ``q`` (``mask[q]``)."""
     m = mask[q]
@@ -120,18 +134,22 @@ def collect_episodes(
     episodes: int,
     length: int,
     epsilon: float,
-    greedy: Chooser | None,
+    values: Values | None,
     rng: np.random.Generator,
     max_new: int | None = None,
     hold: float = 1.0,
 ) -> int:
     """Run ``episodes`` ε-greedy episodes of at most ``length`` steps; add them to ``experience``.
 
-    All episodes run as one batch.  With ``greedy`` None (or ``epsilon >= 1``) actions are
-    random among the valid ones.  ``hold`` > 1 makes exploration temporally extended
-    ("εz-greedy", Dabney, Ostrovski, Barreto, ICLR 2021): an exploratory action is kept for a
-    geometrically distributed number of steps with mean ``hold`` (while it stays valid), so a
-    random run drifts instead of dithering in place; ``hold = 1`` is plain ε-greedy.
+    All episodes run as one batch.  The greedy action is the argmax of ``values`` with ties
+    broken uniformly at random (so a net that knows nothing yet -- all values equal, as
+    zero-initialised nets are until a reward is seen -- acts randomly rather than always
+    taking action 0).  With ``values`` None every action is random among the valid ones.
+
+    ``hold`` > 1 makes exploration temporally extended ("εz-greedy", Dabney, Ostrovski,
+    Barreto, ICLR 2021): an exploratory action is kept for a geometrically distributed number
+    of steps with mean ``hold`` (while it stays valid), so a random run drifts instead of
+    dithering in place; ``hold = 1`` is plain ε-greedy.
     ``max_new`` caps the number of transitions added (the sample budget): the last block is
     cut to fit.  Returns the number of transitions added.
     """
@@ -157,10 +175,10 @@ def collect_episodes(
         actions = held.copy()
         exploit = ~explore & alive
         if exploit.any():
-            if greedy is None:
+            if values is None:
                 actions[exploit] = fresh[exploit]
             else:
-                actions[exploit] = greedy(s[exploit], q[exploit])
+                actions[exploit] = argmax_random_ties(values(s[exploit], q[exploit]), rng)
         left = np.maximum(left - 1, 0)
         res = product.step(batch, actions, rng)
         nb = res.batch

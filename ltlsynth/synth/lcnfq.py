@@ -76,6 +76,7 @@ class LcnfqConfig:
     epsilon_decay: int = 10
     explore_hold: float = 1.0
     input_scaling: str = "bounds"
+    zero_init: bool = True
     patience: int = 10
     max_samples: int | None = None
     max_seconds: float | None = None
@@ -285,6 +286,7 @@ class Trainer:
             low=box[0],
             high=box[1],
             generator=gen,
+            zero_output=cfg.zero_init,
         ).to(self.device)
         self.best_nets = copy.deepcopy(self.nets)
         self.experience = ExperienceSet(env.state_dim)
@@ -301,6 +303,20 @@ class Trainer:
         """The greedy chooser ``(s, q) -> argmax_{a valid at q} B_q(s, a)`` of ``nets``."""
         n = self.nets if nets is None else nets
         return make_greedy(n, self.mask, self.device)
+
+    def values_fn(self) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+        """``(s, q) -> B_q(s, ·)`` as float64 numpy, -inf at invalid actions (for exploration)."""
+        nets, mask_t, dev = self.nets, self._mask_t, self.device
+
+        def values(s: np.ndarray, q: np.ndarray) -> np.ndarray:
+            with torch.no_grad():
+                st = torch.as_tensor(s, dtype=torch.float32, device=dev)
+                qt = torch.as_tensor(q, device=dev).long()
+                v = nets(st, qt)
+                v = torch.where(mask_t[qt], v, torch.full_like(v, -math.inf))
+            return v.cpu().double().numpy()
+
+        return values
 
     def value_s0(self, nets: QNets | None = None) -> float:
         """``U(s0) = max_a B_q0(s0, a)``, averaged over the fixed test runs' start states."""
@@ -345,7 +361,7 @@ class Trainer:
                 episodes=cfg.episodes,
                 length=cfg.episode_length,
                 epsilon=eps,
-                greedy=None if self.cycle == 0 else self.greedy(),
+                values=None if self.cycle == 0 else self.values_fn(),
                 rng=self.rng,
                 max_new=budget,
                 hold=cfg.explore_hold,

@@ -35,7 +35,7 @@ class QNets(nn.Module):
     ``low``/``high`` give the box the inputs are scaled from (to [-1, 1]); dimensions with
     ``high == low`` are only shifted.  Weights are drawn from ``generator`` (a seeded
     ``torch.Generator``) with the usual fan-in uniform initialisation, so construction is
-    deterministic.
+    deterministic; with ``zero_output`` the output layer starts at zero (all values 0).
     """
 
     def __init__(
@@ -50,6 +50,7 @@ class QNets(nn.Module):
         high: np.ndarray | None = None,
         generator: torch.Generator | None = None,
         dtype: torch.dtype = torch.float32,
+        zero_output: bool = False,
     ) -> None:
         super().__init__()
         if activation not in ACTIVATIONS:
@@ -82,8 +83,16 @@ class QNets(nn.Module):
 
         self.w1 = uniform((num_q, state_dim, hidden), state_dim)
         self.b1 = uniform((num_q, hidden), state_dim)
-        self.w2 = uniform((num_q, hidden, num_actions), hidden)
-        self.b2 = uniform((num_q, num_actions), hidden)
+        if zero_output:
+            # Every B_q starts at exactly 0, the lower end of the value range (rewards are
+            # >= 0).  With the vector head an action's output column is only moved by the
+            # targets of that action, so an action never tried in a region does not inherit
+            # optimistic values there: no extrapolated max feeds on itself in fitted Q-iteration.
+            self.w2 = nn.Parameter(torch.zeros((num_q, hidden, num_actions), dtype=dtype))
+            self.b2 = nn.Parameter(torch.zeros((num_q, num_actions), dtype=dtype))
+        else:
+            self.w2 = uniform((num_q, hidden, num_actions), hidden)
+            self.b2 = uniform((num_q, num_actions), hidden)
 
     def _act(self, h: torch.Tensor) -> torch.Tensor:
         return torch.tanh(h) if self.activation == "tanh" else torch.relu(h)

@@ -1,0 +1,141 @@
+"""LCNFQ on the two Mars rover tasks of the paper, over several seeds, next to its figures.
+
+Usage::
+
+    python benchmarks/lcnfq_mars.py [--seeds 10] [--runs 100] [--only exp1|exp2]
+
+For each of ``specs/mars_exp1.ltl`` and ``specs/mars_exp2.ltl`` and each seed 0..N-1 it runs
+LCNFQ (the spec's options; the sample budget set to the paper's sample count; the LCNFQ
+settings below), then runs the greedy policy on ``--runs`` fresh test runs (their own seed
+stream, not the ones the trainer used to pick its policy) and counts successes: at least
+one accepting-frontier hit within the spec's horizon and alive at the horizon (see
+:mod:`ltlsynth.synth.lcnfq`).  It prints samples, cycles, training time, U(s0) and the
+success rate as mean ± sd over the seeds, next to Table 1 of Hasanbeig, Abate, Kroening,
+*Logically-Constrained Neural Fitted Q-iteration* (arXiv 1809.07823).
+
+The paper's U(s0) is on its own reward scale and discount, so it is printed for reference
+only.  Training time here is wall-clock of the trainer on one torch thread (it includes the
+trainer's own greedy test runs after each cycle).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: Table 1 of the paper: samples, iterations, seconds, success.
+PAPER = {
+    "exp1": {"samples": 7168, "cycles": 40, "seconds": 95.64, "success": 0.99, "value": 0.0203},
+    "exp2": {"samples": 2680, "cycles": 40, "seconds": 166.13, "success": 0.98, "value": 0.1094},
+}
+
+#: The LCNFQ settings of this benchmark (spec options fill in the rest).
+SETTINGS: dict[str, dict[str, Any]] = {
+    "exp1": {
+        "hidden": 32,
+        "epochs": 40,
+        "episodes": 4,
+        "episode_length": 150,
+        "explore_hold": 16.0,
+        "patience": 10,
+        "cycles": 40,
+        "test_runs": 20,
+        "input_scaling": "data",
+    },
+    "exp2": {
+        "hidden": 32,
+        "epochs": 40,
+        "episodes": 4,
+        "episode_length": 30,
+        "explore_hold": 16.0,
+        "sweeps": 3,
+        "patience": 10,
+        "cycles": 40,
+        "test_runs": 20,
+        "input_scaling": "data",
+    },
+}
+
+
+def run_one(name: str, seed: int, runs: int) -> dict[str, float]:
+    """Train on one spec with one seed; return its figures."""
+    from ltlsynth.cli.synth_cmd import lcnfq_config
+    from ltlsynth.spec import load_spec
+    from ltlsynth.synth.lcnfq import Trainer, make_greedy, rollout
+
+    spec = load_spec(ROOT / "specs" / f"mars_{name}.ltl")
+    product = spec.product()
+    cfg = lcnfq_config(spec, seed=seed, max_samples=PAPER[name]["samples"], **SETTINGS[name])
+    t0 = time.perf_counter()
+    trainer = Trainer(product, cfg)
+    result = trainer.run()
+    seconds = time.perf_counter() - t0
+    greedy = make_greedy(result.nets, trainer.mask)
+    out = rollout(product, greedy, runs, cfg.horizon, np.random.default_rng([seed, 12345]))
+    return {
+        "samples": result.samples,
+        "cycles": len(result.history),
+        "seconds": seconds,
+        "value": result.best.value_s0,
+        "success": out.success_rate,
+    }
+
+
+def fmt(values: list[float], spec: str) -> str:
+    """``mean ± sd`` of ``values``."""
+    m = statistics.fmean(values)
+    sd = statistics.stdev(values) if len(values) > 1 else 0.0
+    return f"{m:{spec}} ± {sd:{spec}}"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark and print the table."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--runs", type=int, default=100)
+    ap.add_argument("--only", choices=["exp1", "exp2"], default=None)
+    ap.add_argument("-v", "--verbose", action="store_true")
+    args = ap.parse_args(argv)
+    names = [args.only] if args.only else ["exp1", "exp2"]
+    rows = []
+    for name in names:
+        per_seed = []
+        for seed in range(args.seeds):
+            r = run_one(name, seed, args.runs)
+            per_seed.append(r)
+            if args.verbose:
+                print(f"{name} seed {seed}: {r}", file=sys.stderr)
+        rows.append((name, per_seed))
+    print(f"LCNFQ on the Mars tasks: {args.seeds} seeds, greedy success over {args.runs} runs")
+    print(
+        f"{'':6} {'':6} {'samples':>16} {'cycles':>12} {'time (s)':>14} {'U(s0)':>16} "
+        f"{'success':>14}"
+    )
+    for name, per in rows:
+        p = PAPER[name]
+        col = {k: [r[k] for r in per] for k in per[0]}
+        print(
+            f"{name:6} {'ours':6} {fmt(col['samples'], '.0f'):>16} {fmt(col['cycles'], '.1f'):>12} "
+            f"{fmt(col['seconds'], '.2f'):>14} {fmt(col['value'], '.4f'):>16} "
+            f"{fmt([100 * s for s in col['success']], '.1f'):>12} %"
+        )
+        print(
+            f"{'':6} {'paper':6} {p['samples']:>16} {p['cycles']:>12} {p['seconds']:>14.2f} "
+            f"{p['value']:>16.4f} {100 * p['success']:>12.0f} %"
+        )
+        speed = p["seconds"] / statistics.fmean(col["seconds"])
+        worst = min(col["success"])
+        print(f"{'':6} speed-up {speed:.1f}x, worst seed success {100 * worst:.0f} %")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
