@@ -930,8 +930,13 @@ def check_formula(
     timeout: float | None = 30.0,
     seed: int = 0,
     compare: bool = True,
+    fail_on_timeout: bool = False,
 ) -> tuple[list[Row], list[Failure]]:
-    """Run every check of the module docstring on one formula; return rows and failures."""
+    """Run every check of the module docstring on one formula; return rows and failures.
+
+    As in ltlcross, a tool that times out is reported (its row has status ``timeout``) and
+    left out of the checks, but is not a failure unless ``fail_on_timeout``.
+    """
     rng = _seed_for(seed, f)
     neg = Not(f)
     ftext = str(f)
@@ -950,6 +955,8 @@ def check_formula(
             rows.append(row)
             row_of[(pol, tool.name)] = row
             if run.automaton is None:
+                if run.status == "timeout" and not fail_on_timeout:
+                    continue
                 failures.append(
                     Failure(
                         "tool",
@@ -1201,6 +1208,7 @@ def crosscheck(
     seed: int = 0,
     do_grind: bool = False,
     compare: bool = True,
+    fail_on_timeout: bool = False,
     progress: Callable[[str], None] | None = None,
 ) -> CrosscheckResult:
     """Cross-check ``tools`` on every formula (see the module docstring); never raises on a
@@ -1221,6 +1229,7 @@ def crosscheck(
         timeout=timeout,
         seed=seed,
         compare=compare,
+        fail_on_timeout=fail_on_timeout,
     )
     res = CrosscheckResult([t.name for t in tools], [])
     for f in dict.fromkeys(formulas):
@@ -1321,7 +1330,7 @@ def write_json(result: CrosscheckResult, path: str) -> None:
 
 def summary_table(result: CrosscheckResult) -> str:
     """Per tool: translations ok / failed, total states, edges, acceptance sets, time, failures."""
-    head = ["tool", "ok", "failed", "states", "edges", "acc", "time(s)", "failures"]
+    head = ["tool", "ok", "failed", "timeout", "states", "edges", "acc", "time(s)", "failures"]
     lines = []
     for t in result.tools:
         rs = [r for r in result.rows if r.tool == t]
@@ -1331,7 +1340,8 @@ def summary_table(result: CrosscheckResult) -> str:
             [
                 t,
                 str(len(ok)),
-                str(len(rs) - len(ok)),
+                str(sum(1 for r in rs if r.status not in ("ok", "timeout"))),
+                str(sum(1 for r in rs if r.status == "timeout")),
                 str(sum(r.states or 0 for r in ok)),
                 str(sum(r.edges or 0 for r in ok)),
                 str(sum(r.acc or 0 for r in ok)),
@@ -1352,4 +1362,7 @@ def summary_table(result: CrosscheckResult) -> str:
         else f"{len(result.failures)} problem(s) detected on "
         f"{len({x.formula for x in result.failures})} formula(s)."
     )
+    timeouts = sum(1 for r in result.rows if r.status == "timeout")
+    if timeouts and result.ok:
+        verdict += f" ({timeouts} translation(s) timed out and were left out of the checks.)"
     return "\n".join(out) + f"\n\n{len(result.formulas)} formula(s) checked. {verdict}"

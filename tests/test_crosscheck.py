@@ -148,6 +148,17 @@ def test_timeouts_crashes_and_garbage_are_per_tool_failures(tmp_path: Path) -> N
     assert rows[("fails", "P")].exit_code == 3 and "oops" in rows[("fails", "P")].message
     assert {x.check for x in res.failures} == {"tool"}
     assert not any("ltlsynth:tgba" in x.tools for x in res.failures)
+    # As in ltlcross, a timeout alone is reported but is no failure unless asked for.
+    assert not any("slow" in x.tools for x in res.failures)
+
+
+def test_timeouts_fail_only_when_asked() -> None:
+    tools = [cc.Tool.parse("slow=sleep 5"), cc.Tool.parse("ltlsynth:tgba")]
+    quiet = cc.crosscheck([parse("F a")], tools, timeout=0.3, lassos=2)
+    assert quiet.ok
+    assert "timed out" in cc.summary_table(quiet)
+    strict = cc.crosscheck([parse("F a")], tools, timeout=0.3, lassos=2, fail_on_timeout=True)
+    assert not strict.ok and all(x.tools == ("slow",) for x in strict.failures)
 
 
 # ------------------------------------------------------------------ commands

@@ -1,7 +1,8 @@
 """``ltlsynth crosscheck``: cross-check LTL translators, ltlcross-style.
 
 Exit status: 0 when no problem was found, 1 when some check failed (including a tool that
-crashed, timed out or printed something unreadable), 2 for usage or input errors.
+crashed or printed something unreadable, and, with ``--fail-on-timeout``, one that timed out),
+2 for usage or input errors.
 """
 
 from __future__ import annotations
@@ -78,6 +79,12 @@ from ltlsynth.errors import ToolError
     help="Seconds allowed per tool run.",
 )
 @click.option(
+    "--fail-on-timeout",
+    is_flag=True,
+    help="Count a tool's timeout as a failure (by default, as in ltlcross, it is reported "
+    "and the translation left out of the checks).",
+)
+@click.option(
     "--seed",
     default=0,
     show_default=True,
@@ -97,6 +104,7 @@ def crosscheck(
     csv_path: str | None,
     json_path: str | None,
     timeout: float,
+    fail_on_timeout: bool,
     seed: int,
     quiet: bool,
 ) -> None:
@@ -134,6 +142,7 @@ def crosscheck(
         timeout=timeout,
         seed=seed,
         do_grind=grind,
+        fail_on_timeout=fail_on_timeout,
         progress=progress,
     )
     for failure in result.failures:
