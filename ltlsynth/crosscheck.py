@@ -40,6 +40,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from ltlsynth._io import write_atomic
 from ltlsynth.automata import guards as G
 from ltlsynth.automata.automaton import Automaton
 from ltlsynth.errors import LtlsynthError, ParseError, ToolError
@@ -1276,19 +1277,6 @@ _FIELDS = [
 ]
 
 
-def _atomic_write(path: str, text: str) -> None:
-    directory = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=directory, prefix=".tmp-", suffix=os.path.basename(path))
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        with _suppress():
-            os.unlink(tmp)
-        raise
-
-
 def write_csv(result: CrosscheckResult, path: str) -> None:
     """Write one row per (formula, polarity, tool) as CSV, atomically."""
     buf = io.StringIO()
@@ -1296,7 +1284,7 @@ def write_csv(result: CrosscheckResult, path: str) -> None:
     w.writeheader()
     for r in result.rows:
         w.writerow(asdict(r))
-    _atomic_write(path, buf.getvalue())
+    write_atomic(path, buf.getvalue())
 
 
 def write_json(result: CrosscheckResult, path: str) -> None:
@@ -1325,7 +1313,7 @@ def write_json(result: CrosscheckResult, path: str) -> None:
         "grind": [{"formula": a, "smallest": b} for a, b in result.ground],
         "ok": result.ok,
     }
-    _atomic_write(path, json.dumps(doc, indent=1, ensure_ascii=False) + "\n")
+    write_atomic(path, json.dumps(doc, indent=1, ensure_ascii=False) + "\n")
 
 
 def summary_table(result: CrosscheckResult) -> str:

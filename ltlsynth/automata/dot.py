@@ -14,10 +14,10 @@ from __future__ import annotations
 
 import html
 import os
-import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from ltlsynth import _io
 from ltlsynth.automata import guards as G
 from ltlsynth.errors import LtlsynthError, ToolError
 
@@ -126,18 +126,12 @@ def render(a: Automaton, path: str | os.PathLike[str], fmt: str = "svg") -> Path
 
 
 def write_atomic(target: Path, data: bytes) -> None:
-    """Write ``data`` to ``target`` through a temporary file in the same folder and a rename."""
+    """Write ``data`` to ``target`` through a temporary file in the same folder and a rename.
+
+    Like :func:`ltlsynth._io.write_atomic`, with an ``OSError`` turned into one
+    :class:`~ltlsynth.errors.LtlsynthError` line.
+    """
     try:
-        fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.")
+        _io.write_atomic(target, data)
     except OSError as exc:
         raise LtlsynthError(f"cannot write {target}: {exc.strerror}") from None
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, target)
-    except OSError as exc:
-        Path(tmp).unlink(missing_ok=True)
-        raise LtlsynthError(f"cannot write {target}: {exc.strerror}") from None
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise

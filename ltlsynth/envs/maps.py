@@ -45,7 +45,6 @@ from __future__ import annotations
 import math
 import os
 import re
-import tempfile
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
@@ -55,6 +54,7 @@ from typing import Any
 import numpy as np
 import tomli_w
 
+from ltlsynth._io import write_atomic
 from ltlsynth.envs.base import LabelledEnv
 from ltlsynth.envs.regions import Box, Disc, Region, region_from_dict
 from ltlsynth.errors import MapError
@@ -420,19 +420,7 @@ def dump_map(env_or_spec: MapEnv | MapSpec, path: str | os.PathLike[str]) -> Non
     """Write a map as TOML, atomically (temporary file in the same folder, then rename)."""
     spec = env_or_spec.spec if isinstance(env_or_spec, MapEnv) else env_or_spec
     data = tomli_w.dumps(map_to_dict(spec))
-    _atomic_write_text(Path(path), data)
-
-
-def _atomic_write_text(path: Path, data: str) -> None:
-    folder = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_atomic(path, data)
 
 
 # --------------------------------------------------------------------------- the env

@@ -6,12 +6,12 @@ matplotlib is imported inside the functions only, so importing this module is ch
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ltlsynth._io import atomic_target
 from ltlsynth.envs.base import LabelledEnv
 from ltlsynth.envs.regions import Box, Complement, Disc, Intersection, Polygon, Region, Union
 from ltlsynth.errors import EnvError
@@ -292,12 +292,5 @@ def _inset(ax: Any, env: Any, colours: dict[str, str], lo: np.ndarray, hi: np.nd
 
 
 def _atomic_savefig(fig: Any, out: Path, fmt: str) -> None:
-    folder = out.parent if str(out.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=f".{fmt}", dir=folder)
-    os.close(fd)
-    try:
+    with atomic_target(out, suffix=f".{fmt}") as tmp:
         fig.savefig(tmp, format=fmt, metadata={"Date": None} if fmt == "svg" else None)
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise

@@ -1,0 +1,43 @@
+"""Write files atomically: a temporary file in the target's folder, then ``os.replace``.
+
+A reader sees either the old file or the whole new one, never a half-written one; on any
+failure the temporary file is removed and the target is left as it was.  Errors are the
+plain ``OSError`` of the failing call, so each caller words them for its own users.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+__all__ = ["atomic_target", "write_atomic"]
+
+
+@contextmanager
+def atomic_target(path: str | os.PathLike[str], suffix: str = ".tmp") -> Iterator[Path]:
+    """Yield a fresh temporary path next to ``path``; rename it over ``path`` on success.
+
+    For writers that want a file name rather than data (``savefig``, ``torch.save``): write
+    the yielded path inside the ``with`` block.  When the block raises, the temporary file is
+    deleted and the exception goes on.
+    """
+    target = Path(path)
+    folder = target.parent if str(target.parent) else Path(".")
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix, dir=folder)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_atomic(path: str | os.PathLike[str], data: str | bytes) -> None:
+    """Write ``data`` (text is UTF-8 encoded, newlines kept as given) to ``path`` atomically."""
+    raw = data.encode("utf-8") if isinstance(data, str) else data
+    with atomic_target(path) as tmp:
+        tmp.write_bytes(raw)
