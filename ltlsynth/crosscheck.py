@@ -36,6 +36,7 @@ import time
 import zlib
 from collections import deque
 from collections.abc import Callable, Iterable, Sequence
+from contextlib import suppress
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -380,7 +381,7 @@ def run_tool(tool: Tool, f: Formula, timeout: float | None = None) -> ToolRun:
         try:
             out, err = proc.communicate(timeout=timeout)
         except subprocess.TimeoutExpired:
-            with _suppress():
+            with suppress(OSError):
                 os.killpg(proc.pid, signal.SIGKILL)
             proc.communicate()
             return ToolRun(None, "timeout", time.perf_counter() - start, f"after {timeout}s", -1)
@@ -403,14 +404,6 @@ def run_tool(tool: Tool, f: Formula, timeout: float | None = None) -> ToolRun:
         except LtlsynthError as exc:
             return ToolRun(None, "unreadable", elapsed, exc.one_line())
         return ToolRun(a, "ok", elapsed)
-
-
-class _suppress:
-    def __enter__(self) -> None:
-        return None
-
-    def __exit__(self, *exc: object) -> bool:
-        return isinstance(exc[1], OSError)
 
 
 # ===================================================================== graph algorithms
