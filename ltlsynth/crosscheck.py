@@ -44,6 +44,7 @@ import numpy as np
 from ltlsynth._io import write_atomic
 from ltlsynth.automata import guards as G
 from ltlsynth.automata.automaton import Automaton
+from ltlsynth.automata.minimise import sccs
 from ltlsynth.errors import LtlsynthError, ParseError, ToolError
 from ltlsynth.ltl.formula import (
     FALSE,
@@ -411,60 +412,13 @@ def run_tool(tool: Tool, f: Formula, timeout: float | None = None) -> ToolRun:
 _Graph = list[list[tuple[int, int, int]]]
 
 
-def _sccs(succ: _Graph) -> list[list[int]]:
-    """Tarjan's SCCs, iteratively (recursion would overflow on long products)."""
-    n = len(succ)
-    index = [-1] * n
-    low = [0] * n
-    on = [False] * n
-    stack: list[int] = []
-    out: list[list[int]] = []
-    counter = 0
-    for root in range(n):
-        if index[root] >= 0:
-            continue
-        work = [(root, 0)]
-        index[root] = low[root] = counter
-        counter += 1
-        stack.append(root)
-        on[root] = True
-        while work:
-            x, i = work[-1]
-            if i < len(succ[x]):
-                work[-1] = (x, i + 1)
-                y = succ[x][i][0]
-                if index[y] < 0:
-                    index[y] = low[y] = counter
-                    counter += 1
-                    stack.append(y)
-                    on[y] = True
-                    work.append((y, 0))
-                elif on[y]:
-                    low[x] = min(low[x], index[y])
-            else:
-                work.pop()
-                if work:
-                    p = work[-1][0]
-                    low[p] = min(low[p], low[x])
-                if low[x] == index[x]:
-                    comp = []
-                    while True:
-                        y = stack.pop()
-                        on[y] = False
-                        comp.append(y)
-                        if y == x:
-                            break
-                    out.append(comp)
-    return out
-
-
 def _accepting_nodes(succ: _Graph, need: int) -> tuple[list[int], list[int]]:
     """Return (component id per node, ids of accepting components).
 
     A component accepts when its internal edges read at least one letter and carry every
     mark of ``need``.
     """
-    comps = _sccs(succ)
+    comps = sccs([[y for y, _, _ in edges] for edges in succ])
     comp_of = [0] * len(succ)
     for c, nodes in enumerate(comps):
         for x in nodes:

@@ -12,6 +12,7 @@ from ltlsynth.automata.minimise import (
     merge_bisimilar,
     minimise,
     scc_ids,
+    sccs,
     strip_transient,
     trim,
 )
@@ -113,6 +114,35 @@ def test_dead_states_go():
 def test_scc_ids():
     comp = scc_ids(4, [(0, 1), (1, 0), (1, 2), (2, 3), (3, 2)])
     assert comp[0] == comp[1] != comp[2] == comp[3]
+
+
+graphs = st.integers(1, 8).flatmap(
+    lambda n: st.lists(st.lists(st.integers(0, n - 1), max_size=4), min_size=n, max_size=n)
+)
+
+
+@given(graphs, st.data())
+def test_sccs_match_networkx_and_close_sinks_first(succ, data):
+    import networkx as nx
+
+    g = nx.DiGraph()
+    g.add_nodes_from(range(len(succ)))
+    g.add_edges_from((x, y) for x, ys in enumerate(succ) for y in ys)
+    roots = data.draw(st.lists(st.integers(0, len(succ) - 1), max_size=3))
+    reach = set(roots).union(*(nx.descendants(g, r) for r in roots))
+    comps = sccs(succ, roots)
+    assert {frozenset(c) for c in comps} == {
+        frozenset(c) for c in nx.strongly_connected_components(g) if c <= reach
+    }
+    # A component closes only after every component it reaches.
+    where = {x: i for i, c in enumerate(comps) for x in c}
+    for x, ys in enumerate(succ):
+        for y in ys:
+            if x in where:
+                assert where[y] <= where[x]
+    assert {frozenset(c) for c in sccs(succ)} == {
+        frozenset(c) for c in nx.strongly_connected_components(g)
+    }
 
 
 @settings(max_examples=150)

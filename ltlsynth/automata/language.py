@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING
 
 from ltlsynth.automata import guards as G
 from ltlsynth.automata.automaton import Automaton, Edge
+from ltlsynth.automata.minimise import sccs
 from ltlsynth.errors import AutomatonError
 
 if TYPE_CHECKING:
@@ -63,57 +64,8 @@ def _tarjan(
     succ: _Succ, roots: Iterable[int], allowed: Callable[[int, int], bool]
 ) -> list[list[int]]:
     """Return the SCCs reachable from ``roots`` over the allowed edges (iterative Tarjan)."""
-    index: dict[int, int] = {}
-    low: dict[int, int] = {}
-    on_stack: set[int] = set()
-    stack: list[int] = []
-    comps: list[list[int]] = []
-    counter = 0
-    for root in roots:
-        if root in index:
-            continue
-        index[root] = low[root] = counter
-        counter += 1
-        stack.append(root)
-        on_stack.add(root)
-        work: list[tuple[int, int]] = [(root, 0)]
-        while work:
-            x, i = work[-1]
-            edges = succ[x]
-            advanced = False
-            while i < len(edges):
-                dst = edges[i][0]
-                i += 1
-                if not allowed(x, i - 1):
-                    continue
-                if dst not in index:
-                    work[-1] = (x, i)
-                    index[dst] = low[dst] = counter
-                    counter += 1
-                    stack.append(dst)
-                    on_stack.add(dst)
-                    work.append((dst, 0))
-                    advanced = True
-                    break
-                if dst in on_stack and index[dst] < low[x]:
-                    low[x] = index[dst]
-            if advanced:
-                continue
-            work.pop()
-            if work:
-                parent = work[-1][0]
-                if low[x] < low[parent]:
-                    low[parent] = low[x]
-            if low[x] == index[x]:
-                comp: list[int] = []
-                while True:
-                    y = stack.pop()
-                    on_stack.discard(y)
-                    comp.append(y)
-                    if y == x:
-                        break
-                comps.append(comp)
-    return comps
+    adj = [[e[0] for i, e in enumerate(edges) if allowed(x, i)] for x, edges in enumerate(succ)]
+    return sccs(adj, roots)
 
 
 def _reachable(succ: _Succ, roots: Iterable[int]) -> list[int]:

@@ -21,7 +21,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 
 from ltlsynth.automata.automaton import Automaton, Edge
 
@@ -31,27 +31,28 @@ __all__ = [
     "merge_bisimilar",
     "minimise",
     "scc_ids",
+    "sccs",
     "strip_transient",
     "trim",
 ]
 
 
-def scc_ids(n: int, pairs: Sequence[tuple[int, int]]) -> list[int]:
-    """Number the SCCs of the graph ``0..n-1`` with the given edges (iterative Tarjan).
+def sccs(succ: Sequence[Sequence[int]], roots: Iterable[int] | None = None) -> list[list[int]]:
+    """Return the SCCs of the graph ``succ`` reachable from ``roots`` (iterative Tarjan).
 
-    Components are numbered in the order Tarjan closes them (sinks first).
+    ``succ[x]`` lists the successors of node ``x`` (nodes are ``0..len(succ)-1``); ``roots``
+    defaults to every node.  Components come in the order Tarjan closes them (sinks first),
+    each listing its nodes in the order they leave the stack; iterative so that long paths do
+    not overflow Python's recursion limit (Tarjan, SIAM J. Comput. 1972).
     """
-    succ: list[list[int]] = [[] for _ in range(n)]
-    for s, d in pairs:
-        succ[s].append(d)
+    n = len(succ)
     index = [-1] * n
     low = [0] * n
-    comp = [-1] * n
     on = [False] * n
     stack: list[int] = []
+    out: list[list[int]] = []
     counter = 0
-    ncomp = 0
-    for root in range(n):
+    for root in range(n) if roots is None else roots:
         if index[root] >= 0:
             continue
         work = [(root, 0)]
@@ -79,13 +80,29 @@ def scc_ids(n: int, pairs: Sequence[tuple[int, int]]) -> list[int]:
                 if low[x] < low[p]:
                     low[p] = low[x]
             if low[x] == index[x]:
+                comp = []
                 while True:
                     y = stack.pop()
                     on[y] = False
-                    comp[y] = ncomp
+                    comp.append(y)
                     if y == x:
                         break
-                ncomp += 1
+                out.append(comp)
+    return out
+
+
+def scc_ids(n: int, pairs: Sequence[tuple[int, int]]) -> list[int]:
+    """Number the SCCs of the graph ``0..n-1`` with the given edges (iterative Tarjan).
+
+    Components are numbered in the order Tarjan closes them (sinks first).
+    """
+    succ: list[list[int]] = [[] for _ in range(n)]
+    for s, d in pairs:
+        succ[s].append(d)
+    comp = [-1] * n
+    for c, nodes in enumerate(sccs(succ)):
+        for x in nodes:
+            comp[x] = c
     return comp
 
 
