@@ -35,6 +35,7 @@ from ltlsynth.envs.base import LabelledEnv
 from ltlsynth.envs.regions import Box, Complement, Disc, Intersection, Polygon, Region, Union
 from ltlsynth.errors import LtlsynthError, ParseError, SpecError
 from ltlsynth.ltl.formula import Formula
+from ltlsynth.ltl.parser import comment_start
 
 if TYPE_CHECKING:
     from ltlsynth.automata.automaton import Automaton
@@ -381,21 +382,8 @@ class _Tok:
 
 def _strip_comment(line: str) -> str:
     """Blank out a ``#`` comment (outside double quotes), keeping every column in place."""
-    in_quotes = False
-    i = 0
-    while i < len(line):
-        c = line[i]
-        if in_quotes:
-            if c == "\\":
-                i += 1
-            elif c == '"':
-                in_quotes = False
-        elif c == '"':
-            in_quotes = True
-        elif c == "#":
-            return line[:i] + " " * (len(line) - i)
-        i += 1
-    return line
+    i = comment_start(line)
+    return line[:i] + " " * (len(line) - i)
 
 
 class _Line:

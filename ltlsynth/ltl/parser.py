@@ -507,8 +507,12 @@ def parse(text: str, *, source: str = "<formula>", line: int = 1) -> Formula:
     return _parse(_Source(text, source, line))
 
 
-def _strip_comment(line: str) -> str:
-    """Drop a ``#`` comment (a ``#`` outside double quotes) from one line of a formula file."""
+def comment_start(line: str) -> int:
+    """Return where a ``#`` comment starts in ``line`` (``len(line)`` when there is none).
+
+    A ``#`` inside a double-quoted name (where ``\\`` escapes the next character) is not a
+    comment.  Formula files and spec files share this rule.
+    """
     in_quotes = False
     i = 0
     while i < len(line):
@@ -521,9 +525,9 @@ def _strip_comment(line: str) -> str:
         elif c == '"':
             in_quotes = True
         elif c == "#":
-            return line[:i]
+            return i
         i += 1
-    return line
+    return len(line)
 
 
 def iter_lines(text: str, *, source: str = "<input>") -> Iterator[tuple[int, Formula]]:
@@ -533,7 +537,8 @@ def iter_lines(text: str, *, source: str = "<input>") -> Iterator[tuple[int, For
     inside a quoted proposition does not count) are skipped.
     """
     for number, raw in enumerate(text.split("\n"), start=1):
-        body = _strip_comment(raw.removesuffix("\r"))  # CRLF files
+        line = raw.removesuffix("\r")  # CRLF files
+        body = line[: comment_start(line)]
         if body.strip():
             yield number, parse(body, source=source, line=number)
 
