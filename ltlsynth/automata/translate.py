@@ -73,45 +73,37 @@ DEFAULT_MAX_STATES = 10_000
 
 
 # ===================================================================== NNF and simplification
-def _and(args: Iterable[Formula]) -> Formula:
-    """Build a simplified conjunction (flattened, deduplicated, constants folded)."""
+def _junction(op: type[And] | type[Or], args: Iterable[Formula]) -> Formula:
+    """Build a simplified ``op`` of ``args`` (flattened, deduplicated, constants folded).
+
+    ``p`` together with its negation (for a literal ``p``) folds to the absorbing constant.
+    """
+    unit, absorbing = (TRUE, FALSE) if op is And else (FALSE, TRUE)
     out: list[Formula] = []
     seen: set[Formula] = set()
     for a in args:
-        parts = a.args if isinstance(a, And) else (a,)
+        parts = a.args if isinstance(a, op) else (a,)
         for p in parts:
-            if p is TRUE:
+            if p is unit:
                 continue
-            if p is FALSE:
-                return FALSE
+            if p is absorbing:
+                return absorbing
             if p in seen:
                 continue
             if _neg_literal(p) in seen:
-                return FALSE
+                return absorbing
             seen.add(p)
             out.append(p)
+    return op(*out)
+
+
+def _and(args: Iterable[Formula]) -> Formula:
     # G a & G b = G (a & b) is not applied: separate G obligations share states better.
-    return And(*out)
+    return _junction(And, args)
 
 
 def _or(args: Iterable[Formula]) -> Formula:
-    """Build a simplified disjunction (flattened, deduplicated, constants folded)."""
-    out: list[Formula] = []
-    seen: set[Formula] = set()
-    for a in args:
-        parts = a.args if isinstance(a, Or) else (a,)
-        for p in parts:
-            if p is FALSE:
-                continue
-            if p is TRUE:
-                return TRUE
-            if p in seen:
-                continue
-            if _neg_literal(p) in seen:
-                return TRUE
-            seen.add(p)
-            out.append(p)
-    return Or(*out)
+    return _junction(Or, args)
 
 
 def _neg_literal(f: Formula) -> Formula | None:
