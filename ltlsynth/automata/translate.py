@@ -27,7 +27,7 @@ in :mod:`ltlsynth.automata.ldba`, the clean-ups in :mod:`ltlsynth.automata.minim
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from typing import Literal
 
 from ltlsynth.automata import guards as Gd
@@ -40,11 +40,9 @@ from ltlsynth.ltl.formula import (
     And,
     Ap,
     Constant,
-    Equiv,
     F,
     Formula,
     G,
-    Implies,
     M,
     Not,
     Or,
@@ -52,7 +50,6 @@ from ltlsynth.ltl.formula import (
     U,
     W,
     X,
-    Xor,
 )
 
 __all__ = [
@@ -231,75 +228,44 @@ def _m(a: Formula, b: Formula) -> Formula:
     return M(a, b)
 
 
+_BUILD: dict[type[Formula], Callable[[Formula, Formula], Formula]] = {U: _u, R: _r, W: _w, M: _m}
+
+
 def normalise(f: Formula) -> Formula:
     """Return an equivalent formula in negation normal form, lightly simplified.
 
     The result uses only constants, literals, ``& | X F G U R W M``.  The rewrites are
     language-preserving identities (constant folding, ``F F a = F a``, ``F (a U b) = F b``,
     ``G (a & b) = G a & G b``, ``X`` of a suspendable formula such as ``G F a`` is the formula
-    itself, ``F (a & G F b) = F a & G F b`` ...; Babiak et al., TACAS'12, Sec. 3).
+    itself, ``F (a & G F b) = F a & G F b`` ...; Babiak et al., TACAS'12, Sec. 3), applied
+    bottom-up to :func:`ltlsynth.ltl.rewrite.nnf` of ``f``.
     """
-    memo: dict[tuple[Formula, bool], Formula] = {}
-
-    def go(f: Formula, neg: bool) -> Formula:
-        key = (f, neg)
-        hit = memo.get(key)
-        if hit is not None:
-            return hit
-        r: Formula
-        if isinstance(f, Constant):
-            r = FALSE if f.value == neg else TRUE
-        elif isinstance(f, Ap):
-            r = Not(f) if neg else f
-        elif isinstance(f, Not):
-            r = go(f.arg, not neg)
-        elif isinstance(f, And):
-            parts = [go(a, neg) for a in f.args]
-            r = _or(parts) if neg else _and(parts)
-        elif isinstance(f, Or):
-            parts = [go(a, neg) for a in f.args]
-            r = _and(parts) if neg else _or(parts)
-        elif isinstance(f, X):
-            r = _x(go(f.arg, neg))
-        elif isinstance(f, F):
-            r = _g(go(f.arg, True)) if neg else _f(go(f.arg, False))
-        elif isinstance(f, G):
-            r = _f(go(f.arg, True)) if neg else _g(go(f.arg, False))
-        elif isinstance(f, Implies):
-            r = (
-                _and((go(f.left, False), go(f.right, True)))
-                if neg
-                else _or((go(f.left, True), go(f.right, False)))
-            )
-        elif isinstance(f, Equiv | Xor):
-            same = isinstance(f, Equiv) != neg
-            a, b, na, nb = (
-                go(f.left, False),
-                go(f.right, False),
-                go(f.left, True),
-                go(f.right, True),
-            )
-            r = _or((_and((a, b)), _and((na, nb)))) if same else _or((_and((a, nb)), _and((na, b))))
-        elif isinstance(f, U):
-            l_, r_ = go(f.left, neg), go(f.right, neg)
-            r = _r(l_, r_) if neg else _u(l_, r_)
-        elif isinstance(f, R):
-            l_, r_ = go(f.left, neg), go(f.right, neg)
-            r = _u(l_, r_) if neg else _r(l_, r_)
-        elif isinstance(f, W):
-            l_, r_ = go(f.left, neg), go(f.right, neg)
-            r = _m(l_, r_) if neg else _w(l_, r_)
-        elif isinstance(f, M):
-            l_, r_ = go(f.left, neg), go(f.right, neg)
-            r = _w(l_, r_) if neg else _m(l_, r_)
-        else:
-            raise FormulaError(f"cannot translate the operator {type(f).__name__}")
-        memo[key] = r
-        return r
-
     if not isinstance(f, Formula):
         raise FormulaError(f"translate() takes a Formula or a string, not {type(f).__name__}")
-    return go(f, False)
+    from ltlsynth.ltl.rewrite import nnf
+
+    g = nnf(f)
+    done: dict[Formula, Formula] = {}
+    for node in g.subformulas():
+        r: Formula
+        if isinstance(node, Constant | Ap | Not):
+            r = node
+        elif isinstance(node, And):
+            r = _and(done[c] for c in node.args)
+        elif isinstance(node, Or):
+            r = _or(done[c] for c in node.args)
+        elif isinstance(node, X):
+            r = _x(done[node.arg])
+        elif isinstance(node, F):
+            r = _f(done[node.arg])
+        elif isinstance(node, G):
+            r = _g(done[node.arg])
+        elif isinstance(node, U | R | W | M):
+            r = _BUILD[type(node)](done[node.left], done[node.right])
+        else:  # pragma: no cover - nnf leaves no other operator
+            raise FormulaError(f"cannot translate the operator {type(node).__name__}")
+        done[node] = r
+    return done[g]
 
 
 def is_safety(f: Formula) -> bool:
