@@ -166,6 +166,17 @@ def read_lbtt(text: str, source: str = "<lbtt>") -> Automaton:
             set_ids[sid] = len(set_ids)
         return set_ids[sid]
 
+    def read_sets() -> tuple[int, ...]:
+        """Read acceptance set ids up to the closing ``-1``."""
+        sets: list[int] = []
+        while True:
+            t = r.peek()
+            v = r.integer("an acceptance set id or -1", allow_minus_one=True)
+            if v == -1:
+                return tuple(sets)
+            assert t is not None
+            sets.append(set_index(v, t))
+
     for _ in range(n_declared):
         id_tok = r.peek()
         sid = r.integer("a state id")
@@ -178,32 +189,15 @@ def read_lbtt(text: str, source: str = "<lbtt>") -> Automaton:
             raise r.error("expected the initial flag 0 or 1", init_tok)
         if init_tok.text == "1":
             initial.append(q)
-        sets: list[int] = []
-        if not transition_based:
-            while True:
-                t = r.peek()
-                v = r.integer("an acceptance set id or -1", allow_minus_one=True)
-                if v == -1:
-                    break
-                assert t is not None
-                sets.append(set_index(v, t))
-        state_sets.append(tuple(sets))
+        state_sets.append(() if transition_based else read_sets())
         while True:
             dst_tok = r.peek()
             dst = r.integer("a destination state or -1", allow_minus_one=True)
             if dst == -1:
                 break
             assert dst_tok is not None
-            esets: list[int] = []
-            if transition_based:
-                while True:
-                    t = r.peek()
-                    v = r.integer("an acceptance set id or -1", allow_minus_one=True)
-                    if v == -1:
-                        break
-                    assert t is not None
-                    esets.append(set_index(v, t))
-            raw.append((q, dst, dst_tok, r.guard(), tuple(esets)))
+            esets = read_sets() if transition_based else ()
+            raw.append((q, dst, dst_tok, r.guard(), esets))
     if r.peek() is not None:
         raise r.error(f"text after the {n_declared} declared states")
 
