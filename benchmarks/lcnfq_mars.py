@@ -45,6 +45,7 @@ SETTINGS: dict[str, dict[str, Any]] = {
         "episodes": 4,
         "episode_length": 150,
         "explore_hold": 16.0,
+        "sweeps": 3,
         "patience": 10,
         "cycles": 40,
         "test_runs": 20,
