@@ -44,7 +44,7 @@ import numpy as np
 from ltlsynth._io import write_atomic
 from ltlsynth.automata import guards as G
 from ltlsynth.automata.automaton import Automaton
-from ltlsynth.automata.minimise import sccs
+from ltlsynth.automata.minimise import sccs, spread
 from ltlsynth.errors import LtlsynthError, ParseError, ToolError
 from ltlsynth.ltl.formula import (
     FALSE,
@@ -444,15 +444,7 @@ def _can_accept(succ: _Graph, need: int) -> list[bool]:
     for x, edges in enumerate(succ):
         for y, _, _ in edges:
             pred[y].append(x)
-    ok = [comp_of[x] in goodset for x in range(len(succ))]
-    queue = deque(x for x in range(len(succ)) if ok[x])
-    while queue:
-        y = queue.popleft()
-        for x in pred[y]:
-            if not ok[x]:
-                ok[x] = True
-                queue.append(x)
-    return ok
+    return spread(pred, [comp_of[x] in goodset for x in range(len(succ))])
 
 
 def _simplest(guard: int) -> int:

@@ -13,6 +13,7 @@ from ltlsynth.automata.minimise import (
     minimise,
     scc_ids,
     sccs,
+    spread,
     strip_transient,
     trim,
 )
@@ -175,3 +176,17 @@ def test_sets_on_the_same_edges_collapse_to_one():
 def test_mars_reach_and_stay_needs_one_set():
     f = "F (t1 & F t2) & G (t2 -> G t2) & G (u -> G u)"
     assert translate(f).num_sets == 1
+
+
+@given(graphs, st.data())
+def test_spread_marks_exactly_the_reachable_nodes(succ, data):
+    import networkx as nx
+
+    n = len(succ)
+    g = nx.DiGraph()
+    g.add_nodes_from(range(n))
+    g.add_edges_from((x, y) for x, ys in enumerate(succ) for y in ys)
+    marked = data.draw(st.lists(st.booleans(), min_size=n, max_size=n))
+    seeds = [x for x in range(n) if marked[x]]
+    reach = set(seeds).union(*(nx.descendants(g, x) for x in seeds))
+    assert spread(succ, marked) == [x in reach for x in range(n)]

@@ -131,14 +131,7 @@ def _deterministic_closure(t: Automaton) -> list[bool]:
     pred: list[list[int]] = [[] for _ in range(n)]
     for e in t.edges:
         pred[e.dst].append(e.src)
-    stack = [q for q in range(n) if bad[q]]
-    while stack:
-        q = stack.pop()
-        for p in pred[q]:
-            if not bad[p]:
-                bad[p] = True
-                stack.append(p)
-    return [not b for b in bad]
+    return [not b for b in Mn.spread(pred, bad)]
 
 
 def subset_automaton(

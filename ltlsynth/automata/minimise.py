@@ -32,6 +32,7 @@ __all__ = [
     "minimise",
     "scc_ids",
     "sccs",
+    "spread",
     "strip_transient",
     "trim",
 ]
@@ -88,6 +89,22 @@ def sccs(succ: Sequence[Sequence[int]], roots: Iterable[int] | None = None) -> l
                     if y == x:
                         break
                 out.append(comp)
+    return out
+
+
+def spread(succ: Sequence[Sequence[int]], marked: Sequence[bool]) -> list[bool]:
+    """Return which nodes are reachable in ``succ`` from a ``marked`` node (those included).
+
+    With predecessor lists for ``succ`` this marks the nodes that can reach a marked node.
+    """
+    out = list(marked)
+    stack = [x for x, m in enumerate(out) if m]
+    while stack:
+        x = stack.pop()
+        for y in succ[x]:
+            if not out[y]:
+                out[y] = True
+                stack.append(y)
     return out
 
 
@@ -164,25 +181,10 @@ def trim(aut: Automaton) -> Automaton:
     for s, d in aut.jumps:
         succ[s].append(d)
         pred[d].append(s)
-    reach = [False] * n
-    stack = list(dict.fromkeys(aut.initial))
-    for q in stack:
-        reach[q] = True
-    while stack:
-        q = stack.pop()
-        for d in succ[q]:
-            if not reach[d]:
-                reach[d] = True
-                stack.append(d)
+    init = set(aut.initial)
+    reach = spread(succ, [q in init for q in range(n)])
     comp, acc = accepting_sccs(aut)
-    alive = [comp[q] in acc for q in range(n)]
-    stack = [q for q in range(n) if alive[q]]
-    while stack:
-        q = stack.pop()
-        for p in pred[q]:
-            if not alive[p]:
-                alive[p] = True
-                stack.append(p)
+    alive = spread(pred, [comp[q] in acc for q in range(n)])
     keep = [reach[q] and alive[q] for q in range(n)]
     if all(keep):
         return aut
