@@ -17,7 +17,7 @@ from ltlsynth.automata.minimise import (
     strip_transient,
     trim,
 )
-from ltlsynth.automata.transform import degeneralise, to_state_based
+from ltlsynth.automata.transform import degeneralise, lift_aps, to_state_based
 from ltlsynth.automata.translate import translate
 from ltlsynth.testing.strategies import formulas, lasso_words
 
@@ -190,3 +190,14 @@ def test_spread_marks_exactly_the_reachable_nodes(succ, data):
     seeds = [x for x in range(n) if marked[x]]
     reach = set(seeds).union(*(nx.descendants(g, x) for x in seeds))
     assert spread(succ, marked) == [x in reach for x in range(n)]
+
+
+@settings(max_examples=50)
+@given(automata(), st.lists(lasso_words(("a", "b", "c"), 3, 3), min_size=4, max_size=4))
+def test_lift_aps_leaves_the_new_ap_free(a, words):
+    lifted = lift_aps(a, ("a", "b", "c"))
+    assert lift_aps(a, a.aps) is a
+    assert lifted.aps == ("a", "b", "c") and lifted.num_states == a.num_states
+    for u, v in words:
+        drop = [[letter - {"c"} for letter in part] for part in (u, v)]
+        assert accepts(lifted, u, v) == accepts(a, *drop)

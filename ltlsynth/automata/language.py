@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING
 from ltlsynth.automata import guards as G
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.automata.minimise import sccs
+from ltlsynth.automata.transform import lift_aps
 from ltlsynth.errors import AutomatonError
 
 if TYPE_CHECKING:
@@ -661,7 +662,7 @@ def _difference_jumps(x: Automaton, y: Automaton, max_nodes: int) -> tuple[Word,
     import itertools
 
     aps = _unified_aps(x, y)
-    xl, yl = _lift_to(x, aps), _lift_to(y, aps)
+    xl, yl = lift_aps(x, aps), lift_aps(y, aps)
     k = yl.num_sets
     need = (1 << (x.num_sets + 1)) - 1
     bp = 1 << x.num_sets
@@ -753,15 +754,6 @@ def _difference_jumps(x: Automaton, y: Automaton, max_nodes: int) -> tuple[Word,
     return _lasso_letters(xl, pre, loop)
 
 
-def _lift_to(a: Automaton, aps: tuple[str, ...]) -> Automaton:
-    if a.aps == aps:
-        return a
-    return a.with_(
-        aps=aps,
-        edges=tuple(Edge(e.src, G.lift(e.guard, a.aps, aps), e.dst, e.marks) for e in a.edges),
-    )
-
-
 def _difference_sampled(
     x: Automaton, y: Automaton, *, samples: int, max_nodes: int, rng: random.Random
 ) -> tuple[Word, Word] | None:
@@ -777,22 +769,7 @@ def _difference_sampled(
     """
     aps = _unified_aps(x, y)
     G.check_ap_count(len(aps))
-    xl = (
-        x
-        if x.aps == aps
-        else x.with_(
-            aps=aps,
-            edges=tuple(Edge(e.src, G.lift(e.guard, x.aps, aps), e.dst, e.marks) for e in x.edges),
-        )
-    )
-    yl = (
-        y
-        if y.aps == aps
-        else y.with_(
-            aps=aps,
-            edges=tuple(Edge(e.src, G.lift(e.guard, y.aps, aps), e.dst, e.marks) for e in y.edges),
-        )
-    )
+    xl, yl = lift_aps(x, aps), lift_aps(y, aps)
     ls = _Lassos(xl)
     succ, live = ls.succ, ls.live
     start = [(p, _closure(yl, yl.initial)) for p in dict.fromkeys(xl.initial) if p in live]

@@ -55,6 +55,7 @@ from ltlsynth.automata import guards as Gd
 from ltlsynth.automata import minimise as Mn
 from ltlsynth.automata.af import asymmetric_ldba, g_cosafety_dba
 from ltlsynth.automata.automaton import Automaton, Edge
+from ltlsynth.automata.transform import lift_aps
 from ltlsynth.automata.translate import DEFAULT_MAX_STATES, is_cosafety, is_safety, tgba_of
 from ltlsynth.errors import ResourceLimitError
 from ltlsynth.ltl.formula import FALSE, And, F, Formula, G, Or
@@ -366,16 +367,6 @@ def _entries(a: Automaton) -> list[int] | None:
     return None
 
 
-def _lift(a: Automaton, aps: tuple[str, ...]) -> Automaton:
-    """Re-express ``a`` over a superset of its APs."""
-    if a.aps == aps:
-        return a
-    return a.with_(
-        aps=aps,
-        edges=tuple(Edge(e.src, Gd.lift(e.guard, a.aps, aps), e.dst, e.marks) for e in a.edges),
-    )
-
-
 def union_ldba(
     parts: list[Automaton],
     prefix_invariant: list[bool],
@@ -393,7 +384,7 @@ def union_ldba(
     as jumps from every tuple, which is exact because entering it later loses nothing.
     """
     aps = tuple(sorted({p for a in parts for p in a.aps}))
-    parts = [_lift(a, aps) for a in parts]
+    parts = [lift_aps(a, aps) for a in parts]
     full = Gd.full(len(aps))
     tracked, loose = [], []
     for a, inv in zip(parts, prefix_invariant, strict=True):
@@ -477,7 +468,7 @@ def product_ldba(
     conjunct's.  Returns ``None`` when two conjuncts need jumps.
     """
     aps = tuple(sorted({p for a in parts for p in a.aps}))
-    parts = [_lift(a, aps) for a in parts]
+    parts = [lift_aps(a, aps) for a in parts]
     if sum(not a.is_deterministic() for a in parts) > 1:
         return None
     full = Gd.full(len(aps))
@@ -540,7 +531,7 @@ def product_ldba(
 def _round_robin(dfas: list[tuple[Automaton, set[int]]], what: str, max_states: int) -> Automaton:
     """``GF ψ1 & ... & GF ψn`` (ψi co-safe): wait for ψ1, then ψ2, ...; a full round is marked."""
     aps = tuple(sorted({p for a, _ in dfas for p in a.aps}))
-    dfas = [(_lift(a, aps), s) for a, s in dfas]
+    dfas = [(lift_aps(a, aps), s) for a, s in dfas]
     n = len(dfas)
     b = _Builder(what, max_states)
     b.node((0, dfas[0][0].initial[0]))

@@ -3,16 +3,31 @@
 All three keep the language and determinism (every new state is a pair of an old state and a
 bit of bookkeeping, and each old edge yields one new edge per pair), and keep an LDBA's
 partition: the bookkeeping only changes inside the accepting part, whose edges are the only
-marked ones.
+marked ones.  :func:`lift_aps` only widens the alphabet (the new APs are unconstrained), as the
+products and language checks need when two automata have different APs.
 """
 
 from __future__ import annotations
 
 from collections import deque
 
+from ltlsynth.automata import guards as G
 from ltlsynth.automata.automaton import Automaton, Edge
 
-__all__ = ["at_least_one_set", "degeneralise", "to_state_based"]
+__all__ = ["at_least_one_set", "degeneralise", "lift_aps", "to_state_based"]
+
+
+def lift_aps(a: Automaton, aps: tuple[str, ...]) -> Automaton:
+    """Re-express ``a`` over ``aps``, a superset of its APs (``a`` itself when they are equal).
+
+    Each guard is widened by :func:`ltlsynth.automata.guards.lift`: the new APs are free.
+    """
+    if a.aps == aps:
+        return a
+    return a.with_(
+        aps=aps,
+        edges=tuple(Edge(e.src, G.lift(e.guard, a.aps, aps), e.dst, e.marks) for e in a.edges),
+    )
 
 
 def at_least_one_set(aut: Automaton) -> Automaton:
