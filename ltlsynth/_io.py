@@ -13,7 +13,14 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["atomic_target", "write_atomic"]
+__all__ = ["atomic_target", "default_mode", "write_atomic"]
+
+
+def default_mode() -> int:
+    """The permission bits a plain ``open(path, "w")`` would give a new file (0o666 & ~umask)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
 
 
 @contextmanager
@@ -29,6 +36,8 @@ def atomic_target(path: str | os.PathLike[str], suffix: str = ".tmp") -> Iterato
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix, dir=folder)
     os.close(fd)
     try:
+        # mkstemp creates the file 0600; the result should look like any file the user writes.
+        os.chmod(tmp, default_mode())
         yield Path(tmp)
         os.replace(tmp, target)
     except BaseException:
@@ -39,5 +48,7 @@ def atomic_target(path: str | os.PathLike[str], suffix: str = ".tmp") -> Iterato
 def write_atomic(path: str | os.PathLike[str], data: str | bytes) -> None:
     """Write ``data`` (text is UTF-8 encoded, newlines kept as given) to ``path`` atomically."""
     raw = data.encode("utf-8") if isinstance(data, str) else data
-    with atomic_target(path) as tmp:
-        tmp.write_bytes(raw)
+    with atomic_target(path) as tmp, open(tmp, "wb") as fh:
+        fh.write(raw)
+        fh.flush()
+        os.fsync(fh.fileno())

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from ltlsynth._io import atomic_target, write_atomic
+from ltlsynth._io import atomic_target, default_mode, write_atomic
 
 
 @given(st.one_of(st.text(), st.binary()))
@@ -52,3 +52,9 @@ def test_relative_path_writes_in_current_folder(
     write_atomic("here.txt", "hi")
     assert (tmp_path / "here.txt").read_text() == "hi"
     assert os.listdir(tmp_path) == ["here.txt"]
+
+
+def test_written_files_follow_the_umask(tmp_path: Path) -> None:
+    target = tmp_path / "out.txt"
+    write_atomic(target, "x")
+    assert os.stat(target).st_mode & 0o777 == default_mode()
