@@ -156,3 +156,8 @@ def test_spot_strings_are_strings(s: str) -> None:
 def test_find_fails_when_impossible() -> None:
     with pytest.raises(NoSuchExample):
         _find(formulas(aps=("a",), max_depth=1), lambda f: len(f.aps()) > 1)
+
+
+def test_strategy_repr_stays_short() -> None:
+    # A deep strategy must not spell out every level (hypothesis warns past a few kB).
+    assert len(repr(formulas(max_depth=8))) < 1000

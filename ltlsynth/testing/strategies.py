@@ -1,10 +1,11 @@
 """Hypothesis strategies for LTL formulas, letters and lasso words.
 
-Every strategy is composed from ``st.builds``, ``st.one_of``, ``st.sampled_from`` and friends
-(no subclass of ``SearchStrategy``), so it shrinks the way hypothesis's own strategies do:
-formulas towards a single atomic proposition (the first of ``aps``), words towards short words
-of empty letters.  Only ``hypothesis`` and ``ltlsynth`` are imported; hypothesis is a runtime
-dependency, so users can property-test their own code with these strategies.
+Every strategy is composed from hypothesis's own combinators (``st.composite``,
+``st.sampled_from``, ``st.lists``, ``st.tuples``; no subclass of ``SearchStrategy``), so it
+shrinks the way hypothesis's own strategies do: formulas towards a single atomic proposition
+(the first of ``aps``), words towards short words of empty letters.  Only ``hypothesis`` and
+``ltlsynth`` are imported; hypothesis is a runtime dependency, so users can property-test
+their own code with these strategies.
 """
 
 from __future__ import annotations
@@ -95,9 +96,9 @@ def formulas(
     and ``false`` to the leaves.  ``And``/``Or`` nodes get 2..``max_arity`` operands (fewer
     after the constructor flattens nested ones).
 
-    The depth bound is exact: the strategy is built level by level, level ``d`` choosing
-    between a formula of level ``d - 1`` and an operator applied to level ``d - 1`` formulas,
-    and the smaller choice comes first so that examples shrink towards atoms.
+    The depth bound is exact: each node, with depth budget ``d``, is either a leaf or an
+    operator applied to nodes with budget ``d - 1``, and the leaf comes first so that examples
+    shrink towards atoms.
     """
     aps = tuple(aps)
     if not aps and not constants:
@@ -115,21 +116,36 @@ def formulas(
     leaves: list[Formula] = [Ap(name) for name in aps]
     if constants:
         leaves += [TRUE, FALSE]
-    level: st.SearchStrategy[Formula] = st.sampled_from(leaves)
-    for _ in range(max_depth):
-        below = level
-        branches: list[st.SearchStrategy[Formula]] = [below]
-        for op in ordered:
-            if op in _UNARY:
-                branches.append(st.builds(_UNARY[op], below))
-            elif op in _BINARY:
-                branches.append(st.builds(_BINARY[op], below, below))
-            else:
-                branches.append(
-                    st.lists(below, min_size=2, max_size=max_arity).map(_nary(_NARY[op]))
-                )
-        level = st.one_of(*branches)
-    return level
+    return _formula_tree(tuple(leaves), tuple(ordered), max_depth, max_arity)
+
+
+@st.composite
+def _formula_tree(
+    draw: st.DrawFn,
+    leaves: tuple[Formula, ...],
+    ops: tuple[str, ...],
+    depth: int,
+    max_arity: int,
+) -> Formula:
+    # Choice 0 spends one unit of depth on nothing (at depth 0: a leaf) and the operators
+    # follow in shrinking order.  Hypothesis shrinks choices towards 0, which both replaces
+    # operators by simpler ones and lifts a subtree over the operators above it, so formulas
+    # shrink towards atoms.  Drawing node by node (rather than nesting one strategy per level)
+    # keeps the strategy's repr short.
+    while depth > 0 and ops:
+        choice = draw(st.integers(0, len(ops)))
+        if choice:
+            break
+        depth -= 1
+    else:
+        return draw(st.sampled_from(leaves))
+    op = ops[choice - 1]
+    below = _formula_tree(leaves, ops, depth - 1, max_arity)
+    if op in _UNARY:
+        return _UNARY[op](draw(below))
+    if op in _BINARY:
+        return _BINARY[op](draw(below), draw(below))
+    return _NARY[op](*draw(st.lists(below, min_size=2, max_size=max_arity)))
 
 
 def letters(aps: Sequence[str] = ("a", "b", "c")) -> st.SearchStrategy[frozenset[str]]:
