@@ -2,9 +2,10 @@
 
 Usage::
 
-    python benchmarks/lcnfq_mars.py [--seeds 10] [--runs 100] [--only exp1|exp2]
+    python benchmarks/lcnfq_mars.py [--seeds 10] [--first-seed 0] [--runs 100] [--only exp1|exp2]
 
-For each of ``specs/mars_exp1.ltl`` and ``specs/mars_exp2.ltl`` and each seed 0..N-1 it runs
+For each of ``specs/mars_exp1.ltl`` and ``specs/mars_exp2.ltl`` and each seed
+``first-seed .. first-seed + seeds - 1`` it runs
 LCNFQ (the spec's options; the sample budget set to the paper's sample count; the LCNFQ
 settings below), then runs the greedy policy on ``--runs`` fresh test runs (their own seed
 stream, not the ones the trainer used to pick its policy) and counts successes: at least
@@ -13,9 +14,13 @@ one accepting-frontier hit within the spec's horizon and alive at the horizon (s
 success rate as mean ± sd over the seeds, next to Table 1 of Hasanbeig, Abate, Kroening,
 *Logically-Constrained Neural Fitted Q-iteration* (arXiv 1809.07823).
 
-The paper's U(s0) is on its own reward scale and discount, so it is printed for reference
-only.  Training time here is wall-clock of the trainer on one torch thread (it includes the
-trainer's own greedy test runs after each cycle).
+Two sample counts are printed: *samples*, the experience set (environment transitions
+collected; the counterfactual product rows derived from them cost no environment step), and
+*env steps*, every environment step the learner took, including its greedy test runs after
+each cycle (they choose the kept policy and drive the stopping rule).  The paper's U(s0) is
+on its own reward scale and discount, so it is printed for reference only.  Training time
+here is wall-clock of the trainer on one torch thread (it includes the trainer's own greedy
+test runs after each cycle).
 """
 
 from __future__ import annotations
@@ -47,7 +52,7 @@ SETTINGS: dict[str, dict[str, Any]] = {
         "explore_hold": 16.0,
         "sweeps": 3,
         "patience": 10,
-        "cycles": 40,
+        "cycles": 16,
         "test_runs": 20,
         "input_scaling": "data",
     },
@@ -83,6 +88,7 @@ def run_one(name: str, seed: int, runs: int) -> dict[str, float]:
     out = rollout(product, greedy, runs, cfg.horizon, np.random.default_rng([seed, 12345]))
     return {
         "samples": result.samples,
+        "env_steps": result.samples + (result.history[-1].eval_steps if result.history else 0),
         "cycles": len(result.history),
         "seconds": seconds,
         "value": result.best.value_s0,
@@ -101,6 +107,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the benchmark and print the table."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--runs", type=int, default=100)
     ap.add_argument("--only", choices=["exp1", "exp2"], default=None)
     ap.add_argument("-v", "--verbose", action="store_true")
@@ -109,27 +116,33 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     for name in names:
         per_seed = []
-        for seed in range(args.seeds):
+        for seed in range(args.first_seed, args.first_seed + args.seeds):
             r = run_one(name, seed, args.runs)
             per_seed.append(r)
             if args.verbose:
                 print(f"{name} seed {seed}: {r}", file=sys.stderr)
         rows.append((name, per_seed))
-    print(f"LCNFQ on the Mars tasks: {args.seeds} seeds, greedy success over {args.runs} runs")
+    last = args.first_seed + args.seeds - 1
     print(
-        f"{'':6} {'':6} {'samples':>16} {'cycles':>12} {'time (s)':>14} {'U(s0)':>16} "
-        f"{'success':>14}"
+        f"LCNFQ on the Mars tasks: seeds {args.first_seed}..{last}, greedy success over "
+        f"{args.runs} runs"
+    )
+    print(
+        f"{'':6} {'':6} {'samples':>16} {'env steps':>18} {'cycles':>12} {'time (s)':>14} "
+        f"{'U(s0)':>16} {'success':>14}"
     )
     for name, per in rows:
         p = PAPER[name]
         col = {k: [r[k] for r in per] for k in per[0]}
         print(
-            f"{name:6} {'ours':6} {fmt(col['samples'], '.0f'):>16} {fmt(col['cycles'], '.1f'):>12} "
+            f"{name:6} {'ours':6} {fmt(col['samples'], '.0f'):>16} "
+            f"{fmt(col['env_steps'], '.0f'):>18} {fmt(col['cycles'], '.1f'):>12} "
             f"{fmt(col['seconds'], '.2f'):>14} {fmt(col['value'], '.4f'):>16} "
             f"{fmt([100 * s for s in col['success']], '.1f'):>12} %"
         )
         print(
-            f"{'':6} {'paper':6} {p['samples']:>16} {p['cycles']:>12} {p['seconds']:>14.2f} "
+            f"{'':6} {'paper':6} {p['samples']:>16} {p['samples']:>18} {p['cycles']:>12} "
+            f"{p['seconds']:>14.2f} "
             f"{p['value']:>16.4f} {100 * p['success']:>12.0f} %"
         )
         speed = p["seconds"] / statistics.fmean(col["seconds"])

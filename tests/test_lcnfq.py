@@ -276,3 +276,64 @@ def test_ties_are_broken_at_random_among_the_best(seed: int) -> None:
     assert (vals[np.arange(40), a] == vals.max(axis=1)).all()
     flat = np.zeros((2000, 4))
     assert set(np.unique(argmax_random_ties(flat, rng))) == {0, 1, 2, 3}
+
+
+# ---------------------------------------------------------------------- counterfactual experience
+def _collected(aut: Automaton, seed: int) -> tuple[Product, ExperienceSet]:
+    p = bridge_product(aut)
+    e = ExperienceSet(2)
+    collect_episodes(
+        p, e, episodes=6, length=8, epsilon=1.0, values=None, rng=np.random.default_rng(seed)
+    )
+    return p, e
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), jumps=st.booleans())
+def test_counterfactual_rows_contain_the_real_ones(seed: int, jumps: bool) -> None:
+    """Each real env transition reappears, unchanged, as the row of its own automaton state."""
+    from ltlsynth.synth.experience import counterfactual
+
+    p, e = _collected(fg_t() if jumps else reach_avoid(), seed)
+    order = p.backward_order()
+    cf = counterfactual(p, e, order)
+    env_rows = np.flatnonzero(e.a < p.num_env_actions)
+    assert cf.s.shape[0] == env_rows.size
+    slot = {q: k for k, q in enumerate(order)}
+    for j, i in enumerate(env_rows.tolist()):
+        k = slot[int(e.q[i])]
+        assert cf.q2[k, j] == e.q2[i] and cf.done[k, j] == e.done[i] and cf.r[k, j] == e.r[i]
+        assert cf.weight[k, j] == 1.0  # a real product state is consistent
+    # every counterfactual move follows the automaton's own table on L(s')
+    v2 = p.labels_to_valuation(p.env.labels_batch(cf.s2))
+    for k, q in enumerate(order):
+        d = p.delta[q, v2]
+        want = np.where((d >= 0) & ~p.dead[np.maximum(d, 0)], d, -1)
+        assert (cf.q2[k] == want).all()
+        assert ((cf.r[k] > 0) == ((p.marks[q, v2] != 0) & (want >= 0))).all()
+    # the ε-jumps hold at every visited state, reward r_n = 0
+    if jumps:
+        assert cf.jump_q.tolist() == [0] and cf.jump_q2.tolist() == [1]
+        assert cf.jump_r.shape == (1, cf.visited.shape[0]) and (cf.jump_r == 0).all()
+    else:
+        assert cf.jump_q.size == 0
+
+
+def test_consistent_states_follow_the_letters() -> None:
+    """F t & G !u: after t the run is in q1 (never q0); after !t & !u in either; u: none."""
+    from ltlsynth.synth.experience import consistent_states
+
+    ok = consistent_states(bridge_product())
+    assert ok[:, 0b00].tolist() == [True, True]  # q0 waits, q1 stays while !u
+    assert ok[:, 0b01].tolist() == [False, True]  # t & !u: q0 moves to q1, q1 stays
+    assert not ok[:, 0b10].any()  # u: the sink
+
+
+def test_counterfactual_and_projection_both_learn_the_bridge() -> None:
+    """The paper's plain projection (counterfactual off) stays available and still works."""
+    from ltlsynth.synth.lcnfq import make_greedy
+
+    p = bridge_product()
+    res = train(p, LcnfqConfig(**{**FAST.to_dict(), "counterfactual": False}))
+    out = rollout(p, make_greedy(res.nets, mask_table(p)), 4000, 12, np.random.default_rng(99))
+    assert out.success_rate == pytest.approx(0.729, abs=0.04)

@@ -10,6 +10,39 @@ what the net B_q is fitted on.
 Episodes are simulated as one numpy batch on the product; exploration is ε-greedy on the
 current nets (ε = 1 at first, i.e. uniformly random among the actions valid at q: jumps are
 offered exactly where the product's action mask allows them).
+
+**Counterfactual product experience** (:func:`counterfactual`).  Only the environment is
+unknown to the learner; the automaton is its own.  So one environment transition
+``(s, a, s')`` with label ``L(s')`` is a transition of the product from *every* automaton
+state q, not only from the one the run was in:
+``(s, q, a, s', δ(q, L(s')), r(q, L(s')))``, with the product's sink rule (no edge, or a dead
+target: ``q' = -1``, reward ``r_n``, no bootstrap).  Likewise every ε-jump ``q → q'`` of the
+LDBA is a product transition ``(s, q, jump, s, q', r_n)`` at every visited env state s, with
+no environment sample at all.  This is the *counterfactual reasoning* of Toro Icarte,
+Klassen, Valenzano, McIlraith, "Using Reward Machines for High-Level Task Specification and
+Decomposition in Reinforcement Learning" (ICML 2018; CRM in the JAIR 2022 journal version,
+"Reward Machines: Exploiting Reward Function Structure in Reinforcement Learning"), applied
+to the LDBA product of LCNFQ.  It is model-free with respect to the MDP (nothing about the
+env's transition law is assumed or estimated), and it gives every net B_q all the samples
+instead of its projection E_q only.
+
+The reward of a counterfactual move.  The accepting-frontier reward (arXiv 1902.00778,
+Sec. 4) depends on the frontier, which is part of the product state but not of the nets'
+input.  For the automaton state the run really was in, the real reward (real frontier, real
+random term) is kept.  For every other q the move is taken from the product state
+``(s, q, F = all sets)``, the frontier a run has after a reset: it hits iff it carries any
+mark.  With one acceptance set (the Mars specs after minimisation, and every reach-and-stay
+property) the frontier is always "all sets", so this *is* the product's reward; with several
+sets it is the reward of a real product transition from the full frontier -- a correct
+sample of the product, though from a frontier the runs at q may not have.
+
+Consistent product states only.  A run is at ``(s, q)`` only if q was entered by reading
+``L(s)``: q is ``δ(p, L(s))`` for some p, or an ε-jump away from such a state (the letter of
+a reset state is read too, see :mod:`ltlsynth.product`).  A pair ``(s, q)`` outside this set
+is never visited by any run, so its rows would only spend the net's capacity on values that
+are never read (e.g. the net of "inside target 2 and must stay" on every state outside
+target 2).  :func:`counterfactual` marks the consistent rows (``weight``); the fit uses only
+those.  The real rows are always consistent.
 """
 
 from __future__ import annotations
@@ -21,9 +54,11 @@ from typing import Any
 import numpy as np
 
 __all__ = [
+    "CounterfactualSet",
     "ExperienceSet",
     "argmax_random_ties",
     "collect_episodes",
+    "counterfactual",
     "mask_table",
     "random_valid_actions",
 ]
@@ -150,6 +185,10 @@ def collect_episodes(
     Barreto, ICLR 2021): an exploratory action is kept for a geometrically distributed number
     of steps with mean ``hold`` (while it stays valid), so a random run drifts instead of
     dithering in place; ``hold = 1`` is plain ε-greedy.
+    With ``hold`` > 1 a greedy step whose previous action is among the best (an exact tie:
+    a net that has seen no reward yet is exactly 0 everywhere) keeps that action: where the
+    nets know nothing, the run drifts as an exploratory one does instead of dithering, and
+    where they do know, it is plain greedy.
     ``max_new`` caps the number of transitions added (the sample budget): the last block is
     cut to fit.  Returns the number of transitions added.
     """
@@ -178,7 +217,15 @@ def collect_episodes(
             if values is None:
                 actions[exploit] = fresh[exploit]
             else:
-                actions[exploit] = argmax_random_ties(values(s[exploit], q[exploit]), rng)
+                vals = values(s[exploit], q[exploit])
+                choice = argmax_random_ties(vals, rng)
+                if hold > 1.0:
+                    prev = held[exploit]
+                    mine = vals[np.arange(prev.size), prev]
+                    keep = mask[qc[exploit], prev] & (mine >= vals.max(axis=1))
+                    choice = np.where(keep, prev, choice)
+                actions[exploit] = choice
+        held = np.where(explore, held, actions)
         left = np.maximum(left - 1, 0)
         res = product.step(batch, actions, rng)
         nb = res.batch
@@ -200,3 +247,148 @@ def collect_episodes(
         if max_new is not None and added >= max_new:
             break
     return added
+
+
+@dataclass(frozen=True)
+class CounterfactualSet:
+    """The counterfactual product experience of an :class:`ExperienceSet`, held densely.
+
+    Env block: the ``N`` environment transitions ``(s, a, s')`` of E, and for each of the
+    automaton states ``states`` (``K`` of them) the product move from it: ``q2[k, i]``
+    (``-1``: the sink), ``r[k, i]``, ``done[k, i]`` (no bootstrap).  Every net
+    ``B_{states[k]}`` is fitted on all ``N`` rows.
+
+    Jump block: the ``U`` distinct env states of E (``visited``), and one row per ε-jump
+    ``(jump_q[m] -> jump_q2[m])``, taken as action ``jump_a[m]``; ``jump_q2[m] = -1`` when
+    the target is dead.  Each jump pair holds ``U`` product transitions, with reward
+    ``jump_r[m, u]`` (``r_n``).  ``weight`` and ``jump_w`` are 1 on the rows whose source
+    ``(s, q)`` is consistent (module docstring), 0 elsewhere.
+    """
+
+    states: np.ndarray  # int[K]
+    s: np.ndarray  # float[N, n]
+    a: np.ndarray  # int[N]
+    s2: np.ndarray  # float[N, n]
+    q2: np.ndarray  # int[K, N]
+    r: np.ndarray  # float[K, N]
+    done: np.ndarray  # bool[K, N]
+    visited: np.ndarray  # float[U, n]
+    jump_q: np.ndarray  # int[M]
+    jump_a: np.ndarray  # int[M]
+    jump_q2: np.ndarray  # int[M]
+    jump_r: np.ndarray  # float[M, U]
+    weight: np.ndarray  # float[K, N]
+    jump_w: np.ndarray  # float[M, U]
+
+    def __len__(self) -> int:
+        """The number of (consistent) product transitions it holds."""
+        return int(np.count_nonzero(self.weight) + np.count_nonzero(self.jump_w))
+
+
+def consistent_states(product: Any) -> np.ndarray:
+    """``bool[num_q, num_letters]``: can a run be at automaton state q just after reading v?
+
+    True iff ``q = δ(p, v)`` for some state p (a live target), or q is reached from such a
+    state by ε-jumps.
+    """
+    delta = np.asarray(product.delta, dtype=np.int64)
+    dead = np.asarray(product.dead, dtype=bool)
+    nq, nv = delta.shape
+    out = np.zeros((nq, nv), dtype=bool)
+    for v in range(nv):
+        tgt = delta[:, v]
+        tgt = tgt[(tgt >= 0)]
+        out[tgt[~dead[tgt]], v] = True
+    jt = np.asarray(product.jump_targets, dtype=np.int64)
+    changed = jt.size > 0
+    while changed:
+        changed = False
+        for q in range(nq):
+            for d in jt[q].tolist():
+                if d >= 0 and not dead[d]:
+                    new = out[q] & ~out[d]
+                    if new.any():
+                        out[d] |= new
+                        changed = True
+    return out
+
+
+def counterfactual(
+    product: Any,
+    experience: ExperienceSet,
+    states: Any,
+    noise_rng: np.random.Generator | None = None,
+) -> CounterfactualSet:
+    """Expand ``experience`` to the product transitions from every automaton state in ``states``.
+
+    See the module docstring for what a counterfactual move is and which reward it earns.
+    The env transitions are the rows of E with an environment action (its jump rows are
+    re-derived in the jump block).  ``L(s')`` is read with the env's labelling function, as
+    the run observed it.  With the product's random reward term (``RewardConfig.random``) the
+    counterfactual rows draw theirs from ``noise_rng`` (required then); the real rows keep
+    their own.
+    """
+    qs = np.asarray(list(states), dtype=np.int64)
+    n_env = int(product.num_env_actions)
+    rows = np.flatnonzero(experience.a < n_env)
+    s, a, s2 = experience.s[rows], experience.a[rows], experience.s2[rows]
+    real_q, real_r = experience.q[rows], experience.r[rows]
+    v2 = np.asarray(product.labels_to_valuation(product.env.labels_batch(s2)), dtype=np.int64)
+    delta = np.asarray(product.delta, dtype=np.int64)
+    marks = np.asarray(product.marks, dtype=np.int64)
+    dead = np.asarray(product.dead, dtype=bool)
+    ok = consistent_states(product)
+    v = np.asarray(product.labels_to_valuation(product.env.labels_batch(s)), dtype=np.int64)
+    weight = ok[qs[:, None], v[None, :]].astype(np.float64)
+    q2 = delta[qs[:, None], v2[None, :]]  # [K, N]
+    q2 = np.where((q2 >= 0) & ~dead[np.maximum(q2, 0)], q2, -1)
+    hit = (marks[qs[:, None], v2[None, :]] != 0) & (q2 >= 0)
+    rc = product.reward
+    r = np.where(hit, float(rc.M), 0.0)
+    random_term = bool(getattr(rc, "random", False))
+    if random_term:
+        if noise_rng is None:
+            raise ValueError("counterfactual: the random reward term needs noise_rng")
+        r = r + rc.y * rc.m * noise_rng.random(r.shape)
+    own = qs[:, None] == real_q[None, :]
+    r = np.where(own, real_r[None, :], r)
+    done = q2 < 0
+
+    # ε-jumps at every visited env state
+    visited = np.unique(np.concatenate([experience.s, experience.s2]), axis=0)
+    jt = np.asarray(product.jump_targets, dtype=np.int64)
+    jq, ja, jq2 = [], [], []
+    for q in qs.tolist():
+        for i, d in enumerate(jt[q].tolist() if jt.size else []):
+            if d >= 0:
+                jq.append(q)
+                ja.append(n_env + i)
+                jq2.append(-1 if dead[d] else d)
+    m = len(jq)
+    jr = np.zeros((m, visited.shape[0]), dtype=np.float64)
+    if m:
+        vv = np.asarray(
+            product.labels_to_valuation(product.env.labels_batch(visited)), dtype=np.int64
+        )
+        jw = ok[np.asarray(jq, dtype=np.int64)[:, None], vv[None, :]].astype(np.float64)
+    else:
+        jw = np.zeros((0, visited.shape[0]), dtype=np.float64)
+    if random_term and m:
+        assert noise_rng is not None
+        jr += rc.y * rc.m * noise_rng.random(jr.shape)
+    return CounterfactualSet(
+        states=qs,
+        s=s,
+        a=a,
+        s2=s2,
+        q2=q2,
+        r=r,
+        done=done,
+        visited=visited,
+        jump_q=np.asarray(jq, dtype=np.int64),
+        jump_a=np.asarray(ja, dtype=np.int64),
+        jump_q2=np.asarray(jq2, dtype=np.int64),
+        jump_r=jr,
+        weight=weight,
+        jump_w=jw,
+    )

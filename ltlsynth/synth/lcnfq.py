@@ -45,7 +45,13 @@ import numpy as np
 import torch
 
 from ltlsynth.errors import LtlsynthError
-from ltlsynth.synth.experience import ExperienceSet, collect_episodes, mask_table
+from ltlsynth.synth.experience import (
+    CounterfactualSet,
+    ExperienceSet,
+    collect_episodes,
+    counterfactual,
+    mask_table,
+)
 from ltlsynth.synth.qnets import QNets
 
 __all__ = [
@@ -77,6 +83,7 @@ class LcnfqConfig:
     explore_hold: float = 1.0
     input_scaling: str = "bounds"
     zero_init: bool = True
+    counterfactual: bool = True
     patience: int = 10
     max_samples: int | None = None
     max_seconds: float | None = None
@@ -155,6 +162,9 @@ class CycleRecord:
     success_rate: float
     loss: float
     seconds: float
+    #: Env steps of the trainer's own greedy test runs so far (all cycles): they choose the
+    #: kept policy and drive the stopping rule, so they are samples the learner used too.
+    eval_steps: int = 0
 
     def to_dict(self) -> dict[str, float | int]:
         """A plain dict for the training history."""
@@ -168,6 +178,7 @@ class RolloutResult:
     success: np.ndarray  # bool[N]
     hits: np.ndarray  # int[N]
     alive: np.ndarray  # bool[N]
+    steps: int = 0  # product steps taken by runs that were alive
 
     @property
     def success_rate(self) -> float:
@@ -189,17 +200,19 @@ def rollout(
     """
     batch = product.reset(runs, rng)
     hits = np.zeros(runs, dtype=np.int64)
+    steps = 0
     for _ in range(horizon):
         alive = np.asarray(batch.alive, dtype=bool)
         if not alive.any():
             break
+        steps += int(alive.sum())
         actions = np.zeros(runs, dtype=np.int64)
         actions[alive] = chooser(batch.s[alive], batch.q[alive])
         res = product.step(batch, actions, rng)
         hits += np.asarray(res.hit, dtype=bool) & alive
         batch = res.batch
     alive = np.asarray(batch.alive, dtype=bool)
-    return RolloutResult(success=(hits > 0) & alive, hits=hits, alive=alive)
+    return RolloutResult(success=(hits > 0) & alive, hits=hits, alive=alive, steps=steps)
 
 
 @dataclass
@@ -369,8 +382,13 @@ class Trainer:
         if self.cycle == 0 and cfg.input_scaling == "data" and len(self.experience):
             self._scale_from_data()
         loss = math.nan
-        for _ in range(cfg.sweeps):
-            loss = self._fit_backwards()
+        if cfg.counterfactual:
+            cf = self._counterfactual_set()
+            for _ in range(cfg.sweeps):
+                loss = self._fit_counterfactual(cf)
+        else:
+            for _ in range(cfg.sweeps):
+                loss = self._fit_backwards()
         res = rollout(p, self.greedy(), cfg.test_runs, cfg.horizon, self._test_rng())
         rec = CycleRecord(
             cycle=self.cycle,
@@ -380,6 +398,7 @@ class Trainer:
             success_rate=res.success_rate,
             loss=loss,
             seconds=self.seconds + (time.perf_counter() - t0),
+            eval_steps=(self.history[-1].eval_steps if self.history else 0) + res.steps,
         )
         self.seconds = rec.seconds
         self.history.append(rec)
@@ -447,6 +466,82 @@ class Trainer:
                 opt.step()
             losses.append(float(loss.detach()))
         return float(np.mean(losses)) if losses else math.nan
+
+    def _counterfactual_set(self) -> CounterfactualSet:
+        """E expanded to every live automaton state (:func:`counterfactual`).
+
+        The random reward term of the counterfactual rows (if the product has one) is drawn
+        from a generator seeded by ``(seed, cycle)``, so a resumed run redraws the same.
+        """
+        noise = np.random.default_rng([self.config.seed, 5, self.cycle])
+        return counterfactual(self.product, self.experience, self.order, noise)
+
+    def _fit_counterfactual(self, cf: CounterfactualSet) -> float:
+        """Fit every live B_q on all of the counterfactual experience; return the mean loss.
+
+        Each net's pattern set is the whole env block (and its jumps at every visited
+        state), so the nets share their inputs and are fitted together: one batched
+        forward pass per Rprop epoch for all of them.  Rprop adapts each weight's step from
+        the sign of its own gradient only, and no weight of B_q enters another net's loss,
+        so one optimiser over the sum of the per-net losses takes exactly the steps that one
+        optimiser per net would.  The targets are read from the nets as they are at the
+        start of the sweep (every sweep moves values one automaton step further backwards,
+        where the paper's schedule moves them through the whole order at once; ``sweeps``
+        sets how many per cycle).
+        """
+        cfg, dev = self.config, self.device
+        n, k = cf.s.shape[0], cf.states.shape[0]
+        if n == 0 and cf.jump_r.size == 0:
+            return math.nan
+        f32 = torch.float32
+        states = torch.as_tensor(cf.states, device=dev)
+        with torch.no_grad():
+            s2 = torch.as_tensor(cf.s2, dtype=f32, device=dev)
+            v2 = self._max_valid_all(s2)  # [Q, N]
+            q2 = torch.as_tensor(cf.q2, device=dev)
+            nxt = v2[q2.clamp(min=0), torch.arange(n, device=dev)[None, :]]
+            done = torch.as_tensor(cf.done, device=dev)
+            r = torch.as_tensor(cf.r, dtype=f32, device=dev)
+            target = r + cfg.gamma * torch.where(done, torch.zeros_like(nxt), nxt)
+            target = target.clamp(self._v_lo, self._v_hi)
+            w = torch.as_tensor(cf.weight, dtype=f32, device=dev)
+            count = w.sum(dim=1)
+            m = cf.jump_q.shape[0]
+            if m:
+                vis = torch.as_tensor(cf.visited, dtype=f32, device=dev)
+                vv = self._max_valid_all(vis)  # [Q, U]
+                jq2 = torch.as_tensor(cf.jump_q2, device=dev)
+                jn = vv[jq2.clamp(min=0)]
+                jn = torch.where((jq2 >= 0)[:, None], jn, torch.zeros_like(jn))
+                jt = torch.as_tensor(cf.jump_r, dtype=f32, device=dev) + cfg.gamma * jn
+                jt = jt.clamp(self._v_lo, self._v_hi)
+                slot = torch.as_tensor(np.searchsorted(cf.states, cf.jump_q), device=dev)
+                jw = torch.as_tensor(cf.jump_w, dtype=f32, device=dev)
+                count = count.index_add(0, slot, jw.sum(dim=1))
+                jq = torch.as_tensor(cf.jump_q, device=dev)
+                ja = torch.as_tensor(cf.jump_a, device=dev)
+        s = torch.as_tensor(cf.s, dtype=f32, device=dev)
+        a = torch.as_tensor(cf.a, device=dev).view(1, -1, 1).expand(k, -1, 1)
+        opt = torch.optim.Rprop(self.nets.parameters(), lr=cfg.rprop_lr)
+        per = torch.zeros(k)
+        for _ in range(cfg.epochs):
+            opt.zero_grad(set_to_none=False)
+            pred = self.nets.forward_all(s, states).gather(2, a).squeeze(2)  # [K, N]
+            sq = (w * (pred - target) ** 2).sum(dim=1)
+            if m:
+                jp = self.nets.forward_all(vis, jq)  # [M, U, A]
+                jp = jp.gather(2, ja.view(-1, 1, 1).expand(-1, jp.shape[1], 1)).squeeze(2)
+                sq = sq.index_add(0, slot, (jw * (jp - jt) ** 2).sum(dim=1))
+            per = sq / count.clamp(min=1.0)
+            per.sum().backward()
+            opt.step()
+        return float(per.detach().mean())
+
+    def _max_valid_all(self, s: torch.Tensor) -> torch.Tensor:
+        """``max_{a valid at q} B_q(s, a)`` for every automaton state q: ``[Q, N]``."""
+        vals = self.nets.forward_all(s)
+        vals = torch.where(self._mask_t[:, None, :], vals, torch.full_like(vals, -math.inf))
+        return vals.max(dim=2).values
 
     def run(self, on_cycle: Callable[[Trainer, CycleRecord], None] | None = None) -> LcnfqResult:
         """Run cycles until a stopping rule fires; call ``on_cycle`` after each."""

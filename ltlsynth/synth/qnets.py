@@ -27,6 +27,8 @@ from torch import nn
 __all__ = ["ACTIVATIONS", "QNets"]
 
 ACTIVATIONS = ("tanh", "relu")
+#: Up to this many automaton states :meth:`QNets.forward` evaluates every net on every row.
+DENSE_MAX_Q = 16
 
 
 class QNets(nn.Module):
@@ -104,11 +106,33 @@ class QNets(nn.Module):
     def forward(self, s: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
         """Return ``B_{q[i]}(s[i])`` for each row: shape ``[N, num_actions]``.
 
-        ``s`` is ``[N, state_dim]`` (raw env states), ``q`` is ``[N]`` (long).
+        ``s`` is ``[N, state_dim]`` (raw env states), ``q`` is ``[N]`` (long).  With few
+        automaton states every net is evaluated on every row (dense batched matmuls) and the
+        wanted rows are gathered; with many, the weights are gathered per row.  Both give
+        the same values; the first is several times faster for small batches.
         """
+        if self.num_q <= DENSE_MAX_Q:
+            out = self.forward_all(s)  # [Q, N, A]
+            idx = q.long().view(1, -1, 1).expand(1, -1, self.num_actions)
+            return out.gather(0, idx).squeeze(0)
         x = self.normalise(s)
         h = self._act(torch.einsum("ni,nih->nh", x, self.w1[q]) + self.b1[q])
         return torch.einsum("nh,nha->na", h, self.w2[q]) + self.b2[q]
+
+    def forward_all(self, s: torch.Tensor, states: torch.Tensor | None = None) -> torch.Tensor:
+        """Return ``B_q(s)`` for every automaton state q and every row: ``[num_q, N, A]``.
+
+        With ``states`` (long ``[K]``) only those nets, in that order: ``[K, N, A]``.  The
+        counterfactual fit of :mod:`ltlsynth.synth.lcnfq` trains every net on the same env
+        states, so this one batched pass is its whole forward computation.
+        """
+        x = self.normalise(s)
+        if states is None:
+            w1, b1, w2, b2 = self.w1, self.b1, self.w2, self.b2
+        else:
+            w1, b1, w2, b2 = self.w1[states], self.b1[states], self.w2[states], self.b2[states]
+        h = self._act(torch.matmul(x, w1) + b1[:, None, :])
+        return torch.matmul(h, w2) + b2[:, None, :]
 
     def forward_one(self, s: torch.Tensor, q: int) -> torch.Tensor:
         """Return ``B_q(s)`` for a batch of states all at automaton state ``q`` (plain matmul)."""
