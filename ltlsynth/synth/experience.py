@@ -173,6 +173,7 @@ def collect_episodes(
     rng: np.random.Generator,
     max_new: int | None = None,
     hold: float = 1.0,
+    sticky_ties: bool = False,
 ) -> int:
     """Run ``episodes`` ε-greedy episodes of at most ``length`` steps; add them to ``experience``.
 
@@ -185,7 +186,7 @@ def collect_episodes(
     Barreto, ICLR 2021): an exploratory action is kept for a geometrically distributed number
     of steps with mean ``hold`` (while it stays valid), so a random run drifts instead of
     dithering in place; ``hold = 1`` is plain ε-greedy.
-    With ``hold`` > 1 a greedy step whose previous action is among the best (an exact tie:
+    With ``sticky_ties`` a greedy step whose previous action is among the best (an exact tie:
     a net that has seen no reward yet is exactly 0 everywhere) keeps that action: where the
     nets know nothing, the run drifts as an exploratory one does instead of dithering, and
     where they do know, it is plain greedy.
@@ -219,7 +220,7 @@ def collect_episodes(
             else:
                 vals = values(s[exploit], q[exploit])
                 choice = argmax_random_ties(vals, rng)
-                if hold > 1.0:
+                if sticky_ties:
                     prev = held[exploit]
                     mine = vals[np.arange(prev.size), prev]
                     keep = mask[qc[exploit], prev] & (mine >= vals.max(axis=1))

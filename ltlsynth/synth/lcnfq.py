@@ -12,6 +12,17 @@ The algorithm of Section 3, as this module runs it, one *cycle* at a time:
    (so values flow backwards through the automaton within one cycle); a transition into the
    rejecting sink has target ``r``.  Fit B_q on it, full batch, with ``epochs`` epochs of Rprop
    (Riedmiller & Braun 1993; ``torch.optim.Rprop``) on the squared error of the taken action.
+
+   With ``counterfactual`` (the default) the pattern set of B_q is not the projection E_q
+   but the *counterfactual product experience* of :mod:`ltlsynth.synth.experience`: every
+   env transition of E, read as a product move from every automaton state q at which a run
+   can be at that env state (Toro Icarte et al.'s counterfactual reasoning for reward
+   machines, ICML 2018 / JAIR 2022, applied to the LDBA product), plus every ε-jump at every
+   visited env state.  The automaton is the learner's own, so this stays model-free with
+   respect to the MDP, and a net whose automaton state the runs reach late (the second
+   target of the rover) is trained on all the samples from the first cycle on.  All nets are
+   then fitted together (:meth:`Trainer._fit_counterfactual`); ``counterfactual=False`` is
+   the paper's plain projection with its backward schedule.
 3. **Evaluate.**  Run the greedy policy on a fixed, seeded set of ``test_runs`` runs of
    ``test_horizon`` steps and record its *success* (see :func:`rollout`), the value
    ``U(s0) = max_a B_q0(s0, a)`` (mean over the test runs' start states), the samples used and
@@ -81,6 +92,7 @@ class LcnfqConfig:
     epsilon_end: float = 0.1
     epsilon_decay: int = 10
     explore_hold: float = 1.0
+    sticky_ties: bool = False
     input_scaling: str = "bounds"
     zero_init: bool = True
     counterfactual: bool = True
@@ -378,6 +390,7 @@ class Trainer:
                 rng=self.rng,
                 max_new=budget,
                 hold=cfg.explore_hold,
+                sticky_ties=cfg.sticky_ties,
             )
         if self.cycle == 0 and cfg.input_scaling == "data" and len(self.experience):
             self._scale_from_data()

@@ -127,6 +127,10 @@ class QNets(nn.Module):
         states, so this one batched pass is its whole forward computation.
         """
         x = self.normalise(s)
+        w1: torch.Tensor
+        b1: torch.Tensor
+        w2: torch.Tensor
+        b2: torch.Tensor
         if states is None:
             w1, b1, w2, b2 = self.w1, self.b1, self.w2, self.b2
         else:
