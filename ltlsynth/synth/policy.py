@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from ltlsynth._io import default_mode
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.errors import LtlsynthError, PolicyError
 from ltlsynth.synth.qnets import QNets
@@ -330,6 +331,7 @@ def write_torch_atomic(obj: dict[str, Any], path: str | os.PathLike[str]) -> Non
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     try:
+        os.chmod(tmp, default_mode())  # like any file the user writes, not mkstemp's 0600
         with os.fdopen(fd, "wb") as fh:
             torch.save(obj, fh)
             fh.flush()
