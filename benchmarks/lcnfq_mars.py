@@ -42,7 +42,12 @@ PAPER = {
     "exp2": {"samples": 2680, "cycles": 40, "seconds": 166.13, "success": 0.98, "value": 0.1094},
 }
 
-#: The LCNFQ settings of this benchmark (spec options fill in the rest).
+#: The LCNFQ settings of this benchmark (spec options fill in the rest).  Both explore with
+#: visit counts on a 4 km grid (``explore_counts``).  In experiment 1 with uniform held
+#: actions ~80 % of the samples were spent before target 1 and target 2 was rarely reached.
+#: With the counts more of its runs end early in the sink, so it gets 20 cycles to use the
+#: sample budget (still capped at the paper's 7168; 20 cycles without the counts: 70 % and
+#: 58 % mean success on seeds 0-9 and 10-19).
 SETTINGS: dict[str, dict[str, Any]] = {
     "exp1": {
         "hidden": 32,
@@ -50,9 +55,10 @@ SETTINGS: dict[str, dict[str, Any]] = {
         "episodes": 4,
         "episode_length": 150,
         "explore_hold": 16.0,
+        "explore_counts": 4.0,
         "sweeps": 3,
         "patience": 10,
-        "cycles": 16,
+        "cycles": 20,
         "test_runs": 20,
         "input_scaling": "data",
     },
@@ -62,6 +68,7 @@ SETTINGS: dict[str, dict[str, Any]] = {
         "episodes": 4,
         "episode_length": 30,
         "explore_hold": 16.0,
+        "explore_counts": 4.0,
         "sweeps": 3,
         "patience": 10,
         "cycles": 40,

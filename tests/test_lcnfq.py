@@ -14,7 +14,9 @@ from ltlsynth.errors import LtlsynthError
 from ltlsynth.product import Product, RewardConfig
 from ltlsynth.synth.experience import (
     ExperienceSet,
+    VisitCounts,
     collect_episodes,
+    count_guided_actions,
     mask_table,
     random_valid_actions,
 )
@@ -165,6 +167,62 @@ def test_random_valid_actions_respect_mask(seed: int) -> None:
     q = rng.integers(0, 4, size=50)
     a = random_valid_actions(mask, q, rng)
     assert mask[q, a].all()
+
+
+def test_visit_counts_count_cells_per_automaton_state() -> None:
+    c = VisitCounts.grid(np.zeros(2), np.array([10.0, 10.0]), 2.0, num_q=2)
+    assert c.shape == (5, 5)
+    c.add(np.array([[1.0, 1.0], [1.5, 0.2], [3.0, 1.0], [-4.0, 99.0], [5.0, 5.0]]),
+          np.array([0, 0, 1, 0, -1]))  # fmt: skip
+    probe = np.array([[0.5, 0.5], [3.0, 1.0], [3.0, 1.0], [0.0, 9.9], [5.0, 5.0]])
+    # same cell, other q, own q, clipped to the border cell, the sink is never counted
+    assert c.of(probe, np.array([0, 0, 1, 0, 0])).tolist() == [2, 0, 1, 1, 0]
+    assert int(c.counts.sum()) == 4
+    with pytest.raises(ValueError, match="finite"):
+        VisitCounts.grid(np.zeros(2), np.array([np.inf, 1.0]), 1.0, num_q=1)
+
+
+@given(seed=st.integers(0, 2**32 - 1))
+def test_count_guided_actions_head_to_the_least_visited_cell(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    c = VisitCounts.grid(np.zeros(1), np.array([10.0]), 1.0, num_q=2)
+    # q0 has seen cells 4, 5, 6 three, two, one times; q1 cells 5 and 6 five times each
+    s_seen = [4.5] * 3 + [5.5] * 2 + [6.5] + [5.5] * 5 + [6.5] * 5
+    c.add(np.array(s_seen)[:, None], np.array([0] * 6 + [1] * 10))
+    reach = np.array([[-1.0], [1.0], [0.0]])  # left, right, stay
+    mask = np.ones((2, 4), dtype=bool)
+    mask[1, 3] = False  # the one jump (q0 -> q1) is offered at q0 only
+    jump_targets = np.array([[1], [-1]])
+    s = np.full((6, 1), 5.5)
+    q = np.array([0, 0, 0, 1, 1, 1])
+    a = count_guided_actions(c, mask, s, q, reach, jump_targets, rng)
+    # q0: left 3, right 1, stay 2, jump n(cell 5, q1) = 5; q1: left 0, right 5, stay 5
+    assert a.tolist() == [1, 1, 1, 0, 0, 0]
+    # ties are broken at random: with no counts at all every valid action is drawn
+    empty = VisitCounts.grid(np.zeros(1), np.array([10.0]), 1.0, num_q=2)
+    many = count_guided_actions(
+        empty, mask, np.full((400, 1), 5.5), np.zeros(400, dtype=np.int64), reach, jump_targets, rng
+    )
+    assert set(many.tolist()) == {0, 1, 2, 3}
+    assert mask[q, a].all()
+
+
+def test_count_exploration_is_deterministic_and_off_by_default() -> None:
+    assert LcnfqConfig().explore_counts is None
+    with pytest.raises(LtlsynthError, match="explore_counts"):
+        LcnfqConfig(explore_counts=0.0)
+    p = bridge_product()
+    runs = []
+    for _ in range(2):
+        e = ExperienceSet(2)
+        c = VisitCounts.grid(*Bridge.bounds, 1.0, p.num_q)
+        collect_episodes(
+            p, e, episodes=4, length=6, epsilon=1.0, values=None,
+            rng=np.random.default_rng(1), counts=c, hold=2.0,
+        )  # fmt: skip
+        runs.append((e.a.copy(), c.counts.copy()))
+        assert int(c.counts.sum()) == len(e)
+    assert (runs[0][0] == runs[1][0]).all() and (runs[0][1] == runs[1][1]).all()
 
 
 # ---------------------------------------------------------------------- the algorithm

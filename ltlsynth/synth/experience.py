@@ -56,8 +56,10 @@ import numpy as np
 __all__ = [
     "CounterfactualSet",
     "ExperienceSet",
+    "VisitCounts",
     "argmax_random_ties",
     "collect_episodes",
+    "count_guided_actions",
     "counterfactual",
     "mask_table",
     "random_valid_actions",
@@ -154,6 +156,92 @@ def argmax_random_ties(vals: np.ndarray, rng: np.random.Generator) -> np.ndarray
     return np.argmax(keys, axis=1).astype(np.int64)
 
 
+@dataclass
+class VisitCounts:
+    """Visit counts ``n(cell, q)`` of env states on a coarse grid, one grid per automaton state.
+
+    The grid has cells of side ``cell`` (env units) over the box ``[lo, hi]``; states outside
+    it count in the nearest border cell.  Used by count-based exploration
+    (:func:`count_guided_actions`).
+    """
+
+    lo: np.ndarray
+    cell: float
+    shape: tuple[int, ...]
+    counts: np.ndarray  # int64[num_q, prod(shape)]
+
+    #: The most cells a grid may have (per automaton state).
+    MAX_CELLS = 1 << 22
+
+    @classmethod
+    def grid(cls, lo: np.ndarray, hi: np.ndarray, cell: float, num_q: int) -> VisitCounts:
+        """An all-zero grid of cells of side ``cell`` over ``[lo, hi]`` for ``num_q`` states."""
+        lo = np.asarray(lo, dtype=np.float64).reshape(-1)
+        hi = np.asarray(hi, dtype=np.float64).reshape(-1)
+        if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
+            raise ValueError("visit counts need a finite box")
+        if cell <= 0:
+            raise ValueError("visit counts need a cell side > 0")
+        shape = tuple(int(max(1, np.ceil((h - l) / cell))) for l, h in zip(lo, hi, strict=True))
+        size = int(np.prod(shape, dtype=np.float64))
+        if size > cls.MAX_CELLS:
+            raise ValueError(f"visit-count grid too fine: {size} cells (at most {cls.MAX_CELLS})")
+        return cls(lo, float(cell), shape, np.zeros((num_q, size), dtype=np.int64))
+
+    def cells(self, s: np.ndarray) -> np.ndarray:
+        """The flat cell index of each row of ``s`` (float[N, n])."""
+        idx = np.floor((np.asarray(s, dtype=np.float64) - self.lo) / self.cell).astype(np.int64)
+        idx = np.clip(idx, 0, np.asarray(self.shape, dtype=np.int64) - 1)
+        return np.ravel_multi_index(tuple(idx.T), self.shape).astype(np.int64)
+
+    def add(self, s: np.ndarray, q: np.ndarray) -> None:
+        """Count one visit of each ``(s[i], q[i])``; rows with ``q < 0`` (the sink) are skipped."""
+        q = np.asarray(q, dtype=np.int64)
+        keep = q >= 0
+        np.add.at(self.counts, (q[keep], self.cells(np.asarray(s)[keep])), 1)
+
+    def of(self, s: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """``n(cell(s[i]), q[i])`` for each row (0 for the sink)."""
+        q = np.asarray(q, dtype=np.int64)
+        out = self.counts[np.maximum(q, 0), self.cells(s)]
+        return np.where(q >= 0, out, 0)
+
+
+def count_guided_actions(
+    counts: VisitCounts,
+    mask: np.ndarray,
+    s: np.ndarray,
+    q: np.ndarray,
+    reach: np.ndarray,
+    jump_targets: np.ndarray,
+    rng: np.random.Generator,
+) -> np.ndarray:
+    """Draw, per row, a valid action heading to the least-visited cell (ties uniformly at random).
+
+    Count-based exploration (Strehl, Littman, "An analysis of model-based Interval Estimation
+    for Markov Decision Processes", JCSS 2008; Bellemare et al., "Unifying Count-Based
+    Exploration and Intrinsic Motivation", NeurIPS 2016; Tang et al., "#Exploration", NeurIPS
+    2017, whose counts are on a hashed, here a gridded, state): env action ``a`` is scored by
+    ``n(cell(s + reach[a]), q)``, the visit count where holding it is expected to lead
+    (``reach[a]``, float[num_env_actions, n], is the mean displacement of a held action,
+    estimated from the experience); ε-jump ``i`` by ``n(cell(s), jump_targets[q, i])``.
+    """
+    s = np.asarray(s, dtype=np.float64)
+    q = np.asarray(q, dtype=np.int64)
+    qc = np.maximum(q, 0)
+    n_env = reach.shape[0]
+    num_a = mask.shape[1]
+    score = np.full((s.shape[0], num_a), np.inf)
+    for a in range(n_env):
+        score[:, a] = counts.of(s + reach[a], q)
+    jt = np.asarray(jump_targets, dtype=np.int64)
+    for i in range(num_a - n_env):
+        tgt = jt[qc, i] if jt.size else np.full(q.shape, -1)
+        score[:, n_env + i] = np.where(tgt >= 0, counts.of(s, tgt), np.inf)
+    vals = np.where(mask[qc], -score, -np.inf)
+    return argmax_random_ties(vals, rng)
+
+
 def random_valid_actions(mask: np.ndarray, q: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Draw, for each row, an action uniformly among those valid at ``q`` (``mask[q]``)."""
     m = mask[q]
@@ -174,6 +262,7 @@ def collect_episodes(
     max_new: int | None = None,
     hold: float = 1.0,
     sticky_ties: bool = False,
+    counts: VisitCounts | None = None,
 ) -> int:
     """Run ``episodes`` ε-greedy episodes of at most ``length`` steps; add them to ``experience``.
 
@@ -192,8 +281,21 @@ def collect_episodes(
     where they do know, it is plain greedy.
     ``max_new`` caps the number of transitions added (the sample budget): the last block is
     cut to fit.  Returns the number of transitions added.
+
+    With ``counts`` (count-based exploration, :func:`count_guided_actions`) an exploratory
+    action is not uniform but heads to the least-visited cell of the grid (per automaton
+    state); ``counts`` is updated with every state the runs leave.  The lookahead of a held
+    action is its mean displacement in ``experience`` (kept up to date as the runs go) times
+    the mean hold.  This changes only which samples are gathered, not what is learned.
     """
     mask = mask_table(product)
+    n_env = int(getattr(product, "num_env_actions", None) or mask.shape[1])
+    jump_targets = np.asarray(getattr(product, "jump_targets", np.zeros((0, 0))), dtype=np.int64)
+    if counts is not None:
+        known = experience.a < n_env
+        d_sum = np.zeros((n_env, experience.state_dim))
+        np.add.at(d_sum, experience.a[known], experience.s2[known] - experience.s[known])
+        d_num = np.bincount(experience.a[known], minlength=n_env).astype(np.float64)
     batch = product.reset(episodes, rng)
     held = np.zeros(episodes, dtype=np.int64)
     left = np.zeros(episodes, dtype=np.int64)
@@ -206,7 +308,11 @@ def collect_episodes(
         s, q = batch.s, batch.q
         qc = np.maximum(q, 0)
         still = (left > 0) & mask[qc, held]
-        fresh = random_valid_actions(mask, qc, rng)
+        if counts is None:
+            fresh = random_valid_actions(mask, qc, rng)
+        else:
+            reach = max(hold, 1.0) * d_sum / np.maximum(d_num, 1.0)[:, None]
+            fresh = count_guided_actions(counts, mask, s, q, reach, jump_targets, rng)
         start = ~still & (rng.random(episodes) < epsilon)
         durations = rng.geometric(p_end, size=episodes)
         held = np.where(start, fresh, held)
@@ -234,6 +340,11 @@ def collect_episodes(
         if max_new is not None and added + rows.size > max_new:
             rows = rows[: max_new - added]
         if rows.size:
+            if counts is not None:
+                counts.add(s[rows], q[rows])
+                env_rows = rows[actions[rows] < n_env]
+                np.add.at(d_sum, actions[env_rows], nb.s[env_rows] - s[env_rows])
+                d_num += np.bincount(actions[env_rows], minlength=n_env)
             experience.add(
                 s[rows],
                 q[rows],

@@ -59,6 +59,7 @@ from ltlsynth.errors import LtlsynthError
 from ltlsynth.synth.experience import (
     CounterfactualSet,
     ExperienceSet,
+    VisitCounts,
     collect_episodes,
     counterfactual,
     mask_table,
@@ -93,6 +94,9 @@ class LcnfqConfig:
     epsilon_decay: int = 10
     explore_hold: float = 1.0
     sticky_ties: bool = False
+    #: Count-based exploration in collection (``collect_episodes``' ``counts``): the cell
+    #: side of the visit-count grid over the env's bounds, in env units; None: off.
+    explore_counts: float | None = None
     input_scaling: str = "bounds"
     zero_init: bool = True
     counterfactual: bool = True
@@ -122,6 +126,10 @@ class LcnfqConfig:
             ),
             (self.epsilon_decay >= 1, "epsilon_decay must be >= 1"),
             (self.explore_hold >= 1.0, "explore_hold must be >= 1"),
+            (
+                self.explore_counts is None or self.explore_counts > 0,
+                "explore_counts (the count grid's cell side) must be > 0",
+            ),
             (self.input_scaling in ("bounds", "data"), "input_scaling must be bounds or data"),
             (self.patience >= 1, "patience must be >= 1"),
             (self.max_samples is None or self.max_samples >= 1, "max_samples must be >= 1"),
@@ -315,6 +323,7 @@ class Trainer:
         ).to(self.device)
         self.best_nets = copy.deepcopy(self.nets)
         self.experience = ExperienceSet(env.state_dim)
+        self._count_box = box
         self.mask = mask_table(p)
         self._mask_t = torch.as_tensor(self.mask, device=self.device)
         dead = np.asarray(getattr(p, "dead", np.zeros(p.num_q, dtype=bool)), dtype=bool)
@@ -350,6 +359,19 @@ class Trainer:
         with torch.no_grad():
             v = _max_valid(n, batch.s, batch.q, self._mask_t, self.device)
         return float(v.mean())
+
+    def _visit_counts(self) -> VisitCounts | None:
+        """The visit counts of the experience so far (None unless ``explore_counts`` is set)."""
+        cell = self.config.explore_counts
+        if cell is None:
+            return None
+        lo, hi = self._count_box
+        try:
+            counts = VisitCounts.grid(lo, hi, cell, self.product.num_q)
+        except ValueError as exc:
+            raise LtlsynthError(f"bad LCNFQ option: explore_counts: {exc}") from exc
+        counts.add(self.experience.s, self.experience.q)
+        return counts
 
     def _test_rng(self) -> np.random.Generator:
         return np.random.default_rng([self.config.seed, 1])
@@ -391,6 +413,7 @@ class Trainer:
                 max_new=budget,
                 hold=cfg.explore_hold,
                 sticky_ties=cfg.sticky_ties,
+                counts=self._visit_counts(),
             )
         if self.cycle == 0 and cfg.input_scaling == "data" and len(self.experience):
             self._scale_from_data()
