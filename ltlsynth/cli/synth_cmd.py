@@ -26,15 +26,41 @@ from ltlsynth.errors import PolicyError, SpecError
 
 __all__ = ["run", "synth"]
 
-#: LCNFQ settings of the command line that a spec's options do not cover.
+#: The engine settings of the command line (those of ``benchmarks/lcnfq_mars.py``); a spec's
+#: options and the command's flags override them.
 ENGINE_DEFAULTS: dict[str, Any] = {
     "hidden": 32,
     "epochs": 40,
-    "episodes": 8,
+    "episodes": 4,
     "explore_hold": 16.0,
+    "sweeps": 3,
     "patience": 10,
     "test_runs": 20,
+    "input_scaling": "data",
 }
+
+#: Count-based exploration on a map uses cells this many longest moves wide.
+COUNT_CELL_MOVES = 2.0
+
+
+def _count_cell(spec: Any) -> float | None:
+    """The visit-count cell side for ``spec``'s environment, or None to explore without counts.
+
+    On a TOML map the cells are two longest moves wide (4 km on the Mars maps, the setting of
+    ``benchmarks/lcnfq_mars.py``), so that a held exploratory action crosses a cell; other
+    environments have no notion of a move length here, so they explore without counts.
+    """
+    from ltlsynth.envs.maps import MapEnv
+
+    env = spec.load_env()
+    env = getattr(env, "env", env)  # a spec with inline regions wraps its environment
+    if not isinstance(env, MapEnv):
+        return None
+    dy = env.spec.dynamics
+    longest = {"uniform": dy.step_max, "fixed": dy.step_length}.get(
+        dy.step, dy.step_length + 3.0 * dy.step_sigma
+    )
+    return COUNT_CELL_MOVES * longest if longest > 0 else None
 
 
 @dataclass
@@ -68,6 +94,8 @@ def lcnfq_config(spec: Any, **overrides: Any) -> Any:
     )
     if "episodes" in set_in_spec:
         kw["episodes"] = o.episodes
+    if overrides.get("explore_counts") is None:
+        kw["explore_counts"] = _count_cell(spec)
     kw.update({k: v for k, v in overrides.items() if v is not None})
     return LcnfqConfig(**kw)
 
