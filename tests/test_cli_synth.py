@@ -140,3 +140,16 @@ def test_kill_9_then_resume_finishes_with_the_same_policy(spec: Path, tmp_path: 
     assert resumed["cycles"] == full["cycles"] and resumed["samples"] == full["samples"]
     wa, wb = _weights(out), _weights(ref)
     assert all(torch.equal(wa[k], wb[k]) for k in wa)
+
+
+def test_count_based_exploration_cells_follow_the_map_moves() -> None:
+    from ltlsynth.cli.synth_cmd import lcnfq_config
+    from ltlsynth.spec import load_spec
+
+    specs = Path(__file__).resolve().parent.parent / "specs"
+    # The Mars maps move at most 2 km: cells of two moves, the benchmark's setting.
+    assert lcnfq_config(load_spec(specs / "mars_exp1.ltl")).explore_counts == 4.0
+    # The exact small tasks are not maps: no counts unless asked for.
+    assert lcnfq_config(load_spec(specs / "room_reach_avoid.ltl")).explore_counts is None
+    cfg = lcnfq_config(load_spec(specs / "room_reach_avoid.ltl"), explore_counts=0.5)
+    assert cfg.explore_counts == 0.5
