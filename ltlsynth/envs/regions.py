@@ -13,7 +13,7 @@ import math
 from abc import ABC, abstractmethod
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -341,13 +341,18 @@ def _parts(parts: Sequence[Region], what: str) -> tuple[Region, ...]:
 
 
 @dataclass(frozen=True)
-class Union(Region):
-    """The union of its parts."""
+class _Combination(Region):
+    """Parts combined pointwise by ``_join`` (``|`` for a union, ``&`` for an intersection)."""
 
     parts: tuple[Region, ...]
+    _shape: ClassVar[str]
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "parts", _parts(self.parts, "union"))
+        object.__setattr__(self, "parts", _parts(self.parts, self._shape))
+
+    @staticmethod
+    def _join(a: np.ndarray, b: np.ndarray) -> np.ndarray:  # pragma: no cover - overridden
+        raise NotImplementedError
 
     @property
     def dim(self) -> int:
@@ -359,14 +364,28 @@ class Union(Region):
         p = _points(points, self.dim)
         out = self.parts[0].contains(p)
         for part in self.parts[1:]:
-            out |= part.contains(p)
+            out = self._join(out, part.contains(p))
         return out
 
     def contains_xy(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         out = self.parts[0].contains_xy(x, y)
         for part in self.parts[1:]:
-            out |= part.contains_xy(x, y)
+            out = self._join(out, part.contains_xy(x, y))
         return out
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"shape": self._shape, "parts": [p.to_dict() for p in self.parts]}
+
+
+@dataclass(frozen=True)
+class Union(_Combination):
+    """The union of its parts."""
+
+    _shape: ClassVar[str] = "union"
+
+    @staticmethod
+    def _join(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return a | b
 
     def bounding_box(self) -> tuple[np.ndarray, np.ndarray]:
         boxes = [p.bounding_box() for p in self.parts]
@@ -383,46 +402,22 @@ class Union(Region):
             return float(sum(p.area() for p in self.parts))
         return super().area()
 
-    def to_dict(self) -> dict[str, Any]:
-        return {"shape": "union", "parts": [p.to_dict() for p in self.parts]}
-
 
 @dataclass(frozen=True)
-class Intersection(Region):
+class Intersection(_Combination):
     """The intersection of its parts."""
 
-    parts: tuple[Region, ...]
+    _shape: ClassVar[str] = "intersection"
 
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "parts", _parts(self.parts, "intersection"))
-
-    @property
-    def dim(self) -> int:
-        return self.parts[0].dim
-
-    def contains(self, points: np.ndarray) -> np.ndarray:
-        if self.dim == 2:
-            return self.contains_xy(*_columns(points))
-        p = _points(points, self.dim)
-        out = self.parts[0].contains(p)
-        for part in self.parts[1:]:
-            out &= part.contains(p)
-        return out
-
-    def contains_xy(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        out = self.parts[0].contains_xy(x, y)
-        for part in self.parts[1:]:
-            out &= part.contains_xy(x, y)
-        return out
+    @staticmethod
+    def _join(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return a & b
 
     def bounding_box(self) -> tuple[np.ndarray, np.ndarray]:
         boxes = [p.bounding_box() for p in self.parts]
         lo = np.max([b[0] for b in boxes], axis=0)
         hi = np.min([b[1] for b in boxes], axis=0)
         return lo, np.maximum(hi, lo)
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"shape": "intersection", "parts": [p.to_dict() for p in self.parts]}
 
 
 @dataclass(frozen=True)
