@@ -10,6 +10,8 @@ products and language checks need when two automata have different APs.
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Callable, Hashable
+from typing import Any
 
 from ltlsynth.automata import guards as G
 from ltlsynth.automata.automaton import Automaton, Edge
@@ -46,6 +48,50 @@ def at_least_one_set(aut: Automaton) -> Automaton:
     return aut.with_(edges=edges, num_sets=1)
 
 
+class _Pairs:
+    """Numbering of ``(old state, bookkeeping)`` pairs in discovery order, with a worklist."""
+
+    def __init__(self) -> None:
+        self.index: dict[tuple[int, Hashable], int] = {}
+        self.order: list[tuple[int, Any]] = []
+        self.queue: deque[tuple[int, Any]] = deque()
+
+    def node(self, q: int, extra: Hashable) -> int:
+        key = (q, extra)
+        x = self.index.get(key)
+        if x is None:
+            x = self.index[key] = len(self.order)
+            self.order.append(key)
+            self.queue.append(key)
+        return x
+
+
+def _split(
+    aut: Automaton,
+    pairs: _Pairs,
+    init: tuple[int, ...],
+    edges: list[Edge],
+    jumps: list[tuple[int, int]],
+    name: Callable[[str, Any], str],
+    **changes: Any,
+) -> Automaton:
+    """The automaton on ``pairs``: the LDBA partition and state names follow the old states."""
+    acc_part = aut.accepting_part
+    return aut.with_(
+        num_states=len(pairs.order),
+        initial=init,
+        edges=tuple(edges),
+        jumps=tuple(jumps),
+        accepting_part=None
+        if acc_part is None
+        else frozenset(i for i, (q, _) in enumerate(pairs.order) if q in acc_part),
+        state_names=None
+        if aut.state_names is None
+        else tuple(name(aut.state_names[q], x) for q, x in pairs.order),
+        **changes,
+    )
+
+
 def degeneralise(aut: Automaton) -> Automaton:
     """Turn ``Inf(0)&...&Inf(k-1)`` into one set with a level counter (k > 1).
 
@@ -57,26 +103,14 @@ def degeneralise(aut: Automaton) -> Automaton:
     k = aut.num_sets
     if k <= 1:
         return aut
-    index: dict[tuple[int, int], int] = {}
-    order: list[tuple[int, int]] = []
-    queue: deque[tuple[int, int]] = deque()
-
-    def node(q: int, lvl: int) -> int:
-        key = (q, lvl)
-        x = index.get(key)
-        if x is None:
-            x = index[key] = len(order)
-            order.append(key)
-            queue.append(key)
-        return x
-
-    init = tuple(node(q, 0) for q in dict.fromkeys(aut.initial))
+    pairs = _Pairs()
+    init = tuple(pairs.node(q, 0) for q in dict.fromkeys(aut.initial))
     edges: list[Edge] = []
     jumps: list[tuple[int, int]] = []
     out, jf = aut.out, aut.jumps_from
-    while queue:
-        q, lvl = queue.popleft()
-        src = index[(q, lvl)]
+    while pairs.queue:
+        q, lvl = pairs.queue.popleft()
+        src = pairs.index[(q, lvl)]
         for e in out[q]:
             nl, acc = lvl, False
             while nl < k and nl in e.marks:
@@ -86,24 +120,11 @@ def degeneralise(aut: Automaton) -> Automaton:
                 while nl < k - 1 and nl in e.marks:
                     nl += 1
             edges.append(
-                Edge(src, e.guard, node(e.dst, nl), frozenset({0}) if acc else frozenset())
+                Edge(src, e.guard, pairs.node(e.dst, nl), frozenset({0}) if acc else frozenset())
             )
         for d in jf[q]:
-            jumps.append((src, node(d, lvl)))
-    acc_part = aut.accepting_part
-    return aut.with_(
-        num_states=len(order),
-        initial=init,
-        edges=tuple(edges),
-        jumps=tuple(jumps),
-        num_sets=1,
-        accepting_part=None
-        if acc_part is None
-        else frozenset(i for i, (q, _) in enumerate(order) if q in acc_part),
-        state_names=None
-        if aut.state_names is None
-        else tuple(f"{aut.state_names[q]} [{lvl}]" for q, lvl in order),
-    )
+            jumps.append((src, pairs.node(d, lvl)))
+    return _split(aut, pairs, init, edges, jumps, lambda n, lvl: f"{n} [{lvl}]", num_sets=1)
 
 
 def to_state_based(aut: Automaton) -> Automaton:
@@ -115,45 +136,21 @@ def to_state_based(aut: Automaton) -> Automaton:
     """
     if aut.state_based:
         return aut
-    index: dict[tuple[int, frozenset[int]], int] = {}
-    order: list[tuple[int, frozenset[int]]] = []
-    queue: deque[tuple[int, frozenset[int]]] = deque()
+    pairs = _Pairs()
     empty: frozenset[int] = frozenset()
-
-    def node(q: int, m: frozenset[int]) -> int:
-        key = (q, m)
-        x = index.get(key)
-        if x is None:
-            x = index[key] = len(order)
-            order.append(key)
-            queue.append(key)
-        return x
-
-    init = tuple(node(q, empty) for q in dict.fromkeys(aut.initial))
+    init = tuple(pairs.node(q, empty) for q in dict.fromkeys(aut.initial))
     edges: list[Edge] = []
     jumps: list[tuple[int, int]] = []
     out, jf = aut.out, aut.jumps_from
-    while queue:
-        q, m = queue.popleft()
-        src = index[(q, m)]
+    while pairs.queue:
+        q, m = pairs.queue.popleft()
+        src = pairs.index[(q, m)]
         for e in out[q]:
-            edges.append(Edge(src, e.guard, node(e.dst, e.marks), m))
+            edges.append(Edge(src, e.guard, pairs.node(e.dst, e.marks), m))
         for d in jf[q]:
-            jumps.append((src, node(d, empty)))
-    acc_part = aut.accepting_part
-    return aut.with_(
-        num_states=len(order),
-        initial=init,
-        edges=tuple(edges),
-        jumps=tuple(jumps),
-        state_based=True,
-        accepting_part=None
-        if acc_part is None
-        else frozenset(i for i, (q, _) in enumerate(order) if q in acc_part),
-        state_names=None
-        if aut.state_names is None
-        else tuple(
-            aut.state_names[q] + (" {" + ",".join(map(str, sorted(m))) + "}" if m else "")
-            for q, m in order
-        ),
-    )
+            jumps.append((src, pairs.node(d, empty)))
+
+    def name(n: str, m: frozenset[int]) -> str:
+        return n + (" {" + ",".join(map(str, sorted(m))) + "}" if m else "")
+
+    return _split(aut, pairs, init, edges, jumps, name, state_based=True)
