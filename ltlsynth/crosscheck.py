@@ -1136,6 +1136,11 @@ def grind(f: Formula, is_bogus: Callable[[Formula], bool], max_steps: int = 200)
 
 
 # ===================================================================== driver
+def _translator_bug(fails: Sequence[Failure]) -> bool:
+    """Whether a failure says more than "a tool timed out" (what ``--grind`` shrinks for)."""
+    return any(x.check != "tool" or "timeout" not in x.message for x in fails)
+
+
 def crosscheck(
     formulas: Iterable[Formula],
     tools: Sequence[Tool],
@@ -1179,11 +1184,10 @@ def crosscheck(
         rows, fails = check_formula(f, tools, **opts)  # type: ignore[arg-type]
         res.rows.extend(rows)
         res.failures.extend(fails)
-        if do_grind and any(x.check != "tool" or "timeout" not in x.message for x in fails):
+        if do_grind and _translator_bug(fails):
 
             def bogus(g: Formula) -> bool:
-                _, fl = check_formula(g, tools, **opts)  # type: ignore[arg-type]
-                return any(x.check != "tool" or "timeout" not in x.message for x in fl)
+                return _translator_bug(check_formula(g, tools, **opts)[1])  # type: ignore[arg-type]
 
             small = grind(f, bogus)
             res.ground.append((str(f), str(small)))
