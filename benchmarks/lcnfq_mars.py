@@ -50,15 +50,20 @@ PAPER = {
 #: 58 % mean success on seeds 0-9 and 10-19).
 SETTINGS: dict[str, dict[str, Any]] = {
     "exp1": {
-        "hidden": 32,
-        "epochs": 40,
+        "hidden": 64,
+        "epochs": 10,
         "episodes": 4,
         "episode_length": 150,
         "explore_hold": 16.0,
         "explore_counts": 4.0,
-        "sweeps": 3,
+        "explore_uniform": 0.5,
+        "sweeps": 8,
+        "rprop_carry": True,
+        "value_map": "log",
         "patience": 10,
-        "cycles": 20,
+        "stop_after_perfect": 3,
+        "max_seconds": 15.0,
+        "cycles": 40,
         "test_runs": 20,
         "input_scaling": "data",
     },
@@ -154,7 +159,11 @@ def main(argv: list[str] | None = None) -> int:
         )
         speed = p["seconds"] / statistics.fmean(col["seconds"])
         worst = min(col["success"])
-        print(f"{'':6} speed-up {speed:.1f}x, worst seed success {100 * worst:.0f} %")
+        slowest = max(col["seconds"])
+        print(
+            f"{'':6} speed-up {speed:.1f}x (mean time), slowest seed {slowest:.2f} s, "
+            f"worst seed success {100 * worst:.0f} %"
+        )
     return 0
 
 

@@ -395,3 +395,128 @@ def test_counterfactual_and_projection_both_learn_the_bridge() -> None:
     res = train(p, LcnfqConfig(**{**FAST.to_dict(), "counterfactual": False}))
     out = rollout(p, make_greedy(res.nets, mask_table(p)), 4000, 12, np.random.default_rng(99))
     assert out.success_rate == pytest.approx(0.729, abs=0.04)
+
+
+# ---------------------------------------------------------------------- the packed fit
+@settings(max_examples=40, deadline=None)
+@given(sizes=st.lists(st.integers(0, 60), max_size=12), slack=st.floats(1.0, 3.0))
+def test_pad_buckets_hold_every_nonempty_net_once_within_the_slack(
+    sizes: list[int], slack: float
+) -> None:
+    from ltlsynth.synth.lcnfq import pad_buckets
+
+    groups = pad_buckets(sizes, slack)
+    held = [i for g in groups for i in g]
+    assert sorted(held) == [i for i, n in enumerate(sizes) if n > 0]
+    for g in groups:
+        width = sizes[g[0]]  # the first member is the widest
+        assert all(sizes[i] <= width for i in g)
+        assert width * len(g) <= slack * sum(sizes[i] for i in g) + 1e-9
+
+
+def test_pad_buckets_refuse_a_slack_below_one() -> None:
+    from ltlsynth.synth.lcnfq import pad_buckets
+
+    with pytest.raises(ValueError, match="slack"):
+        pad_buckets([3, 2], 0.5)
+
+
+@settings(max_examples=15, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    jumps=st.booleans(),
+    value_map=st.sampled_from(["identity", "log"]),
+)
+def test_packed_losses_equal_the_dense_per_net_losses(
+    seed: int, jumps: bool, value_map: str
+) -> None:
+    """The padded batches give each net exactly its consistent rows: same loss, same gradient.
+
+    The reference evaluates every net on every row and masks with the consistency weights
+    (the backward order is not sorted, so a slot/state mix-up would show here).
+    """
+    p, e = _collected(fg_t() if jumps else reach_avoid(), seed)
+    cfg = {**FAST.to_dict(), "value_map": value_map, "zero_init": False, "seed": seed % 997}
+    tr = Trainer(p, LcnfqConfig(**cfg))
+    tr.experience = e
+    cf = tr._counterfactual_set()
+    pats = tr._patterns(cf)
+    flat = tr._targets(pats)
+    batches = [(b.x, b.states, b.actions, flat[b.target_index], b.w, b.count) for b in pats.batches]
+    packed = tr._batch_losses(batches)
+    n, k = cf.s.shape[0], cf.states.shape[0]
+    u = cf.jump_w.shape[1]
+    s = torch.as_tensor(cf.s, dtype=torch.float32)
+    vis = torch.as_tensor(cf.visited, dtype=torch.float32)
+    acts = torch.as_tensor(cf.a)[:, None]
+    ref = []
+    for j, q in enumerate(cf.states.tolist()):
+        w = torch.as_tensor(cf.weight[j], dtype=torch.float32)
+        pred = tr.nets.forward_all(s, torch.tensor([q]))[0].gather(1, acts).squeeze(1)
+        num = (w * tr.nets.fit_error(pred, flat[j * n : (j + 1) * n]) ** 2).sum()
+        den = float(w.sum())
+        for mm in np.flatnonzero(cf.jump_q == q).tolist():
+            jp = tr.nets.forward_all(vis, torch.tensor([q]))[0][:, int(cf.jump_a[mm])]
+            jw = torch.as_tensor(cf.jump_w[mm], dtype=torch.float32)
+            off = k * n + mm * u
+            num = num + (jw * tr.nets.fit_error(jp, flat[off : off + u]) ** 2).sum()
+            den += float(jw.sum())
+        if den > 0:
+            ref.append(num / den)
+    assert len(packed) == len(ref)
+    params = list(tr.nets.parameters())
+    g_packed = torch.autograd.grad(packed.sum(), params, allow_unused=True)
+    g_ref = torch.autograd.grad(torch.stack(ref).sum(), params, allow_unused=True)
+    torch.testing.assert_close(packed.sum(), torch.stack(ref).sum(), rtol=1e-5, atol=1e-6)
+    for a, b in zip(g_packed, g_ref, strict=True):
+        if a is None or b is None:
+            assert a is None and b is None
+        else:
+            torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-6)
+
+
+def test_log_values_need_non_negative_rewards() -> None:
+    p = Product(Bridge(), reach_avoid(), reward=RewardConfig(M=-1.0))
+    with pytest.raises(LtlsynthError, match="value_map log"):
+        Trainer(p, LcnfqConfig(**{**FAST.to_dict(), "value_map": "log"}))
+    for bad in ({"value_map": "sqrt"}, {"log_offset": 0.0}, {"explore_uniform": 1.5}):
+        with pytest.raises(LtlsynthError, match="bad LCNFQ option"):
+            LcnfqConfig(**bad)  # type: ignore[arg-type]
+
+
+def test_log_values_learn_the_bridge() -> None:
+    """The log value map (with its mean-seeking fit) reaches the optimum 0.729 too."""
+    from ltlsynth.synth.lcnfq import make_greedy
+
+    p = bridge_product()
+    res = train(p, LcnfqConfig(**{**FAST.to_dict(), "value_map": "log"}))
+    out = rollout(p, make_greedy(res.nets, mask_table(p)), 4000, 12, np.random.default_rng(99))
+    assert out.success_rate == pytest.approx(0.729, abs=0.04)
+    assert res.nets.value_map == "log"
+
+
+def test_uniform_share_lets_count_exploration_stay() -> None:
+    """Held count-guided exploration almost never stays; the uniform share restores it.
+
+    A held move looks ``hold`` mean displacements ahead, into unvisited cells, while "stay"
+    looks at the current cell, which is always visited.
+    """
+    from ltlsynth.spec import load_spec
+
+    root = __import__("pathlib").Path(__file__).resolve().parents[1]
+    p = load_spec(root / "specs" / "mars_exp1.ltl").product()
+    stay = list(p.env.actions).index("stay")
+    shares = {}
+    for share in (0.0, 1.0):
+        e = ExperienceSet(2)
+        lo, hi = p.env.bounds()
+        counts = VisitCounts.grid(lo, hi, 4.0, p.num_q)
+        rng = np.random.default_rng(3)
+        for _ in range(3):
+            collect_episodes(
+                p, e, episodes=8, length=100, epsilon=1.0, values=None,
+                rng=rng, counts=counts, hold=16.0, uniform_share=share,
+            )  # fmt: skip
+        shares[share] = float(np.mean(e.a == stay))
+    assert shares[0.0] < 0.03
+    assert 0.12 < shares[1.0] < 0.3

@@ -66,3 +66,51 @@ def test_bad_architecture_is_refused() -> None:
         make(activation="sigmoid")
     with pytest.raises(ValueError):
         QNets(0, 2, 4)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    v=st.lists(st.floats(0.0, 1e3), min_size=1, max_size=20),
+    c=st.floats(1e-4, 10.0),
+)
+def test_log_value_map_round_trips(v: list[float], c: float) -> None:
+    nets = make(value_map="log", value_offset=c)
+    t = torch.tensor(v, dtype=torch.float64)
+    torch.testing.assert_close(nets.to_value(nets.to_score(t)), t, rtol=1e-9, atol=1e-9 * c)
+    ident = make()
+    assert torch.equal(ident.to_value(t), t) and torch.equal(ident.to_score(t), t)
+
+
+@pytest.mark.parametrize("value_map", ["identity", "log"])
+def test_zero_output_starts_every_value_at_zero(value_map: str) -> None:
+    nets = make(zero_output=True, value_map=value_map, value_offset=0.05)
+    s = torch.randn(7, 2, generator=torch.Generator().manual_seed(1))
+    q = torch.tensor([0, 1, 2, 0, 1, 2, 0])
+    torch.testing.assert_close(nets(s, q), torch.zeros(7, 4), atol=1e-6, rtol=0.0)
+
+
+def test_log_fit_error_is_minimised_at_the_mean_target() -> None:
+    """The log map's relative-error fit seeks the arithmetic mean of noisy targets.
+
+    A squared error on ``log(target + c)`` would settle at the geometric mean, which for a
+    risky move (often 0, sometimes 4) is far below its expected value 1.
+    """
+    c = 0.01
+    nets = make(value_map="log", value_offset=c)
+    targets = torch.tensor([0.0, 0.0, 0.0, 4.0])
+    z = torch.zeros((), requires_grad=True)
+    opt = torch.optim.Rprop([z], lr=0.01)
+    for _ in range(300):
+        opt.zero_grad()
+        (nets.fit_error(z.expand(4), targets) ** 2).mean().backward()
+        opt.step()
+    assert float(nets.to_value(z.detach())) == pytest.approx(1.0, rel=1e-2)
+    geometric = float(torch.exp(torch.log(targets + c).mean()) - c)
+    assert abs(geometric - 1.0) > 0.5
+
+
+def test_bad_value_map_is_refused() -> None:
+    with pytest.raises(ValueError, match="value_map"):
+        make(value_map="sqrt")
+    with pytest.raises(ValueError, match="value_offset"):
+        make(value_map="log", value_offset=0.0)

@@ -263,6 +263,7 @@ def collect_episodes(
     hold: float = 1.0,
     sticky_ties: bool = False,
     counts: VisitCounts | None = None,
+    uniform_share: float = 0.0,
 ) -> int:
     """Run ``episodes`` ε-greedy episodes of at most ``length`` steps; add them to ``experience``.
 
@@ -287,6 +288,10 @@ def collect_episodes(
     state); ``counts`` is updated with every state the runs leave.  The lookahead of a held
     action is its mean displacement in ``experience`` (kept up to date as the runs go) times
     the mean hold.  This changes only which samples are gathered, not what is learned.
+    ``uniform_share`` of the exploratory actions are drawn uniformly instead: with held
+    actions a move looks ahead into unvisited cells while an action whose lookahead cell is
+    the current one ("stay") looks at a visited cell, so pure count guidance almost never
+    samples it, and its value (often the one a "stay there" property needs) is hardly fitted.
     """
     mask = mask_table(product)
     n_env = int(getattr(product, "num_env_actions", None) or mask.shape[1])
@@ -313,6 +318,9 @@ def collect_episodes(
         else:
             reach = max(hold, 1.0) * d_sum / np.maximum(d_num, 1.0)[:, None]
             fresh = count_guided_actions(counts, mask, s, q, reach, jump_targets, rng)
+            if uniform_share > 0:
+                uni = random_valid_actions(mask, qc, rng)
+                fresh = np.where(rng.random(episodes) < uniform_share, uni, fresh)
         start = ~still & (rng.random(episodes) < epsilon)
         durations = rng.geometric(p_end, size=episodes)
         held = np.where(start, fresh, held)

@@ -27,8 +27,9 @@ The algorithm of Section 3, as this module runs it, one *cycle* at a time:
    ``test_horizon`` steps and record its *success* (see :func:`rollout`), the value
    ``U(s0) = max_a B_q0(s0, a)`` (mean over the test runs' start states), the samples used and
    the time.
-4. **Stop** when the greedy success has not improved for ``patience`` cycles, or at a budget
-   (cycles, samples, seconds).  The result is the best greedy policy seen (highest test
+4. **Stop** when the greedy success has not improved for ``patience`` cycles, when
+   ``stop_after_perfect`` cycles have succeeded in every test run, or at a budget (cycles,
+   samples, seconds).  The result is the best greedy policy seen (highest test
    success; the later one on ties).
 
 Success, exactly: a run *succeeds* when, within the horizon, it hit the accepting frontier at
@@ -48,7 +49,7 @@ from __future__ import annotations
 import copy
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
@@ -72,6 +73,7 @@ __all__ = [
     "LcnfqResult",
     "RolloutResult",
     "Trainer",
+    "pad_buckets",
     "rollout",
     "train",
 ]
@@ -97,16 +99,30 @@ class LcnfqConfig:
     #: Count-based exploration in collection (``collect_episodes``' ``counts``): the cell
     #: side of the visit-count grid over the env's bounds, in env units; None: off.
     explore_counts: float | None = None
+    #: With ``explore_counts``: the share of exploratory actions drawn uniformly instead of
+    #: by the counts (``collect_episodes``' ``uniform_share``).
+    explore_uniform: float = 0.0
     input_scaling: str = "bounds"
+    #: How the nets represent values (:mod:`ltlsynth.synth.qnets`): "identity" (the paper's)
+    #: or "log", fitting ``log(Q + c)`` with ``c = log_offset * r_max / (1 - γ)``.
+    value_map: str = "identity"
+    log_offset: float = 1e-3
     zero_init: bool = True
     counterfactual: bool = True
     patience: int = 10
+    #: Stop once this many cycles' greedy policies succeeded in every test run (no test can
+    #: show a later one to be better); None: only ``patience`` and the budgets stop.
+    stop_after_perfect: int | None = None
     max_samples: int | None = None
     max_seconds: float | None = None
     test_runs: int = 20
     test_horizon: int | None = None
     collect_every: int = 1
     rprop_lr: float = 0.01
+    #: Keep Rprop's per-weight step sizes from one sweep to the next within a cycle (the
+    #: targets move a little per sweep; the landscape's scales do not).  False: a fresh
+    #: Rprop per sweep.
+    rprop_carry: bool = False
     seed: int = 0
     device: str = "cpu"
     threads: int = 1
@@ -130,8 +146,15 @@ class LcnfqConfig:
                 self.explore_counts is None or self.explore_counts > 0,
                 "explore_counts (the count grid's cell side) must be > 0",
             ),
+            (0.0 <= self.explore_uniform <= 1.0, "explore_uniform must be in [0, 1]"),
             (self.input_scaling in ("bounds", "data"), "input_scaling must be bounds or data"),
+            (self.value_map in ("identity", "log"), "value_map must be identity or log"),
+            (0.0 < self.log_offset < 1.0, "log_offset must be in (0, 1)"),
             (self.patience >= 1, "patience must be >= 1"),
+            (
+                self.stop_after_perfect is None or self.stop_after_perfect >= 1,
+                "stop_after_perfect must be >= 1",
+            ),
             (self.max_samples is None or self.max_samples >= 1, "max_samples must be >= 1"),
             (self.max_seconds is None or self.max_seconds > 0, "max_seconds must be > 0"),
             (self.test_runs >= 1, "test_runs must be >= 1"),
@@ -273,6 +296,26 @@ def _input_box(env: Any) -> tuple[np.ndarray, np.ndarray] | None:
     return None
 
 
+@dataclass(frozen=True)
+class _Batch:
+    """One padded batch of pattern rows: ``G`` nets, ``W`` rows each (padding has weight 0)."""
+
+    x: torch.Tensor  # float[G, W, n], normalised inputs
+    states: torch.Tensor  # long[G], the nets
+    actions: torch.Tensor  # long[G, W, 1]
+    target_index: torch.Tensor  # long[G, W], into the flat targets of Trainer._targets
+    w: torch.Tensor  # float[G, W]
+    count: torch.Tensor  # float[G], the weight of each net's rows
+
+
+@dataclass(frozen=True)
+class _Patterns:
+    """The counterfactual set of a cycle and its packed pattern batches."""
+
+    cf: CounterfactualSet
+    batches: list[_Batch]
+
+
 @dataclass
 class Trainer:
     """LCNFQ on one product, one cycle at a time (so the CLI can show progress and checkpoint).
@@ -291,6 +334,7 @@ class Trainer:
     best_cycle: int = -1
     best_success: float = -1.0
     since_improvement: int = 0
+    perfect_cycles: int = 0
     seconds: float = 0.0
     stop_reason: str = ""
 
@@ -310,6 +354,16 @@ class Trainer:
             lo, hi = s0.min(axis=0), s0.max(axis=0)
             span = np.maximum(hi - lo, 1.0)
             box = (lo - span, hi + span)
+        r_lo, r_hi = _reward_range(p)
+        self._v_lo, self._v_hi = r_lo / (1.0 - cfg.gamma), r_hi / (1.0 - cfg.gamma)
+        offset = 1.0
+        if cfg.value_map == "log":
+            if not (r_lo >= 0.0 and 0.0 < r_hi < math.inf):
+                raise LtlsynthError(
+                    "value_map log needs rewards in [0, r_max] with a finite r_max > 0 "
+                    f"(this product's are in [{r_lo:g}, {r_hi:g}])"
+                )
+            offset = cfg.log_offset * self._v_hi
         self.nets = QNets(
             p.num_q,
             env.state_dim,
@@ -320,6 +374,8 @@ class Trainer:
             high=box[1],
             generator=gen,
             zero_output=cfg.zero_init,
+            value_map=cfg.value_map,
+            value_offset=offset,
         ).to(self.device)
         self.best_nets = copy.deepcopy(self.nets)
         self.experience = ExperienceSet(env.state_dim)
@@ -329,8 +385,6 @@ class Trainer:
         dead = np.asarray(getattr(p, "dead", np.zeros(p.num_q, dtype=bool)), dtype=bool)
         self._dead_t = torch.as_tensor(dead, device=self.device)
         self.order = [int(q) for q in p.backward_order()]
-        r_lo, r_hi = _reward_range(p)
-        self._v_lo, self._v_hi = r_lo / (1.0 - cfg.gamma), r_hi / (1.0 - cfg.gamma)
 
     # ------------------------------------------------------------------ acting
     def greedy(self, nets: QNets | None = None) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
@@ -414,14 +468,16 @@ class Trainer:
                 hold=cfg.explore_hold,
                 sticky_ties=cfg.sticky_ties,
                 counts=self._visit_counts(),
+                uniform_share=cfg.explore_uniform,
             )
         if self.cycle == 0 and cfg.input_scaling == "data" and len(self.experience):
             self._scale_from_data()
         loss = math.nan
         if cfg.counterfactual:
-            cf = self._counterfactual_set()
+            pats = self._patterns(self._counterfactual_set())
+            opt = torch.optim.Rprop(self.nets.parameters(), lr=cfg.rprop_lr)
             for _ in range(cfg.sweeps):
-                loss = self._fit_counterfactual(cf)
+                loss = self._fit_counterfactual(pats, opt if cfg.rprop_carry else None)
         else:
             for _ in range(cfg.sweeps):
                 loss = self._fit_backwards()
@@ -438,6 +494,8 @@ class Trainer:
         )
         self.seconds = rec.seconds
         self.history.append(rec)
+        if rec.success_rate >= 1.0:
+            self.perfect_cycles += 1
         if rec.success_rate > self.best_success:
             self.since_improvement = 0
         else:
@@ -447,7 +505,10 @@ class Trainer:
             self.best_cycle = rec.cycle
             self.best_nets.load_state_dict(self.nets.state_dict())
         self.cycle += 1
-        if self.best_success > 0 and self.since_improvement >= cfg.patience:
+        done_after = cfg.stop_after_perfect
+        if done_after is not None and self.perfect_cycles >= done_after:
+            self.stop_reason = f"every test run succeeded in {done_after} cycles"
+        elif self.best_success > 0 and self.since_improvement >= cfg.patience:
             self.stop_reason = f"no improvement for {cfg.patience} cycles"
         elif self.cycle >= cfg.cycles:
             self.stop_reason = f"cycle budget ({cfg.cycles})"
@@ -497,7 +558,7 @@ class Trainer:
             for _ in range(cfg.epochs):
                 opt.zero_grad(set_to_none=False)
                 pred = self.nets.forward_one(xs, q).gather(1, acts[:, None]).squeeze(1)
-                loss = torch.mean((pred - target) ** 2)
+                loss = torch.mean(self.nets.fit_error(pred, target) ** 2)
                 loss.backward()
                 opt.step()
             losses.append(float(loss.detach()))
@@ -512,72 +573,128 @@ class Trainer:
         noise = np.random.default_rng([self.config.seed, 5, self.cycle])
         return counterfactual(self.product, self.experience, self.order, noise)
 
-    def _fit_counterfactual(self, cf: CounterfactualSet) -> float:
+    def _fit_counterfactual(
+        self, cf: CounterfactualSet | _Patterns, opt: torch.optim.Optimizer | None = None
+    ) -> float:
         """Fit every live B_q on all of the counterfactual experience; return the mean loss.
 
-        Each net's pattern set is the whole env block (and its jumps at every visited
-        state), so the nets share their inputs and are fitted together: one batched
-        forward pass per Rprop epoch for all of them.  Rprop adapts each weight's step from
-        the sign of its own gradient only, and no weight of B_q enters another net's loss,
-        so one optimiser over the sum of the per-net losses takes exactly the steps that one
-        optimiser per net would.  The targets are read from the nets as they are at the
-        start of the sweep (every sweep moves values one automaton step further backwards,
-        where the paper's schedule moves them through the whole order at once; ``sweeps``
-        sets how many per cycle).
+        Each net's pattern set is every env transition of E read from its automaton state
+        (and its jumps at every visited state), restricted to the consistent rows
+        (``cf.weight``, ``cf.jump_w``).  The nets are fitted together: Rprop adapts each
+        weight's step from the sign of its own gradient only, and no weight of B_q enters
+        another net's loss, so one optimiser over the sum of the per-net losses takes exactly
+        the steps that one optimiser per net would.  The pattern sets are packed into a few
+        padded batches (:class:`_Patterns`), so a net pays only for its own patterns and an
+        Rprop epoch is a handful of batched matmuls whatever the number of nets.  The targets
+        are read from the nets as they are at the start of the sweep (every sweep moves
+        values one automaton step further backwards, where the paper's schedule moves them
+        through the whole order at once; ``sweeps`` sets how many per cycle).  ``opt``, when
+        given, carries Rprop's step sizes over from an earlier sweep of the same cycle.
         """
-        cfg, dev = self.config, self.device
-        n, k = cf.s.shape[0], cf.states.shape[0]
-        if n == 0 and cf.jump_r.size == 0:
+        cfg = self.config
+        pats = cf if isinstance(cf, _Patterns) else self._patterns(cf)
+        if not pats.batches:
             return math.nan
-        f32 = torch.float32
-        states = torch.as_tensor(cf.states, device=dev)
+        flat_target = self._targets(pats)
+        if opt is None:
+            opt = torch.optim.Rprop(self.nets.parameters(), lr=cfg.rprop_lr)
+        batches = [
+            (b.x, b.states, b.actions, flat_target[b.target_index], b.w, b.count)
+            for b in pats.batches
+        ]
+        per = torch.full((1,), math.nan)
+        for _ in range(cfg.epochs):
+            opt.zero_grad(set_to_none=False)
+            per = self._batch_losses(batches)
+            per.sum().backward()
+            opt.step()
+        return float(per.detach().mean())
+
+    def _batch_losses(self, batches: Sequence[tuple[torch.Tensor, ...]]) -> torch.Tensor:
+        """The loss of each net of the packed batches (weighted mean squared fit error)."""
+        losses = []
+        for xs, sts, acts, tgt, w, cnt in batches:
+            pred = self.nets.head(xs, sts).gather(2, acts).squeeze(2)  # [G, W]
+            err = self.nets.fit_error(pred, tgt)
+            losses.append((w * err**2).sum(dim=1) / cnt)
+        return torch.cat(losses)
+
+    def _patterns(self, cf: CounterfactualSet) -> _Patterns:
+        """Pack the consistent rows of ``cf`` into padded per-net batches (once per cycle)."""
+        dev, f32 = self.device, torch.float32
+        n, k = cf.s.shape[0], cf.states.shape[0]
+        m, u = cf.jump_w.shape
+        x_all = torch.as_tensor(cf.s, dtype=f32, device=dev)
+        if m:
+            x_all = torch.cat([x_all, torch.as_tensor(cf.visited, dtype=f32, device=dev)])
+        # the pattern rows of each net slot: (input row, action, flat target index, weight)
+        rows: list[tuple[np.ndarray, ...]] = []
+        slot = {int(q): j for j, q in enumerate(cf.states.tolist())}
+        slot_of_jump = np.asarray([slot[int(q)] for q in cf.jump_q.tolist()], dtype=np.int64)
+        for j in range(k):
+            i = np.flatnonzero(cf.weight[j])
+            parts = [(i, cf.a[i], j * n + i, cf.weight[j, i])]
+            for mm in np.flatnonzero(slot_of_jump == j).tolist():
+                v = np.flatnonzero(cf.jump_w[mm])
+                act = np.full(v.size, cf.jump_a[mm], dtype=np.int64)
+                parts.append((n + v, act, k * n + mm * u + v, cf.jump_w[mm, v]))
+            rows.append(tuple(np.concatenate(c) for c in zip(*parts, strict=True)))
+        batches = []
+        for group in pad_buckets([r_[0].size for r_ in rows]):
+            width = max(rows[j][0].size for j in group)
+            xi = np.zeros((len(group), width), dtype=np.int64)
+            ai = np.zeros((len(group), width), dtype=np.int64)
+            ti = np.zeros((len(group), width), dtype=np.int64)
+            wi = np.zeros((len(group), width), dtype=np.float64)
+            for g, j in enumerate(group):
+                size = rows[j][0].size
+                xi[g, :size], ai[g, :size], ti[g, :size], wi[g, :size] = rows[j]
+            w = torch.as_tensor(wi, dtype=f32, device=dev)
+            with torch.no_grad():
+                x = self.nets.normalise(x_all[torch.as_tensor(xi, device=dev)])  # [G, W, n]
+            batches.append(
+                _Batch(
+                    x=x,
+                    states=torch.as_tensor(cf.states[group], device=dev),
+                    actions=torch.as_tensor(ai, device=dev)[:, :, None],
+                    target_index=torch.as_tensor(ti, device=dev),
+                    w=w,
+                    count=w.sum(dim=1).clamp(min=1e-12),
+                )
+            )
+        return _Patterns(cf=cf, batches=batches)
+
+    def _targets(self, pats: _Patterns) -> torch.Tensor:
+        """The fitted Q-iteration targets of every counterfactual row, flat (env, then jumps).
+
+        ``r + γ max_{a' valid at q'} B_q'(s', a')`` from the nets as they are now, ``r``
+        where the row ends in the sink; clipped to the value range.
+        """
+        cf, cfg, dev, f32 = pats.cf, self.config, self.device, torch.float32
+        n = cf.s.shape[0]
         with torch.no_grad():
-            s2 = torch.as_tensor(cf.s2, dtype=f32, device=dev)
-            v2 = self._max_valid_all(s2)  # [Q, N]
+            v2 = self._max_valid_all(torch.as_tensor(cf.s2, dtype=f32, device=dev))  # [Q, N]
             q2 = torch.as_tensor(cf.q2, device=dev)
             nxt = v2[q2.clamp(min=0), torch.arange(n, device=dev)[None, :]]
             done = torch.as_tensor(cf.done, device=dev)
             r = torch.as_tensor(cf.r, dtype=f32, device=dev)
             target = r + cfg.gamma * torch.where(done, torch.zeros_like(nxt), nxt)
-            target = target.clamp(self._v_lo, self._v_hi)
-            w = torch.as_tensor(cf.weight, dtype=f32, device=dev)
-            count = w.sum(dim=1)
-            m = cf.jump_q.shape[0]
-            if m:
+            targets = [target.clamp(self._v_lo, self._v_hi).reshape(-1)]
+            if cf.jump_q.shape[0]:
                 vis = torch.as_tensor(cf.visited, dtype=f32, device=dev)
                 vv = self._max_valid_all(vis)  # [Q, U]
                 jq2 = torch.as_tensor(cf.jump_q2, device=dev)
                 jn = vv[jq2.clamp(min=0)]
                 jn = torch.where((jq2 >= 0)[:, None], jn, torch.zeros_like(jn))
                 jt = torch.as_tensor(cf.jump_r, dtype=f32, device=dev) + cfg.gamma * jn
-                jt = jt.clamp(self._v_lo, self._v_hi)
-                slot = torch.as_tensor(np.searchsorted(cf.states, cf.jump_q), device=dev)
-                jw = torch.as_tensor(cf.jump_w, dtype=f32, device=dev)
-                count = count.index_add(0, slot, jw.sum(dim=1))
-                jq = torch.as_tensor(cf.jump_q, device=dev)
-                ja = torch.as_tensor(cf.jump_a, device=dev)
-        s = torch.as_tensor(cf.s, dtype=f32, device=dev)
-        a = torch.as_tensor(cf.a, device=dev).view(1, -1, 1).expand(k, -1, 1)
-        opt = torch.optim.Rprop(self.nets.parameters(), lr=cfg.rprop_lr)
-        per = torch.zeros(k)
-        for _ in range(cfg.epochs):
-            opt.zero_grad(set_to_none=False)
-            pred = self.nets.forward_all(s, states).gather(2, a).squeeze(2)  # [K, N]
-            sq = (w * (pred - target) ** 2).sum(dim=1)
-            if m:
-                jp = self.nets.forward_all(vis, jq)  # [M, U, A]
-                jp = jp.gather(2, ja.view(-1, 1, 1).expand(-1, jp.shape[1], 1)).squeeze(2)
-                sq = sq.index_add(0, slot, (jw * (jp - jt) ** 2).sum(dim=1))
-            per = sq / count.clamp(min=1.0)
-            per.sum().backward()
-            opt.step()
-        return float(per.detach().mean())
+                targets.append(jt.clamp(self._v_lo, self._v_hi).reshape(-1))
+            return torch.cat(targets)
 
     def _max_valid_all(self, s: torch.Tensor) -> torch.Tensor:
         """``max_{a valid at q} B_q(s, a)`` for every automaton state q: ``[Q, N]``."""
         vals = self.nets.forward_all(s)
         vals = torch.where(self._mask_t[:, None, :], vals, torch.full_like(vals, -math.inf))
-        return vals.max(dim=2).values
+        return self.nets.to_value(vals.max(dim=2).values)
 
     def run(self, on_cycle: Callable[[Trainer, CycleRecord], None] | None = None) -> LcnfqResult:
         """Run cycles until a stopping rule fires; call ``on_cycle`` after each."""
@@ -618,6 +735,7 @@ class Trainer:
             "best_cycle": self.best_cycle,
             "best_success": self.best_success,
             "since_improvement": self.since_improvement,
+            "perfect_cycles": self.perfect_cycles,
             "seconds": self.seconds,
             "stop_reason": self.stop_reason,
         }
@@ -636,8 +754,33 @@ class Trainer:
         self.best_cycle = int(d["best_cycle"])
         self.best_success = float(d["best_success"])
         self.since_improvement = int(d["since_improvement"])
+        self.perfect_cycles = int(d.get("perfect_cycles", 0))
         self.seconds = float(d["seconds"])
         self.stop_reason = str(d["stop_reason"])
+
+
+def pad_buckets(sizes: list[int], slack: float = 1.5) -> list[list[int]]:
+    """Group the indices of ``sizes`` (pattern-set sizes) into batches padded to their largest.
+
+    Indices with size 0 are left out.  The rest, largest first (ties by index), join the
+    current batch while padding it to its first (largest) member's size keeps it within
+    ``slack`` times the patterns it really holds; otherwise they open a new batch.  So the
+    padded work is at most ``slack`` times the real work, in as few batches as that allows
+    for a greedy pass.
+    """
+    if slack < 1.0:
+        raise ValueError("slack must be >= 1")
+    order = sorted((i for i, n in enumerate(sizes) if n > 0), key=lambda i: (-sizes[i], i))
+    out: list[list[int]] = []
+    width = held = 0
+    for i in order:
+        if out and width * (len(out[-1]) + 1) <= slack * (held + sizes[i]):
+            out[-1].append(i)
+            held += sizes[i]
+        else:
+            out.append([i])
+            width = held = sizes[i]
+    return out
 
 
 def _rng_state_to_plain(state: dict[str, Any]) -> dict[str, Any]:

@@ -165,6 +165,8 @@ class Policy:
                 int(arch["num_actions"]),
                 int(arch["hidden"]),
                 activation=str(arch["activation"]),
+                value_map=str(arch.get("value_map", "identity")),
+                value_offset=float(arch.get("value_offset", 1.0)),
                 low=np.asarray(arch["low"], dtype=np.float64),
                 high=np.asarray(arch["high"], dtype=np.float64),
             )

@@ -14,6 +14,16 @@ targets and the greedy policy cheap.
 
 Inputs are scaled to about [-1, 1] by an affine map fixed at construction (from the env's
 bounds or from data): Rprop's sign-based steps assume inputs of unit order.
+
+Value map.  The nets output *scores* z, which are what is fitted; the value is ``Q = m(z)``.
+With ``value_map="identity"`` (the paper's) ``Q = z``.  With ``value_map="log"`` the nets fit
+``z = log(Q + c)``, ``Q = exp(z) - c`` (``c = value_offset > 0``): the logarithmic mapping of
+van Seijen, Fatemi, Tavakoli, "Using a Logarithmic Mapping to Enable Lower Discount Factors
+in Reinforcement Learning" (NeurIPS 2019), for non-negative values.  A discounted value
+shrinks by the factor γ per step away from the reward, so in value space the action gaps far
+from the goal are tiny next to the fitting error near it; in log space every step is the
+same gap ``log γ``, and a squared-error fit spends its precision evenly along the way.  The
+map is monotone, so the greedy action of the scores is the greedy action of the values.
 """
 
 from __future__ import annotations
@@ -24,9 +34,10 @@ import numpy as np
 import torch
 from torch import nn
 
-__all__ = ["ACTIVATIONS", "QNets"]
+__all__ = ["ACTIVATIONS", "VALUE_MAPS", "QNets"]
 
 ACTIVATIONS = ("tanh", "relu")
+VALUE_MAPS = ("identity", "log")
 #: Up to this many automaton states :meth:`QNets.forward` evaluates every net on every row.
 DENSE_MAX_Q = 16
 
@@ -37,7 +48,8 @@ class QNets(nn.Module):
     ``low``/``high`` give the box the inputs are scaled from (to [-1, 1]); dimensions with
     ``high == low`` are only shifted.  Weights are drawn from ``generator`` (a seeded
     ``torch.Generator``) with the usual fan-in uniform initialisation, so construction is
-    deterministic; with ``zero_output`` the output layer starts at zero (all values 0).
+    deterministic; with ``zero_output`` the output layer starts at zero weights and every
+    value at 0.  ``value_map``/``value_offset``: see the module docstring.
     """
 
     def __init__(
@@ -53,10 +65,19 @@ class QNets(nn.Module):
         generator: torch.Generator | None = None,
         dtype: torch.dtype = torch.float32,
         zero_output: bool = False,
+        value_map: str = "identity",
+        value_offset: float = 1.0,
     ) -> None:
         super().__init__()
         if activation not in ACTIVATIONS:
             raise ValueError(f"activation must be one of {ACTIVATIONS}, not {activation!r}")
+        if value_map not in VALUE_MAPS:
+            raise ValueError(f"value_map must be one of {VALUE_MAPS}, not {value_map!r}")
+        if not (math.isfinite(value_offset) and value_offset > 0):
+            raise ValueError("value_offset must be a finite number > 0")
+        self.value_map = value_map
+        self.value_offset = float(value_offset)
+
         if min(num_q, state_dim, num_actions, hidden) < 1:
             raise ValueError("num_q, state_dim, num_actions and hidden must be positive")
         self.num_q, self.state_dim, self.num_actions, self.hidden = (
@@ -91,10 +112,38 @@ class QNets(nn.Module):
             # targets of that action, so an action never tried in a region does not inherit
             # optimistic values there: no extrapolated max feeds on itself in fitted Q-iteration.
             self.w2 = nn.Parameter(torch.zeros((num_q, hidden, num_actions), dtype=dtype))
-            self.b2 = nn.Parameter(torch.zeros((num_q, num_actions), dtype=dtype))
+            zero = self.to_score(torch.zeros((), dtype=dtype))
+            self.b2 = nn.Parameter(torch.full((num_q, num_actions), float(zero), dtype=dtype))
         else:
             self.w2 = uniform((num_q, hidden, num_actions), hidden)
             self.b2 = uniform((num_q, num_actions), hidden)
+
+    def to_value(self, z: torch.Tensor) -> torch.Tensor:
+        """Scores (what the nets output) to values: the value map (module docstring)."""
+        if self.value_map == "log":
+            return torch.exp(z) - self.value_offset
+        return z
+
+    def to_score(self, v: torch.Tensor) -> torch.Tensor:
+        """Values to scores, the inverse of :meth:`to_value` (values below ``-c`` are clipped)."""
+        if self.value_map == "log":
+            return torch.log((v + self.value_offset).clamp(min=1e-30))
+        return v
+
+    def fit_error(self, z: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+        """The residual whose square the fit minimises, for scores ``z`` and value targets.
+
+        Identity map: ``z - target``.  Log map: the *relative* error
+        ``(Q - target) / (Q + c)`` with the denominator held fixed (no gradient through it),
+        so the gradient with respect to the score is ``2 (Q - target) / (Q + c)``: a fit
+        with precision relative to the value's own scale whose stationary point is the mean
+        target, not the geometric mean that a squared error on ``log(target + c)`` would
+        give (that one shrinks every backup of a stochastic transition).
+        """
+        if self.value_map == "log":
+            scale = torch.exp(z)
+            return (scale - self.value_offset - target) / scale.detach()
+        return z - target
 
     def _act(self, h: torch.Tensor) -> torch.Tensor:
         return torch.tanh(h) if self.activation == "tanh" else torch.relu(h)
@@ -103,30 +152,8 @@ class QNets(nn.Module):
         """Scale raw env states to about [-1, 1]."""
         return (s - self.centre) * self.inv_half
 
-    def forward(self, s: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
-        """Return ``B_{q[i]}(s[i])`` for each row: shape ``[N, num_actions]``.
-
-        ``s`` is ``[N, state_dim]`` (raw env states), ``q`` is ``[N]`` (long).  With few
-        automaton states every net is evaluated on every row (dense batched matmuls) and the
-        wanted rows are gathered; with many, the weights are gathered per row.  Both give
-        the same values; the first is several times faster for small batches.
-        """
-        if self.num_q <= DENSE_MAX_Q:
-            out = self.forward_all(s)  # [Q, N, A]
-            idx = q.long().view(1, -1, 1).expand(1, -1, self.num_actions)
-            return out.gather(0, idx).squeeze(0)
-        x = self.normalise(s)
-        h = self._act(torch.einsum("ni,nih->nh", x, self.w1[q]) + self.b1[q])
-        return torch.einsum("nh,nha->na", h, self.w2[q]) + self.b2[q]
-
-    def forward_all(self, s: torch.Tensor, states: torch.Tensor | None = None) -> torch.Tensor:
-        """Return ``B_q(s)`` for every automaton state q and every row: ``[num_q, N, A]``.
-
-        With ``states`` (long ``[K]``) only those nets, in that order: ``[K, N, A]``.  The
-        counterfactual fit of :mod:`ltlsynth.synth.lcnfq` trains every net on the same env
-        states, so this one batched pass is its whole forward computation.
-        """
-        x = self.normalise(s)
+    def head(self, x: torch.Tensor, states: torch.Tensor | None = None) -> torch.Tensor:
+        """:meth:`forward_all` on states already :meth:`normalise`-d (the fit reuses them)."""
         w1: torch.Tensor
         b1: torch.Tensor
         w2: torch.Tensor
@@ -138,13 +165,39 @@ class QNets(nn.Module):
         h = self._act(torch.matmul(x, w1) + b1[:, None, :])
         return torch.matmul(h, w2) + b2[:, None, :]
 
+    def forward(self, s: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
+        """Return the values ``B_{q[i]}(s[i])`` for each row: shape ``[N, num_actions]``.
+
+        ``s`` is ``[N, state_dim]`` (raw env states), ``q`` is ``[N]`` (long).  With few
+        automaton states every net is evaluated on every row (dense batched matmuls) and the
+        wanted rows are gathered; with many, the weights are gathered per row.  Both give
+        the same values; the first is several times faster for small batches.
+        """
+        if self.num_q <= DENSE_MAX_Q:
+            out = self.forward_all(s)  # [Q, N, A]
+            idx = q.long().view(1, -1, 1).expand(1, -1, self.num_actions)
+            return self.to_value(out.gather(0, idx).squeeze(0))
+        x = self.normalise(s)
+        h = self._act(torch.einsum("ni,nih->nh", x, self.w1[q]) + self.b1[q])
+        return self.to_value(torch.einsum("nh,nha->na", h, self.w2[q]) + self.b2[q])
+
+    def forward_all(self, s: torch.Tensor, states: torch.Tensor | None = None) -> torch.Tensor:
+        """Return the scores of every automaton state's net on every row: ``[num_q, N, A]``.
+
+        With ``states`` (long ``[K]``) only those nets, in that order: ``[K, N, A]``.  ``s`` is
+        ``[N, n]`` (the same rows for every net) or ``[K, N, n]`` (rows of their own per net,
+        as the packed pattern batches of :mod:`ltlsynth.synth.lcnfq` have).  These are scores,
+        the fitted outputs; :meth:`to_value` maps them to values.
+        """
+        return self.head(self.normalise(s), states)
+
     def forward_one(self, s: torch.Tensor, q: int) -> torch.Tensor:
-        """Return ``B_q(s)`` for a batch of states all at automaton state ``q`` (plain matmul)."""
+        """The scores of net ``q`` on a batch of states (plain matmul; :meth:`to_value` maps)."""
         x = self.normalise(s)
         h = self._act(x @ self.w1[q] + self.b1[q])
         return h @ self.w2[q] + self.b2[q]
 
-    def config(self) -> dict[str, int | str]:
+    def config(self) -> dict[str, int | str | float]:
         """The constructor arguments that fix the architecture (for the policy file)."""
         return {
             "num_q": self.num_q,
@@ -152,6 +205,8 @@ class QNets(nn.Module):
             "num_actions": self.num_actions,
             "hidden": self.hidden,
             "activation": self.activation,
+            "value_map": self.value_map,
+            "value_offset": self.value_offset,
         }
 
     def set_input_box(self, low: np.ndarray, high: np.ndarray) -> None:
