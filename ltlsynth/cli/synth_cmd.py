@@ -35,6 +35,7 @@ ENGINE_DEFAULTS: dict[str, Any] = {
     "explore_hold": 16.0,
     "sweeps": 3,
     "patience": 10,
+    "stop_after_perfect": 3,
     "test_runs": 20,
     "input_scaling": "data",
 }
