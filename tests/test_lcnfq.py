@@ -520,3 +520,18 @@ def test_uniform_share_lets_count_exploration_stay() -> None:
         shares[share] = float(np.mean(e.a == stay))
     assert shares[0.0] < 0.03
     assert 0.12 < shares[1.0] < 0.3
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_stop_after_perfect_stops_at_the_kth_perfect_cycle(seed: int) -> None:
+    cfg = LcnfqConfig(**{**FAST.to_dict(), "test_runs": 1, "stop_after_perfect": 2, "seed": seed})
+    tr = Trainer(bridge_product(), cfg)
+    res = tr.run()
+    perfect = [r.cycle for r in res.history if r.success_rate >= 1.0]
+    if res.stop_reason.startswith("every test run succeeded"):
+        assert len(perfect) == 2 and perfect[-1] == res.history[-1].cycle
+    else:
+        assert len(perfect) < 2
+    assert tr.state_dict()["perfect_cycles"] == len(perfect)
+    with pytest.raises(LtlsynthError, match="stop_after_perfect"):
+        LcnfqConfig(stop_after_perfect=0)
