@@ -163,3 +163,24 @@ def test_save_is_atomic_on_failure(
         save_policy(policy, path)
     assert path.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["policy.pt"]
+
+
+def test_log_value_map_survives_the_file(tmp_path: Path) -> None:
+    """A policy trained with the log value map reads back with the same map and values."""
+    p = bridge_product(fg_t())
+    cfg = LcnfqConfig(
+        hidden=8, episodes=4, episode_length=6, cycles=2, epochs=5, seed=2, value_map="log"
+    )
+    res = Trainer(p, cfg).run()
+    pol = policy_from_nets(
+        res.nets, p, config=cfg.to_dict(), history=[], summary={},
+        spec_text="F G t\n", spec_sha256="cd" * 32, seed=2,
+    )  # fmt: skip
+    path = tmp_path / "log.pt"
+    save_policy(pol, path)
+    back = load_policy(path)
+    assert back.nets.value_map == "log"
+    assert back.nets.value_offset == pytest.approx(res.nets.value_offset)
+    s = np.random.default_rng(3).uniform(0, 3, size=(40, 2))
+    q = np.random.default_rng(4).integers(0, 2, size=40)
+    np.testing.assert_allclose(back.values(s, q), pol.values(s, q))

@@ -475,9 +475,11 @@ class Trainer:
         loss = math.nan
         if cfg.counterfactual:
             pats = self._patterns(self._counterfactual_set())
-            opt = torch.optim.Rprop(self.nets.parameters(), lr=cfg.rprop_lr)
+            carried = None
+            if cfg.rprop_carry:
+                carried = torch.optim.Rprop(self.nets.parameters(), lr=cfg.rprop_lr)
             for _ in range(cfg.sweeps):
-                loss = self._fit_counterfactual(pats, opt if cfg.rprop_carry else None)
+                loss = self._fit_counterfactual(pats, carried)
         else:
             for _ in range(cfg.sweeps):
                 loss = self._fit_backwards()
