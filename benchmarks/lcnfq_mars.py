@@ -42,12 +42,15 @@ PAPER = {
     "exp2": {"samples": 2680, "cycles": 40, "seconds": 166.13, "success": 0.98, "value": 0.1094},
 }
 
-#: The LCNFQ settings of this benchmark (spec options fill in the rest).  Both explore with
-#: visit counts on a 4 km grid (``explore_counts``).  In experiment 1 with uniform held
-#: actions ~80 % of the samples were spent before target 1 and target 2 was rarely reached.
-#: With the counts more of its runs end early in the sink, so it gets 20 cycles to use the
-#: sample budget (still capped at the paper's 7168; 20 cycles without the counts: 70 % and
-#: 58 % mean success on seeds 0-9 and 10-19).
+#: The LCNFQ settings of this benchmark (the command line's engine settings and the spec's
+#: options fill in the rest; those include stopping once three cycles' greedy policies
+#: succeeded in every test run).  Both explore with visit counts on a 4 km grid
+#: (``explore_counts``).  Experiment 1 -- a long route past a ridge tip into a target it
+#: must never leave -- also uses: the log value map (action gaps far from the goal are tiny
+#: in value space), 64 hidden units, half of the exploratory actions uniform (count guidance
+#: alone never tries "stay", the one action the last automaton state needs), 8 sweeps of 10
+#: Rprop epochs with step sizes carried between sweeps (values move one step per sweep),
+#: and up to 40 cycles within 15 s (slow seeds find their policy in cycles 20-30).
 SETTINGS: dict[str, dict[str, Any]] = {
     "exp1": {
         "hidden": 64,
