@@ -48,7 +48,7 @@ PAPER = {
 #: (``explore_counts``).  Experiment 1 -- a long route past a ridge tip into a target it
 #: must never leave -- also uses: the log value map (action gaps far from the goal are tiny
 #: in value space), 64 hidden units, half of the exploratory actions uniform (count guidance
-#: alone never tries "stay", the one action the last automaton state needs), 8 sweeps of 10
+#: alone almost never tries "stay", the action the last automaton state needs), 8 sweeps of 10
 #: Rprop epochs with step sizes carried between sweeps (values move one step per sweep),
 #: and up to 40 cycles within 15 s (slow seeds find their policy in cycles 20-30).
 SETTINGS: dict[str, dict[str, Any]] = {
