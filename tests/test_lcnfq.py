@@ -442,8 +442,7 @@ def test_packed_losses_equal_the_dense_per_net_losses(
     cf = tr._counterfactual_set()
     pats = tr._patterns(cf)
     flat = tr._targets(pats)
-    batches = [(b.x, b.states, b.actions, flat[b.target_index], b.w, b.count) for b in pats.batches]
-    packed = tr._batch_losses(batches)
+    packed = tr._batch_losses(pats.batches, [flat[b.target_index] for b in pats.batches])
     n, k = cf.s.shape[0], cf.states.shape[0]
     u = cf.jump_w.shape[1]
     s = torch.as_tensor(cf.s, dtype=torch.float32)

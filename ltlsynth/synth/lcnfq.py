@@ -65,7 +65,7 @@ from ltlsynth.synth.experience import (
     counterfactual,
     mask_table,
 )
-from ltlsynth.synth.qnets import QNets
+from ltlsynth.synth.qnets import VALUE_MAPS, QNets
 
 __all__ = [
     "CycleRecord",
@@ -148,7 +148,7 @@ class LcnfqConfig:
             ),
             (0.0 <= self.explore_uniform <= 1.0, "explore_uniform must be in [0, 1]"),
             (self.input_scaling in ("bounds", "data"), "input_scaling must be bounds or data"),
-            (self.value_map in ("identity", "log"), "value_map must be identity or log"),
+            (self.value_map in VALUE_MAPS, f"value_map must be one of {VALUE_MAPS}"),
             (0.0 < self.log_offset < 1.0, "log_offset must be in (0, 1)"),
             (self.patience >= 1, "patience must be >= 1"),
             (
@@ -576,7 +576,7 @@ class Trainer:
         return counterfactual(self.product, self.experience, self.order, noise)
 
     def _fit_counterfactual(
-        self, cf: CounterfactualSet | _Patterns, opt: torch.optim.Optimizer | None = None
+        self, pats: _Patterns, opt: torch.optim.Optimizer | None = None
     ) -> float:
         """Fit every live B_q on all of the counterfactual experience; return the mean loss.
 
@@ -594,31 +594,29 @@ class Trainer:
         given, carries Rprop's step sizes over from an earlier sweep of the same cycle.
         """
         cfg = self.config
-        pats = cf if isinstance(cf, _Patterns) else self._patterns(cf)
         if not pats.batches:
             return math.nan
         flat_target = self._targets(pats)
         if opt is None:
             opt = torch.optim.Rprop(self.nets.parameters(), lr=cfg.rprop_lr)
-        batches = [
-            (b.x, b.states, b.actions, flat_target[b.target_index], b.w, b.count)
-            for b in pats.batches
-        ]
+        targets = [flat_target[b.target_index] for b in pats.batches]
         per = torch.full((1,), math.nan)
         for _ in range(cfg.epochs):
             opt.zero_grad(set_to_none=False)
-            per = self._batch_losses(batches)
+            per = self._batch_losses(pats.batches, targets)
             per.sum().backward()
             opt.step()
         return float(per.detach().mean())
 
-    def _batch_losses(self, batches: Sequence[tuple[torch.Tensor, ...]]) -> torch.Tensor:
+    def _batch_losses(
+        self, batches: Sequence[_Batch], targets: Sequence[torch.Tensor]
+    ) -> torch.Tensor:
         """The loss of each net of the packed batches (weighted mean squared fit error)."""
         losses = []
-        for xs, sts, acts, tgt, w, cnt in batches:
-            pred = self.nets.head(xs, sts).gather(2, acts).squeeze(2)  # [G, W]
+        for b, tgt in zip(batches, targets, strict=True):
+            pred = self.nets.head(b.x, b.states).gather(2, b.actions).squeeze(2)  # [G, W]
             err = self.nets.fit_error(pred, tgt)
-            losses.append((w * err**2).sum(dim=1) / cnt)
+            losses.append((b.w * err**2).sum(dim=1) / b.count)
         return torch.cat(losses)
 
     def _patterns(self, cf: CounterfactualSet) -> _Patterns:
