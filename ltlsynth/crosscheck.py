@@ -351,8 +351,15 @@ def _rename_aps(a: Automaton, back: dict[str, str]) -> Automaton:
     return a.with_(aps=new)
 
 
-def run_tool(tool: Tool, f: Formula, timeout: float | None = None) -> ToolRun:
-    """Translate ``f`` with ``tool``; failures are returned as a status, never raised."""
+def run_tool(
+    tool: Tool, f: Formula, timeout: float | None = None, cwd: str | None = None
+) -> ToolRun:
+    """Translate ``f`` with ``tool``; failures are returned as a status, never raised.
+
+    The command runs in ``cwd`` (default: the caller's working folder, as ltlcross does, so
+    ``./my-ltl2ba %s >%O`` finds the tool); only the ``%F``/``%O`` files live in a temporary
+    folder, named by absolute paths.
+    """
     start = time.perf_counter()
     if tool.function is not None:
         try:
@@ -377,7 +384,7 @@ def run_tool(tool: Tool, f: Formula, timeout: float | None = None) -> ToolRun:
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             start_new_session=True,
-            cwd=tmp,
+            cwd=cwd,
         )
         try:
             out, err = proc.communicate(timeout=timeout)

@@ -91,3 +91,49 @@ def test_broken_tool_is_reported_not_raised() -> None:
     assert r.exit_code == 1
     assert "P(broken): exit: exit code 7" in r.output
     assert "Traceback" not in r.output
+
+
+_G_A = """HOA: v1
+States: 1
+Start: 0
+AP: 1 "a"
+acc-name: Buchi
+Acceptance: 1 Inf(0)
+--BODY--
+State: 0 {0}
+[0] 0
+--END--
+"""
+
+_F_NOT_A = """HOA: v1
+States: 2
+Start: 0
+AP: 1 "a"
+acc-name: Buchi
+Acceptance: 1 Inf(0)
+--BODY--
+State: 0
+[0] 0
+[!0] 1
+State: 1 {0}
+[t] 1
+--END--
+"""
+
+
+def test_a_tool_named_by_a_relative_path_runs_in_the_callers_folder(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # Broken when tools run in a temporary folder: "./my-ltl2ba: not found", exit 1.
+    script = tmp_path / "my-ltl2ba"
+    script.write_text(
+        "#!/bin/sh\n"
+        f"case \"$1\" in\n  'G a') cat <<'E'\n{_G_A}E\n;;\n  *) cat <<'E'\n{_F_NOT_A}E\n;;\nesac\n"
+    )
+    script.chmod(0o755)
+    (tmp_path / "formulas.ltl").write_text("G a\n")
+    monkeypatch.chdir(tmp_path)
+    r = run("-F", "formulas.ltl", "--tool", "ltlsynth:ldba", "--tool", "mine=./my-ltl2ba %f >%O")
+    assert r.exit_code == 0, r.output
+    assert "No problem detected." in r.output
+    assert "mine" in r.output
