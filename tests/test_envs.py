@@ -27,6 +27,7 @@ from ltlsynth.envs.tasks import (
     patrol,
 )
 from ltlsynth.errors import EnvError, MapError
+from ltlsynth.ltl.parser import parse
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -134,6 +135,26 @@ def test_protocol_shapes_and_per_step_forms(name: str) -> None:
 def test_formula_key_normalises_conjunction_order() -> None:
     assert formula_key("F goal & G !hole") == formula_key("(G !hole) & (F goal)")
     assert formula_key("F goal") != formula_key("G !hole")
+
+
+@pytest.mark.parametrize(
+    ("one", "other"),
+    [("G (a | b)", "G a | b"), ("F (a & F b)", "F a & F b"), ("a U (b U c)", "(a U b) U c")],
+)
+def test_formula_key_keeps_apart_texts_that_differ_in_parentheses(one: str, other: str) -> None:
+    # Broken by a key that strips parentheses from the text: both texts got one key.
+    assert formula_key(one) != formula_key(other)
+    assert formula_key(parse(one)) == formula_key(one)
+
+
+def test_known_optima_answer_for_the_formula_not_its_letters() -> None:
+    # Broken by a text key: "F (goal & G !hole)" stripped and split on "&" gave the key of
+    # "F goal & G !hole", so the table answered for a formula it does not hold.
+    env = Corridor(6, 0.2, 2)
+    assert env.exact_value("(G (!hole)) & F goal") == env.exact_value(REACH_AVOID)
+    assert env.exact_value("F (goal & G !hole)") is None
+    with pytest.raises(EnvError):
+        optimal_probability(env, "F (goal & G !hole)")
 
 
 @pytest.mark.parametrize(

@@ -15,7 +15,6 @@ the level of unit cells is a finite Markov decision process whose optimum is exa
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Sequence
 
 import numpy as np
@@ -44,13 +43,21 @@ _CELL_LO, _CELL_SPAN = 0.01, 0.98
 
 
 def formula_key(formula: object) -> str:
-    """Normalise a formula text for the tables: no blanks or parentheses, conjuncts sorted.
+    """Key a formula for the tables of known optima: the simplified parsed formula, printed.
 
-    Only meant for the small conjunctions of the tables (``F goal & G !hole`` and
-    ``G !hole & F goal`` get the same key); anything else is compared verbatim.
+    ``formula`` is a :class:`~ltlsynth.ltl.formula.Formula` or its text.  Keying by the
+    parsed formula keeps apart texts that differ only in their parentheses (``G (a | b)`` and
+    ``G a | b``); :func:`~ltlsynth.ltl.rewrite.simplify` puts ``&``/``|`` operands in a
+    canonical order, so ``F goal & G !hole`` and ``(G !hole) & (F goal)`` share a key.  Equal
+    keys mean equivalent formulas (simplification preserves the language), so a table entry
+    never answers for a formula with another optimum.  ParseError for text that is not LTL.
     """
-    text = re.sub(r"[\s()]", "", str(formula))
-    return "&".join(sorted(text.split("&")))
+    from ltlsynth.ltl.formula import Formula
+    from ltlsynth.ltl.parser import parse
+    from ltlsynth.ltl.rewrite import simplify
+
+    f = formula if isinstance(formula, Formula) else parse(str(formula), source="<formula>")
+    return str(simplify(f))
 
 
 class Corridor(LabelledEnv):
