@@ -945,3 +945,29 @@ def load_spec(
     return parse_spec(
         text, source=str(p), base_dir=str(p.resolve().parent), resolve=resolve, loader=loader
     )
+
+
+# ------------------------------------------------------------------------ the docs' table
+def options_table() -> str:
+    """Return the Markdown table of the options: name, type and range, default, meaning.
+
+    Generated from :class:`Options` (the defaults) and :data:`OPTIONS` (ranges, meanings),
+    so the table in ``docs/spec-format.md`` cannot drift from the code: a test compares it
+    with this function's output (regenerate it with ``python -m ltlsynth.spec
+    --options-table``).
+    """
+    defaults = Options()
+    rows = ["| option | type, range | default | meaning |", "|---|---|---|---|"]
+    for name, info in OPTIONS.items():
+        allowed = re.sub(r"^an? ", "", info.allowed).replace(" or none", " or `none`")
+        default = _format_value(getattr(defaults, name))
+        rows.append(f"| `{name}` | {allowed} | {default} | {info.doc} |")
+    return "\n".join(rows) + "\n"
+
+
+if __name__ == "__main__":
+    import sys
+
+    if sys.argv[1:] != ["--options-table"]:
+        sys.exit("usage: python -m ltlsynth.spec --options-table")
+    sys.stdout.write(options_table())
