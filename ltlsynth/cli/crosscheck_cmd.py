@@ -14,7 +14,7 @@ import click
 from ltlsynth.errors import ToolError
 
 
-@click.command("crosscheck")
+@click.command("crosscheck", context_settings={"show_default": True})
 @click.option(
     "-F",
     "--formulas",

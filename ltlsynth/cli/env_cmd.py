@@ -9,7 +9,7 @@ import click
 __all__ = ["env"]
 
 
-@click.group("env")
+@click.group("env", context_settings={"show_default": True})
 def env() -> None:
     """Show or list labelled environments (maps, small tasks)."""
 

@@ -24,7 +24,7 @@ def _printer(name: str) -> Callable[[Formula], str]:
     }[name]
 
 
-@click.command("ltl")
+@click.command("ltl", context_settings={"show_default": True})
 @click.argument("formulas", nargs=-1)
 @click.option(
     "-F",

@@ -51,7 +51,7 @@ def _yes(flag: bool) -> str:
     return "yes" if flag else "no"
 
 
-@click.command("translate")
+@click.command("translate", context_settings={"show_default": True})
 @click.argument("formula", required=False)
 @click.option(
     "-F",
