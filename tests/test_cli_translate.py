@@ -106,14 +106,33 @@ def test_dot_and_pictures(tmp_path):
     assert ok.exit_code == 0, ok.output
     assert b"<svg" in out.read_bytes()
     png = tmp_path / "a.png"
-    assert run("F G a", "--format", "png", "-o", str(png)).exit_code == 0
+    said = run("F G a", "--format", "png", "-o", str(png))
+    assert said.exit_code == 0 and said.output == f"wrote {png}\n"
     assert png.read_bytes().startswith(b"\x89PNG")
+
+
+@pytest.mark.parametrize(("fmt", "magic"), [("png", b"\x89PNG"), ("svg", b"<?xml")])
+def test_dash_o_writes_the_picture_to_stdout(fmt: str, magic: bytes, tmp_path) -> None:
+    # Broken when "-o -" wrote a file named "-".
+    res = CliRunner().invoke(main, ["translate", "G F a", "--format", fmt, "-o", "-"])
+    assert res.exit_code == 0, res.output
+    assert res.stdout_bytes.startswith(magic)
+    assert b"wrote" not in res.stdout_bytes
+
+
+def test_the_picture_title_is_the_users_formula_then_the_simplified_one() -> None:
+    # Broken when the title showed only the rewritten formula "G F b | F G !a".
+    res = run("G F a -> G F b", "--format", "dot")
+    title = next(x for x in res.output.splitlines() if x.strip().startswith("label=<"))
+    assert title.index("G F a -&gt; G F b") < title.index("simplified: G F b | F G !a")
+    raw = run("G F a -> G F b", "--format", "dot", "--no-simplify").output
+    assert "simplified:" not in raw and "G F a -&gt; G F b" in raw
 
 
 def test_output_file_and_options(tmp_path):
     out = tmp_path / "a.hoa"
     res = run("G (a -> F b)", "--no-simplify", "--no-minimise", "-o", str(out))
-    assert res.exit_code == 0 and res.output == ""
+    assert res.exit_code == 0 and res.output == f"wrote {out}\n"
     aut = read_hoa(out.read_text())
     f = parse("G (a -> F b)")
     assert all(accepts(aut, u, v) == holds(f, u, v) for u, v in lassos(("a", "b")))

@@ -9,7 +9,7 @@ import pytest
 
 from ltlsynth.automata import guards as G
 from ltlsynth.automata.automaton import Automaton, Edge
-from ltlsynth.automata.dot import render, to_dot
+from ltlsynth.automata.dot import merged_edges, render, to_dot
 from ltlsynth.errors import LtlsynthError, ToolError
 
 
@@ -38,7 +38,9 @@ def test_dot_contents():
     text = to_dot(ldba())
     assert text.startswith("digraph demo {") or text.startswith('digraph "demo"')
     assert "subgraph cluster_initial" in text and "subgraph cluster_accepting" in text
-    assert 'label="initial part"' in text and 'label="accepting part"' in text
+    # the boxes carry no titles (edge labels ran over them); the graph title explains them
+    assert 'label="initial part"' not in text and 'label="accepting part"' not in text
+    assert "dashed box: initial part; shaded box: accepting part" in text
     assert "__init0 -> 0" in text and "shape=point" in text
     assert '0 -> 1 [label="ε" style=dashed]' in text
     assert "a&amp;b {" in text and "<b>0</b>" in text and "<b>1</b>" in text
@@ -104,3 +106,58 @@ def test_render_errors(tmp_path, monkeypatch):
     with pytest.raises(ToolError, match="'dot' program was not found"):
         render(ldba(), tmp_path / "a.svg")
     assert not list(tmp_path.iterdir())
+
+
+def _edges(text: str) -> list[str]:
+    return [x.strip() for x in text.splitlines() if " -> " in x and "__init" not in x]
+
+
+def test_edges_with_the_same_source_destination_and_marks_are_one_edge():
+    # Broken when each guard of a split transition was drawn as its own parallel edge.
+    aps = ("a", "b")
+    a, b = G.literal(0, 2), G.literal(1, 2)
+    aut = Automaton(
+        aps,
+        2,
+        (0,),
+        (
+            Edge(0, a & b, 1),
+            Edge(0, a & ~b, 1),
+            Edge(0, ~a & b, 1, frozenset({0})),
+            Edge(1, G.full(2), 1, frozenset({0})),
+        ),
+        num_sets=1,
+    )
+    edges = [e for e in _edges(to_dot(aut)) if e.startswith("0 -> 1")]
+    assert len(edges) == 2  # one per marks: {} and {0}
+    (plain,) = [e for e in edges if "<b>0</b>" not in e]
+    assert "label=<a>" in plain  # a&b | a&!b is printed as the short DNF "a"
+    assert set(merged_edges(aut)) == {
+        (0, 1, frozenset()),
+        (0, 1, frozenset({0})),
+        (1, 1, frozenset({0})),
+    }
+
+
+def test_a_states_self_loops_are_one_loop_with_a_line_per_marks():
+    # Broken when G F a -> G F b's state 1 had two loops drawn on top of each other.
+    from ltlsynth.automata.translate import translate
+
+    aut = translate("G F a -> G F b")
+    text = to_dot(aut, formula="G F a -> G F b", translated=aut.name)
+    for q in range(aut.num_states):
+        loops = [e for e in _edges(text) if e.startswith(f"{q} -> {q} ")]
+        marks = {m for (s, d, m) in merged_edges(aut) if s == d == q}
+        assert len(loops) == (1 if marks else 0)
+        if loops:
+            assert loops[0].count("<br/>") == len(marks) - 1
+    assert any(e.count("<br/>") == 1 for e in _edges(text))  # state 1: "b {0}" and "!b"
+
+
+def test_title_is_the_users_formula_with_the_translated_one_below():
+    text = to_dot(ldba(), formula="G (a -> b)", translated="G (!a | b)")
+    title = next(x for x in text.splitlines() if x.strip().startswith("label=<"))
+    assert title.index("G (a -&gt; b)") < title.index("simplified: G (!a | b)")
+    same = to_dot(ldba(), formula="G a", translated="G a")
+    assert "simplified" not in same
+    assert "demo" in to_dot(ldba())  # without a formula, the automaton's name

@@ -97,7 +97,7 @@ def _yes(flag: bool) -> str:
     "-o",
     "--output",
     type=click.Path(dir_okay=False, writable=True),
-    help="Write to this file (atomically) instead of standard output.",
+    help="Write to this file (atomically) instead of standard output ('-': standard output).",
 )
 def translate(
     formula: str | None,
@@ -122,7 +122,9 @@ def translate(
     if (formula is None) == (file_ is None):
         raise click.UsageError("give either a FORMULA or -F FILE (exactly one)")
     if fmt in ("svg", "png") and output is None:
-        raise click.UsageError(f"--format {fmt} writes a picture: give -o FILE")
+        raise click.UsageError(
+            f"--format {fmt} writes a picture: give -o FILE (or -o - for stdout)"
+        )
     if formula is not None:
         formulas = [parse(formula)]
     else:
@@ -151,22 +153,35 @@ def translate(
             aut = aut.with_(name=str(f))
         results.append((f, aut, ms))
 
+    to_stdout = output is None or output == "-"
     if fmt in ("svg", "png"):
-        from ltlsynth.automata.dot import render
+        from ltlsynth.automata.dot import picture
 
-        assert output is not None
-        render(results[0][1], output, fmt)
-        return
-    out = _text(results, fmt, many=file_ is not None)
-    if output is None:
-        click.echo(out, nl=False)
+        f, aut, _ = results[0]
+        data = picture(
+            aut,
+            fmt,
+            formula=str(f),
+            translated=aut.name,
+            translated_as="as translated" if no_simplify else "simplified",
+        )
     else:
-        from ltlsynth.automata.dot import write_atomic
+        data = _text(results, fmt, many=file_ is not None, simplified=not no_simplify).encode()
+    if to_stdout:
+        stream = click.get_binary_stream("stdout")
+        stream.write(data)
+        stream.flush()
+        return
+    from ltlsynth.automata.dot import write_atomic
 
-        write_atomic(Path(output), out.encode())
+    assert output is not None
+    write_atomic(Path(output), data)
+    click.echo(f"wrote {output}")
 
 
-def _text(results: list[tuple[Formula, Automaton, float]], fmt: str, many: bool) -> str:
+def _text(
+    results: list[tuple[Formula, Automaton, float]], fmt: str, many: bool, simplified: bool = True
+) -> str:
     if fmt == "hoa":
         from ltlsynth.automata.hoa import write_hoa_many
 
@@ -174,7 +189,10 @@ def _text(results: list[tuple[Formula, Automaton, float]], fmt: str, many: bool)
     if fmt == "dot":
         from ltlsynth.automata.dot import to_dot
 
-        return "".join(to_dot(a) for _, a, _ in results)
+        how = "simplified" if simplified else "as translated"
+        return "".join(
+            to_dot(a, formula=str(f), translated=a.name, translated_as=how) for f, a, _ in results
+        )
     if fmt == "json":
         objs = [automaton_json(a, f) for f, a, _ in results]
         if many:
