@@ -18,6 +18,7 @@ COMMANDS = [
     ("env", "show"),
     ("env", "list"),
     ("crosscheck",),
+    ("plot",),
 ]
 
 
