@@ -154,7 +154,7 @@ def trajectories_figure(env: LabelledEnv, runs: Sequence[Run], *, title: str | N
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
-    from ltlsynth.envs.plot import _legend, env_figure
+    from ltlsynth.envs.plot import env_figure, legend_outside
 
     if env.state_dim not in (1, 2):
         raise EnvError(f"cannot draw runs of a {env.state_dim}-D environment (1-D or 2-D only)")
@@ -194,6 +194,6 @@ def trajectories_figure(env: LabelledEnv, runs: Sequence[Run], *, title: str | N
         for k in OUTCOMES
         if counts[k]
     ]
-    _legend(ax, handles)
+    legend_outside(ax, handles)
     fig.tight_layout()
     return fig

@@ -68,14 +68,14 @@ def plot(
     import numpy as np
 
     from ltlsynth import plotting
-    from ltlsynth.envs.plot import _atomic_savefig, _close, _output
+    from ltlsynth.envs.plot import figure_path, save_figure
     from ltlsynth.synth.policy import load_policy
 
     policy = load_policy(policy_file)
     if output is None:
         stem = policy_file.name.removesuffix(".pt").removesuffix(".policy")
         output = policy_file.with_name(stem + ".training.png")
-    out, fmt = _output(output)
+    out, _ = figure_path(output)
     base = out.stem.removesuffix(".training")
     runs_out = out.with_name(f"{base}.trajectories{out.suffix}")
     gamma = policy.config.get("gamma")
@@ -83,10 +83,7 @@ def plot(
     fig = plotting.training_figure(
         policy.history, title=title, gamma=float(gamma) if gamma is not None else None
     )
-    try:
-        _atomic_savefig(fig, out, fmt)
-    finally:
-        _close(fig)
+    save_figure(fig, out)
     click.echo(f"wrote {out}")
     if trajectories:
         product = _product_of(policy)
@@ -100,10 +97,7 @@ def plot(
         fig = plotting.trajectories_figure(
             product.env, runs, title=f"{trajectories} greedy runs of {title}"
         )
-        try:
-            _atomic_savefig(fig, runs_out, fmt)
-        finally:
-            _close(fig)
+        save_figure(fig, runs_out)
         click.echo(f"wrote {runs_out}")
 
 

@@ -16,7 +16,16 @@ from ltlsynth.envs.base import LabelledEnv
 from ltlsynth.envs.regions import Box, Complement, Disc, Intersection, Polygon, Region, Union
 from ltlsynth.errors import EnvError
 
-__all__ = ["FORMATS", "draw_env", "env_figure", "label_colours", "summary"]
+__all__ = [
+    "FORMATS",
+    "draw_env",
+    "env_figure",
+    "figure_path",
+    "label_colours",
+    "legend_outside",
+    "save_figure",
+    "summary",
+]
 
 #: File suffixes :func:`draw_env` writes.
 FORMATS = ("svg", "png", "pdf")
@@ -123,12 +132,34 @@ def _patches(
 
 def draw_env(env: LabelledEnv, path: str | os.PathLike[str], *, title: str | None = None) -> None:
     """Draw ``env`` to ``path`` (.svg, .png or .pdf), atomically (see :func:`env_figure`)."""
-    out, fmt = _output(path)
-    fig = env_figure(env, title=title)
+    figure_path(path)
+    save_figure(env_figure(env, title=title), path)
+
+
+def figure_path(path: str | os.PathLike[str]) -> tuple[Path, str]:
+    """Return ``(path, format)`` for a picture file; EnvError for an unknown suffix."""
+    out = Path(path)
+    fmt = out.suffix.lower().lstrip(".")
+    if fmt not in FORMATS:
+        raise EnvError(
+            f"{out}: cannot draw to a .{fmt or '?'} file (expected {', '.join(FORMATS)})"
+        )
+    return out, fmt
+
+
+def save_figure(fig: Any, path: str | os.PathLike[str]) -> Path:
+    """Write ``fig`` to ``path`` atomically (the format from the suffix), then close it.
+
+    The saved box is the figure's tight box, so a legend or inset beside the axes is kept.
+    """
+    import matplotlib.pyplot as plt
+
     try:
+        out, fmt = figure_path(path)
         _atomic_savefig(fig, out, fmt)
     finally:
-        _close(fig)
+        plt.close(fig)
+    return out
 
 
 def env_figure(env: LabelledEnv, *, title: str | None = None) -> Any:
@@ -151,7 +182,7 @@ def env_figure(env: LabelledEnv, *, title: str | None = None) -> Any:
     fig, ax = plt.subplots(figsize=(8, 6), dpi=110)
     try:
         handles, default_title, window = _draw_into(env, ax, colours)
-        _legend(ax, handles)
+        legend_outside(ax, handles)
         ax.set_title(title or default_title, fontsize=10)
         fig.tight_layout()
         if window is not None:
@@ -163,23 +194,7 @@ def env_figure(env: LabelledEnv, *, title: str | None = None) -> Any:
     return fig
 
 
-def _output(path: str | os.PathLike[str]) -> tuple[Path, str]:
-    out = Path(path)
-    fmt = out.suffix.lower().lstrip(".")
-    if fmt not in FORMATS:
-        raise EnvError(
-            f"{out}: cannot draw to a .{fmt or '?'} file (expected {', '.join(FORMATS)})"
-        )
-    return out, fmt
-
-
-def _close(fig: Any) -> None:
-    import matplotlib.pyplot as plt
-
-    plt.close(fig)
-
-
-def _legend(ax: Any, handles: list[Any]) -> Any:
+def legend_outside(ax: Any, handles: list[Any]) -> Any:
     """Put the legend right of the axes, outside the data area."""
     return ax.legend(
         handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0,
