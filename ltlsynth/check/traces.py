@@ -1,0 +1,393 @@
+"""Monte Carlo runs of a policy on the product, recorded for checking.
+
+The checker judges a run by its *letters*, not by the automaton: a run is the word
+``L(s0) L(s1) ... L(sH)`` of ``H + 1`` letters over the formula's APs (bit ``i`` of a letter
+is ``aps[i]``), and :mod:`ltlsynth.check.finite` and :mod:`ltlsynth.check.verdicts` read that
+word.  The automaton run, the accepting-frontier hits and the discounted return are recorded
+beside it for the learner's own figures (the proxy, the value calibration).
+
+Conventions (those of :mod:`ltlsynth.product`):
+
+* **Time.**  ``t`` counts environment steps; after ``t`` steps the automaton has read
+  ``t + 1`` letters.  A horizon of ``H`` steps gives ``H + 1`` letters per run.
+* **Jumps** are not time steps.  Before each environment step, every live run whose policy
+  chooses an ε-jump takes it (and chooses again, at most :attr:`Product.num_q` times in a row),
+  then every run takes its environment step.  A jump is one transition of the product MDP, so
+  it earns ``r_n`` and advances the discount exponent, as in LCNFQ's Q-targets.
+* **After the automaton dies** the environment keeps going: the run is judged on its letters,
+  and the rejecting sink of the automaton is a fact about the automaton only.  At the sink the
+  run takes the policy's action there, which :meth:`Policy.act` defines as action ``0`` (the
+  nets have no automaton state ``-1``); :data:`SINK_ACTION` records that choice.  A dead run
+  earns reward 0 (the product's rule).
+* **Hits.**  ``hits[:, t]`` says that the move that read letter ``t`` hit the accepting
+  frontier (the reward ``r_p``).  Reading ``L(s0)`` in :meth:`Product.reset` is not a move (no
+  action was taken), so ``hits[:, 0]`` is always false, as in the learner's rollouts.
+* **Letters** are stored in the smallest unsigned integer type that holds them: ``uint8`` up
+  to 8 APs, then ``uint16``, ``uint32``, ``uint64`` (at most 64 APs).
+
+Seeds.  The check has its own stream, disjoint from training and testing:
+``SeedSequence([seed, CHECK_STREAM])``.  Runs are simulated in chunks of :data:`CHUNK`; chunk
+``c`` draws from the ``c``-th child of that sequence (``spawn_key=(c,)``, exactly what
+``SeedSequence.spawn`` would hand out as its ``c``-th child).  Run ``j`` therefore depends
+only on the seed and on ``j``, never on how many runs were asked for, in what increments,
+or by how many workers: a chunk is always simulated whole, and the unused runs of the last
+one are kept for the next request.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ltlsynth.errors import EnvError, PolicyError, SpecError
+from ltlsynth.product import Product, ProductBatch
+
+__all__ = [
+    "CHECK_STREAM",
+    "CHUNK",
+    "SINK_ACTION",
+    "TraceSampler",
+    "Traces",
+    "concat",
+    "letter_dtype",
+    "simulate_chunk",
+]
+
+#: The entropy word that separates the checker's stream from training (``seed``) and the
+#: learner's test runs: the ASCII bytes of "check" read as an integer.
+CHECK_STREAM = int.from_bytes(b"check", "big")
+#: Runs per simulated chunk (the unit of seeding; see the module docstring).
+CHUNK = 512
+#: The action a run takes once its automaton is dead (:meth:`Policy.act` at ``q = -1``).
+SINK_ACTION = 0
+#: Most APs a letter can carry (``uint64``).
+MAX_APS = 64
+
+
+def letter_dtype(num_aps: int) -> np.dtype[Any]:
+    """The smallest unsigned dtype for letters over ``num_aps`` APs."""
+    if num_aps < 0 or num_aps > MAX_APS:
+        raise SpecError(f"a checked formula may have at most {MAX_APS} APs, not {num_aps}")
+    for dt in (np.uint8, np.uint16, np.uint32):
+        if num_aps <= np.iinfo(dt).bits:
+            return np.dtype(dt)
+    return np.dtype(np.uint64)
+
+
+@dataclass(frozen=True)
+class Traces:
+    """The record of ``N`` runs of ``H`` environment steps (all arrays have first dim ``N``).
+
+    ``letters[N, H+1]`` (the word over :attr:`aps`), ``qs[N, H+1]`` (``int16``: the automaton
+    state after reading letter ``t`` and taking the jumps before letter ``t + 1``; ``-1``
+    once dead), ``hits[N, H+1]``, ``first_hit[N]`` (the step of the first hit, ``-1`` none),
+    ``died_at[N]`` (the step whose letter killed the automaton, ``-1`` alive at ``H``),
+    ``alive[N]``, ``returns[N]`` (the discounted return ``sum_k gamma^k r_k`` over the
+    product transitions, jumps included), ``jumped_at[N]`` (the step before whose next letter
+    the run took its first jump, ``-1`` none), ``states`` (``[K, H+1, n]``, the environment
+    states of the first ``K`` runs, for pictures), ``index`` (the global run numbers).
+    """
+
+    aps: tuple[str, ...]
+    horizon: int
+    letters: np.ndarray
+    qs: np.ndarray
+    hits: np.ndarray
+    first_hit: np.ndarray
+    died_at: np.ndarray
+    alive: np.ndarray
+    returns: np.ndarray
+    jumped_at: np.ndarray
+    index: np.ndarray
+    states: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
+
+    def __len__(self) -> int:
+        return int(self.letters.shape[0])
+
+    @property
+    def num_hits(self) -> np.ndarray:
+        """Frontier hits per run."""
+        return self.hits.sum(axis=1)
+
+    @property
+    def proxy_success(self) -> np.ndarray:
+        """The learner's old judgement: a frontier hit within ``H`` and alive at ``H``.
+
+        This is :func:`ltlsynth.synth.lcnfq.rollout`'s ``success``; on reach-and-stay
+        properties it equals the H-bounded finite-trace verdict (tests check that).
+        """
+        return (self.first_hit >= 0) & self.alive
+
+    def take(self, n: int) -> Traces:
+        """The first ``n`` runs."""
+        k = min(n, int(self.states.shape[0]))
+        return Traces(
+            self.aps,
+            self.horizon,
+            self.letters[:n],
+            self.qs[:n],
+            self.hits[:n],
+            self.first_hit[:n],
+            self.died_at[:n],
+            self.alive[:n],
+            self.returns[:n],
+            self.jumped_at[:n],
+            self.index[:n],
+            self.states[:k],
+        )
+
+    def drop(self, n: int) -> Traces:
+        """All but the first ``n`` runs."""
+        k = min(n, int(self.states.shape[0]))
+        return Traces(
+            self.aps,
+            self.horizon,
+            self.letters[n:],
+            self.qs[n:],
+            self.hits[n:],
+            self.first_hit[n:],
+            self.died_at[n:],
+            self.alive[n:],
+            self.returns[n:],
+            self.jumped_at[n:],
+            self.index[n:],
+            self.states[k:],
+        )
+
+
+def concat(parts: list[Traces]) -> Traces:
+    """Join traces of the same APs and horizon (states are joined too)."""
+    if not parts:
+        raise ValueError("nothing to join")
+    head = parts[0]
+    states = [p.states for p in parts if p.states.size]
+    return Traces(
+        head.aps,
+        head.horizon,
+        np.concatenate([p.letters for p in parts]),
+        np.concatenate([p.qs for p in parts]),
+        np.concatenate([p.hits for p in parts]),
+        np.concatenate([p.first_hit for p in parts]),
+        np.concatenate([p.died_at for p in parts]),
+        np.concatenate([p.alive for p in parts]),
+        np.concatenate([p.returns for p in parts]),
+        np.concatenate([p.jumped_at for p in parts]),
+        np.concatenate([p.index for p in parts]),
+        np.concatenate(states) if states else head.states[:0],
+    )
+
+
+def _letters(env: Any, states: np.ndarray, columns: np.ndarray, dtype: np.dtype[Any]) -> np.ndarray:
+    labels = np.asarray(env.labels_batch(states), dtype=bool)
+    out = np.zeros(states.shape[0], dtype=dtype)
+    for i, c in enumerate(columns.tolist()):
+        out |= labels[:, c].astype(dtype) << dtype.type(i)
+    return out
+
+
+def simulate_chunk(
+    product: Product,
+    act: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    n: int,
+    horizon: int,
+    rng: np.random.Generator,
+    *,
+    aps: tuple[str, ...],
+    label_columns: np.ndarray,
+    gamma: float,
+    keep_states: int = 0,
+    first_index: int = 0,
+) -> Traces:
+    """Simulate ``n`` runs of ``horizon`` environment steps; return their :class:`Traces`.
+
+    ``act(states, qs)`` is the policy (:meth:`Policy.act`); ``aps``/``label_columns`` say
+    which environment label column each bit of a recorded letter reads (the formula's APs,
+    which may be more than the automaton's: translation can simplify an AP away, the
+    finite-trace semantics cannot).
+    """
+    if horizon < 0:
+        raise SpecError(f"the horizon must be >= 0, not {horizon}")
+    env = product.env
+    dt = letter_dtype(len(aps))
+    n_env = product.num_env_actions
+    h1 = horizon + 1
+    letters = np.zeros((n, h1), dtype=dt)
+    qs = np.zeros((n, h1), dtype=np.int16 if product.num_q < 2**15 else np.int32)
+    hits = np.zeros((n, h1), dtype=bool)
+    jumped_at = np.full(n, -1, dtype=np.int32)
+    returns = np.zeros(n, dtype=np.float64)
+    discount = np.ones(n, dtype=np.float64)
+    k = min(keep_states, n)
+    states = np.zeros((k, h1, int(env.state_dim)), dtype=np.float64)
+
+    batch = product.reset(n, rng)
+    s_env = batch.s.copy()
+    letters[:, 0] = _letters(env, s_env, label_columns, dt)
+    if k:
+        states[:, 0] = s_env[:k]
+    for t in range(horizon):
+        actions = np.full(n, SINK_ACTION, dtype=np.int64)
+        live = np.flatnonzero(batch.alive)
+        if live.size:
+            actions[live] = act(batch.s[live], batch.q[live])
+        # ε-jumps first: they read no letter, so they happen before the environment moves.
+        for _ in range(product.num_q + 1):
+            jumping = np.flatnonzero(batch.alive & (actions >= n_env))
+            if not jumping.size:
+                break
+            sub = _rows(batch, jumping)
+            res = product.step(sub, actions[jumping], rng)
+            batch = _put(batch, jumping, res.batch)
+            returns[jumping] += discount[jumping] * res.reward
+            discount[jumping] *= gamma
+            jumped_at[jumping] = np.where(jumped_at[jumping] < 0, t, jumped_at[jumping])
+            actions[jumping] = SINK_ACTION
+            still = jumping[res.batch.alive]
+            if still.size:
+                actions[still] = act(batch.s[still], batch.q[still])
+        else:
+            raise PolicyError(
+                f"the policy takes more than {product.num_q} ε-jumps in a row (at step {t})"
+            )
+        if bool((actions < 0).any()) or bool((actions >= n_env).any()):
+            raise EnvError("the policy chose an action the product does not have")
+        qs[:, t] = batch.q  # the state in which letter t + 1 is read (after any jump)
+        was_alive = batch.alive.copy()
+        res = product.step(batch, actions, rng)
+        batch = res.batch
+        dead = np.flatnonzero(~was_alive)
+        if dead.size:
+            # The product leaves dead runs where they died; the word goes on.
+            s_env[dead] = env.step_batch(s_env[dead], actions[dead], rng)
+        livers = np.flatnonzero(was_alive)
+        s_env[livers] = batch.s[livers]
+        letters[:, t + 1] = _letters(env, s_env, label_columns, dt)
+        hits[:, t + 1] = res.hit & was_alive
+        returns += discount * np.where(was_alive, res.reward, 0.0)
+        discount *= gamma
+        qs[:, t + 1] = batch.q
+        if k:
+            states[:, t + 1] = s_env[:k]
+    qs[:, horizon] = batch.q
+    alive = np.asarray(batch.alive, dtype=bool)
+    dead_q = qs < 0
+    died_at = np.where(dead_q.any(axis=1), dead_q.argmax(axis=1), -1).astype(np.int32)
+    any_hit = hits.any(axis=1)
+    first_hit = np.where(any_hit, hits.argmax(axis=1), -1).astype(np.int32)
+    return Traces(
+        aps=tuple(aps),
+        horizon=horizon,
+        letters=letters,
+        qs=qs,
+        hits=hits,
+        first_hit=first_hit,
+        died_at=died_at,
+        alive=alive,
+        returns=returns,
+        jumped_at=jumped_at,
+        index=np.arange(first_index, first_index + n, dtype=np.int64),
+        states=states,
+    )
+
+
+def _rows(batch: ProductBatch, rows: np.ndarray) -> ProductBatch:
+    return ProductBatch(
+        batch.s[rows], batch.q[rows], batch.frontier[rows], batch.alive[rows], batch.t[rows]
+    )
+
+
+def _put(batch: ProductBatch, rows: np.ndarray, sub: ProductBatch) -> ProductBatch:
+    s, q, f, a, t = (
+        batch.s.copy(),
+        batch.q.copy(),
+        batch.frontier.copy(),
+        batch.alive.copy(),
+        batch.t.copy(),
+    )
+    s[rows], q[rows], f[rows], a[rows], t[rows] = sub.s, sub.q, sub.frontier, sub.alive, sub.t
+    return ProductBatch(s, q, f, a, t)
+
+
+class TraceSampler:
+    """Draw runs of a policy on a product in order, chunk by chunk (module docstring).
+
+    ``draw(m)`` returns the next ``m`` runs; run ``j`` is the same whatever the sequence of
+    requests that reached it.  ``keep_states`` environment-state traces of the first runs are
+    kept for pictures.
+    """
+
+    def __init__(
+        self,
+        product: Product,
+        act: Callable[[np.ndarray, np.ndarray], np.ndarray],
+        horizon: int,
+        seed: int,
+        *,
+        aps: tuple[str, ...],
+        label_columns: np.ndarray,
+        gamma: float,
+        keep_states: int = 0,
+        chunk: int = CHUNK,
+    ) -> None:
+        if chunk < 1:
+            raise ValueError("chunk must be >= 1")
+        if seed < 0:
+            raise SpecError(f"the seed must be >= 0, not {seed}")
+        self.product = product
+        self.act = act
+        self.horizon = int(horizon)
+        self.seed = int(seed)
+        self.aps = tuple(aps)
+        self.label_columns = np.asarray(label_columns, dtype=np.int64)
+        self.gamma = float(gamma)
+        self.keep_states = int(keep_states)
+        self.chunk = int(chunk)
+        self._next_chunk = 0
+        self._buffer: Traces | None = None
+        self.drawn = 0
+        self.env_steps = 0
+
+    def chunk_rng(self, c: int) -> np.random.Generator:
+        """The generator of chunk ``c``: child ``c`` of ``SeedSequence([seed, CHECK_STREAM])``."""
+        return np.random.default_rng(
+            np.random.SeedSequence([self.seed, CHECK_STREAM], spawn_key=(c,))
+        )
+
+    def _simulate(self) -> Traces:
+        c = self._next_chunk
+        self._next_chunk += 1
+        first = c * self.chunk
+        keep = max(0, min(self.chunk, self.keep_states - first))
+        tr = simulate_chunk(
+            self.product,
+            self.act,
+            self.chunk,
+            self.horizon,
+            self.chunk_rng(c),
+            aps=self.aps,
+            label_columns=self.label_columns,
+            gamma=self.gamma,
+            keep_states=keep,
+            first_index=first,
+        )
+        self.env_steps += self.chunk * self.horizon
+        return tr
+
+    def draw(self, m: int) -> Traces:
+        """The next ``m`` runs (``m >= 1``)."""
+        if m < 1:
+            raise ValueError("draw at least one run")
+        parts: list[Traces] = []
+        need = m
+        while need > 0:
+            if self._buffer is None or len(self._buffer) == 0:
+                self._buffer = self._simulate()
+            got = min(need, len(self._buffer))
+            parts.append(self._buffer.take(got))
+            self._buffer = self._buffer.drop(got)
+            need -= got
+        self.drawn += m
+        return parts[0] if len(parts) == 1 else concat(parts)
