@@ -87,7 +87,9 @@ class Traces:
     ``died_at[N]`` (the step whose letter killed the automaton, ``-1`` alive at ``H``),
     ``alive[N]``, ``returns[N]`` (the discounted return ``sum_k gamma^k r_k`` over the
     product transitions, jumps included), ``jumped_at[N]`` (the step before whose next letter
-    the run took its first jump, ``-1`` none), ``states`` (``[K, H+1, n]``, the environment
+    the run took its first jump, ``-1`` none), ``start[N, n]`` and ``q_start[N]`` (the start
+    state and the automaton state after reading ``L(s0)``: where the nets' value
+    ``U(s0)`` is read), ``states`` (``[K, H+1, n]``, the environment
     states of the first ``K`` runs, for pictures), ``index`` (the global run numbers).
     """
 
@@ -102,6 +104,8 @@ class Traces:
     returns: np.ndarray
     jumped_at: np.ndarray
     index: np.ndarray
+    start: np.ndarray
+    q_start: np.ndarray
     states: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
 
     def __len__(self) -> int:
@@ -136,6 +140,8 @@ class Traces:
             self.returns[:n],
             self.jumped_at[:n],
             self.index[:n],
+            self.start[:n],
+            self.q_start[:n],
             self.states[:k],
         )
 
@@ -154,6 +160,8 @@ class Traces:
             self.returns[n:],
             self.jumped_at[n:],
             self.index[n:],
+            self.start[n:],
+            self.q_start[n:],
             self.states[k:],
         )
 
@@ -176,6 +184,8 @@ def concat(parts: list[Traces]) -> Traces:
         np.concatenate([p.returns for p in parts]),
         np.concatenate([p.jumped_at for p in parts]),
         np.concatenate([p.index for p in parts]),
+        np.concatenate([p.start for p in parts]),
+        np.concatenate([p.q_start for p in parts]),
         np.concatenate(states) if states else head.states[:0],
     )
 
@@ -224,6 +234,7 @@ def simulate_chunk(
     states = np.zeros((k, h1, int(env.state_dim)), dtype=np.float64)
 
     batch = product.reset(n, rng)
+    start, q_start = batch.s.copy(), batch.q.copy()
     s_env = batch.s.copy()
     letters[:, 0] = _letters(env, s_env, label_columns, dt)
     if k:
@@ -289,6 +300,8 @@ def simulate_chunk(
         returns=returns,
         jumped_at=jumped_at,
         index=np.arange(first_index, first_index + n, dtype=np.int64),
+        start=start,
+        q_start=q_start,
         states=states,
     )
 

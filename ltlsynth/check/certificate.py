@@ -1,0 +1,532 @@
+"""The Certificate: every number of a statistical check, as a frozen value and a JSON file.
+
+A certificate states exactly what was checked (DESIGN.md, "Honesty of a certificate"):
+
+1. the **H-bounded property** (the headline): ``bounded_satisfied`` of ``runs`` runs satisfy φ
+   on their ``H``-step prefix under finite-trace semantics; ``estimate``, ``lower`` and
+   ``upper`` are the chosen method's figures on that probability, and ``bounds`` lists every
+   method's on the same runs;
+2. the **infinite-trace property**, three-valued: ``satisfied`` runs have a good prefix,
+   ``violated`` runs a bad one, ``undetermined`` neither; ``infinite_lower``/``upper`` bound
+   its probability soundly (undetermined counted as failures / as successes);
+3. the **judgement** against a threshold θ: PASS when ``lower ≥ θ``, FAIL when ``upper < θ``,
+   INCONCLUSIVE otherwise (for the SPRT: its decision);
+4. the **value calibration**, the **abstraction** figures (of a finite abstraction, not
+   guarantees for the continuous system) and the pictures' data.
+
+:meth:`Certificate.from_json` treats the file as data from a stranger: it checks the schema
+version, the type of every field and a bound on every size (:data:`LIMITS`), and refuses
+anything else with :class:`~ltlsynth.errors.CheckError`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+from ltlsynth._io import write_atomic
+from ltlsynth.errors import CheckError
+
+__all__ = [
+    "JUDGEMENTS",
+    "LIMITS",
+    "SCHEMA",
+    "SCHEMA_VERSION",
+    "BoundRow",
+    "Certificate",
+    "Trajectory",
+    "judge",
+    "judgement_rule",
+    "verdict_sentence",
+]
+
+SCHEMA = "ltlsynth-certificate"
+SCHEMA_VERSION = 1
+JUDGEMENTS = ("PASS", "FAIL", "INCONCLUSIVE")
+
+#: Bounds on what a certificate file may hold (bytes, items, points).
+LIMITS: dict[str, int] = {
+    "file_bytes": 64 << 20,
+    "text": 1 << 20,  # one string (the spec text, the automaton)
+    "list": 10_000,  # items of a list (histogram bins, history, rows)
+    "trajectories": 200,
+    "points": 20_000,  # points of one trajectory
+    "depth": 12,  # nesting of free-form dicts (versions, abstraction)
+}
+
+
+@dataclass(frozen=True)
+class BoundRow:
+    """One method's figures on the same runs: ``[lower, upper]`` and a note."""
+
+    method: str
+    name: str
+    lower: float
+    upper: float
+    runs: int
+    note: str = ""
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """One sample run for the map picture: its states and verdicts.
+
+    ``bounded``: φ holds on the H-step prefix; ``verdict``: -1 violated, 0 undetermined,
+    1 satisfied (the infinite-trace property).
+    """
+
+    run: int
+    points: tuple[tuple[float, ...], ...]
+    bounded: bool
+    verdict: int
+    first_hit: int
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """Every number of one check (module docstring); :meth:`to_json` / :meth:`from_json`."""
+
+    # what was checked
+    formula: str
+    formula_unicode: str
+    aps: tuple[str, ...]
+    env: str
+    # the H-bounded property (the headline)
+    runs: int
+    horizon: int
+    bounded_satisfied: int
+    estimate: float
+    lower: float
+    upper: float
+    confidence: float
+    method: str
+    method_name: str
+    bounds: tuple[BoundRow, ...]
+    stopped: str
+    epsilon: float | None
+    # the infinite-trace property, three-valued
+    satisfied: int
+    violated: int
+    undetermined: int
+    infinite_lower: float
+    infinite_upper: float
+    no_good_prefix: bool
+    # the judgement
+    threshold: float | None
+    judgement: str | None
+    sprt_decision: str | None
+    # the learner's proxy on the same runs (hit the frontier within H and alive at H)
+    proxy_successes: int
+    # pictures and figures
+    first_hit_bins: tuple[int, ...]
+    first_hit_counts: tuple[int, ...]
+    never_hit: int
+    trajectories: tuple[Trajectory, ...]
+    value: Mapping[str, Any] | None
+    abstraction: Mapping[str, Any] | None
+    history: tuple[Mapping[str, Any], ...]
+    automaton: Mapping[str, Any] | None
+    # provenance
+    seed: int
+    seed_stream: str
+    chunk: int
+    spec_text: str
+    spec_sha256: str
+    spec_path: str
+    policy_path: str
+    policy_sha256: str
+    versions: Mapping[str, str]
+    created: str
+    seconds: float
+    schema_version: int = SCHEMA_VERSION
+    not_established: tuple[str, ...] = field(default=())
+
+    # ------------------------------------------------------------------ derived text
+    @property
+    def sentence(self) -> str:
+        """The verdict sentence (:func:`verdict_sentence`)."""
+        return verdict_sentence(self)
+
+    @property
+    def rule(self) -> str:
+        """The judgement rule in words."""
+        return judgement_rule(self.threshold, self.method)
+
+    def summary(self) -> dict[str, Any]:
+        """The headline fields, for ``--json`` users who want a flat object."""
+        keys = (
+            "runs",
+            "horizon",
+            "bounded_satisfied",
+            "estimate",
+            "lower",
+            "upper",
+            "confidence",
+            "method",
+            "satisfied",
+            "violated",
+            "undetermined",
+            "infinite_lower",
+            "infinite_upper",
+            "threshold",
+            "judgement",
+        )
+        return {k: getattr(self, k) for k in keys}
+
+    # ------------------------------------------------------------------ JSON
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON data, headline fields first; ``sentence`` and ``rule`` included."""
+        out: dict[str, Any] = {"schema": SCHEMA}
+        for f in fields(self):
+            out[f.name] = _plain(getattr(self, f.name))
+        out["sentence"] = self.sentence
+        out["rule"] = self.rule
+        return out
+
+    def to_json(self, indent: int | None = 1) -> str:
+        """The certificate as JSON text (NaN and infinities are written as null)."""
+        return json.dumps(_finite(self.to_dict()), indent=indent, ensure_ascii=False) + "\n"
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Write :meth:`to_json` to ``path`` atomically."""
+        write_atomic(path, self.to_json())
+
+    @classmethod
+    def from_json(cls, text: str | bytes, source: str = "<certificate>") -> Certificate:
+        """Read a certificate written by :meth:`to_json`; refuse anything else (CheckError)."""
+        if isinstance(text, bytes):
+            if len(text) > LIMITS["file_bytes"]:
+                raise CheckError(f"{source}: certificate larger than {LIMITS['file_bytes']} bytes")
+            try:
+                text = text.decode("utf-8")
+            except UnicodeDecodeError:
+                raise CheckError(f"{source}: not a certificate (not UTF-8 text)") from None
+        if len(text) > LIMITS["file_bytes"]:
+            raise CheckError(f"{source}: certificate larger than {LIMITS['file_bytes']} bytes")
+        try:
+            data = json.loads(text, parse_constant=_no_constant)
+        except (json.JSONDecodeError, RecursionError, ValueError) as exc:
+            raise CheckError(f"{source}: not a certificate (not JSON: {exc})") from None
+        return cls.from_dict(data, source)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> Certificate:
+        """Read a certificate file."""
+        p = Path(path)
+        try:
+            size = p.stat().st_size
+            if size > LIMITS["file_bytes"]:
+                raise CheckError(f"{p}: certificate larger than {LIMITS['file_bytes']} bytes")
+            data = p.read_bytes()
+        except OSError as exc:
+            raise CheckError(f"{p}: cannot read the certificate ({exc.strerror})") from None
+        return cls.from_json(data, str(p))
+
+    @classmethod
+    def from_dict(cls, d: Any, source: str = "<certificate>") -> Certificate:
+        """Validate plain data and build the certificate (see :data:`LIMITS`)."""
+        v = _Validator(source)
+        if not isinstance(d, dict):
+            raise CheckError(f"{source}: not a certificate (a JSON {type(d).__name__})")
+        if d.get("schema") != SCHEMA:
+            raise CheckError(f"{source}: not an ltlsynth certificate (schema {d.get('schema')!r})")
+        ver = d.get("schema_version")
+        if ver != SCHEMA_VERSION:
+            raise CheckError(
+                f"{source}: certificate schema version {ver!r} is not supported (this ltlsynth "
+                f"reads version {SCHEMA_VERSION})"
+            )
+        kw: dict[str, Any] = {}
+        for name, kind in _SCHEMA.items():
+            if name not in d:
+                raise CheckError(f"{source}: malformed certificate (no {name!r})")
+            kw[name] = v.check(name, d[name], kind)
+        kw["bounds"] = tuple(v.bound_row(i, r) for i, r in enumerate(v.items("bounds", d)))
+        kw["trajectories"] = tuple(
+            v.trajectory(i, t)
+            for i, t in enumerate(v.items("trajectories", d, LIMITS["trajectories"]))
+        )
+        kw["schema_version"] = SCHEMA_VERSION
+        cert = cls(**kw)
+        v.consistent(cert)
+        return cert
+
+
+# ---------------------------------------------------------------------- the judgement
+def judge(lower: float, upper: float, threshold: float | None) -> str | None:
+    """PASS when ``lower ≥ θ``, FAIL when ``upper < θ``, else INCONCLUSIVE; None without θ."""
+    if threshold is None:
+        return None
+    if lower >= threshold:
+        return "PASS"
+    if upper < threshold:
+        return "FAIL"
+    return "INCONCLUSIVE"
+
+
+def judgement_rule(threshold: float | None, method: str) -> str:
+    """The rule the judgement follows, in words."""
+    if threshold is None:
+        return "No threshold θ was set, so there is no judgement: the figures stand alone."
+    rule = (
+        f"θ = {threshold:g}: PASS when the lower bound is ≥ θ, FAIL when the upper bound is "
+        f"< θ, INCONCLUSIVE otherwise (more runs, or a θ farther from the estimate, decide)."
+    )
+    if method == "sprt":
+        rule += (
+            " With Wald's SPRT the judgement is the test's decision (accept: PASS, reject: "
+            "FAIL, none within the budget: INCONCLUSIVE); the interval shown is the "
+            "confidence sequence run alongside."
+        )
+    return rule
+
+
+def verdict_sentence(c: Certificate) -> str:
+    """E.g. 'P(φ within 300 steps) ≥ 0.97 with confidence 0.99 — Clopper–Pearson, 5000 runs'."""
+    how = f"{c.method_name}, {c.runs} runs"
+    conf = f"{c.confidence:g}"
+    if c.method == "bayes":
+        return (
+            f"P(φ within {c.horizon} steps) ∈ [{c.lower:.4f}, {c.upper:.4f}] with posterior "
+            f"probability {conf} — {how}"
+        )
+    if c.threshold is not None and c.judgement == "FAIL":
+        return f"P(φ within {c.horizon} steps) ≤ {c.upper:.4f} with confidence {conf} — {how}"
+    return f"P(φ within {c.horizon} steps) ≥ {c.lower:.4f} with confidence {conf} — {how}"
+
+
+# ---------------------------------------------------------------------- plain data
+def _plain(x: Any) -> Any:
+    if isinstance(x, BoundRow | Trajectory):
+        return {f.name: _plain(getattr(x, f.name)) for f in fields(x)}
+    if isinstance(x, Mapping):
+        return {str(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_plain(v) for v in x]
+    if hasattr(x, "item") and callable(x.item):  # numpy scalars
+        return x.item()
+    return x
+
+
+def _finite(x: Any) -> Any:
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_finite(v) for v in x]
+    return x
+
+
+def _no_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not a number a certificate may hold")
+
+
+# The top-level fields and their kinds (bounds and trajectories are checked by their rows).
+_SCHEMA: dict[str, str] = {
+    "formula": "text",
+    "formula_unicode": "text",
+    "aps": "names",
+    "env": "text",
+    "runs": "count",
+    "horizon": "count",
+    "bounded_satisfied": "count",
+    "estimate": "prob",
+    "lower": "prob",
+    "upper": "prob",
+    "confidence": "open_prob",
+    "method": "method",
+    "method_name": "text",
+    "stopped": "text",
+    "epsilon": "opt_prob",
+    "satisfied": "count",
+    "violated": "count",
+    "undetermined": "count",
+    "infinite_lower": "prob",
+    "infinite_upper": "prob",
+    "no_good_prefix": "bool",
+    "threshold": "opt_prob",
+    "judgement": "opt_judgement",
+    "sprt_decision": "opt_text",
+    "proxy_successes": "count",
+    "first_hit_bins": "counts",
+    "first_hit_counts": "counts",
+    "never_hit": "count",
+    "value": "opt_dict",
+    "abstraction": "opt_dict",
+    "history": "dicts",
+    "automaton": "opt_dict",
+    "seed": "count",
+    "seed_stream": "text",
+    "chunk": "count",
+    "spec_text": "text",
+    "spec_sha256": "text",
+    "spec_path": "text",
+    "policy_path": "text",
+    "policy_sha256": "text",
+    "versions": "str_dict",
+    "created": "text",
+    "seconds": "real",
+    "not_established": "texts",
+}
+
+
+class _Validator:
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def fail(self, what: str) -> CheckError:
+        return CheckError(f"{self.source}: malformed certificate ({what})")
+
+    def items(self, name: str, d: Mapping[str, Any], limit: int = LIMITS["list"]) -> list[Any]:
+        if name not in d:
+            raise self.fail(f"no {name!r}")
+        x = d[name]
+        if not isinstance(x, list):
+            raise self.fail(f"{name!r} is not a list")
+        if len(x) > limit:
+            raise self.fail(f"{name!r} has more than {limit} items")
+        return x
+
+    def check(self, name: str, x: Any, kind: str) -> Any:
+        from ltlsynth.check.bounds import METHODS
+
+        opt = kind.startswith("opt_")
+        if opt:
+            if x is None:
+                return None
+            kind = kind[4:]
+        if kind == "text":
+            if not isinstance(x, str) or len(x) > LIMITS["text"]:
+                raise self.fail(f"{name!r} must be text of at most {LIMITS['text']} characters")
+            return x
+        if kind == "bool":
+            if not isinstance(x, bool):
+                raise self.fail(f"{name!r} must be true or false")
+            return x
+        if kind == "count":
+            if isinstance(x, bool) or not isinstance(x, int) or x < 0 or x > 1 << 62:
+                raise self.fail(f"{name!r} must be a non-negative integer")
+            return x
+        if kind == "real":
+            if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
+                raise self.fail(f"{name!r} must be a finite number")
+            return float(x)
+        if kind in ("prob", "open_prob"):
+            if isinstance(x, bool) or not isinstance(x, int | float) or not 0.0 <= x <= 1.0:
+                raise self.fail(f"{name!r} must be a number in [0, 1]")
+            if kind == "open_prob" and not 0.0 < x < 1.0:
+                raise self.fail(f"{name!r} must lie strictly between 0 and 1")
+            return float(x)
+        if kind == "method":
+            if x not in METHODS:
+                raise self.fail(f"{name!r} must be one of {', '.join(METHODS)}")
+            return str(x)
+        if kind == "judgement":
+            if x not in JUDGEMENTS:
+                raise self.fail(f"{name!r} must be one of {', '.join(JUDGEMENTS)} or null")
+            return str(x)
+        if kind in ("names", "texts"):
+            if not isinstance(x, list) or len(x) > LIMITS["list"]:
+                raise self.fail(f"{name!r} must be a list of at most {LIMITS['list']} strings")
+            for s in x:
+                self.check(name, s, "text")
+            return tuple(x)
+        if kind == "counts":
+            if not isinstance(x, list) or len(x) > LIMITS["list"]:
+                raise self.fail(f"{name!r} must be a list of at most {LIMITS['list']} integers")
+            return tuple(self.check(name, c, "count") for c in x)
+        if kind == "str_dict":
+            if not isinstance(x, dict) or len(x) > LIMITS["list"]:
+                raise self.fail(f"{name!r} must be an object of strings")
+            return {self.check(name, k, "text"): self.check(name, v, "text") for k, v in x.items()}
+        if kind == "dict":
+            if not isinstance(x, dict):
+                raise self.fail(f"{name!r} must be an object")
+            self.free(name, x, 0)
+            return x
+        if kind == "dicts":
+            if not isinstance(x, list) or len(x) > LIMITS["list"]:
+                raise self.fail(f"{name!r} must be a list of at most {LIMITS['list']} objects")
+            for item in x:
+                self.check(name, item, "dict")
+            return tuple(x)
+        raise AssertionError(kind)  # pragma: no cover
+
+    def free(self, name: str, x: Any, depth: int) -> None:
+        """Free-form JSON (versions, abstraction figures): bounded depth, sizes and types."""
+        if depth > LIMITS["depth"]:
+            raise self.fail(f"{name!r} is nested too deeply")
+        if isinstance(x, dict):
+            if len(x) > LIMITS["list"]:
+                raise self.fail(f"{name!r} has too many keys")
+            for k, v in x.items():
+                self.check(name, k, "text")
+                self.free(name, v, depth + 1)
+        elif isinstance(x, list):
+            if len(x) > LIMITS["points"]:
+                raise self.fail(f"{name!r} has a list of more than {LIMITS['points']} items")
+            for v in x:
+                self.free(name, v, depth + 1)
+        elif isinstance(x, str):
+            self.check(name, x, "text")
+        elif x is not None and not isinstance(x, bool | int | float):
+            raise self.fail(f"{name!r} holds a {type(x).__name__}")
+
+    def bound_row(self, i: int, r: Any) -> BoundRow:
+        where = f"bounds[{i}]"
+        if not isinstance(r, dict):
+            raise self.fail(f"{where} is not an object")
+        try:
+            row = BoundRow(
+                method=self.check(where, r["method"], "method"),
+                name=self.check(where, r["name"], "text"),
+                lower=self.check(where, r["lower"], "prob"),
+                upper=self.check(where, r["upper"], "prob"),
+                runs=self.check(where, r["runs"], "count"),
+                note=self.check(where, r.get("note", ""), "text"),
+            )
+        except KeyError as exc:
+            raise self.fail(f"{where} has no {exc}") from None
+        return row
+
+    def trajectory(self, i: int, t: Any) -> Trajectory:
+        where = f"trajectories[{i}]"
+        if not isinstance(t, dict):
+            raise self.fail(f"{where} is not an object")
+        pts = t.get("points")
+        if not isinstance(pts, list) or len(pts) > LIMITS["points"]:
+            raise self.fail(f"{where}.points must be a list of at most {LIMITS['points']} points")
+        points: list[tuple[float, ...]] = []
+        for p in pts:
+            if not isinstance(p, list) or not 1 <= len(p) <= 16:
+                raise self.fail(f"{where}.points holds something that is not a point")
+            points.append(tuple(self.check(where, c, "real") for c in p))
+        verdict = t.get("verdict")
+        if verdict not in (-1, 0, 1) or isinstance(verdict, bool):
+            raise self.fail(f"{where}.verdict must be -1, 0 or 1")
+        first = t.get("first_hit")
+        if isinstance(first, bool) or not isinstance(first, int) or first < -1:
+            raise self.fail(f"{where}.first_hit must be an integer >= -1")
+        return Trajectory(
+            run=self.check(where, t.get("run"), "count"),
+            points=tuple(points),
+            bounded=self.check(where, t.get("bounded"), "bool"),
+            verdict=int(verdict),
+            first_hit=first,
+        )
+
+    def consistent(self, c: Certificate) -> None:
+        if c.bounded_satisfied > c.runs:
+            raise self.fail("more runs satisfy φ than were run")
+        if c.satisfied + c.violated + c.undetermined != c.runs:
+            raise self.fail("the verdict counts do not add up to the runs")
+        if not (c.lower <= c.upper and c.infinite_lower <= c.infinite_upper):
+            raise self.fail("a lower bound exceeds its upper bound")
+        if len(c.first_hit_counts) + 1 != len(c.first_hit_bins) and c.first_hit_counts:
+            raise self.fail("the first-hit histogram's bins and counts do not match")
