@@ -284,10 +284,10 @@ def test_policy_value_never_exceeds_the_optimum(m: FiniteMDP, f: str) -> None:
 def test_optimum_is_attained_by_some_product_policy(m: FiniteMDP, f: str) -> None:
     """Catches: an optimum that no memoryless product policy reaches (ECs wrong)."""
     pm = product(m, translate(f))
-    if pm.num_states > 12:
+    k = np.diff(pm.mdp.row_groups)
+    if float(np.prod(k.astype(float))) > 4096:  # keep the enumeration small
         return
     opt = max_acceptance(pm)[pm.initial]
-    k = np.diff(pm.mdp.row_groups)
     best = 0.0
     for choice in itertools.product(*[range(int(x)) for x in k]):
         best = max(best, float(policy_probability(pm, np.array(choice))[pm.initial]))

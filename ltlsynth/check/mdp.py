@@ -49,6 +49,7 @@ __all__ = [
     "maximal_end_components",
     "policy_probability",
     "product",
+    "reachable_part",
 ]
 
 #: The most states a :class:`FiniteMDP` may have.
@@ -360,6 +361,40 @@ def maximal_end_components(
     """
     comp, rows = _mec_rows(mdp)
     return _components(mdp, comp, rows)
+
+
+def reachable_part(mdp: FiniteMDP) -> tuple[FiniteMDP, np.ndarray]:
+    """Return the sub-MDP of the states reachable from the start, and their old numbers.
+
+    States keep their relative order; every choice of a kept state is kept (its successors
+    are reachable too).
+    """
+    pos = _positive(mdp)
+    src = mdp.state_of_row[mdp.row_of_entry[pos]]
+    keep = _reach(mdp.num_states, src, mdp.succ[pos], mdp.start_distribution() > 0)
+    old = np.flatnonzero(keep)
+    if len(old) == mdp.num_states:
+        return mdp, old
+    new_of = np.full(mdp.num_states, -1, dtype=np.int64)
+    new_of[old] = np.arange(len(old))
+    k = np.diff(mdp.row_groups)[old]
+    rows = _ranges(mdp.row_groups[old], k)
+    cnt = mdp.row_ptr[rows + 1] - mdp.row_ptr[rows]
+    ents = _ranges(mdp.row_ptr[rows], cnt)
+    start = None if mdp.start is None else mdp.start[old]
+    sub = FiniteMDP(
+        np.concatenate([[0], np.cumsum(k)]),
+        np.concatenate([[0], np.cumsum(cnt)]),
+        new_of[mdp.succ[ents]],
+        mdp.prob[ents],
+        mdp.labels[old],
+        mdp.aps,
+        int(new_of[mdp.initial]) if keep[mdp.initial] else int(new_of[old[0]]),
+        mdp.actions_of_rows[rows],
+        mdp.action_names,
+        start,
+    )
+    return sub, old
 
 
 # ---------------------------------------------------------------------- reachability

@@ -36,7 +36,7 @@ from typing import Literal
 import numpy as np
 
 from ltlsynth._io import write_atomic
-from ltlsynth.check.mdp import FiniteMDP, ProductMDP
+from ltlsynth.check.mdp import FiniteMDP, ProductMDP, reachable_part
 from ltlsynth.errors import CheckError
 from ltlsynth.ltl import formula as Fm
 
@@ -105,12 +105,15 @@ def _label_names(aps: tuple[str, ...]) -> dict[str, str]:
 
 
 def export(mdp: FiniteMDP, *, kind: Literal["mdp", "dtmc"] | None = None) -> Export:
-    """Prepare ``mdp`` for writing: the start state, the label names, the model type."""
+    """Prepare ``mdp`` for writing: its reachable part, the start state, labels, model type."""
     if kind is None:
         kind = "dtmc" if int(np.diff(mdp.row_groups).max()) == 1 else "mdp"
     if kind == "dtmc" and int(np.diff(mdp.row_groups).max()) != 1:
         raise CheckError("a DTMC export needs exactly one choice per state")
     names = _label_names(mdp.aps)
+    # Storm sizes an explicit model by the states that occur in it: unreachable states at
+    # the end would make its labelling too long, and they carry no information anyway.
+    mdp, _ = reachable_part(mdp)
     if mdp.start is None:
         return Export(mdp, names, False, kind)
     st = mdp.start
@@ -125,6 +128,19 @@ def export(mdp: FiniteMDP, *, kind: Literal["mdp", "dtmc"] | None = None) -> Exp
     return Export(shifted, names, True, kind)
 
 
+def _coalesced(m: FiniteMDP) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(row, successor, probability)`` with duplicate successors of a row summed.
+
+    Storm's parsers refuse a row that names a successor twice (a product sends several
+    moves to its one sink); zero-probability entries are dropped.
+    """
+    mat = m.matrix.copy()
+    mat.sum_duplicates()
+    mat.eliminate_zeros()
+    rows = np.repeat(np.arange(m.num_choices, dtype=np.int64), np.diff(mat.indptr))
+    return rows, mat.indices.astype(np.int64), mat.data.astype(np.float64)
+
+
 def _prob(p: float) -> str:
     return repr(float(p))
 
@@ -135,12 +151,12 @@ def prism_text(model: FiniteMDP | Export) -> str:
     m = ex.mdp
     n = m.num_states
     lines = [ex.kind, "", "module M", f"  s : [0..{max(n - 1, 0)}] init {m.initial};"]
+    rows, dst, pr = _coalesced(m)
+    ptr = np.searchsorted(rows, np.arange(m.num_choices + 1))
     for s in range(n):
         for r in range(int(m.row_groups[s]), int(m.row_groups[s + 1])):
-            lo, hi = int(m.row_ptr[r]), int(m.row_ptr[r + 1])
-            upd = " + ".join(
-                f"{_prob(m.prob[e])}:(s'={int(m.succ[e])})" for e in range(lo, hi) if m.prob[e] > 0
-            )
+            lo, hi = int(ptr[r]), int(ptr[r + 1])
+            upd = " + ".join(f"{_prob(pr[e])}:(s'={int(dst[e])})" for e in range(lo, hi))
             lines.append(f"  [] s={s} -> {upd};")
     lines += ["endmodule", ""]
     for i, ap in enumerate(m.aps):
@@ -154,11 +170,9 @@ def explicit_files(model: FiniteMDP | Export) -> tuple[str, str]:
     """Return the ``.tra`` and ``.lab`` texts of Storm's explicit format."""
     ex = model if isinstance(model, Export) else export(model)
     m = ex.mdp
-    keep = m.prob > 0
-    src = m.state_of_row[m.row_of_entry][keep]
-    local = (np.arange(m.num_choices) - m.row_groups[m.state_of_row])[m.row_of_entry][keep]
-    dst = m.succ[keep]
-    pr = m.prob[keep]
+    rows, dst, pr = _coalesced(m)
+    src = m.state_of_row[rows]
+    local = rows - m.row_groups[src]
     if ex.kind == "mdp":
         body = "\n".join(
             f"{a} {b} {c} {_prob(p)}"
@@ -330,14 +344,21 @@ def storm_value(
     formula: Fm.Formula | str,
     *,
     optimise: Literal["max", "min"] = "max",
+    binding: Mapping[str, str] | None = None,
     stormpy: ModuleType | None = None,
 ) -> float:
     """Return Storm's ``Pmax=? [φ]`` (or ``Pmin``; ``P`` for a DTMC) from the start of ``mdp``.
 
     Storm builds its own automaton for φ (independent of ltlsynth's translation).
+    ``binding`` maps an AP of φ to the AP of the MDP it reads (default: the same name).
     """
     ex = export(mdp)
-    text = ltl_to_prism(formula, ex.names)
+    names = dict(ex.names)
+    for ap, label in (binding or {}).items():
+        if label not in ex.names:
+            raise CheckError(f"AP {ap!r} is bound to {label!r}, which the MDP does not have")
+        names[ap] = ex.names[label]
+    text = ltl_to_prism(formula, names)
     if ex.shift:
         text = f"(X {text})"
     op = "P" if ex.kind == "dtmc" else f"P{optimise}"
