@@ -330,6 +330,51 @@ class VerdictChecker:
         s, b = int((v == SATISFIED).sum()), int((v == VIOLATED).sum())
         return s, b, int(v.size) - s - b
 
+    def live_states(self, word: Sequence[int]) -> tuple[frozenset[int], frozenset[int]]:
+        """Return the live states of φ's and of ¬φ's automaton reachable on ``word``.
+
+        ``word`` is a sequence of letters (valuations over :attr:`aps`); the states index
+        :attr:`automaton` and :attr:`negation`.  The prefix is bad iff the first set is empty,
+        good iff the second is.
+        """
+        w = np.asarray([list(word)], dtype=np.int64).reshape(1, -1)
+        out = []
+        for live in (self._pos, self._neg):
+            ids = np.array([live.initial], dtype=np.int32)
+            for k in range(w.shape[1]):
+                ids = live.step(ids, self._letters(w[:, k : k + 1], None)[0][:, 0])
+            mask = live.sets[int(ids[0])]
+            out.append(frozenset(q for q in range(mask.bit_length()) if mask >> q & 1))
+        return out[0], out[1]
+
+    def verdict_of_lasso(self, prefix: Sequence[int], loop: Sequence[int]) -> int:
+        """Return the verdict some finite prefix of ``prefix·loop^ω`` reaches (or UNDETERMINED).
+
+        Runs both subset automata along the lasso until the pair (set ids, position in the
+        loop) repeats; a verdict not reached by then is never reached.
+        """
+        if len(loop) == 0:
+            raise CheckError("the loop of a lasso word must be non-empty")
+        letters = self._letters(np.asarray([list(prefix) + list(loop)], dtype=np.int64), None)[0]
+        u = len(prefix)
+        ids = [np.array([live.initial], dtype=np.int32) for live in (self._pos, self._neg)]
+        seen: set[tuple[int, int, int]] = set()
+        i = 0
+        while True:
+            if int(ids[0][0]) == 0:
+                return int(VIOLATED)
+            if int(ids[1][0]) == 0:
+                return int(SATISFIED)
+            pos = i if i < u else u + (i - u) % len(loop)
+            if i >= u:
+                key = (pos, int(ids[0][0]), int(ids[1][0]))
+                if key in seen:
+                    return int(UNDETERMINED)
+                seen.add(key)
+            v = letters[:, pos]
+            ids = [self._pos.step(ids[0], v), self._neg.step(ids[1], v)]
+            i += 1
+
     # ------------------------------------------------------------------ what runs can show
     @cached_property
     def can_be_violated_finitely(self) -> bool | None:
