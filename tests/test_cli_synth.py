@@ -58,11 +58,11 @@ def test_run_reports_an_interval(spec: Path, tmp_path: Path) -> None:
     assert r.exit_code == 0, r.output + r.stderr
     rep = json.loads(r.stdout)
     chk = rep["check"]
-    assert chk["runs"] == 200 and chk["method"] == "Clopper-Pearson"
-    lo, hi = chk["interval"]
-    assert 0.0 <= lo <= chk["estimate"] <= hi <= 1.0
+    assert chk["runs"] == 200 and chk["method"] == "cp"
+    assert 0.0 <= chk["lower"] <= chk["estimate"] <= chk["upper"] <= 1.0
+    assert (Path(rep["report"]) / "report.html").is_file()
     r2 = CliRunner().invoke(main, ["run", str(spec), "-o", str(out), "-q", *FAST])
-    assert "Clopper-Pearson interval" in r2.stdout
+    assert "Clopper–Pearson" in r2.stdout and "report: " in r2.stdout
 
 
 @pytest.mark.parametrize(

@@ -23,6 +23,8 @@ COMMANDS: dict[str, str] = {
     "synth": "ltlsynth.cli.synth_cmd:synth",
     "run": "ltlsynth.cli.synth_cmd:run",
     "crosscheck": "ltlsynth.cli.crosscheck_cmd:crosscheck",
+    "check": "ltlsynth.cli.check_cmd:check",
+    "report": "ltlsynth.cli.check_cmd:report",
 }
 
 

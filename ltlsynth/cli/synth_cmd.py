@@ -8,9 +8,8 @@ exactly what the uninterrupted one would have (the snapshot holds every bit of s
 next cycle reads), so the final weights are identical.  The policy file is written once, at
 the end, atomically; then the checkpoint is removed.
 
-``run`` is the pipeline: synthesise, then evaluate, then report.  Until the statistical
-checker exists, *evaluate* is a Monte Carlo estimate of the H-bounded success of the greedy
-policy (see :func:`ltlsynth.synth.lcnfq.rollout`) with a Clopper-Pearson interval.
+``run`` is the pipeline: synthesise, then check (:func:`ltlsynth.check.run.check_policy`,
+the spec's runs, horizon, confidence and threshold), then report.
 """
 
 from __future__ import annotations
@@ -350,27 +349,28 @@ def synth(as_json: bool, **kw: Any) -> None:
     help="Monte Carlo runs (default: the spec's).",
 )
 def run(as_json: bool, runs: int | None, **kw: Any) -> None:
-    """Synthesise a policy for SPEC, evaluate it by Monte Carlo, and report."""
-    from ltlsynth.spec import load_spec
+    """Synthesise a policy for SPEC, certify it with the statistical checker, and report.
+
+    The report (certificate.json, report.html, report.md, pictures) goes to the folder
+    ``SPEC's name.report`` beside the policy file; the exit status is ``ltlsynth check``'s.
+    """
+    import sys
+
+    from ltlsynth.check.run import check_policy
+    from ltlsynth.cli.check_cmd import exit_code, print_certificate
+    from ltlsynth.report.render import write_report
 
     if not Path(kw["spec"]).is_file():
         raise SpecError(f"{kw['spec']}: no such spec file")
-    spec = load_spec(kw["spec"])
     outcome = _run_synth(**kw)
-    o = spec.options
-    seed = kw["seed"] if kw["seed"] is not None else o.seed
-    check = evaluate(outcome.policy, outcome.product, runs or o.runs, o.horizon, seed, o.confidence)
-    report = {**outcome.summary, "check": check}
+    policy_path = Path(outcome.summary["policy"])
+    cert = check_policy(policy_path, runs=runs, seed=kw["seed"])
+    out_dir = policy_path.parent / (Path(kw["spec"]).stem + ".report")
+    write_report(cert, out_dir)
     if as_json:
+        report = {**outcome.summary, "check": cert.summary(), "report": str(out_dir)}
         click.echo(json.dumps(report, sort_keys=True))
-        return
-    _print_summary(outcome.summary, False)
-    lo, hi = check["interval"]
-    click.echo(
-        f"check: {check['successes']}/{check['runs']} runs succeed within H = {check['horizon']}: "
-        f"estimate {check['estimate']:.4f}, {check['confidence']:.0%} {check['method']} "
-        f"interval [{lo:.4f}, {hi:.4f}]"
-    )
-    if o.threshold is not None:
-        verdict = "holds" if lo >= o.threshold else ("fails" if hi < o.threshold else "undecided")
-        click.echo(f"P >= {o.threshold}: {verdict} (at confidence {check['confidence']:.0%})")
+    else:
+        _print_summary(outcome.summary, False)
+        print_certificate(cert, out_dir)
+    sys.exit(exit_code(cert.judgement))

@@ -1,0 +1,252 @@
+"""``ltlsynth check POLICY`` and ``ltlsynth report CERTIFICATE``: certify a policy, render it.
+
+``check`` simulates the policy on the product its file describes, judges every run by the
+formula (the H-bounded property, and the infinite-trace property three-valued), bounds the
+probabilities with the chosen method and prints the verdict sentence; ``-o DIR`` writes
+``certificate.json``, ``report.html``, ``report.md`` and the pictures, ``--json`` prints the
+certificate.  Unset options come from the spec inside the policy file.
+
+Exit status: **0** PASS, or no threshold θ (the figures stand alone); **3** FAIL (the upper
+bound is below θ, or the SPRT rejected); **4** INCONCLUSIVE (θ lies inside the interval);
+**2** bad input (a policy file that is not ours, truncated or holding a pickled object, a bad
+option, an environment that would import code) — one line on stderr and nothing written.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import click
+
+__all__ = ["EXIT_FAIL", "EXIT_INCONCLUSIVE", "check", "exit_code", "report"]
+
+EXIT_FAIL = 3
+EXIT_INCONCLUSIVE = 4
+
+_FROM_SPEC = "the spec's"
+
+
+def exit_code(judgement: str | None) -> int:
+    """The exit status of a judgement (module docstring)."""
+    return {"FAIL": EXIT_FAIL, "INCONCLUSIVE": EXIT_INCONCLUSIVE}.get(judgement or "", 0)
+
+
+class _Progress:
+    """A progress bar on stderr (rich), only when stderr is a terminal."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.enabled = enabled and sys.stderr.isatty()
+        self._bar: Any = None
+        self._task: Any = None
+
+    def __enter__(self) -> _Progress:
+        if self.enabled:
+            from rich.console import Console
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
+
+            self._bar = Progress(
+                "checking",
+                BarColumn(),
+                MofNCompleteColumn(),
+                TimeElapsedColumn(),
+                console=Console(stderr=True),
+                transient=True,
+            )
+            self._bar.__enter__()
+            self._task = self._bar.add_task("runs", total=None)
+        return self
+
+    def __call__(self, done: int, total: int | None) -> None:
+        if self._bar is not None:
+            self._bar.update(self._task, completed=done, total=total)
+
+    def __exit__(self, *exc: object) -> None:
+        if self._bar is not None:
+            self._bar.__exit__(None, None, None)
+
+
+def print_certificate(cert: Any, out_dir: Path | None) -> None:
+    """The human summary of a certificate on stdout."""
+    click.echo(cert.sentence)
+    click.echo(
+        f"H-bounded: {cert.bounded_satisfied}/{cert.runs} runs satisfy φ within "
+        f"{cert.horizon} steps (estimate {cert.estimate:.4f}, {cert.confidence:g} "
+        f"{cert.method_name} [{cert.lower:.4f}, {cert.upper:.4f}], stopped by {cert.stopped})"
+    )
+    click.echo(
+        f"infinite-trace: {cert.satisfied} satisfied, {cert.violated} violated, "
+        f"{cert.undetermined} undetermined -> P(φ) in [{cert.infinite_lower:.4f}, "
+        f"{cert.infinite_upper:.4f}]"
+        + ("  (no finite run can show φ satisfied)" if cert.no_good_prefix else "")
+    )
+    if cert.value:
+        v = cert.value
+        click.echo(
+            f"value: U^Pol(s0) = {v['estimate']:.4f} [{v['lower']:.4f}, {v['upper']:.4f}], "
+            f"nets predict {v['predicted_mean']:.4f}"
+        )
+    if cert.abstraction and cert.abstraction.get("sentence"):
+        click.echo(f"abstraction: {cert.abstraction['sentence']}")
+    if cert.judgement is not None:
+        click.echo(f"judgement: {cert.judgement} (θ = {cert.threshold:g})")
+    if out_dir is not None:
+        click.echo(f"report: {out_dir / 'report.html'}")
+
+
+@click.command()
+@click.argument("policy", type=click.Path(dir_okay=False))
+@click.option(
+    "--runs",
+    type=click.IntRange(min=1),
+    default=None,
+    show_default=_FROM_SPEC,
+    help="Monte Carlo runs (a fixed number; excludes --epsilon).",
+)
+@click.option(
+    "--epsilon",
+    type=click.FloatRange(min=0, max=0.5, min_open=True),
+    default=None,
+    help="Half-width ±E instead of a number of runs: Okamoto's size for the fixed methods, "
+    "stop at ±E for the confidence sequence.",
+)
+@click.option(
+    "--confidence",
+    type=click.FloatRange(min=0, max=1, min_open=True, max_open=True),
+    default=None,
+    show_default=_FROM_SPEC,
+    help="Confidence 1-δ of the bounds.",
+)
+@click.option(
+    "--method",
+    type=click.Choice(["cp", "wilson", "hoeffding", "bayes", "sprt", "cs"]),
+    default="cp",
+    show_default=True,
+    help="Clopper-Pearson, Wilson, Okamoto-Hoeffding, Jeffreys (Bayesian), Wald's SPRT, "
+    "or the betting confidence sequence.",
+)
+@click.option(
+    "--threshold",
+    type=click.FloatRange(min=0, max=1),
+    default=None,
+    show_default=_FROM_SPEC,
+    help="θ for the judgement P(φ within H) ≥ θ.",
+)
+@click.option(
+    "--horizon",
+    type=click.IntRange(min=1),
+    default=None,
+    show_default=_FROM_SPEC,
+    help="Steps H of a run.",
+)
+@click.option(
+    "--seed",
+    type=click.IntRange(min=0),
+    default=None,
+    show_default=_FROM_SPEC,
+    help="Seed of the checker's own stream.",
+)
+@click.option(
+    "--abstraction",
+    "cell",
+    type=click.FloatRange(min=0, min_open=True),
+    default=None,
+    help="Also check a grid abstraction with cells of this side (exact LP figures).",
+)
+@click.option(
+    "--indifference",
+    type=click.FloatRange(min=0, max=0.5, min_open=True, max_open=True),
+    default=0.01,
+    show_default=True,
+    help="The SPRT's indifference δ around θ.",
+)
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(file_okay=False),
+    default=None,
+    help="Write certificate.json, report.html, report.md and pictures into this folder.",
+)
+@click.option("--json", "as_json", is_flag=True, help="Print the certificate as JSON on stdout.")
+@click.option(
+    "--trust-env",
+    is_flag=True,
+    help="Allow a policy whose environment is Python code (package.module:factory).",
+)
+@click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
+def check(
+    policy: str,
+    runs: int | None,
+    epsilon: float | None,
+    confidence: float | None,
+    method: str,
+    threshold: float | None,
+    horizon: int | None,
+    seed: int | None,
+    cell: float | None,
+    indifference: float,
+    output: str | None,
+    as_json: bool,
+    trust_env: bool,
+    quiet: bool,
+) -> None:
+    """Certify POLICY: the probability that its runs satisfy the spec's formula.
+
+    Exit status: 0 PASS or no threshold, 3 FAIL, 4 INCONCLUSIVE, 2 bad input.
+    """
+    from ltlsynth.check.run import check_policy
+    from ltlsynth.errors import CheckError
+
+    if runs is not None and epsilon is not None:
+        raise CheckError("--runs and --epsilon are alternatives: give one of them")
+    with _Progress(not quiet and not as_json) as progress:
+        cert = check_policy(
+            policy,
+            runs=runs,
+            epsilon=epsilon,
+            confidence=confidence,
+            method=method,
+            threshold=threshold,
+            horizon=horizon,
+            seed=seed,
+            abstraction=cell,
+            progress=progress,
+            trust_env=trust_env,
+            indifference=indifference,
+        )
+    out_dir = None
+    if output is not None:
+        from ltlsynth.report.render import write_report
+
+        out_dir = Path(output)
+        write_report(cert, out_dir)
+    if as_json:
+        click.echo(cert.to_json(indent=None), nl=False)
+    else:
+        print_certificate(cert, out_dir)
+    sys.exit(exit_code(cert.judgement))
+
+
+@click.command()
+@click.argument("certificate", type=click.Path(dir_okay=False))
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(file_okay=False),
+    required=True,
+    help="Folder for report.html, report.md, the pictures and a copy of the certificate.",
+)
+@click.option("--json", "as_json", is_flag=True, help="Print the certificate's headline as JSON.")
+def report(certificate: str, output: str, as_json: bool) -> None:
+    """Render CERTIFICATE (a certificate.json of ``ltlsynth check``) into a report again."""
+    from ltlsynth.check.certificate import Certificate
+    from ltlsynth.report.render import write_report
+
+    cert = Certificate.load(certificate)
+    write_report(cert, output)
+    if as_json:
+        click.echo(json.dumps(cert.summary(), sort_keys=True))
+    else:
+        click.echo(f"report: {Path(output) / 'report.html'}")
