@@ -122,10 +122,32 @@ def test_room_optimum_approaches_the_known_value() -> None:
     env = Room()
     prod = Product(env, translate(REACH_AVOID))
     res = check_abstraction(
-        prod, lambda s, q: env.optimal_actions(s), cell=1.0, samples=3000, seed=2, storm=False
+        prod,
+        lambda s, q: env.optimal_actions(s),
+        cell=1.0,
+        samples=3000,
+        seed=2,
+        storm=False,
+        exact=False,
     )
+    assert res.kernel == "sampled"
     assert res.optimum == pytest.approx(optimal_probability(env, REACH_AVOID), abs=0.03)
     assert res.optimum - 0.03 <= res.policy_value <= res.optimum + 1e-9
+
+
+def test_room_with_its_exact_kernel_gives_the_exact_optimum() -> None:
+    """Catches: the environment's kernel P[a, i, j] read with rows and columns mixed up."""
+    env = Room()
+    prod = Product(env, translate(REACH_AVOID))
+    res = check_abstraction(
+        prod, lambda s, q: env.optimal_actions(s), cell=1.0, samples=8, seed=2, storm=False
+    )
+    assert res.kernel == "exact"
+    assert res.optimum == pytest.approx(optimal_probability(env, REACH_AVOID), abs=1e-7)
+    assert res.policy_value == pytest.approx(res.optimum, abs=1e-7)
+    # Half-unit cells are not the room's grid: the kernel is sampled then.
+    half = abstract(env, cell=0.5, samples=4, seed=0)
+    assert half.kernel == "sampled"
 
 
 def test_patrol_recurrence_optimum_is_one() -> None:

@@ -5,9 +5,11 @@ The state box of the environment (``env.bounds()``; the map's area for a
 action the successor-cell distribution is *estimated* by sampling the simulator:
 ``samples`` points drawn uniformly in the cell, each stepped once with ``env.step_batch``
 (one seeded :class:`numpy.random.Generator`), the frequencies of the successor cells taken
-as the probabilities.  A cell's label is the label of its **centre**; a cell whose samples
-do not all carry that label is *mixed* (the fraction of mixed cells is reported: where it is
-large, the abstraction misreads the property).  The start distribution is the distribution
+as the probabilities (or exactly, where the environment exposes its cell kernel and the
+grid is that kernel's grid: :class:`~ltlsynth.envs.tasks.Room` with unit cells).  A cell's
+label is the label of its **centre**; a cell whose samples do not all carry that label is
+*mixed* (the fraction of mixed cells is reported: where it is large, the abstraction
+misreads the property).  The start distribution is the distribution
 of the cells of ``env.reset_batch`` draws.
 
 On this finite MDP and its product with the policy's LDBA (:mod:`ltlsynth.check.mdp`):
@@ -132,7 +134,8 @@ class GridAbstraction:
 
     ``mdp`` has one state per cell, one choice per environment action (in the env's order),
     labels over ``env.label_names``; ``mixed[c]`` says whether cell ``c``'s samples disagree
-    with its centre's label.
+    with its centre's label; ``kernel`` whether the probabilities were sampled or are the
+    environment's exact ones.
     """
 
     grid: Grid
@@ -140,6 +143,7 @@ class GridAbstraction:
     mixed: np.ndarray
     samples: int
     seconds: float
+    kernel: Literal["sampled", "exact"] = "sampled"
 
 
 def _box(env: LabelledEnv, cell: float) -> Grid:
@@ -173,8 +177,15 @@ def abstract(
     samples: int = DEFAULT_SAMPLES,
     seed: int | np.random.Generator = 0,
     max_cells: int = MAX_CELLS,
+    exact: bool = True,
 ) -> GridAbstraction:
-    """Build the grid abstraction of ``env`` by sampling its simulator (module docstring)."""
+    """Build the grid abstraction of ``env`` by sampling its simulator (module docstring).
+
+    With ``exact`` and an environment that exposes its cell kernel (``cell_transitions()``,
+    ``P[a, i, j]`` over unit cells numbered ``x * height + y``, as
+    :class:`~ltlsynth.envs.tasks.Room` does) on exactly that grid, the kernel is taken
+    from the environment instead of estimated (the samples then only find mixed cells).
+    """
     t0 = time.perf_counter()
     if not (isinstance(samples, int) and samples >= 1):
         raise CheckError(f"abstraction: samples must be a positive integer, not {samples!r}")
@@ -191,6 +202,7 @@ def abstract(
         raise CheckError("abstraction: the environment has no actions")
     centre_bits = _bits(env.labels_batch(grid.centres()))
     mixed = np.zeros(n, dtype=bool)
+    kernel = _exact_kernel(env, grid) if exact else None
     # Rows (cell, action) in order; each sample's successor cell is counted per row.
     pairs_per_chunk = max(1, CHUNK // samples)
     rows_all = n * k
@@ -204,6 +216,8 @@ def abstract(
         lab = _bits(env.labels_batch(pts))
         bad = lab != centre_bits[cells]
         mixed[cells[bad]] = True
+        if kernel is not None:
+            continue
         nxt = np.asarray(env.step_batch(pts, actions, rng), dtype=np.float64)
         if not np.isfinite(nxt).all():
             raise CheckError("abstraction: the simulator returned a non-finite state")
@@ -211,13 +225,18 @@ def abstract(
         u, c = np.unique(rr * n + succ, return_counts=True)
         codes_parts.append(u)
         count_parts.append(c)
-    # Chunks hold consecutive rows, so the concatenated codes stay sorted by row.
-    codes = np.concatenate(codes_parts)
-    counts = np.concatenate(count_parts)
-    row = codes // n
-    succ = codes % n
+    if kernel is None:
+        # Chunks hold consecutive rows, so the concatenated codes stay sorted by row.
+        codes = np.concatenate(codes_parts)
+        prob = np.concatenate(count_parts) / float(samples)
+        row = codes // n
+        succ = codes % n
+    else:
+        # kernel[a, i, j] -> rows i * k + a, successors in increasing j
+        flat = kernel.transpose(1, 0, 2).reshape(rows_all, n)
+        row, succ = np.nonzero(flat)
+        prob = flat[row, succ]
     ptr = np.concatenate([[0], np.cumsum(np.bincount(row, minlength=rows_all))])
-    prob = counts / float(samples)
     # Start distribution over cells.
     start_state = getattr(env, "start_state", None)
     if start_state is not None:
@@ -242,7 +261,28 @@ def abstract(
         tuple(env.actions),
         start,
     )
-    return GridAbstraction(grid, mdp, mixed, samples, time.perf_counter() - t0)
+    return GridAbstraction(
+        grid,
+        mdp,
+        mixed,
+        samples,
+        time.perf_counter() - t0,
+        "sampled" if kernel is None else "exact",
+    )
+
+
+def _exact_kernel(env: LabelledEnv, grid: Grid) -> np.ndarray | None:
+    """The environment's own cell kernel when the grid is its unit-cell grid, else None."""
+    hook = getattr(env, "cell_transitions", None)
+    width, height = getattr(env, "width", None), getattr(env, "height", None)
+    if not callable(hook) or not isinstance(width, int) or not isinstance(height, int):
+        return None
+    if grid.cell != 1.0 or grid.shape != (width, height) or bool(grid.lo.any()):
+        return None
+    P = np.asarray(hook(), dtype=np.float64)
+    if P.shape != (env.num_actions, grid.num_cells, grid.num_cells):
+        return None
+    return P
 
 
 def policy_choices(
@@ -303,15 +343,17 @@ class AbstractionResult:
     """The figures of a grid abstraction (module docstring); all probabilities in [0, 1].
 
     ``mixed_cells`` is the *fraction* of cells whose samples carry another label than the
-    centre; ``optimum`` the LP's maximal satisfaction probability, ``optimum_vi`` value
-    iteration's (the two agree to ~1e-6); ``policy_value`` the policy's; ``storm_*`` Storm's
-    (None without stormpy or with ``storm=False``); ``seconds`` the wall time of it all.
+    centre; ``kernel`` is ``"sampled"`` or ``"exact"``; ``optimum`` the LP's maximal
+    satisfaction probability, ``optimum_vi`` value iteration's (the two agree to ~1e-6);
+    ``policy_value`` the policy's; ``storm_*`` Storm's (None without stormpy or with
+    ``storm=False``); ``seconds`` the wall time of it all.
     """
 
     cell: float
     cells: int
     mixed_cells: float
     samples: int
+    kernel: str
     product_states: int
     optimum: float
     optimum_vi: float
@@ -333,6 +375,7 @@ class AbstractionResult:
             "cells": self.cells,
             "mixed_cells": self.mixed_cells,
             "samples": self.samples,
+            "kernel": self.kernel,
             "product_states": self.product_states,
             "optimum": self.optimum,
             "optimum_vi": self.optimum_vi,
@@ -349,17 +392,19 @@ def _sentence(
     cell: float,
     cells: int,
     mixed: float,
-    samples: int,
+    how: str,
     opt: float,
     pol: float,
     storm_opt: float | None,
     storm_pol: float | None,
 ) -> str:
+    gap = opt - pol
+    if abs(gap) < 1e-9:  # rounding of the two solvers, not a policy better than optimal
+        gap = 0.0
     text = (
-        f"On a grid abstraction of {cells} cells of side {cell:g} ({samples} samples per cell "
-        f"and action; {mixed:.1%} of the cells have a non-constant label), the maximal "
-        f"probability of the property is {opt:.4f} and the policy reaches {pol:.4f} "
-        f"(a gap of {opt - pol:.4f})"
+        f"On a grid abstraction of {cells} cells of side {cell:g} ({how}; {mixed:.1%} of the "
+        f"cells have a non-constant label), the maximal probability of the property is "
+        f"{opt:.4f} and the policy reaches {pol:.4f} (a gap of {gap:.4f})"
     )
     if storm_opt is not None and storm_pol is not None:
         text += f"; Storm gives {storm_opt:.4f} and {storm_pol:.4f}"
@@ -414,6 +459,7 @@ def check_abstraction(
     policy_reading: Literal["centre", "majority"] = "centre",
     max_states: int = MAX_PRODUCT_STATES,
     max_cells: int = MAX_CELLS,
+    exact: bool = True,
 ) -> AbstractionResult:
     """Abstract ``product_.env`` on a grid and compute the optimum and the policy's value.
 
@@ -421,12 +467,16 @@ def check_abstraction(
     LDBA and binding are used); ``act(states, qs)`` the policy.  ``formula`` (default: the
     automaton's name, when it parses as a formula over its APs) is what Storm checks on the
     abstract MDP; without it Storm checks the product's acceptance condition instead.
+    ``policy_reading``: the policy's action at each cell's centre or its majority over the
+    cell; ``exact``: use the environment's exact cell kernel where it has one.
     Refuses (:class:`CheckError`, saying how to raise the limit) grids over ``max_cells``
     cells and products over ``max_states`` states.
     """
     t0 = time.perf_counter()
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-    ab = abstract(product_.env, cell=cell, samples=samples, seed=rng, max_cells=max_cells)
+    ab = abstract(
+        product_.env, cell=cell, samples=samples, seed=rng, max_cells=max_cells, exact=exact
+    )
     try:
         pm = product(ab.mdp, product_, max_states=max_states)
     except CheckError as exc:
@@ -459,6 +509,7 @@ def check_abstraction(
         cells=ab.grid.num_cells,
         mixed_cells=mixed,
         samples=samples,
+        kernel=ab.kernel,
         product_states=pm.num_states,
         optimum=opt_lp,
         optimum_vi=opt_vi,
@@ -467,6 +518,15 @@ def check_abstraction(
         storm_policy=storm_pol,
         seconds=time.perf_counter() - t0,
         sentence=_sentence(
-            float(cell), ab.grid.num_cells, mixed, samples, opt_lp, pol, storm_opt, storm_pol
+            float(cell),
+            ab.grid.num_cells,
+            mixed,
+            f"{samples} samples per cell and action"
+            if ab.kernel == "sampled"
+            else "the environment's exact cell kernel",
+            opt_lp,
+            pol,
+            storm_opt,
+            storm_pol,
         ),
     )
