@@ -77,6 +77,17 @@ def test_aps_order_follows_the_caller():
     assert evaluate_finite(parse("p"), words, ("q", "p")).tolist() == [False, True]
 
 
+def test_letter_dtypes_give_the_same_result():
+    """Catches the narrowing of letters to uint8/uint16 losing bits or shifting wrongly."""
+    rng = np.random.default_rng(3)
+    aps = tuple(f"p{i}" for i in range(10))
+    words = rng.integers(0, 1 << 10, size=(50, 12))
+    f = parse("F p9 & G(p0 -> X p8) | (p1 U p9)")
+    ref = [holds_finite(f, [letter_of(int(v), aps) for v in row]) for row in words]
+    for dtype in (np.int64, np.uint16, np.int32):
+        assert evaluate_finite(f, words.astype(dtype), aps).tolist() == ref
+
+
 def test_a_large_batch_matches_row_by_row():
     """Catches batch-dependent results (one row evaluated alone versus in a batch)."""
     rng = np.random.default_rng(7)
@@ -99,6 +110,7 @@ def test_a_large_batch_matches_row_by_row():
         (np.zeros((2, 3), dtype=np.int64), np.array([3]), APS, "shape"),
         (np.zeros((2, 3), dtype=np.int64), None, ("a", "b"), "uses c"),
         (np.zeros((2, 3), dtype=np.int64), None, ("a", "a", "b", "c"), "duplicate"),
+        (np.full((2, 3), -1, dtype=np.int64), None, APS, "negative"),
     ],
 )
 def test_bad_input_raises_check_error(words, lengths, aps, match):

@@ -14,11 +14,11 @@ Vectorisation.  Words are an integer array ``[N, T]`` of letters as valuation bi
 ``Product.labels_to_valuation``); run ``n`` may be shorter than ``T`` (``lengths[n]``).  Each
 distinct subformula gets one truth matrix ``bool[N, T]``, computed children first.  Positions
 at or after a run's end are held *false* in every matrix ("nothing is there"), so that
-negation is ``¬a ∧ valid`` and ``X a`` at ``t`` is simply ``a`` at ``t + 1``.  ``a U b`` is one
-backward pass over time done with two reverse cumulative minima rather than a Python loop:
-with ``nb[t]`` the first position ``≥ t`` where ``b`` holds and ``na[t]`` the first where ``a``
-fails, ``(a U b)[t] ⇔ nb[t] < end ∧ nb[t] ≤ na[t]`` — the chain
-``Z_t = b_t ∨ (a_t ∧ Z_{t+1})`` unrolled.  The cost is O(T·|φ|) per run, all in numpy.
+negation is ``¬a ∧ valid`` and ``X a`` at ``t`` is simply ``a`` at ``t + 1``.  The matrices are
+held time-major (``[T, N]``, each time step one contiguous row of runs), so ``a U b`` is one
+backward pass over time, ``Z_t = b_t ∨ (a_t ∧ Z_{t+1})``, of two in-place numpy operations on
+a row of all runs per step (``F`` likewise, with one).  The cost is O(T·|φ|) per run;
+the Python loop costs O(T) calls per ``U``/``R``/``W``/``M`` whatever the number of runs.
 """
 
 from __future__ import annotations
@@ -61,7 +61,12 @@ def _check_words(
         raise CheckError(f"words must be an integer array of shape [N, T], not of shape {w.shape}")
     if w.size and not np.issubdtype(w.dtype, np.integer):
         raise CheckError(f"words must hold integer letters (valuation bitmasks), not {w.dtype}")
-    w = w.astype(np.int64, copy=False)
+    if w.size and int(w.min()) < 0:
+        raise CheckError("letters are valuation bitmasks and cannot be negative")
+    top = int(w.max()) if w.size else 0
+    # the narrowest unsigned type: shifting and masking uint8 rows is several times faster
+    dtype = next(d for d in (np.uint8, np.uint16, np.uint32, np.uint64) if top <= np.iinfo(d).max)
+    w = w.astype(dtype, copy=False)
     n, t = w.shape
     if lengths is None:
         if t == 0 and n > 0:
@@ -97,61 +102,59 @@ def _ap_index(formula: Formula, aps: Sequence[str]) -> dict[str, int]:
     return index
 
 
-def _first_from(mask: np.ndarray, never: int) -> np.ndarray:
-    """Return, per row and column ``t``, the first column ``≥ t`` where ``mask`` holds."""
-    t = mask.shape[1]
-    idx = np.where(mask, np.arange(t, dtype=np.int32)[None, :], np.int32(never))
-    return np.minimum.accumulate(idx[:, ::-1], axis=1)[:, ::-1]
-
-
 def _until(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a U b`` on rows of truth values, false at and after each row's end."""
-    never = a.shape[1]
-    nb = _first_from(b, never)
-    na = _first_from(~a, never)
-    return (nb < never) & (nb <= na)
+    """``a U b`` on time-major truth values ``[T, N]``: one backward pass over time."""
+    z = np.empty_like(b)
+    z[-1] = b[-1]
+    for t in range(b.shape[0] - 2, -1, -1):
+        np.logical_and(a[t], z[t + 1], out=z[t])
+        np.logical_or(z[t], b[t], out=z[t])
+    return z
 
 
 def _eventually(a: np.ndarray) -> np.ndarray:
-    """``F a``: a reverse cumulative OR along time."""
-    return np.logical_or.accumulate(a[:, ::-1], axis=1)[:, ::-1]
+    """``F a`` on time-major truth values: a backward running OR over time.
 
-
-def truth_finite(
-    formula: Formula,
-    words: np.ndarray,
-    aps: Sequence[str],
-    lengths: np.ndarray | None = None,
-) -> np.ndarray:
-    """Return the finite-trace truth of ``formula`` at every position: ``bool[N, T]``.
-
-    Entry ``[n, t]`` says whether the suffix of run ``n`` that starts at ``t`` (and ends at
-    ``lengths[n]``) satisfies ``formula``; positions at or past a run's end are False.
+    (A loop of in-place row operations: ``np.logical_or.accumulate`` along a reversed axis 0
+    is over ten times slower on ``[1000, 10⁴]`` arrays.)
     """
+    z = np.empty_like(a)
+    z[-1] = a[-1]
+    for t in range(a.shape[0] - 2, -1, -1):
+        np.logical_or(a[t], z[t + 1], out=z[t])
+    return z
+
+
+def _truth(formula: Formula, words: object, aps: Sequence[str], lengths: object) -> np.ndarray:
+    """Return the truth of ``formula`` at every position, time-major: ``bool[T, N]``."""
     if not isinstance(formula, Formula):
         raise CheckError(f"expected a Formula, not {type(formula).__name__}")
     w, valid, _ = _check_words(words, lengths)
     index = _ap_index(formula, aps)
     n, t = w.shape
-    full = np.ones((n, t), dtype=bool) if valid is None else valid
+    wt = np.ascontiguousarray(w.T)
+    vt = None if valid is None else np.ascontiguousarray(valid.T)
+    if t == 0:
+        return np.zeros((0, n), dtype=bool)
+    full = np.ones((t, n), dtype=bool) if vt is None else vt
 
     def neg(a: np.ndarray) -> np.ndarray:
-        return ~a if valid is None else ~a & valid
+        return ~a if vt is None else ~a & vt
 
     def nxt(a: np.ndarray) -> np.ndarray:
         out = np.zeros_like(a)
-        out[:, :-1] = a[:, 1:]
+        out[:-1] = a[1:]
         return out
 
     vals: dict[Formula, np.ndarray] = {}
     for node in formula.subformulas():
         v: np.ndarray
         if isinstance(node, Ap):
-            v = ((w >> index[node.name]) & 1).astype(bool)
-            if valid is not None:
-                v &= valid
+            v = ((wt >> wt.dtype.type(index[node.name])) & 1).astype(bool)
+            if vt is not None:
+                v &= vt
         elif isinstance(node, Constant):
-            v = full.copy() if node.value else np.zeros((n, t), dtype=bool)
+            v = full.copy() if node.value else np.zeros((t, n), dtype=bool)
         elif isinstance(node, Not):
             v = neg(vals[node.arg])
         elif isinstance(node, And):
@@ -190,6 +193,20 @@ def truth_finite(
     return vals[formula]
 
 
+def truth_finite(
+    formula: Formula,
+    words: np.ndarray,
+    aps: Sequence[str],
+    lengths: np.ndarray | None = None,
+) -> np.ndarray:
+    """Return the finite-trace truth of ``formula`` at every position: ``bool[N, T]``.
+
+    Entry ``[n, t]`` says whether the suffix of run ``n`` that starts at ``t`` (and ends at
+    ``lengths[n]``) satisfies ``formula``; positions at or past a run's end are False.
+    """
+    return np.ascontiguousarray(_truth(formula, words, aps, lengths).T)
+
+
 def evaluate_finite(
     formula: Formula,
     words: np.ndarray,
@@ -206,7 +223,7 @@ def evaluate_finite(
     :func:`ltlsynth.ltl.semantics.holds_finite`; bad input raises
     :class:`~ltlsynth.errors.CheckError`.
     """
-    truth = truth_finite(formula, words, aps, lengths)
-    if truth.shape[1] == 0:
-        return np.zeros(truth.shape[0], dtype=bool)
-    return truth[:, 0].copy()
+    truth = _truth(formula, words, aps, lengths)
+    if truth.shape[0] == 0:
+        return np.zeros(truth.shape[1], dtype=bool)
+    return truth[0].copy()

@@ -162,13 +162,13 @@ class LiveSets:
 
     def step(self, ids: np.ndarray, letters: np.ndarray) -> np.ndarray:
         """Return the set ids after reading ``letters`` (one per run) from ``ids``."""
-        nxt = self._table[ids, letters]
-        todo = nxt < 0
-        if todo.any():
-            pairs = np.unique(ids[todo].astype(np.int64) * self.num_letters + letters[todo])
-            for pair in pairs.tolist():
+        # A flat take with int32 indices is about 3x faster than 2-d fancy indexing.
+        flat_index = ids * np.int32(self.num_letters) + letters
+        nxt = np.take(self._table.reshape(-1), flat_index)
+        if int(nxt.min(initial=0)) < 0:
+            for pair in np.unique(flat_index[nxt < 0]).tolist():
                 self._expand(pair // self.num_letters, pair % self.num_letters)
-            nxt = self._table[ids, letters]
+            nxt = np.take(self._table.reshape(-1), flat_index)
         return nxt
 
     def reaches_empty(self, limit: int = MAX_SUBSETS) -> bool | None:
@@ -281,21 +281,27 @@ class VerdictChecker:
             raise CheckError(f"every length must lie in 0..{t}")
         return w, ln
 
-    def _run(self, live: LiveSets, w: np.ndarray, ln: np.ndarray) -> np.ndarray:
-        """Return, per run, how many letters it took to reach the empty set (−1: never)."""
-        n, t = w.shape
+    def _run(
+        self, live: LiveSets, wt: np.ndarray, ln: np.ndarray | None, times: bool
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """Run ``live`` over time-major letters ``wt[T, N]``; return the final set ids and,
+        with ``times``, how many letters each run read before its set became empty (−1:
+        never).  The empty set (id 0) is absorbing, so no masking is needed after it."""
+        n = wt.shape[1]
         ids = np.full(n, live.initial, dtype=np.int32)
-        hit = np.where(ids == 0, 0, -1).astype(np.int64)
-        for k in range(t):
-            active = (ln > k) & (ids != 0)
-            if not active.any():
+        hit = None
+        if times:
+            hit = np.where(ids == 0, 0, -1).astype(np.int64)
+        for k in range(wt.shape[0]):
+            nxt = live.step(ids, wt[k])
+            if ln is not None:
+                nxt = np.where(ln > k, nxt, ids)
+            if hit is not None:
+                hit[(nxt == 0) & (ids != 0)] = k + 1
+            ids = nxt
+            if k % 64 == 63 and not ids.any():
                 break
-            rows = np.flatnonzero(active)
-            nxt = live.step(ids[rows], w[rows, k])
-            ids[rows] = nxt
-            dead = rows[nxt == 0]
-            hit[dead] = k + 1
-        return hit
+        return ids, hit
 
     def classify(
         self,
@@ -312,15 +318,20 @@ class VerdictChecker:
         (−1 for undetermined runs).
         """
         w, ln = self._letters(words, lengths)
-        bad = self._run(self._pos, w, ln)
-        good = self._run(self._neg, w, ln)
-        if bool(((bad >= 0) & (good >= 0)).any()):  # pragma: no cover - a translation bug
+        small = np.uint8 if self._pos.num_letters <= 256 else np.uint16
+        wt = np.ascontiguousarray(w.T.astype(small))  # one contiguous row of runs per step
+        cut = None if bool((ln == w.shape[1]).all()) else ln
+        bad_ids, bad_t = self._run(self._pos, wt, cut, times)
+        good_ids, good_t = self._run(self._neg, wt, cut, times)
+        bad, good = bad_ids == 0, good_ids == 0
+        if bool((bad & good).any()):  # pragma: no cover - a translation bug
             raise CheckError("a prefix came out both good and bad: the automata disagree")
         verdict = np.zeros(w.shape[0], dtype=np.int8)
-        verdict[bad >= 0] = VIOLATED
-        verdict[good >= 0] = SATISFIED
+        verdict[bad] = VIOLATED
+        verdict[good] = SATISFIED
         if times:
-            return verdict, np.where(bad >= 0, bad, good)
+            assert bad_t is not None and good_t is not None
+            return verdict, np.where(bad, bad_t, good_t)
         return verdict
 
     def counts(self, words: np.ndarray, lengths: np.ndarray | None = None) -> tuple[int, int, int]:
