@@ -42,7 +42,7 @@ import numpy as np
 
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.automata.minimise import accepting_sccs, spread
-from ltlsynth.errors import CheckError
+from ltlsynth.errors import CheckError, ResourceLimitError
 from ltlsynth.ltl.formula import Formula, Not
 
 __all__ = [
@@ -62,6 +62,9 @@ SATISFIED = np.int8(1)
 #: Past this many distinct live sets the eager subset exploration behind the
 #: ``can_be_…_finitely`` answers gives up (and they answer None, "unknown").
 MAX_SUBSETS = 50_000
+
+# Entries of the lazily built table next[set, letter] (int32, so also the flat index bound).
+_MAX_TABLE = 1 << 28
 
 
 def _live_states(aut: Automaton) -> list[bool]:
@@ -107,18 +110,21 @@ class LiveSets:
                         stack.append(d)
             return mask
 
-        # the automaton valuation of each caller letter
-        bits = [index[p] for p in aut.aps]
-        to_aut = [
-            sum(((v >> b) & 1) << j for j, b in enumerate(bits)) for v in range(self.num_letters)
-        ]
-        # succ[q][v]: bitmask of live successors of q on caller letter v, jump-closed
+        # the automaton valuation of each caller letter (APs the formula lacks are ignored)
+        to_aut = np.zeros(self.num_letters, dtype=np.int64)
+        caller = np.arange(self.num_letters, dtype=np.int64)
+        for j, p in enumerate(aut.aps):
+            to_aut |= ((caller >> index[p]) & 1) << j
+        self._to_aut = to_aut
+        #: one caller letter per automaton valuation, for exploring the subset automaton
+        self._representatives = np.unique(to_aut, return_index=True)[1].tolist()
+        # succ[q][av]: bitmask of the live successors of q on automaton valuation av,
+        # jump-closed
         by_edge: list[list[Edge]] = [[e for e in aut.out[q] if live[e.dst]] for q in range(n)]
         self._succ: list[list[int]] = []
         for q in range(n):
             row = []
-            for v in range(self.num_letters):
-                av = to_aut[v]
+            for av in range(1 << len(aut.aps)):
                 m = 0
                 for e in by_edge[q]:
                     if e.guard >> av & 1:
@@ -139,6 +145,11 @@ class LiveSets:
     def _id(self, mask: int) -> int:
         i = self._ids.get(mask)
         if i is None:
+            if (len(self.sets) + 1) * self.num_letters > _MAX_TABLE:
+                raise ResourceLimitError(
+                    f"the runs meet more than {len(self.sets)} distinct sets of automaton"
+                    " states: the verdict table would not fit in memory"
+                )
             i = self._ids[mask] = len(self.sets)
             self.sets.append(mask)
             if i >= self._table.shape[0]:
@@ -148,16 +159,18 @@ class LiveSets:
         return i
 
     def _expand(self, i: int, v: int) -> int:
+        av = int(self._to_aut[v])
         mask = self.sets[i]
         out = 0
         q = 0
         while mask:
             if mask & 1:
-                out |= self._succ[q][v]
+                out |= self._succ[q][av]
             mask >>= 1
             q += 1
         j = self._id(out)
-        self._table[i, v] = j
+        # every caller letter that agrees on the automaton's APs goes the same way
+        self._table[i, self._to_aut == av] = j
         return j
 
     def step(self, ids: np.ndarray, letters: np.ndarray) -> np.ndarray:
@@ -167,7 +180,9 @@ class LiveSets:
         nxt = np.take(self._table.reshape(-1), flat_index)
         if int(nxt.min(initial=0)) < 0:
             for pair in np.unique(flat_index[nxt < 0]).tolist():
-                self._expand(pair // self.num_letters, pair % self.num_letters)
+                i, v = divmod(pair, self.num_letters)
+                if self._table[i, v] < 0:  # not filled by an expansion earlier in this loop
+                    self._expand(i, v)
             nxt = np.take(self._table.reshape(-1), flat_index)
         return nxt
 
@@ -179,7 +194,7 @@ class LiveSets:
         queue = deque([self.initial])
         while queue:
             i = queue.popleft()
-            for v in range(self.num_letters):
+            for v in self._representatives:
                 j = int(self._table[i, v])
                 if j < 0:
                     j = self._expand(i, v)
