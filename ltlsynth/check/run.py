@@ -45,6 +45,8 @@ KEEP_TRAJECTORIES = 24
 MAX_POINTS = 1_500
 #: Bins of the first-hit-time histogram.
 HIST_BINS = 30
+#: The abstraction's sampling stream (ASCII "abstr"), disjoint from the runs' stream.
+ABSTRACTION_STREAM = int.from_bytes(b"abstr", "big")
 
 Progress = Callable[[int, int | None], None]
 
@@ -462,8 +464,15 @@ def _history(history: list[dict[str, Any]]) -> list[dict[str, Any]]:
 def _abstraction(setup: CheckSetup, cell: float, samples: int, seed: int) -> dict[str, Any]:
     from ltlsynth.check.abstraction import check_abstraction
 
+    rng = np.random.default_rng(np.random.SeedSequence([seed, ABSTRACTION_STREAM]))
     res = check_abstraction(
-        setup.product, setup.policy.act, cell=cell, samples=samples, seed=seed, storm=True
+        setup.product,
+        setup.policy.act,
+        cell=cell,
+        samples=samples,
+        seed=rng,
+        storm=True,
+        formula=setup.formula,
     )
     to_dict = getattr(res, "to_dict", None)
     if callable(to_dict):
