@@ -184,6 +184,18 @@ def test_aps_follow_the_callers_order_and_may_be_more():
     assert vc.classify(words).tolist() == [UNDETERMINED, VIOLATED]
 
 
+def test_extra_aps_in_the_letters_do_not_change_verdicts():
+    """Catches letters over more APs than the formula being read through the wrong bits."""
+    rng = np.random.default_rng(21)
+    wide = ("z0", "b", "z1", "z2", "a", "z3")
+    words = rng.integers(0, 1 << len(wide), size=(200, 12))
+    narrow = ((words >> 4) & 1) | (((words >> 1) & 1) << 1)  # a -> bit 0, b -> bit 1
+    f = "(a U b) | G(a -> X !b)"
+    got = VerdictChecker(f, wide).classify(words)
+    want = VerdictChecker(f, APS).classify(narrow)
+    assert np.array_equal(got, want)
+
+
 def test_interval_infinite_covers_a_known_probability():
     """Catches an unsound three-valued interval: with i.i.d. letters P(a U b) is known
     exactly, and [lower, upper] must contain it in ≥ 1−δ of repeated checks (fixed seed; the
