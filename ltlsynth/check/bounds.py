@@ -266,9 +266,12 @@ class SPRT:
         ``llr = K ln(p1/p0) + (N − K) ln((1 − p1)/(1 − p0))``,
 
     and decides "reject" (``p < θ``) once ``llr ≥ ln((1 − β)/α)`` and "accept" (``p ≥ θ``)
-    once ``llr ≤ ln(β/(1 − α))`` (Wald, Ann. Math. Stat. 1945; Wald's thresholds make the
-    error bounds hold up to the overshoot, i.e. α' + β' ≤ α + β exactly and each nearly).
-    At the edges ``p0 = 1`` one failure rejects, and ``p1 = 0`` one success accepts.
+    once ``llr ≤ ln(β/(1 − α))`` (Wald, Ann. Math. Stat. 1945).  With these thresholds the
+    actual error probabilities satisfy ``α' ≤ α/(1 − β)``, ``β' ≤ β/(1 − α)`` and
+    ``α' + β' ≤ α + β`` (Wald's inequalities; the overshoot past a threshold only helps).
+    "accept" thus means "p ≥ θ, and had p been ≤ θ − δ this would have happened with
+    probability ≤ β'"; "reject" the converse with α'.  At the edges ``p0 = 1`` one failure
+    rejects, and ``p1 = 0`` one success accepts.
 
     Expected number of runs (Wald's approximation, ignoring overshoot), with
     ``a = ln(β/(1−α))`` and ``b = ln((1−β)/α)``: under ``p = p0`` it is
