@@ -43,6 +43,9 @@ __all__ = ["CheckSetup", "check_policy", "policy_setup"]
 KEEP_TRAJECTORIES = 24
 #: Most points drawn per trajectory (longer runs are thinned evenly).
 MAX_POINTS = 1_500
+#: Runs per look of the sequential methods (the SPRT and the confidence sequence may stop
+#: after any multiple of it; the sampler still simulates whole chunks).
+SEQUENTIAL_BATCH = 64
 #: Bins of the first-hit-time histogram.
 HIST_BINS = 30
 #: The abstraction's sampling stream (ASCII "abstr"), disjoint from the runs' stream.
@@ -273,7 +276,7 @@ def check_policy(
         runs=runs,
         threshold=threshold,
         indifference=indifference,
-        batch=CHUNK,
+        batch=CHUNK if method in B.FIXED_METHODS else SEQUENTIAL_BATCH,
         max_runs=max_runs,
     )
     n = res.runs
