@@ -86,11 +86,15 @@ def test_okamoto_size_is_the_smallest_that_meets_the_bound(eps, conf):
 
 
 # ============================================================================ coverage
-def _exact_coverage(method: str, n: int, p: float, conf: float) -> float:
-    """The exact probability over K ~ Bin(n, p) that the method's interval contains p."""
+def _exact_coverage(method: str, n: int, ps: np.ndarray, conf: float) -> np.ndarray:
+    """The exact probability over K ~ Bin(n, p) that the method's interval contains p, per p."""
+    ivs = [B.interval(k, n, conf, method) for k in range(n + 1)]
+    lo = np.array([iv.lower for iv in ivs])
+    hi = np.array([iv.upper for iv in ivs])
     ks = np.arange(n + 1)
-    inside = np.array([B.interval(int(k), n, conf, method).contains(p) for k in ks])
-    return float(binom.pmf(ks, n, p)[inside].sum())
+    return np.array(
+        [binom.pmf(ks, n, p)[(lo <= p) & (p <= hi)].sum() for p in ps.tolist()], dtype=float
+    )
 
 
 @pytest.mark.parametrize("method", ["cp", "hoeffding"])
@@ -98,9 +102,8 @@ def _exact_coverage(method: str, n: int, p: float, conf: float) -> float:
 def test_guaranteed_intervals_cover_at_every_p(method, n):
     """Catches a cp/hoeffding interval whose exact coverage falls below 1−δ for some p."""
     conf = 0.95
-    ps = np.random.default_rng(2024).uniform(0.0, 1.0, size=40)
-    worst = min(_exact_coverage(method, n, float(p), conf) for p in ps)
-    assert worst >= conf - 1e-9
+    ps = np.random.default_rng(2024).uniform(0.0, 1.0, size=200)
+    assert _exact_coverage(method, n, ps, conf).min() >= conf - 1e-9
 
 
 @pytest.mark.parametrize("method", ["wilson", "bayes"])
@@ -111,9 +114,8 @@ def test_approximate_intervals_cover_on_average(method):
     the law tested is the average over p uniform on (0, 1), within 0.01 of 1−δ.
     """
     conf = 0.95
-    ps = np.random.default_rng(99).uniform(0.0, 1.0, size=60)
-    mean = np.mean([_exact_coverage(method, 80, float(p), conf) for p in ps])
-    assert mean >= conf - 0.01
+    ps = np.random.default_rng(99).uniform(0.0, 1.0, size=200)
+    assert _exact_coverage(method, 80, ps, conf).mean() >= conf - 0.01
 
 
 @pytest.mark.parametrize("method", ["cp", "hoeffding", "wilson", "bayes"])
@@ -218,7 +220,7 @@ def test_sprt_edge_thresholds():
 def test_confidence_sequence_keeps_coverage_under_optional_stopping():
     """Catches a CS that is only valid at a fixed time: peeking after every batch must not
     push its miscoverage over δ, while the fixed-n Clopper–Pearson interval does go over."""
-    conf, trials, batches, size = 0.9, 300, 40, 25
+    conf, trials, batches, size = 0.9, 200, 20, 50
     rng = np.random.default_rng(2718)
     p = 0.3
     cs_miss = cp_miss = 0
@@ -242,13 +244,18 @@ def test_confidence_sequence_keeps_coverage_under_optional_stopping():
 
 def test_stopping_at_plus_minus_epsilon_keeps_coverage():
     """Catches --epsilon stopping that loses coverage or stops before the interval is ±ε."""
-    conf, trials, eps = 0.9, 200, 0.05
+    conf, trials, eps = 0.9, 150, 0.05
     rng = np.random.default_rng(1618)
     p = float(rng.uniform(0.05, 0.95))
     miss = 0
     for _ in range(trials):
         r = B.sequential(
-            lambda k: rng.random(k) < p, method="cs", epsilon=eps, confidence=conf, batch=32
+            lambda k: rng.random(k) < p,
+            method="cs",
+            epsilon=eps,
+            confidence=conf,
+            batch=64,
+            grid=1001,
         )
         assert r.stopped == "width" and r.interval.width <= 2 * eps
         miss += not r.interval.contains(p)

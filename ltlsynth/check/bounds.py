@@ -656,6 +656,7 @@ def sequential(
     max_runs: int = 1_000_000,
     alpha: float | None = None,
     beta: float | None = None,
+    grid: int = 4001,
 ) -> SequentialResult:
     """Draw batches of 0/1 outcomes with ``draw(k)`` until ``method`` is done; bound ``p``.
 
@@ -671,7 +672,9 @@ def sequential(
 
     ``draw(k)`` must return ``k`` outcomes (booleans or 0/1); batches are ``batch`` runs, the
     last one cut to the budget.  Given the same draws the result is the same.  ``max_runs``
-    caps the sequential methods (``stopped="max_runs"`` says the cap was hit).
+    caps the sequential methods (``stopped="max_runs"`` says the cap was hit); ``grid`` is the
+    confidence sequence's number of candidate means (its intervals are conservative by at
+    most one grid step, ``1/(grid − 1)``, on each side).
     """
     m = _check_method(method, METHODS)
     conf = _check_confidence(confidence)
@@ -707,7 +710,7 @@ def sequential(
             interval(k, n, conf, m), n, None, "runs", m, threshold, eps, tuple(history)
         )
 
-    cs = ConfidenceSequence(conf, epsilon=eps if m == "cs" else None)
+    cs = ConfidenceSequence(conf, epsilon=eps if m == "cs" else None, grid=grid)
     if m == "cs":
         if eps is None and runs is None:
             raise CheckError("method 'cs' needs an epsilon (stop at ±ε) or a number of runs")
