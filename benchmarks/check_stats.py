@@ -28,6 +28,7 @@ import argparse
 import os
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -52,6 +53,13 @@ FORMULAS = (
 )
 
 
+def _bernoulli(rng: np.random.Generator, p: float) -> Callable[[int], np.ndarray]:
+    def draw(k: int) -> np.ndarray:
+        return rng.random(k) < p
+
+    return draw
+
+
 def runs_table(eps: float, conf: float, theta: float, seeds: int) -> None:
     okamoto = B.hoeffding_runs(eps, conf)
     print(f"runs for ±{eps:g} at {conf:g} (Okamoto {okamoto}); SPRT of p ≥ {theta:g} ± {eps:g}")
@@ -64,7 +72,7 @@ def runs_table(eps: float, conf: float, theta: float, seeds: int) -> None:
         for seed in range(seeds):
             rng = np.random.default_rng([seed, 1])
             r = B.sequential(
-                lambda k, rng=rng, p=p: rng.random(k) < p,
+                _bernoulli(rng, p),
                 method="cs",
                 epsilon=eps,
                 confidence=conf,
@@ -73,7 +81,7 @@ def runs_table(eps: float, conf: float, theta: float, seeds: int) -> None:
             cs_runs.append(r.runs)
             rng = np.random.default_rng([seed, 2])
             s = B.sequential(
-                lambda k, rng=rng, p=p: rng.random(k) < p,
+                _bernoulli(rng, p),
                 method="sprt",
                 threshold=theta,
                 indifference=eps,
