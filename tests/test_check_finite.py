@@ -117,3 +117,24 @@ def test_bad_input_raises_check_error(words, lengths, aps, match):
     """Catches bad shapes, empty words, impossible lengths and missing APs slipping through."""
     with pytest.raises(CheckError, match=match):
         evaluate_finite(parse("a U (b & c)"), words, aps, lengths)
+
+
+@pytest.mark.parametrize("method", ["cp", "hoeffding"])
+def test_bounded_interval_covers_a_known_probability(method):
+    """Catches an evaluator or interval that is off on a task with a known answer: with
+    i.i.d. letters P(a U b within H letters) = Σ_{j<H} P(a∧¬b)^j P(b) exactly, and the
+    interval must contain it in ≥ 1−δ of repeated checks (fixed seed; slack three binomial
+    standard deviations of the miscoverage count)."""
+    from ltlsynth.check.bounds import interval
+
+    rng = np.random.default_rng(606)
+    probs = rng.dirichlet(np.ones(8))  # letters over a, b, c
+    p_b = probs[[v for v in range(8) if v & 2]].sum()
+    p_a_only = probs[[v for v in range(8) if v & 1 and not v & 2]].sum()
+    h, trials, n, conf = 6, 600, 50, 0.9
+    exact = sum(p_a_only**j * p_b for j in range(h))
+    words = rng.choice(8, size=(trials * n, h), p=probs)
+    ok = evaluate_finite(parse("a U b"), words, APS).reshape(trials, n)
+    hits = sum(interval(int(row.sum()), n, conf, method).contains(exact) for row in ok)
+    delta = 1 - conf
+    assert hits / trials >= conf - 3 * np.sqrt(delta * (1 - delta) / trials)
