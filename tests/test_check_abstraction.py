@@ -265,3 +265,22 @@ def test_storm_cross_check_with_jumps_and_start_region() -> None:
     )
     assert res.storm_optimum == pytest.approx(res.optimum, abs=1e-5)
     assert res.storm_policy == pytest.approx(res.policy_value, abs=1e-5)
+
+
+def test_storm_failure_and_disagreement_are_reported(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Catches: a failed or disagreeing cross-check passed off as a confirmation."""
+    pytest.importorskip("stormpy")
+    import ltlsynth.check.prism as prism
+
+    prod = Product(_strip(), translate(REACH_AVOID))
+
+    def broken(*args: object, **kw: object) -> float:
+        raise CheckError("Storm failed on purpose")
+
+    monkeypatch.setattr(prism, "storm_value", broken)
+    res = check_abstraction(prod, _right_but_left_in_2, cell=1.0, samples=50, seed=0)
+    assert res.storm_optimum is None and res.storm_error == "Storm failed on purpose"
+    assert "cross-check failed" in res.sentence
+    monkeypatch.setattr(prism, "storm_value", lambda *a, **k: 0.5)
+    res = check_abstraction(prod, _right_but_left_in_2, cell=1.0, samples=50, seed=0)
+    assert res.storm_optimum == 0.5 and "disagreement" in res.sentence

@@ -76,6 +76,8 @@ MAX_CELLS = 1_000_000
 MAX_PRODUCT_STATES = 200_000
 #: Draws of the start distribution (when the start is not a fixed point).
 START_SAMPLES = 4096
+#: Storm and ltlsynth may differ by this much (Storm's default precision is 1e-6, relative).
+STORM_TOLERANCE = 1e-4
 #: Points stepped per call of ``env.step_batch`` (bounds the memory).
 CHUNK = 1 << 18
 
@@ -322,12 +324,12 @@ def policy_choices(
         raise CheckError(f"unknown policy reading {how!r} (centre or majority)")
     if acts.shape != (len(x),):
         raise CheckError("the policy returned the wrong number of actions")
-    n_env = pmdp.num_env_actions
     m = pmdp.mdp
     k = np.diff(m.row_groups)
     choice = np.zeros(m.num_states, dtype=np.int64)
-    # Environment rows of a cell state come first, in action order (see abstract()).
-    local = np.where(acts < n_env, acts, n_env + (acts - n_env))
+    # A cell state's rows are its n_env environment actions in order (see abstract()), then
+    # its jumps in order, so a product action is its own local choice index.
+    local = acts
     if bool((acts < 0).any()) or bool((local >= k[x]).any()):
         bad = int(np.flatnonzero((acts < 0) | (local >= k[x]))[0])
         raise CheckError(
@@ -346,7 +348,9 @@ class AbstractionResult:
     centre; ``kernel`` is ``"sampled"`` or ``"exact"``; ``optimum`` the LP's maximal
     satisfaction probability, ``optimum_vi`` value iteration's (the two agree to ~1e-6);
     ``policy_value`` the policy's; ``storm_*`` Storm's (None without stormpy or with
-    ``storm=False``); ``seconds`` the wall time of it all.
+    ``storm=False``; ``storm_error`` says why when Storm was tried and failed); ``seconds``
+    the wall time of it all; ``sentence`` the report's summary (it flags a disagreement
+    with Storm beyond ``1e-4``).
     """
 
     cell: float
@@ -362,6 +366,7 @@ class AbstractionResult:
     storm_policy: float | None
     seconds: float
     sentence: str
+    storm_error: str | None = None
 
     @property
     def gap(self) -> float:
@@ -385,6 +390,7 @@ class AbstractionResult:
             "storm_policy": self.storm_policy,
             "seconds": self.seconds,
             "sentence": self.sentence,
+            "storm_error": self.storm_error,
         }
 
 
@@ -397,6 +403,7 @@ def _sentence(
     pol: float,
     storm_opt: float | None,
     storm_pol: float | None,
+    storm_error: str | None,
 ) -> str:
     gap = opt - pol
     if abs(gap) < 1e-9:  # rounding of the two solvers, not a policy better than optimal
@@ -408,6 +415,14 @@ def _sentence(
     )
     if storm_opt is not None and storm_pol is not None:
         text += f"; Storm gives {storm_opt:.4f} and {storm_pol:.4f}"
+        off = max(abs(storm_opt - opt), abs(storm_pol - pol))
+        if off > STORM_TOLERANCE:
+            text += (
+                f" — a disagreement of {off:.2g} beyond Storm's precision, so one of the "
+                "two computations is wrong"
+            )
+    elif storm_error is not None:
+        text += f"; the Storm cross-check failed ({storm_error})"
     return (
         text + ". These are figures of the abstraction, not guarantees for the continuous system."
     )
@@ -489,6 +504,7 @@ def check_abstraction(
     choice = policy_choices(ab, pm, act, how=policy_reading, rng=rng)
     pol = float(policy_probability(pm, choice)[pm.initial])
     storm_opt = storm_pol = None
+    storm_error = None
     if storm:
         try:
             import stormpy
@@ -498,11 +514,15 @@ def check_abstraction(
             from ltlsynth.check.prism import storm_acceptance, storm_value
 
             f = _formula_of(product_, formula)
-            if f is not None:
-                storm_opt = storm_value(ab.mdp, f, binding=product_.binding, stormpy=stormpy)
-            else:
-                storm_opt = storm_acceptance(pm, stormpy=stormpy)
-            storm_pol = storm_acceptance(pm, choice, stormpy=stormpy)
+            try:
+                if f is not None:
+                    storm_opt = storm_value(ab.mdp, f, binding=product_.binding, stormpy=stormpy)
+                else:
+                    storm_opt = storm_acceptance(pm, stormpy=stormpy)
+                storm_pol = storm_acceptance(pm, choice, stormpy=stormpy)
+            except CheckError as exc:  # a failed cross-check is reported, not fatal
+                storm_opt = storm_pol = None
+                storm_error = exc.one_line()
     mixed = float(ab.mixed.mean())
     return AbstractionResult(
         cell=float(cell),
@@ -528,5 +548,7 @@ def check_abstraction(
             pol,
             storm_opt,
             storm_pol,
+            storm_error,
         ),
+        storm_error=storm_error,
     )
