@@ -207,6 +207,7 @@ def check_policy(
     indifference: float = 0.01,
     max_runs: int = 1_000_000,
     abstraction_samples: int = 64,
+    source: str | os.PathLike[str] | None = None,
 ) -> Certificate:
     """Check ``policy`` (a :class:`Policy` or a policy file) and return its certificate.
 
@@ -216,6 +217,8 @@ def check_policy(
     ±ε for the confidence sequence).  ``abstraction`` (a cell size) adds the exact figures of
     a grid abstraction (:mod:`ltlsynth.check.abstraction`).  ``progress(done, total)`` is
     called after every batch (``total`` is None when the method decides as it goes).
+    ``source`` names the file a :class:`Policy` object was loaded from, for the certificate's
+    path and SHA-256 (a path given as ``policy`` is hashed as it is read).
     """
     from ltlsynth.automata.automaton import Automaton
     from ltlsynth.check import bounds as B
@@ -231,6 +234,8 @@ def check_policy(
         policy_path, policy_sha = str(policy), _sha256_file(p)
     else:
         pol = policy
+        if source is not None:
+            policy_path, policy_sha = str(source), _sha256_file(Path(source))
     setup = policy_setup(pol, trust_env=trust_env)
     o = setup.spec.options
     if runs is not None and epsilon is not None:
