@@ -266,3 +266,11 @@ def test_spec_defaults_reach_the_check() -> None:
     c = check_policy(fixed_policy(text), threshold=None)
     assert (c.runs, c.horizon, c.confidence, c.seed) == (64, 7, 0.9, 5)
     assert c.judgement is None
+
+
+def test_recurrence_properties_carry_the_finite_semantics_warning(cert: Certificate) -> None:
+    """Catches a report that lets G F a on a prefix pass for 'a infinitely often'."""
+    text = CORRIDOR_SPEC.replace("F goal & G !hole", "G F goal")
+    c = check_policy(fixed_policy(text), runs=64)
+    assert any("again and again" in s for s in c.not_established)
+    assert not any("again and again" in s for s in cert.not_established)

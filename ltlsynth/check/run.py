@@ -379,7 +379,7 @@ def check_policy(
     )
     from dataclasses import replace
 
-    notes = rec.checker.notes()
+    notes = rec.checker.notes() + _finite_semantics_notes(setup.formula)
     return replace(cert, not_established=tuple(not_established(cert, notes)))
 
 
@@ -490,6 +490,30 @@ def _abstraction(setup: CheckSetup, cell: float, samples: int, seed: int) -> dic
     if is_dataclass(res) and not isinstance(res, type):
         return asdict(res)
     raise CheckError("the abstraction result cannot be written to a certificate")
+
+
+def _finite_semantics_notes(formula: Any) -> list[str]:
+    """Warn where finite-trace semantics reads φ very differently from its infinite reading.
+
+    Under LTLf a ``G`` whose body holds an eventuality (``G F a``, ``G (r -> F g)``) asks the
+    eventuality to be met *at or after every position, the last one included*: ``G F a``
+    holds on a prefix iff ``a`` holds at its last letter.  For recurrence properties the
+    H-bounded figure is therefore about where the run is at step H, not about visits.
+    """
+    from ltlsynth.ltl.formula import F, G, M, U
+
+    def has_eventuality(f: Any) -> bool:
+        return any(isinstance(g, F | U | M) for g in f.subformulas())
+
+    if any(isinstance(g, G) and has_eventuality(g.children[0]) for g in formula.subformulas()):
+        return [
+            "This property asks for something again and again (a G over an F or U). Under "
+            "finite-trace semantics that obligation must also be met at the last step: G F a "
+            "holds on the prefix only if a holds at step H. The H-bounded figure therefore "
+            "says where runs are at the horizon, not how often they visit; read the "
+            "infinite-trace bounds and the first-hit times for the recurrence itself."
+        ]
+    return []
 
 
 def not_established(c: Certificate, notes: list[str] | None = None) -> list[str]:
