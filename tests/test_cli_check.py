@@ -79,14 +79,16 @@ def test_exit_status_follows_the_judgement(policy_file: Path) -> None:
     d = json.loads(_invoke(*base, "--json").stdout)
     lo, hi = d["lower"], d["upper"]
     assert hi < 1.0  # some runs fail, so each case below exists
-    for theta, code, word in (
-        (max(0.0, lo - 0.01), 0, "PASS"),
-        ((lo + hi) / 2, EXIT_INCONCLUSIVE, "INCONCLUSIVE"),
-        (min(1.0, hi + 0.001), EXIT_FAIL, "FAIL"),
+    for theta, code, word, bound in (
+        (max(0.0, lo - 0.01), 0, "PASS", f"≥ {lo:.4f}"),
+        ((lo + hi) / 2, EXIT_INCONCLUSIVE, "INCONCLUSIVE", f"∈ [{lo:.4f}, {hi:.4f}]"),
+        (min(1.0, hi + 0.001), EXIT_FAIL, "FAIL", f"≤ {hi:.4f}"),
     ):
         r = _invoke(*base, "--threshold", f"{theta:.6f}")
         assert r.exit_code == code, r.output
         assert f"judgement: {word}" in r.stdout
+        # the sentence states the bound the judgement rests on
+        assert r.stdout.startswith(f"P(φ within 20 steps) {bound} with confidence 0.9")
 
 
 def test_sprt_stops_early_and_decides(policy_file: Path) -> None:

@@ -287,7 +287,12 @@ def judgement_rule(threshold: float | None, method: str) -> str:
 
 
 def verdict_sentence(c: Certificate) -> str:
-    """E.g. 'P(φ within 300 steps) ≥ 0.97 with confidence 0.99 — Clopper–Pearson, 5000 runs'."""
+    """E.g. 'P(φ within 300 steps) ≥ 0.97 with confidence 0.99 — Clopper–Pearson, 5000 runs'.
+
+    The bound stated is the one the judgement rests on: the lower bound for PASS (and
+    without a threshold), the upper bound for FAIL (and without a threshold when the lower
+    bound is 0, where "≥ 0" would say nothing), both for INCONCLUSIVE.
+    """
     how = f"{c.method_name}, {c.runs} runs"
     conf = f"{c.confidence:g}"
     if c.method == "bayes":
@@ -295,9 +300,12 @@ def verdict_sentence(c: Certificate) -> str:
             f"P(φ within {c.horizon} steps) ∈ [{c.lower:.4f}, {c.upper:.4f}] with posterior "
             f"probability {conf} — {how}"
         )
-    if c.threshold is not None and c.judgement == "FAIL":
-        return f"P(φ within {c.horizon} steps) ≤ {c.upper:.4f} with confidence {conf} — {how}"
-    return f"P(φ within {c.horizon} steps) ≥ {c.lower:.4f} with confidence {conf} — {how}"
+    what = f"P(φ within {c.horizon} steps)"
+    if c.judgement == "FAIL" or (c.judgement is None and c.lower == 0.0 and c.upper < 1.0):
+        return f"{what} ≤ {c.upper:.4f} with confidence {conf} — {how}"
+    if c.judgement == "INCONCLUSIVE":
+        return f"{what} ∈ [{c.lower:.4f}, {c.upper:.4f}] with confidence {conf} — {how}"
+    return f"{what} ≥ {c.lower:.4f} with confidence {conf} — {how}"
 
 
 # ---------------------------------------------------------------------- plain data
