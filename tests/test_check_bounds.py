@@ -44,16 +44,28 @@ def test_clopper_pearson_and_wilson_equal_scipy(kn, conf):
     st.integers(1, 3000).flatmap(lambda n: st.tuples(st.integers(0, n), st.just(n))), confidences
 )
 def test_jeffreys_is_the_equal_tailed_beta_posterior_interval(kn, conf):
-    """Catches a wrong prior or tail split in the Bayesian credible interval."""
+    """Catches a wrong prior or tail split in the Bayesian credible interval, and a missing
+    edge rule (K = 0 must reach down to 0, K = N up to 1)."""
     k, n = kn
     got = B.interval(k, n, conf, "bayes")
     post = beta_dist(k + 0.5, n - k + 0.5)
     half = (1 - conf) / 2
-    assert got.lower == pytest.approx(post.ppf(half), abs=1e-9)
-    assert got.upper == pytest.approx(post.ppf(1 - half), abs=1e-9)
-    # and the tails really hold δ/2 each (relative: quantiles near 1 are ill-conditioned)
-    assert post.cdf(got.lower) == pytest.approx(half, rel=1e-5)
-    assert post.sf(got.upper) == pytest.approx(half, rel=1e-5)
+    if k == 0:
+        assert got.lower == 0.0
+    else:
+        assert got.lower == pytest.approx(post.ppf(half), abs=1e-9)
+        # the tail really holds δ/2 (relative: quantiles near 0/1 are ill-conditioned)
+        assert post.cdf(got.lower) == pytest.approx(half, rel=1e-5)
+    if k == n:
+        assert got.upper == 1.0
+    else:
+        assert got.upper == pytest.approx(post.ppf(1 - half), abs=1e-9)
+        assert post.sf(got.upper) == pytest.approx(half, rel=1e-5)
+    # at least 1−δ of the posterior mass, exactly 1−δ away from the edges
+    mass = post.cdf(got.upper) - post.cdf(got.lower)
+    assert mass >= conf - 1e-9
+    if 0 < k < n:
+        assert mass == pytest.approx(conf, abs=1e-7)
 
 
 @settings(max_examples=100, deadline=None)

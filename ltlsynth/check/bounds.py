@@ -77,7 +77,8 @@ DESCRIPTIONS: dict[str, str] = {
     "hoeffding": "p̂ ± sqrt(ln(2/δ)/(2N)); guaranteed but conservative, and fixes N in advance "
     "for a ±ε interval (Okamoto 1959, Hoeffding 1963)",
     "bayes": "equal-tailed credible interval of the Beta(K+1/2, N−K+1/2) posterior under the "
-    "Jeffreys prior — a Bayesian credible interval, not a frequentist confidence interval",
+    "Jeffreys prior (0 or 1 at the edges, Brown, Cai & DasGupta 2001) — a Bayesian credible "
+    "interval, not a frequentist confidence interval",
     "sprt": "Wald's sequential probability ratio test of p ≥ θ+δ against p ≤ θ−δ with error "
     "bounds α, β; stops as soon as the evidence decides (Wald 1945)",
     "cs": "anytime-valid confidence sequence from a hedged betting capital process; coverage "
@@ -192,10 +193,12 @@ def _hoeffding(k: int, n: int, delta: float) -> tuple[float, float]:
 
 
 def _jeffreys(k: int, n: int, delta: float) -> tuple[float, float]:
-    # Pure equal-tailed posterior quantiles (no Brown–Cai–DasGupta adjustment at k=0, k=n):
-    # the interval is exactly what it claims to be, a 1−δ credible interval.
-    lo = float(_beta.ppf(delta / 2, k + 0.5, n - k + 0.5))
-    hi = float(_beta.ppf(1 - delta / 2, k + 0.5, n - k + 0.5))
+    # Equal-tailed posterior quantiles, with the edge rule of Brown, Cai & DasGupta (2001):
+    # lower = 0 when k = 0 and upper = 1 when k = n.  Without it a policy that never fails
+    # (p = 1, so k = n in every check) would get an interval that always excludes the truth;
+    # with it the set still holds at least 1−δ of the posterior mass.
+    lo = 0.0 if k == 0 else float(_beta.ppf(delta / 2, k + 0.5, n - k + 0.5))
+    hi = 1.0 if k == n else float(_beta.ppf(1 - delta / 2, k + 0.5, n - k + 0.5))
     return lo, hi
 
 
@@ -219,9 +222,11 @@ def interval(successes: int, runs: int, confidence: float, method: str = "cp") -
     * ``"hoeffding"`` — ``K/N ± sqrt(ln(2/δ)/(2N))`` clipped to [0, 1] (Hoeffding's
       inequality, in the sample-size form of Okamoto 1959); coverage ≥ 1−δ, conservative.
     * ``"bayes"`` — the equal-tailed 1−δ credible interval of the posterior
-      ``Beta(K+1/2, N−K+1/2)`` under the Jeffreys prior ``Beta(1/2, 1/2)``.  This is a
-      statement of posterior belief, not a confidence interval: its frequentist coverage is
-      near 1−δ for most ``p`` but not guaranteed (Brown, Cai & DasGupta, Stat. Sci. 2001).
+      ``Beta(K+1/2, N−K+1/2)`` under the Jeffreys prior ``Beta(1/2, 1/2)``, widened to 0
+      when ``K = 0`` and to 1 when ``K = N`` (Brown, Cai & DasGupta, Stat. Sci. 2001: else
+      it excludes p = 0 or 1 whenever every run agrees).  This is a statement of posterior
+      belief, not a confidence interval: its frequentist coverage is near 1−δ for most ``p``
+      but not guaranteed.
 
     The sequential methods (``"sprt"``, ``"cs"``) need the order of the outcomes, not only
     their counts: use :func:`interval_from_outcomes` or :func:`sequential` for them.
