@@ -110,6 +110,18 @@ def test_safety_and_guarantee_flags_match_the_lasso_verdicts(f, prefix, loop):
         assert vc.is_guarantee
 
 
+@settings(max_examples=150, deadline=None)
+@given(small_formulas)
+def test_safety_and_guarantee_agree_with_spots_manna_pnueli_class(f):
+    """Catches a wrong semantic classification, against Spot's mp_class (an independent
+    implementation): safety iff class S or B, guarantee iff class G or B."""
+    spot = pytest.importorskip("spot")
+    cls = spot.mp_class(spot.formula(str(f)))
+    vc = _checker(f)
+    assert vc.is_safety == (cls in ("S", "B"))
+    assert vc.is_guarantee == (cls in ("G", "B"))
+
+
 @settings(max_examples=60, deadline=None)
 @given(small_formulas, st.lists(letter_ints, min_size=1, max_size=8))
 def test_decision_time_is_the_shortest_deciding_prefix(f, word):
