@@ -20,11 +20,15 @@ the good prefixes.
 Vectorisation.  The reachable live sets are the states of the subset automaton of ``A``
 restricted to live states, which is deterministic: one table ``next[set, letter]``.  The
 table is built lazily — only the (set, letter) pairs that some run actually meets are
-expanded, from per-state successor bitmasks (Python ints, so any number of states) — and
-every time step is then a single numpy gather ``ids = next[ids, letters[:, t]]`` over all
-runs.  This replaces the per-state bitmask loop (one pass per automaton state per step) by one
-gather per step; the distinct sets met are few in practice (the subset automaton of a
-reach/avoid formula has a handful of states).
+expanded, from per-state successor bitmasks over the automaton's own valuations (Python
+ints, so any number of states; caller letters that agree on the formula's APs share an
+entry) — and every time step is then a single numpy gather ``ids = next[ids, letters[t]]``
+over all runs (letters time-major, one contiguous row per step).  This replaces the
+per-state bitmask loop (one pass per automaton state per step) by one gather per step; the
+distinct sets met are few in practice (the subset automaton of a reach/avoid formula has a
+handful of states).  Written by hand: Spot decides safety classes and builds monitors, but
+nothing classifies numpy batches of prefixes; ``benchmarks/check_stats.py`` measures it
+against a per-run set-of-states loop.
 
 Counting undetermined runs as failures gives a sound lower bound on ``P(φ)``, counting them as
 successes a sound upper bound (:func:`interval_infinite`).  For properties with no good
@@ -351,8 +355,7 @@ class VerdictChecker:
 
     def counts(self, words: np.ndarray, lengths: np.ndarray | None = None) -> tuple[int, int, int]:
         """Return ``(satisfied, violated, undetermined)`` over the runs."""
-        v = self.classify(words, lengths)
-        assert isinstance(v, np.ndarray)
+        v = np.asarray(self.classify(words, lengths))
         s, b = int((v == SATISFIED).sum()), int((v == VIOLATED).sum())
         return s, b, int(v.size) - s - b
 
