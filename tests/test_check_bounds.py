@@ -374,3 +374,21 @@ def test_bad_inputs_raise_check_error(call, match):
     """Catches bad counts, confidences, ε, methods or samplers slipping through unreported."""
     with pytest.raises(CheckError, match=match):
         call()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("p", [0.01, 0.5, 0.99])
+@pytest.mark.parametrize("epsilon", [None, 0.02])
+def test_confidence_sequence_coverage_near_the_edges(p, epsilon):
+    """Catches bets that break validity where they are most aggressive (p near 0 or 1, and
+    the ε-tuned Kelly bets): the interval must hold at every peek in ≥ 1−δ of 1000 trials."""
+    conf, trials = 0.9, 1000
+    rng = np.random.default_rng([7, int(p * 100), 0 if epsilon is None else 1])
+    miss = 0
+    for _ in range(trials):
+        cs = B.ConfidenceSequence(conf, epsilon=epsilon, grid=1001)
+        bad = False
+        for _ in range(30):
+            bad |= not cs.update(rng.random(100) < p).contains(p)
+        miss += bad
+    assert miss / trials <= (1 - conf) + _binomial_sd_slack(1 - conf, trials)
