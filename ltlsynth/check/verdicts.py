@@ -191,9 +191,14 @@ class LiveSets:
         return nxt
 
     def reaches_empty(self, limit: int = MAX_SUBSETS) -> bool | None:
-        """Return whether some finite word leads to the empty set (None past ``limit`` sets)."""
+        """Return whether some finite word leads to the empty set (None past ``limit`` sets).
+
+        The limit shrinks with the alphabet so that the exploration never takes more than a
+        quarter of the table's memory budget.
+        """
         if self.initial == 0:
             return True
+        limit = max(1, min(limit, _MAX_TABLE // (4 * self.num_letters)))
         seen = {self.initial}
         queue = deque([self.initial])
         while queue:
@@ -340,9 +345,19 @@ class VerdictChecker:
         small = np.uint8 if self._pos.num_letters <= 256 else np.uint16
         wt = np.ascontiguousarray(w.T.astype(small))  # one contiguous row of runs per step
         cut = None if bool((ln == w.shape[1]).all()) else ln
-        bad_ids, bad_t = self._run(self._pos, wt, cut, times)
-        good_ids, good_t = self._run(self._neg, wt, cut, times)
-        bad, good = bad_ids == 0, good_ids == 0
+        n = w.shape[0]
+        never = np.zeros(n, dtype=bool), (np.full(n, -1, dtype=np.int64) if times else None)
+        # An automaton whose subset automaton never reaches the empty set need not be run.
+        if self.can_be_violated_finitely is False:
+            bad, bad_t = never
+        else:
+            bad_ids, bad_t = self._run(self._pos, wt, cut, times)
+            bad = bad_ids == 0
+        if self.can_be_satisfied_finitely is False:
+            good, good_t = never
+        else:
+            good_ids, good_t = self._run(self._neg, wt, cut, times)
+            good = good_ids == 0
         if bool((bad & good).any()):  # pragma: no cover - a translation bug
             raise CheckError("a prefix came out both good and bad: the automata disagree")
         verdict = np.zeros(w.shape[0], dtype=np.int8)
