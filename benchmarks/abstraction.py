@@ -41,6 +41,7 @@ sys.path.insert(0, str(ROOT))
 from ltlsynth.automata.translate import translate  # noqa: E402
 from ltlsynth.check.abstraction import abstract, policy_choices  # noqa: E402
 from ltlsynth.check.mdp import (  # noqa: E402
+    FiniteMDP,
     accepting_states,
     max_reachability,
     policy_probability,
@@ -124,14 +125,14 @@ def main() -> None:
         pol = load_policy(args.policy)
     table = tasks()
     # Warm up: the first LP pays cvxpy's import and the first Storm call stormpy's set-up.
-    warm_env, warm_f, _ = table["patrol"]
-    warm = abstract(warm_env, cell=2.0, samples=2, seed=0)
-    warm_p = product(warm.mdp, Product(warm_env, translate(warm_f)))
-    max_reachability(warm_p.mdp, accepting_states(warm_p), "lp")
+    warm = FiniteMDP.from_choices(
+        [[{1: 0.5, 2: 0.5}], [{1: 1.0}], [{0: 0.5, 2: 0.5}]], [0, 1, 0], ("a",)
+    )
+    max_reachability(warm, np.array([False, True, False]), "lp")  # one unknown: the LP runs
     if stormpy is not None:
         from ltlsynth.check.prism import storm_value
 
-        storm_value(warm.mdp, "F a", stormpy=stormpy)
+        storm_value(warm, "F a", stormpy=stormpy)
     head = (
         f"{'task':15} {'cell':>5} {'cells':>7} {'mixed':>6} {'prod':>8} {'trans':>9} "
         f"{'sample':>7} {'prod_s':>7} {'ec_s':>6} {'vi_s':>7} {'lp_s':>7} {'storm_s':>8} "
@@ -146,7 +147,7 @@ def main() -> None:
         prod = Product(env, aut, binding)
         sizes = (
             [1.0]
-            if name == "room"
+            if name.startswith("room")
             else ([0.5, 0.25] if name == "patrol" else [float(c) for c in args.cells.split(",")])
         )
         for cell in sizes:
@@ -163,7 +164,7 @@ def main() -> None:
                 st, t_st = clock(storm_value, ab.mdp, formula, binding=binding, stormpy=stormpy)
             if pol is not None and pol.env_ref == env.ref:
                 act = pol.act
-            elif hasattr(env, "optimal_actions") and ab.grid.num_cells <= 1000:
+            elif hasattr(env, "optimal_actions") and pm.num_states <= 1000:
                 # (Room solves its own optimum densely: fine for small rooms only)
                 act = lambda s, q, env=env: env.optimal_actions(s)  # noqa: E731
             else:

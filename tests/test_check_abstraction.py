@@ -212,10 +212,15 @@ def test_limits_and_bad_options_are_refused() -> None:
     """Catches: huge abstractions started anyway, or nonsense options accepted."""
     prod = Product(patrol(), translate("G F a & G F b"))
     act = lambda s, q: np.zeros(len(q), np.int64)  # noqa: E731
+    # Refused before sampling: the grid alone has more cells than the product may have states.
     with pytest.raises(CheckError, match="raise max_states"):
-        check_abstraction(prod, act, cell=0.5, samples=4, seed=0, storm=False, max_states=20)
+        check_abstraction(prod, act, cell=0.01, samples=4, seed=0, storm=False)
+    # Refused while building the product: 4 cells, but more (cell, q) pairs.
+    strip = Product(_strip(), translate(REACH_AVOID))
+    with pytest.raises(CheckError, match="raise max_states"):
+        check_abstraction(strip, act, cell=1.0, samples=50, seed=0, storm=False, max_states=4)
     with pytest.raises(CheckError, match="raise max_cells"):
-        check_abstraction(prod, act, cell=0.01, samples=4, seed=0, storm=False, max_cells=1000)
+        abstract(patrol(), cell=0.01, samples=4, seed=0, max_cells=1000)
     with pytest.raises(CheckError, match="positive number"):
         check_abstraction(prod, act, cell=0.0, seed=0, storm=False)
     with pytest.raises(CheckError, match="positive integer"):
@@ -284,3 +289,28 @@ def test_storm_failure_and_disagreement_are_reported(monkeypatch: pytest.MonkeyP
     monkeypatch.setattr(prism, "storm_value", lambda *a, **k: 0.5)
     res = check_abstraction(prod, _right_but_left_in_2, cell=1.0, samples=50, seed=0)
     assert res.storm_optimum == 0.5 and "disagreement" in res.sentence
+
+
+@pytest.mark.slow
+def test_large_abstractions_lp_vi_and_storm_agree() -> None:
+    """Catches: the LP, VI or the Storm export breaking down on abstractions of real size."""
+    from ltlsynth.check.mdp import accepting_states, max_reachability, product
+    from ltlsynth.check.prism import storm_value
+    from ltlsynth.envs.mars import melas
+
+    stormpy = pytest.importorskip("stormpy")
+    room = Room(
+        width=40, height=40, holes=[(i, 20) for i in range(40) if i % 10 != 3], goals=[(39, 39)]
+    )
+    env = melas()
+    f = "F (t1 & F t2) & G (t2 -> G t2) & G (u -> G u)"
+    binding = {"t1": "target1", "t2": "target2", "u": "unsafe"}
+    for e, formula, b, cell in [(room, REACH_AVOID, {}, 1.0), (env, f, binding, 4.0)]:
+        ab = abstract(e, cell=cell, samples=32, seed=0, exact=False)
+        pm = product(ab.mdp, Product(e, translate(formula), b))
+        acc = accepting_states(pm)
+        vi = max_reachability(pm.mdp, acc, "vi")[pm.initial]
+        lp = max_reachability(pm.mdp, acc, "lp")[pm.initial]
+        st = storm_value(ab.mdp, formula, binding=b, stormpy=stormpy)
+        assert lp == pytest.approx(vi, abs=1e-6)
+        assert st == pytest.approx(lp, abs=1e-5)

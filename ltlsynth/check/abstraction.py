@@ -489,6 +489,14 @@ def check_abstraction(
     """
     t0 = time.perf_counter()
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    # The product has a state for (nearly) every cell, so refuse before sampling a grid
+    # that cannot fit (sampling it may take minutes).
+    cells = _box(product_.env, cell).num_cells
+    if cells > max_states:
+        raise CheckError(
+            f"abstraction: {cells} cells of side {cell} give a product over the limit of "
+            f"{max_states} states (use a larger cell, or raise max_states)"
+        )
     ab = abstract(
         product_.env, cell=cell, samples=samples, seed=rng, max_cells=max_cells, exact=exact
     )
