@@ -9,7 +9,8 @@ Usage::
 For each task and cell size: the grid (cells, how many are mixed), the product with the
 LDBA (states, transitions), and the seconds of each stage — sampling the kernel, building
 the product, the accepting end components, value iteration, the LP (cvxpy with scipy's
-HiGHS), Storm's ``Pmax=? [φ]`` on the abstract MDP (its own automaton; the time includes
+HiGHS; VI and LP: best of two runs, so that imports and first-call set-up are not
+counted), Storm's ``Pmax=? [φ]`` on the abstract MDP (its own automaton; the time includes
 writing and parsing the explicit files), the policy's chain — with the optimum from each
 method and their largest disagreement.  ``LP/VI`` and ``Storm/VI`` are time ratios measured
 in the same run.  The ``-noisy`` variants give the Mars maps angular noise (σ = 0.6 rad):
@@ -97,10 +98,14 @@ def tasks() -> dict[str, tuple[LabelledEnv, str, dict[str, str]]]:
     }
 
 
-def clock(fn: Any, *args: Any, **kw: Any) -> tuple[Any, float]:
-    t = time.perf_counter()
-    out = fn(*args, **kw)
-    return out, time.perf_counter() - t
+def clock(fn: Any, *args: Any, repeat: int = 1, **kw: Any) -> tuple[Any, float]:
+    """Run ``fn`` ``repeat`` times; return its result and the best time."""
+    best = float("inf")
+    for _ in range(repeat):
+        t = time.perf_counter()
+        out = fn(*args, **kw)
+        best = min(best, time.perf_counter() - t)
+    return out, best
 
 
 def main() -> None:
@@ -155,8 +160,8 @@ def main() -> None:
             ab, t_ab = clock(abstract, env, cell=cell, samples=args.samples, seed=rng, exact=False)
             pm, t_pm = clock(product, ab.mdp, prod)
             acc, t_ec = clock(accepting_states, pm)
-            vi, t_vi = clock(max_reachability, pm.mdp, acc, "vi")
-            lp, t_lp = clock(max_reachability, pm.mdp, acc, "lp")
+            vi, t_vi = clock(max_reachability, pm.mdp, acc, "vi", repeat=2)
+            lp, t_lp = clock(max_reachability, pm.mdp, acc, "lp", repeat=2)
             st, t_st = None, float("nan")
             if stormpy is not None:
                 from ltlsynth.check.prism import storm_value
