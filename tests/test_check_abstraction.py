@@ -314,3 +314,16 @@ def test_large_abstractions_lp_vi_and_storm_agree() -> None:
         st = storm_value(ab.mdp, formula, binding=b, stormpy=stormpy)
         assert lp == pytest.approx(vi, abs=1e-6)
         assert st == pytest.approx(lp, abs=1e-5)
+
+
+def test_cells_cut_by_the_box_are_sampled_inside_it() -> None:
+    """Catches: the last, shorter cells of an axis sampled (and labelled) outside the map."""
+    from ltlsynth.check.abstraction import Grid
+
+    g = Grid(np.zeros(2), np.array([2.5, 1.0]), 1.0)
+    assert g.shape == (3, 1)
+    np.testing.assert_allclose(g.centres(), [[0.5, 0.5], [1.5, 0.5], [2.25, 0.5]])
+    pts = g.uniform(np.full(2000, 2), np.random.default_rng(0))
+    assert pts[:, 0].min() >= 2.0 and pts[:, 0].max() <= 2.5
+    assert pts[:, 0].mean() == pytest.approx(2.25, abs=0.02)  # uniform, no mass on the wall
+    np.testing.assert_array_equal(g.index(np.array([[2.5, 1.0], [-1.0, 0.2]])), [2, 0])

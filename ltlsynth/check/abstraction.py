@@ -118,16 +118,21 @@ class Grid:
         ijk = np.stack(np.unravel_index(np.asarray(cells, dtype=np.int64), self.shape), axis=1)
         return self.lo + ijk * self.cell
 
+    def sides(self, corners: np.ndarray) -> np.ndarray:
+        """The side lengths of the cells with these corners, cut to the box (the last cells
+        of an axis whose length is not a multiple of ``cell`` are shorter)."""
+        return np.minimum(self.cell, self.hi - corners)
+
     def centres(self, cells: np.ndarray | None = None) -> np.ndarray:
-        """The centre of each cell (all cells when ``cells`` is None)."""
+        """The centre of each cell's part inside the box (all cells when ``cells`` is None)."""
         c = np.arange(self.num_cells) if cells is None else cells
-        return self.corners(c) + self.cell / 2
+        lo = self.corners(c)
+        return lo + self.sides(lo) / 2
 
     def uniform(self, cells: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """One uniform point in each of ``cells`` (clipped to the box)."""
+        """One uniform point in each of ``cells``, inside the box."""
         lo = self.corners(cells)
-        p = lo + rng.random(lo.shape) * self.cell
-        return np.minimum(p, self.hi)
+        return lo + rng.random(lo.shape) * self.sides(lo)
 
 
 @dataclass(frozen=True, eq=False)
