@@ -324,8 +324,15 @@ def _mec_rows(mdp: FiniteMDP, rows: np.ndarray | None = None) -> tuple[np.ndarra
         if not bad.any():
             break
         row_alive[e_row[bad]] = False
-        state_alive = np.bincount(mdp.state_of_row[row_alive], minlength=n) > 0
-        row_alive &= state_alive[mdp.state_of_row]
+        # Cascade before the next (costly) SCC pass: a state left without choices dies, and
+        # so does every choice that may enter it.
+        while True:
+            state_alive = np.bincount(mdp.state_of_row[row_alive], minlength=n) > 0
+            row_alive &= state_alive[mdp.state_of_row]
+            into_dead = row_alive[e_row] & ~state_alive[e_dst]
+            if not into_dead.any():
+                break
+            row_alive[e_row[into_dead]] = False
     # Renumber the surviving components 0..k-1; dead states get -1.
     out = np.full(n, -1, dtype=np.int64)
     if state_alive.any():
