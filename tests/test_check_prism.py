@@ -21,6 +21,7 @@ from ltlsynth.check.mdp import (
 from ltlsynth.check.prism import (
     explicit_files,
     export,
+    export_product,
     ltl_to_prism,
     marks_model,
     prism_text,
@@ -204,3 +205,21 @@ def test_storm_value_with_start_distribution_and_binding() -> None:
     assert theirs == pytest.approx(ours, abs=1e-6)
     with pytest.raises(CheckError, match="does not have"):
         storm_value(m, f, binding={"x": "nope", "y": "bad"})
+
+
+def test_product_export_round_trips_through_storm_files(tmp_path: Path) -> None:
+    """Catches: a written product export that Storm reads with another acceptance value."""
+    stormpy = pytest.importorskip("stormpy")
+    pm = product(_random_mdp(21), translate("G F a & G F b"))
+    ex, prop = export_product(pm)
+    tra, lab = write_explicit(ex, tmp_path / "p")
+    model = stormpy.build_model_from_explicit(str(tra), str(lab))
+    r = stormpy.model_checking(model, stormpy.parse_properties(prop)[0])
+    assert r.get_value(ex.mdp.initial) == pytest.approx(max_acceptance(pm)[pm.initial], abs=1e-6)
+    write_prism(ex, tmp_path / "p.nm")
+    prog = stormpy.parse_prism_program(str(tmp_path / "p.nm"))
+    model2 = stormpy.build_model(prog)
+    r2 = stormpy.model_checking(model2, stormpy.parse_properties(prop, prog)[0])
+    assert r2.get_value(model2.initial_states[0]) == pytest.approx(
+        max_acceptance(pm)[pm.initial], abs=1e-6
+    )

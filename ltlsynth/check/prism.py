@@ -44,6 +44,7 @@ __all__ = [
     "Export",
     "explicit_files",
     "export",
+    "export_product",
     "ltl_to_prism",
     "marks_model",
     "prism_text",
@@ -312,6 +313,20 @@ def marks_model(pmdp: ProductMDP, choice: np.ndarray | None = None) -> FiniteMDP
     )
 
 
+def export_product(pmdp: ProductMDP, choice: np.ndarray | None = None) -> tuple[Export, str]:
+    """Prepare a product MDP (or, with ``choice``, its policy chain) for PRISM/Storm.
+
+    Returns the export (states: pairs of product state and entering marks, labels
+    ``acc0 ..``) and the property of acceptance on it, ``Pmax=? [G F "acc0" & ...]`` (or
+    ``P=? [...]`` on the chain), ready for ``storm --explicit m.tra m.lab --prop ...``.
+    """
+    mm = marks_model(pmdp, choice)
+    ex = export(mm, kind="mdp" if choice is None else "dtmc")
+    cond = " & ".join(f'(G (F "{ex.names[a]}"))' for a in mm.aps)
+    op = "Pmax" if choice is None else "P"
+    return ex, f"{op}=? [ {cond} ]"
+
+
 # ---------------------------------------------------------------------- Storm
 def _stormpy(mod: ModuleType | None) -> ModuleType:
     if mod is not None:
@@ -373,8 +388,5 @@ def storm_acceptance(
     Without ``choice``: ``Pmax=? [G F "acc0" & ...]`` on the product (the optimum); with a
     local choice per product state: ``P=? [...]`` on the policy's Markov chain.
     """
-    mm = marks_model(pmdp, choice)
-    ex = export(mm, kind="mdp" if choice is None else "dtmc")
-    cond = " & ".join(f'(G (F "{ex.names[a]}"))' for a in mm.aps)
-    op = "Pmax" if choice is None else "P"
-    return _storm_check(ex, f"{op}=? [ {cond} ]", stormpy)
+    ex, prop = export_product(pmdp, choice)
+    return _storm_check(ex, prop, stormpy)
