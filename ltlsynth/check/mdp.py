@@ -17,6 +17,10 @@ entries ``row_ptr[r] .. row_ptr[r+1]-1``, each a successor ``succ[e]`` with prob
 convention of :mod:`ltlsynth.automata.guards`).
 
 Everything here is numpy and scipy; cvxpy is imported only by the LP (the ``lp`` extra).
+The graph algorithms (MECs, the prob-0/prob-1 precomputations, bottom SCCs of a policy's
+chain) are written here on top of scipy's SCC and breadth-first search because no Python
+library we depend on offers them for MDPs; Storm has them but is an optional extra, and it
+serves as the independent reference in the tests instead.
 """
 
 from __future__ import annotations
