@@ -240,7 +240,7 @@ def check(
 )
 @click.option("--json", "as_json", is_flag=True, help="Print the certificate's headline as JSON.")
 def report(certificate: str, output: str, as_json: bool) -> None:
-    """Render CERTIFICATE (a certificate.json of ``ltlsynth check``) into a report again."""
+    """Render CERTIFICATE (the certificate.json of ltlsynth check) into a report again."""
     from ltlsynth.check.certificate import Certificate
     from ltlsynth.report.render import write_report
 
