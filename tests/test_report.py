@@ -157,3 +157,11 @@ def test_a_failed_write_leaves_no_partial_report(
     with pytest.raises(RuntimeError):
         write_report(cert, tmp_path / "rep")
     assert list((tmp_path / "rep").iterdir()) == []
+
+
+def test_rendering_is_deterministic(cert: Certificate, tmp_path: Path) -> None:
+    """Catches random ids or dates in the pictures (committed reports would churn)."""
+    write_report(cert, tmp_path / "a")
+    write_report(cert, tmp_path / "b")
+    for f in (tmp_path / "a").iterdir():
+        assert f.read_bytes() == (tmp_path / "b" / f.name).read_bytes(), f.name

@@ -51,7 +51,9 @@ def _svg(fig: Any) -> str:
 
     buf = io.StringIO()
     try:
-        fig.savefig(buf, format="svg", metadata={"Date": None}, bbox_inches="tight")
+        # a fixed salt for the ids matplotlib hashes, so the same certificate gives the same SVG
+        with plt.rc_context({"svg.hashsalt": "ltlsynth-report"}):
+            fig.savefig(buf, format="svg", metadata={"Date": None}, bbox_inches="tight")
     finally:
         plt.close(fig)
     return buf.getvalue()
