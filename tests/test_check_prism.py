@@ -223,3 +223,43 @@ def test_product_export_round_trips_through_storm_files(tmp_path: Path) -> None:
     assert r2.get_value(model2.initial_states[0]) == pytest.approx(
         max_acceptance(pm)[pm.initial], abs=1e-6
     )
+
+
+def _chain(m: FiniteMDP, choice: np.ndarray) -> FiniteMDP:
+    """The Markov chain of a memoryless policy of ``m`` (one choice per state)."""
+    from ltlsynth.check.mdp import _ranges
+
+    rows = m.row_groups[:-1] + choice
+    cnt = m.row_ptr[rows + 1] - m.row_ptr[rows]
+    ents = _ranges(m.row_ptr[rows], cnt)
+    return FiniteMDP(
+        np.arange(m.num_states + 1),
+        np.concatenate([[0], np.cumsum(cnt)]),
+        m.succ[ents],
+        m.prob[ents],
+        m.labels,
+        m.aps,
+        m.initial,
+    )
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_policy_value_equals_storm_on_the_traces(seed: int) -> None:
+    """Catches: a product that reads letters wrongly, judged by Storm's own automaton.
+
+    A memoryless policy of the MDP, read on the product (the same choice in every automaton
+    state): for automata without jumps a product run accepts iff its trace satisfies φ (a
+    run that dies has a bad prefix), so the policy's acceptance probability must be Storm's
+    ``P=? [φ]`` on the MDP's own chain under that policy, with Storm's own automaton.
+    """
+    pytest.importorskip("stormpy")
+    m = _random_mdp(40 + seed)
+    rng = np.random.default_rng(seed)
+    for f in ["X a", "X X b", "!b U a", "X (a U b)", "F a & G !b", "G (a -> X b)", "G F a & G F b"]:
+        aut = translate(f)
+        assert not aut.jumps
+        pm = product(m, aut)
+        mdp_choice = rng.integers(0, np.diff(m.row_groups))
+        choice = np.where(pm.s_of >= 0, mdp_choice[np.maximum(pm.s_of, 0)], 0)
+        ours = policy_probability(pm, choice)[pm.initial]
+        assert storm_value(_chain(m, mdp_choice), f) == pytest.approx(ours, abs=1e-5), f
