@@ -47,8 +47,8 @@ from ltlsynth.check.mdp import (
     accepting_states,
     max_reachability,
     policy_probability,
-    product,
 )
+from ltlsynth.check.mdp import product as build_product
 from ltlsynth.errors import CheckError
 
 if TYPE_CHECKING:
@@ -363,7 +363,7 @@ class AbstractionResult:
     mixed_cells: float
     samples: int
     kernel: str
-    product_states: int
+    productstates: int
     optimum: float
     optimum_vi: float
     policy_value: float
@@ -386,7 +386,7 @@ class AbstractionResult:
             "mixed_cells": self.mixed_cells,
             "samples": self.samples,
             "kernel": self.kernel,
-            "product_states": self.product_states,
+            "productstates": self.productstates,
             "optimum": self.optimum,
             "optimum_vi": self.optimum_vi,
             "policy_value": self.policy_value,
@@ -468,7 +468,7 @@ def _aps(f: Formula) -> list[str]:
 
 
 def check_abstraction(
-    product_: Product,
+    product: Product,
     act: Act,
     *,
     cell: float,
@@ -481,9 +481,9 @@ def check_abstraction(
     max_cells: int = MAX_CELLS,
     exact: bool = True,
 ) -> AbstractionResult:
-    """Abstract ``product_.env`` on a grid and compute the optimum and the policy's value.
+    """Abstract ``product.env`` on a grid and compute the optimum and the policy's value.
 
-    ``product_`` is the :class:`~ltlsynth.product.Product` the policy was trained on (its
+    ``product`` is the :class:`~ltlsynth.product.Product` the policy was trained on (its
     LDBA and binding are used); ``act(states, qs)`` the policy.  ``formula`` (default: the
     automaton's name, when it parses as a formula over its APs) is what Storm checks on the
     abstract MDP; without it Storm checks the product's acceptance condition instead.
@@ -496,17 +496,17 @@ def check_abstraction(
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     # The product has a state for (nearly) every cell, so refuse before sampling a grid
     # that cannot fit (sampling it may take minutes).
-    cells = _box(product_.env, cell).num_cells
+    cells = _box(product.env, cell).num_cells
     if cells > max_states:
         raise CheckError(
             f"abstraction: {cells} cells of side {cell} give a product over the limit of "
             f"{max_states} states (use a larger cell, or raise max_states)"
         )
     ab = abstract(
-        product_.env, cell=cell, samples=samples, seed=rng, max_cells=max_cells, exact=exact
+        product.env, cell=cell, samples=samples, seed=rng, max_cells=max_cells, exact=exact
     )
     try:
-        pm = product(ab.mdp, product_, max_states=max_states)
+        pm = build_product(ab.mdp, product, max_states=max_states)
     except CheckError as exc:
         raise CheckError(
             f"{exc} (abstraction: max_states={max_states}; the CLI's limit is an option)"
@@ -526,10 +526,10 @@ def check_abstraction(
         if stormpy is not None:
             from ltlsynth.check.prism import storm_acceptance, storm_value
 
-            f = _formula_of(product_, formula)
+            f = _formula_of(product, formula)
             try:
                 if f is not None:
-                    storm_opt = storm_value(ab.mdp, f, binding=product_.binding, stormpy=stormpy)
+                    storm_opt = storm_value(ab.mdp, f, binding=product.binding, stormpy=stormpy)
                 else:
                     storm_opt = storm_acceptance(pm, stormpy=stormpy)
                 storm_pol = storm_acceptance(pm, choice, stormpy=stormpy)
@@ -543,7 +543,7 @@ def check_abstraction(
         mixed_cells=mixed,
         samples=samples,
         kernel=ab.kernel,
-        product_states=pm.num_states,
+        productstates=pm.num_states,
         optimum=opt_lp,
         optimum_vi=opt_vi,
         policy_value=pol,
