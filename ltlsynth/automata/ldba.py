@@ -278,7 +278,10 @@ def semi_determinise(
         else:  # breakpoint state
             _, c, r, bs, lvl = key
             es = [e for q in sorted(r) for e in out[q] if comp[e.dst] == c]
-            succ2: dict[Hashable, tuple[int, bool]] = {}
+            # Keyed by (successor, hit): with one acceptance set a breakpoint edge and an
+            # ordinary one can reach the same successor (R, ∅, l); they must stay apart,
+            # one marked and one not, or the last class read would decide both marks.
+            succ2: dict[tuple[Hashable, bool], int] = {}
             for cl in _classes((e.guard for e in es), full):
                 v = _low(cl)
                 r2 = frozenset(e.dst for e in es if e.guard >> v & 1)
@@ -289,9 +292,8 @@ def semi_determinise(
                 )
                 hit = b2 == r2
                 dk = ("B", c, r2, frozenset() if hit else b2, (lvl + 1) % k if hit else lvl)
-                g0, _ = succ2.get(dk, (0, hit))
-                succ2[dk] = (g0 | cl, hit)
-            for dk, (g, hit) in succ2.items():
+                succ2[dk, hit] = succ2.get((dk, hit), 0) | cl
+            for (dk, hit), g in succ2.items():
                 b.edge(src, g, b.node(dk), allm if hit else frozenset())
     n = len(b.keys)
     acc = frozenset(i for i, key in enumerate(b.keys) if key[0] != "S")
@@ -605,7 +607,10 @@ def ldba_of(
     try:
         if _gf_cosafety(f):
             d, sinks = _cosafety_dfa(f.arg, max_states)  # type: ignore[attr-defined]
-            cands.append(finish(d if d.initial[0] in sinks else _restart_on_success(d, sinks)))
+            if not d.initial:  # F ψ is unsatisfiable (ψ folds to false only after tableau)
+                cands.append(empty_ldba(d.aps))
+            else:
+                cands.append(finish(d if d.initial[0] in sinks else _restart_on_success(d, sinks)))
         elif isinstance(f, G) and is_cosafety(f.arg):
             cands.append(finish(g_cosafety_dba(f, max_states=max_states)))
         elif isinstance(f, F) and isinstance(f.arg, G) and is_safety(f.arg):
@@ -613,7 +618,7 @@ def ldba_of(
         elif isinstance(f, And):
             if all(_gf_cosafety(a) for a in f.args):
                 dfas = [_cosafety_dfa(a.arg, max_states) for a in f.args]  # type: ignore[attr-defined]
-                if all(d.initial[0] not in s for d, s in dfas):
+                if all(d.initial and d.initial[0] not in s for d, s in dfas):
                     cands.append(finish(_round_robin(dfas, what, max_states)))
             parts = [ldba_of(a, max_states=max_states, minimise=minimise) for a in f.args]
             p = product_ldba(parts, what=what, max_states=max_states)

@@ -53,7 +53,10 @@ from ltlsynth.ltl.formula import (
 )
 
 __all__ = [
+    "DEBUG_ENV",
     "Tableau",
+    "check_emptiness",
+    "debug_checks",
     "is_cosafety",
     "is_safety",
     "normalise",
@@ -618,7 +621,51 @@ def translate(
         raise ResourceLimitError(
             f"the automaton of {f} has {aut.num_states} states, over max_states={max_states}"
         )
+    if debug_checks():
+        check_emptiness(f, aut, max_states=max_states)
     return aut.with_(name=str(f))
+
+
+#: Set this environment variable to a non-empty value other than ``0`` to make
+#: :func:`translate` check every result it returns (see :func:`check_emptiness`).
+DEBUG_ENV = "LTLSYNTH_DEBUG_CHECKS"
+
+
+def debug_checks() -> bool:
+    """Whether the debug self-checks of :func:`translate` are on (``$LTLSYNTH_DEBUG_CHECKS``)."""
+    import os
+
+    return os.environ.get(DEBUG_ENV, "") not in ("", "0")
+
+
+def check_emptiness(f: Formula, aut: Automaton, *, max_states: int = DEFAULT_MAX_STATES) -> None:
+    """Raise ``AssertionError`` when ``aut`` is empty but the NNF formula ``f`` is satisfiable.
+
+    The reference is the plain tableau TGBA of ``f`` (:func:`tgba_of`, no minimisation), which
+    is non-empty exactly when ``f`` is satisfiable; it shares no code with the LDBA
+    constructions, the breakpoint semi-determinisation or minimisation, so an automaton that
+    one of those wrongly emptied is caught.  The check costs one tableau and two SCC
+    decompositions; it is skipped (not failed) when the tableau exceeds ``max_states``.  An
+    unsatisfiable formula with a non-empty automaton is reported too.
+    """
+    from ltlsynth.automata.language import find_accepting_lasso, is_empty
+
+    ours = is_empty(aut)
+    try:
+        ref, _, _ = tgba_of(f, max_states=max_states)
+    except ResourceLimitError:
+        return
+    word = find_accepting_lasso(ref)
+    if ours and word is not None:
+        raise AssertionError(
+            f"internal error: the automaton of {f} is empty, but the formula is satisfied by "
+            f"the lasso {word} (please report this bug)"
+        )
+    if not ours and word is None:
+        raise AssertionError(
+            f"internal error: the automaton of {f} is not empty, but the formula is "
+            "unsatisfiable (please report this bug)"
+        )
 
 
 def to_tgba(formula: Formula | str, **options: object) -> Automaton:
