@@ -69,16 +69,19 @@ from ltlsynth.ltl.formula import (
 from ltlsynth.ltl.formula import G as Glob
 
 __all__ = [
+    "SPOT_KINDS",
     "CrosscheckResult",
     "Failure",
     "Lasso",
     "Row",
+    "SpotComparison",
     "StateSpace",
     "Tool",
     "ToolRun",
     "accepting_states",
     "canonical_lasso",
     "check_formula",
+    "compare_with_spot",
     "crosscheck",
     "expand_command",
     "format_word",
@@ -89,6 +92,7 @@ __all__ = [
     "remove_operators",
     "run_tool",
     "shortest_accepting_lasso",
+    "spot_translate",
     "summary_table",
     "witness_lassos",
     "write_csv",
@@ -259,6 +263,9 @@ class Tool:
             raise ToolError(f"tool {spec!r} has no command")
         if command.startswith("ltlsynth:"):
             return Tool.builtin(command.split(":", 1)[1], name or command)
+        if command == "spot" or command.startswith("spot:"):
+            kind = command.split(":", 1)[1] if ":" in command else "tgba"
+            return Tool.spot(kind, name or command)
         words = command.split()
         if not _SEQ.search(command) and words and os.path.basename(words[0]) in SHORTHANDS:
             command += SHORTHANDS[os.path.basename(words[0])]
@@ -278,9 +285,112 @@ class Tool:
         return Tool(name or f"ltlsynth:{kind}", f"ltlsynth:{kind}", run)
 
     @staticmethod
+    def spot(kind: str = "tgba", name: str | None = None) -> Tool:
+        """Spot's ``translate`` (its Python bindings, in-process): ``tgba`` or ``ba``.
+
+        ``tgba`` is ``ltl2tgba``'s default (transition-based generalised Büchi, small), ``ba``
+        is ``ltl2tgba -B`` (state-based Büchi).  The automaton crosses over as HOA text, so
+        it goes through the same reader as any external tool's.  Raises :class:`ToolError`
+        when the bindings are not installed (``pip install spottl``).
+        """
+        if kind not in SPOT_KINDS:
+            raise ToolError(f"unknown built-in tool spot:{kind} (use {' or '.join(SPOT_KINDS)})")
+        _import_spot()
+
+        def run(f: Formula) -> Automaton:
+            return spot_translate(f, kind)
+
+        return Tool(name or ("spot" if kind == "tgba" else f"spot:{kind}"), f"spot:{kind}", run)
+
+    @staticmethod
     def from_function(name: str, function: Callable[[Formula], Automaton]) -> Tool:
         """An in-process tool (e.g. a translator under test written in Python)."""
         return Tool(name, "", function)
+
+
+#: The built-in Spot tool's kinds and the options of ``spot.translate`` they stand for.
+SPOT_KINDS: dict[str, tuple[str, ...]] = {"tgba": ("TGBA", "small"), "ba": ("BA", "small")}
+
+
+def _import_spot() -> object:
+    try:
+        import spot
+    except ImportError as exc:
+        raise ToolError(
+            "the built-in tool 'spot' needs Spot's Python bindings (pip install spottl)"
+        ) from exc
+    return spot
+
+
+def spot_translate(f: Formula, kind: str = "tgba") -> Automaton:
+    """Translate ``f`` with Spot (``kind`` in :data:`SPOT_KINDS`) and read it back from HOA."""
+    from ltlsynth.automata.hoa import read_hoa
+    from ltlsynth.ltl.printer import to_spot
+
+    spot = _import_spot()
+    a = spot.translate(spot.formula(to_spot(f)), *SPOT_KINDS[kind])  # type: ignore[attr-defined]
+    return read_hoa(a.to_str("hoa"), source="spot")
+
+
+@dataclass(frozen=True)
+class SpotComparison:
+    """Where an automaton's language differs from a formula's, by Spot's exact checks.
+
+    ``too_big`` is a word the automaton accepts although it violates the formula,
+    ``too_small`` one that satisfies the formula but is rejected; ``None`` when there is none.
+    """
+
+    too_big: Lasso | None
+    too_small: Lasso | None
+
+    @property
+    def ok(self) -> bool:
+        """Whether the languages are equal."""
+        return self.too_big is None and self.too_small is None
+
+
+def _spot_word(word: object, aut: object, spot: object) -> Lasso:
+    """A Spot ``twa_word`` as a lasso of letters (each letter a full valuation of the APs)."""
+    import buddy  # ships with Spot's bindings
+
+    aps = buddy.bddtrue
+    for ap in aut.ap():  # type: ignore[attr-defined]
+        aps &= buddy.bdd_ithvar(aut.register_ap(ap))  # type: ignore[attr-defined]
+    word.use_all_aps(aps, False)  # type: ignore[attr-defined]
+    d = aut.get_dict()  # type: ignore[attr-defined]
+
+    def letter(b: object) -> Letter:
+        f = spot.bdd_to_formula(b, d)  # type: ignore[attr-defined]
+        lits = list(f) if f.kind() == spot.op_And else [f]  # type: ignore[attr-defined]
+        return frozenset(c.ap_name() for c in lits if c.kind() == spot.op_ap)  # type: ignore[attr-defined]
+
+    pre = tuple(letter(b) for b in word.prefix)  # type: ignore[attr-defined]
+    return pre, tuple(letter(b) for b in word.cycle)  # type: ignore[attr-defined]
+
+
+def compare_with_spot(a: Automaton, f: Formula) -> SpotComparison:
+    """Decide ``L(a) = L(f)`` with Spot: ``a ⊗ Spot(¬f)`` and ``Spot(f) ⊗ ¬a`` must be empty.
+
+    ``a`` crosses over as HOA (:func:`ltlsynth.automata.hoa.write_hoa`, jumps as copied
+    edges).  Its complement is Spot's ``complement_semidet`` (Blahoudek et al., TACAS'16,
+    NCSB) when Spot finds it semi-deterministic — every product-ready LDBA is — and
+    ``spot.complement`` (determinisation) otherwise.  Raises :class:`ToolError` without Spot.
+    """
+    from ltlsynth.automata.hoa import write_hoa
+    from ltlsynth.ltl.printer import to_spot
+
+    spot = _import_spot()
+    sa = spot.automaton(write_hoa(a))  # type: ignore[attr-defined]
+    sf = spot.formula(to_spot(f))  # type: ignore[attr-defined]
+    neg = spot.translate(spot.formula.Not(sf))  # type: ignore[attr-defined]
+    big = sa.intersecting_word(neg)
+    too_big = None if big is None else _spot_word(big, sa, spot)
+    pos = spot.translate(sf)  # type: ignore[attr-defined]
+    semidet = spot.is_semi_deterministic(sa)  # type: ignore[attr-defined]
+    comp = spot.complement_semidet(sa) if semidet else spot.complement(sa)  # type: ignore[attr-defined]
+    small = pos.intersecting_word(comp)
+    too_small = None if small is None else _spot_word(small, pos, spot)
+    return SpotComparison(too_big, too_small)
 
 
 def expand_command(command: str, f: Formula, tmpdir: str) -> tuple[str, str | None, dict]:

@@ -31,7 +31,8 @@ from ltlsynth.errors import ToolError
     multiple=True,
     metavar="NAME=COMMAND",
     help="A translator: NAME=COMMAND with ltlcross's %f %s %l %F %S %L %O (%[WM]s rewrites "
-    "W and M away), the shorthands 'spin' and 'lbt', or ltlsynth:ldba|tgba|nba (built in).  "
+    "W and M away), the shorthands 'spin' and 'lbt', or the built-ins ltlsynth:ldba|tgba|nba "
+    "and spot, spot:ba (Spot's Python bindings, in-process).  "
     "Repeatable.",
 )
 @click.option(
