@@ -14,17 +14,21 @@ checked, never assumed).
 LDBA jumps.  HOA has no ε-edges, so a jump ``q ⇒ d`` is written in two ways at once:
 
 * for the plain reader, every state ``q`` additionally gets a copy of each letter edge of
-  each state ``d`` reachable from ``q`` by jumps (its ε-closure): ``q --g / M--> d'`` for
+  each state ``d`` reachable from ``q`` by jumps (its ε-closure): ``q --g--> d'`` for
   ``d --g / M--> d'``.  A run that jumps and then reads a letter is exactly a run that takes
   the copied edge, so any HOA reader (Spot, Owl, ...) sees an ordinary nondeterministic
-  automaton with the same language.  Such an automaton is not ``deterministic``, and its
-  marks sit on edges (``trans-acc``), since copied edges leave ``q`` with ``d``'s marks.
+  automaton with the same language.  The copies carry no marks when the automaton is
+  limit-deterministic by its own partition (header ``ltlsynth-jump-copies: unmarked``): a
+  copy enters the accepting part, which never returns, so a run takes at most one and the
+  language is unchanged, while the automaton as written is an LDBA for any reader (every
+  marked edge in the deterministic part).  Otherwise they keep ``d``'s marks.
 * for ltlsynth, lower-case headers, which the HOA specification lets other tools ignore
   (only headers that start with an upper-case letter must be understood):
   ``ltlsynth-jumps: 0 3 0 4`` (pairs ``src dst``), ``ltlsynth-accepting-part: 3 4 5`` and,
   when the automaton was built state-based but had to be written with edge marks,
   ``ltlsynth-state-based: true``.  :func:`read_hoa` then removes the copied edges (one copy
-  of each, as a multiset) and restores the jumps, the partition and the flag exactly.
+  of each, as a multiset, marked or not as ``ltlsynth-jump-copies:`` says) and restores
+  the jumps, the partition and the flag exactly.
 
 Reading.  :func:`read_hoa` accepts what Spot and Owl print for (generalised) Büchi automata:
 state- and transition-based marks (mixed: the union), explicit edge labels with ``t``, ``f``,
@@ -70,12 +74,22 @@ def _closure(a: Automaton, q: int) -> list[int]:
     return sorted(seen)
 
 
+def _copies_unmarked(a: Automaton) -> bool:
+    """Whether the jump copies may drop their marks: ``a`` is an LDBA by its own partition.
+
+    Then a copy leads from the initial part into the accepting part, which no edge leaves,
+    so a run takes at most one copy and its marks never matter.
+    """
+    return bool(a.jumps) and a.is_limit_deterministic()
+
+
 def _jump_copies(a: Automaton) -> list[Edge]:
     """The letter edges that stand for jumps followed by a letter (see the module docstring)."""
+    bare = _copies_unmarked(a)
     out: list[Edge] = []
     for q in range(a.num_states):
         for d in _closure(a, q):
-            out.extend(Edge(q, e.guard, e.dst, e.marks) for e in a.out[d])
+            out.extend(Edge(q, e.guard, e.dst, frozenset() if bare else e.marks) for e in a.out[d])
     return out
 
 
@@ -114,6 +128,8 @@ def write_hoa(a: Automaton, name: str | None = None) -> str:
     if a.jumps:
         pairs = " ".join(f"{s} {d}" for s, d in dict.fromkeys(a.jumps))
         lines.append(f"ltlsynth-jumps: {pairs}")
+        if _copies_unmarked(a):
+            lines.append("ltlsynth-jump-copies: unmarked")
     if a.accepting_part is not None:
         lines.append(
             " ".join(["ltlsynth-accepting-part:", *(str(q) for q in sorted(a.accepting_part))])
@@ -416,7 +432,14 @@ class _Parser:
             name=name,
         )
         if jumps:
-            aut = _remove_jump_copies(aut, tok, self.lx)
+            mode = custom.get("ltlsynth-jump-copies:")
+            if mode is not None and [t.text for t in mode] not in (["unmarked"], ["marked"]):
+                raise self.fail(
+                    mode[0] if mode else tok,
+                    "'ltlsynth-jump-copies:' must be 'unmarked' or 'marked'",
+                )
+            unmarked = mode is not None and mode[0].text == "unmarked"
+            aut = _remove_jump_copies(aut, tok, self.lx, unmarked=unmarked)
         return aut
 
     def _at(self, kind: str, text: str) -> bool:
@@ -518,12 +541,16 @@ class _Parser:
         return sorted(sets), False
 
 
-def _remove_jump_copies(a: Automaton, tok: _Tok, lx: _Lexer) -> Automaton:
+def _remove_jump_copies(
+    a: Automaton, tok: _Tok, lx: _Lexer, *, unmarked: bool = False
+) -> Automaton:
     """Remove the edges written for the jumps (one copy of each) from an automaton just read.
 
     The copies of ``q`` mirror the original edges of the states in its jump closure, so the
     states are settled in an order where every state of a closure is settled first (jumps
     from ltlsynth's LDBAs go into the accepting part, which has none, so one round does).
+    With ``unmarked`` (the header ``ltlsynth-jump-copies: unmarked``) a copy was written
+    without the marks of the edge it mirrors.
     """
     closures = [_closure(a, q) for q in range(a.num_states)]
     if any(q in closures[q] for q in range(a.num_states)):
@@ -541,7 +568,8 @@ def _remove_jump_copies(a: Automaton, tok: _Tok, lx: _Lexer) -> Automaton:
         for q in ready:
             own = Counter(by_src[q])
             for d in closures[q]:
-                for key, c in originals[d].items():
+                for key0, c in originals[d].items():
+                    key = (key0[0], key0[1], frozenset()) if unmarked else key0
                     if own[key] < c:
                         raise lx.error(
                             f"state {q}: the edges written for 'ltlsynth-jumps:' are missing",
