@@ -92,6 +92,7 @@ __all__ = [
     "remove_operators",
     "run_tool",
     "shortest_accepting_lasso",
+    "spot_difference",
     "spot_translate",
     "summary_table",
     "witness_lassos",
@@ -386,11 +387,30 @@ def compare_with_spot(a: Automaton, f: Formula) -> SpotComparison:
     big = sa.intersecting_word(neg)
     too_big = None if big is None else _spot_word(big, sa, spot)
     pos = spot.translate(sf)  # type: ignore[attr-defined]
-    semidet = spot.is_semi_deterministic(sa)  # type: ignore[attr-defined]
-    comp = spot.complement_semidet(sa) if semidet else spot.complement(sa)  # type: ignore[attr-defined]
-    small = pos.intersecting_word(comp)
+    small = pos.intersecting_word(_spot_complement(spot, sa))
     too_small = None if small is None else _spot_word(small, pos, spot)
     return SpotComparison(too_big, too_small)
+
+
+def _spot_complement(spot: object, sa: object) -> object:
+    if spot.is_semi_deterministic(sa):  # type: ignore[attr-defined]
+        return spot.complement_semidet(sa)  # type: ignore[attr-defined]
+    return spot.complement(sa)  # type: ignore[attr-defined]
+
+
+def spot_difference(x: Automaton, y: Automaton) -> Lasso | None:
+    """A word of ``L(x) \\ L(y)`` decided exactly by Spot (``x ⊗ complement(y)``), or ``None``.
+
+    Both automata cross over as HOA; the complement is as in :func:`compare_with_spot`.
+    Raises :class:`ToolError` without Spot.
+    """
+    from ltlsynth.automata.hoa import write_hoa
+
+    spot = _import_spot()
+    sx = spot.automaton(write_hoa(x))  # type: ignore[attr-defined]
+    sy = spot.automaton(write_hoa(y))  # type: ignore[attr-defined]
+    w = sx.intersecting_word(_spot_complement(spot, sy))
+    return None if w is None else _spot_word(w, sx, spot)
 
 
 def expand_command(command: str, f: Formula, tmpdir: str) -> tuple[str, str | None, dict]:

@@ -52,6 +52,7 @@ from dataclasses import dataclass
 
 from ltlsynth.automata import guards as G
 from ltlsynth.automata.automaton import Automaton, Edge
+from ltlsynth.automata.transform import jump_closure, jump_copies
 from ltlsynth.errors import ParseError
 
 __all__ = ["read_hoa", "read_hoa_many", "write_hoa", "write_hoa_many"]
@@ -62,35 +63,9 @@ def _quote(s: str) -> str:
     return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
-def _closure(a: Automaton, q: int) -> list[int]:
-    """The states reachable from ``q`` by one or more jumps, in increasing order."""
-    seen: set[int] = set()
-    stack = list(a.jumps_from[q])
-    while stack:
-        d = stack.pop()
-        if d not in seen:
-            seen.add(d)
-            stack.extend(a.jumps_from[d])
-    return sorted(seen)
-
-
 def _copies_unmarked(a: Automaton) -> bool:
-    """Whether the jump copies may drop their marks: ``a`` is an LDBA by its own partition.
-
-    Then a copy leads from the initial part into the accepting part, which no edge leaves,
-    so a run takes at most one copy and its marks never matter.
-    """
+    """Whether the jump copies are written without marks (see :func:`transform.jump_copies`)."""
     return bool(a.jumps) and a.is_limit_deterministic()
-
-
-def _jump_copies(a: Automaton) -> list[Edge]:
-    """The letter edges that stand for jumps followed by a letter (see the module docstring)."""
-    bare = _copies_unmarked(a)
-    out: list[Edge] = []
-    for q in range(a.num_states):
-        for d in _closure(a, q):
-            out.extend(Edge(q, e.guard, e.dst, frozenset() if bare else e.marks) for e in a.out[d])
-    return out
 
 
 def _marks(ms: Iterable[int]) -> str:
@@ -99,7 +74,7 @@ def _marks(ms: Iterable[int]) -> str:
 
 def write_hoa(a: Automaton, name: str | None = None) -> str:
     """Return ``a`` in HOA v1 (one automaton, ending in ``--END--`` and a newline)."""
-    copies = _jump_copies(a)
+    copies = jump_copies(a)
     view = a.with_(edges=a.edges + tuple(copies), jumps=())
     k = a.num_sets
     state_acc = a.state_based and all(
@@ -552,7 +527,7 @@ def _remove_jump_copies(
     With ``unmarked`` (the header ``ltlsynth-jump-copies: unmarked``) a copy was written
     without the marks of the edge it mirrors.
     """
-    closures = [_closure(a, q) for q in range(a.num_states)]
+    closures = [jump_closure(a, q) for q in range(a.num_states)]
     if any(q in closures[q] for q in range(a.num_states)):
         raise lx.error("cyclic 'ltlsynth-jumps:' cannot be restored", tok.line, tok.col)
     by_src: list[Counter[tuple[int, int, frozenset[int]]]] = [

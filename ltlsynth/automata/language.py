@@ -40,6 +40,7 @@ __all__ = [
     "LanguageCheck",
     "Letter",
     "accepts",
+    "check_inclusion",
     "check_language",
     "complete",
     "equivalent",
@@ -972,6 +973,47 @@ def _check_formula(
                 return LanguageCheck(cex, exact, "; ".join(methods))
         methods.append("random lasso words against the lasso semantics")
     return LanguageCheck(None, exact, "; ".join(methods))
+
+
+def check_inclusion(
+    a: Automaton,
+    target: Automaton | Formula,
+    *,
+    samples: int = 200,
+    max_nodes: int = 20_000,
+    seed: int = 0,
+) -> LanguageCheck:
+    """Check ``L(a) ⊆ L(target)`` (one direction of :func:`check_language`).
+
+    Against a formula φ it is exact: ``a ⊗ A_¬φ`` must be empty (every word found is
+    re-checked with the lasso semantics).  Against an automaton ``y`` it is exact when ``y``
+    is deterministic or letter-deterministic with acyclic jumps (every product-ready LDBA),
+    else sampled; ``exact`` in the result says which.  The counterexample is a word ``a``
+    accepts and the target rejects (``accepted_by`` is ``"automaton"`` / ``"first"``).
+    """
+    from ltlsynth.ltl.formula import Formula as _Formula
+
+    if isinstance(target, _Formula):
+        from ltlsynth.automata.translate import translate
+        from ltlsynth.ltl.formula import Not
+
+        how = "L(A) ⊆ L(φ): exact (A ⊗ A_¬φ)"
+        w = find_accepting_lasso(product(a, translate(Not(target), kind="tgba")))
+        if w is not None and _holds(target, w) is not True and accepts(a, *w):
+            msg = f"the automaton accepts {_show(w)}, which violates {target}"
+            return LanguageCheck(Counterexample(w[0], w[1], "automaton", msg), True, how)
+        return LanguageCheck(None, True, how)
+    if not isinstance(target, Automaton):
+        raise AutomatonError(
+            f"can compare an automaton with a formula or an automaton, not {type(target).__name__}"
+        )
+    rng = random.Random(seed)
+    w, exact, how = _difference(a, target, samples=samples, max_nodes=max_nodes, rng=rng)
+    method = f"L(first) ⊆ L(second): {how}"
+    if w is not None and accepts(a, *w) and not accepts(target, *w):
+        msg = f"the first automaton accepts {_show(w)}, the second one rejects it"
+        return LanguageCheck(Counterexample(w[0], w[1], "first", msg, exact=exact), exact, method)
+    return LanguageCheck(None, exact, method)
 
 
 def _random_letter(aps: Sequence[str], rng: random.Random) -> frozenset[str]:

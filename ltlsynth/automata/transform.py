@@ -16,7 +16,15 @@ from typing import Any
 from ltlsynth.automata import guards as G
 from ltlsynth.automata.automaton import Automaton, Edge
 
-__all__ = ["at_least_one_set", "degeneralise", "lift_aps", "to_state_based"]
+__all__ = [
+    "at_least_one_set",
+    "degeneralise",
+    "eliminate_jumps",
+    "jump_closure",
+    "jump_copies",
+    "lift_aps",
+    "to_state_based",
+]
 
 
 def lift_aps(a: Automaton, aps: tuple[str, ...]) -> Automaton:
@@ -30,6 +38,45 @@ def lift_aps(a: Automaton, aps: tuple[str, ...]) -> Automaton:
         aps=aps,
         edges=tuple(Edge(e.src, G.lift(e.guard, a.aps, aps), e.dst, e.marks) for e in a.edges),
     )
+
+
+def jump_closure(a: Automaton, q: int) -> list[int]:
+    """The states reachable from ``q`` by one or more jumps, in increasing order."""
+    seen: set[int] = set()
+    stack = list(a.jumps_from[q])
+    while stack:
+        d = stack.pop()
+        if d not in seen:
+            seen.add(d)
+            stack.extend(a.jumps_from[d])
+    return sorted(seen)
+
+
+def jump_copies(a: Automaton) -> list[Edge]:
+    """The letter edges that stand for "jump, then read a letter", one per closure edge.
+
+    ``q --g--> d'`` for every state ``d`` in the jump closure of ``q`` and edge
+    ``d --g / M--> d'``.  When ``a`` is limit-deterministic by its own partition the copies
+    carry no marks: a copy leads from the initial part into the accepting part, which no
+    edge leaves, so a run takes at most one and its marks cannot matter; otherwise a copy
+    keeps ``M`` (it may lie on a cycle).  Either way the language is unchanged.
+    """
+    bare = bool(a.jumps) and a.is_limit_deterministic()
+    out: list[Edge] = []
+    for q in range(a.num_states):
+        for d in jump_closure(a, q):
+            out.extend(Edge(q, e.guard, e.dst, frozenset() if bare else e.marks) for e in a.out[d])
+    return out
+
+
+def eliminate_jumps(a: Automaton) -> Automaton:
+    """The same language without ε-jumps: :func:`jump_copies` added, jumps and partition gone.
+
+    The result is an ordinary (nondeterministic) generalised Büchi automaton.
+    """
+    if not a.jumps:
+        return a.with_(accepting_part=None)
+    return a.with_(edges=a.edges + tuple(jump_copies(a)), jumps=(), accepting_part=None)
 
 
 def at_least_one_set(aut: Automaton) -> Automaton:

@@ -131,6 +131,14 @@ def translate(
             text, source = sys.stdin.read(), "<stdin>"
         else:
             text, source = read_formula_file(file_), file_
+        if text.lstrip().startswith("HOA:"):
+            from ltlsynth.errors import ParseError
+
+            hint = "ltlsynth autfilt" + ("" if file_ == "-" else f" {file_}")
+            raise ParseError(
+                f"this is an automaton in HOA format, not a formula file: use '{hint}'",
+                source=source,
+            )
         formulas = [f for _, f in iter_lines(text, source=source)]
     if fmt in ("svg", "png") and len(formulas) != 1:
         raise click.UsageError(f"--format {fmt} draws one automaton, the file has {len(formulas)}")
