@@ -9,8 +9,10 @@ we compare our product-ready LDBA (``translate(f, kind="ldba")``) with the colum
 ``ldba.asymmetric`` and ``ldba.asymmetric.portfolio``.  Formulas are grouped by the
 ``*.ltl`` file of ``--formulas`` (default: ``formulas/`` next to the TSV) whose line parses to
 the same formula, else by their top operator.  Prints totals, a per-family table, the formulas
-where we are larger than Owl's portfolio, and our time per formula.  Exits 1 if any
-translation fails.
+where we are larger than Owl's portfolio, and our time per formula; when Spot's Python
+bindings are installed (and ``--no-spot`` is not given), also Spot's ``ltl2tgba`` state count
+and time per formula, measured in the same run (a size reference: Spot builds a
+nondeterministic TGBA, not an LDBA).  Exits 1 if any translation fails.
 """
 
 from __future__ import annotations
@@ -24,10 +26,22 @@ from multiprocessing import Pool
 from pathlib import Path
 
 
-def _one(text: str) -> tuple[str, int | None, float, str]:
+def _spot(text: str) -> tuple[int | None, float]:
+    """Spot's ``ltl2tgba`` (default options: small TGBA) states and time, or (None, 0)."""
+    try:
+        import spot
+    except ImportError:
+        return None, 0.0
+    t0 = time.perf_counter()
+    a = spot.translate(spot.formula(text))
+    return a.num_states(), time.perf_counter() - t0
+
+
+def _one(args: tuple[str, bool]) -> tuple[str, int | None, float, str, int | None, float]:
     from ltlsynth.automata.translate import translate
     from ltlsynth.ltl.parser import parse
 
+    text, with_spot = args
     t0 = time.perf_counter()
     try:
         a = translate(parse(text), kind="ldba")
@@ -36,7 +50,9 @@ def _one(text: str) -> tuple[str, int | None, float, str]:
         n: int | None = a.num_states
     except Exception as exc:
         n, err = None, f"{type(exc).__name__}: {exc}"
-    return text, n, time.perf_counter() - t0, err
+    dt = time.perf_counter() - t0
+    sn, st = _spot(text) if with_spot else (None, 0.0)
+    return text, n, dt, err, sn, st
 
 
 def _families(formulas_dir: Path) -> dict[object, str]:
@@ -63,6 +79,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--formulas", type=Path, default=None, help="directory of *.ltl files")
     ap.add_argument("--jobs", type=int, default=1, help="worker processes")
     ap.add_argument("--larger", type=int, default=60, help="list at most this many formulas")
+    ap.add_argument(
+        "--no-spot",
+        action="store_true",
+        help="skip Spot's column (otherwise used when its Python bindings are installed)",
+    )
     args = ap.parse_args(argv)
 
     from ltlsynth.ltl.parser import parse
@@ -72,48 +93,64 @@ def main(argv: list[str] | None = None) -> int:
     texts = [r["formula"] for r in rows]
     fam_of = _families(args.formulas or args.owl.parent / "formulas")
     t_all = time.perf_counter()
+    with_spot = not args.no_spot and _spot("a")[0] is not None
+    work = [(t, with_spot) for t in texts]
     if args.jobs > 1:
         with Pool(args.jobs) as pool:
-            results = pool.map(_one, texts, chunksize=4)
+            results = pool.map(_one, work, chunksize=4)
     else:
-        results = [_one(t) for t in texts]
+        results = [_one(w) for w in work]
     wall = time.perf_counter() - t_all
 
     fams: dict[str, list[int]] = {}
-    totals = [0, 0, 0]
+    totals = [0, 0, 0, 0]
     larger: list[tuple[str, int, int, int]] = []
     failures = []
     times = []
-    for r, (text, n, dt, err) in zip(rows, results, strict=True):
+    spot_times = []
+    for r, (text, n, dt, err, sn, st) in zip(rows, results, strict=True):
         times.append(dt)
         if n is None or err:
             failures.append((text, err))
             continue
+        spot_times.append(st)
         asym, port = int(r["ldba.asymmetric"]), int(r["ldba.asymmetric.portfolio"])
         try:
             f = parse(text)
             fam = fam_of.get(f) or f"other:{type(f).__name__}"
         except Exception:
             fam = "other"
-        acc = fams.setdefault(fam, [0, 0, 0, 0, 0])
+        acc = fams.setdefault(fam, [0, 0, 0, 0, 0, 0])
         acc[0] += 1
         acc[1] += n
         acc[2] += asym
         acc[3] += port
         acc[4] += n > port
+        acc[5] += sn or 0
         totals[0] += n
         totals[1] += asym
         totals[2] += port
+        totals[3] += sn or 0
         if n > port:
             larger.append((text, n, asym, port))
 
     print(f"{len(rows)} formulas, {len(failures)} failed")
-    print(f"{'family':<24} {'count':>5} {'ours':>7} {'owl.asym':>9} {'owl.port':>9} {'>port':>6}")
+    sp = "spot.tgba" if with_spot else "(no spot)"
+    print(
+        f"{'family':<24} {'count':>5} {'ours':>7} {'owl.asym':>9} {'owl.port':>9} {'>port':>6}"
+        f" {sp:>10}"
+    )
     for fam in sorted(fams):
-        c, o, a, p, g = fams[fam]
-        print(f"{fam:<24} {c:>5} {o:>7} {a:>9} {p:>9} {g:>6}")
+        c, o, a, p, g, s_ = fams[fam]
+        print(f"{fam:<24} {c:>5} {o:>7} {a:>9} {p:>9} {g:>6} {s_ if with_spot else '-':>10}")
+    n_larger = len(larger)
     print(
         f"{'TOTAL':<24} {len(rows) - len(failures):>5} {totals[0]:>7} {totals[1]:>9} {totals[2]:>9}"
+        f" {n_larger:>6} {totals[3] if with_spot else '-':>10}"
+    )
+    print(
+        "(spot.tgba: Spot's ltl2tgba default, a nondeterministic TGBA — not an LDBA, a "
+        "reference for size only)"
     )
     print(f"\nformulas where we are larger than Owl's portfolio ({len(larger)}):")
     larger.sort(key=lambda x: x[2] - x[1] if False else x[3] - x[1])
@@ -124,7 +161,13 @@ def main(argv: list[str] | None = None) -> int:
         f"\ntime per formula: median {statistics.median(ts) * 1000:.1f} ms, "
         f"max {ts[-1]:.2f} s, sum {sum(ts):.1f} s, wall {wall:.1f} s ({args.jobs} jobs)"
     )
-    slow = [(dt, t) for (t, _, dt, _) in results if dt > 1.0]
+    if with_spot:
+        ss = sorted(spot_times)
+        print(
+            f"Spot's time per formula: median {statistics.median(ss) * 1000:.1f} ms, "
+            f"max {ss[-1]:.2f} s, sum {sum(ss):.1f} s"
+        )
+    slow = [(dt, t) for (t, _, dt, _, _, _) in results if dt > 1.0]
     for dt, t in sorted(slow, reverse=True)[:10]:
         print(f"  {dt:.2f} s  {t}")
     if failures:
