@@ -35,7 +35,7 @@ def test_plain_semi_determinisation_is_exact(f, words):
 def test_union_and_product(f1, f2, words):
     g1, g2 = normalise(f1), normalise(f2)
     a1, a2 = ldba_of(g1), ldba_of(g2)
-    from ltlsynth.automata.translate import _suspendable
+    from ltlsynth.automata.constructors import suspendable as _suspendable
 
     u = union_ldba([a1, a2], [_suspendable(g1), _suspendable(g2)])
     assert u.is_product_ready()

@@ -41,6 +41,17 @@ from itertools import chain, combinations
 
 from ltlsynth.automata import guards as Gd
 from ltlsynth.automata.automaton import Automaton, Edge
+from ltlsynth.automata.constructors import and_ as _and
+from ltlsynth.automata.constructors import eventually as _f
+from ltlsynth.automata.constructors import globally as _g
+from ltlsynth.automata.constructors import next_ as _x
+from ltlsynth.automata.constructors import or_ as _or
+from ltlsynth.automata.constructors import release as _r
+from ltlsynth.automata.constructors import sort_key as _s
+from ltlsynth.automata.constructors import strong_release as _m
+from ltlsynth.automata.constructors import suspendable as _suspendable
+from ltlsynth.automata.constructors import until as _u
+from ltlsynth.automata.constructors import weak_until as _w
 from ltlsynth.errors import ResourceLimitError
 from ltlsynth.ltl.formula import (
     FALSE,
@@ -152,19 +163,6 @@ def to_dnf(f: Formula) -> Dnf:
 def dnf_formula(d: Dnf) -> Formula:
     """The formula a DNF stands for (clauses and atoms in a deterministic order)."""
     return Or(*(And(*sorted(c, key=_s)) for c in sorted(d, key=lambda c: sorted(map(_s, c)))))
-
-
-_STR: dict[Formula, str] = {}
-
-
-def _s(f: Formula) -> str:
-    """``str(f)``, memoised (printing is the slow part of sorting formulas)."""
-    r = _STR.get(f)
-    if r is None:
-        if len(_STR) > 1 << 16:
-            _STR.clear()
-        r = _STR[f] = str(f)
-    return r
 
 
 def dnf_key(d: Dnf) -> tuple[tuple[str, ...], ...]:
@@ -311,8 +309,6 @@ class AfEngine:
         """Whether ``f`` is prefix-invariant (then ``af(f, σ) = f`` is a valid unrolling)."""
         r = self._susp.get(f)
         if r is None:
-            from ltlsynth.automata.translate import _suspendable
-
             r = self._susp[f] = _suspendable(f)
         return r
 
@@ -424,7 +420,6 @@ def _is_nu(f: Formula) -> bool:
 
 def _sub_nu(f: Formula, xs: frozenset[Formula], memo: dict[Formula, Formula]) -> Formula:
     """``f[X]ν``: μ-subformulas in ``X`` weakened, the others ``false``."""
-    from ltlsynth.automata.translate import _and, _g, _or, _r, _w, _x
 
     hit = memo.get(f)
     if hit is not None:
@@ -458,7 +453,6 @@ def _sub_nu(f: Formula, xs: frozenset[Formula], memo: dict[Formula, Formula]) ->
 
 def _sub_mu(f: Formula, ys: frozenset[Formula], memo: dict[Formula, Formula]) -> Formula:
     """``f[Y]μ``: ν-subformulas in ``Y`` are ``true``, the others strengthened."""
-    from ltlsynth.automata.translate import _and, _f, _m, _or, _u, _x
 
     hit = memo.get(f)
     if hit is not None:
@@ -599,7 +593,6 @@ def asymmetric_ldba(
             raise ResourceLimitError(f"the asymmetric automaton of {f} needs too many guesses")
         phi = dnf_formula(d)
         out: set[tuple[Dnf, tuple[Dnf, ...]]] = set()
-        from ltlsynth.automata.translate import _and, _f, _g
 
         # Only guesses closed as the true sets are (X = what holds infinitely often, Y = what
         # holds almost always): ψ ∈ X and ψ → F χ give χ ∈ X; ψ ∈ Y and ψ → χ give χ ∈ Y;

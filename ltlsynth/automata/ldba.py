@@ -7,7 +7,7 @@ extra actions of the agent (Hasanbeig et al., LCNFQ, Def. 3.1).
 
 Portfolio (in the spirit of Owl's: Křetínský, Meggendorfer, Sickert, CAV'18 and ATVA'18):
 
-* when the tableau TGBA (:mod:`ltlsynth.automata.translate`) needs no acceptance set — every
+* when the tableau TGBA (:mod:`ltlsynth.automata.tableau`) needs no acceptance set — every
   infinite run accepts, as for safety formulas — its subset construction is exact (an
   infinite run exists iff the subsets never run empty, by König's lemma): a deterministic
   automaton, all of it the accepting part;
@@ -55,8 +55,9 @@ from ltlsynth.automata import guards as Gd
 from ltlsynth.automata import minimise as Mn
 from ltlsynth.automata.af import asymmetric_ldba, g_cosafety_dba
 from ltlsynth.automata.automaton import Automaton, Edge
+from ltlsynth.automata.constructors import is_cosafety, is_safety, suspendable
+from ltlsynth.automata.tableau import DEFAULT_MAX_STATES, tgba_of
 from ltlsynth.automata.transform import lift_aps
-from ltlsynth.automata.translate import DEFAULT_MAX_STATES, is_cosafety, is_safety, tgba_of
 from ltlsynth.errors import ResourceLimitError
 from ltlsynth.ltl.formula import FALSE, And, F, Formula, G, Or
 
@@ -564,9 +565,7 @@ def _round_robin(dfas: list[tuple[Automaton, set[int]]], what: str, max_states: 
 
 
 def _prefix_invariant(f: Formula) -> bool:
-    from ltlsynth.automata.translate import _suspendable
-
-    return _suspendable(f)
+    return suspendable(f)
 
 
 def _gf_cosafety(f: Formula) -> bool:
