@@ -44,7 +44,7 @@ import numpy as np
 from ltlsynth._io import write_atomic
 from ltlsynth.automata import guards as G
 from ltlsynth.automata.automaton import Automaton
-from ltlsynth.automata.minimise import sccs, spread
+from ltlsynth.automata.graphs import sccs, spread
 from ltlsynth.errors import LtlsynthError, ParseError, ToolError
 from ltlsynth.ltl.formula import (
     FALSE,

@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING
 
 from ltlsynth.automata import guards as G
 from ltlsynth.automata.automaton import Automaton, Edge
-from ltlsynth.automata.minimise import sccs
+from ltlsynth.automata.graphs import reachable, sccs
 from ltlsynth.automata.transform import lift_aps
 from ltlsynth.errors import AutomatonError
 
@@ -71,15 +71,7 @@ def _tarjan(
 
 
 def _reachable(succ: _Succ, roots: Iterable[int]) -> list[int]:
-    seen = dict.fromkeys(roots)
-    queue = deque(seen)
-    while queue:
-        x = queue.popleft()
-        for dst, _, _ in succ[x]:
-            if dst not in seen:
-                seen[dst] = None
-                queue.append(dst)
-    return list(seen)
+    return reachable([[d for d, _, _ in edges] for edges in succ], roots)
 
 
 def _accepting_component(

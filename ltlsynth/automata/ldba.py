@@ -51,6 +51,7 @@ from collections import deque
 from collections.abc import Hashable, Iterable
 from typing import Any, cast
 
+from ltlsynth.automata import graphs as Gr
 from ltlsynth.automata import guards as Gd
 from ltlsynth.automata import minimise as Mn
 from ltlsynth.automata.af import asymmetric_ldba, g_cosafety_dba
@@ -133,7 +134,7 @@ def _deterministic_closure(t: Automaton) -> list[bool]:
     pred: list[list[int]] = [[] for _ in range(n)]
     for e in t.edges:
         pred[e.dst].append(e.src)
-    return [not b for b in Mn.spread(pred, bad)]
+    return [not b for b in Gr.spread(pred, bad)]
 
 
 def subset_automaton(
@@ -208,7 +209,7 @@ def semi_determinise(
     allm = frozenset(range(k))
     full = Gd.full(t.num_aps)
     out = t.out
-    comp, acc_sccs = Mn.accepting_sccs(t)
+    comp, acc_sccs = Gr.accepting_sccs(t)
     universal = _universal_states(t)
     det = _deterministic_closure(t)
     # Is each accepting SCC deterministic on its internal edges?

@@ -295,7 +295,7 @@ def _compact_marks(
     same edges inside SCCs are merged.  Marks on edges between SCCs are kept as they are
     (minimisation strips them).
     """
-    from ltlsynth.automata.minimise import scc_ids
+    from ltlsynth.automata.graphs import scc_ids
 
     edges = [Edge(s, g, d) for s, g, d, _ in raw]
     comp = scc_ids(n, [(e.src, e.dst) for e in edges])
