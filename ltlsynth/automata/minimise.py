@@ -16,10 +16,15 @@
    state's signature maps each (successor block, marks) to the union of its guards).  On a
    deterministic part this is Moore minimisation with marks on transitions; merging never
    mixes the initial and the accepting part, and the quotient of a deterministic part is
-   deterministic, so an LDBA stays product-ready.
+   deterministic, so an LDBA stays product-ready;
+5. for an LDBA, :func:`reduce_by_simulation`: merge states of the deterministic accepting
+   part that directly simulate each other, and drop jumps to a state that another jump target
+   of the same source simulates (language and good-for-MDPs property kept, pathwise).
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.automata.graphs import accepting_sccs, scc_ids, sccs, spread
@@ -28,10 +33,13 @@ from ltlsynth.automata.graphs import accepting_sccs, scc_ids, sccs, spread
 # from here for existing callers.
 
 __all__ = [
+    "SIMULATION_MAX_STATES",
     "accepting_sccs",
+    "direct_simulation",
     "drop_redundant_sets",
     "merge_bisimilar",
     "minimise",
+    "reduce_by_simulation",
     "scc_ids",
     "sccs",
     "spread",
@@ -220,10 +228,113 @@ def _merge_parallel(aut: Automaton) -> Automaton:
     return aut.with_(edges=edges)
 
 
+#: :func:`reduce_by_simulation` skips accepting parts larger than this (its cost is quadratic).
+SIMULATION_MAX_STATES = 400
+
+
+def direct_simulation(aut: Automaton, states: Sequence[int]) -> dict[int, set[int]]:
+    """Direct simulation on a deterministic, edge-closed set of states: ``q -> {p ≥ q}``.
+
+    ``p`` directly simulates ``q`` when for every edge ``q --σ/M--> q'`` there is an edge
+    ``p --σ/M'--> p'`` with ``M' ⊇ M`` and ``p'`` simulating ``q'`` (Dill, Hu, Wong-Toi,
+    CAV'91; Etessami, Wilke, Schuller, SIAM J. Comput. 2005, for Büchi automata; with marks on
+    transitions the condition is on the edges' marks).  Computed as the greatest fixed point
+    by refinement from all pairs, with ``states`` closed under edges and deterministic (each
+    letter enables at most one edge per state), so the edges matching ``q``'s on a letter are
+    those of ``p`` whose guards meet it.  On such states, if ``p`` simulates ``q`` then on
+    every word the run from ``p`` exists whenever the run from ``q`` does and carries at least
+    its marks at every step, so it accepts whenever that one does.
+    """
+    idx = set(states)
+    sim = {q: set(states) for q in states}
+    out = aut.out
+    changed = True
+    while changed:
+        changed = False
+        for q in states:
+            for p in list(sim[q]):
+                if p == q:
+                    continue
+                ok = True
+                for e in out[q]:
+                    cover = 0
+                    for f in out[p]:
+                        g = e.guard & f.guard
+                        if not g:
+                            continue
+                        if not (f.marks >= e.marks and f.dst in idx and f.dst in sim[e.dst]):
+                            ok = False
+                            break
+                        cover |= g
+                    if not ok or cover != e.guard:
+                        ok = False
+                        break
+                if not ok:
+                    sim[q].discard(p)
+                    changed = True
+    return sim
+
+
+def reduce_by_simulation(aut: Automaton) -> Automaton:
+    """Shrink an LDBA by direct simulation on its deterministic accepting part.
+
+    Two steps, both by :func:`direct_simulation` on the accepting part ``Q_D``:
+
+    1. states of ``Q_D`` that simulate each other are merged: every edge and jump into such a
+       state goes to the smallest of its class instead;
+    2. a jump ``s ⇒ d`` is dropped when ``s`` also jumps to some ``d'`` (not equivalent to
+       ``d``) that simulates ``d``.
+
+    Both keep the language and the good-for-MDPs property, pathwise: after a jump the run is
+    fixed by the word (``Q_D`` is deterministic), and on every word the run from the
+    simulating state accepts whenever the run from the simulated one does.  So a scheduler of
+    MDP × LDBA that would enter ``d`` (or a merged-away state) can enter its representative at
+    the same moment instead and accepts on every path where it did; hence the maximal
+    acceptance probability does not drop, and it cannot rise because the language does not
+    grow (every run of the result is a run of ``aut`` up to simulation-equivalent states).
+    Automata without a partition, with a nondeterministic ``Q_D`` or with ``Q_D`` larger than
+    :data:`SIMULATION_MAX_STATES` come back unchanged.
+    """
+    part = aut.accepting_part
+    if part is None or (not aut.jumps and len(part) < 2):
+        return aut
+    acc = sorted(part)
+    if len(acc) > SIMULATION_MAX_STATES or not aut.is_limit_deterministic():
+        return aut
+    sim = direct_simulation(aut, acc)
+    rep = {q: min(p for p in sim[q] if q in sim[p]) for q in acc}
+    jumps: list[tuple[int, int]] = []
+    for src in range(aut.num_states):
+        targets = sorted({rep[d] for d in aut.jumps_from[src]})
+        for d in targets:
+            if not any(d2 != d and d2 in sim[d] for d2 in targets):
+                jumps.append((src, d))
+    edges = tuple(
+        Edge(e.src, e.guard, rep.get(e.dst, e.dst), e.marks) if e.dst in rep else e
+        for e in aut.edges
+    )
+    initial = tuple(dict.fromkeys(rep.get(q, q) for q in aut.initial))
+    if edges == aut.edges and set(jumps) == set(aut.jumps) and initial == aut.initial:
+        return aut
+    return aut.with_(edges=edges, jumps=tuple(jumps), initial=initial)
+
+
 def minimise(aut: Automaton) -> Automaton:
-    """Trim, strip transient marks and merge bisimilar states (see the module docstring)."""
+    """Trim, strip transient marks, merge bisimilar states and reduce an LDBA by simulation.
+
+    See the module docstring; :func:`reduce_by_simulation` runs on LDBAs only (a partition is
+    given), after which the other steps run once more if it changed anything.
+    """
     a = trim(aut)
     a = strip_transient(a)
     a = drop_redundant_sets(a)
     a = merge_bisimilar(a)
-    return trim(a)
+    a = trim(a)
+    if a.accepting_part is not None:
+        b = reduce_by_simulation(a)
+        if b is not a:
+            a = trim(b)
+            a = strip_transient(a)
+            a = merge_bisimilar(a)
+            a = trim(a)
+    return a
