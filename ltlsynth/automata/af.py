@@ -511,13 +511,18 @@ class _Build:
 
 
 def asymmetric_ldba(
-    f: Formula, *, aps: tuple[str, ...] | None = None, max_states: int = 10_000
+    f: Formula,
+    *,
+    aps: tuple[str, ...] | None = None,
+    max_states: int = 10_000,
+    max_guesses: int = MAX_GUESSES,
 ) -> Automaton:
     """Build the product-ready asymmetric LDBA of an NNF formula (see the module docstring).
 
     One acceptance set; jumps are the guesses ``(X, Y)``.  Not minimised.  Past
-    ``max_states`` states, or with more than ``MAX_GUESS_ATOMS`` μ/ν-subformulas in one
-    state, a :class:`ResourceLimitError` is raised.
+    ``max_states`` states, with more than ``MAX_GUESS_ATOMS`` μ/ν-subformulas in one state,
+    or past ``max_guesses`` candidate guesses in all (``2^(|μ|+|ν|)`` per state; the cost of
+    the construction), a :class:`ResourceLimitError` is raised.
     """
     aps = tuple(sorted(f.aps())) if aps is None else aps
     k = len(aps)
@@ -589,7 +594,7 @@ def asymmetric_ldba(
                 f"({len(mus)} μ- and {len(nus)} ν-subformulas in one state)"
             )
         spent[0] += 1 << (len(mus) + len(nus))
-        if spent[0] > MAX_GUESSES:
+        if spent[0] > max_guesses:
             raise ResourceLimitError(f"the asymmetric automaton of {f} needs too many guesses")
         phi = dnf_formula(d)
         out: set[tuple[Dnf, tuple[Dnf, ...]]] = set()

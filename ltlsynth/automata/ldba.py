@@ -54,7 +54,7 @@ from typing import Any, cast
 from ltlsynth.automata import graphs as Gr
 from ltlsynth.automata import guards as Gd
 from ltlsynth.automata import minimise as Mn
-from ltlsynth.automata.af import asymmetric_ldba, g_cosafety_dba
+from ltlsynth.automata.af import MAX_GUESSES, asymmetric_ldba, g_cosafety_dba
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.automata.constructors import is_cosafety, is_safety, suspendable
 from ltlsynth.automata.tableau import DEFAULT_MAX_STATES, tgba_of
@@ -334,8 +334,20 @@ def _cosafety_dfa(f: Formula, max_states: int) -> tuple[Automaton, set[int]]:
     return a, sinks
 
 
-def _fg_safety(f: Formula, max_states: int) -> Automaton:
-    """``F G ψ``: a waiting state with a jump into the safety automaton of ``G ψ``."""
+def _fg_safety(f: Formula, max_states: int, *, late: bool = False) -> Automaton:
+    """``F G ψ``: a waiting state with a jump into the safety automaton of ``G ψ``.
+
+    ``f.arg`` may also be a conjunction of ``G`` formulas (a ``G`` formula all the same).
+
+    With ``late``, the jumps go to the successors ``δ(s0, σ)`` of the safety automaton's
+    initial state instead of ``s0`` itself (``s0`` then often becomes unreachable).  Sound
+    because ``G ψ`` is suffix-closed: ``σ w ⊨ G ψ`` implies ``w ⊨ G ψ``, so every word
+    accepted from ``δ(s0, σ)`` satisfies ``G ψ``; complete because a run that would jump to
+    ``s0`` at time ``t`` can jump to ``δ(s0, w_t)`` at time ``t + 1``.  Good for MDPs for the
+    same reason: a scheduler that jumps to ``s0`` after some history can instead wait one
+    step and jump to the successor for the label it has then seen, and from there the two
+    product runs coincide.
+    """
     t, _, _ = tgba_of(f.arg, max_states=max_states)  # type: ignore[attr-defined]
     s = subset_automaton(Mn.trim(t), what=str(f), max_states=max_states)
     s = Mn.minimise(s)
@@ -344,13 +356,15 @@ def _fg_safety(f: Formula, max_states: int) -> Automaton:
     n = s.num_states
     shift = [Edge(e.src + 1, e.guard, e.dst + 1, e.marks) for e in s.edges]
     full = Gd.full(s.num_aps)
+    s0 = s.initial[0]
+    targets = sorted({e.dst for e in s.out[s0]}) if late else [s0]
     return Automaton(
         aps=s.aps,
         num_states=n + 1,
         initial=(0,),
         edges=(Edge(0, full, 0), *shift),
         num_sets=1,
-        jumps=((0, s.initial[0] + 1),),
+        jumps=tuple((0, d + 1) for d in targets),
         accepting_part=frozenset(range(1, n + 1)),
     )
 
@@ -569,6 +583,14 @@ def _prefix_invariant(f: Formula) -> bool:
     return suspendable(f)
 
 
+def _fg_safe(f: Formula) -> bool:
+    """``F G ψ`` with ``G ψ`` safe; ``F (G ψ1 & G ψ2 & ...)`` counts (it is ``F G (ψ1 & ...)``)."""
+    if not isinstance(f, F) or not is_safety(f.arg):
+        return False
+    g = f.arg
+    return isinstance(g, G) or (isinstance(g, And) and all(isinstance(x, G) for x in g.args))
+
+
 def _gf_cosafety(f: Formula) -> bool:
     return isinstance(f, G) and isinstance(f.arg, F) and is_cosafety(f.arg)
 
@@ -613,8 +635,9 @@ def ldba_of(
                 cands.append(finish(d if d.initial[0] in sinks else _restart_on_success(d, sinks)))
         elif isinstance(f, G) and is_cosafety(f.arg):
             cands.append(finish(g_cosafety_dba(f, max_states=max_states)))
-        elif isinstance(f, F) and isinstance(f.arg, G) and is_safety(f.arg):
+        elif _fg_safe(f):
             cands.append(finish(_fg_safety(f, max_states)))
+            cands.append(finish(_fg_safety(f, max_states, late=True)))
         elif isinstance(f, And):
             if all(_gf_cosafety(a) for a in f.args):
                 dfas = [_cosafety_dfa(a.arg, max_states) for a in f.args]  # type: ignore[attr-defined]
@@ -624,6 +647,16 @@ def ldba_of(
             p = product_ldba(parts, what=what, max_states=max_states)
             if p is not None:
                 cands.append(finish(p))
+            fgs = [a for a in f.args if _fg_safe(a)]
+            if len(fgs) >= 2:
+                # F G ψ1 & F G ψ2 = F G (ψ1 & ψ2): one jump instead of one per conjunct.
+                merged = F(And(*(a.arg for a in fgs)))  # type: ignore[attr-defined]
+                rest = [ldba_of(a, max_states=max_states, minimise=minimise) for a in f.args]
+                rest = [r for a, r in zip(f.args, rest, strict=True) if a not in fgs]
+                m = ldba_of(merged, max_states=max_states, minimise=minimise)
+                p = product_ldba([m, *rest], what=what, max_states=max_states) if rest else m
+                if p is not None:
+                    cands.append(finish(p))
         elif isinstance(f, Or):
             parts = [ldba_of(a, max_states=max_states, minimise=minimise) for a in f.args]
             inv = [_prefix_invariant(a) for a in f.args]
@@ -633,8 +666,11 @@ def ldba_of(
             pass
     best = min(cands, key=lambda a: a.num_states, default=None)
     budget = max_states if best is None else min(max_states, max(64, 8 * best.num_states))
+    # The guesses are what the asymmetric construction costs; with a small candidate in hand
+    # a construction that needs thousands of them is cut short (deterministically).
+    guesses = MAX_GUESSES if best is None else min(MAX_GUESSES, max(1024, 64 * best.num_states))
     with contextlib.suppress(ResourceLimitError):
-        cands.append(finish(asymmetric_ldba(f, max_states=budget)))
+        cands.append(finish(asymmetric_ldba(f, max_states=budget, max_guesses=guesses)))
     best = min(cands, key=lambda a: a.num_states, default=None)
     budget = max_states if best is None else min(max_states, max(64, 8 * best.num_states))
     try:

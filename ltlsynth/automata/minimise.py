@@ -281,7 +281,9 @@ def reduce_by_simulation(aut: Automaton) -> Automaton:
     Two steps, both by :func:`direct_simulation` on the accepting part ``Q_D``:
 
     1. states of ``Q_D`` that simulate each other are merged: every edge and jump into such a
-       state goes to the smallest of its class instead;
+       state goes to the smallest of its class instead; likewise an initial-part state that
+       may jump to a universal state of ``Q_D`` (a self-loop on every letter with every
+       mark) is replaced by that state, since it accepts every continuation;
     2. a jump ``s ⇒ d`` is dropped when ``s`` also jumps to some ``d'`` (not equivalent to
        ``d``) that simulates ``d``.
 
@@ -303,8 +305,23 @@ def reduce_by_simulation(aut: Automaton) -> Automaton:
         return aut
     sim = direct_simulation(aut, acc)
     rep = {q: min(p for p in sim[q] if q in sim[p]) for q in acc}
+    # A universal state of Q_D (a self-loop on every letter with every mark) accepts every
+    # continuation, so an initial-part state that may jump there loses nothing by being it.
+    full = (1 << (1 << aut.num_aps)) - 1
+    allm = frozenset(range(aut.num_sets))
+    universal = {
+        e.src for e in aut.edges if e.src == e.dst and e.guard == full and e.marks >= allm
+    } & part
+    if universal:
+        for q in range(aut.num_states):
+            if q not in part:
+                hit = sorted(set(aut.jumps_from[q]) & universal)
+                if hit:
+                    rep[q] = rep[hit[0]]
     jumps: list[tuple[int, int]] = []
     for src in range(aut.num_states):
+        if rep.get(src, src) != src and src not in part:
+            continue  # merged into a universal state: its jumps are not needed
         targets = sorted({rep[d] for d in aut.jumps_from[src]})
         for d in targets:
             if not any(d2 != d and d2 in sim[d] for d2 in targets):
