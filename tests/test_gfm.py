@@ -180,6 +180,12 @@ LITERATURE = [
     "!(F G (c U b))",
     "GF(!a & (b W a))",
     "a <-> (FG(a | (!b M !a)) & FG(!a | (b W a)))",
+    # late jumps into F G safety, merged F G conjuncts, universal-state redirection:
+    "FG(a | X!a) & FG(!a | Xa)",
+    "F G (a | X b) & F G (b | X !c)",
+    "F a | G b",
+    "F a | F G b | F G c",
+    "F G a & (F G b | F G c)",
 ]
 
 

@@ -102,6 +102,22 @@ REPRODUCERS = [
     "a <-> (FG(a | (!b M !a)) & FG(!a | (b W a)))",
 ]
 
+#: Formulas that exercise the size reductions (simulation, late F G jumps, universal states).
+REDUCED = [
+    "FG(a | X!a) & FG(!a | Xa) & FG(b | X!b) & FG(!b | Xb)",
+    "FG(a | XXa) & FG(!a | XX!a)",
+    "F a | G b",
+    "F a | F G b | F G c",
+    "F G a & (F G b | F G c)",
+    "(FG!a | FG!b | FG!c) & (GFc | (GFa & GFb))",
+]
+
+
+@pytest.mark.parametrize("text", REDUCED)
+def test_reduced_automata_equal_spot_in_every_variant(text):
+    """The formulas whose automata the size reductions change keep Spot's language."""
+    assert _check(parse(text)) == []
+
 
 @pytest.mark.parametrize("text", REPRODUCERS)
 def test_reproducers_equal_spot_in_every_variant(text):
