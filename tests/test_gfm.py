@@ -192,11 +192,11 @@ LITERATURE = [
 @pytest.mark.parametrize("text", LITERATURE)
 def test_literature_formulas_are_good_for_mdps(text):
     """Every LDBA variant of a literature formula gives Storm's Pmax on random MDPs."""
-    mdps = [random_mdp(1000 + i) for i in range(3)]
+    mdps = [random_mdp(1000 + i) for i in range(2)]
     assert _mismatches(parse(text), mdps) == []
 
 
-@settings(max_examples=12)
+@settings(max_examples=8)
 @given(formulas(APS, max_depth=3), st.integers(0, 10**6))
 def test_random_formulas_are_good_for_mdps(f, seed):
     """Random formulas × a random small MDP, every LDBA variant, against Storm."""

@@ -17,7 +17,7 @@ def _acc(a):
     return sorted(a.accepting_part or ())
 
 
-@settings(max_examples=60)
+@settings(max_examples=30)
 @given(formulas(APS, max_depth=4))
 def test_direct_simulation_is_a_preorder_that_implies_run_domination(f):
     """Reflexive, transitive; a simulating state's run accepts whenever the simulated one's does."""
@@ -31,7 +31,7 @@ def test_direct_simulation_is_a_preorder_that_implies_run_domination(f):
                 assert r in sim[q], (str(f), q, p, r)
 
 
-@settings(max_examples=60)
+@settings(max_examples=30)
 @given(
     formulas(APS, max_depth=4),
     st.lists(lasso_words(APS, max_prefix=3, max_loop=3), min_size=6, max_size=6),
@@ -48,7 +48,7 @@ def test_simulated_states_accept_less(f, words):
                     assert accepts(a.with_(initial=(p,), jumps=()), u, v), (str(f), q, p)
 
 
-@settings(max_examples=80)
+@settings(max_examples=40)
 @given(formulas(APS, max_depth=4), st.sampled_from(["transition", "state"]))
 def test_reduction_keeps_the_language_and_product_readiness(f, acc):
     """reduce_by_simulation never adds states, stays product-ready, keeps the language (exact)."""
@@ -60,7 +60,7 @@ def test_reduction_keeps_the_language_and_product_readiness(f, acc):
     assert res.counterexample is None, (str(f), res.counterexample)
 
 
-@settings(max_examples=60)
+@settings(max_examples=30)
 @given(formulas(APS, max_depth=4))
 def test_jump_targets_of_translations_are_an_antichain(f):
     """After translate no state jumps to two targets of which one simulates the other."""

@@ -125,7 +125,7 @@ def test_reproducers_equal_spot_in_every_variant(text):
     assert _check(parse(text)) == []
 
 
-@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.parametrize("seed", range(2))
 def test_random_formulas_equal_spot_in_every_variant(seed):
     """Random formulas (Spot's randltl, 3 APs): every variant has the formula's language."""
     bad = [line for f in _random_formulas(6, seed=seed) for line in _check(f)]

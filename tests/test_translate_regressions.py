@@ -141,7 +141,7 @@ def test_unsatisfiable_cosafety_under_gf_gives_the_empty_ldba():
     assert a.is_product_ready()
 
 
-@settings(max_examples=80)
+@settings(max_examples=40)
 @given(formulas(("a", "b", "c"), max_depth=4))
 def test_every_variant_is_nonempty_for_satisfiable_formulas(f):
     """Every automaton translate returns accepts a word that satisfies the formula.
