@@ -74,7 +74,8 @@ def translate(
     ``acceptance="state"`` makes the acceptance state-based (states split by incoming marks).
     Every result has at least one acceptance set (when the formula needs none, every edge
     carries set 0).  Past ``max_states`` states (counted while building) a
-    :class:`ResourceLimitError` is raised.
+    :class:`ResourceLimitError` is raised.  With ``$LTLSYNTH_DEBUG_CHECKS`` set, every result
+    is checked against the plain tableau for (non-)emptiness (:func:`check_emptiness`).
     """
     if kind not in ("ldba", "tgba", "nba"):
         raise FormulaError(f"unknown automaton kind {kind!r} (ldba, tgba or nba)")
