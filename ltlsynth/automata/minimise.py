@@ -33,6 +33,7 @@ from ltlsynth.automata.graphs import accepting_sccs, scc_ids, sccs, spread
 # from here for existing callers.
 
 __all__ = [
+    "SIMULATION_MAX_CELLS",
     "SIMULATION_MAX_STATES",
     "accepting_sccs",
     "direct_simulation",
@@ -232,47 +233,78 @@ def _merge_parallel(aut: Automaton) -> Automaton:
 SIMULATION_MAX_STATES = 400
 
 
+#: :func:`direct_simulation` gives up (returns the identity) past this many pair-letter cells.
+SIMULATION_MAX_CELLS = 2_000_000
+
+
+def _letter_classes(guards: set[int], full: int) -> list[int]:
+    """Partition the valuations into the classes no guard distinguishes."""
+    parts = [full]
+    for g in sorted(guards):
+        nxt = []
+        for c in parts:
+            a = c & g
+            if a and a != c:
+                nxt += [a, c & ~g]
+            else:
+                nxt.append(c)
+        parts = nxt
+    return parts
+
+
 def direct_simulation(aut: Automaton, states: Sequence[int]) -> dict[int, set[int]]:
     """Direct simulation on a deterministic, edge-closed set of states: ``q -> {p ≥ q}``.
 
     ``p`` directly simulates ``q`` when for every edge ``q --σ/M--> q'`` there is an edge
     ``p --σ/M'--> p'`` with ``M' ⊇ M`` and ``p'`` simulating ``q'`` (Dill, Hu, Wong-Toi,
     CAV'91; Etessami, Wilke, Schuller, SIAM J. Comput. 2005, for Büchi automata; with marks on
-    transitions the condition is on the edges' marks).  Computed as the greatest fixed point
-    by refinement from all pairs, with ``states`` closed under edges and deterministic (each
-    letter enables at most one edge per state), so the edges matching ``q``'s on a letter are
-    those of ``p`` whose guards meet it.  On such states, if ``p`` simulates ``q`` then on
+    transitions the condition is on the edges' marks).  ``states`` must be closed under edges
+    and deterministic, so each letter enables at most one edge per state: the relation is the
+    greatest fixed point of ``R(q, p) ⇐ ∀σ: q's σ-edge exists ⇒ p's does, with more marks,
+    and R(q', p')``, refined from all pairs with numpy over the letter classes the guards
+    induce (a boolean matrix per sweep).  On such states, if ``p`` simulates ``q`` then on
     every word the run from ``p`` exists whenever the run from ``q`` does and carries at least
-    its marks at every step, so it accepts whenever that one does.
+    its marks at every step, so it accepts whenever that one does.  Past
+    :data:`SIMULATION_MAX_CELLS` (pairs, or edges, × letter classes) only the identity is
+    returned (a valid, if useless, simulation), to bound the time.
     """
-    idx = set(states)
-    sim = {q: set(states) for q in states}
+    import numpy as np
+
+    n = len(states)
+    idx = {q: i for i, q in enumerate(states)}
     out = aut.out
-    changed = True
-    while changed:
-        changed = False
-        for q in states:
-            for p in list(sim[q]):
-                if p == q:
-                    continue
-                ok = True
-                for e in out[q]:
-                    cover = 0
-                    for f in out[p]:
-                        g = e.guard & f.guard
-                        if not g:
-                            continue
-                        if not (f.marks >= e.marks and f.dst in idx and f.dst in sim[e.dst]):
-                            ok = False
-                            break
-                        cover |= g
-                    if not ok or cover != e.guard:
-                        ok = False
-                        break
-                if not ok:
-                    sim[q].discard(p)
-                    changed = True
-    return sim
+    guards = {e.guard for q in states for e in out[q]}
+    classes = _letter_classes(guards, (1 << (1 << aut.num_aps)) - 1)
+    num_edges = sum(len(out[q]) for q in states)
+    if max(n * n, num_edges) * len(classes) > SIMULATION_MAX_CELLS:
+        return {q: {q} for q in states}
+    succ = np.full((n, len(classes)), -1, dtype=np.int64)
+    marks = np.zeros((n, len(classes)), dtype=np.int64)
+    for q in states:
+        for e in out[q]:
+            m = 0
+            for i in e.marks:
+                m |= 1 << i
+            for c, cl in enumerate(classes):
+                if cl & e.guard:
+                    succ[idx[q], c] = idx[e.dst]
+                    marks[idx[q], c] = m
+    rel = np.ones((n, n), dtype=bool)
+    for c in range(len(classes)):
+        has = succ[:, c] >= 0
+        more = (marks[:, c][:, None] & ~marks[:, c][None, :]) == 0
+        rel &= ~has[:, None] | (has[None, :] & more)
+    while True:
+        before = rel.copy()
+        for c in range(len(classes)):
+            s = succ[:, c]
+            rows, cols = np.flatnonzero(s >= 0), np.flatnonzero(s >= 0)
+            if rows.size:
+                cell = np.ix_(rows, cols)
+                rel[cell] &= rel[np.ix_(s[rows], s[cols])]
+        if np.array_equal(before, rel):
+            break
+    return {q: {states[int(j)] for j in np.flatnonzero(rel[idx[q]])} for q in states}
 
 
 def reduce_by_simulation(aut: Automaton) -> Automaton:
