@@ -7,7 +7,7 @@ extra actions of the agent (Hasanbeig et al., LCNFQ, Def. 3.1).
 
 Portfolio (in the spirit of Owl's: Křetínský, Meggendorfer, Sickert, CAV'18 and ATVA'18):
 
-* when the tableau TGBA (:mod:`ltlsynth.automata.translate`) needs no acceptance set — every
+* when the tableau TGBA (:mod:`ltlsynth.automata.tableau`) needs no acceptance set — every
   infinite run accepts, as for safety formulas — its subset construction is exact (an
   infinite run exists iff the subsets never run empty, by König's lemma): a deterministic
   automaton, all of it the accepting part;
@@ -51,12 +51,14 @@ from collections import deque
 from collections.abc import Hashable, Iterable
 from typing import Any, cast
 
+from ltlsynth.automata import graphs as Gr
 from ltlsynth.automata import guards as Gd
 from ltlsynth.automata import minimise as Mn
-from ltlsynth.automata.af import asymmetric_ldba, g_cosafety_dba
+from ltlsynth.automata.af import MAX_GUESSES, asymmetric_ldba, g_cosafety_dba
 from ltlsynth.automata.automaton import Automaton, Edge
+from ltlsynth.automata.constructors import is_cosafety, is_safety, suspendable
+from ltlsynth.automata.tableau import DEFAULT_MAX_STATES, tgba_of
 from ltlsynth.automata.transform import lift_aps
-from ltlsynth.automata.translate import DEFAULT_MAX_STATES, is_cosafety, is_safety, tgba_of
 from ltlsynth.errors import ResourceLimitError
 from ltlsynth.ltl.formula import FALSE, And, F, Formula, G, Or
 
@@ -132,7 +134,7 @@ def _deterministic_closure(t: Automaton) -> list[bool]:
     pred: list[list[int]] = [[] for _ in range(n)]
     for e in t.edges:
         pred[e.dst].append(e.src)
-    return [not b for b in Mn.spread(pred, bad)]
+    return [not b for b in Gr.spread(pred, bad)]
 
 
 def subset_automaton(
@@ -207,7 +209,7 @@ def semi_determinise(
     allm = frozenset(range(k))
     full = Gd.full(t.num_aps)
     out = t.out
-    comp, acc_sccs = Mn.accepting_sccs(t)
+    comp, acc_sccs = Gr.accepting_sccs(t)
     universal = _universal_states(t)
     det = _deterministic_closure(t)
     # Is each accepting SCC deterministic on its internal edges?
@@ -278,7 +280,10 @@ def semi_determinise(
         else:  # breakpoint state
             _, c, r, bs, lvl = key
             es = [e for q in sorted(r) for e in out[q] if comp[e.dst] == c]
-            succ2: dict[Hashable, tuple[int, bool]] = {}
+            # Keyed by (successor, hit): with one acceptance set a breakpoint edge and an
+            # ordinary one can reach the same successor (R, ∅, l); they must stay apart,
+            # one marked and one not, or the last class read would decide both marks.
+            succ2: dict[tuple[Hashable, bool], int] = {}
             for cl in _classes((e.guard for e in es), full):
                 v = _low(cl)
                 r2 = frozenset(e.dst for e in es if e.guard >> v & 1)
@@ -289,9 +294,8 @@ def semi_determinise(
                 )
                 hit = b2 == r2
                 dk = ("B", c, r2, frozenset() if hit else b2, (lvl + 1) % k if hit else lvl)
-                g0, _ = succ2.get(dk, (0, hit))
-                succ2[dk] = (g0 | cl, hit)
-            for dk, (g, hit) in succ2.items():
+                succ2[dk, hit] = succ2.get((dk, hit), 0) | cl
+            for (dk, hit), g in succ2.items():
                 b.edge(src, g, b.node(dk), allm if hit else frozenset())
     n = len(b.keys)
     acc = frozenset(i for i, key in enumerate(b.keys) if key[0] != "S")
@@ -330,8 +334,20 @@ def _cosafety_dfa(f: Formula, max_states: int) -> tuple[Automaton, set[int]]:
     return a, sinks
 
 
-def _fg_safety(f: Formula, max_states: int) -> Automaton:
-    """``F G ψ``: a waiting state with a jump into the safety automaton of ``G ψ``."""
+def _fg_safety(f: Formula, max_states: int, *, late: bool = False) -> Automaton:
+    """``F G ψ``: a waiting state with a jump into the safety automaton of ``G ψ``.
+
+    ``f.arg`` may also be a conjunction of ``G`` formulas (a ``G`` formula all the same).
+
+    With ``late``, the jumps go to the successors ``δ(s0, σ)`` of the safety automaton's
+    initial state instead of ``s0`` itself (``s0`` then often becomes unreachable).  Sound
+    because ``G ψ`` is suffix-closed: ``σ w ⊨ G ψ`` implies ``w ⊨ G ψ``, so every word
+    accepted from ``δ(s0, σ)`` satisfies ``G ψ``; complete because a run that would jump to
+    ``s0`` at time ``t`` can jump to ``δ(s0, w_t)`` at time ``t + 1``.  Good for MDPs for the
+    same reason: a scheduler that jumps to ``s0`` after some history can instead wait one
+    step and jump to the successor for the label it has then seen, and from there the two
+    product runs coincide.
+    """
     t, _, _ = tgba_of(f.arg, max_states=max_states)  # type: ignore[attr-defined]
     s = subset_automaton(Mn.trim(t), what=str(f), max_states=max_states)
     s = Mn.minimise(s)
@@ -340,13 +356,15 @@ def _fg_safety(f: Formula, max_states: int) -> Automaton:
     n = s.num_states
     shift = [Edge(e.src + 1, e.guard, e.dst + 1, e.marks) for e in s.edges]
     full = Gd.full(s.num_aps)
+    s0 = s.initial[0]
+    targets = sorted({e.dst for e in s.out[s0]}) if late else [s0]
     return Automaton(
         aps=s.aps,
         num_states=n + 1,
         initial=(0,),
         edges=(Edge(0, full, 0), *shift),
         num_sets=1,
-        jumps=((0, s.initial[0] + 1),),
+        jumps=tuple((0, d + 1) for d in targets),
         accepting_part=frozenset(range(1, n + 1)),
     )
 
@@ -562,9 +580,15 @@ def _round_robin(dfas: list[tuple[Automaton, set[int]]], what: str, max_states: 
 
 
 def _prefix_invariant(f: Formula) -> bool:
-    from ltlsynth.automata.translate import _suspendable
+    return suspendable(f)
 
-    return _suspendable(f)
+
+def _fg_safe(f: Formula) -> bool:
+    """``F G ψ`` with ``G ψ`` safe; ``F (G ψ1 & G ψ2 & ...)`` counts (it is ``F G (ψ1 & ...)``)."""
+    if not isinstance(f, F) or not is_safety(f.arg):
+        return False
+    g = f.arg
+    return isinstance(g, G) or (isinstance(g, And) and all(isinstance(x, G) for x in g.args))
 
 
 def _gf_cosafety(f: Formula) -> bool:
@@ -605,20 +629,34 @@ def ldba_of(
     try:
         if _gf_cosafety(f):
             d, sinks = _cosafety_dfa(f.arg, max_states)  # type: ignore[attr-defined]
-            cands.append(finish(d if d.initial[0] in sinks else _restart_on_success(d, sinks)))
+            if not d.initial:  # F ψ is unsatisfiable (ψ folds to false only after tableau)
+                cands.append(empty_ldba(d.aps))
+            else:
+                cands.append(finish(d if d.initial[0] in sinks else _restart_on_success(d, sinks)))
         elif isinstance(f, G) and is_cosafety(f.arg):
             cands.append(finish(g_cosafety_dba(f, max_states=max_states)))
-        elif isinstance(f, F) and isinstance(f.arg, G) and is_safety(f.arg):
+        elif _fg_safe(f):
             cands.append(finish(_fg_safety(f, max_states)))
+            cands.append(finish(_fg_safety(f, max_states, late=True)))
         elif isinstance(f, And):
             if all(_gf_cosafety(a) for a in f.args):
                 dfas = [_cosafety_dfa(a.arg, max_states) for a in f.args]  # type: ignore[attr-defined]
-                if all(d.initial[0] not in s for d, s in dfas):
+                if all(d.initial and d.initial[0] not in s for d, s in dfas):
                     cands.append(finish(_round_robin(dfas, what, max_states)))
             parts = [ldba_of(a, max_states=max_states, minimise=minimise) for a in f.args]
             p = product_ldba(parts, what=what, max_states=max_states)
             if p is not None:
                 cands.append(finish(p))
+            fgs = [a for a in f.args if _fg_safe(a)]
+            if len(fgs) >= 2:
+                # F G ψ1 & F G ψ2 = F G (ψ1 & ψ2): one jump instead of one per conjunct.
+                merged = F(And(*(a.arg for a in fgs)))  # type: ignore[attr-defined]
+                rest = [ldba_of(a, max_states=max_states, minimise=minimise) for a in f.args]
+                rest = [r for a, r in zip(f.args, rest, strict=True) if a not in fgs]
+                m = ldba_of(merged, max_states=max_states, minimise=minimise)
+                p = product_ldba([m, *rest], what=what, max_states=max_states) if rest else m
+                if p is not None:
+                    cands.append(finish(p))
         elif isinstance(f, Or):
             parts = [ldba_of(a, max_states=max_states, minimise=minimise) for a in f.args]
             inv = [_prefix_invariant(a) for a in f.args]
@@ -628,8 +666,11 @@ def ldba_of(
             pass
     best = min(cands, key=lambda a: a.num_states, default=None)
     budget = max_states if best is None else min(max_states, max(64, 8 * best.num_states))
+    # The guesses are what the asymmetric construction costs; with a small candidate in hand
+    # a construction that needs thousands of them is cut short (deterministically).
+    guesses = MAX_GUESSES if best is None else min(MAX_GUESSES, max(1024, 64 * best.num_states))
     with contextlib.suppress(ResourceLimitError):
-        cands.append(finish(asymmetric_ldba(f, max_states=budget)))
+        cands.append(finish(asymmetric_ldba(f, max_states=budget, max_guesses=guesses)))
     best = min(cands, key=lambda a: a.num_states, default=None)
     budget = max_states if best is None else min(max_states, max(64, 8 * best.num_states))
     try:

@@ -16,126 +16,37 @@
    state's signature maps each (successor block, marks) to the union of its guards).  On a
    deterministic part this is Moore minimisation with marks on transitions; merging never
    mixes the initial and the accepting part, and the quotient of a deterministic part is
-   deterministic, so an LDBA stays product-ready.
+   deterministic, so an LDBA stays product-ready;
+5. for an LDBA, :func:`reduce_by_simulation`: merge states of the deterministic accepting
+   part that directly simulate each other, and drop jumps to a state that another jump target
+   of the same source simulates (language and good-for-MDPs property kept, pathwise).
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 
 from ltlsynth.automata.automaton import Automaton, Edge
+from ltlsynth.automata.graphs import accepting_sccs, scc_ids, sccs, spread
+
+# The graph algorithms moved to :mod:`ltlsynth.automata.graphs`; these names stay importable
+# from here for existing callers.
 
 __all__ = [
+    "SIMULATION_MAX_CELLS",
+    "SIMULATION_MAX_STATES",
     "accepting_sccs",
+    "direct_simulation",
     "drop_redundant_sets",
     "merge_bisimilar",
     "minimise",
+    "reduce_by_simulation",
     "scc_ids",
     "sccs",
     "spread",
     "strip_transient",
     "trim",
 ]
-
-
-def sccs(succ: Sequence[Sequence[int]], roots: Iterable[int] | None = None) -> list[list[int]]:
-    """Return the SCCs of the graph ``succ`` reachable from ``roots`` (iterative Tarjan).
-
-    ``succ[x]`` lists the successors of node ``x`` (nodes are ``0..len(succ)-1``); ``roots``
-    defaults to every node.  Components come in the order Tarjan closes them (sinks first),
-    each listing its nodes in the order they leave the stack; iterative so that long paths do
-    not overflow Python's recursion limit (Tarjan, SIAM J. Comput. 1972).
-    """
-    n = len(succ)
-    index = [-1] * n
-    low = [0] * n
-    on = [False] * n
-    stack: list[int] = []
-    out: list[list[int]] = []
-    counter = 0
-    for root in range(n) if roots is None else roots:
-        if index[root] >= 0:
-            continue
-        work = [(root, 0)]
-        index[root] = low[root] = counter
-        counter += 1
-        stack.append(root)
-        on[root] = True
-        while work:
-            x, i = work[-1]
-            if i < len(succ[x]):
-                work[-1] = (x, i + 1)
-                y = succ[x][i]
-                if index[y] < 0:
-                    index[y] = low[y] = counter
-                    counter += 1
-                    stack.append(y)
-                    on[y] = True
-                    work.append((y, 0))
-                elif on[y] and index[y] < low[x]:
-                    low[x] = index[y]
-                continue
-            work.pop()
-            if work:
-                p = work[-1][0]
-                if low[x] < low[p]:
-                    low[p] = low[x]
-            if low[x] == index[x]:
-                comp = []
-                while True:
-                    y = stack.pop()
-                    on[y] = False
-                    comp.append(y)
-                    if y == x:
-                        break
-                out.append(comp)
-    return out
-
-
-def spread(succ: Sequence[Sequence[int]], marked: Sequence[bool]) -> list[bool]:
-    """Return which nodes are reachable in ``succ`` from a ``marked`` node (those included).
-
-    With predecessor lists for ``succ`` this marks the nodes that can reach a marked node.
-    """
-    out = list(marked)
-    stack = [x for x, m in enumerate(out) if m]
-    while stack:
-        x = stack.pop()
-        for y in succ[x]:
-            if not out[y]:
-                out[y] = True
-                stack.append(y)
-    return out
-
-
-def scc_ids(n: int, pairs: Sequence[tuple[int, int]]) -> list[int]:
-    """Number the SCCs of the graph ``0..n-1`` with the given edges (iterative Tarjan).
-
-    Components are numbered in the order Tarjan closes them (sinks first).
-    """
-    succ: list[list[int]] = [[] for _ in range(n)]
-    for s, d in pairs:
-        succ[s].append(d)
-    comp = [-1] * n
-    for c, nodes in enumerate(sccs(succ)):
-        for x in nodes:
-            comp[x] = c
-    return comp
-
-
-def accepting_sccs(aut: Automaton) -> tuple[list[int], set[int]]:
-    """Return the SCC number of each state (letter edges only) and the accepting SCCs."""
-    comp = scc_ids(aut.num_states, [(e.src, e.dst) for e in aut.edges])
-    need = (1 << aut.num_sets) - 1
-    seen: dict[int, int] = {}
-    for e in aut.edges:
-        c = comp[e.src]
-        if c == comp[e.dst]:
-            m = 0
-            for i in e.marks:
-                m |= 1 << i
-            seen[c] = seen.get(c, 0) | m
-    return comp, {c for c, m in seen.items() if m == need}
 
 
 def _restrict(aut: Automaton, keep: list[bool]) -> Automaton:
@@ -318,10 +229,161 @@ def _merge_parallel(aut: Automaton) -> Automaton:
     return aut.with_(edges=edges)
 
 
+#: :func:`reduce_by_simulation` skips accepting parts larger than this (its cost is quadratic).
+SIMULATION_MAX_STATES = 400
+
+
+#: :func:`direct_simulation` gives up (returns the identity) past this many pair-letter cells.
+SIMULATION_MAX_CELLS = 2_000_000
+
+
+def _letter_classes(guards: set[int], full: int) -> list[int]:
+    """Partition the valuations into the classes no guard distinguishes."""
+    parts = [full]
+    for g in sorted(guards):
+        nxt = []
+        for c in parts:
+            a = c & g
+            if a and a != c:
+                nxt += [a, c & ~g]
+            else:
+                nxt.append(c)
+        parts = nxt
+    return parts
+
+
+def direct_simulation(aut: Automaton, states: Sequence[int]) -> dict[int, set[int]]:
+    """Direct simulation on a deterministic, edge-closed set of states: ``q -> {p ≥ q}``.
+
+    ``p`` directly simulates ``q`` when for every edge ``q --σ/M--> q'`` there is an edge
+    ``p --σ/M'--> p'`` with ``M' ⊇ M`` and ``p'`` simulating ``q'`` (Dill, Hu, Wong-Toi,
+    CAV'91; Etessami, Wilke, Schuller, SIAM J. Comput. 2005, for Büchi automata; with marks on
+    transitions the condition is on the edges' marks).  ``states`` must be closed under edges
+    and deterministic, so each letter enables at most one edge per state: the relation is the
+    greatest fixed point of ``R(q, p) ⇐ ∀σ: q's σ-edge exists ⇒ p's does, with more marks,
+    and R(q', p')``, refined from all pairs with numpy over the letter classes the guards
+    induce (a boolean matrix per sweep).  On such states, if ``p`` simulates ``q`` then on
+    every word the run from ``p`` exists whenever the run from ``q`` does and carries at least
+    its marks at every step, so it accepts whenever that one does.  Past
+    :data:`SIMULATION_MAX_CELLS` (pairs, or edges, × letter classes) only the identity is
+    returned (a valid, if useless, simulation), to bound the time.
+    """
+    import numpy as np
+
+    n = len(states)
+    idx = {q: i for i, q in enumerate(states)}
+    out = aut.out
+    guards = {e.guard for q in states for e in out[q]}
+    classes = _letter_classes(guards, (1 << (1 << aut.num_aps)) - 1)
+    num_edges = sum(len(out[q]) for q in states)
+    if max(n * n, num_edges) * len(classes) > SIMULATION_MAX_CELLS:
+        return {q: {q} for q in states}
+    succ = np.full((n, len(classes)), -1, dtype=np.int64)
+    marks = np.zeros((n, len(classes)), dtype=np.int64)
+    for q in states:
+        for e in out[q]:
+            m = 0
+            for i in e.marks:
+                m |= 1 << i
+            for c, cl in enumerate(classes):
+                if cl & e.guard:
+                    succ[idx[q], c] = idx[e.dst]
+                    marks[idx[q], c] = m
+    rel = np.ones((n, n), dtype=bool)
+    for c in range(len(classes)):
+        has = succ[:, c] >= 0
+        more = (marks[:, c][:, None] & ~marks[:, c][None, :]) == 0
+        rel &= ~has[:, None] | (has[None, :] & more)
+    while True:
+        before = rel.copy()
+        for c in range(len(classes)):
+            s = succ[:, c]
+            rows, cols = np.flatnonzero(s >= 0), np.flatnonzero(s >= 0)
+            if rows.size:
+                cell = np.ix_(rows, cols)
+                rel[cell] &= rel[np.ix_(s[rows], s[cols])]
+        if np.array_equal(before, rel):
+            break
+    return {q: {states[int(j)] for j in np.flatnonzero(rel[idx[q]])} for q in states}
+
+
+def reduce_by_simulation(aut: Automaton) -> Automaton:
+    """Shrink an LDBA by direct simulation on its deterministic accepting part.
+
+    Two steps, both by :func:`direct_simulation` on the accepting part ``Q_D``:
+
+    1. states of ``Q_D`` that simulate each other are merged: every edge and jump into such a
+       state goes to the smallest of its class instead; likewise an initial-part state that
+       may jump to a universal state of ``Q_D`` (a self-loop on every letter with every
+       mark) is replaced by that state, since it accepts every continuation;
+    2. a jump ``s ⇒ d`` is dropped when ``s`` also jumps to some ``d'`` (not equivalent to
+       ``d``) that simulates ``d``.
+
+    Both keep the language and the good-for-MDPs property, pathwise: after a jump the run is
+    fixed by the word (``Q_D`` is deterministic), and on every word the run from the
+    simulating state accepts whenever the run from the simulated one does.  So a scheduler of
+    MDP × LDBA that would enter ``d`` (or a merged-away state) can enter its representative at
+    the same moment instead and accepts on every path where it did; hence the maximal
+    acceptance probability does not drop, and it cannot rise because the language does not
+    grow (every run of the result is a run of ``aut`` up to simulation-equivalent states).
+    Automata without a partition, with a nondeterministic ``Q_D`` or with ``Q_D`` larger than
+    :data:`SIMULATION_MAX_STATES` come back unchanged.
+    """
+    part = aut.accepting_part
+    if part is None or (not aut.jumps and len(part) < 2):
+        return aut
+    acc = sorted(part)
+    if len(acc) > SIMULATION_MAX_STATES or not aut.is_limit_deterministic():
+        return aut
+    sim = direct_simulation(aut, acc)
+    rep = {q: min(p for p in sim[q] if q in sim[p]) for q in acc}
+    # A universal state of Q_D (a self-loop on every letter with every mark) accepts every
+    # continuation, so an initial-part state that may jump there loses nothing by being it.
+    full = (1 << (1 << aut.num_aps)) - 1
+    allm = frozenset(range(aut.num_sets))
+    universal = {
+        e.src for e in aut.edges if e.src == e.dst and e.guard == full and e.marks >= allm
+    } & part
+    if universal:
+        for q in range(aut.num_states):
+            if q not in part:
+                hit = sorted(set(aut.jumps_from[q]) & universal)
+                if hit:
+                    rep[q] = rep[hit[0]]
+    jumps: list[tuple[int, int]] = []
+    for src in range(aut.num_states):
+        if rep.get(src, src) != src and src not in part:
+            continue  # merged into a universal state: its jumps are not needed
+        targets = sorted({rep[d] for d in aut.jumps_from[src]})
+        for d in targets:
+            if not any(d2 != d and d2 in sim[d] for d2 in targets):
+                jumps.append((src, d))
+    edges = tuple(
+        Edge(e.src, e.guard, rep.get(e.dst, e.dst), e.marks) if e.dst in rep else e
+        for e in aut.edges
+    )
+    initial = tuple(dict.fromkeys(rep.get(q, q) for q in aut.initial))
+    if edges == aut.edges and set(jumps) == set(aut.jumps) and initial == aut.initial:
+        return aut
+    return aut.with_(edges=edges, jumps=tuple(jumps), initial=initial)
+
+
 def minimise(aut: Automaton) -> Automaton:
-    """Trim, strip transient marks and merge bisimilar states (see the module docstring)."""
+    """Trim, strip transient marks, merge bisimilar states and reduce an LDBA by simulation.
+
+    See the module docstring; :func:`reduce_by_simulation` runs on LDBAs only (a partition is
+    given), after which the other steps run once more if it changed anything.
+    """
     a = trim(aut)
     a = strip_transient(a)
     a = drop_redundant_sets(a)
     a = merge_bisimilar(a)
-    return trim(a)
+    a = trim(a)
+    if a.accepting_part is not None:
+        b = reduce_by_simulation(a)
+        if b is not a:
+            a = trim(b)
+            a = strip_transient(a)
+            a = merge_bisimilar(a)
+            a = trim(a)
+    return a
