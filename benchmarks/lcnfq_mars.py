@@ -6,9 +6,10 @@ Usage::
 
 For each of ``specs/mars_exp1.ltl`` and ``specs/mars_exp2.ltl`` and each seed
 ``first-seed .. first-seed + seeds - 1`` it runs
-LCNFQ (the spec's options; the sample budget set to the paper's sample count; the LCNFQ
-settings below), then runs the greedy policy on ``--runs`` fresh test runs (their own seed
-stream, not the ones the trainer used to pick its policy) and counts successes: at least
+LCNFQ exactly as ``ltlsynth synth SPEC --seed S`` does (the pipeline's settings: the
+engine's defaults and the spec's options, nothing of its own), then runs the greedy policy
+on ``--runs`` fresh test runs (their own seed stream, not the ones the trainer used to pick
+its policy) and counts successes: at least
 one accepting-frontier hit within the spec's horizon and alive at the horizon (see
 :mod:`ltlsynth.synth.lcnfq`).  It prints samples, cycles, training time, U(s0) and the
 success rate as mean ± sd over the seeds, next to Table 1 of Hasanbeig, Abate, Kroening,
@@ -30,9 +31,6 @@ import statistics
 import sys
 import time
 from pathlib import Path
-from typing import Any
-
-import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -42,71 +40,24 @@ PAPER = {
     "exp2": {"samples": 2680, "cycles": 40, "seconds": 166.13, "success": 0.98, "value": 0.1094},
 }
 
-#: The LCNFQ settings of this benchmark (the command line's engine settings and the spec's
-#: options fill in the rest; those include stopping once three cycles' greedy policies
-#: succeeded in every test run).  Both explore with visit counts on a 4 km grid
-#: (``explore_counts``).  Experiment 1 -- a long route past a ridge tip into a target it
-#: must never leave -- also uses: the log value map (action gaps far from the goal are tiny
-#: in value space), 64 hidden units, half of the exploratory actions uniform (count guidance
-#: alone almost never tries "stay", the action the last automaton state needs), 8 sweeps of 10
-#: Rprop epochs with step sizes carried between sweeps (values move one step per sweep),
-#: and up to 40 cycles within 15 s (slow seeds find their policy in cycles 20-30).
-SETTINGS: dict[str, dict[str, Any]] = {
-    "exp1": {
-        "hidden": 64,
-        "epochs": 10,
-        "episodes": 4,
-        "episode_length": 150,
-        "explore_hold": 16.0,
-        "explore_counts": 4.0,
-        "explore_uniform": 0.5,
-        "sweeps": 8,
-        "rprop_carry": True,
-        "value_map": "log",
-        "patience": 10,
-        "stop_after_perfect": 3,
-        "max_seconds": 15.0,
-        "cycles": 40,
-        "test_runs": 20,
-        "input_scaling": "data",
-    },
-    "exp2": {
-        "hidden": 32,
-        "epochs": 40,
-        "episodes": 4,
-        "episode_length": 30,
-        "explore_hold": 16.0,
-        "explore_counts": 4.0,
-        "sweeps": 3,
-        "patience": 10,
-        "cycles": 40,
-        "test_runs": 20,
-        "input_scaling": "data",
-    },
-}
-
 
 def run_one(name: str, seed: int, runs: int) -> dict[str, float]:
-    """Train on one spec with one seed; return its figures."""
-    from ltlsynth.cli.synth_cmd import lcnfq_config
-    from ltlsynth.spec import load_spec
-    from ltlsynth.synth.lcnfq import Trainer, make_greedy, rollout
+    """Train on one spec with one seed, exactly as ``ltlsynth synth SPEC --seed S`` does."""
+    from ltlsynth.pipeline import synthesise
+    from ltlsynth.synth.lcnfq import rollout, stream
 
-    spec = load_spec(ROOT / "specs" / f"mars_{name}.ltl")
-    product = spec.product()
-    cfg = lcnfq_config(spec, seed=seed, max_samples=PAPER[name]["samples"], **SETTINGS[name])
+    spec_path = ROOT / "specs" / f"mars_{name}.ltl"
     t0 = time.perf_counter()
-    trainer = Trainer(product, cfg)
-    result = trainer.run()
+    outcome = synthesise(spec_path, None, seed=seed)
     seconds = time.perf_counter() - t0
-    greedy = make_greedy(result.nets, trainer.mask)
-    out = rollout(product, greedy, runs, cfg.horizon, np.random.default_rng([seed, 12345]))
+    summary, product = outcome.summary, outcome.product
+    out = rollout(product, outcome.policy.act, runs, summary["horizon"], stream(seed, "fresh"))
     return {
-        "samples": result.samples,
-        "env_steps": result.samples + (result.history[-1].eval_steps if result.history else 0),
-        "cycles": len(result.history),
+        "samples": summary["samples"],
+        "env_steps": summary["env_steps"],
+        "cycles": summary["cycles"],
         "seconds": seconds,
-        "value": result.best.value_s0,
+        "value": summary["value_s0"],
         "success": out.success_rate,
     }
 

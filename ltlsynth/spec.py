@@ -68,9 +68,9 @@ class Options:
     seed: int = 0
     discount: float = 0.9
     episode_length: int = 200
-    episodes: int = 100
-    cycles: int = 40
-    samples: int = 10_000
+    episodes: int | None = None
+    cycles: int | None = None
+    samples: int | None = None
     runs: int = 1_000
     horizon: int = 200
     confidence: float = 0.99
@@ -108,11 +108,25 @@ OPTIONS: dict[str, OptionInfo] = {
         int, "an integer >= 1", lambda v: v >= 1, "steps of one exploration episode"
     ),
     "episodes": OptionInfo(
-        int, "an integer >= 1", lambda v: v >= 1, "exploration episodes per LCNFQ cycle"
+        int,
+        "an integer >= 1 or none",
+        lambda v: v >= 1,
+        "exploration episodes per LCNFQ cycle (none: the engine's default)",
+        optional=True,
     ),
-    "cycles": OptionInfo(int, "an integer >= 1", lambda v: v >= 1, "most LCNFQ cycles"),
+    "cycles": OptionInfo(
+        int,
+        "an integer >= 1 or none",
+        lambda v: v >= 1,
+        "most LCNFQ cycles (none: the engine's default)",
+        optional=True,
+    ),
     "samples": OptionInfo(
-        int, "an integer >= 1", lambda v: v >= 1, "most experience samples kept for training"
+        int,
+        "an integer >= 1 or none",
+        lambda v: v >= 1,
+        "most experience samples (none: the engine's default, no limit)",
+        optional=True,
     ),
     "runs": OptionInfo(int, "an integer >= 1", lambda v: v >= 1, "Monte Carlo runs of a check"),
     "horizon": OptionInfo(

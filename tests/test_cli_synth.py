@@ -143,7 +143,7 @@ def test_kill_9_then_resume_finishes_with_the_same_policy(spec: Path, tmp_path: 
 
 
 def test_count_based_exploration_cells_follow_the_map_moves() -> None:
-    from ltlsynth.cli.synth_cmd import lcnfq_config
+    from ltlsynth.pipeline import lcnfq_config
     from ltlsynth.spec import load_spec
 
     specs = Path(__file__).resolve().parent.parent / "specs"

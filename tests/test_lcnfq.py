@@ -102,6 +102,12 @@ FAST = LcnfqConfig(
     patience=12,
     test_runs=20,
     seed=3,
+    # the paper's plain setting: identity values, plain epsilon-greedy, fresh Rprop per sweep
+    value_map="identity",
+    explore_hold=1.0,
+    explore_uniform=0.0,
+    rprop_carry=False,
+    stop_after_perfect=None,
 )
 
 
@@ -317,6 +323,11 @@ def test_corridor_reaches_its_optimum() -> None:
         cycles=10,
         explore_hold=4.0,
         seed=0,
+        value_map="identity",
+        explore_uniform=0.0,
+        rprop_carry=False,
+        sweeps=1,
+        stop_after_perfect=None,
     )
     res = train(p, config)
     out = rollout(p, make_greedy(res.nets, mask_table(p)), 4000, horizon, np.random.default_rng(7))
@@ -392,7 +403,7 @@ def test_counterfactual_and_projection_both_learn_the_bridge() -> None:
     from ltlsynth.synth.lcnfq import make_greedy
 
     p = bridge_product()
-    res = train(p, LcnfqConfig(**{**FAST.to_dict(), "counterfactual": False}))
+    res = train(p, LcnfqConfig(**{**FAST.to_dict(), "fit": "projection"}))
     out = rollout(p, make_greedy(res.nets, mask_table(p)), 4000, 12, np.random.default_rng(99))
     assert out.success_rate == pytest.approx(0.729, abs=0.04)
 

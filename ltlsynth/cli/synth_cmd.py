@@ -1,4 +1,4 @@
-"""``ltlsynth synth`` and ``ltlsynth run``: LCNFQ on a spec, with checkpoints, then evaluation.
+"""``ltlsynth synth`` and ``ltlsynth run``: the pipeline (:mod:`ltlsynth.pipeline`) on a spec.
 
 ``synth`` trains, showing one progress line per cycle on stderr, and writes a checkpoint
 (``OUTPUT.ckpt``: the policy so far, the experience set, the RNG state, the cycle) atomically
@@ -9,226 +9,29 @@ next cycle reads), so the final weights are identical.  The policy file is writt
 the end, atomically; then the checkpoint is removed.
 
 ``run`` is the pipeline: synthesise, then evaluate, then report.  Until the statistical
-checker exists, *evaluate* is a Monte Carlo estimate of the H-bounded success of the greedy
-policy (see :func:`ltlsynth.synth.lcnfq.rollout`) with a Clopper-Pearson interval.
+checker exists, *evaluate* is :func:`ltlsynth.pipeline.evaluate`.
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import click
 
-from ltlsynth.errors import PolicyError, SpecError
+from ltlsynth.errors import SpecError
+from ltlsynth.pipeline import SynthOutcome, evaluate, synthesise
 
 __all__ = ["run", "synth"]
-
-#: The engine settings of the command line (those of ``benchmarks/lcnfq_mars.py``); a spec's
-#: options and the command's flags override them.
-ENGINE_DEFAULTS: dict[str, Any] = {
-    "hidden": 32,
-    "epochs": 40,
-    "episodes": 4,
-    "explore_hold": 16.0,
-    "sweeps": 3,
-    "patience": 10,
-    "stop_after_perfect": 3,
-    "test_runs": 20,
-    "input_scaling": "data",
-}
-
-#: Count-based exploration on a map uses cells this many longest moves wide.
-COUNT_CELL_MOVES = 2.0
-
-
-def _count_cell(spec: Any) -> float | None:
-    """The visit-count cell side for ``spec``'s environment, or None to explore without counts.
-
-    On a TOML map the cells are two longest moves wide (4 km on the Mars maps, the setting of
-    ``benchmarks/lcnfq_mars.py``), so that a held exploratory action crosses a cell; other
-    environments have no notion of a move length here, so they explore without counts.
-    """
-    from ltlsynth.envs.maps import MapEnv
-
-    env = spec.load_env()
-    env = getattr(env, "env", env)  # a spec with inline regions wraps its environment
-    if not isinstance(env, MapEnv):
-        return None
-    dy = env.spec.dynamics
-    longest = {"uniform": dy.step_max, "fixed": dy.step_length}.get(
-        dy.step, dy.step_length + 3.0 * dy.step_sigma
-    )
-    return COUNT_CELL_MOVES * longest if longest > 0 else None
-
-
-@dataclass
-class SynthOutcome:
-    """What :func:`synthesise` returns to the commands."""
-
-    policy: Any
-    product: Any
-    summary: dict[str, Any]
-
-
-def lcnfq_config(spec: Any, **overrides: Any) -> Any:
-    """The LCNFQ configuration of ``spec``: engine defaults < options set in the spec < flags."""
-    from ltlsynth.synth.lcnfq import LcnfqConfig
-
-    o = spec.options
-    set_in_spec = o.non_default()
-    if o.discount >= 1.0:
-        raise SpecError(
-            "LCNFQ needs a discount < 1 (option discount = 1 makes the values unbounded)",
-            source=spec.source,
-        )
-    kw: dict[str, Any] = dict(ENGINE_DEFAULTS)
-    kw.update(
-        seed=o.seed,
-        gamma=o.discount,
-        episode_length=o.episode_length,
-        cycles=o.cycles,
-        max_samples=o.samples,
-        test_horizon=o.horizon,
-    )
-    if "episodes" in set_in_spec:
-        kw["episodes"] = o.episodes
-    if overrides.get("explore_counts") is None:
-        kw["explore_counts"] = _count_cell(spec)
-    kw.update({k: v for k, v in overrides.items() if v is not None})
-    return LcnfqConfig(**kw)
 
 
 def _progress_line(rec: Any, cfg: Any) -> str:
     return (
         f"cycle {rec.cycle + 1:>3}/{cfg.cycles}  samples {rec.samples:>6}  "
-        f"U(s0) {rec.value_s0:8.4f}  greedy success {rec.success_rate:6.1%}  "
-        f"{rec.seconds:7.2f} s"
+        f"env steps {rec.env_steps:>7}  U(s0) {rec.value_s0:8.4f}  "
+        f"greedy success {rec.success_rate:6.1%}  {rec.seconds:7.2f} s"
     )
-
-
-def synthesise(
-    spec_path: str,
-    output: Path,
-    *,
-    resume: str | None = None,
-    quiet: bool = False,
-    **overrides: Any,
-) -> SynthOutcome:
-    """Train on the spec at ``spec_path``; write ``output`` (and checkpoints) atomically."""
-    from ltlsynth.spec import load_spec
-    from ltlsynth.synth.lcnfq import LcnfqConfig, Trainer
-    from ltlsynth.synth.policy import (
-        CHECKPOINT_FORMAT,
-        FORMAT_VERSION,
-        policy_from_nets,
-        read_torch_dict,
-        save_policy,
-        write_torch_atomic,
-    )
-
-    spec = load_spec(spec_path)
-    product = spec.product()
-    ckpt_path = Path(str(output) + ".ckpt")
-    if resume is not None:
-        ck = read_torch_dict(resume)
-        if ck.get("format") != CHECKPOINT_FORMAT or ck.get("format_version") != FORMAT_VERSION:
-            raise PolicyError(f"{resume}: not an ltlsynth checkpoint")
-        if ck.get("spec_sha256") != spec.sha256:
-            raise PolicyError(
-                f"{resume}: the checkpoint was made from another spec (SHA-256 differs from "
-                f"{spec_path})"
-            )
-        try:
-            cfg = LcnfqConfig.from_dict(ck["trainer"]["config"])
-            trainer = Trainer(product, cfg)
-            trainer.load_state_dict(ck["trainer"])
-        except (KeyError, TypeError, ValueError, RuntimeError) as exc:
-            raise PolicyError(f"{resume}: malformed checkpoint ({exc})") from None
-        ckpt_path = Path(resume)
-    else:
-        cfg = lcnfq_config(spec, **overrides)
-        trainer = Trainer(product, cfg)
-
-    def make_policy(summary: dict[str, Any]) -> Any:
-        res = trainer.result()
-        return policy_from_nets(
-            res.nets,
-            product,
-            config=cfg.to_dict(),
-            history=[r.to_dict() for r in res.history],
-            summary=summary,
-            spec_text=spec.text,
-            spec_sha256=spec.sha256,
-            spec_path=str(spec_path),
-            env_ref=spec.env_ref,
-            seed=cfg.seed,
-        )
-
-    while not trainer.finished:
-        rec = trainer.step()
-        if not quiet:
-            click.echo(_progress_line(rec, cfg), err=True)
-        snapshot = {
-            "format": CHECKPOINT_FORMAT,
-            "format_version": FORMAT_VERSION,
-            "spec_sha256": spec.sha256,
-            "trainer": trainer.state_dict(),
-            "policy": make_policy(_summary(trainer)).to_dict(),
-        }
-        write_torch_atomic(snapshot, ckpt_path)
-    summary = _summary(trainer)
-    policy = make_policy(summary)
-    save_policy(policy, output)
-    ckpt_path.unlink(missing_ok=True)
-    summary["policy"] = str(output)
-    return SynthOutcome(policy, product, summary)
-
-
-def _summary(trainer: Any) -> dict[str, Any]:
-    res = trainer.result()
-    best = res.best if res.history else None
-    return {
-        "samples": res.samples,
-        "cycles": len(res.history),
-        "seconds": round(res.seconds, 3),
-        "value_s0": None if best is None else best.value_s0,
-        "success_rate": None if best is None else best.success_rate,
-        "best_cycle": res.best_cycle,
-        "test_runs": trainer.config.test_runs,
-        "horizon": trainer.config.horizon,
-        "stop_reason": res.stop_reason,
-        "seed": trainer.config.seed,
-    }
-
-
-def evaluate(
-    policy: Any, product: Any, runs: int, horizon: int, seed: int, confidence: float
-) -> dict[str, Any]:
-    """Monte Carlo estimate of the greedy policy's H-bounded success, with a Clopper-Pearson CI.
-
-    The runs use their own seed stream (``[seed, 2]``), disjoint from training and testing.
-    """
-    import numpy as np
-    from scipy.stats import binomtest
-
-    from ltlsynth.synth.lcnfq import rollout
-
-    out = rollout(product, policy.act, runs, horizon, np.random.default_rng([seed, 2]))
-    k = int(out.success.sum())
-    ci = binomtest(k, runs).proportion_ci(confidence_level=confidence, method="exact")
-    return {
-        "runs": runs,
-        "horizon": horizon,
-        "successes": k,
-        "estimate": k / runs,
-        "interval": [float(ci.low), float(ci.high)],
-        "confidence": confidence,
-        "method": "Clopper-Pearson",
-        "what": "P(at least one accepting-frontier hit within H and alive at H)",
-    }
 
 
 def _common_options(f: Any) -> Any:
@@ -298,11 +101,15 @@ def _run_synth(
     out = Path(output) if output else Path(Path(spec).stem + ".policy.pt")
     if not Path(spec).is_file():
         raise SpecError(f"{spec}: no such spec file")
+
+    def progress(trainer: Any, rec: Any) -> None:
+        click.echo(_progress_line(rec, trainer.config), err=True)
+
     return synthesise(
         spec,
         out,
         resume=resume,
-        quiet=quiet,
+        on_cycle=None if quiet else progress,
         seed=seed,
         cycles=cycles,
         episodes=episodes,
@@ -318,8 +125,9 @@ def _print_summary(summary: dict[str, Any], as_json: bool) -> None:
         click.echo(json.dumps(summary, sort_keys=True))
         return
     click.echo(
-        f"LCNFQ: {summary['cycles']} cycles, {summary['samples']} samples, "
-        f"{summary['seconds']:.2f} s ({summary['stop_reason']})"
+        f"LCNFQ: {summary['cycles']} cycles, {summary['samples']} experience samples, "
+        f"{summary['env_steps']} env steps (test runs included), {summary['seconds']:.2f} s "
+        f"({summary['stop_reason']})"
     )
     v = summary.get("value_s0")
     s = summary.get("success_rate")

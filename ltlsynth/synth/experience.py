@@ -256,12 +256,11 @@ def collect_episodes(
     *,
     episodes: int,
     length: int,
-    epsilon: float,
+    epsilon: float | np.ndarray,
     values: Values | None,
     rng: np.random.Generator,
     max_new: int | None = None,
     hold: float = 1.0,
-    sticky_ties: bool = False,
     counts: VisitCounts | None = None,
     uniform_share: float = 0.0,
 ) -> int:
@@ -276,10 +275,6 @@ def collect_episodes(
     Barreto, ICLR 2021): an exploratory action is kept for a geometrically distributed number
     of steps with mean ``hold`` (while it stays valid), so a random run drifts instead of
     dithering in place; ``hold = 1`` is plain ε-greedy.
-    With ``sticky_ties`` a greedy step whose previous action is among the best (an exact tie:
-    a net that has seen no reward yet is exactly 0 everywhere) keeps that action: where the
-    nets know nothing, the run drifts as an exploratory one does instead of dithering, and
-    where they do know, it is plain greedy.
     ``max_new`` caps the number of transitions added (the sample budget): the last block is
     cut to fit.  Returns the number of transitions added.
 
@@ -333,13 +328,7 @@ def collect_episodes(
                 actions[exploit] = fresh[exploit]
             else:
                 vals = values(s[exploit], q[exploit])
-                choice = argmax_random_ties(vals, rng)
-                if sticky_ties:
-                    prev = held[exploit]
-                    mine = vals[np.arange(prev.size), prev]
-                    keep = mask[qc[exploit], prev] & (mine >= vals.max(axis=1))
-                    choice = np.where(keep, prev, choice)
-                actions[exploit] = choice
+                actions[exploit] = argmax_random_ties(vals, rng)
         held = np.where(explore, held, actions)
         left = np.maximum(left - 1, 0)
         res = product.step(batch, actions, rng)

@@ -21,7 +21,7 @@ The algorithm of Section 3, as this module runs it, one *cycle* at a time:
    visited env state.  The automaton is the learner's own, so this stays model-free with
    respect to the MDP, and a net whose automaton state the runs reach late (the second
    target of the rover) is trained on all the samples from the first cycle on.  All nets are
-   then fitted together (:meth:`Trainer._fit_counterfactual`); ``counterfactual=False`` is
+   then fitted together (:meth:`Trainer._fit_counterfactual`); ``fit="projection"`` is
    the paper's plain projection with its backward schedule.
 3. **Evaluate.**  Run the greedy policy on a fixed, seeded set of ``test_runs`` runs of
    ``test_horizon`` steps and record its *success* (see :func:`rollout`), the value
@@ -47,6 +47,7 @@ cycles (:meth:`Trainer.state_dict`) and resumed to the same result.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -65,7 +66,7 @@ from ltlsynth.synth.experience import (
     counterfactual,
     mask_table,
 )
-from ltlsynth.synth.qnets import VALUE_MAPS, QNets
+from ltlsynth.synth.qnets import ACTIVATIONS, VALUE_MAPS, QNets
 
 __all__ = [
     "CycleRecord",
@@ -79,63 +80,128 @@ __all__ = [
 ]
 
 
+#: The named random streams of a run: ``stream(seed, name)`` seeds a
+#: ``numpy.random.Generator`` with ``[seed, STREAMS[name], ...]``.  Each use of randomness has
+#: its own, so that e.g. more exploration never changes which test runs a policy is judged on.
+#: "train" is the one sequential stream of collection (exploration and env noise).
+STREAMS: dict[str, int] = {
+    "train": 0,
+    "test": 1,  # the trainer's greedy test runs after each cycle (the same every cycle)
+    "evaluate": 2,  # pipeline.evaluate's Monte Carlo runs
+    "reward_noise": 5,  # the random reward term of counterfactual rows (per cycle)
+    "probe": 7,  # start states that scale the inputs of an env without declared bounds
+    "fresh": 12345,  # the benchmarks' fresh test runs of a finished policy
+}
+
+
+def stream(seed: int, name: str, *more: int) -> np.random.Generator:
+    """The generator of the named random stream ``name`` of ``seed`` (see :data:`STREAMS`)."""
+    if name == "train" and not more:
+        return np.random.default_rng(seed)
+    return np.random.default_rng([seed, STREAMS[name], *more])
+
+
+FITS = ("counterfactual", "projection")
+
+
 @dataclass(frozen=True)
 class LcnfqConfig:
-    """The knobs of LCNFQ; defaults are small and fast."""
+    """Every setting of LCNFQ, with the engine's defaults (the one place they live).
 
-    hidden: int = 32
+    The defaults are what ``ltlsynth synth`` runs; a spec sets its task's seed, discount,
+    episode length, horizon and budgets (:func:`ltlsynth.pipeline.lcnfq_config`).  How the
+    defaults differ from the paper, and the measurements behind them: ``docs/lcnfq.md``.
+    """
+
+    # -- the nets B_q (ltlsynth.synth.qnets) -------------------------------------------
+    #: Hidden units of each one-hidden-layer net B_q.
+    hidden: int = 64
+    #: Hidden activation, "tanh" or "relu".
     activation: str = "tanh"
+    #: How the nets represent values: "identity" (the paper's) or "log", fitting
+    #: ``log(Q + c)`` with ``c = log_offset * r_max / (1 - gamma)`` (van Seijen et al. 2019).
+    value_map: str = "log"
+    #: The offset c of the log value map, as a fraction of the largest value.
+    log_offset: float = 1e-3
+    #: Start every net's output layer at zero (every value 0, the lower end of the range).
+    zero_init: bool = True
+
+    # -- the objective ------------------------------------------------------------------
+    #: Discount gamma (a spec's ``discount``).
     gamma: float = 0.95
-    episodes: int = 8
+
+    # -- collection (Section 3: the experience set E) -----------------------------------
+    #: Exploration episodes per cycle.
+    episodes: int = 4
+    #: Of the ``episodes``, how many run greedily (epsilon = 0) on the current nets: on-policy
+    #: samples along the path the greedy policy really takes, where its errors are.
+    greedy_episodes: int = 0
+    #: Steps of one exploration episode (a spec's ``episode_length``).
     episode_length: int = 100
-    cycles: int = 40
-    epochs: int = 40
-    sweeps: int = 1
+    #: Exploration rate: linear decay from ``epsilon_start`` to ``epsilon_end`` over the first
+    #: ``epsilon_decay`` cycles.
     epsilon_start: float = 1.0
     epsilon_end: float = 0.1
     epsilon_decay: int = 10
-    explore_hold: float = 1.0
-    sticky_ties: bool = False
-    #: Count-based exploration in collection (``collect_episodes``' ``counts``): the cell
-    #: side of the visit-count grid over the env's bounds, in env units; None: off.
+    #: Mean number of steps an exploratory action is held (geometric; 1 = plain epsilon-greedy).
+    explore_hold: float = 16.0
+    #: Count-based exploration: the cell side of the visit-count grid in env units; None:
+    #: :func:`ltlsynth.pipeline.lcnfq_config` derives it from ``count_cell_moves``.
     explore_counts: float | None = None
-    #: With ``explore_counts``: the share of exploratory actions drawn uniformly instead of
-    #: by the counts (``collect_episodes``' ``uniform_share``).
-    explore_uniform: float = 0.0
-    input_scaling: str = "bounds"
-    #: How the nets represent values (:mod:`ltlsynth.synth.qnets`): "identity" (the paper's)
-    #: or "log", fitting ``log(Q + c)`` with ``c = log_offset * r_max / (1 - γ)``.
-    value_map: str = "identity"
-    log_offset: float = 1e-3
-    zero_init: bool = True
-    counterfactual: bool = True
-    patience: int = 10
-    #: Stop once this many cycles' greedy policies succeeded in every test run (no test can
-    #: show a later one to be better); None: only ``patience`` and the budgets stop.
-    stop_after_perfect: int | None = None
-    max_samples: int | None = None
-    max_seconds: float | None = None
-    test_runs: int = 20
-    test_horizon: int | None = None
-    collect_every: int = 1
+    #: The count grid's cell side in longest moves of the env, where the env declares its move
+    #: length (a TOML map); None: no count-based exploration.
+    count_cell_moves: float | None = 2.0
+    #: Share of exploratory actions drawn uniformly instead of by the counts (count guidance
+    #: alone almost never tries "stay", the action a "stay there" property needs).
+    explore_uniform: float = 0.5
+
+    # -- the fit (fitted Q-iteration with Rprop) -----------------------------------------
+    #: "counterfactual" (every net on all of E read from its automaton state, fitted
+    #: together) or "projection" (the paper's: B_q on E_q, backwards through the automaton).
+    fit: str = "counterfactual"
+    #: Fitted Q-iteration sweeps per cycle (targets recomputed before each).
+    sweeps: int = 8
+    #: Rprop epochs per sweep.
+    epochs: int = 10
+    #: Rprop's initial step size.
     rprop_lr: float = 0.01
-    #: Keep Rprop's per-weight step sizes from one sweep to the next within a cycle (the
-    #: targets move a little per sweep; the landscape's scales do not).  False: a fresh
-    #: Rprop per sweep.
-    rprop_carry: bool = False
+    #: Keep Rprop's per-weight step sizes across the sweeps of a cycle.
+    rprop_carry: bool = True
+
+    # -- evaluation and stopping -------------------------------------------------------
+    #: Greedy test runs after each cycle (their env steps are counted in ``env_steps``).
+    test_runs: int = 20
+    #: Steps H of a test run (a spec's ``horizon``); None: the episode length.
+    test_horizon: int | None = None
+    #: Most cycles (a spec's ``cycles``).
+    cycles: int = 40
+    #: Most experience samples (a spec's ``samples``); None: no limit.
+    max_samples: int | None = None
+    #: Stop when the test success has not improved for this many cycles (once it is > 0).
+    patience: int = 10
+    #: Stop once this many cycles' greedy policies succeeded in every test run; None: off.
+    stop_after_perfect: int | None = 3
+
+    # -- execution ---------------------------------------------------------------------
     seed: int = 0
+    #: "cpu" or "cuda[:i]".
     device: str = "cpu"
+    #: Torch intra-op threads during a cycle (fixed, so float reductions are reproducible).
     threads: int = 1
 
     def __post_init__(self) -> None:
         checks: list[tuple[bool, str]] = [
             (self.hidden >= 1, "hidden must be >= 1"),
+            (self.activation in ACTIVATIONS, f"activation must be one of {ACTIVATIONS}"),
+            (self.value_map in VALUE_MAPS, f"value_map must be one of {VALUE_MAPS}"),
+            (0.0 < self.log_offset < 1.0, "log_offset must be in (0, 1)"),
             (0.0 <= self.gamma < 1.0, "gamma (the discount) must be in [0, 1)"),
             (self.episodes >= 1, "episodes must be >= 1"),
+            (
+                0 <= self.greedy_episodes <= self.episodes,
+                "greedy_episodes must be in [0, episodes]",
+            ),
             (self.episode_length >= 1, "episode_length must be >= 1"),
-            (self.cycles >= 1, "cycles must be >= 1"),
-            (self.epochs >= 0, "epochs must be >= 0"),
-            (self.sweeps >= 1, "sweeps must be >= 1"),
             (
                 0.0 <= self.epsilon_end <= self.epsilon_start <= 1.0,
                 "need 0 <= eps_end <= eps_start <= 1",
@@ -146,21 +212,24 @@ class LcnfqConfig:
                 self.explore_counts is None or self.explore_counts > 0,
                 "explore_counts (the count grid's cell side) must be > 0",
             ),
+            (
+                self.count_cell_moves is None or self.count_cell_moves > 0,
+                "count_cell_moves must be > 0",
+            ),
             (0.0 <= self.explore_uniform <= 1.0, "explore_uniform must be in [0, 1]"),
-            (self.input_scaling in ("bounds", "data"), "input_scaling must be bounds or data"),
-            (self.value_map in VALUE_MAPS, f"value_map must be one of {VALUE_MAPS}"),
-            (0.0 < self.log_offset < 1.0, "log_offset must be in (0, 1)"),
+            (self.fit in FITS, f"fit must be one of {FITS}"),
+            (self.sweeps >= 1, "sweeps must be >= 1"),
+            (self.epochs >= 0, "epochs must be >= 0"),
+            (self.rprop_lr > 0, "rprop_lr must be > 0"),
+            (self.test_runs >= 1, "test_runs must be >= 1"),
+            (self.test_horizon is None or self.test_horizon >= 1, "test_horizon must be >= 1"),
+            (self.cycles >= 1, "cycles must be >= 1"),
+            (self.max_samples is None or self.max_samples >= 1, "max_samples must be >= 1"),
             (self.patience >= 1, "patience must be >= 1"),
             (
                 self.stop_after_perfect is None or self.stop_after_perfect >= 1,
                 "stop_after_perfect must be >= 1",
             ),
-            (self.max_samples is None or self.max_samples >= 1, "max_samples must be >= 1"),
-            (self.max_seconds is None or self.max_seconds > 0, "max_seconds must be > 0"),
-            (self.test_runs >= 1, "test_runs must be >= 1"),
-            (self.test_horizon is None or self.test_horizon >= 1, "test_horizon must be >= 1"),
-            (self.collect_every >= 1, "collect_every must be >= 1"),
-            (self.rprop_lr > 0, "rprop_lr must be > 0"),
             (self.threads >= 1, "threads must be >= 1"),
             (
                 self.device in ("cpu", "cuda") or self.device.startswith("cuda:"),
@@ -182,6 +251,10 @@ class LcnfqConfig:
             return self.epsilon_start
         frac = min(1.0, cycle / self.epsilon_decay)
         return self.epsilon_start + frac * (self.epsilon_end - self.epsilon_start)
+
+    def replace(self, **changes: Any) -> LcnfqConfig:
+        """A copy with ``changes`` (validated like a new one)."""
+        return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
         """A plain dict (numbers, strings, None) for the policy file."""
@@ -206,8 +279,10 @@ class CycleRecord:
     loss: float
     seconds: float
     #: Env steps of the trainer's own greedy test runs so far (all cycles): they choose the
-    #: kept policy and drive the stopping rule, so they are samples the learner used too.
+    #: kept policy and drive the stopping rule, so they are environment interaction too.
     eval_steps: int = 0
+    #: Every env step so far: the experience samples plus ``eval_steps``.
+    env_steps: int = 0
 
     def to_dict(self) -> dict[str, float | int]:
         """A plain dict for the training history."""
@@ -268,6 +343,8 @@ class LcnfqResult:
     samples: int
     seconds: float
     stop_reason: str
+    #: Every environment step the learner took: ``samples`` plus its greedy test runs.
+    env_steps: int = 0
 
     @property
     def best(self) -> CycleRecord:
@@ -343,13 +420,13 @@ class Trainer:
         self.device = torch.device(cfg.device)
         if self.device.type == "cuda" and not torch.cuda.is_available():
             raise LtlsynthError("--device cuda: CUDA is not available on this machine")
-        self.rng = np.random.default_rng(cfg.seed)
+        self.rng = stream(cfg.seed, "train")
         gen = torch.Generator().manual_seed(cfg.seed)
         env = p.env
         box = _input_box(env)
         if box is None:
             # no declared bounds: scale from a seeded sample of start states and one random step
-            probe_rng = np.random.default_rng([cfg.seed, 7])
+            probe_rng = stream(cfg.seed, "probe")
             s0 = np.asarray(env.reset_batch(256, probe_rng), dtype=np.float64)
             lo, hi = s0.min(axis=0), s0.max(axis=0)
             span = np.maximum(hi - lo, 1.0)
@@ -428,7 +505,7 @@ class Trainer:
         return counts
 
     def _test_rng(self) -> np.random.Generator:
-        return np.random.default_rng([self.config.seed, 1])
+        return stream(self.config.seed, "test")
 
     # ------------------------------------------------------------------ one cycle
     @property
@@ -455,25 +532,24 @@ class Trainer:
         t0 = time.perf_counter()
         eps = cfg.epsilon(self.cycle)
         budget = None if cfg.max_samples is None else cfg.max_samples - len(self.experience)
-        if self.cycle % cfg.collect_every == 0 and (budget is None or budget > 0):
+        if budget is None or budget > 0:
             collect_episodes(
                 p,
                 self.experience,
                 episodes=cfg.episodes,
                 length=cfg.episode_length,
-                epsilon=eps,
+                epsilon=np.where(np.arange(cfg.episodes) < cfg.greedy_episodes, 0.0, eps),
                 values=None if self.cycle == 0 else self.values_fn(),
                 rng=self.rng,
                 max_new=budget,
                 hold=cfg.explore_hold,
-                sticky_ties=cfg.sticky_ties,
                 counts=self._visit_counts(),
                 uniform_share=cfg.explore_uniform,
             )
-        if self.cycle == 0 and cfg.input_scaling == "data" and len(self.experience):
+        if self.cycle == 0 and len(self.experience):
             self._scale_from_data()
         loss = math.nan
-        if cfg.counterfactual:
+        if cfg.fit == "counterfactual":
             pats = self._patterns(self._counterfactual_set())
             carried = None
             if cfg.rprop_carry:
@@ -493,6 +569,9 @@ class Trainer:
             loss=loss,
             seconds=self.seconds + (time.perf_counter() - t0),
             eval_steps=(self.history[-1].eval_steps if self.history else 0) + res.steps,
+            env_steps=len(self.experience)
+            + (self.history[-1].eval_steps if self.history else 0)
+            + res.steps,
         )
         self.seconds = rec.seconds
         self.history.append(rec)
@@ -514,8 +593,6 @@ class Trainer:
             self.stop_reason = f"no improvement for {cfg.patience} cycles"
         elif self.cycle >= cfg.cycles:
             self.stop_reason = f"cycle budget ({cfg.cycles})"
-        elif cfg.max_seconds is not None and self.seconds >= cfg.max_seconds:
-            self.stop_reason = f"time budget ({cfg.max_seconds:g} s)"
         return rec
 
     def _scale_from_data(self) -> None:
@@ -572,7 +649,7 @@ class Trainer:
         The random reward term of the counterfactual rows (if the product has one) is drawn
         from a generator seeded by ``(seed, cycle)``, so a resumed run redraws the same.
         """
-        noise = np.random.default_rng([self.config.seed, 5, self.cycle])
+        noise = stream(self.config.seed, "reward_noise", self.cycle)
         return counterfactual(self.product, self.experience, self.order, noise)
 
     def _fit_counterfactual(
@@ -713,6 +790,7 @@ class Trainer:
             samples=len(self.experience),
             seconds=self.seconds,
             stop_reason=self.stop_reason,
+            env_steps=len(self.experience) + (self.history[-1].eval_steps if self.history else 0),
         )
 
     # ------------------------------------------------------------------ snapshots
