@@ -20,6 +20,7 @@ from ltlsynth.synth.experience import (
     mask_table,
     random_valid_actions,
 )
+from ltlsynth.synth import packing
 from ltlsynth.synth.lcnfq import LcnfqConfig, Trainer, rollout, train
 
 # guards over aps (t, u): valuation v has bit0 = t, bit1 = u; guard bit v set iff v satisfies
@@ -37,8 +38,10 @@ class Bridge(LabelledEnv):
     state_dim = 2
     actions = ("right", "dash", "stay")
     label_names = ("t", "u")
-    bounds = (np.array([0.0, 0.0]), np.array([3.0, 1.0]))
     ref = "tests:bridge"
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.array([0.0, 0.0]), np.array([3.0, 1.0])
 
     def reset_batch(self, n: int, rng: np.random.Generator) -> np.ndarray:
         return np.zeros((n, 2))
@@ -221,7 +224,7 @@ def test_count_exploration_is_deterministic_and_off_by_default() -> None:
     runs = []
     for _ in range(2):
         e = ExperienceSet(2)
-        c = VisitCounts.grid(*Bridge.bounds, 1.0, p.num_q)
+        c = VisitCounts.grid(*Bridge().bounds(), 1.0, p.num_q)
         collect_episodes(
             p, e, episodes=4, length=6, epsilon=1.0, values=None,
             rng=np.random.default_rng(1), counts=c, hold=2.0,
@@ -414,7 +417,7 @@ def test_counterfactual_and_projection_both_learn_the_bridge() -> None:
 def test_pad_buckets_hold_every_nonempty_net_once_within_the_slack(
     sizes: list[int], slack: float
 ) -> None:
-    from ltlsynth.synth.lcnfq import pad_buckets
+    from ltlsynth.synth.packing import pad_buckets
 
     groups = pad_buckets(sizes, slack)
     held = [i for g in groups for i in g]
@@ -426,7 +429,7 @@ def test_pad_buckets_hold_every_nonempty_net_once_within_the_slack(
 
 
 def test_pad_buckets_refuse_a_slack_below_one() -> None:
-    from ltlsynth.synth.lcnfq import pad_buckets
+    from ltlsynth.synth.packing import pad_buckets
 
     with pytest.raises(ValueError, match="slack"):
         pad_buckets([3, 2], 0.5)
@@ -450,10 +453,10 @@ def test_packed_losses_equal_the_dense_per_net_losses(
     cfg = {**FAST.to_dict(), "value_map": value_map, "zero_init": False, "seed": seed % 997}
     tr = Trainer(p, LcnfqConfig(**cfg))
     tr.experience = e
-    cf = tr._counterfactual_set()
-    pats = tr._patterns(cf)
-    flat = tr._targets(pats)
-    packed = tr._batch_losses(pats.batches, [flat[b.target_index] for b in pats.batches])
+    cf = tr.counterfactual_set()
+    pats = packing.pack(cf, tr.nets, tr.device)
+    flat = tr.targets(cf)
+    packed = packing.losses(tr.nets, pats.batches, [flat[b.target_index] for b in pats.batches])
     n, k = cf.s.shape[0], cf.states.shape[0]
     u = cf.jump_w.shape[1]
     s = torch.as_tensor(cf.s, dtype=torch.float32)

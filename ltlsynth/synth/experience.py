@@ -169,13 +169,21 @@ class VisitCounts:
     cell: float
     shape: tuple[int, ...]
     counts: np.ndarray  # int64[num_q, prod(shape)]
+    #: ``n(cell, q, a)``: how often action a was taken from the cell at q (``[num_q, cells,
+    #: A]``; ``A = 0`` when only states are counted).
+    tried: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0), dtype=np.int64))
 
     #: The most cells a grid may have (per automaton state).
     MAX_CELLS = 1 << 22
 
     @classmethod
-    def grid(cls, lo: np.ndarray, hi: np.ndarray, cell: float, num_q: int) -> VisitCounts:
-        """An all-zero grid of cells of side ``cell`` over ``[lo, hi]`` for ``num_q`` states."""
+    def grid(
+        cls, lo: np.ndarray, hi: np.ndarray, cell: float, num_q: int, num_actions: int = 0
+    ) -> VisitCounts:
+        """An all-zero grid of cells of side ``cell`` over ``[lo, hi]`` for ``num_q`` states.
+
+        With ``num_actions`` > 0 it also counts the actions taken per cell (:attr:`tried`).
+        """
         lo = np.asarray(lo, dtype=np.float64).reshape(-1)
         hi = np.asarray(hi, dtype=np.float64).reshape(-1)
         if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
@@ -186,7 +194,8 @@ class VisitCounts:
         size = int(np.prod(shape, dtype=np.float64))
         if size > cls.MAX_CELLS:
             raise ValueError(f"visit-count grid too fine: {size} cells (at most {cls.MAX_CELLS})")
-        return cls(lo, float(cell), shape, np.zeros((num_q, size), dtype=np.int64))
+        tried = np.zeros((num_q, size if num_actions else 0, num_actions), dtype=np.int64)
+        return cls(lo, float(cell), shape, np.zeros((num_q, size), dtype=np.int64), tried)
 
     def cells(self, s: np.ndarray) -> np.ndarray:
         """The flat cell index of each row of ``s`` (float[N, n])."""
@@ -194,11 +203,14 @@ class VisitCounts:
         idx = np.clip(idx, 0, np.asarray(self.shape, dtype=np.int64) - 1)
         return np.ravel_multi_index(tuple(idx.T), self.shape).astype(np.int64)
 
-    def add(self, s: np.ndarray, q: np.ndarray) -> None:
-        """Count one visit of each ``(s[i], q[i])``; rows with ``q < 0`` (the sink) are skipped."""
+    def add(self, s: np.ndarray, q: np.ndarray, a: np.ndarray | None = None) -> None:
+        """Count one visit of each ``(s[i], q[i])`` (and try of ``a[i]``); sink rows are skipped."""
         q = np.asarray(q, dtype=np.int64)
         keep = q >= 0
-        np.add.at(self.counts, (q[keep], self.cells(np.asarray(s)[keep])), 1)
+        cells = self.cells(np.asarray(s)[keep])
+        np.add.at(self.counts, (q[keep], cells), 1)
+        if a is not None and self.tried.shape[2]:
+            np.add.at(self.tried, (q[keep], cells, np.asarray(a, dtype=np.int64)[keep]), 1)
 
     def of(self, s: np.ndarray, q: np.ndarray) -> np.ndarray:
         """``n(cell(s[i]), q[i])`` for each row (0 for the sink)."""
@@ -238,6 +250,11 @@ def count_guided_actions(
     for i in range(num_a - n_env):
         tgt = jt[qc, i] if jt.size else np.full(q.shape, -1)
         score[:, n_env + i] = np.where(tgt >= 0, counts.of(s, tgt), np.inf)
+    if counts.tried.shape[2]:
+        # lexicographic: the action least tried from this cell first, then the lookahead
+        tried = counts.tried[qc, counts.cells(s)].astype(np.float64)  # [N, A]
+        finite = np.where(np.isfinite(score), score, 0.0)
+        score = tried * (finite.max(initial=0.0) + 1.0) + score
     vals = np.where(mask[qc], -score, -np.inf)
     return argmax_random_ties(vals, rng)
 
@@ -338,7 +355,7 @@ def collect_episodes(
             rows = rows[: max_new - added]
         if rows.size:
             if counts is not None:
-                counts.add(s[rows], q[rows])
+                counts.add(s[rows], q[rows], actions[rows])
                 env_rows = rows[actions[rows] < n_env]
                 np.add.at(d_sum, actions[env_rows], nb.s[env_rows] - s[env_rows])
                 d_num += np.bincount(actions[env_rows], minlength=n_env)

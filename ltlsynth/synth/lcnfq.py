@@ -50,14 +50,15 @@ import copy
 import dataclasses
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, fields
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import torch
 
 from ltlsynth.errors import LtlsynthError
+from ltlsynth.synth import packing
 from ltlsynth.synth.experience import (
     CounterfactualSet,
     ExperienceSet,
@@ -66,16 +67,28 @@ from ltlsynth.synth.experience import (
     counterfactual,
     mask_table,
 )
-from ltlsynth.synth.qnets import ACTIVATIONS, VALUE_MAPS, QNets
+from ltlsynth.synth.protocol import BoundedEnv, EnvLike, ProductLike
+from ltlsynth.synth.qnets import (
+    ACTIVATIONS,
+    VALUE_MAPS,
+    QNets,
+    masked_argmax,
+    masked_max,
+    masked_values,
+)
 
 __all__ = [
+    "STREAMS",
+    "CounterfactualFit",
     "CycleRecord",
+    "FitStrategy",
     "LcnfqConfig",
     "LcnfqResult",
+    "ProjectionFit",
     "RolloutResult",
     "Trainer",
-    "pad_buckets",
     "rollout",
+    "stream",
     "train",
 ]
 
@@ -154,6 +167,9 @@ class LcnfqConfig:
     #: Share of exploratory actions drawn uniformly instead of by the counts (count guidance
     #: alone almost never tries "stay", the action a "stay there" property needs).
     explore_uniform: float = 0.5
+    #: Count-guided exploration tries first the action least tried from the current cell at
+    #: q (then the least-visited lookahead cell).
+    count_actions: bool = True
 
     # -- the fit (fitted Q-iteration with Rprop) -----------------------------------------
     #: "counterfactual" (every net on all of E read from its automaton state, fitted
@@ -305,7 +321,7 @@ class RolloutResult:
 
 
 def rollout(
-    product: Any,
+    product: ProductLike,
     chooser: Callable[[np.ndarray, np.ndarray], np.ndarray],
     runs: int,
     horizon: int,
@@ -352,56 +368,148 @@ class LcnfqResult:
         return next(r for r in self.history if r.cycle == self.best_cycle)
 
 
-def _reward_range(product: Any) -> tuple[float, float]:
-    """Bounds on one step's reward, from the product's RewardConfig (if it has one)."""
-    rc = getattr(product, "reward", None)
-    if rc is None:
-        return -math.inf, math.inf
-    noise = rc.y * rc.m if getattr(rc, "random", False) else 0.0
+def _reward_range(product: ProductLike) -> tuple[float, float]:
+    """Bounds on one step's reward, from the product's RewardConfig."""
+    rc = product.reward
+    noise = rc.y * rc.m if rc.random else 0.0
     return min(0.0, rc.M), max(0.0, rc.M) + noise
 
 
-def _input_box(env: Any) -> tuple[np.ndarray, np.ndarray] | None:
-    for name in ("bounds", "state_bounds", "box"):
-        b = getattr(env, name, None)
-        if callable(b):
-            b = b()
-        if b is not None:
-            lo, hi = (np.asarray(x, dtype=np.float64).reshape(-1) for x in b)
-            if lo.shape == hi.shape == (env.state_dim,):
-                return lo, hi
-    return None
+def _input_box(env: EnvLike, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """The box the nets' inputs are scaled from until the first data arrive.
+
+    The env's declared bounds, else a seeded sample of start states widened by its span.
+    """
+    if isinstance(env, BoundedEnv):
+        lo, hi = (np.asarray(x, dtype=np.float64).reshape(-1) for x in env.bounds())
+        if lo.shape == hi.shape == (env.state_dim,):
+            return lo, hi
+    s0 = np.asarray(env.reset_batch(256, stream(seed, "probe")), dtype=np.float64)
+    lo, hi = s0.min(axis=0), s0.max(axis=0)
+    span = np.maximum(hi - lo, 1.0)
+    return lo - span, hi + span
 
 
-@dataclass(frozen=True)
-class _Batch:
-    """One padded batch of pattern rows: ``G`` nets, ``W`` rows each (padding has weight 0)."""
+class FitStrategy(Protocol):
+    """How one cycle fits the nets on the experience (chosen once, from ``config.fit``)."""
 
-    x: torch.Tensor  # float[G, W, n], normalised inputs
-    states: torch.Tensor  # long[G], the nets
-    actions: torch.Tensor  # long[G, W, 1]
-    target_index: torch.Tensor  # long[G, W], into the flat targets of Trainer._targets
-    w: torch.Tensor  # float[G, W]
-    count: torch.Tensor  # float[G], the weight of each net's rows
+    def fit(self, trainer: Trainer) -> float:
+        """Run the cycle's ``sweeps`` of fitted Q-iteration; return the last mean loss."""
+        ...
 
 
-@dataclass(frozen=True)
-class _Patterns:
-    """The counterfactual set of a cycle and its packed pattern batches."""
+class CounterfactualFit:
+    """Every live B_q on all of the counterfactual experience, all nets fitted together.
 
-    cf: CounterfactualSet
-    batches: list[_Batch]
+    Each net's pattern set is every env transition of E read from its automaton state (and
+    its jumps at every visited state), restricted to the consistent rows (``cf.weight``,
+    ``cf.jump_w``).  Rprop adapts each weight's step from the sign of its own gradient only,
+    and no weight of B_q enters another net's loss, so one optimiser over the sum of the
+    per-net losses takes exactly the steps that one optimiser per net would.  The pattern
+    sets are packed once per cycle (:mod:`ltlsynth.synth.packing`).  The targets are read
+    from the nets as they are at the start of each sweep (every sweep moves values one step
+    further backwards, where the paper's schedule moves them through the whole automaton
+    order at once); with ``rprop_carry`` the sweeps of a cycle share Rprop's step sizes.
+    """
+
+    def fit(self, trainer: Trainer) -> float:
+        cfg = trainer.config
+        pats = packing.pack(trainer.counterfactual_set(), trainer.nets, trainer.device)
+        if not pats.batches:
+            return math.nan
+        carried = (
+            torch.optim.Rprop(trainer.nets.parameters(), lr=cfg.rprop_lr)
+            if cfg.rprop_carry
+            else None
+        )
+        loss = math.nan
+        for _ in range(cfg.sweeps):
+            opt = carried or torch.optim.Rprop(trainer.nets.parameters(), lr=cfg.rprop_lr)
+            loss = self.sweep(trainer, pats, opt)
+        return loss
+
+    @staticmethod
+    def sweep(trainer: Trainer, pats: packing.PackedPatterns, opt: torch.optim.Optimizer) -> float:
+        """One sweep: fresh targets, then ``epochs`` Rprop epochs; return the mean loss."""
+        flat = trainer.targets(pats.cf)
+        targets = [flat[b.target_index] for b in pats.batches]
+        per = torch.full((1,), math.nan)
+        for _ in range(trainer.config.epochs):
+            opt.zero_grad(set_to_none=False)
+            per = packing.losses(trainer.nets, pats.batches, targets)
+            per.sum().backward()
+            opt.step()
+        return float(per.detach().mean())
+
+
+class ProjectionFit:
+    """The paper's fit (Section 3): B_q on its projection E_q, accepting states first.
+
+    Targets ``r + γ max_{a' valid at q'} B_q'(s', a')`` are read from the nets as they are at
+    that moment, so values flow backwards through the automaton within one sweep; a
+    transition into the rejecting sink has target ``r``.  A fresh Rprop per net and sweep.
+    """
+
+    def fit(self, trainer: Trainer) -> float:
+        loss = math.nan
+        for _ in range(trainer.config.sweeps):
+            loss = self.sweep(trainer)
+        return loss
+
+    @staticmethod
+    def sweep(trainer: Trainer) -> float:
+        """One backward pass over the automaton states; return the mean loss."""
+        cfg, e, dev, nets = trainer.config, trainer.experience, trainer.device, trainer.nets
+        if len(e) == 0:
+            return math.nan
+        f32 = torch.float32
+        s = torch.as_tensor(e.s, dtype=f32, device=dev)
+        s2 = torch.as_tensor(e.s2, dtype=f32, device=dev)
+        q2 = torch.as_tensor(e.q2, device=dev)
+        a = torch.as_tensor(e.a, device=dev)
+        r = torch.as_tensor(e.r, dtype=f32, device=dev)
+        done = torch.as_tensor(e.done, device=dev)
+        losses: list[float] = []
+        for q in trainer.order:
+            idx = torch.as_tensor(e.projection(q), device=dev)
+            if idx.numel() == 0:
+                continue
+            with torch.no_grad():
+                q2i = q2[idx]
+                # q' = -1 is the rejecting sink (the product folds dead states into it)
+                stop = done[idx] | (q2i < 0) | trainer.dead_t[q2i.clamp(min=0)]
+                qi = q2i.clamp(min=0)
+                nxt = masked_max(nets(s2[idx], qi), trainer.mask_t[qi])
+                target = r[idx] + cfg.gamma * torch.where(stop, torch.zeros_like(nxt), nxt)
+                target = target.clamp(trainer.v_lo, trainer.v_hi)
+            xs, acts = s[idx], a[idx]
+            opt = torch.optim.Rprop(nets.parameters(), lr=cfg.rprop_lr)
+            loss = torch.zeros(())
+            for _ in range(cfg.epochs):
+                opt.zero_grad(set_to_none=False)
+                pred = nets.forward_one(xs, q).gather(1, acts[:, None]).squeeze(1)
+                loss = torch.mean(nets.fit_error(pred, target) ** 2)
+                loss.backward()
+                opt.step()
+            losses.append(float(loss.detach()))
+        return float(np.mean(losses)) if losses else math.nan
+
+
+FIT_STRATEGIES: dict[str, type[FitStrategy]] = {
+    "counterfactual": CounterfactualFit,
+    "projection": ProjectionFit,
+}
 
 
 @dataclass
 class Trainer:
     """LCNFQ on one product, one cycle at a time (so the CLI can show progress and checkpoint).
 
-    ``product`` follows :class:`ltlsynth.product.Product`'s interface.  Call :meth:`run` for the
-    whole algorithm, or :meth:`step` repeatedly until :attr:`finished`.
+    Call :meth:`run` for the whole algorithm, or :meth:`step` repeatedly until
+    :attr:`finished`.  One cycle (:meth:`_step`) reads collect -> fit -> evaluate -> stop.
     """
 
-    product: Any
+    product: ProductLike
     config: LcnfqConfig
     nets: QNets = field(init=False)
     best_nets: QNets = field(init=False)
@@ -421,18 +529,11 @@ class Trainer:
         if self.device.type == "cuda" and not torch.cuda.is_available():
             raise LtlsynthError("--device cuda: CUDA is not available on this machine")
         self.rng = stream(cfg.seed, "train")
-        gen = torch.Generator().manual_seed(cfg.seed)
-        env = p.env
-        box = _input_box(env)
-        if box is None:
-            # no declared bounds: scale from a seeded sample of start states and one random step
-            probe_rng = stream(cfg.seed, "probe")
-            s0 = np.asarray(env.reset_batch(256, probe_rng), dtype=np.float64)
-            lo, hi = s0.min(axis=0), s0.max(axis=0)
-            span = np.maximum(hi - lo, 1.0)
-            box = (lo - span, hi + span)
+        box = _input_box(p.env, cfg.seed)
         r_lo, r_hi = _reward_range(p)
-        self._v_lo, self._v_hi = r_lo / (1.0 - cfg.gamma), r_hi / (1.0 - cfg.gamma)
+        # Q lies in [r_min, r_max] / (1 - γ); clipping the targets to that box keeps the
+        # fitted iteration a contraction where the nets extrapolate wildly.
+        self.v_lo, self.v_hi = r_lo / (1.0 - cfg.gamma), r_hi / (1.0 - cfg.gamma)
         offset = 1.0
         if cfg.value_map == "log":
             if not (r_lo >= 0.0 and 0.0 < r_hi < math.inf):
@@ -440,72 +541,28 @@ class Trainer:
                     "value_map log needs rewards in [0, r_max] with a finite r_max > 0 "
                     f"(this product's are in [{r_lo:g}, {r_hi:g}])"
                 )
-            offset = cfg.log_offset * self._v_hi
+            offset = cfg.log_offset * self.v_hi
         self.nets = QNets(
             p.num_q,
-            env.state_dim,
+            p.env.state_dim,
             p.num_actions,
             cfg.hidden,
             activation=cfg.activation,
             low=box[0],
             high=box[1],
-            generator=gen,
+            generator=torch.Generator().manual_seed(cfg.seed),
             zero_output=cfg.zero_init,
             value_map=cfg.value_map,
             value_offset=offset,
         ).to(self.device)
         self.best_nets = copy.deepcopy(self.nets)
-        self.experience = ExperienceSet(env.state_dim)
-        self._count_box = box
+        self.experience = ExperienceSet(p.env.state_dim)
+        self.count_box = box
         self.mask = mask_table(p)
-        self._mask_t = torch.as_tensor(self.mask, device=self.device)
-        dead = np.asarray(getattr(p, "dead", np.zeros(p.num_q, dtype=bool)), dtype=bool)
-        self._dead_t = torch.as_tensor(dead, device=self.device)
+        self.mask_t = torch.as_tensor(self.mask, device=self.device)
+        self.dead_t = torch.as_tensor(np.asarray(p.dead, dtype=bool), device=self.device)
         self.order = [int(q) for q in p.backward_order()]
-
-    # ------------------------------------------------------------------ acting
-    def greedy(self, nets: QNets | None = None) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
-        """The greedy chooser ``(s, q) -> argmax_{a valid at q} B_q(s, a)`` of ``nets``."""
-        n = self.nets if nets is None else nets
-        return make_greedy(n, self.mask, self.device)
-
-    def values_fn(self) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
-        """``(s, q) -> B_q(s, ·)`` as float64 numpy, -inf at invalid actions (for exploration)."""
-        nets, mask_t, dev = self.nets, self._mask_t, self.device
-
-        def values(s: np.ndarray, q: np.ndarray) -> np.ndarray:
-            with torch.no_grad():
-                st = torch.as_tensor(s, dtype=torch.float32, device=dev)
-                qt = torch.as_tensor(q, device=dev).long()
-                v = nets(st, qt)
-                v = torch.where(mask_t[qt], v, torch.full_like(v, -math.inf))
-            return v.cpu().double().numpy()
-
-        return values
-
-    def value_s0(self, nets: QNets | None = None) -> float:
-        """``U(s0) = max_a B_q0(s0, a)``, averaged over the fixed test runs' start states."""
-        n = self.nets if nets is None else nets
-        batch = self.product.reset(self.config.test_runs, self._test_rng())
-        with torch.no_grad():
-            v = _max_valid(n, batch.s, batch.q, self._mask_t, self.device)
-        return float(v.mean())
-
-    def _visit_counts(self) -> VisitCounts | None:
-        """The visit counts of the experience so far (None unless ``explore_counts`` is set)."""
-        cell = self.config.explore_counts
-        if cell is None:
-            return None
-        lo, hi = self._count_box
-        try:
-            counts = VisitCounts.grid(lo, hi, cell, self.product.num_q)
-        except ValueError as exc:
-            raise LtlsynthError(f"bad LCNFQ option: explore_counts: {exc}") from exc
-        counts.add(self.experience.s, self.experience.q)
-        return counts
-
-    def _test_rng(self) -> np.random.Generator:
-        return stream(self.config.seed, "test")
+        self.fitter: FitStrategy = FIT_STRATEGIES[cfg.fit]()
 
     # ------------------------------------------------------------------ one cycle
     @property
@@ -514,7 +571,7 @@ class Trainer:
         return bool(self.stop_reason)
 
     def step(self) -> CycleRecord:
-        """Run one cycle (collect, fit backwards, evaluate) and apply the stopping rules.
+        """Run one cycle (collect, fit, evaluate) and apply the stopping rules.
 
         Torch runs with ``config.threads`` intra-op threads during the cycle (restored after):
         the nets are small, so one thread is fastest, and a fixed count keeps float
@@ -528,17 +585,33 @@ class Trainer:
             torch.set_num_threads(before)
 
     def _step(self) -> CycleRecord:
-        cfg, p = self.config, self.product
         t0 = time.perf_counter()
+        eps = self._collect()
+        loss = self.fitter.fit(self)
+        res = rollout(
+            self.product,
+            self.greedy(),
+            self.config.test_runs,
+            self.config.horizon,
+            self._test_rng(),
+        )
+        rec = self._record(eps, loss, res, time.perf_counter() - t0)
+        self._keep_best(rec)
+        self._apply_stopping_rules()
+        return rec
+
+    def _collect(self) -> float:
+        """Add this cycle's exploration episodes to E (within the budget); return ε."""
+        cfg = self.config
         eps = cfg.epsilon(self.cycle)
         budget = None if cfg.max_samples is None else cfg.max_samples - len(self.experience)
         if budget is None or budget > 0:
             collect_episodes(
-                p,
+                self.product,
                 self.experience,
                 episodes=cfg.episodes,
                 length=cfg.episode_length,
-                epsilon=np.where(np.arange(cfg.episodes) < cfg.greedy_episodes, 0.0, eps),
+                epsilon=eps,
                 values=None if self.cycle == 0 else self.values_fn(),
                 rng=self.rng,
                 max_new=budget,
@@ -548,18 +621,10 @@ class Trainer:
             )
         if self.cycle == 0 and len(self.experience):
             self._scale_from_data()
-        loss = math.nan
-        if cfg.fit == "counterfactual":
-            pats = self._patterns(self._counterfactual_set())
-            carried = None
-            if cfg.rprop_carry:
-                carried = torch.optim.Rprop(self.nets.parameters(), lr=cfg.rprop_lr)
-            for _ in range(cfg.sweeps):
-                loss = self._fit_counterfactual(pats, carried)
-        else:
-            for _ in range(cfg.sweeps):
-                loss = self._fit_backwards()
-        res = rollout(p, self.greedy(), cfg.test_runs, cfg.horizon, self._test_rng())
+        return eps
+
+    def _record(self, eps: float, loss: float, res: RolloutResult, seconds: float) -> CycleRecord:
+        eval_steps = (self.history[-1].eval_steps if self.history else 0) + res.steps
         rec = CycleRecord(
             cycle=self.cycle,
             samples=len(self.experience),
@@ -567,14 +632,16 @@ class Trainer:
             value_s0=self.value_s0(),
             success_rate=res.success_rate,
             loss=loss,
-            seconds=self.seconds + (time.perf_counter() - t0),
-            eval_steps=(self.history[-1].eval_steps if self.history else 0) + res.steps,
-            env_steps=len(self.experience)
-            + (self.history[-1].eval_steps if self.history else 0)
-            + res.steps,
+            seconds=self.seconds + seconds,
+            eval_steps=eval_steps,
+            env_steps=len(self.experience) + eval_steps,
         )
         self.seconds = rec.seconds
         self.history.append(rec)
+        return rec
+
+    def _keep_best(self, rec: CycleRecord) -> None:
+        """Keep the nets of the best test success so far (the later on ties)."""
         if rec.success_rate >= 1.0:
             self.perfect_cycles += 1
         if rec.success_rate > self.best_success:
@@ -585,6 +652,9 @@ class Trainer:
             self.best_success = rec.success_rate
             self.best_cycle = rec.cycle
             self.best_nets.load_state_dict(self.nets.state_dict())
+
+    def _apply_stopping_rules(self) -> None:
+        cfg = self.config
         self.cycle += 1
         done_after = cfg.stop_after_perfect
         if done_after is not None and self.perfect_cycles >= done_after:
@@ -593,7 +663,51 @@ class Trainer:
             self.stop_reason = f"no improvement for {cfg.patience} cycles"
         elif self.cycle >= cfg.cycles:
             self.stop_reason = f"cycle budget ({cfg.cycles})"
-        return rec
+
+    # ------------------------------------------------------------------ acting
+    def greedy(self, nets: QNets | None = None) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+        """The greedy chooser ``(s, q) -> argmax_{a valid at q} B_q(s, a)`` of ``nets``."""
+        return make_greedy(self.nets if nets is None else nets, self.mask, self.device)
+
+    def values_fn(self) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+        """``(s, q) -> B_q(s, ·)`` as float64 numpy, -inf at invalid actions (for exploration)."""
+        nets, mask_t, dev = self.nets, self.mask_t, self.device
+
+        def values(s: np.ndarray, q: np.ndarray) -> np.ndarray:
+            with torch.no_grad():
+                st = torch.as_tensor(s, dtype=torch.float32, device=dev)
+                qt = torch.as_tensor(q, device=dev).long()
+                v = masked_values(nets(st, qt), mask_t[qt])
+            return v.cpu().double().numpy()
+
+        return values
+
+    def value_s0(self, nets: QNets | None = None) -> float:
+        """``U(s0) = max_a B_q0(s0, a)``, averaged over the fixed test runs' start states."""
+        n = self.nets if nets is None else nets
+        batch = self.product.reset(self.config.test_runs, self._test_rng())
+        with torch.no_grad():
+            st = torch.as_tensor(batch.s, dtype=torch.float32, device=self.device)
+            qt = torch.as_tensor(batch.q, device=self.device).long()
+            v = masked_max(n(st, qt), self.mask_t[qt])
+        return float(v.mean())
+
+    def _visit_counts(self) -> VisitCounts | None:
+        """The visit counts of the experience so far (None unless ``explore_counts`` is set)."""
+        cell = self.config.explore_counts
+        if cell is None:
+            return None
+        lo, hi = self.count_box
+        actions = self.mask.shape[1] if self.config.count_actions else 0
+        try:
+            counts = VisitCounts.grid(lo, hi, cell, self.product.num_q, actions)
+        except ValueError as exc:
+            raise LtlsynthError(f"bad LCNFQ option: explore_counts: {exc}") from exc
+        counts.add(self.experience.s, self.experience.q, self.experience.a)
+        return counts
+
+    def _test_rng(self) -> np.random.Generator:
+        return stream(self.config.seed, "test")
 
     def _scale_from_data(self) -> None:
         """Fix the input box to the states seen in the first collection round (+25% margin)."""
@@ -604,150 +718,23 @@ class Trainer:
         self.nets.set_input_box(lo - margin, hi + margin)
         self.best_nets.set_input_box(lo - margin, hi + margin)
 
-    def _fit_backwards(self) -> float:
-        """Fit every B_q on E_q, accepting states first (Section 3); return the mean loss."""
-        cfg, e = self.config, self.experience
-        if len(e) == 0:
-            return math.nan
-        dev = self.device
-        s = torch.as_tensor(e.s, dtype=torch.float32, device=dev)
-        s2 = torch.as_tensor(e.s2, dtype=torch.float32, device=dev)
-        q2 = torch.as_tensor(e.q2, device=dev)
-        a = torch.as_tensor(e.a, device=dev)
-        r = torch.as_tensor(e.r, dtype=torch.float32, device=dev)
-        done = torch.as_tensor(e.done, device=dev)
-        losses: list[float] = []
-        for q in self.order:
-            idx_np = e.projection(q)
-            if idx_np.size == 0:
-                continue
-            idx = torch.as_tensor(idx_np, device=dev)
-            with torch.no_grad():
-                q2i = q2[idx]
-                # q' = -1 is the rejecting sink (the product folds dead states into it)
-                stop = done[idx] | (q2i < 0) | self._dead_t[q2i.clamp(min=0)]
-                nxt = _max_valid(self.nets, s2[idx], q2i.clamp(min=0), self._mask_t, dev)
-                target = r[idx] + cfg.gamma * torch.where(stop, torch.zeros_like(nxt), nxt)
-                # Q lies in [r_min, r_max] / (1 - γ); clipping the targets to that box keeps
-                # the fitted iteration a contraction where the nets extrapolate wildly.
-                target = target.clamp(self._v_lo, self._v_hi)
-            xs, acts = s[idx], a[idx]
-            opt = torch.optim.Rprop(self.nets.parameters(), lr=cfg.rprop_lr)
-            loss = torch.zeros(())
-            for _ in range(cfg.epochs):
-                opt.zero_grad(set_to_none=False)
-                pred = self.nets.forward_one(xs, q).gather(1, acts[:, None]).squeeze(1)
-                loss = torch.mean(self.nets.fit_error(pred, target) ** 2)
-                loss.backward()
-                opt.step()
-            losses.append(float(loss.detach()))
-        return float(np.mean(losses)) if losses else math.nan
-
-    def _counterfactual_set(self) -> CounterfactualSet:
+    # ------------------------------------------------------------------ fitting helpers
+    def counterfactual_set(self) -> CounterfactualSet:
         """E expanded to every live automaton state (:func:`counterfactual`).
 
         The random reward term of the counterfactual rows (if the product has one) is drawn
-        from a generator seeded by ``(seed, cycle)``, so a resumed run redraws the same.
+        from the cycle's own "reward_noise" stream, so a resumed run redraws the same.
         """
         noise = stream(self.config.seed, "reward_noise", self.cycle)
         return counterfactual(self.product, self.experience, self.order, noise)
 
-    def _fit_counterfactual(
-        self, pats: _Patterns, opt: torch.optim.Optimizer | None = None
-    ) -> float:
-        """Fit every live B_q on all of the counterfactual experience; return the mean loss.
-
-        Each net's pattern set is every env transition of E read from its automaton state
-        (and its jumps at every visited state), restricted to the consistent rows
-        (``cf.weight``, ``cf.jump_w``).  The nets are fitted together: Rprop adapts each
-        weight's step from the sign of its own gradient only, and no weight of B_q enters
-        another net's loss, so one optimiser over the sum of the per-net losses takes exactly
-        the steps that one optimiser per net would.  The pattern sets are packed into a few
-        padded batches (:class:`_Patterns`), so a net pays only for its own patterns and an
-        Rprop epoch is a handful of batched matmuls whatever the number of nets.  The targets
-        are read from the nets as they are at the start of the sweep (every sweep moves
-        values one automaton step further backwards, where the paper's schedule moves them
-        through the whole order at once; ``sweeps`` sets how many per cycle).  ``opt``, when
-        given, carries Rprop's step sizes over from an earlier sweep of the same cycle.
-        """
-        cfg = self.config
-        if not pats.batches:
-            return math.nan
-        flat_target = self._targets(pats)
-        if opt is None:
-            opt = torch.optim.Rprop(self.nets.parameters(), lr=cfg.rprop_lr)
-        targets = [flat_target[b.target_index] for b in pats.batches]
-        per = torch.full((1,), math.nan)
-        for _ in range(cfg.epochs):
-            opt.zero_grad(set_to_none=False)
-            per = self._batch_losses(pats.batches, targets)
-            per.sum().backward()
-            opt.step()
-        return float(per.detach().mean())
-
-    def _batch_losses(
-        self, batches: Sequence[_Batch], targets: Sequence[torch.Tensor]
-    ) -> torch.Tensor:
-        """The loss of each net of the packed batches (weighted mean squared fit error)."""
-        losses = []
-        for b, tgt in zip(batches, targets, strict=True):
-            pred = self.nets.head(b.x, b.states).gather(2, b.actions).squeeze(2)  # [G, W]
-            err = self.nets.fit_error(pred, tgt)
-            losses.append((b.w * err**2).sum(dim=1) / b.count)
-        return torch.cat(losses)
-
-    def _patterns(self, cf: CounterfactualSet) -> _Patterns:
-        """Pack the consistent rows of ``cf`` into padded per-net batches (once per cycle)."""
-        dev, f32 = self.device, torch.float32
-        n, k = cf.s.shape[0], cf.states.shape[0]
-        m, u = cf.jump_w.shape
-        x_all = torch.as_tensor(cf.s, dtype=f32, device=dev)
-        if m:
-            x_all = torch.cat([x_all, torch.as_tensor(cf.visited, dtype=f32, device=dev)])
-        # the pattern rows of each net slot: (input row, action, flat target index, weight)
-        rows: list[tuple[np.ndarray, ...]] = []
-        slot = {int(q): j for j, q in enumerate(cf.states.tolist())}
-        slot_of_jump = np.asarray([slot[int(q)] for q in cf.jump_q.tolist()], dtype=np.int64)
-        for j in range(k):
-            i = np.flatnonzero(cf.weight[j])
-            parts = [(i, cf.a[i], j * n + i, cf.weight[j, i])]
-            for mm in np.flatnonzero(slot_of_jump == j).tolist():
-                v = np.flatnonzero(cf.jump_w[mm])
-                act = np.full(v.size, cf.jump_a[mm], dtype=np.int64)
-                parts.append((n + v, act, k * n + mm * u + v, cf.jump_w[mm, v]))
-            rows.append(tuple(np.concatenate(c) for c in zip(*parts, strict=True)))
-        batches = []
-        for group in pad_buckets([r_[0].size for r_ in rows]):
-            width = max(rows[j][0].size for j in group)
-            xi = np.zeros((len(group), width), dtype=np.int64)
-            ai = np.zeros((len(group), width), dtype=np.int64)
-            ti = np.zeros((len(group), width), dtype=np.int64)
-            wi = np.zeros((len(group), width), dtype=np.float64)
-            for g, j in enumerate(group):
-                size = rows[j][0].size
-                xi[g, :size], ai[g, :size], ti[g, :size], wi[g, :size] = rows[j]
-            w = torch.as_tensor(wi, dtype=f32, device=dev)
-            with torch.no_grad():
-                x = self.nets.normalise(x_all[torch.as_tensor(xi, device=dev)])  # [G, W, n]
-            batches.append(
-                _Batch(
-                    x=x,
-                    states=torch.as_tensor(cf.states[group], device=dev),
-                    actions=torch.as_tensor(ai, device=dev)[:, :, None],
-                    target_index=torch.as_tensor(ti, device=dev),
-                    w=w,
-                    count=w.sum(dim=1).clamp(min=1e-12),
-                )
-            )
-        return _Patterns(cf=cf, batches=batches)
-
-    def _targets(self, pats: _Patterns) -> torch.Tensor:
+    def targets(self, cf: CounterfactualSet) -> torch.Tensor:
         """The fitted Q-iteration targets of every counterfactual row, flat (env, then jumps).
 
         ``r + γ max_{a' valid at q'} B_q'(s', a')`` from the nets as they are now, ``r``
         where the row ends in the sink; clipped to the value range.
         """
-        cf, cfg, dev, f32 = pats.cf, self.config, self.device, torch.float32
+        cfg, dev, f32 = self.config, self.device, torch.float32
         n = cf.s.shape[0]
         with torch.no_grad():
             v2 = self._max_valid_all(torch.as_tensor(cf.s2, dtype=f32, device=dev))  # [Q, N]
@@ -756,23 +743,22 @@ class Trainer:
             done = torch.as_tensor(cf.done, device=dev)
             r = torch.as_tensor(cf.r, dtype=f32, device=dev)
             target = r + cfg.gamma * torch.where(done, torch.zeros_like(nxt), nxt)
-            targets = [target.clamp(self._v_lo, self._v_hi).reshape(-1)]
+            out = [target.clamp(self.v_lo, self.v_hi).reshape(-1)]
             if cf.jump_q.shape[0]:
-                vis = torch.as_tensor(cf.visited, dtype=f32, device=dev)
-                vv = self._max_valid_all(vis)  # [Q, U]
+                vv = self._max_valid_all(torch.as_tensor(cf.visited, dtype=f32, device=dev))
                 jq2 = torch.as_tensor(cf.jump_q2, device=dev)
                 jn = vv[jq2.clamp(min=0)]
                 jn = torch.where((jq2 >= 0)[:, None], jn, torch.zeros_like(jn))
                 jt = torch.as_tensor(cf.jump_r, dtype=f32, device=dev) + cfg.gamma * jn
-                targets.append(jt.clamp(self._v_lo, self._v_hi).reshape(-1))
-            return torch.cat(targets)
+                out.append(jt.clamp(self.v_lo, self.v_hi).reshape(-1))
+            return torch.cat(out)
 
     def _max_valid_all(self, s: torch.Tensor) -> torch.Tensor:
-        """``max_{a valid at q} B_q(s, a)`` for every automaton state q: ``[Q, N]``."""
-        vals = self.nets.forward_all(s)
-        vals = torch.where(self._mask_t[:, None, :], vals, torch.full_like(vals, -math.inf))
-        return self.nets.to_value(vals.max(dim=2).values)
+        """``max_{a valid at q} B_q(s, a)`` for every automaton state q, as values: ``[Q, N]``."""
+        scores = masked_values(self.nets.forward_all(s), self.mask_t[:, None, :])
+        return self.nets.to_value(scores.max(dim=2).values)
 
+    # ------------------------------------------------------------------ results, snapshots
     def run(self, on_cycle: Callable[[Trainer, CycleRecord], None] | None = None) -> LcnfqResult:
         """Run cycles until a stopping rule fires; call ``on_cycle`` after each."""
         while not self.finished:
@@ -793,7 +779,6 @@ class Trainer:
             env_steps=len(self.experience) + (self.history[-1].eval_steps if self.history else 0),
         )
 
-    # ------------------------------------------------------------------ snapshots
     def state_dict(self) -> dict[str, Any]:
         """Everything needed to resume: nets, best nets, experience, RNG state, counters.
 
@@ -837,30 +822,6 @@ class Trainer:
         self.stop_reason = str(d["stop_reason"])
 
 
-def pad_buckets(sizes: list[int], slack: float = 1.5) -> list[list[int]]:
-    """Group the indices of ``sizes`` (pattern-set sizes) into batches padded to their largest.
-
-    Indices with size 0 are left out.  The rest, largest first (ties by index), join the
-    current batch while padding it to its first (largest) member's size keeps it within
-    ``slack`` times the patterns it really holds; otherwise they open a new batch.  So the
-    padded work is at most ``slack`` times the real work, in as few batches as that allows
-    for a greedy pass.
-    """
-    if slack < 1.0:
-        raise ValueError("slack must be >= 1")
-    order = sorted((i for i, n in enumerate(sizes) if n > 0), key=lambda i: (-sizes[i], i))
-    out: list[list[int]] = []
-    width = held = 0
-    for i in order:
-        if out and width * (len(out[-1]) + 1) <= slack * (held + sizes[i]):
-            out[-1].append(i)
-            held += sizes[i]
-        else:
-            out.append([i])
-            width = held = sizes[i]
-    return out
-
-
 def _rng_state_to_plain(state: dict[str, Any]) -> dict[str, Any]:
     # 128-bit PCG64 words do not survive every serialiser as ints; keep them as decimal strings.
     def conv(x: Any) -> Any:
@@ -884,18 +845,6 @@ def _rng_state_from_plain(state: dict[str, Any]) -> dict[str, Any]:
     return dict(conv(state))
 
 
-def _max_valid(
-    nets: QNets, s: Any, q: Any, mask_t: torch.Tensor, device: torch.device
-) -> torch.Tensor:
-    st = torch.as_tensor(s, dtype=torch.float32, device=device)
-    qt = torch.as_tensor(q, device=device).long()
-    vals = nets(st, qt)
-    m = mask_t[qt]
-    vals = torch.where(m, vals, torch.full_like(vals, -math.inf))
-    best = vals.max(dim=1).values
-    return torch.where(torch.isfinite(best), best, torch.zeros_like(best))
-
-
 def make_greedy(
     nets: QNets, mask: np.ndarray, device: torch.device | str = "cpu"
 ) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
@@ -907,15 +856,13 @@ def make_greedy(
         with torch.no_grad():
             st = torch.as_tensor(s, dtype=torch.float32, device=dev)
             qt = torch.as_tensor(q, device=dev).long()
-            vals = nets(st, qt)
-            vals = torch.where(mask_t[qt], vals, torch.full_like(vals, -math.inf))
-            return vals.argmax(dim=1).cpu().numpy().astype(np.int64)
+            return masked_argmax(nets(st, qt), mask_t[qt]).cpu().numpy().astype(np.int64)
 
     return choose
 
 
 def train(
-    product: Any,
+    product: ProductLike,
     config: LcnfqConfig | None = None,
     on_cycle: Callable[[Trainer, CycleRecord], None] | None = None,
 ) -> LcnfqResult:

@@ -34,7 +34,7 @@ import numpy as np
 import torch
 from torch import nn
 
-__all__ = ["ACTIVATIONS", "VALUE_MAPS", "QNets"]
+__all__ = ["ACTIVATIONS", "VALUE_MAPS", "QNets", "masked_argmax", "masked_max", "masked_values"]
 
 ACTIVATIONS = ("tanh", "relu")
 VALUE_MAPS = ("identity", "log")
@@ -222,3 +222,19 @@ class QNets(nn.Module):
         centre = self.centre.detach().cpu().double().numpy()
         half = 1.0 / self.inv_half.detach().cpu().double().numpy()
         return centre - half, centre + half
+
+
+def masked_values(vals: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """``vals`` with the actions that ``mask`` (same shape, or broadcastable) forbids at -inf."""
+    return torch.where(mask, vals, torch.full_like(vals, -math.inf))
+
+
+def masked_max(vals: torch.Tensor, mask: torch.Tensor, empty: float = 0.0) -> torch.Tensor:
+    """``max`` over the last axis of the valid actions; ``empty`` where none is valid."""
+    best = masked_values(vals, mask).max(dim=-1).values
+    return torch.where(torch.isfinite(best), best, torch.full_like(best, empty))
+
+
+def masked_argmax(vals: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """The first valid action of largest value along the last axis (ties: the lowest)."""
+    return masked_values(vals, mask).argmax(dim=-1)
