@@ -24,16 +24,23 @@ from ltlsynth.errors import PolicyError, SpecError
 if TYPE_CHECKING:
     from ltlsynth.product import Product
     from ltlsynth.spec import Spec
+    from ltlsynth.synth.baselines.fvi import FviConfig
+    from ltlsynth.synth.baselines.vq import VqConfig
     from ltlsynth.synth.lcnfq import CycleRecord, LcnfqConfig, Trainer
     from ltlsynth.synth.policy import Policy
 
 __all__ = [
+    "ALGORITHMS",
     "SynthOutcome",
     "count_cell",
     "evaluate",
+    "failure",
+    "fvi_config",
     "lcnfq_config",
     "summary",
     "synthesise",
+    "synthesise_baseline",
+    "vq_config",
 ]
 
 #: Called after every cycle with the trainer and the cycle's record (progress lines, bars).
@@ -48,19 +55,10 @@ def count_cell(spec: Spec, moves: float | None) -> float | None:
     cell; other environments have no notion of a move length here, so they explore without
     counts.  ``moves`` None: no counts.
     """
-    from ltlsynth.envs.maps import MapEnv
-
     if moves is None:
         return None
-    env = spec.load_env()
-    env = getattr(env, "env", env)  # a spec with inline regions wraps its environment
-    if not isinstance(env, MapEnv):
-        return None
-    dy = env.spec.dynamics
-    longest = {"uniform": dy.step_max, "fixed": dy.step_length}.get(
-        dy.step, dy.step_length + 3.0 * dy.step_sigma
-    )
-    return moves * longest if longest > 0 else None
+    longest = _longest_move(spec)
+    return moves * longest if longest is not None and longest > 0 else None
 
 
 def lcnfq_config(spec: Spec, **overrides: Any) -> LcnfqConfig:
@@ -99,6 +97,63 @@ def lcnfq_config(spec: Spec, **overrides: Any) -> LcnfqConfig:
     return cfg
 
 
+#: The algorithms of ``ltlsynth synth --algo``.
+ALGORITHMS = ("lcnfq", "vq", "fvi")
+
+#: FVI's support box reaches this many longest moves around the start states on a map.
+FVI_RADIUS_MOVES = 25.0
+
+
+def _longest_move(spec: Spec) -> float | None:
+    from ltlsynth.envs.maps import MapEnv
+
+    env = spec.load_env()
+    env = getattr(env, "env", env)
+    if not isinstance(env, MapEnv):
+        return None
+    dy = env.spec.dynamics
+    return float(
+        {"uniform": dy.step_max, "fixed": dy.step_length}.get(
+            dy.step, dy.step_length + 3.0 * dy.step_sigma
+        )
+    )
+
+
+def vq_config(spec: Spec, **overrides: Any) -> VqConfig:
+    """The VQ baseline's configuration of ``spec`` (its defaults < the spec < overrides).
+
+    The spec fixes the seed, discount, episode length and test horizon; LCNFQ's sample
+    budget is not VQ's (the paper's VQ needs several times more samples).
+    """
+    from ltlsynth.synth.baselines.vq import VqConfig
+
+    o = spec.options
+    kw: dict[str, Any] = {
+        "seed": o.seed,
+        "gamma": min(o.discount, 0.999999),
+        "episode_length": o.episode_length,
+        "test_horizon": o.horizon,
+    }
+    kw.update({k: v for k, v in overrides.items() if v is not None})
+    return VqConfig(**kw)
+
+
+def fvi_config(spec: Spec, **overrides: Any) -> FviConfig:
+    """The FVI baseline's configuration of ``spec``: on a map, support within 25 moves of s0."""
+    from ltlsynth.synth.baselines.fvi import FviConfig
+
+    o = spec.options
+    move = _longest_move(spec)
+    kw: dict[str, Any] = {
+        "seed": o.seed,
+        "gamma": min(o.discount, 0.999999),
+        "test_horizon": o.horizon,
+        "radius": None if move is None else FVI_RADIUS_MOVES * move,
+    }
+    kw.update({k: v for k, v in overrides.items() if v is not None})
+    return FviConfig(**kw)
+
+
 @dataclass
 class SynthOutcome:
     """What :func:`synthesise` returns: the policy, the product it is for, the summary."""
@@ -115,14 +170,21 @@ def synthesise(
     resume: str | None = None,
     on_cycle: OnCycle | None = None,
     checkpoint: bool = True,
+    algo: str = "lcnfq",
     **overrides: Any,
 ) -> SynthOutcome:
-    """Train LCNFQ on the spec at ``spec_path``; write ``output`` (and checkpoints) atomically.
+    """Train on the spec at ``spec_path``; write ``output`` (and checkpoints) atomically.
 
-    With ``checkpoint`` (and an ``output``) a snapshot ``OUTPUT.ckpt`` is written atomically
-    after every cycle and removed at the end; ``resume`` goes on from one, computing exactly
-    what the uninterrupted run would have.  ``output`` None: write nothing (benchmarks).
+    ``algo``: "lcnfq" (the default), or a Table 1 baseline, "vq" or "fvi"
+    (:func:`synthesise_baseline`; ``overrides`` are then its config's fields).  With
+    ``checkpoint`` (and an ``output``) LCNFQ writes a snapshot ``OUTPUT.ckpt`` atomically
+    after every cycle and removes it at the end; ``resume`` goes on from one, computing
+    exactly what the uninterrupted run would have.  ``output`` None: write nothing.
     """
+    if algo != "lcnfq":
+        if resume is not None:
+            raise SpecError(f"--resume works with LCNFQ only, not with {algo}")
+        return synthesise_baseline(spec_path, output, algo, **overrides)
     from ltlsynth.spec import load_spec
     from ltlsynth.synth.lcnfq import LcnfqConfig, Trainer
     from ltlsynth.synth.policy import (
@@ -202,10 +264,14 @@ def summary(trainer: Trainer) -> dict[str, Any]:
     ``env_steps`` is every environment step the learner took, its greedy test runs
     included (they choose the kept policy and stop the training).
     """
+    import numpy as np
+
     res = trainer.result()
     best = res.best if res.history else None
+    visits = np.bincount(trainer.experience.q, minlength=trainer.product.num_q)
     return {
         "algorithm": "lcnfq",
+        "visits": [int(v) for v in visits],
         "samples": res.samples,
         "env_steps": res.env_steps,
         "cycles": len(res.history),
@@ -246,3 +312,118 @@ def evaluate(
         "what": "P(at least one accepting-frontier hit within H and alive at H)",
         "env_steps": int(out.steps),
     }
+
+
+def synthesise_baseline(
+    spec_path: str | Path, output: Path | None, algo: str, **overrides: Any
+) -> SynthOutcome:
+    """Run the VQ or FVI baseline on the spec; the same Policy type and file as LCNFQ's."""
+    from ltlsynth.spec import load_spec
+    from ltlsynth.synth.policy import policy_from_nets, save_policy
+
+    if algo not in ALGORITHMS:
+        raise SpecError(f"unknown algorithm {algo!r} (expected one of {', '.join(ALGORITHMS)})")
+    spec = load_spec(spec_path)
+    product = spec.product()
+    model: Any
+    if algo == "vq":
+        from ltlsynth.synth.baselines.vq import train_vq
+
+        vcfg = vq_config(spec, **overrides)
+        vres = train_vq(product, vcfg)
+        model, cfg_dict, history = vres.model, vcfg.to_dict(), vres.history
+        summ: dict[str, Any] = {
+            "samples": vres.samples,
+            "env_steps": vres.env_steps,
+            "cycles": vres.episodes,
+            "seconds": round(vres.seconds, 3),
+            "value_s0": vres.value_s0,
+            "success_rate": vres.success_rate,
+            "best_cycle": vres.episodes - 1,
+            "test_runs": vcfg.test_runs,
+            "horizon": vcfg.horizon,
+            "stop_reason": vres.stop_reason,
+            "seed": vcfg.seed,
+            "centroids": vres.centroids,
+            "visits": vres.centroids,
+        }
+    else:
+        from ltlsynth.synth.baselines.fvi import train_fvi
+
+        fcfg = fvi_config(spec, **overrides)
+        fres = train_fvi(product, fcfg)
+        model, cfg_dict, history = fres.model, fcfg.to_dict(), fres.history
+        summ = {
+            "samples": fres.samples,
+            "env_steps": fres.env_steps,
+            "cycles": fres.iterations,
+            "seconds": round(fres.seconds, 3),
+            "value_s0": fres.value_s0,
+            "success_rate": fres.success_rate,
+            "best_cycle": fres.iterations - 1,
+            "test_runs": fcfg.test_runs,
+            "horizon": fcfg.test_horizon,
+            "stop_reason": fres.stop_reason,
+            "seed": fcfg.seed,
+        }
+    summ = {"algorithm": algo, **summ}
+    policy = policy_from_nets(
+        model,
+        product,
+        config=cfg_dict,
+        history=history,
+        summary=summ,
+        spec_text=spec.text,
+        spec_sha256=spec.sha256,
+        spec_path=str(spec_path),
+        env_ref=spec.env_ref,
+        seed=int(summ["seed"]),
+        algorithm=algo,
+    )
+    if output is not None:
+        save_policy(policy, output)
+        summ["policy"] = str(output)
+    return SynthOutcome(policy, product, summ)
+
+
+def failure(outcome: SynthOutcome, threshold: float | None) -> str | None:
+    """Why the synthesis failed, in one line, or None when it did not.
+
+    It failed when the kept policy's test success is below ``threshold`` (the spec's), or,
+    without one, when no test run succeeded.  The line names what failed: accepting
+    automaton states that exploration never reached, else how the greedy test runs ended.
+    """
+    import numpy as np
+
+    from ltlsynth.synth.lcnfq import rollout, stream
+
+    summ = outcome.summary
+    rate = summ.get("success_rate") or 0.0
+    if (rate >= threshold) if threshold is not None else rate > 0:
+        return None
+    need = f"the threshold {threshold:g}" if threshold is not None else "any success"
+    head = f"greedy success {rate:.0%} on {summ['test_runs']} test runs misses {need}"
+    product = outcome.product
+    acc = [int(q) for q in product.accepting_states]
+    visits = summ.get("visits")
+    if visits is not None and acc and not any(visits[q] for q in acc):
+        names = ", ".join(str(q) for q in acc)
+        return (
+            f"{head}: no test run reached the accepting frontier: the accepting automaton "
+            f"state(s) {names} were never reached during exploration ({summ['samples']} "
+            "samples); try more samples or episodes"
+        )
+    out = rollout(
+        product,
+        outcome.policy.act,
+        int(summ["test_runs"]),
+        int(summ["horizon"]),
+        stream(int(summ["seed"]), "test"),
+    )
+    died = int((~np.asarray(out.alive)).sum())
+    never = int((np.asarray(out.alive) & (np.asarray(out.hits) == 0)).sum())
+    return (
+        f"{head}: of its test runs, {died} entered the rejecting sink (violated the "
+        f"property) and {never} stayed alive without reaching the accepting frontier "
+        f"within {summ['horizon']} steps"
+    )

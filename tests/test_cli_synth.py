@@ -153,3 +153,27 @@ def test_count_based_exploration_cells_follow_the_map_moves() -> None:
     assert lcnfq_config(load_spec(specs / "room_reach_avoid.ltl")).explore_counts is None
     cfg = lcnfq_config(load_spec(specs / "room_reach_avoid.ltl"), explore_counts=0.5)
     assert cfg.explore_counts == 0.5
+
+
+def test_missed_threshold_warns_and_exits_3_unless_allowed(tmp_path: Path) -> None:
+    """Episodes of one step never reach the goal (4 cells away): threshold 0.5 is missed."""
+    spec = tmp_path / "hard.ltl"
+    text = SPEC.replace("option runs = 200", "option threshold = 0.5")
+    spec.write_text(text.replace("option episode_length = 30", "option episode_length = 1"))
+    out = tmp_path / "p.pt"
+    r = CliRunner().invoke(main, ["synth", str(spec), "-o", str(out), "-q", *FAST])
+    assert r.exit_code == 3, r.output
+    warn = [ln for ln in r.stderr.splitlines() if ln.startswith("ltlsynth: warning")]
+    assert len(warn) == 1 and "misses the threshold 0.5" in warn[0]
+    assert "never reached during exploration" in warn[0]
+    assert out.exists()  # the policy is still written, for inspection
+    r = CliRunner().invoke(main, ["synth", str(spec), "-o", str(out), "-q", "--allow-fail", *FAST])
+    assert r.exit_code == 0 and "misses the threshold" in r.stderr
+
+
+def test_no_success_at_all_is_a_failure_without_a_threshold(tmp_path: Path) -> None:
+    spec = tmp_path / "short.ltl"
+    spec.write_text(SPEC.replace("option episode_length = 30", "option episode_length = 1"))
+    r = CliRunner().invoke(main, ["run", str(spec), "-o", str(tmp_path / "p.pt"), "-q", *FAST])
+    assert r.exit_code == 3
+    assert "misses any success" in r.stderr and "check:" in r.stdout

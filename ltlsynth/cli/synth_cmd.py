@@ -15,13 +15,14 @@ checker exists, *evaluate* is :func:`ltlsynth.pipeline.evaluate`.
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 from typing import Any
 
 import click
 
 from ltlsynth.errors import SpecError
-from ltlsynth.pipeline import SynthOutcome, evaluate, synthesise
+from ltlsynth.pipeline import ALGORITHMS, SynthOutcome, evaluate, failure, synthesise
 
 __all__ = ["run", "synth"]
 
@@ -78,6 +79,18 @@ def _common_options(f: Any) -> Any:
             is_flag=True,
             help="Print the summary as one JSON object on stdout.",
         ),
+        click.option(
+            "--algo",
+            type=click.Choice(list(ALGORITHMS)),
+            default="lcnfq",
+            show_default=True,
+            help="LCNFQ, or a baseline of the paper's Table 1 (Voronoi quantiser, FVI).",
+        ),
+        click.option(
+            "--allow-fail",
+            is_flag=True,
+            help="Exit 0 even when the policy misses the spec's threshold (still warns).",
+        ),
         click.option("-q", "--quiet", is_flag=True, help="No progress lines."),
     ]
     for opt in reversed(options):
@@ -97,10 +110,22 @@ def _run_synth(
     device: str,
     resume: str | None,
     quiet: bool,
+    algo: str = "lcnfq",
 ) -> SynthOutcome:
     out = Path(output) if output else Path(Path(spec).stem + ".policy.pt")
     if not Path(spec).is_file():
         raise SpecError(f"{spec}: no such spec file")
+    if algo != "lcnfq":
+        lcnfq_only = {"--cycles": cycles, "--episodes": episodes, "--hidden": hidden}
+        lcnfq_only.update({"--epochs": epochs})
+        given = [k for k, v in lcnfq_only.items() if v is not None]
+        if algo == "fvi" and samples is not None:
+            given.append("--samples")
+        if given:
+            raise SpecError(f"{', '.join(given)}: LCNFQ options, not for --algo {algo}")
+        if algo == "vq":
+            return synthesise(spec, out, algo=algo, seed=seed, max_samples=samples)
+        return synthesise(spec, out, algo=algo, seed=seed)
 
     def progress(trainer: Any, rec: Any) -> None:
         click.echo(_progress_line(rec, trainer.config), err=True)
@@ -120,19 +145,24 @@ def _run_synth(
     )
 
 
+#: The exit status of a synthesis whose policy misses the spec's threshold (or, without
+#: one, succeeds in no test run): distinct from 2, a bad input.
+EXIT_FAILED = 3
+
+
 def _print_summary(summary: dict[str, Any], as_json: bool) -> None:
     if as_json:
         click.echo(json.dumps(summary, sort_keys=True))
         return
     click.echo(
-        f"LCNFQ: {summary['cycles']} cycles, {summary['samples']} experience samples, "
-        f"{summary['env_steps']} env steps (test runs included), {summary['seconds']:.2f} s "
-        f"({summary['stop_reason']})"
+        f"{summary['algorithm'].upper()}: {summary['cycles']} iterations, "
+        f"{summary['samples']} experience samples, {summary['env_steps']} env steps "
+        f"(test runs included), {summary['seconds']:.2f} s ({summary['stop_reason']})"
     )
     v = summary.get("value_s0")
     s = summary.get("success_rate")
     click.echo(
-        f"best policy (cycle {summary['best_cycle'] + 1}): U(s0) = "
+        f"best policy (iteration {summary['best_cycle'] + 1}): U(s0) = "
         f"{'n/a' if v is None else format(v, '.4f')}, greedy success "
         f"{'n/a' if s is None else format(s, '.1%')} on {summary['test_runs']} test runs of "
         f"{summary['horizon']} steps"
@@ -141,12 +171,30 @@ def _print_summary(summary: dict[str, Any], as_json: bool) -> None:
         click.echo(f"wrote {summary['policy']}")
 
 
+def _judge(outcome: SynthOutcome, threshold: float | None, allow_fail: bool) -> None:
+    """Warn on stderr and exit :data:`EXIT_FAILED` when the synthesis failed (issue 13)."""
+    why = failure(outcome, threshold)
+    if why is None:
+        return
+    click.echo(f"ltlsynth: warning: synthesis failed: {why}", err=True)
+    if not allow_fail:
+        sys.exit(EXIT_FAILED)
+
+
 @click.command()
 @_common_options
-def synth(as_json: bool, **kw: Any) -> None:
-    """Synthesise a policy for SPEC with LCNFQ and write it to a policy file."""
+def synth(as_json: bool, allow_fail: bool, **kw: Any) -> None:
+    """Synthesise a policy for SPEC (LCNFQ, or --algo vq|fvi) and write it to a policy file.
+
+    Exit status 3 (after a warning line naming what failed) when the policy's test success
+    misses the spec's threshold, or without one, when no test run succeeded; --allow-fail
+    exits 0 then.
+    """
+    from ltlsynth.spec import load_spec
+
     outcome = _run_synth(**kw)
     _print_summary(outcome.summary, as_json)
+    _judge(outcome, load_spec(kw["spec"]).options.threshold, allow_fail)
 
 
 @click.command()
@@ -157,7 +205,7 @@ def synth(as_json: bool, **kw: Any) -> None:
     default=None,
     help="Monte Carlo runs (default: the spec's).",
 )
-def run(as_json: bool, runs: int | None, **kw: Any) -> None:
+def run(as_json: bool, allow_fail: bool, runs: int | None, **kw: Any) -> None:
     """Synthesise a policy for SPEC, evaluate it by Monte Carlo, and report."""
     from ltlsynth.spec import load_spec
 
@@ -171,14 +219,17 @@ def run(as_json: bool, runs: int | None, **kw: Any) -> None:
     report = {**outcome.summary, "check": check}
     if as_json:
         click.echo(json.dumps(report, sort_keys=True))
-        return
-    _print_summary(outcome.summary, False)
-    lo, hi = check["interval"]
-    click.echo(
-        f"check: {check['successes']}/{check['runs']} runs succeed within H = {check['horizon']}: "
-        f"estimate {check['estimate']:.4f}, {check['confidence']:.0%} {check['method']} "
-        f"interval [{lo:.4f}, {hi:.4f}]"
-    )
-    if o.threshold is not None:
-        verdict = "holds" if lo >= o.threshold else ("fails" if hi < o.threshold else "undecided")
-        click.echo(f"P >= {o.threshold}: {verdict} (at confidence {check['confidence']:.0%})")
+    else:
+        _print_summary(outcome.summary, False)
+        lo, hi = check["interval"]
+        click.echo(
+            f"check: {check['successes']}/{check['runs']} runs succeed within H = "
+            f"{check['horizon']}: estimate {check['estimate']:.4f}, {check['confidence']:.0%} "
+            f"{check['method']} interval [{lo:.4f}, {hi:.4f}]"
+        )
+        if o.threshold is not None:
+            verdict = (
+                "holds" if lo >= o.threshold else ("fails" if hi < o.threshold else "undecided")
+            )
+            click.echo(f"P >= {o.threshold}: {verdict} (at confidence {check['confidence']:.0%})")
+    _judge(outcome, o.threshold, allow_fail)

@@ -183,6 +183,9 @@ class LcnfqConfig:
     rprop_lr: float = 0.01
     #: Keep Rprop's per-weight step sizes across the sweeps of a cycle.
     rprop_carry: bool = True
+    #: Batch-constrained bootstrap: the max of a target runs only over the env actions that
+    #: E holds from the next state's count cell (needs ``explore_counts``).
+    support_max: bool = True
 
     # -- evaluation and stopping -------------------------------------------------------
     #: Greedy test runs after each cycle (their env steps are counted in ``env_steps``).
@@ -737,7 +740,8 @@ class Trainer:
         cfg, dev, f32 = self.config, self.device, torch.float32
         n = cf.s.shape[0]
         with torch.no_grad():
-            v2 = self._max_valid_all(torch.as_tensor(cf.s2, dtype=f32, device=dev))  # [Q, N]
+            s2 = torch.as_tensor(cf.s2, dtype=f32, device=dev)
+            v2 = self._max_valid_all(s2, self._support(cf.s2))  # [Q, N]
             q2 = torch.as_tensor(cf.q2, device=dev)
             nxt = v2[q2.clamp(min=0), torch.arange(n, device=dev)[None, :]]
             done = torch.as_tensor(cf.done, device=dev)
@@ -745,7 +749,8 @@ class Trainer:
             target = r + cfg.gamma * torch.where(done, torch.zeros_like(nxt), nxt)
             out = [target.clamp(self.v_lo, self.v_hi).reshape(-1)]
             if cf.jump_q.shape[0]:
-                vv = self._max_valid_all(torch.as_tensor(cf.visited, dtype=f32, device=dev))
+                vis = torch.as_tensor(cf.visited, dtype=f32, device=dev)
+                vv = self._max_valid_all(vis, self._support(cf.visited))
                 jq2 = torch.as_tensor(cf.jump_q2, device=dev)
                 jn = vv[jq2.clamp(min=0)]
                 jn = torch.where((jq2 >= 0)[:, None], jn, torch.zeros_like(jn))
@@ -753,10 +758,40 @@ class Trainer:
                 out.append(jt.clamp(self.v_lo, self.v_hi).reshape(-1))
             return torch.cat(out)
 
-    def _max_valid_all(self, s: torch.Tensor) -> torch.Tensor:
-        """``max_{a valid at q} B_q(s, a)`` for every automaton state q, as values: ``[Q, N]``."""
-        scores = masked_values(self.nets.forward_all(s), self.mask_t[:, None, :])
-        return self.nets.to_value(scores.max(dim=2).values)
+    def _max_valid_all(self, s: torch.Tensor, support: torch.Tensor | None = None) -> torch.Tensor:
+        """``max_{a valid at q} B_q(s, a)`` for every automaton state q, as values: ``[Q, N]``.
+
+        With ``support`` (bool ``[N, A]``) only over the supported actions; 0 where none is.
+        """
+        mask = self.mask_t[:, None, :]
+        if support is not None:
+            mask = mask & support[None, :, :]
+        scores = masked_max(self.nets.forward_all(s), mask, empty=math.nan)
+        values = self.nets.to_value(scores)
+        return torch.where(torch.isnan(values), torch.zeros_like(values), values)
+
+    def _support(self, s: np.ndarray) -> torch.Tensor | None:
+        """Which actions E holds from the count cell of each state (``support_max``).
+
+        Batch-constrained fitted Q-iteration (Fujimoto, Meger, Precup, "Off-Policy Deep
+        Reinforcement Learning without Exploration", ICML 2019): a bootstrapped max over
+        actions never taken near s' reads the nets where they only extrapolate, and fitted
+        Q-iteration feeds such overestimates back into themselves (a greedy policy that
+        "stays" at the start valued like the goal).  Env transitions count from any
+        automaton state (they are product moves from every consistent one); ε-jumps are
+        always supported (they are counterfactual rows at every visited state).
+        """
+        cell = self.config.explore_counts
+        if not self.config.support_max or cell is None:
+            return None
+        e, n_env = self.experience, self.product.num_env_actions
+        lo, hi = self.count_box
+        grid = VisitCounts.grid(lo, hi, cell, 1, self.mask.shape[1])
+        env_rows = e.a < n_env
+        grid.add(e.s[env_rows], np.zeros(int(env_rows.sum()), dtype=np.int64), e.a[env_rows])
+        tried = grid.tried[0, grid.cells(s)] > 0  # [N, A]
+        tried[:, n_env:] = True
+        return torch.as_tensor(tried, device=self.device)
 
     # ------------------------------------------------------------------ results, snapshots
     def run(self, on_cycle: Callable[[Trainer, CycleRecord], None] | None = None) -> LcnfqResult:

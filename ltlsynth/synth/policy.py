@@ -12,8 +12,10 @@ strings, lists and dicts only, so a policy file from a stranger cannot run code.
 (``text``, ``sha256``, ``path``), ``automaton_hoa`` (HOA v1 text, for other tools),
 ``automaton`` (the exact automaton as plain lists, what :func:`load_policy` rebuilds from),
 ``env`` (the environment reference), ``binding`` (AP -> env label), ``action_names``,
-``num_env_actions``, ``action_mask`` (``bool[Q, A]``), ``architecture`` (the nets'
-shape and input box), ``weights`` (name -> tensor), ``config`` (the LCNFQ options),
+``num_env_actions``, ``action_mask`` (``bool[Q, A]``), ``algorithm`` ("lcnfq", "vq" or
+"fvi"; absent in older files: "lcnfq"), ``architecture`` (the value model's kind --
+"qnets", "centroids" or "kernel", see :data:`MODELS` -- its shape and, for nets, the input
+box), ``weights`` (name -> tensor), ``config`` (the algorithm's options),
 ``history`` (one dict per cycle), ``summary``, ``provenance`` (versions of ltlsynth, torch,
 numpy, python; seed; UTC date).
 
@@ -44,7 +46,8 @@ import torch
 from ltlsynth._io import default_mode
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.errors import LtlsynthError, PolicyError
-from ltlsynth.synth.qnets import QNets
+from ltlsynth.synth.protocol import ProductLike
+from ltlsynth.synth.qnets import QNets, masked_values
 
 __all__ = [
     "CHECKPOINT_FORMAT",
@@ -66,11 +69,27 @@ CHECKPOINT_FORMAT = "ltlsynth-checkpoint"
 FORMAT_VERSION = 1
 
 
+def _models() -> dict[str, Any]:
+    from ltlsynth.synth.baselines.fvi import KernelQ
+    from ltlsynth.synth.baselines.vq import CentroidTable
+
+    return {"centroids": CentroidTable, "kernel": KernelQ}
+
+
+#: The value models a policy file may hold, by ``architecture["kind"]``: "qnets" (LCNFQ's
+#: nets, :class:`QNets`), "centroids" (VQ's table) and "kernel" (FVI's regressor).
+MODELS = ("qnets", "centroids", "kernel")
+
+
 @dataclass
 class Policy:
-    """The greedy policy of a set of LCNFQ nets, with everything needed to rerun and audit it."""
+    """The greedy policy of a value model, with everything needed to rerun and audit it.
 
-    nets: QNets
+    ``nets`` maps ``(s [N, n], q [N])`` to action values ``[N, A]``: LCNFQ's :class:`QNets`,
+    or a baseline's model (``algorithm`` "vq": a centroid table, "fvi": a kernel regressor).
+    """
+
+    nets: torch.nn.Module
     automaton: Automaton
     action_mask: np.ndarray
     num_env_actions: int
@@ -84,6 +103,7 @@ class Policy:
     history: list[dict[str, Any]] = field(default_factory=list)
     summary: dict[str, Any] = field(default_factory=dict)
     provenance: dict[str, Any] = field(default_factory=dict)
+    algorithm: str = "lcnfq"
 
     def __post_init__(self) -> None:
         self.action_mask = np.asarray(self.action_mask, dtype=bool)
@@ -97,15 +117,14 @@ class Policy:
     def values(self, states: np.ndarray, qs: np.ndarray) -> np.ndarray:
         """``B_q(s, ·)`` for each row, ``float[N, num_actions]`` (invalid actions: -inf)."""
         qs = np.asarray(qs, dtype=np.int64)
-        if qs.size and (qs.min() < 0 or qs.max() >= self.nets.num_q):
-            raise PolicyError(f"automaton state out of range 0..{self.nets.num_q - 1}")
-        dev = self.nets.w1.device
+        num_q = int(self.action_mask.shape[0])
+        if qs.size and (qs.min() < 0 or qs.max() >= num_q):
+            raise PolicyError(f"automaton state out of range 0..{num_q - 1}")
+        dev = next(iter(self.nets.buffers())).device
         with torch.no_grad():
             st = torch.as_tensor(np.asarray(states), dtype=torch.float32, device=dev)
             qt = torch.as_tensor(qs, device=dev)
-            vals = self.nets(st, qt)
-            m = self._mask_t.to(dev)[qt]
-            vals = torch.where(m, vals, torch.full_like(vals, -torch.inf))
+            vals = masked_values(self.nets(st, qt), self._mask_t.to(dev)[qt])
         return vals.cpu().double().numpy()
 
     def act(self, states: np.ndarray, qs: np.ndarray) -> np.ndarray:
@@ -129,7 +148,16 @@ class Policy:
 
     def to_dict(self) -> dict[str, Any]:
         """The ``policy.pt`` dict (see the module docstring)."""
-        lo, hi = self.nets.input_box()
+        if isinstance(self.nets, QNets):
+            lo, hi = self.nets.input_box()
+            arch: dict[str, Any] = {
+                "kind": "qnets",
+                **self.nets.config(),
+                "low": [float(x) for x in lo],
+                "high": [float(x) for x in hi],
+            }
+        else:
+            arch = dict(self.nets.config())  # type: ignore[operator]
         return {
             "format": FORMAT,
             "format_version": FORMAT_VERSION,
@@ -141,11 +169,8 @@ class Policy:
             "action_names": list(self.action_names),
             "num_env_actions": int(self.num_env_actions),
             "action_mask": torch.as_tensor(self.action_mask.copy()),
-            "architecture": {
-                **self.nets.config(),
-                "low": [float(x) for x in lo],
-                "high": [float(x) for x in hi],
-            },
+            "algorithm": self.algorithm,
+            "architecture": arch,
             "weights": {k: v.detach().cpu().clone() for k, v in self.nets.state_dict().items()},
             "config": plain(self.config),
             "history": plain(self.history),
@@ -159,24 +184,35 @@ class Policy:
         _check_header(d, FORMAT, source)
         try:
             arch = _get(d, "architecture", dict, source)
-            nets = QNets(
-                int(arch["num_q"]),
-                int(arch["state_dim"]),
-                int(arch["num_actions"]),
-                int(arch["hidden"]),
-                activation=str(arch["activation"]),
-                value_map=str(arch.get("value_map", "identity")),
-                value_offset=float(arch.get("value_offset", 1.0)),
-                low=np.asarray(arch["low"], dtype=np.float64),
-                high=np.asarray(arch["high"], dtype=np.float64),
-            )
+            kind = str(arch.get("kind", "qnets"))
+            if kind not in MODELS:
+                raise PolicyError(f"{source}: unknown value model kind {kind!r}")
+            nets: torch.nn.Module
+            if kind == "qnets":
+                nets = QNets(
+                    int(arch["num_q"]),
+                    int(arch["state_dim"]),
+                    int(arch["num_actions"]),
+                    int(arch["hidden"]),
+                    activation=str(arch["activation"]),
+                    value_map=str(arch.get("value_map", "identity")),
+                    value_offset=float(arch.get("value_offset", 1.0)),
+                    low=np.asarray(arch["low"], dtype=np.float64),
+                    high=np.asarray(arch["high"], dtype=np.float64),
+                )
+            else:
+                nets = _models()[kind].from_config(arch)
             weights = _get(d, "weights", dict, source)
             if any(not isinstance(v, torch.Tensor) for v in weights.values()):
                 raise PolicyError(f"{source}: weights must be tensors")
             nets.load_state_dict(weights)
+            algorithm = str(d.get("algorithm", "lcnfq"))
+            if algorithm not in ("lcnfq", "vq", "fvi"):
+                raise PolicyError(f"{source}: unknown algorithm {algorithm!r}")
             automaton = automaton_from_plain(_get(d, "automaton", dict, source))
             mask = _get(d, "action_mask", torch.Tensor, source).numpy().astype(bool)
-            if mask.shape != (nets.num_q, nets.num_actions) or automaton.num_states != nets.num_q:
+            shape = (int(arch["num_q"]), int(arch["num_actions"]))
+            if mask.shape != shape or automaton.num_states != shape[0]:
                 raise PolicyError(f"{source}: action mask, automaton and nets disagree in shape")
             spec = _get(d, "spec", dict, source)
             return cls(
@@ -194,6 +230,7 @@ class Policy:
                 history=[dict(h) for h in _get(d, "history", list, source)],
                 summary=dict(d.get("summary", {})),
                 provenance=dict(_get(d, "provenance", dict, source)),
+                algorithm=algorithm,
             )
         except PolicyError:
             raise
@@ -202,8 +239,8 @@ class Policy:
 
 
 def policy_from_nets(
-    nets: QNets,
-    product: Any,
+    nets: torch.nn.Module,
+    product: ProductLike,
     *,
     config: Mapping[str, Any] | None = None,
     history: list[dict[str, Any]] | None = None,
@@ -213,8 +250,9 @@ def policy_from_nets(
     spec_path: str = "",
     env_ref: str | None = None,
     seed: int = 0,
+    algorithm: str = "lcnfq",
 ) -> Policy:
-    """Wrap trained nets for ``product`` (a :class:`ltlsynth.product.Product`) as a Policy."""
+    """Wrap a trained value model for ``product`` as a Policy (``algorithm``: who made it)."""
     import copy
 
     mask = np.asarray(product.action_mask(np.arange(product.num_q)), dtype=bool)
@@ -235,6 +273,7 @@ def policy_from_nets(
         history=list(history or []),
         summary=dict(summary or {}),
         provenance=provenance(seed),
+        algorithm=algorithm,
     )
 
 

@@ -62,6 +62,8 @@ class ProductLike(Protocol):
     jump_targets: np.ndarray
     #: ``dead[q]``: no accepting cycle is reachable from q.
     dead: np.ndarray
+    #: The automaton states with an accepting edge.
+    accepting_states: tuple[int, ...]
 
     def backward_order(self) -> list[int]: ...
 
