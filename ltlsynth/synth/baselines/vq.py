@@ -8,10 +8,11 @@ product and ε-greedy exploration as LCNFQ.  Δ is in the env's units: the Mars 
 km and their moves are at most D = 2 km (the paper's D = 2), so Δ = 0.4, 1.2 and 2 are the
 paper's figures read in km — cells of a fifth of a move, of 0.6 moves and of one move.
 
-Training runs one episode at a time (Q-learning is online) and, every ``eval_every``
-episodes, the greedy policy on the same fixed test runs as LCNFQ's (their env steps are
-counted); it stops once ``stop_after_perfect`` evaluations succeeded in every run, or at the
-sample or episode budget.  The result is a :class:`CentroidTable` -- the policy file's value
+Training runs ``batch`` episodes side by side, Q-learning online at every step, with
+exploratory actions held as LCNFQ's are; every ``eval_every`` episodes it runs the greedy
+policy on the same fixed test runs as LCNFQ's (their env steps are counted); it stops
+once ``stop_after_perfect`` evaluations succeeded in every run, or at the sample or
+episode budget.  The result is a :class:`CentroidTable` -- the policy file's value
 model for this algorithm -- and the figures of Table 1.
 
 Written by hand: no library provides Q-learning on an online Voronoi quantisation.
@@ -52,6 +53,10 @@ class VqConfig:
     epsilon_start: float = 1.0
     epsilon_end: float = 0.05
     epsilon_decay: int = 500
+    #: Mean steps an exploratory action is held (as LCNFQ's ``explore_hold``).
+    explore_hold: float = 16.0
+    #: Episodes run side by side.
+    batch: int = 8
     #: Steps of one episode (a spec's ``episode_length``).
     episode_length: int = 100
     #: Most episodes (the paper's "iterations").
@@ -77,6 +82,8 @@ class VqConfig:
                 "need 0 <= eps_end <= eps_start <= 1",
             ),
             (self.epsilon_decay >= 1, "epsilon_decay must be >= 1"),
+            (self.explore_hold >= 1.0, "explore_hold must be >= 1"),
+            (self.batch >= 1, "batch must be >= 1"),
             (self.episode_length >= 1, "episode_length must be >= 1"),
             (self.episodes >= 1, "episodes must be >= 1"),
             (self.max_samples is None or self.max_samples >= 1, "max_samples must be >= 1"),
@@ -208,7 +215,11 @@ class _Quantiser:
 
 
 def train_vq(product: ProductLike, config: VqConfig) -> VqResult:
-    """Learn a VQ policy on ``product`` (module docstring); deterministic for a seed."""
+    """Learn a VQ policy on ``product`` (module docstring); deterministic for a seed.
+
+    ``batch`` episodes run side by side (one numpy step for all); their Q-learning updates
+    are applied one run after the other, in a fixed order, at every step.
+    """
     cfg, p = config, product
     rng = stream(cfg.seed, "train")
     mask = mask_table(p)
@@ -221,33 +232,52 @@ def train_vq(product: ProductLike, config: VqConfig) -> VqResult:
     last: RolloutResult | None = None
     model = _model(quant, p)
     episode = 0
-    for episode in range(1, cfg.episodes + 1):
-        frac = min(1.0, (episode - 1) / cfg.epsilon_decay)
+    next_eval = cfg.eval_every
+    p_end = 1.0 / cfg.explore_hold
+    while episode < cfg.episodes:
+        nb_ep = min(cfg.batch, cfg.episodes - episode)
+        frac = min(1.0, episode / cfg.epsilon_decay)
         eps = cfg.epsilon_start + frac * (cfg.epsilon_end - cfg.epsilon_start)
-        batch = p.reset(1, rng)
+        episode += nb_ep
+        batch = p.reset(nb_ep, rng)
+        held = np.zeros(nb_ep, dtype=np.int64)
+        left = np.zeros(nb_ep, dtype=np.int64)
+        cells = [quant.cell(batch.s[k], int(batch.q[k])) for k in range(nb_ep)]
         for _ in range(cfg.episode_length):
-            if not bool(batch.alive[0]) or (
-                cfg.max_samples is not None and samples >= cfg.max_samples
-            ):
+            alive = np.asarray(batch.alive, dtype=bool)
+            if not alive.any() or (cfg.max_samples is not None and samples >= cfg.max_samples):
                 break
-            s, q = batch.s[0], int(batch.q[0])
-            i = quant.cell(s, q)
-            vals = np.where(mask[q], quant.t[q][i], -np.inf)[None, :]
-            if rng.random() < eps:
-                vals = np.where(mask[q], 0.0, -np.inf)[None, :]
-            a = int(argmax_random_ties(vals, rng)[0])
-            res = p.step(batch, np.array([a]), rng)
+            qc = np.maximum(batch.q, 0)
+            vals = np.stack(
+                [np.where(mask[qc[k]], quant.t[qc[k]][cells[k]], -np.inf) for k in range(nb_ep)]
+            )
+            greedy = argmax_random_ties(vals, rng)
+            fresh = argmax_random_ties(np.where(mask[qc], 0.0, -np.inf), rng)
+            still = (left > 0) & mask[qc, held]
+            start = ~still & (rng.random(nb_ep) < eps)
+            held = np.where(start, fresh, held)
+            left = np.where(start, rng.geometric(p_end, size=nb_ep), np.where(still, left, 0))
+            acts = np.where(still | start, held, greedy)
+            left = np.maximum(left - 1, 0)
+            res = p.step(batch, acts, rng)
             nb = res.batch
-            samples += int(a < n_env)
-            target = float(res.reward[0])
-            if bool(nb.alive[0]):
-                q2 = int(nb.q[0])
-                j = quant.cell(nb.s[0], q2)
-                target += cfg.gamma * float(np.max(np.where(mask[q2], quant.t[q2][j], -np.inf)))
-            quant.t[q][i, a] += cfg.alpha * (target - quant.t[q][i, a])
+            new_cells = list(cells)
+            for k in np.flatnonzero(alive).tolist():
+                q, i, a = int(batch.q[k]), cells[k], int(acts[k])
+                samples += int(a < n_env)
+                target = float(res.reward[k])
+                if bool(nb.alive[k]):
+                    q2 = int(nb.q[k])
+                    j = quant.cell(nb.s[k], q2)
+                    new_cells[k] = j
+                    nxt = np.where(mask[q2], quant.t[q2][j], -np.inf)
+                    target += cfg.gamma * float(np.max(nxt))
+                quant.t[q][i, a] += cfg.alpha * (target - quant.t[q][i, a])
+            cells = new_cells
             batch = nb
         out_of_samples = cfg.max_samples is not None and samples >= cfg.max_samples
-        if episode % cfg.eval_every == 0 or out_of_samples or episode == cfg.episodes:
+        if episode >= next_eval or out_of_samples or episode >= cfg.episodes:
+            next_eval += cfg.eval_every
             model = _model(quant, p)
             last = rollout(
                 p, _greedy(model, mask), cfg.test_runs, cfg.horizon, stream(cfg.seed, "test")
