@@ -23,6 +23,7 @@ COMMANDS: dict[str, str] = {
     "synth": "ltlsynth.cli.synth_cmd:synth",
     "run": "ltlsynth.cli.synth_cmd:run",
     "crosscheck": "ltlsynth.cli.crosscheck_cmd:crosscheck",
+    "bench": "ltlsynth.cli.bench_cmd:bench",
 }
 
 

@@ -61,8 +61,10 @@ class VqConfig:
     episode_length: int = 100
     #: Most episodes (the paper's "iterations").
     episodes: int = 4000
-    #: Most experience samples (env steps of the episodes); None: no limit.
-    max_samples: int | None = None
+    #: Most experience samples (env steps of the episodes); None: no limit.  The default is
+    #: about twice the paper's largest VQ count (27886), so that a Δ that fails (the
+    #: paper's Δ = 2) ends.
+    max_samples: int | None = 60_000
     #: Greedy test runs every ``eval_every`` episodes (counted as env steps).
     eval_every: int = 50
     test_runs: int = 20

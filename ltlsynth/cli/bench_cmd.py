@@ -1,0 +1,408 @@
+"""``ltlsynth bench table1``: the paper's Table 1 reproduced, over seeds, beside its figures.
+
+Experiments 1 and 2 of Hasanbeig, Abate, Kroening, *Logically-Constrained Neural Fitted
+Q-iteration* (arXiv 1809.07823, Table 1) -- ``specs/mars_exp1.ltl`` and ``mars_exp2.ltl`` --
+for LCNFQ, the Voronoi quantiser with Δ = 0.4, 1.2 and 2, and fitted value iteration, each
+run exactly as ``ltlsynth synth SPEC --algo A --seed S`` runs it (:mod:`ltlsynth.pipeline`).
+Per seed: the sample complexity as *all* environment steps (the learner's own test runs
+included) with the experience samples beside it, U(s0) of the kept policy, its success over
+``--runs`` fresh test runs (their own random stream), the training time and the
+iterations.  The table gives mean ± sd over the seeds and the worst seed; the Markdown and
+HTML reports add the machine, the versions and the seeds, and the HTML one plots success
+and samples per seed and LCNFQ's training curves.
+
+The certified lower bound column waits for the statistical checker
+(``ltlsynth.check.check_policy``, its own issue); until it lands it reads "n/a".
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import datetime as _dt
+import html
+import io
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import click
+
+from ltlsynth._io import write_atomic
+
+__all__ = ["PAPER", "bench", "run_job", "table1"]
+
+#: Table 1 of the paper: (sample complexity, U(s0), success, training time s, iterations);
+#: None where the paper has "-" (VQ with Δ = 2 fails).
+PAPER: dict[str, dict[str, tuple[float | None, ...]]] = {
+    "exp1": {
+        "LCNFQ": (7168, 0.0203, 0.99, 95.64, 40),
+        "VQ (Δ = 0.4)": (27886, 0.0015, 0.99, 1732.35, 2195),
+        "VQ (Δ = 1.2)": (7996, 0.0104, 0.97, 273.049, 913),
+        "VQ (Δ = 2)": (None, 0.0, 0.0, None, None),
+        "FVI": (40000, 0.0133, 0.98, 4.12, 80),
+    },
+    "exp2": {
+        "LCNFQ": (2680, 0.1094, 0.98, 166.13, 40),
+        "VQ (Δ = 0.4)": (8040, 0.0082, 0.98, 3666.18, 3870),
+        "VQ (Δ = 1.2)": (3140, 0.0562, 0.96, 931.33, 2778),
+        "VQ (Δ = 2)": (None, 0.0, 0.0, None, None),
+        "FVI": (25000, 0.0717, 0.97, 2.16, 80),
+    },
+}
+
+#: The methods: name -> (algorithm, overrides).
+METHODS: dict[str, tuple[str, dict[str, Any]]] = {
+    "LCNFQ": ("lcnfq", {}),
+    "VQ (Δ = 0.4)": ("vq", {"delta": 0.4}),
+    "VQ (Δ = 1.2)": ("vq", {"delta": 1.2}),
+    "VQ (Δ = 2)": ("vq", {"delta": 2.0}),
+    "FVI": ("fvi", {}),
+}
+
+EXPERIMENTS = {"exp1": "mars_exp1.ltl", "exp2": "mars_exp2.ltl"}
+
+
+def specs_dir() -> Path:
+    """The bundled ``specs/`` folder of the source tree."""
+    return Path(__file__).resolve().parents[2] / "specs"
+
+
+def _checker() -> Any:
+    """``ltlsynth.check.check_policy`` once the checker has landed, else None."""
+    try:
+        from ltlsynth.check import check_policy  # type: ignore[attr-defined]
+    except ImportError:
+        return None
+    return check_policy
+
+
+def run_job(exp: str, method: str, seed: int, runs: int) -> dict[str, Any]:
+    """Train one method on one experiment with one seed; its figures (one process, 1 thread)."""
+    import torch
+
+    from ltlsynth.pipeline import synthesise
+    from ltlsynth.synth.lcnfq import rollout, stream
+
+    torch.set_num_threads(1)
+    algo, overrides = METHODS[method]
+    spec = specs_dir() / EXPERIMENTS[exp]
+    t0 = time.perf_counter()
+    out = synthesise(spec, None, algo=algo, seed=seed, **overrides)
+    seconds = time.perf_counter() - t0
+    s = out.summary
+    fresh = rollout(out.product, out.policy.act, runs, int(s["horizon"]), stream(seed, "fresh"))
+    curve = [
+        (int(h.get("env_steps", 0)), float(h.get("success_rate", 0.0)))
+        for h in out.policy.history
+        if "success_rate" in h
+    ]
+    return {
+        "exp": exp,
+        "method": method,
+        "seed": seed,
+        "samples": int(s["samples"]),
+        "env_steps": int(s["env_steps"]),
+        "value_s0": float(s["value_s0"] or 0.0),
+        "success": float(fresh.success_rate),
+        "seconds": seconds,
+        "iterations": int(s["cycles"]),
+        "stop_reason": str(s["stop_reason"]),
+        "certified": None,
+        "curve": curve,
+    }
+
+
+def _jobs(seeds: list[int], exps: list[str], methods: list[str]) -> list[tuple[str, str, int]]:
+    # the longest jobs first, so that two workers finish together
+    order = ["LCNFQ", "VQ (Δ = 0.4)", "VQ (Δ = 2)", "VQ (Δ = 1.2)", "FVI"]
+    return [(e, m, s) for e in exps for m in order if m in methods for s in seeds]
+
+
+def _mean_sd(xs: list[float], fmt: str) -> str:
+    if not xs:
+        return "—"
+    m = statistics.fmean(xs)
+    sd = statistics.stdev(xs) if len(xs) > 1 else 0.0
+    return f"{m:{fmt}} ± {sd:{fmt}}"
+
+
+def _paper_cell(v: float | None, fmt: str) -> str:
+    return "—" if v is None else format(v, fmt)
+
+
+def _table(rows: list[dict[str, Any]], exp: str) -> list[str]:
+    head = (
+        "| Algorithm | Sample complexity: env steps [experience] | U^Pol*(s0) | Success "
+        "(100 fresh runs) | worst seed | Training time (s) | Iterations | Certified lower "
+        "bound | Paper: samples, U(s0), success, time (s), iterations |"
+    )
+    out = [head, "|" + "---|" * 9]
+    for method in METHODS:
+        rs = [r for r in rows if r["exp"] == exp and r["method"] == method]
+        if not rs:
+            continue
+        p = PAPER[exp][method]
+        cert = [r["certified"] for r in rs if r["certified"] is not None]
+        out.append(
+            f"| {method} | {_mean_sd([r['env_steps'] for r in rs], '.0f')} "
+            f"[{_mean_sd([r['samples'] for r in rs], '.0f')}] "
+            f"| {_mean_sd([r['value_s0'] for r in rs], '.4f')} "
+            f"| {_mean_sd([100 * r['success'] for r in rs], '.1f')} % "
+            f"| {100 * min(r['success'] for r in rs):.0f} % (seed "
+            f"{min(rs, key=lambda r: (r['success'], r['seed']))['seed']}) "
+            f"| {_mean_sd([r['seconds'] for r in rs], '.2f')} "
+            f"| {_mean_sd([r['iterations'] for r in rs], '.1f')} "
+            f"| {_mean_sd(cert, '.3f') if cert else 'n/a (checker not landed)'} "
+            f"| {_paper_cell(p[0], '.0f')}, {_paper_cell(p[1], '.4f')}, "
+            f"{_paper_cell(None if p[2] is None else 100 * p[2], '.0f')} %, "
+            f"{_paper_cell(p[3], '.2f')}, {_paper_cell(p[4], '.0f')} |"
+        )
+    return out
+
+
+def _ranking(rows: list[dict[str, Any]], exp: str) -> list[str]:
+    """Say plainly whether the paper's ranking holds on these runs."""
+
+    def mean(method: str, key: str) -> float:
+        xs = [r[key] for r in rows if r["exp"] == exp and r["method"] == method]
+        return statistics.fmean(xs) if xs else math_nan()
+
+    lines = []
+    u = {m: mean(m, "value_s0") for m in METHODS}
+    others = [m for m in METHODS if m != "LCNFQ"]
+    top = all(u["LCNFQ"] > u[m] for m in others if u[m] == u[m])
+    lines.append(
+        f"- LCNFQ's U(s0) above FVI's and VQ's: **{'holds' if top else 'does not hold'}** "
+        f"({', '.join(f'{m} {u[m]:.4f}' for m in METHODS)}). U(s0) is on each method's "
+        "own value scale (LCNFQ's and VQ's are fitted from samples, FVI's from its model), "
+        "and on our reward scale, not the paper's."
+    )
+    vq2 = mean("VQ (Δ = 2)", "success")
+    lines.append(
+        f"- VQ with Δ = 2 failing: **{'holds' if vq2 < 0.5 else 'does not hold'}** "
+        f"(mean success {100 * vq2:.0f} %)."
+    )
+    steps = {m: mean(m, "env_steps") for m in METHODS}
+    fewer = all(steps["LCNFQ"] < steps[m] for m in others if steps[m] == steps[m])
+    exp_mean = {m: mean(m, "samples") for m in METHODS}
+    exp_fewer = all(exp_mean["LCNFQ"] < exp_mean[m] for m in others if exp_mean[m] == exp_mean[m])
+    lines.append(
+        f"- LCNFQ needing fewer samples than VQ and FVI: experience samples "
+        f"**{'hold' if exp_fewer else 'do not hold'}**; all env steps (its greedy test runs "
+        f"after every cycle included) **{'hold' if fewer else 'do not hold'}** "
+        f"({', '.join(f'{m} {steps[m]:.0f}' for m in METHODS)})."
+    )
+    return lines
+
+
+def math_nan() -> float:
+    """NaN (a missing mean)."""
+    return float("nan")
+
+
+def _machine() -> dict[str, str]:
+    import numpy as np
+    import torch
+
+    import ltlsynth
+
+    try:
+        load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
+    except OSError:
+        load = "n/a"
+    return {
+        "machine": f"{platform.node()} ({platform.machine()}, {os.cpu_count()} CPUs, "
+        f"load average {load} at the end)",
+        "versions": f"ltlsynth {ltlsynth.__version__}, torch {torch.__version__}, numpy "
+        f"{np.__version__}, Python {platform.python_version()}",
+    }
+
+
+def markdown(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
+    """The report as Markdown."""
+    out = [
+        "# Table 1, reproduced (Hasanbeig, Abate, Kroening, arXiv 1809.07823)",
+        "",
+        "Each method runs as `ltlsynth synth SPEC --algo A --seed S` does. Sample "
+        "complexity is every environment step the learner took (its greedy test runs "
+        "included), the experience samples in brackets; success is over fresh test runs "
+        "of the spec's horizon (reached the accepting frontier and alive at the horizon); "
+        "mean ± sd over the seeds, and the worst seed.",
+        "",
+    ]
+    titles = (("exp1", "Experiment 1 (Melas Chasma)"), ("exp2", "Experiment 2 (Coprates)"))
+    for exp, title in titles:
+        if not any(r["exp"] == exp for r in rows):
+            continue
+        out += [f"## {title}", "", *_table(rows, exp), "", *_ranking(rows, exp), ""]
+    out += [
+        f"- Seeds: {meta['seeds']}; fresh test runs per policy: {meta['runs']}.",
+        f"- Machine: {meta['machine']}; workers: {meta['workers']} (one torch thread each); "
+        f"wall time {meta['wall']:.0f} s.",
+        f"- Versions: {meta['versions']}.",
+        f"- Command: `{meta['command']}`; date {meta['date']}.",
+        "- Certified lower bound: "
+        + (
+            "from `ltlsynth.check.check_policy`."
+            if meta["checker"]
+            else "n/a — the checker (`ltlsynth.check.check_policy`) has not landed on main yet."
+        ),
+        "- Training times on a shared machine are inflated by its load; the sample counts "
+        "do not depend on it.",
+        "",
+    ]
+    return "\n".join(out)
+
+
+def _svg(fig: Any) -> str:
+    buf = io.StringIO()
+    fig.savefig(buf, format="svg", bbox_inches="tight")
+    text = buf.getvalue()
+    return text[text.index("<svg") :]
+
+
+def html_report(rows: list[dict[str, Any]], meta: dict[str, Any], md: str) -> str:
+    """The report as one self-contained HTML page (tables and inline SVG plots)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    parts = [
+        "<!doctype html><meta charset='utf-8'><title>Table 1, reproduced</title>",
+        "<style>body{font-family:sans-serif;max-width:1200px;margin:auto}table{border-"
+        "collapse:collapse}td,th{border:1px solid #ccc;padding:3px 6px;font-size:90%}</style>",
+    ]
+    for line in md.splitlines():
+        if line.startswith("# "):
+            parts.append(f"<h1>{html.escape(line[2:])}</h1>")
+        elif line.startswith("## "):
+            parts.append(f"<h2>{html.escape(line[3:])}</h2>")
+        elif line.startswith("|---"):
+            continue
+        elif line.startswith("|"):
+            cells = [html.escape(c.strip()) for c in line.strip("|").split("|")]
+            tag = "th" if "Algorithm" in line else "td"
+            parts.append("<tr>" + "".join(f"<{tag}>{c}</{tag}>" for c in cells) + "</tr>")
+        elif line.startswith("- "):
+            parts.append(f"<p>{html.escape(line[2:]).replace('**', '')}</p>")
+        elif line:
+            parts.append(f"<p>{html.escape(line)}</p>")
+    page = "\n".join(parts).replace("</h2>\n<tr>", "</h2>\n<table><tr>")
+    page = page.replace("</tr>\n<p>", "</tr></table>\n<p>")
+    figs = []
+    for exp in EXPERIMENTS:
+        if not any(r["exp"] == exp for r in rows):
+            continue
+        fig, axes = plt.subplots(1, 3, figsize=(15, 3.6))
+        for method in METHODS:
+            rs = sorted((r for r in rows if r["exp"] == exp and r["method"] == method),
+                        key=lambda r: r["seed"])  # fmt: skip
+            if not rs:
+                continue
+            seeds = [r["seed"] for r in rs]
+            axes[0].plot(seeds, [100 * r["success"] for r in rs], "o-", label=method)
+            axes[1].plot(seeds, [r["env_steps"] for r in rs], "o-", label=method)
+        for r in (r for r in rows if r["exp"] == exp and r["method"] == "LCNFQ"):
+            if r["curve"]:
+                xs, ys = zip(*r["curve"], strict=True)
+                axes[2].plot(xs, [100 * y for y in ys], alpha=0.5)
+        axes[0].set(title=f"{exp}: success per seed", xlabel="seed", ylabel="success (%)")
+        axes[1].set(title=f"{exp}: env steps per seed", xlabel="seed", ylabel="env steps")
+        axes[1].set_yscale("log")
+        axes[2].set(
+            title=f"{exp}: LCNFQ training curves", xlabel="env steps", ylabel="test success (%)"
+        )
+        axes[0].legend(fontsize=7)
+        figs.append(f"<h2>Plots, {exp}</h2>" + _svg(fig))
+        plt.close(fig)
+    return page + "\n" + "\n".join(figs) + "\n"
+
+
+@click.group()
+def bench() -> None:
+    """Benchmarks that reproduce the paper's results."""
+
+
+@bench.command()
+@click.option("--seeds", type=click.IntRange(min=1), default=None, help="Seeds (default 20).")
+@click.option("--first-seed", type=click.IntRange(min=0), default=0, show_default=True)
+@click.option("--quick", is_flag=True, help="Two seeds: a check that it all runs (~2 min).")
+@click.option("--runs", type=click.IntRange(min=1), default=100, show_default=True)
+@click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True)
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(dir_okay=False),
+    default="reports/table1.md",
+    show_default=True,
+    help="Markdown report (the HTML one goes beside it, .html).",
+)
+@click.option(
+    "--only", type=click.Choice(list(EXPERIMENTS)), default=None, help="One experiment only."
+)
+@click.option(
+    "--methods",
+    default=",".join(METHODS),
+    show_default=True,
+    help="Comma-separated subset of the methods.",
+)
+@click.option("--json", "json_out", type=click.Path(dir_okay=False), default=None,
+              help="Also write every per-seed row as JSON.")  # fmt: skip
+def table1(
+    seeds: int | None,
+    first_seed: int,
+    quick: bool,
+    runs: int,
+    workers: int,
+    output: str,
+    only: str | None,
+    methods: str,
+    json_out: str | None,
+) -> None:
+    """Reproduce Table 1 (Experiments 1 and 2; LCNFQ, VQ with three Δ, FVI) over seeds."""
+    n = seeds if seeds is not None else (2 if quick else 20)
+    seed_list = list(range(first_seed, first_seed + n))
+    chosen = [m.strip() for m in methods.split(",") if m.strip()]
+    unknown = [m for m in chosen if m not in METHODS]
+    if unknown:
+        raise click.BadParameter(f"unknown method(s) {unknown}; choose from {list(METHODS)}")
+    jobs = _jobs(seed_list, [only] if only else list(EXPERIMENTS), chosen)
+    rows: list[dict[str, Any]] = []
+    t0 = time.perf_counter()
+    checker = _checker()
+    with (
+        cf.ProcessPoolExecutor(max_workers=workers) as pool,
+        click.progressbar(length=len(jobs), label="table1", file=sys.stderr) as bar,
+    ):
+        futures = [pool.submit(run_job, e, m, s, runs) for e, m, s in jobs]
+        for fut in cf.as_completed(futures):
+            rows.append(fut.result())
+            bar.update(1)
+    meta = {
+        "seeds": f"{seed_list[0]}–{seed_list[-1]} ({len(seed_list)})",
+        "runs": runs,
+        "workers": workers,
+        "wall": time.perf_counter() - t0,
+        "command": "ltlsynth bench table1 " + " ".join(sys.argv[3:] if len(sys.argv) > 3 else []),
+        "date": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+        "checker": checker is not None,
+        **_machine(),
+    }
+    md = markdown(rows, meta)
+    out = Path(output)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_atomic(out, md)
+    write_atomic(out.with_suffix(".html"), html_report(rows, meta, md))
+    if json_out:
+        write_atomic(
+            Path(json_out),
+            json.dumps(sorted(rows, key=lambda r: (r["exp"], r["method"], r["seed"])), indent=1),
+        )
+    click.echo(md)
+    click.echo(f"wrote {out} and {out.with_suffix('.html')}", err=True)
