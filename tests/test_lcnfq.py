@@ -12,6 +12,7 @@ from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.envs.base import LabelledEnv
 from ltlsynth.errors import LtlsynthError
 from ltlsynth.product import Product, RewardConfig
+from ltlsynth.synth import packing
 from ltlsynth.synth.experience import (
     ExperienceSet,
     VisitCounts,
@@ -20,7 +21,6 @@ from ltlsynth.synth.experience import (
     mask_table,
     random_valid_actions,
 )
-from ltlsynth.synth import packing
 from ltlsynth.synth.lcnfq import LcnfqConfig, Trainer, rollout, train
 
 # guards over aps (t, u): valuation v has bit0 = t, bit1 = u; guard bit v set iff v satisfies
@@ -451,6 +451,7 @@ def test_packed_losses_equal_the_dense_per_net_losses(
     """
     p, e = _collected(fg_t() if jumps else reach_avoid(), seed)
     cfg = {**FAST.to_dict(), "value_map": value_map, "zero_init": False, "seed": seed % 997}
+    cfg["fit_clip"] = 0.5  # the Huber part too
     tr = Trainer(p, LcnfqConfig(**cfg))
     tr.experience = e
     cf = tr.counterfactual_set()
@@ -466,13 +467,13 @@ def test_packed_losses_equal_the_dense_per_net_losses(
     for j, q in enumerate(cf.states.tolist()):
         w = torch.as_tensor(cf.weight[j], dtype=torch.float32)
         pred = tr.nets.forward_all(s, torch.tensor([q]))[0].gather(1, acts).squeeze(1)
-        num = (w * tr.nets.fit_error(pred, flat[j * n : (j + 1) * n]) ** 2).sum()
+        num = (w * tr.nets.fit_loss(pred, flat[j * n : (j + 1) * n])).sum()
         den = float(w.sum())
         for mm in np.flatnonzero(cf.jump_q == q).tolist():
             jp = tr.nets.forward_all(vis, torch.tensor([q]))[0][:, int(cf.jump_a[mm])]
             jw = torch.as_tensor(cf.jump_w[mm], dtype=torch.float32)
             off = k * n + mm * u
-            num = num + (jw * tr.nets.fit_error(jp, flat[off : off + u]) ** 2).sum()
+            num = num + (jw * tr.nets.fit_loss(jp, flat[off : off + u])).sum()
             den += float(jw.sum())
         if den > 0:
             ref.append(num / den)
@@ -548,3 +549,78 @@ def test_stop_after_perfect_stops_at_the_kth_perfect_cycle(seed: int) -> None:
     assert tr.state_dict()["perfect_cycles"] == len(perfect)
     with pytest.raises(LtlsynthError, match="stop_after_perfect"):
         LcnfqConfig(stop_after_perfect=0)
+
+
+# ---------------------------------------------------------------------- issue 11's fixes
+def test_count_guidance_tries_the_least_tried_action_of_the_cell_first() -> None:
+    """With action counts, "stay" (whose lookahead cell is the visited current one) is tried.
+
+    Breaks if the lookahead count alone decides: "stay" would never be drawn here.
+    """
+    c = VisitCounts.grid(np.zeros(1), np.array([10.0]), 1.0, num_q=1, num_actions=3)
+    c.add(np.array([[5.5]] * 4), np.zeros(4, dtype=np.int64), np.array([0, 0, 1, 1]))
+    reach = np.array([[-1.0], [1.0], [0.0]])
+    mask = np.ones((1, 3), dtype=bool)
+    a = count_guided_actions(
+        c, mask, np.full((50, 1), 5.5), np.zeros(50, dtype=np.int64), reach,
+        np.zeros((1, 0), dtype=np.int64), np.random.default_rng(0),
+    )  # fmt: skip
+    assert set(a.tolist()) == {2}
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    z=st.floats(-8, 3),
+    y=st.floats(0, 10),
+    clip=st.floats(0.1, 3),
+    value_map=st.sampled_from(["identity", "log"]),
+)
+def test_fit_loss_pulls_with_bounded_force(z: float, y: float, clip: float, value_map: str) -> None:
+    """Huber beyond the clip: the loss's gradient in the score is at most 2 * clip.
+
+    Breaks if an underestimated row of the log map (relative error -> -inf as Q -> 0) can
+    outweigh the rest of the fit, the cause of start states valued like the goal.
+    """
+    from ltlsynth.synth.qnets import QNets
+
+    nets = QNets(1, 1, 1, 2, value_map=value_map, value_offset=0.01)
+    zt = torch.tensor([z], requires_grad=True)
+    tgt = torch.tensor([y])
+    nets.clip = None
+    plain = nets.fit_loss(zt, tgt)
+    assert torch.allclose(plain, nets.fit_error(zt, tgt) ** 2)
+    nets.clip = clip
+    loss = nets.fit_loss(zt, tgt)
+    (g,) = torch.autograd.grad(loss.sum(), zt)
+    err = float(nets.fit_error(zt, tgt).detach())
+    assert abs(float(g)) <= 2 * clip * (1 + 1e-5) + 1e-6  # d err / dz = 1 for both maps
+    if abs(err) <= clip:
+        assert float(loss.detach()) == pytest.approx(err**2, rel=1e-5, abs=1e-6)
+
+
+def test_support_constrained_targets_ignore_untried_actions() -> None:
+    """The bootstrap max runs over the actions E holds from the next state's cell only.
+
+    An untried action whose net output is huge must not lift any target (it would with the
+    plain max); the jump actions stay supported everywhere.
+    """
+    p = bridge_product(fg_t())
+    cfg = LcnfqConfig(**{**FAST.to_dict(), "explore_counts": 1.0, "zero_init": True})
+    tr = Trainer(p, cfg)
+    e = ExperienceSet(2)
+    collect_episodes(p, e, episodes=6, length=8, epsilon=1.0, values=None,
+                     rng=np.random.default_rng(0))  # fmt: skip
+    keep = e.a != 1  # action 1 ("dash") is never in E
+    for name in ("s", "q", "a", "s2", "q2", "r", "done"):
+        setattr(e, name, getattr(e, name)[keep])
+    tr.experience = e
+    with torch.no_grad():
+        tr.nets.b2[:, 1] = 5.0  # every net says "dash" is worth 5
+    support = tr._support(e.s2)
+    assert support is not None and not bool(support[:, 1].any())
+    assert bool(support[:, p.num_env_actions :].all())
+    cf = tr.counterfactual_set()
+    constrained = tr.targets(cf)
+    tr.config = tr.config.replace(support_max=False)
+    plain = tr.targets(cf)
+    assert float(constrained.max()) < 5.0 * cfg.gamma <= float(plain.max()) + 1e-6

@@ -136,6 +136,8 @@ class LcnfqConfig:
     value_map: str = "log"
     #: The offset c of the log value map, as a fraction of the largest value.
     log_offset: float = 1e-3
+    #: Huber threshold of the fit's residual (:meth:`QNets.fit_loss`); None: plain squares.
+    fit_clip: float | None = None
     #: Start every net's output layer at zero (every value 0, the lower end of the range).
     zero_init: bool = True
 
@@ -146,9 +148,6 @@ class LcnfqConfig:
     # -- collection (Section 3: the experience set E) -----------------------------------
     #: Exploration episodes per cycle.
     episodes: int = 4
-    #: Of the ``episodes``, how many run greedily (epsilon = 0) on the current nets: on-policy
-    #: samples along the path the greedy policy really takes, where its errors are.
-    greedy_episodes: int = 0
     #: Steps of one exploration episode (a spec's ``episode_length``).
     episode_length: int = 100
     #: Exploration rate: linear decay from ``epsilon_start`` to ``epsilon_end`` over the first
@@ -169,7 +168,7 @@ class LcnfqConfig:
     explore_uniform: float = 0.5
     #: Count-guided exploration tries first the action least tried from the current cell at
     #: q (then the least-visited lookahead cell).
-    count_actions: bool = True
+    count_actions: bool = False
 
     # -- the fit (fitted Q-iteration with Rprop) -----------------------------------------
     #: "counterfactual" (every net on all of E read from its automaton state, fitted
@@ -185,7 +184,7 @@ class LcnfqConfig:
     rprop_carry: bool = True
     #: Batch-constrained bootstrap: the max of a target runs only over the env actions that
     #: E holds from the next state's count cell (needs ``explore_counts``).
-    support_max: bool = True
+    support_max: bool = False
 
     # -- evaluation and stopping -------------------------------------------------------
     #: Greedy test runs after each cycle (their env steps are counted in ``env_steps``).
@@ -214,12 +213,9 @@ class LcnfqConfig:
             (self.activation in ACTIVATIONS, f"activation must be one of {ACTIVATIONS}"),
             (self.value_map in VALUE_MAPS, f"value_map must be one of {VALUE_MAPS}"),
             (0.0 < self.log_offset < 1.0, "log_offset must be in (0, 1)"),
+            (self.fit_clip is None or self.fit_clip > 0, "fit_clip must be > 0"),
             (0.0 <= self.gamma < 1.0, "gamma (the discount) must be in [0, 1)"),
             (self.episodes >= 1, "episodes must be >= 1"),
-            (
-                0 <= self.greedy_episodes <= self.episodes,
-                "greedy_episodes must be in [0, episodes]",
-            ),
             (self.episode_length >= 1, "episode_length must be >= 1"),
             (
                 0.0 <= self.epsilon_end <= self.epsilon_start <= 1.0,
@@ -491,7 +487,7 @@ class ProjectionFit:
             for _ in range(cfg.epochs):
                 opt.zero_grad(set_to_none=False)
                 pred = nets.forward_one(xs, q).gather(1, acts[:, None]).squeeze(1)
-                loss = torch.mean(nets.fit_error(pred, target) ** 2)
+                loss = torch.mean(nets.fit_loss(pred, target))
                 loss.backward()
                 opt.step()
             losses.append(float(loss.detach()))
@@ -558,6 +554,7 @@ class Trainer:
             value_map=cfg.value_map,
             value_offset=offset,
         ).to(self.device)
+        self.nets.clip = cfg.fit_clip
         self.best_nets = copy.deepcopy(self.nets)
         self.experience = ExperienceSet(p.env.state_dim)
         self.count_box = box

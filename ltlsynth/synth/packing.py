@@ -101,8 +101,7 @@ def losses(
     out = []
     for b, tgt in zip(batches, targets, strict=True):
         pred = nets.head(b.x, b.states).gather(2, b.actions).squeeze(2)  # [G, W]
-        err = nets.fit_error(pred, tgt)
-        out.append((b.w * err**2).sum(dim=1) / b.count)
+        out.append((b.w * nets.fit_loss(pred, tgt)).sum(dim=1) / b.count)
     return torch.cat(out)
 
 

@@ -77,6 +77,9 @@ class QNets(nn.Module):
             raise ValueError("value_offset must be a finite number > 0")
         self.value_map = value_map
         self.value_offset = float(value_offset)
+        #: The Huber threshold of :meth:`fit_loss` (None: plain squares); not part of the
+        #: architecture (only the fit reads it).
+        self.clip: float | None = None
 
         if min(num_q, state_dim, num_actions, hidden) < 1:
             raise ValueError("num_q, state_dim, num_actions and hidden must be positive")
@@ -144,6 +147,28 @@ class QNets(nn.Module):
             scale = torch.exp(z)
             return (scale - self.value_offset - target) / scale.detach()
         return z - target
+
+    def fit_loss(self, z: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+        """The per-row loss of the fit: the squared :meth:`fit_error`, Huber beyond ``clip``.
+
+        With ``clip`` (set by the trainer) the loss is quadratic for residuals within
+        ``clip`` and linear beyond (Huber 1964), so no row pulls on the shared weights with
+        more than ``clip`` times the force of a row fitted within a factor of two.  For the
+        log map this matters: the relative error of an underestimate ``(Q - y) / (Q + c)``
+        is unbounded as Q -> 0 while that of an overestimate is at most 1, so without a
+        clip the rows near the goal that are still underestimated dominate Rprop's gradient
+        signs and lift every value of the net, far from the goal too (a start state valued
+        like the goal, a greedy policy that stays put).
+        """
+        err = self.fit_error(z, target)
+        if self.clip is None:
+            return err**2
+        return (
+            torch.nn.functional.huber_loss(
+                err, torch.zeros_like(err), reduction="none", delta=self.clip
+            )
+            * 2.0
+        )
 
     def _act(self, h: torch.Tensor) -> torch.Tensor:
         return torch.tanh(h) if self.activation == "tanh" else torch.relu(h)
