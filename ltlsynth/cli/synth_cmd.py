@@ -54,7 +54,9 @@ def _common_options(f: Any) -> Any:
         click.option(
             "--episodes", type=click.IntRange(min=1), default=None, help="Episodes per cycle."
         ),
-        click.option("--samples", type=click.IntRange(min=1), default=None, help="Most samples."),
+        click.option(
+            "--samples", type=click.IntRange(min=1), default=None, help="Most experience samples."
+        ),
         click.option(
             "--hidden", type=click.IntRange(min=1), default=None, help="Hidden units per net."
         ),
@@ -62,7 +64,7 @@ def _common_options(f: Any) -> Any:
             "--epochs",
             type=click.IntRange(min=0),
             default=None,
-            help="Rprop epochs per net and cycle.",
+            help="Rprop epochs per fitting sweep.",
         ),
         click.option(
             "--device", type=click.Choice(["cpu", "cuda"]), default="cpu", show_default=True
