@@ -77,9 +77,13 @@ def test_centroid_table_answers_with_the_nearest_centroid_of_the_automaton_state
 
 
 def test_vq_solves_the_corridor_and_its_policy_file_reloads(spec: Path, tmp_path: Path) -> None:
-    """VQ (Δ = 0.4 on a corridor of unit moves) finds "go right" near the optimum."""
+    """VQ (Δ = 0.4 on a corridor of unit moves) finds "go right" near the optimum.
+
+    Plain ε-greedy (no held actions: holding is for drifting across a map, and a held
+    action runs off an 8-cell corridor).
+    """
     path = tmp_path / "vq.pt"
-    out = synthesise(spec, path, algo="vq", delta=0.4, episodes=600)
+    out = synthesise(spec, path, algo="vq", delta=0.4, episodes=600, explore_hold=1.0)
     pol = load_policy(path)
     assert pol.algorithm == "vq" and out.summary["algorithm"] == "vq"
     res = rollout(out.product, pol.act, 2000, 40, stream(3, "fresh"))

@@ -605,7 +605,7 @@ def test_support_constrained_targets_ignore_untried_actions() -> None:
     plain max); the jump actions stay supported everywhere.
     """
     p = bridge_product(fg_t())
-    cfg = LcnfqConfig(**{**FAST.to_dict(), "explore_counts": 1.0, "zero_init": True})
+    cfg = LcnfqConfig(**{**FAST.to_dict(), "explore_counts": 1.0, "support_max": True})
     tr = Trainer(p, cfg)
     e = ExperienceSet(2)
     collect_episodes(p, e, episodes=6, length=8, epsilon=1.0, values=None,
