@@ -208,6 +208,15 @@ def train_fvi(product: ProductLike, config: FviConfig) -> FviResult:
             col[rows] += q * m
     live = q2 >= 0
     jt = np.asarray(p.jump_targets, dtype=np.int64)
+    # U(s0) per iteration: the start states' kernel weights on the support of their q
+    start = p.reset(cfg.test_runs, stream(cfg.seed, "test"))
+    s0_q = np.maximum(np.asarray(start.q, dtype=np.int64), 0)
+    s0_w = np.zeros((s0_q.size, k))
+    s0_col = np.zeros((s0_q.size, k), dtype=np.int64)
+    for q in np.unique(s0_q).tolist():
+        rows = np.flatnonzero(s0_q == q)
+        s0_w[rows], s0_col[rows] = _np_weights(trees[q], start.s[rows], k, h)
+        s0_col[rows] += q * m
     # value iteration on the support values V[q, i]
     v = np.zeros(nq * m)
     history: list[dict[str, Any]] = []
@@ -228,7 +237,16 @@ def train_fvi(product: ProductLike, config: FviConfig) -> FviResult:
         new = qv.max(axis=2).reshape(-1)
         change = float(np.max(np.abs(new - v)))
         v = new
-        history.append({"cycle": it, "change": change, "seconds": time.perf_counter() - t0})
+        history.append(
+            {
+                "cycle": it - 1,
+                "change": change,
+                "samples": samples,
+                "value_s0": float((s0_w * v[s0_col]).sum(axis=1).mean()),
+                "success_rate": float("nan"),  # only the final policy is tested
+                "seconds": time.perf_counter() - t0,
+            }
+        )
         if change < cfg.tol:
             stop = f"converged (change {change:.1e} < {cfg.tol:g})"
             break
@@ -251,7 +269,7 @@ def train_fvi(product: ProductLike, config: FviConfig) -> FviResult:
         qt = torch.as_tensor(start.q).long()
         vals = model(torch.as_tensor(start.s, dtype=torch.float32), qt)
         value_s0 = float(masked_max(vals, mask_t[qt]).mean())
-    history[-1].update(success_rate=test.success_rate, samples=samples)
+    history[-1].update(success_rate=test.success_rate)
     return FviResult(
         model=model,
         history=history,
