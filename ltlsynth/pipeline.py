@@ -128,11 +128,14 @@ def vq_config(spec: Spec, **overrides: Any) -> VqConfig:
     from ltlsynth.synth.baselines.vq import VqConfig
 
     o = spec.options
+    from ltlsynth.synth.lcnfq import LcnfqConfig
+
     kw: dict[str, Any] = {
         "seed": o.seed,
         "gamma": min(o.discount, 0.999999),
         "episode_length": o.episode_length,
         "test_horizon": o.horizon,
+        "explore_counts": count_cell(spec, LcnfqConfig().count_cell_moves),
     }
     kw.update({k: v for k, v in overrides.items() if v is not None})
     return VqConfig(**kw)

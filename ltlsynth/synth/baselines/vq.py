@@ -4,7 +4,8 @@ The paper's VQ: the continuous env states are quantised online, per automaton st
 the Voronoi cells of a growing set of centroids; a new centroid is added where the current
 state is farther than Δ from every centroid of its automaton state; and episodic Q-learning
 (Watkins & Dayan 1992) runs on the finite product ``(centroid, q)``, with the same reward,
-product and ε-greedy exploration as LCNFQ.  Δ is in the env's units: the Mars maps are in
+product and exploration as LCNFQ (ε-greedy with held exploratory actions, count-guided
+where the env declares its move length).  Δ is in the env's units: the Mars maps are in
 km and their moves are at most D = 2 km (the paper's D = 2), so Δ = 0.4, 1.2 and 2 are the
 paper's figures read in km — cells of a fifth of a move, of 0.6 moves and of one move.
 
@@ -30,9 +31,14 @@ import torch
 from torch import nn
 
 from ltlsynth.errors import LtlsynthError
-from ltlsynth.synth.experience import argmax_random_ties, mask_table
+from ltlsynth.synth.experience import (
+    VisitCounts,
+    argmax_random_ties,
+    count_guided_actions,
+    mask_table,
+)
 from ltlsynth.synth.lcnfq import RolloutResult, rollout, stream
-from ltlsynth.synth.protocol import ProductLike
+from ltlsynth.synth.protocol import BoundedEnv, ProductLike
 from ltlsynth.synth.qnets import masked_argmax
 
 __all__ = ["CentroidTable", "VqConfig", "VqResult", "train_vq"]
@@ -57,6 +63,10 @@ class VqConfig:
     explore_hold: float = 16.0
     #: Episodes run side by side.
     batch: int = 8
+    #: Count-guided exploration as LCNFQ's (its cell side in env units; None: uniform) and
+    #: the share of exploratory actions drawn uniformly instead.
+    explore_counts: float | None = None
+    explore_uniform: float = 0.5
     #: Steps of one episode (a spec's ``episode_length``).
     episode_length: int = 100
     #: Most episodes (the paper's "iterations").
@@ -86,6 +96,8 @@ class VqConfig:
             (self.epsilon_decay >= 1, "epsilon_decay must be >= 1"),
             (self.explore_hold >= 1.0, "explore_hold must be >= 1"),
             (self.batch >= 1, "batch must be >= 1"),
+            (self.explore_counts is None or self.explore_counts > 0, "explore_counts must be > 0"),
+            (0.0 <= self.explore_uniform <= 1.0, "explore_uniform must be in [0, 1]"),
             (self.episode_length >= 1, "episode_length must be >= 1"),
             (self.episodes >= 1, "episodes must be >= 1"),
             (self.max_samples is None or self.max_samples >= 1, "max_samples must be >= 1"),
@@ -236,6 +248,13 @@ def train_vq(product: ProductLike, config: VqConfig) -> VqResult:
     episode = 0
     next_eval = cfg.eval_every
     p_end = 1.0 / cfg.explore_hold
+    counts = None
+    if cfg.explore_counts is not None and isinstance(p.env, BoundedEnv):
+        lo, hi = p.env.bounds()
+        counts = VisitCounts.grid(lo, hi, cfg.explore_counts, p.num_q)
+    d_sum = np.zeros((n_env, p.env.state_dim))
+    d_num = np.zeros(n_env)
+    jump_targets = np.asarray(p.jump_targets, dtype=np.int64)
     while episode < cfg.episodes:
         nb_ep = min(cfg.batch, cfg.episodes - episode)
         frac = min(1.0, episode / cfg.epsilon_decay)
@@ -255,6 +274,12 @@ def train_vq(product: ProductLike, config: VqConfig) -> VqResult:
             )
             greedy = argmax_random_ties(vals, rng)
             fresh = argmax_random_ties(np.where(mask[qc], 0.0, -np.inf), rng)
+            if counts is not None:
+                reach = cfg.explore_hold * d_sum / np.maximum(d_num, 1.0)[:, None]
+                guided = count_guided_actions(
+                    counts, mask, batch.s, batch.q, reach, jump_targets, rng
+                )
+                fresh = np.where(rng.random(nb_ep) < cfg.explore_uniform, fresh, guided)
             still = (left > 0) & mask[qc, held]
             start = ~still & (rng.random(nb_ep) < eps)
             held = np.where(start, fresh, held)
@@ -263,6 +288,11 @@ def train_vq(product: ProductLike, config: VqConfig) -> VqResult:
             left = np.maximum(left - 1, 0)
             res = p.step(batch, acts, rng)
             nb = res.batch
+            moved = alive & (acts < n_env)
+            np.add.at(d_sum, acts[moved], nb.s[moved] - batch.s[moved])
+            d_num += np.bincount(acts[moved], minlength=n_env)
+            if counts is not None:
+                counts.add(batch.s[alive], batch.q[alive])
             new_cells = list(cells)
             for k in np.flatnonzero(alive).tolist():
                 q, i, a = int(batch.q[k]), cells[k], int(acts[k])
