@@ -25,12 +25,15 @@ The algorithm of Section 3, as this module runs it, one *cycle* at a time:
    the paper's plain projection with its backward schedule.
 3. **Evaluate.**  Run the greedy policy on a fixed, seeded set of ``test_runs`` runs of
    ``test_horizon`` steps and record its *success* (see :func:`rollout`), the value
-   ``U(s0) = max_a B_q0(s0, a)`` (mean over the test runs' start states), the samples used and
-   the time.
+   ``U(s0) = max_a B_q0(s0, a)`` (mean over the test runs' start states), the samples used,
+   every env step so far (the test runs' included: they are environment interaction too)
+   and the time.
 4. **Stop** when the greedy success has not improved for ``patience`` cycles, when
-   ``stop_after_perfect`` cycles have succeeded in every test run, or at a budget (cycles,
-   samples, seconds).  The result is the best greedy policy seen (highest test
-   success; the later one on ties).
+   ``stop_after_perfect`` cycles have succeeded in every test run, or at the cycle budget
+   (the sample budget stops collection, not training).  No rule reads the wall clock.  The
+   result is the best greedy policy seen (highest test success; the later one on ties).
+
+How the defaults differ from the paper, and the measurements behind them: ``docs/lcnfq.md``.
 
 Success, exactly: a run *succeeds* when, within the horizon, it hit the accepting frontier at
 least once (the product reported ``hit``) and at the horizon it is still alive (it never
@@ -38,9 +41,10 @@ entered the rejecting sink).  For reach-and-stay properties (``F t & G (t -> G t
 "reached t and has stayed there"; for the rover tasks it is the paper's success rate.  It is a
 finite-horizon proxy of the H-bounded property, not of the infinite-trace one.
 
-Everything random is drawn from one ``numpy.random.Generator`` seeded with ``config.seed``
-(exploration, env noise) and one seeded ``torch.Generator`` (initial weights), so the same seed
-on the same machine gives the same weights.  A :class:`Trainer` can be snapshot between
+Everything random is drawn from named streams of ``config.seed`` (:data:`STREAMS`: "train"
+for exploration and env noise, "test" for the test runs, ...) and one seeded
+``torch.Generator`` (initial weights), so the same seed on the same machine gives the same
+weights.  A :class:`Trainer` can be snapshot between
 cycles (:meth:`Trainer.state_dict`) and resumed to the same result.
 """
 
