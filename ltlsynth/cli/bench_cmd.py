@@ -178,9 +178,10 @@ def _ranking(rows: list[dict[str, Any]], exp: str) -> list[str]:
     top = all(u["LCNFQ"] > u[m] for m in others if u[m] == u[m])
     lines.append(
         f"- LCNFQ's U(s0) above FVI's and VQ's: **{'holds' if top else 'does not hold'}** "
-        f"({', '.join(f'{m} {u[m]:.4f}' for m in METHODS)}). U(s0) is on each method's "
-        "own value scale (LCNFQ's and VQ's are fitted from samples, FVI's from its model), "
-        "and on our reward scale, not the paper's."
+        f"({', '.join(f'{m} {u[m]:.4f}' for m in METHODS)}). U(s0) is each method's own "
+        "estimate of its value (learned, not measured: VQ's tabular max is biased upwards, "
+        "FVI's averager downwards), on our reward scale (r = 1 per accepting step, the "
+        "spec's discount), not the paper's."
     )
     vq2 = mean("VQ (Δ = 2)", "success")
     lines.append(
