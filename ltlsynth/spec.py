@@ -68,9 +68,9 @@ class Options:
     seed: int = 0
     discount: float = 0.9
     episode_length: int = 200
-    episodes: int = 100
-    cycles: int = 40
-    samples: int = 10_000
+    episodes: int | None = None
+    cycles: int | None = None
+    samples: int | None = None
     runs: int = 1_000
     horizon: int = 200
     confidence: float = 0.99
@@ -108,11 +108,25 @@ OPTIONS: dict[str, OptionInfo] = {
         int, "an integer >= 1", lambda v: v >= 1, "steps of one exploration episode"
     ),
     "episodes": OptionInfo(
-        int, "an integer >= 1", lambda v: v >= 1, "exploration episodes per LCNFQ cycle"
+        int,
+        "an integer >= 1 or none",
+        lambda v: v >= 1,
+        "exploration episodes per LCNFQ cycle (none: the engine's default)",
+        optional=True,
     ),
-    "cycles": OptionInfo(int, "an integer >= 1", lambda v: v >= 1, "most LCNFQ cycles"),
+    "cycles": OptionInfo(
+        int,
+        "an integer >= 1 or none",
+        lambda v: v >= 1,
+        "most LCNFQ cycles (none: the engine's default)",
+        optional=True,
+    ),
     "samples": OptionInfo(
-        int, "an integer >= 1", lambda v: v >= 1, "most experience samples kept for training"
+        int,
+        "an integer >= 1 or none",
+        lambda v: v >= 1,
+        "most experience samples (none: the engine's default, no limit)",
+        optional=True,
     ),
     "runs": OptionInfo(int, "an integer >= 1", lambda v: v >= 1, "Monte Carlo runs of a check"),
     "horizon": OptionInfo(
@@ -956,11 +970,18 @@ def options_table() -> str:
     with this function's output (regenerate it with ``python -m ltlsynth.spec
     --options-table``).
     """
+    from ltlsynth.pipeline import ENGINE_BUDGETS
+    from ltlsynth.synth.lcnfq import LcnfqConfig
+
     defaults = Options()
+    engine = LcnfqConfig()
     rows = ["| option | type, range | default | meaning |", "|---|---|---|---|"]
     for name, info in OPTIONS.items():
         allowed = re.sub(r"^an? ", "", info.allowed).replace(" or none", " or `none`")
         default = _format_value(getattr(defaults, name))
+        if name in ENGINE_BUDGETS and getattr(defaults, name) is None:
+            value = getattr(engine, ENGINE_BUDGETS[name])
+            default = "none: the engine's " + ("(no limit)" if value is None else f"({value})")
         rows.append(f"| `{name}` | {allowed} | {default} | {info.doc} |")
     return "\n".join(rows) + "\n"
 

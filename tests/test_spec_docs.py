@@ -30,6 +30,9 @@ def test_the_docs_option_table_equals_the_generated_one() -> None:
 
 
 def test_the_table_has_one_row_per_option_with_its_default() -> None:
+    from ltlsynth.pipeline import ENGINE_BUDGETS
+    from ltlsynth.synth.lcnfq import LcnfqConfig
+
     # Fails when Options gains a field that OPTIONS (and so the table) does not describe.
     assert [f.name for f in fields(Options)] == list(OPTIONS)
     rows = options_table().splitlines()[2:]
@@ -42,6 +45,10 @@ def test_the_table_has_one_row_per_option_with_its_default() -> None:
             shown = {None: "none", True: "true", False: "false"}[value]
         else:
             shown = repr(value)
+        if name in ENGINE_BUDGETS and value is None:
+            # A budget left to the engine shows the engine's own default (LcnfqConfig).
+            engine = getattr(LcnfqConfig(), ENGINE_BUDGETS[name])
+            shown = "none: the engine's " + ("(no limit)" if engine is None else f"({engine})")
         assert cells[2] == shown
 
 

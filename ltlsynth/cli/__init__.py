@@ -27,6 +27,7 @@ COMMANDS: dict[str, str] = {
     "check": "ltlsynth.cli.check_cmd:check",
     "report": "ltlsynth.cli.check_cmd:report",
     "autfilt": "ltlsynth.cli.autfilt_cmd:autfilt",
+    "bench": "ltlsynth.cli.bench_cmd:bench",
 }
 
 
