@@ -48,6 +48,7 @@ __all__ = [
     "Spec",
     "WithRegions",
     "build_product",
+    "find_spec_file",
     "load_spec",
     "parse_spec",
 ]
@@ -927,6 +928,29 @@ def parse_spec(
         regions = spec.regions()
         spec._cache["env"] = WithRegions(env, regions) if regions else env
     return spec
+
+
+def find_spec_file(arg: str | os.PathLike[str]) -> str:
+    """Return the path of the spec ``arg`` names: an existing file, else a bundled spec.
+
+    ``mars_exp1`` (or ``mars_exp1.ltl``) names the bundled example spec when no file of
+    that name exists, so ``ltlsynth run mars_exp1`` works from any folder; ``ltlsynth specs``
+    lists the names.  SpecError when neither exists.
+    """
+    p = Path(arg)
+    if p.is_file():
+        return str(p)
+    text = str(arg)
+    if p.exists():
+        raise SpecError(f"{text}: not a spec file (a folder or a special file)")
+    if "/" in text or os.sep in text or not text:
+        raise SpecError(f"{text}: no such spec file")
+    from ltlsynth.data import bundled_spec
+
+    res = bundled_spec(text)
+    if not isinstance(res, Path):  # a zipped install: the bundled file has no path
+        raise SpecError(f"{text}: the bundled spec is not a file on disk in this installation")
+    return str(res)
 
 
 def load_spec(

@@ -76,11 +76,11 @@ def test_load_env_errors(tmp_path: Path) -> None:
     with pytest.raises(EnvError, match="not found"):
         load_env("nope.toml", base_dir=tmp_path)
     with pytest.raises(EnvError, match="cannot import"):
-        load_env("no_such_module_xyz:make")
+        load_env("no_such_module_xyz:make", trust=["no_such_module_xyz"])
     with pytest.raises(EnvError, match="has no attribute"):
-        load_env("math:no_such_factory")
+        load_env("math:no_such_factory", trust=["math"])
     with pytest.raises(EnvError, match="not a LabelledEnv"):
-        load_env("builtins:dict")
+        load_env("builtins:dict", trust=["builtins"])
     with pytest.raises(EnvError, match="empty"):
         load_env("  ")
     bad = tmp_path / "bad.toml"
@@ -104,10 +104,10 @@ def test_load_env_factory(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> No
         )
     )
     monkeypatch.syspath_prepend(str(tmp_path))
-    env = load_env("my_envs_mod:make")
+    env = load_env("my_envs_mod:make", trust=["my_envs_mod"])
     assert isinstance(env, Corridor) and env.length == 3
     with pytest.raises(EnvError, match="the factory failed: RuntimeError: boom"):
-        load_env("my_envs_mod:broken")
+        load_env("my_envs_mod:broken", trust=["my_envs_mod"])
     sys.modules.pop("my_envs_mod", None)
 
 

@@ -23,6 +23,7 @@ COMMANDS: dict[str, str] = {
     "synth": "ltlsynth.cli.synth_cmd:synth",
     "run": "ltlsynth.cli.synth_cmd:run",
     "crosscheck": "ltlsynth.cli.crosscheck_cmd:crosscheck",
+    "specs": "ltlsynth.cli.specs_cmd:specs",
 }
 
 
@@ -62,6 +63,35 @@ class LtlsynthGroup(LazyGroup):
             if ctx.obj and ctx.obj.get("debug"):
                 raise
             fail(exc)
+
+
+def _trust(ctx: click.Context, param: click.Parameter, values: tuple[str, ...]) -> None:
+    from ltlsynth.envs.registry import trust_env_module
+
+    try:
+        for name in values:
+            trust_env_module(name)
+    except LtlsynthError as exc:
+        raise click.BadParameter(exc.message) from None
+
+
+def trust_env_option(f: Any) -> Any:
+    """Add ``--trust-env-module MODULE`` (repeatable) to a command that loads specs or envs.
+
+    Only the command line (or a Python caller) can trust a module; a spec or policy file
+    naming ``module:factory`` is refused otherwise (``docs/security.md``).
+    """
+    return click.option(
+        "--trust-env-module",
+        "trust_env_modules",
+        multiple=True,
+        metavar="MODULE",
+        expose_value=False,
+        is_eager=True,
+        callback=_trust,
+        help="Allow specs and policies to use environments 'MODULE:factory' (repeatable); "
+        "without it only registered environments and .toml maps load.",
+    )(f)
 
 
 def fail(exc: LtlsynthError) -> None:

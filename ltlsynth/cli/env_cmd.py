@@ -6,6 +6,8 @@ from pathlib import Path
 
 import click
 
+from ltlsynth.cli import trust_env_option
+
 __all__ = ["env"]
 
 
@@ -23,6 +25,7 @@ def env() -> None:
     help="Draw the map to this file (.svg, .png or .pdf) instead of printing a summary.",
 )
 @click.option("--title", help="Title of the drawing (default: the map's description).")
+@trust_env_option
 def show(ref: str, output: Path | None, title: str | None) -> None:
     """Describe environment REF (a registry name or a MAP.toml file), or draw it with -o."""
     from ltlsynth.envs.plot import draw_env, summary
@@ -38,7 +41,7 @@ def show(ref: str, output: Path | None, title: str | None) -> None:
 
 @env.command("list")
 def list_() -> None:
-    """List the registered environments."""
+    """List the environments: bundled, and those installed packages declare (entry points)."""
     from ltlsynth.envs.registry import list_envs
 
     infos = list_envs()

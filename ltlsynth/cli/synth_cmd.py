@@ -22,6 +22,7 @@ from typing import Any
 
 import click
 
+from ltlsynth.cli import trust_env_option
 from ltlsynth.errors import PolicyError, SpecError
 
 __all__ = ["run", "synth"]
@@ -279,7 +280,7 @@ def _common_options(f: Any) -> Any:
     ]
     for opt in reversed(options):
         f = opt(f)
-    return f
+    return trust_env_option(f)
 
 
 def _run_synth(
@@ -295,9 +296,10 @@ def _run_synth(
     resume: str | None,
     quiet: bool,
 ) -> SynthOutcome:
+    from ltlsynth.spec import find_spec_file
+
+    spec = find_spec_file(spec)  # a file, or the name of a bundled spec (ltlsynth specs)
     out = Path(output) if output else Path(Path(spec).stem + ".policy.pt")
-    if not Path(spec).is_file():
-        raise SpecError(f"{spec}: no such spec file")
     return synthesise(
         spec,
         out,
@@ -351,11 +353,9 @@ def synth(as_json: bool, **kw: Any) -> None:
 )
 def run(as_json: bool, runs: int | None, **kw: Any) -> None:
     """Synthesise a policy for SPEC, evaluate it by Monte Carlo, and report."""
-    from ltlsynth.spec import load_spec
+    from ltlsynth.spec import find_spec_file, load_spec
 
-    if not Path(kw["spec"]).is_file():
-        raise SpecError(f"{kw['spec']}: no such spec file")
-    spec = load_spec(kw["spec"])
+    spec = load_spec(find_spec_file(kw["spec"]))
     outcome = _run_synth(**kw)
     o = spec.options
     seed = kw["seed"] if kw["seed"] is not None else o.seed

@@ -1,6 +1,7 @@
 """The two Mars rover tasks of LCNFQ (Hasanbeig, Abate, Kroening, arXiv 1809.07823, Sec. 4).
 
-The maps themselves are ``specs/maps/mars-melas.toml`` and ``specs/maps/mars-coprates.toml``;
+The maps themselves are the package data ``ltlsynth/data/maps/mars-melas.toml`` and
+``ltlsynth/data/maps/mars-coprates.toml``;
 their comments say which figures come from the paper (area sizes, target diameter, the
 actions and the step law) and which are our reconstruction (positions and shapes of the
 targets and of the unsafe terrain, the start).  :data:`PAPER` records the paper's figures
@@ -11,8 +12,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ltlsynth.data import bundled_map
 from ltlsynth.envs.maps import MapEnv, load_map
-from ltlsynth.envs.registry import maps_dir
 from ltlsynth.errors import EnvError
 
 __all__ = ["PAPER", "MarsTask", "coprates", "melas", "task_map"]
@@ -66,11 +67,8 @@ def task_map(name: str) -> MapEnv:
     """Load the bundled map of the Mars task ``name`` (``mars-melas`` or ``mars-coprates``)."""
     if name not in PAPER:
         raise EnvError(f"unknown Mars task {name!r} (expected {', '.join(PAPER)})")
-    path = maps_dir() / PAPER[name].file
-    if not path.is_file():
-        raise EnvError(f"bundled map {PAPER[name].file!r} not found in {str(maps_dir())!r}")
-    env = load_map(path, ref=name)
-    return env
+    with bundled_map(PAPER[name].file) as path:
+        return load_map(path, ref=name)
 
 
 def melas() -> MapEnv:
