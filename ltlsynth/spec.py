@@ -553,6 +553,10 @@ def _quote_if_needed(text: str, pattern: re.Pattern[str]) -> str:
 
 
 # ------------------------------------------------------------------------------ regions
+#: How deeply '!' and parentheses may nest in an inline region.
+MAX_REGION_DEPTH = 100
+
+
 class _RegionParser:
     """``expr := term ('|' term)*``, ``term := factor ('&' factor)*``,
     ``factor := '!' factor | '(' expr ')' | shape '(' args ')'``."""
@@ -563,6 +567,7 @@ class _RegionParser:
         self.toks = toks
         self.i = 0
         self.line = line
+        self.depth = 0  # open '!' and '(' (the parser recurses on them)
 
     def peek(self) -> _Tok | None:
         return self.toks[self.i] if self.i < len(self.toks) else None
@@ -604,13 +609,22 @@ class _RegionParser:
                 "expected a region (disc, box, polygon), found end of line",
                 len(self.line.text.rstrip()) + 1,
             )
-        if t.kind == "!":
+        if t.kind in "!(":
+            # The parser (and every use of the region) recurses on '!' and '(': bound the
+            # nesting, since a spec may be hostile.
+            self.depth += 1
+            if self.depth > MAX_REGION_DEPTH:
+                raise self.line.error(
+                    f"region nested more than {MAX_REGION_DEPTH} levels deep ('!', '(')",
+                    t.column,
+                )
             self.i += 1
-            return Complement(self.factor())
-        if t.kind == "(":
-            self.i += 1
-            r = self.expr()
-            self.take(")", "')'")
+            if t.kind == "!":
+                r: Region = Complement(self.factor())
+            else:
+                r = self.expr()
+                self.take(")", "')'")
+            self.depth -= 1
             return r
         if t.kind == "name" and t.value in self.SHAPES:
             self.i += 1
@@ -892,6 +906,15 @@ def parse_spec(
         ) from None
     # ------------------------------------------------------------------ bindings
     aps = formula.aps()
+    from ltlsynth.automata.guards import MAX_APS
+
+    if len(aps) > MAX_APS:  # before anything widens guards to 2^|AP| bits
+        raise SpecError(
+            f"the formula has {len(aps)} atomic propositions; at most {MAX_APS} are supported",
+            source=source,
+            line=f_line,
+            column=f_col,
+        )
     for ap, (number, col) in ap_name_pos.items():
         if ap not in aps:
             raise SpecError(

@@ -12,7 +12,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ltlsynth.errors import ParseError
+from ltlsynth.errors import ParseError, ResourceLimitError
 from ltlsynth.ltl.formula import Formula
 from ltlsynth.ltl.parser import parse, parse_lines
 from ltlsynth.ltl.printer import to_spot, to_unicode
@@ -130,6 +130,11 @@ def test_fuzz_100k() -> None:
 @given(st.integers(1, 3000), st.sampled_from(["(", "!", "X ", "G", "a U ", "F[1..2] "]))
 def test_deep_prefixes(n: int, piece: str) -> None:
     text = piece * n + "a" + (")" * n if piece == "(" else "")
-    assert isinstance(parse(text), Formula)
+    if piece == "F[1..2] " and n >= 16:
+        # The tree (what str() prints) doubles with every F[1..2]: refused before expanding.
+        with pytest.raises(ResourceLimitError, match="expands its operand"):
+            parse(text)
+    else:
+        assert isinstance(parse(text), Formula)
     with pytest.raises(ParseError):
         parse(piece * n)

@@ -39,6 +39,7 @@ from collections import deque
 from collections.abc import Hashable, Iterable
 from itertools import chain, combinations
 
+from ltlsynth import limits
 from ltlsynth.automata import guards as Gd
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.errors import ResourceLimitError
@@ -541,6 +542,7 @@ def asymmetric_ldba(
         """Each valuation of ``names`` as a letter, with its guard over all APs."""
         ns = tuple(sorted(names, key=pos.__getitem__))
         for v in range(1 << len(ns)):
+            limits.check()  # 2^|names| letters per state: the time budget
             g = cube_memo.get((ns, v))
             if g is None:
                 g = Gd.full(k)
@@ -651,6 +653,7 @@ def asymmetric_ldba(
                     succ[nd] = succ.get(nd, 0) | g
             for nd, g in succ.items():
                 edges.append(Edge(src, g, nd))
+            limits.check_edges(len(edges), f)
             _, nus = kinds(d)
             if nus:  # a co-safe state needs no guess: it is accepted iff af reaches true
                 order = sorted(guesses(d), key=lambda g: (dnf_key(g[0]), list(map(dnf_key, g[1]))))
@@ -678,6 +681,7 @@ def asymmetric_ldba(
                 succ2[key2] = succ2.get(key2, 0) | g
             for (nd, hit), g in succ2.items():
                 edges.append(Edge(src, g, nd, mark if hit else frozenset()))
+            limits.check_edges(len(edges), f)
     n = len(b.rep)
     return Automaton(
         aps=aps,

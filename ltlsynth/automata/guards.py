@@ -37,12 +37,21 @@ def full(k: int) -> int:
 
 
 def literal(i: int, k: int, positive: bool = True) -> int:
-    """The guard ``p_i`` (or ``!p_i``) over ``k`` APs."""
-    g = 0
-    for v in range(1 << k):
-        if bool(v >> i & 1) == positive:
-            g |= 1 << v
-    return g
+    """The guard ``p_i`` (or ``!p_i``) over ``k`` APs.
+
+    Valuations with bit ``i`` set come in runs of ``2^i`` every ``2^(i+1)``: one block is
+    built and repeated by a multiplication (linear in the guard's bits; a loop over the
+    ``2^k`` valuations is quadratic and takes seconds at 20 APs, which a hostile HOA file
+    could ask for thousands of times).
+    """
+    if not 0 <= i < k:
+        raise FormulaError(f"AP index {i} out of range for {k} atomic propositions")
+    half = 1 << i
+    block = 2 * half
+    reps = 1 << (k - i - 1)
+    pattern = ((1 << half) - 1) << half
+    g = pattern * (((1 << (block * reps)) - 1) // ((1 << block) - 1))
+    return g if positive else full(k) ^ g
 
 
 def contains(guard: int, valuation: int) -> bool:
@@ -86,6 +95,7 @@ def lift(guard: int, src_aps: Sequence[str], dst_aps: Sequence[str]) -> int:
     if src == dst:
         return guard
     k, n = len(src), len(dst)
+    check_ap_count(n)  # before widening to 2^n bits
     if dst[:k] == src:
         block, reps = 1 << k, 1 << (n - k)
         return guard * (((1 << (block * reps)) - 1) // ((1 << block) - 1))

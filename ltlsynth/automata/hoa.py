@@ -54,6 +54,13 @@ __all__ = ["read_hoa", "read_hoa_many", "write_hoa", "write_hoa_many"]
 
 
 # ===================================================================== writing
+#: Limits of the reader (HOA files may come from strangers and from other tools): states,
+#: nesting of a label (the label parser recurses), and the bits all guards may hold.
+MAX_HOA_STATES = 1_000_000
+MAX_LABEL_DEPTH = 100
+MAX_GUARD_BITS = 1 << 31
+
+
 def _quote(s: str) -> str:
     return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
@@ -286,6 +293,10 @@ class _Parser:
             h = tok.text
             if h == "States:":
                 num_states = self._single_int(tok, args)
+                if num_states > MAX_HOA_STATES:
+                    raise self.fail(
+                        tok, f"'States: {num_states}' is more than the {MAX_HOA_STATES} supported"
+                    )
             elif h == "Start:":
                 if len(args) != 1 or args[0].kind != "int":
                     where = args[1] if len(args) > 1 else tok
@@ -349,6 +360,8 @@ class _Parser:
             if self._at("punct", "["):
                 state_label = labels.bracketed()
             q, qtok = self.integer("a state number")
+            if q >= MAX_HOA_STATES:
+                raise self.fail(qtok, f"state {q}: at most {MAX_HOA_STATES} states are supported")
             if q in declared:
                 raise self.fail(qtok, f"state {q} is declared twice")
             declared.add(q)
@@ -384,6 +397,12 @@ class _Parser:
                     edge_marks_seen = edge_marks_seen or bool(marks)
                 max_ref = max(max_ref, dst)
                 edges.append((q, guard, dst, marks, True))
+                if len(edges) << len(aps) > MAX_GUARD_BITS:  # each guard holds 2^|AP| bits
+                    raise self.fail(
+                        dtok,
+                        f"more than {MAX_GUARD_BITS >> len(aps)} edges over {len(aps)} "
+                        "atomic propositions: the guards would not fit in memory",
+                    )
         n = num_states if num_states is not None else max_ref + 1
         for q, tq in starts:
             max_ref = max(max_ref, q)
@@ -569,6 +588,7 @@ class _LabelParser:
         self.full = G.full(self.k)
         self.alias_cache: dict[str, int] = {}
         self.active: set[str] = set()
+        self.depth = 0  # parentheses and aliases being expanded (the parser recurses)
 
     def bracketed(self) -> int:
         self.p.expect("punct", "[", "'['")
@@ -607,11 +627,19 @@ class _LabelParser:
         return g
 
     def _not(self) -> int:
-        t = self._peek()
-        if t is not None and t.text == "!":
+        negations = 0  # a run of '!' is read in a loop, not by recursion
+        while (t := self._peek()) is not None and t.text == "!":
             self.i += 1
-            return self.full & ~self._not()
-        return self._atom()
+            negations += 1
+        g = self._atom()
+        return self.full & ~g if negations % 2 else g
+
+    def _enter(self, t: _Tok) -> None:
+        self.depth += 1
+        if self.depth > MAX_LABEL_DEPTH:
+            raise self.p.fail(
+                t, f"label nested more than {MAX_LABEL_DEPTH} levels deep (parentheses, aliases)"
+            )
 
     def _atom(self) -> int:
         t = self._peek()
@@ -624,11 +652,13 @@ class _LabelParser:
             v = int(t.text)
             if v >= self.k:
                 raise self.p.fail(t, f"AP index {v} out of range ({self.k} APs)")
-            return G.literal(v, self.k)
+            return G._literal_cached(v, self.k)
         if t.kind == "alias":
             return self._alias(t)
         if t.text == "(":
+            self._enter(t)
             g = self._or()
+            self.depth -= 1
             close = self._peek()
             if close is None or close.text != ")":
                 raise self.p.fail(close or self.end, "missing ')' in label")
@@ -645,9 +675,11 @@ class _LabelParser:
         if t.text in self.active:
             raise self.p.fail(t, f"alias {t.text} is defined in terms of itself")
         self.active.add(t.text)
+        self._enter(t)
         saved = (self.toks, self.i, self.end)
         g = self.expr(body, t)
         self.toks, self.i, self.end = saved
+        self.depth -= 1
         self.active.discard(t.text)
         self.alias_cache[t.text] = g
         return g

@@ -51,6 +51,7 @@ from collections import deque
 from collections.abc import Hashable, Iterable
 from typing import Any, cast
 
+from ltlsynth import limits
 from ltlsynth.automata import guards as Gd
 from ltlsynth.automata import minimise as Mn
 from ltlsynth.automata.af import asymmetric_ldba, g_cosafety_dba
@@ -110,6 +111,7 @@ class _Builder:
 
     def edge(self, src: int, guard: int, dst: int, marks: frozenset[int] = frozenset()) -> None:
         self.edges.append(Edge(src, guard, dst, marks))
+        limits.check_edges(len(self.edges), self.what)  # the edge and time budget
 
 
 def _universal_states(t: Automaton) -> set[int]:

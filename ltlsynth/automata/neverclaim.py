@@ -244,12 +244,20 @@ class _Parser:
 
     def unary(self) -> _Expr:
         t = self.peek()
-        if self.accept("!"):
-            return ("not", self.unary())
-        if self.accept("("):
-            e = self.expr()
-            self.expect(")")
-            return e
+        if t.text in ("!", "(") and t.kind != "str":
+            # The parser recurses on '!' and '(': bound the depth (a file may be hostile).
+            self.depth = getattr(self, "depth", 0) + 1
+            if self.depth > MAX_GUARD_DEPTH:
+                raise self.error(f"guard nested more than {MAX_GUARD_DEPTH} levels deep", t)
+            try:
+                if self.accept("!"):
+                    return ("not", self.unary())
+                self.accept("(")
+                e = self.expr()
+                self.expect(")")
+                return e
+            finally:
+                self.depth -= 1
         if t.kind == "num":
             self.next()
             if t.text not in ("0", "1"):
@@ -269,16 +277,31 @@ class _Parser:
         raise self.error("expected a guard (an atom, true, false, '!' or '(')")
 
 
+#: How deeply '!' and '(' may nest in one guard.
+MAX_GUARD_DEPTH = 100
+
+
 def _eval(e: _Expr, index: dict[str, int], k: int) -> int:
-    tag = e[0]
-    if tag == "const":
-        return G.full(k) if e[1] else 0
-    if tag == "ap":
-        return G.literal(index[e[1]], k)
-    if tag == "not":
-        return G.full(k) & ~_eval(e[1], index, k)
-    a, b = _eval(e[1], index, k), _eval(e[2], index, k)
-    return a & b if tag == "and" else a | b
+    """Evaluate a guard tree to a bitset, iteratively (``a && a && …`` is a deep tree)."""
+    full = G.full(k)
+    values: list[int] = []
+    stack: list[tuple[_Expr, bool]] = [(e, False)]
+    while stack:
+        node, done = stack.pop()
+        tag = node[0]
+        if tag == "const":
+            values.append(full if node[1] else 0)
+        elif tag == "ap":
+            values.append(G.literal(index[node[1]], k))
+        elif not done:
+            stack.append((node, True))
+            stack.extend((c, False) for c in reversed(node[1:]))
+        elif tag == "not":
+            values.append(full & ~values.pop())
+        else:
+            b, a = values.pop(), values.pop()
+            values.append(a & b if tag == "and" else a | b)
+    return values[0]
 
 
 def read_never_claim(text: str, source: str = "<never claim>") -> Automaton:

@@ -30,6 +30,7 @@ from collections import deque
 from collections.abc import Callable, Iterable
 from typing import Literal
 
+from ltlsynth import limits
 from ltlsynth.automata import guards as Gd
 from ltlsynth.automata.af import _s
 from ltlsynth.automata.automaton import Automaton, Edge
@@ -66,7 +67,7 @@ __all__ = [
 Kind = Literal["ldba", "tgba", "nba"]
 AccStyle = Literal["transition", "state"]
 
-DEFAULT_MAX_STATES = 10_000
+DEFAULT_MAX_STATES = limits.DEFAULT_MAX_STATES
 
 
 # ===================================================================== NNF and simplification
@@ -509,6 +510,7 @@ def tgba_of(
                 states.append(n)
                 queue.append(n)
             raw.append((src, g, d, allmarks & ~p))
+        limits.check_edges(len(raw), formula)
     aut = _compact_marks(tab.aps, len(states), raw, k)
     names = tuple(str(tab.state_formula(s)) for s in states)
     return aut.with_(state_names=names), tab, states
@@ -574,7 +576,9 @@ def translate(
     generalised: bool = True,
     simplify: bool = True,
     minimise: bool = True,
-    max_states: int = DEFAULT_MAX_STATES,
+    max_states: int | None = None,
+    max_edges: int | None = None,
+    timeout: float | None = None,
 ) -> Automaton:
     """Translate an LTL formula (or its Spot text) into an automaton of the requested kind.
 
@@ -583,9 +587,39 @@ def translate(
     automaton (:mod:`ltlsynth.automata.ldba`), degeneralised when ``generalised=False``.
     ``acceptance="state"`` makes the acceptance state-based (states split by incoming marks).
     Every result has at least one acceptance set (when the formula needs none, every edge
-    carries set 0).  Past ``max_states`` states (counted while building) a
-    :class:`ResourceLimitError` is raised.
+    carries set 0).  Past ``max_states`` states or ``max_edges`` edges of one construction
+    (counted while building), or after ``timeout`` seconds, a :class:`ResourceLimitError`
+    is raised.  Unset limits take the process-wide defaults of :mod:`ltlsynth.limits`
+    (what the command line's ``--max-states``, ``--max-edges`` and ``--timeout`` set).
     """
+    lim = limits.defaults()
+    max_states = lim.max_states if max_states is None else max_states
+    max_edges = lim.max_edges if max_edges is None else max_edges
+    timeout = lim.timeout if timeout is None else timeout
+    if max_edges < 1:
+        raise FormulaError("max_edges must be at least 1")
+    if timeout is not None and not timeout > 0:
+        raise FormulaError("timeout must be a positive number of seconds")
+    what = "the translation of the formula"
+    with limits.budget(what=what, max_edges=max_edges, timeout=timeout):
+        aut = _translate(formula, kind, acceptance, generalised, simplify, minimise, max_states)
+    if len(aut.edges) > max_edges:
+        raise ResourceLimitError(
+            f"the automaton has {len(aut.edges)} edges, over max_edges={max_edges} "
+            "(raise --max-edges / max_edges= to allow more)"
+        )
+    return aut
+
+
+def _translate(
+    formula: Formula | str,
+    kind: Kind,
+    acceptance: AccStyle,
+    generalised: bool,
+    simplify: bool,
+    minimise: bool,
+    max_states: int,
+) -> Automaton:
     from ltlsynth.automata import ldba as L
     from ltlsynth.automata import minimise as Mn
     from ltlsynth.automata import transform as T
@@ -597,6 +631,7 @@ def translate(
     if max_states < 1:
         raise FormulaError("max_states must be at least 1")
     f = _prepare(formula, simplify)
+    Gd.check_ap_count(len(f.aps()))  # before any guard is widened to 2^|AP| bits
     if kind == "ldba":
         aut = L.ldba_of(f, max_states=max_states, minimise=minimise)
         if not generalised:

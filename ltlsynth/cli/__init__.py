@@ -63,6 +63,22 @@ class LtlsynthGroup(LazyGroup):
             if ctx.obj and ctx.obj.get("debug"):
                 raise
             fail(exc)
+        finally:
+            _reset_process_state()
+
+
+def _reset_process_state() -> None:
+    """Forget what options set process-wide (trusted modules, limits) after a command.
+
+    One process may run several commands (tests, notebooks with CliRunner); an option of
+    one must not carry over to the next.
+    """
+    registry = sys.modules.get("ltlsynth.envs.registry")
+    if registry is not None:
+        registry.reset_trust()
+    limits = sys.modules.get("ltlsynth.limits")
+    if limits is not None:
+        limits.reset_defaults()
 
 
 def _trust(ctx: click.Context, param: click.Parameter, values: tuple[str, ...]) -> None:
@@ -92,6 +108,75 @@ def trust_env_option(f: Any) -> Any:
         help="Allow specs and policies to use environments 'MODULE:factory' (repeatable); "
         "without it only registered environments and .toml maps load.",
     )(f)
+
+
+def _set_limit(ctx: click.Context, param: click.Parameter, value: Any) -> None:
+    from ltlsynth import limits
+
+    if param.name == "limit_max_states":
+        limits.set_defaults(max_states=value)
+    elif param.name == "limit_max_edges":
+        limits.set_defaults(max_edges=value)
+    elif value == 0:
+        limits.set_defaults(no_timeout=True)
+    else:
+        limits.set_defaults(timeout=value)
+
+
+def limit_options(f: Any = None, *, states: bool = True, timeout: bool = True) -> Any:
+    """Add ``--max-states``, ``--max-edges`` and ``--timeout`` to a command that translates.
+
+    They set the defaults of every translation the command makes (:mod:`ltlsynth.limits`),
+    also those deep inside the pipeline; ``states=False``/``timeout=False`` leave out an
+    option a command already has under that name.
+    """
+    from ltlsynth import limits
+
+    def deco(g: Any) -> Any:
+        opts = []
+        if states:
+            opts.append(
+                click.option(
+                    "--max-states",
+                    "limit_max_states",
+                    type=click.IntRange(min=1),
+                    default=limits.DEFAULT_MAX_STATES,
+                    show_default=True,
+                    expose_value=False,
+                    callback=_set_limit,
+                    help="Refuse a translation past this many automaton states.",
+                )
+            )
+        opts.append(
+            click.option(
+                "--max-edges",
+                "limit_max_edges",
+                type=click.IntRange(min=1),
+                default=limits.DEFAULT_MAX_EDGES,
+                show_default=True,
+                expose_value=False,
+                callback=_set_limit,
+                help="Refuse a translation past this many automaton edges.",
+            )
+        )
+        if timeout:
+            opts.append(
+                click.option(
+                    "--timeout",
+                    "limit_timeout",
+                    type=click.FloatRange(min=0, max=1e6),
+                    default=limits.DEFAULT_TIMEOUT,
+                    show_default=True,
+                    expose_value=False,
+                    callback=_set_limit,
+                    help="Seconds one translation may take (0: no limit).",
+                )
+            )
+        for opt in reversed(opts):
+            g = opt(g)
+        return g
+
+    return deco if f is None else deco(f)
 
 
 def fail(exc: LtlsynthError) -> None:

@@ -11,6 +11,7 @@ import sys
 
 import click
 
+from ltlsynth.cli import limit_options
 from ltlsynth.errors import ToolError
 
 
@@ -92,6 +93,7 @@ from ltlsynth.errors import ToolError
     help="Seed of the random words and state spaces.",
 )
 @click.option("-q", "--quiet", is_flag=True, help="Do not print each formula as it is checked.")
+@limit_options(timeout=False)  # --timeout above is the tools'; translations keep theirs
 def crosscheck(
     files: tuple[str, ...],
     texts: tuple[str, ...],

@@ -22,7 +22,7 @@ from typing import Any
 
 import click
 
-from ltlsynth.cli import trust_env_option
+from ltlsynth.cli import limit_options, trust_env_option
 from ltlsynth.errors import PolicyError, SpecError
 
 __all__ = ["run", "synth"]
@@ -280,7 +280,7 @@ def _common_options(f: Any) -> Any:
     ]
     for opt in reversed(options):
         f = opt(f)
-    return trust_env_option(f)
+    return limit_options(trust_env_option(f))
 
 
 def _run_synth(

@@ -10,6 +10,8 @@ from typing import TYPE_CHECKING, Any
 
 import click
 
+from ltlsynth.cli import limit_options
+
 if TYPE_CHECKING:
     from ltlsynth.automata.automaton import Automaton
     from ltlsynth.ltl.formula import Formula
@@ -99,6 +101,7 @@ def _yes(flag: bool) -> str:
     type=click.Path(dir_okay=False, writable=True),
     help="Write to this file (atomically) instead of standard output.",
 )
+@limit_options(states=False)
 def translate(
     formula: str | None,
     file_: str | None,

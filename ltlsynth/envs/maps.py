@@ -383,6 +383,10 @@ def _region_line(text: str, index: int) -> int | None:
     return None
 
 
+#: The longest map file read (maps are data from strangers, too).
+MAX_MAP_CHARS = 8_000_000
+
+
 def load_map(path: str | os.PathLike[str], *, ref: str | None = None) -> MapEnv:
     """Read a TOML map file; every problem is a :class:`MapError` naming the file and key."""
     p = Path(path)
@@ -391,8 +395,15 @@ def load_map(path: str | os.PathLike[str], *, ref: str | None = None) -> MapEnv:
         text = p.read_text(encoding="utf-8")
     except OSError as exc:
         raise MapError(f"cannot read map: {exc.strerror or exc}", source=src) from None
+    if len(text) > MAX_MAP_CHARS:
+        raise MapError(
+            f"map file is {len(text)} characters long, more than the {MAX_MAP_CHARS} supported",
+            source=src,
+        )
     try:
         doc = tomllib.loads(text)
+    except RecursionError:  # tomllib recurses on nested arrays and inline tables
+        raise MapError("TOML nested too deeply (arrays or inline tables)", source=src) from None
     except tomllib.TOMLDecodeError as exc:
         msg = str(exc).split(" (at line")[0]
         line = getattr(exc, "lineno", None)

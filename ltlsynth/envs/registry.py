@@ -39,6 +39,7 @@ __all__ = [
     "list_envs",
     "load_env",
     "register",
+    "reset_trust",
     "trust_env_module",
     "trusted_env_modules",
 ]
@@ -119,6 +120,11 @@ def trust_env_module(name: str) -> None:
     if not _MODULE_RE.fullmatch(module):
         raise EnvError(f"--trust-env-module {name!r}: not a module name (expected pkg.module)")
     _TRUSTED.add(module)
+
+
+def reset_trust() -> None:
+    """Forget every module trusted so far (the command line calls this after a command)."""
+    _TRUSTED.clear()
 
 
 def trusted_env_modules() -> frozenset[str]:

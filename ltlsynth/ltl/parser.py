@@ -41,7 +41,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import cast
 
-from ltlsynth.errors import ParseError
+from ltlsynth.errors import ParseError, ResourceLimitError
+from ltlsynth.limits import MAX_FORMULA_SIZE
 from ltlsynth.ltl.formula import (
     FALSE,
     TRUE,
@@ -149,6 +150,18 @@ class _Source:
         self.text = text
         self.source = source
         self.first_line = first_line
+        #: Syntax-tree sizes of the operands built so far (bounded operators are sized
+        #: before they are expanded; see :func:`_bounded_size`).
+        self.sizes: dict[Formula, int] = {}
+
+    def tree_size(self, f: Formula) -> int:
+        """The number of nodes of ``f``'s syntax tree (shared subformulas counted each time)."""
+        sizes = self.sizes
+        if f not in sizes:
+            for node in f.subformulas():
+                if node not in sizes:
+                    sizes[node] = 1 + sum(sizes[c] for c in node.children)
+        return sizes[f]
 
     def error(self, message: str, pos: int) -> ParseError:
         pos = max(0, min(pos, len(self.text)))
@@ -385,7 +398,16 @@ class _Op:
     arity: int = 2
 
 
-def _reduce(out: list[Formula], entry: _Op) -> None:
+def _bounded_size(op: str, lo: int, hi: int | None, arg_size: int) -> int:
+    """The tree size of :func:`_bounded`'s result, from the operand's size."""
+    if op == "X":
+        return lo + arg_size
+    if hi is None:
+        return lo + 1 + arg_size
+    return lo + (hi - lo) * (arg_size + 2) + arg_size
+
+
+def _reduce(out: list[Formula], entry: _Op, src: _Source) -> None:
     if entry.kind == "prefix":
         arg = out.pop()
         tok = entry.tok
@@ -395,6 +417,17 @@ def _reduce(out: list[Formula], entry: _Op) -> None:
             out.append(tok.value(arg))  # type: ignore[operator]
         else:
             op, lo, hi = cast(tuple[str, int, int | None], tok.value)
+            size = _bounded_size(op, lo, hi, src.tree_size(arg))
+            if size > MAX_FORMULA_SIZE:
+                where = src.error("", tok.pos)
+                raise ResourceLimitError(
+                    f"{src.text[tok.pos : tok.end]} expands its operand to a formula of "
+                    f"{size} nodes, more than the limit of {MAX_FORMULA_SIZE} "
+                    "(write the property with fewer or smaller bounded operators)",
+                    source=where.source,
+                    line=where.line,
+                    column=where.column,
+                )
             out.append(_bounded(op, lo, hi, arg))
     elif entry.kind == "nary":
         args = out[-entry.arity :]
@@ -451,7 +484,7 @@ def _parse(src: _Source) -> Formula:
                     and prec not in _RIGHT
                     and not (nary and top.kind == "nary" and top.op == name)
                 ):
-                    _reduce(out, ops.pop())
+                    _reduce(out, ops.pop(), src)
                 else:
                     break
             if nary and ops and ops[-1].kind == "nary" and ops[-1].op == name:
@@ -461,7 +494,7 @@ def _parse(src: _Source) -> Formula:
             expect_operand, last_ap = True, False
         elif k == "rpar":
             while ops and ops[-1].kind != "lpar":
-                _reduce(out, ops.pop())
+                _reduce(out, ops.pop(), src)
             if not ops:
                 raise src.error("unmatched ')'", tok.pos)
             ops.pop()
@@ -486,7 +519,7 @@ def _parse(src: _Source) -> Formula:
                         f"expected ')' to close the '(' at {where}, found end of formula",
                         tok.pos,
                     )
-                _reduce(out, entry)
+                _reduce(out, entry, src)
             assert len(out) == 1
             return out[0]
         else:

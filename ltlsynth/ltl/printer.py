@@ -7,8 +7,8 @@ operators and expand them first with :func:`expand_weak` (``a W b`` is ``b R (a 
 ``a M b`` is ``b U (a & b)``; spin also loses ``xor``: ``a xor b`` is ``!(a <-> b)``); those
 expansions repeat an operand, so nested ``W``/``M`` can grow the text.
 
-All printers are iterative (no recursion on the formula's depth) and share strings of
-repeated subformulas.
+All printers are iterative (no recursion on the formula's depth); the infix printers emit
+pieces and join them once, so their cost is linear in the text they print.
 """
 
 from __future__ import annotations
@@ -83,38 +83,67 @@ def _infix(
     lpar: str = "(",
     rpar: str = ")",
 ) -> str:
-    """Print ``f`` infix with minimal parentheses for Spot's precedences."""
-    memo: dict[Formula, tuple[str, int]] = {}
+    """Print ``f`` infix with minimal parentheses for Spot's precedences.
+
+    The text is emitted piece by piece from an explicit stack and joined once, so time and
+    memory are linear in the length of the output.  (Memoising the text of every
+    subformula, as the other printers do, costs the sum of all suffix lengths on a chain
+    such as ``a U a U … a``: quadratic.)  Only each node's binding level is memoised.
+    """
+    level: dict[Formula, int] = {}
     for node in f.subformulas():
-        if isinstance(node, Constant):
-            memo[node] = (const[0] if node.value else const[1], _ATOM_LEVEL)
-        elif isinstance(node, Ap):
-            memo[node] = (ap(node.name), _ATOM_LEVEL)
+        if isinstance(node, Constant | Ap):
+            level[node] = _ATOM_LEVEL
         elif isinstance(node, Unary):
-            s, lvl = memo[node.arg]
-            if lvl < _UNARY_LEVEL:
-                s = f"{lpar}{s}{rpar}"
-            memo[node] = (unary[node.kind] + s, _UNARY_LEVEL)
-        elif isinstance(node, Binary):
-            lvl = _LEVEL[node.kind]
-            ls, ll = memo[node.left]
-            rs, rl = memo[node.right]
-            right_assoc = lvl in _RIGHT_ASSOC
-            if ll < lvl or (ll == lvl and right_assoc):
-                ls = f"{lpar}{ls}{rpar}"
-            if rl < lvl or (rl == lvl and not right_assoc):
-                rs = f"{lpar}{rs}{rpar}"
-            memo[node] = (f"{ls} {ops[node.kind]} {rs}", lvl)
-        elif isinstance(node, _NAry):
-            lvl = _LEVEL[node.kind]
-            parts = []
-            for a in node.args:
-                s, al = memo[a]
-                parts.append(f"{lpar}{s}{rpar}" if al <= lvl else s)
-            memo[node] = (f" {ops[node.kind]} ".join(parts), lvl)
+            level[node] = _UNARY_LEVEL
+        elif isinstance(node, Binary | _NAry):
+            level[node] = _LEVEL[node.kind]
         else:  # pragma: no cover - every node class is handled above
             raise TypeError(type(node).__name__)
-    return memo[f][0]
+    out: list[str] = []
+    stack: list[Formula | str] = [f]
+    while stack:
+        item = stack.pop()
+        if isinstance(item, str):
+            out.append(item)
+            continue
+        node = item
+        if isinstance(node, Constant):
+            out.append(const[0] if node.value else const[1])
+        elif isinstance(node, Ap):
+            out.append(ap(node.name))
+        elif isinstance(node, Unary):
+            out.append(unary[node.kind])
+            if level[node.arg] < _UNARY_LEVEL:
+                stack.extend((rpar, node.arg, lpar))
+            else:
+                stack.append(node.arg)
+        elif isinstance(node, Binary):
+            lvl = level[node]
+            ll, rl = level[node.left], level[node.right]
+            right_assoc = lvl in _RIGHT_ASSOC
+            parts: list[Formula | str] = []
+            if ll < lvl or (ll == lvl and right_assoc):
+                parts += [lpar, node.left, rpar]
+            else:
+                parts.append(node.left)
+            parts.append(f" {ops[node.kind]} ")
+            if rl < lvl or (rl == lvl and not right_assoc):
+                parts += [lpar, node.right, rpar]
+            else:
+                parts.append(node.right)
+            stack.extend(reversed(parts))
+        else:
+            assert isinstance(node, _NAry)
+            lvl = level[node]
+            sep = f" {ops[node.kind]} "
+            parts = []
+            for i, a in enumerate(node.args):
+                if i:
+                    parts.append(sep)
+                parts += [lpar, a, rpar] if level[a] <= lvl else [a]
+            stack.extend(reversed(parts))
+    return "".join(out)
 
 
 _SPOT_OPS = {k: k for k in _LEVEL}
@@ -245,22 +274,28 @@ def to_spin(f: Formula) -> str:
     Raises :class:`~ltlsynth.errors.FormulaError` for an AP name spin cannot read.
     """
     g = expand_weak(f, xor=True)
-    memo: dict[Formula, tuple[str, bool]] = {}  # text, needs parentheses as an operand
-    for node in g.subformulas():
-        if isinstance(node, Constant):
-            memo[node] = ("true" if node.value else "false", False)
+    out: list[str] = []
+    stack: list[Formula | str] = [g]
+    while stack:  # emit pieces (linear in the output; see _infix)
+        node = stack.pop()
+        if isinstance(node, str):
+            out.append(node)
+        elif isinstance(node, Constant):
+            out.append("true" if node.value else "false")
         elif isinstance(node, Ap):
-            memo[node] = (_spin_ap(node.name), False)
+            out.append(_spin_ap(node.name))
         elif isinstance(node, Unary):
-            s, wrap = memo[node.arg]
-            memo[node] = (_SPIN_UNARY[node.kind] + (f"({s})" if wrap else s), False)
+            out.append(_SPIN_UNARY[node.kind])
+            wrap = isinstance(node.arg, Binary | _NAry)  # binary operands: parenthesised
+            stack.extend((")", node.arg, "(") if wrap else (node.arg,))
         elif isinstance(node, Binary | _NAry):
-            parts = []
-            for c in node.children:
-                s, wrap = memo[c]
-                parts.append(f"({s})" if wrap else s)
-            memo[node] = (f" {_SPIN_OPS[node.kind]} ".join(parts), True)
-    return memo[g][0]
+            parts: list[Formula | str] = []
+            for i, c in enumerate(node.children):
+                if i:
+                    parts.append(f" {_SPIN_OPS[node.kind]} ")
+                parts += ["(", c, ")"] if isinstance(c, Binary | _NAry) else [c]
+            stack.extend(reversed(parts))
+    return "".join(out)
 
 
 _LBT_NAME = re.compile(r"p[0-9]+\Z")
@@ -282,18 +317,23 @@ def to_lbt(f: Formula) -> str:
     (:func:`expand_weak`); n-ary ``&``/``|`` become nested binary ones.
     """
     g = expand_weak(f)
-    memo: dict[Formula, str] = {}
-    for node in g.subformulas():
-        if isinstance(node, Constant):
-            memo[node] = "t" if node.value else "f"
+    out: list[str] = []
+    stack: list[Formula | str] = [g]
+    while stack:  # emit pieces (linear in the output; see _infix)
+        node = stack.pop()
+        if isinstance(node, str):
+            out.append(node)
+        elif isinstance(node, Constant):
+            out.append("t" if node.value else "f")
         elif isinstance(node, Ap):
-            memo[node] = _lbt_ap(node.name)
+            out.append(_lbt_ap(node.name))
         elif isinstance(node, Unary):
-            memo[node] = f"{_LBT_UNARY[node.kind]} {memo[node.arg]}"
+            out.append(_LBT_UNARY[node.kind])
+            stack.append(node.arg)
         elif isinstance(node, Binary):
-            memo[node] = f"{_LBT_BINARY[node.kind]} {memo[node.left]} {memo[node.right]}"
+            out.append(_LBT_BINARY[node.kind])
+            stack.extend((node.right, node.left))
         elif isinstance(node, _NAry):
-            op = _LBT_BINARY[node.kind]
-            args = [memo[a] for a in node.args]
-            memo[node] = " ".join([op] * (len(args) - 1) + args)
-    return memo[g]
+            out.extend([_LBT_BINARY[node.kind]] * (len(node.args) - 1))
+            stack.extend(reversed(node.args))
+    return " ".join(out)
