@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import os
 import pickle
 from pathlib import Path
@@ -11,6 +12,7 @@ import pytest
 import torch
 
 from ltlsynth.errors import PolicyError
+from ltlsynth.synth.integrity import seal
 from ltlsynth.synth.lcnfq import LcnfqConfig, Trainer
 from ltlsynth.synth.policy import (
     FORMAT,
@@ -23,6 +25,10 @@ from ltlsynth.synth.policy import (
     save_policy,
 )
 from tests.test_lcnfq import bridge_product, fg_t
+
+#: The spec of the fixture's policy: its text must hash to the recorded SHA-256 and its
+#: formula must translate to the stored automaton (ltlsynth.synth.integrity).
+SPEC_TEXT = "env corridor\nformula F G (t & !u)\n"
 
 
 @pytest.fixture(scope="module")
@@ -37,8 +43,8 @@ def policy() -> Policy:
         config=cfg.to_dict(),
         history=[r.to_dict() for r in res.history],
         summary={"samples": res.samples},
-        spec_text="F G t\n",
-        spec_sha256="ab" * 32,
+        spec_text=SPEC_TEXT,
+        spec_sha256=hashlib.sha256(SPEC_TEXT.encode()).hexdigest(),
         seed=1,
     )
 
@@ -52,7 +58,7 @@ def test_round_trip(policy: Policy, tmp_path: Path) -> None:
     s = np.random.default_rng(0).uniform(0, 3, size=(50, 2))
     q = np.random.default_rng(1).integers(0, 2, size=50)
     assert np.array_equal(back.act(s, q), policy.act(s, q))
-    assert back.spec_sha256 == policy.spec_sha256 and back.spec_text == "F G t\n"
+    assert back.spec_sha256 == policy.spec_sha256 and back.spec_text == SPEC_TEXT
     assert back.history == policy.history and back.config == policy.config
     assert back.automaton.edges == policy.automaton.edges
     assert back.automaton.jumps == policy.automaton.jumps
@@ -139,11 +145,11 @@ def test_wrong_version_and_missing_keys_are_refused(policy: Policy, tmp_path: Pa
         load_policy(tmp_path / "v.pt")
     for key in ("weights", "automaton", "architecture"):
         broken = {k: v for k, v in d.items() if k != key}
-        torch.save(broken, tmp_path / "k.pt")
+        torch.save(seal(broken), tmp_path / "k.pt")  # a valid digest: the fields are checked
         with pytest.raises(PolicyError, match="malformed"):
             load_policy(tmp_path / "k.pt")
     bad_w = {**d, "weights": {**d["weights"], "w1": torch.zeros(1)}}
-    torch.save(bad_w, tmp_path / "w.pt")
+    torch.save(seal(bad_w), tmp_path / "w.pt")
     with pytest.raises(PolicyError, match="malformed"):
         load_policy(tmp_path / "w.pt")
 
@@ -174,7 +180,7 @@ def test_log_value_map_survives_the_file(tmp_path: Path) -> None:
     res = Trainer(p, cfg).run()
     pol = policy_from_nets(
         res.nets, p, config=cfg.to_dict(), history=[], summary={},
-        spec_text="F G t\n", spec_sha256="cd" * 32, seed=2,
+        spec_text=SPEC_TEXT, spec_sha256=hashlib.sha256(SPEC_TEXT.encode()).hexdigest(), seed=2,
     )  # fmt: skip
     path = tmp_path / "log.pt"
     save_policy(pol, path)

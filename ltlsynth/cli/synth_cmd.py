@@ -137,6 +137,9 @@ def synthesise(
         ck = read_torch_dict(resume)
         if ck.get("format") != CHECKPOINT_FORMAT or ck.get("format_version") != FORMAT_VERSION:
             raise PolicyError(f"{resume}: not an ltlsynth checkpoint")
+        from ltlsynth.synth.integrity import validate_checkpoint
+
+        validate_checkpoint(ck, str(resume))  # every field, before anything uses it
         if ck.get("spec_sha256") != spec.sha256:
             raise PolicyError(
                 f"{resume}: the checkpoint was made from another spec (SHA-256 differs from "
@@ -146,8 +149,9 @@ def synthesise(
             cfg = LcnfqConfig.from_dict(ck["trainer"]["config"])
             trainer = Trainer(product, cfg)
             trainer.load_state_dict(ck["trainer"])
-        except (KeyError, TypeError, ValueError, RuntimeError) as exc:
-            raise PolicyError(f"{resume}: malformed checkpoint ({exc})") from None
+        except (KeyError, TypeError, ValueError, RuntimeError, AttributeError, IndexError) as exc:
+            why = " ".join(f"{type(exc).__name__}: {exc}".split())[:200]
+            raise PolicyError(f"{resume}: malformed checkpoint ({why})") from None
         ckpt_path = Path(resume)
     else:
         cfg = lcnfq_config(spec, **overrides)

@@ -329,6 +329,9 @@ def write_torch_atomic(obj: dict[str, Any], path: str | os.PathLike[str]) -> Non
 
     A reader (or a crash) never sees a half-written file at ``path``.
     """
+    from ltlsynth.synth.integrity import seal
+
+    obj = seal(obj)  # the content digest, verified by read_torch_dict
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
@@ -345,11 +348,20 @@ def write_torch_atomic(obj: dict[str, Any], path: str | os.PathLike[str]) -> Non
         raise
 
 
-def read_torch_dict(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """Read a torch file safely (``weights_only=True``); refuse anything that is not a dict."""
+def read_torch_dict(path: str | os.PathLike[str], *, verify: bool = True) -> dict[str, Any]:
+    """Read a torch file safely (``weights_only=True``); refuse anything that is not a dict.
+
+    With ``verify`` the file's integrity digest must match its content
+    (:mod:`ltlsynth.synth.integrity`).
+    """
     p = Path(path)
     if not p.is_file():
         raise PolicyError(f"{p}: no such file")
+    from ltlsynth.synth.integrity import describe_unreadable
+
+    why = describe_unreadable(p)
+    if why is not None:
+        raise PolicyError(f"{p}: not a readable ltlsynth file ({why})")
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -369,6 +381,13 @@ def read_torch_dict(path: str | os.PathLike[str]) -> dict[str, Any]:
         raise PolicyError(f"{p}: not a readable ltlsynth file ({type(exc).__name__})") from None
     if not isinstance(obj, dict):
         raise PolicyError(f"{p}: not an ltlsynth file (holds a {type(obj).__name__})")
+    if verify:
+        from ltlsynth.synth.integrity import verify as verify_digest
+
+        fmt = obj.get("format")
+        if fmt in (FORMAT, CHECKPOINT_FORMAT):  # a foreign file: the caller says what it is
+            _check_header(obj, str(fmt), str(p))
+            verify_digest(obj, str(p))
     return obj
 
 
@@ -378,8 +397,16 @@ def save_policy(policy: Policy, path: str | os.PathLike[str]) -> None:
 
 
 def load_policy(path: str | os.PathLike[str]) -> Policy:
-    """Load a ``policy.pt`` written by :func:`save_policy`; refuse anything else (PolicyError)."""
-    return Policy.from_dict(read_torch_dict(path), source=str(path))
+    """Load a ``policy.pt`` written by :func:`save_policy`; refuse anything else (PolicyError).
+
+    The file's digest and every field are checked first (:mod:`ltlsynth.synth.integrity`).
+    """
+    from ltlsynth.synth.integrity import validate_policy
+
+    d = read_torch_dict(path)
+    _check_header(d, FORMAT, str(path))
+    validate_policy(d, str(path))
+    return Policy.from_dict(d, source=str(path))
 
 
 def _check_header(d: Mapping[str, Any], fmt: str, source: str) -> None:

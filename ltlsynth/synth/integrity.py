@@ -1,0 +1,367 @@
+"""Integrity of policy and checkpoint files: a content digest, and a check of every field.
+
+A policy file (``policy.pt``) or checkpoint is a dict of tensors, numbers, strings, lists and
+dicts (read with ``torch.load(weights_only=True)``, so it cannot run code).  Two layers make
+a damaged or edited file fail with one clear line instead of loading wrong weights or
+crashing later:
+
+1. **Digest.**  :func:`seal` stores ``integrity = {"algorithm": "sha256", "digest": …}``: the
+   SHA-256 of the canonical serialisation (:func:`canonical_digest`) of everything else in
+   the dict — keys sorted, numbers in an exact text form, tensors as dtype, shape and raw
+   little-endian bytes — so it does not depend on torch's zip layout or pickling details.
+   :func:`verify` recomputes it on load.  It detects corruption and careless edits (a
+   flipped byte, a truncated file, a changed field); it is not a signature: whoever can
+   write the file can also recompute the digest, which is why layer 2 exists.
+2. **Fields.**  :func:`validate_policy` and :func:`validate_checkpoint` check every field a
+   loader reads: types, shapes, finiteness and ranges of the weights and input box, a
+   non-empty action mask in every automaton state, a known kind of environment reference,
+   the spec text hashing to its recorded SHA-256 and parsing, and (on request) its formula
+   translating to the stored automaton.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import struct
+import zipfile
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from ltlsynth.errors import LtlsynthError, PolicyError
+
+__all__ = [
+    "INTEGRITY_KEY",
+    "canonical_digest",
+    "describe_unreadable",
+    "seal",
+    "validate_checkpoint",
+    "validate_policy",
+    "verify",
+]
+
+INTEGRITY_KEY = "integrity"
+_ALGORITHM = "sha256"
+
+
+# ---------------------------------------------------------------------- canonical digest
+def _feed(h: Any, x: Any, path: str) -> None:
+    """Feed ``x`` to the hash in a canonical, type-tagged, length-prefixed form."""
+    stack: list[tuple[Any, str]] = [(x, path)]
+    while stack:  # iterative: a hostile file may nest deeply
+        obj, where = stack.pop()
+        if isinstance(obj, bool) or obj is None:
+            h.update(b"b" + repr(obj).encode())
+        elif isinstance(obj, int):
+            text = str(obj).encode()
+            h.update(b"i" + struct.pack("<Q", len(text)) + text)
+        elif isinstance(obj, float):
+            h.update(b"f" + obj.hex().encode() + b";")
+        elif isinstance(obj, str):
+            data = obj.encode("utf-8", "surrogatepass")
+            h.update(b"s" + struct.pack("<Q", len(data)) + data)
+        elif isinstance(obj, torch.Tensor):
+            t = obj.detach().cpu().contiguous()
+            meta = f"{t.dtype}|{tuple(t.shape)}".encode()
+            if t.dtype == torch.bfloat16:  # numpy has no bfloat16: hash the raw 16-bit words
+                t = t.view(torch.int16)
+            data = t.numpy().tobytes()
+            h.update(b"t" + struct.pack("<QQ", len(meta), len(data)) + meta + data)
+        elif isinstance(obj, Mapping):
+            keys = list(obj.keys())
+            if any(not isinstance(k, str) for k in keys):
+                raise PolicyError(f"field {where or '<root>'} has a key that is not a string")
+            h.update(b"d" + struct.pack("<Q", len(keys)))
+            for k in reversed(sorted(keys)):
+                stack.append((obj[k], f"{where}.{k}" if where else k))
+                stack.append((k, where))
+        elif isinstance(obj, list | tuple):
+            h.update(b"l" + struct.pack("<Q", len(obj)))
+            stack.extend((v, f"{where}[{i}]") for i, v in reversed(list(enumerate(obj))))
+        else:
+            raise PolicyError(
+                f"field {where or '<root>'} holds a {type(obj).__name__}, which a policy file "
+                "cannot contain"
+            )
+
+
+def canonical_digest(d: Mapping[str, Any]) -> str:
+    """The SHA-256 (hex) of ``d`` without its ``integrity`` field, canonically serialised."""
+    h = hashlib.sha256()
+    _feed(h, {k: v for k, v in d.items() if k != INTEGRITY_KEY}, "")
+    return h.hexdigest()
+
+
+def seal(d: Mapping[str, Any]) -> dict[str, Any]:
+    """Return a copy of ``d`` with its ``integrity`` digest."""
+    out = {k: v for k, v in d.items() if k != INTEGRITY_KEY}
+    out[INTEGRITY_KEY] = {"algorithm": _ALGORITHM, "digest": canonical_digest(out)}
+    return out
+
+
+def verify(d: Mapping[str, Any], source: str) -> None:
+    """Refuse ``d`` (PolicyError) unless its stored digest matches its content."""
+    seal_ = d.get(INTEGRITY_KEY)
+    if not isinstance(seal_, Mapping):
+        raise PolicyError(
+            f"{source}: no integrity digest (not written by this ltlsynth, or edited)"
+        )
+    if seal_.get("algorithm") != _ALGORITHM or not isinstance(seal_.get("digest"), str):
+        raise PolicyError(f"{source}: unknown integrity digest {seal_.get('algorithm')!r}")
+    actual = canonical_digest(d)
+    if actual != seal_["digest"]:
+        raise PolicyError(
+            f"{source}: the file's content does not match its SHA-256 digest "
+            "(it was damaged or edited after it was written)"
+        )
+
+
+# ---------------------------------------------------------------------- file checks
+_ZIP_MAGIC = b"PK\x03\x04"
+
+
+def describe_unreadable(path: Path) -> str | None:
+    """Say in a few words why ``path`` is not a whole torch zip file, or None if it is one.
+
+    Checked before ``torch.load`` so that an empty, truncated, text or damaged file gets a
+    clear reason (torch's own errors are "OSError", "IndexError" or pages of text).
+    """
+    try:
+        with path.open("rb") as fh:
+            head = fh.read(4)
+    except OSError as exc:
+        return f"cannot read it: {exc.strerror or exc}"
+    if not head:
+        return "the file is empty"
+    if head != _ZIP_MAGIC:
+        if head[:1] == b"\x80":
+            return "a bare pickle, not a torch zip archive; refused"
+        return "not a torch zip archive: a text file, or damaged at the start"
+    try:
+        with zipfile.ZipFile(path) as z:
+            bad = z.testzip()
+    except (zipfile.BadZipFile, OSError, EOFError, ValueError) as exc:
+        return f"a truncated or damaged zip archive ({' '.join(str(exc).split())[:80]})"
+    except Exception as exc:
+        return f"a damaged zip archive ({type(exc).__name__})"
+    if bad is not None:
+        return f"damaged: the CRC check of {bad!r} fails"
+    return None
+
+
+# ---------------------------------------------------------------------- field validators
+def _fail(source: str, message: str) -> PolicyError:
+    return PolicyError(f"{source}: malformed file: {message}")
+
+
+def _tensor(x: Any, source: str, name: str, *, floating: bool = True) -> torch.Tensor:
+    if not isinstance(x, torch.Tensor):
+        raise _fail(source, f"{name} is a {type(x).__name__}, not a tensor")
+    if floating:
+        if not x.is_floating_point():
+            raise _fail(source, f"{name} has dtype {x.dtype}, not a floating-point type")
+        if not bool(torch.isfinite(x).all()):
+            raise _fail(source, f"{name} holds NaN or infinite values")
+    return x
+
+
+def _int(x: Any, source: str, name: str, lo: int, hi: int) -> int:
+    if isinstance(x, bool) or not isinstance(x, int) or not lo <= x <= hi:
+        raise _fail(source, f"{name} must be an integer in {lo}..{hi}, not {x!r}")
+    return x
+
+
+def _weights(nets: Any, arch: Mapping[str, Any], source: str, name: str) -> None:
+    if not isinstance(nets, Mapping) or not nets:
+        raise _fail(source, f"{name} must be a non-empty dict of tensors")
+    for k, v in nets.items():
+        # The parameters must be finite; buffers (the input scaling) only tensors.
+        _tensor(v, source, f"{name}[{k!r}]", floating=k in ("w1", "b1", "w2", "b2"))
+    missing = {"w1", "b1", "w2", "b2"} - set(nets)
+    if missing:
+        raise _fail(source, f"{name} lacks {', '.join(sorted(missing))}")
+    nq, ns, na, nh = (arch.get(k) for k in ("num_q", "state_dim", "num_actions", "hidden"))
+    expected = {"w1": (nq, ns, nh), "b1": (nq, nh), "w2": (nq, nh, na), "b2": (nq, na)}
+    for k, shape in expected.items():
+        if k in nets and tuple(nets[k].shape) != shape:
+            raise _fail(
+                source,
+                f"{name}[{k!r}] has shape {tuple(nets[k].shape)}, the architecture says {shape}",
+            )
+
+
+def _env_ref(ref: Any, source: str) -> None:
+    if not isinstance(ref, str) or not ref.strip():
+        raise _fail(source, f"env must be a non-empty environment reference, not {ref!r}")
+    from ltlsynth.envs.registry import list_envs
+
+    if ref in {e.name for e in list_envs()} or ref.endswith(".toml"):
+        return
+    module, sep, attr = ref.partition(":")
+    if sep and module and attr:
+        return  # loading it needs --trust-env-module (checked by the registry)
+    raise _fail(source, f"env {ref!r} is not a known environment (see 'ltlsynth env list')")
+
+
+def validate_policy(d: Mapping[str, Any], source: str, *, check_automaton: bool = True) -> None:
+    """Check every field of a policy dict that :func:`~ltlsynth.synth.policy.load_policy` reads.
+
+    With ``check_automaton`` the spec's formula is translated again and must give the stored
+    automaton (same states, initial states, edges, marks and jumps): a policy whose automaton
+    was swapped would otherwise steer by a different property than its spec states.
+    """
+    arch = d.get("architecture")
+    if not isinstance(arch, Mapping):
+        raise _fail(source, "no 'architecture'")
+    nq = _int(arch.get("num_q"), source, "architecture.num_q", 1, 1_000_000)
+    ns = _int(arch.get("state_dim"), source, "architecture.state_dim", 1, 1_000_000)
+    na = _int(arch.get("num_actions"), source, "architecture.num_actions", 1, 1_000_000)
+    nh = _int(arch.get("hidden"), source, "architecture.hidden", 1, 1_000_000)
+    if nq * max(ns, na) * nh > 500_000_000:
+        raise _fail(source, "the nets' architecture is too large to load")
+    for key in ("low", "high"):
+        box = arch.get(key)
+        if (
+            not isinstance(box, list)
+            or len(box) != ns
+            or any(
+                isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v)
+                for v in box
+            )
+        ):
+            raise _fail(
+                source, f"architecture.{key} must be {ns} finite numbers (the nets' input box)"
+            )
+    if any(lo > hi for lo, hi in zip(arch["low"], arch["high"], strict=True)):
+        raise _fail(source, "architecture.low exceeds architecture.high")
+    _weights(d.get("weights"), arch, source, "weights")
+    mask = d.get("action_mask")
+    if not isinstance(mask, torch.Tensor) or mask.dtype != torch.bool:
+        raise _fail(source, "action_mask must be a boolean tensor")
+    if tuple(mask.shape) != (nq, na):
+        raise _fail(source, f"action_mask has shape {tuple(mask.shape)}, expected {(nq, na)}")
+    empty = np.flatnonzero(~mask.numpy().any(axis=1))
+    if empty.size:
+        raise _fail(source, f"action_mask allows no action in automaton state {int(empty[0])}")
+    nea = d.get("num_env_actions")
+    _int(nea, source, "num_env_actions", 1, na)
+    names = d.get("action_names", [])
+    if not isinstance(names, list) or (names and len(names) != na):
+        raise _fail(source, f"action_names must list the {na} actions")
+    _env_ref(d.get("env"), source)
+    binding = d.get("binding")
+    if not isinstance(binding, Mapping) or not all(
+        isinstance(k, str) and isinstance(v, str) for k, v in binding.items()
+    ):
+        raise _fail(source, "binding must map AP names to label names")
+    aut = d.get("automaton")
+    if not isinstance(aut, Mapping):
+        raise _fail(source, "no 'automaton'")
+    if aut.get("num_states") != nq:
+        raise _fail(
+            source, f"the automaton has {aut.get('num_states')!r} states but the nets have {nq}"
+        )
+    spec = d.get("spec")
+    if not isinstance(spec, Mapping):
+        raise _fail(source, "no 'spec'")
+    text, sha = spec.get("text", ""), spec.get("sha256", "")
+    if not isinstance(text, str) or not isinstance(sha, str):
+        raise _fail(source, "spec.text and spec.sha256 must be strings")
+    if text:
+        if hashlib.sha256(text.encode("utf-8", "surrogatepass")).hexdigest() != sha:
+            raise _fail(source, "the spec text does not hash to the recorded spec SHA-256")
+        _check_spec(text, aut, binding, source, check_automaton)
+
+
+def _check_spec(
+    text: str, aut: Mapping[str, Any], binding: Mapping[str, str], source: str, translate: bool
+) -> None:
+    from ltlsynth.spec import parse_spec
+
+    try:
+        spec = parse_spec(text, f"{source} (embedded spec)", resolve=False)
+    except LtlsynthError as exc:
+        raise _fail(source, f"the embedded spec does not parse: {exc.one_line()}") from None
+    if set(binding) != {b.ap for b in spec.bindings}:
+        raise _fail(source, "the binding does not bind the APs of the spec's formula")
+    if not translate:
+        return
+    from ltlsynth.synth.policy import automaton_from_plain, automaton_to_plain
+
+    try:
+        stored = automaton_to_plain(automaton_from_plain(aut))
+        fresh = automaton_to_plain(spec.automaton())
+    except (LtlsynthError, KeyError, TypeError, ValueError) as exc:
+        msg = exc.one_line() if isinstance(exc, LtlsynthError) else f"{type(exc).__name__}"
+        raise _fail(source, f"the stored automaton cannot be checked: {msg}") from None
+    keys = ("aps", "num_states", "initial", "num_sets", "jumps", "accepting_part")
+    same = all(stored[k] == fresh[k] for k in keys) and sorted(
+        map(repr, stored["edges"])
+    ) == sorted(map(repr, fresh["edges"]))
+    if not same:
+        raise _fail(
+            source,
+            "the stored automaton is not the one the spec's formula translates to "
+            "(edited, or written by a different translator: synthesise again)",
+        )
+
+
+def validate_checkpoint(d: Mapping[str, Any], source: str) -> None:
+    """Check the trainer snapshot of a checkpoint (``--resume``) field by field."""
+    tr = d.get("trainer")
+    if not isinstance(tr, Mapping):
+        raise _fail(source, "no 'trainer'")
+    pol = d.get("policy")
+    if not isinstance(pol, Mapping):
+        raise _fail(source, "no 'policy'")
+    validate_policy(pol, f"{source} (policy)", check_automaton=False)
+    arch = pol["architecture"]
+    _weights(tr.get("nets"), arch, source, "trainer.nets")
+    _weights(tr.get("best_nets"), arch, source, "trainer.best_nets")
+    if not isinstance(tr.get("config"), Mapping):
+        raise _fail(source, "trainer.config must be a dict")
+    for key in ("cycle", "best_cycle", "since_improvement", "perfect_cycles"):
+        if key in tr or key != "perfect_cycles":
+            _int(tr.get(key), source, f"trainer.{key}", -1 if key == "best_cycle" else 0, 10**9)
+    for key in ("best_success", "seconds"):
+        v = tr.get(key)
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v < 0:
+            raise _fail(source, f"trainer.{key} must be a finite number >= 0, not {v!r}")
+    if not isinstance(tr.get("history"), list) or not isinstance(tr.get("stop_reason"), str):
+        raise _fail(source, "trainer.history must be a list and trainer.stop_reason a string")
+    if not isinstance(tr.get("rng"), Mapping):
+        raise _fail(source, "trainer.rng must be a dict (a numpy generator state)")
+    ex = tr.get("experience")
+    if not isinstance(ex, Mapping):
+        raise _fail(source, "no trainer.experience")
+    ns, nq, na = arch["state_dim"], arch["num_q"], arch["num_actions"]
+    if ex.get("state_dim") != ns:
+        raise _fail(source, f"trainer.experience.state_dim must be {ns}")
+    cols: dict[str, torch.Tensor] = {}
+    for key in ("s", "q", "a", "s2", "q2", "r", "done"):
+        v = ex.get(key)
+        if not isinstance(v, torch.Tensor):
+            raise _fail(source, f"trainer.experience.{key} must be a tensor")
+        cols[key] = v
+    n = cols["s"].shape[0] if cols["s"].dim() else -1
+    for key, shape in (("s", (n, ns)), ("s2", (n, ns)), ("q", (n,)), ("a", (n,))):
+        if tuple(cols[key].shape) != shape:
+            raise _fail(
+                source,
+                f"trainer.experience.{key} has shape {tuple(cols[key].shape)}, expected {shape}",
+            )
+    for key in ("q2", "r", "done"):
+        if cols[key].shape[:1] != (n,):
+            raise _fail(source, f"trainer.experience.{key} does not have {n} rows")
+    for key in ("s", "s2", "r"):
+        _tensor(cols[key], source, f"trainer.experience.{key}")
+    for key, hi in (("q", nq - 1), ("a", na - 1), ("q2", nq - 1)):
+        c = cols[key]
+        if c.is_floating_point() or c.dtype == torch.bool:
+            raise _fail(source, f"trainer.experience.{key} must hold integers")
+        if n and (int(c.min()) < (-1 if key == "q2" else 0) or int(c.max()) > hi):
+            raise _fail(source, f"trainer.experience.{key} holds values outside 0..{hi}")
