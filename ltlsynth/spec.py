@@ -370,7 +370,9 @@ def build_product(spec: Spec, reward: RewardConfig | None = None) -> Product:
 _NAME_RE = re.compile(r"[A-Za-z_.][A-Za-z0-9_.]*")
 _LABEL_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_.\-]*")
 _ENV_RE = re.compile(r"[^\s\"#]+")
-_NUMBER_RE = re.compile(r"[-+]?(?:\d[\d_]*\.?[\d_]*|\.\d[\d_]*)(?:[eE][-+]?\d+)?")
+_NUMBER_RE = re.compile(
+    r"[-+]?(?:\d[\d_]*\.?[\d_]*|\.\d[\d_]*)(?:[eE][-+]?\d+)?", re.ASCII
+)  # ASCII digits only: Python's float() would read '١٢' as 12
 _WORD_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
 
@@ -489,6 +491,11 @@ class _Line:
 
 
 # ------------------------------------------------------------------------------ values
+#: The largest seed (numpy and torch take 64-bit seeds) and the largest other integer option.
+MAX_SEED = 2**63 - 1
+MAX_INT_OPTION = 10**9
+
+
 def _check_option_value(name: str, value: Any) -> Any:
     info = OPTIONS[name]
     if value is None:
@@ -501,6 +508,9 @@ def _check_option_value(name: str, value: Any) -> Any:
     elif info.kind is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise SpecError(f"option {name} must be {info.allowed}, not {value!r}")
+        cap = MAX_SEED if name == "seed" else MAX_INT_OPTION
+        if value > cap:  # sizes and seeds the engines can hold (torch seeds are < 2^64)
+            raise SpecError(f"option {name} must be {info.allowed} and at most {cap}, not {value}")
     else:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise SpecError(f"option {name} must be {info.allowed}, not {value!r}")
@@ -526,7 +536,12 @@ def _parse_option_value(name: str, text: str) -> Any:
     if low == "none" and info.optional:
         return None
     if info.kind is int:
-        if not re.fullmatch(r"[-+]?\d[\d_]*", word) or "__" in word or word.endswith("_"):
+        if (
+            not re.fullmatch(r"[-+]?[0-9][0-9_]*", word)  # ASCII digits only: '١٢' is not 12
+            or "__" in word
+            or word.endswith("_")
+            or len(word) > 40
+        ):
             raise SpecError(f"option {name} must be {info.allowed}, not {word!r}")
         return _check_option_value(name, int(word))
     try:

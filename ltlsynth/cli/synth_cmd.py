@@ -41,6 +41,10 @@ ENGINE_DEFAULTS: dict[str, Any] = {
     "input_scaling": "data",
 }
 
+#: The most hidden units per net the command line accepts (more does not fit in memory for
+#: the nets of a real automaton, and a huge value must be an error, not an allocator crash).
+MAX_HIDDEN = 4096
+
 #: Count-based exploration on a map uses cells this many longest moves wide.
 COUNT_CELL_MOVES = 2.0
 
@@ -247,17 +251,31 @@ def _common_options(f: Any) -> Any:
             help="Policy file to write (default: SPEC's name with .policy.pt).",
         ),
         click.option(
-            "--seed", type=click.IntRange(min=0), default=None, help="Override the spec's seed."
+            "--seed",
+            type=click.IntRange(min=0, max=2**63 - 1),
+            default=None,
+            help="Override the spec's seed.",
         ),
         click.option(
-            "--cycles", type=click.IntRange(min=1), default=None, help="Most LCNFQ cycles."
+            "--cycles",
+            type=click.IntRange(min=1, max=10**9),
+            default=None,
+            help="Most LCNFQ cycles.",
         ),
         click.option(
-            "--episodes", type=click.IntRange(min=1), default=None, help="Episodes per cycle."
+            "--episodes",
+            type=click.IntRange(min=1, max=10**9),
+            default=None,
+            help="Episodes per cycle.",
         ),
-        click.option("--samples", type=click.IntRange(min=1), default=None, help="Most samples."),
         click.option(
-            "--hidden", type=click.IntRange(min=1), default=None, help="Hidden units per net."
+            "--samples", type=click.IntRange(min=1, max=10**9), default=None, help="Most samples."
+        ),
+        click.option(
+            "--hidden",
+            type=click.IntRange(min=1, max=MAX_HIDDEN),
+            default=None,
+            help="Hidden units per net.",
         ),
         click.option(
             "--epochs",
@@ -304,6 +322,7 @@ def _run_synth(
 
     spec = find_spec_file(spec)  # a file, or the name of a bundled spec (ltlsynth specs)
     out = Path(output) if output else Path(Path(spec).stem + ".policy.pt")
+    check_writable(out)  # before any work: a bad -o must not cost a training run
     return synthesise(
         spec,
         out,
@@ -317,6 +336,30 @@ def _run_synth(
         epochs=epochs,
         device=device,
     )
+
+
+def check_writable(path: Path) -> None:
+    """Refuse (PolicyError) an output path that cannot be written, before any work is done.
+
+    A temporary file is created and removed in the folder (its nearest existing ancestor,
+    since the writer creates missing folders), which is what the atomic writer will do.
+    """
+    import os
+    import tempfile
+
+    if path.is_dir():
+        raise PolicyError(f"{path}: is a folder; give a file name with -o")
+    folder = path.parent if str(path.parent) else Path(".")
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".ltlsynth-check-", dir=folder)
+        os.close(fd)
+        os.unlink(tmp)
+    except OSError as exc:
+        raise PolicyError(
+            f"{path}: cannot write the output there ({exc.strerror or type(exc).__name__})"
+        ) from None
 
 
 def _print_summary(summary: dict[str, Any], as_json: bool) -> None:
