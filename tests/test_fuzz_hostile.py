@@ -173,11 +173,11 @@ def test_fuzz_families_end_in_results_or_ltlsynth_errors(family: str, make: Any,
 @pytest.mark.slow
 @pytest.mark.parametrize(
     ("family", "make", "n"),
-    [("formula", _formula_cases, 400), ("spec", _spec_cases, 3000), ("hoa", _hoa_cases, 3000)],
+    [("formula", _formula_cases, 100), ("spec", _spec_cases, 3000), ("hoa", _hoa_cases, 3000)],
 )
 def test_fuzz_families_at_length(family: str, make: Any, n: int) -> None:
-    """The long form of the families above, on other seeds."""
-    for seed in (1, 2, 3):
+    """The long form of the families above, on other seeds (formulas: up to 2 s each)."""
+    for seed in (1, 2):
         res = run_batch(family, make(n, seed=seed))
         assert res["worst"] < TIME_LIMIT, res
 

@@ -20,7 +20,7 @@ from ltlsynth.automata.translate import translate
 from ltlsynth.envs.maps import load_map
 from ltlsynth.errors import MapError, ParseError, ResourceLimitError, SpecError
 from ltlsynth.ltl.parser import parse
-from ltlsynth.ltl.printer import to_lbt, to_spin, to_spot
+from ltlsynth.ltl.printer import to_lbt, to_spin, to_spot, to_unicode
 from ltlsynth.spec import parse_spec
 
 CONJ_F = " & ".join(f"F p{i}" for i in range(12))
@@ -35,7 +35,10 @@ AND_40 = " & ".join(f"p{i}" for i in range(40))
         (["ltl", "F[1..2000] G[1..2000] a"], "expands its operand"),
         (["translate", "F[1..2000] G[1..2000] a"], "expands its operand"),
         (["translate", "F[0..4096] a", "--timeout", "1"], "time limit of 1 s"),
-        (["translate", "X[4096] X[4096] X[4096] a", "--max-states", "100"], "100 states|time"),
+        (
+            ["translate", "X[4096] X[4096] X[4096] a", "--max-states", "100", "--timeout", "2"],
+            "100 states|time",
+        ),
         (["translate", CONJ_F, "--timeout", "2"], "time limit|edges|states"),
         (["translate", CONJ_10, "--max-edges", "1000", "--timeout", "0"], "exceeds 1000 edges"),
         (["translate", AND_200], "200 atomic propositions: at most 20"),
@@ -56,7 +59,7 @@ def test_a_formula_file_of_50000_untils_prints_in_linear_memory(tmp_path: Path) 
     """Breaks if the printer's memo goes quadratic again (30 000 repetitions took 1.8 GB)."""
     f = tmp_path / "u.ltl"
     f.write_text("a U " * 50_000 + "a\n")
-    for syntax in ("spot", "spin", "lbt", "unicode"):
+    for syntax in ("spot", "lbt"):  # spin and unicode: test_printers_are_linear_on_a_long_chain
         out = run_cli(["ltl", "-F", str(f), "--to", syntax], tmp_path)
         assert out.returncode == 0, out.explain()
         assert out.stdout.count("a") >= 50_001
@@ -65,7 +68,7 @@ def test_a_formula_file_of_50000_untils_prints_in_linear_memory(tmp_path: Path) 
 def test_printers_are_linear_on_a_long_chain() -> None:
     """Breaks if printing a chain keeps every suffix's text (quadratic)."""
     f = parse("a U " * 20_000 + "a")
-    for printer in (to_spot, to_spin, to_lbt):
+    for printer in (to_spot, to_spin, to_lbt, to_unicode):
         text = printer(f)
         assert text.count("a") == 20_001
     assert parse(to_spot(f)) == f
@@ -229,3 +232,29 @@ def test_literal_guards_are_exact_and_fast() -> None:
                 g = literal(i, k, positive)
                 assert all(contains(g, v) == (bool(v >> i & 1) == positive) for v in range(1 << k))
     assert literal(19, 20) == ((1 << (1 << 19)) - 1) << (1 << 19)  # the top half at 20 APs
+
+
+def test_hoa_state_numbers_and_jump_chains_are_bounded() -> None:
+    """Breaks if an edge to state 99999999999 (no States: header) allocates 10^11 states."""
+    text = HOA_TEMPLATE.format(n=1, alias="", label="t").replace("States: 1\n", "")
+    with pytest.raises(ParseError, match="at most 100000 states"):
+        read_hoa(text.replace("[t] 0 {0}", "[t] 99999999999 {0}"))
+    n = 3000  # a chain of jumps 0 -> 1 -> ... costs quadratic work to restore
+    body = "".join(f"State: {q}\n[t] {q} {{0}}\n" for q in range(n))
+    jumps = " ".join(f"{q} {q + 1}" for q in range(n - 1))
+    chain = (
+        f'HOA: v1\nStates: {n}\nStart: 0\nAP: 1 "a"\nAcceptance: 1 Inf(0)\n'
+        f"ltlsynth-jumps: {jumps}\n--BODY--\n{body}--END--\n"
+    )
+    with pytest.raises(ParseError, match="too long to restore"):
+        read_hoa(chain)
+
+
+def test_lbtt_guards_are_depth_limited() -> None:
+    """Breaks if a prefix guard of 3000 operators recurses into a RecursionError."""
+    from ltlsynth.automata.lbt import read_lbtt
+
+    for guard in ("! " * 3000 + "p0", "& p0 " * 3000 + "p0"):
+        with pytest.raises(ParseError, match="nested more than 100"):
+            read_lbtt(f"1 1t\n0 1 0 -1 {guard} -1\n")
+    assert read_lbtt("1 1t\n0 1 0 -1 ! p0 -1\n").num_states == 1

@@ -55,10 +55,13 @@ __all__ = ["read_hoa", "read_hoa_many", "write_hoa", "write_hoa_many"]
 
 # ===================================================================== writing
 #: Limits of the reader (HOA files may come from strangers and from other tools): states,
-#: nesting of a label (the label parser recurses), and the bits all guards may hold.
-MAX_HOA_STATES = 1_000_000
+#: nesting of a label (the label parser recurses), the bits all guards may hold, and the
+#: work of restoring the jumps.
+MAX_HOA_STATES = 100_000
 MAX_LABEL_DEPTH = 100
 MAX_GUARD_BITS = 1 << 31
+#: Entries of all jump closures that restoring an LDBA's jumps may visit.
+MAX_JUMP_CLOSURE = 1_000_000
 
 
 def _quote(s: str) -> str:
@@ -304,6 +307,8 @@ class _Parser:
                         where,
                         "universal initial states (conjunctions in 'Start:') are not supported",
                     )
+                if int(args[0].text) >= MAX_HOA_STATES:
+                    raise self.fail(args[0], f"at most {MAX_HOA_STATES} states are supported")
                 starts.append((int(args[0].text), args[0]))
             elif h == "AP:":
                 count = self._int_arg(tok, args, 0)
@@ -382,6 +387,10 @@ class _Parser:
                 elif state_label is not None:
                     guard = state_label
                 dst, dtok = self.integer("a destination state")
+                if dst >= MAX_HOA_STATES:
+                    raise self.fail(
+                        dtok, f"state {dst}: at most {MAX_HOA_STATES} states are supported"
+                    )
                 if self._at("punct", "&"):
                     raise self.fail(
                         self.peek() or dtok, "universal branching (alternation) is not supported"
@@ -544,7 +553,18 @@ def _remove_jump_copies(a: Automaton, tok: _Tok, lx: _Lexer) -> Automaton:
     states are settled in an order where every state of a closure is settled first (jumps
     from ltlsynth's LDBAs go into the accepting part, which has none, so one round does).
     """
-    closures = [_closure(a, q) for q in range(a.num_states)]
+    closures: list[list[int]] = []
+    total = 0
+    for q in range(a.num_states):
+        closures.append(_closure(a, q))
+        total += len(closures[-1])
+        if total > MAX_JUMP_CLOSURE:  # long jump chains would cost quadratic time
+            raise lx.error(
+                f"'ltlsynth-jumps:' chains are too long to restore (over {MAX_JUMP_CLOSURE} "
+                "closure entries)",
+                tok.line,
+                tok.col,
+            )
     if any(q in closures[q] for q in range(a.num_states)):
         raise lx.error("cyclic 'ltlsynth-jumps:' cannot be restored", tok.line, tok.col)
     by_src: list[Counter[tuple[int, int, frozenset[int]]]] = [
@@ -553,23 +573,20 @@ def _remove_jump_copies(a: Automaton, tok: _Tok, lx: _Lexer) -> Automaton:
     for e in a.edges:
         by_src[e.src][(e.guard, e.dst, e.marks)] += 1
     originals: dict[int, Counter[tuple[int, int, frozenset[int]]]] = {}
-    pending = list(range(a.num_states))
-    while pending:
-        ready = [q for q in pending if all(d in originals for d in closures[q])]
-        assert ready, "acyclic jumps always leave a state ready"
-        for q in ready:
-            own = Counter(by_src[q])
-            for d in closures[q]:
-                for key, c in originals[d].items():
-                    if own[key] < c:
-                        raise lx.error(
-                            f"state {q}: the edges written for 'ltlsynth-jumps:' are missing",
-                            tok.line,
-                            tok.col,
-                        )
-                    own[key] -= c
-            originals[q] = +own
-        pending = [q for q in pending if q not in originals]
+    # Jumps are acyclic, so a state's closure strictly contains the closures of its members:
+    # settling states by increasing closure size settles every member first (one pass).
+    for q in sorted(range(a.num_states), key=lambda q: len(closures[q])):
+        own = Counter(by_src[q])
+        for d in closures[q]:
+            for key, c in originals[d].items():
+                if own[key] < c:
+                    raise lx.error(
+                        f"state {q}: the edges written for 'ltlsynth-jumps:' are missing",
+                        tok.line,
+                        tok.col,
+                    )
+                own[key] -= c
+        originals[q] = +own
     keep = [Counter(originals[q]) for q in range(a.num_states)]
     edges = []
     for e in a.edges:  # the originals come first in the file: keep first occurrences

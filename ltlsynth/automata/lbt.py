@@ -91,6 +91,18 @@ class _Reader:
         return int(t.text)
 
     def guard(self) -> tuple:
+        """Read a prefix guard; its nesting is bounded (the parser and _eval recurse)."""
+        self.depth = getattr(self, "depth", 0) + 1
+        try:
+            if self.depth > MAX_GUARD_DEPTH:
+                raise self.error(
+                    f"guard nested more than {MAX_GUARD_DEPTH} levels deep", self.peek()
+                )
+            return self._guard()
+        finally:
+            self.depth -= 1
+
+    def _guard(self) -> tuple:
         t = self.next()
         s = t.text
         if s == "t":
@@ -111,6 +123,10 @@ class _Reader:
         if name not in self.atoms:
             self.atoms.append(name)
         return ("ap", name)
+
+
+#: How deeply operators may nest in one guard.
+MAX_GUARD_DEPTH = 100
 
 
 def _eval(e: tuple, index: dict[str, int], k: int) -> int:
