@@ -48,6 +48,7 @@ __all__ = [
     "Spec",
     "WithRegions",
     "build_product",
+    "find_spec_file",
     "load_spec",
     "parse_spec",
 ]
@@ -383,7 +384,9 @@ def build_product(spec: Spec, reward: RewardConfig | None = None) -> Product:
 _NAME_RE = re.compile(r"[A-Za-z_.][A-Za-z0-9_.]*")
 _LABEL_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_.\-]*")
 _ENV_RE = re.compile(r"[^\s\"#]+")
-_NUMBER_RE = re.compile(r"[-+]?(?:\d[\d_]*\.?[\d_]*|\.\d[\d_]*)(?:[eE][-+]?\d+)?")
+_NUMBER_RE = re.compile(
+    r"[-+]?(?:\d[\d_]*\.?[\d_]*|\.\d[\d_]*)(?:[eE][-+]?\d+)?", re.ASCII
+)  # ASCII digits only: Python's float() would read '١٢' as 12
 _WORD_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
 
@@ -502,6 +505,11 @@ class _Line:
 
 
 # ------------------------------------------------------------------------------ values
+#: The largest seed (numpy and torch take 64-bit seeds) and the largest other integer option.
+MAX_SEED = 2**63 - 1
+MAX_INT_OPTION = 10**9
+
+
 def _check_option_value(name: str, value: Any) -> Any:
     info = OPTIONS[name]
     if value is None:
@@ -514,6 +522,9 @@ def _check_option_value(name: str, value: Any) -> Any:
     elif info.kind is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise SpecError(f"option {name} must be {info.allowed}, not {value!r}")
+        cap = MAX_SEED if name == "seed" else MAX_INT_OPTION
+        if value > cap:  # sizes and seeds the engines can hold (torch seeds are < 2^64)
+            raise SpecError(f"option {name} must be {info.allowed} and at most {cap}, not {value}")
     else:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise SpecError(f"option {name} must be {info.allowed}, not {value!r}")
@@ -539,7 +550,12 @@ def _parse_option_value(name: str, text: str) -> Any:
     if low == "none" and info.optional:
         return None
     if info.kind is int:
-        if not re.fullmatch(r"[-+]?\d[\d_]*", word) or "__" in word or word.endswith("_"):
+        if (
+            not re.fullmatch(r"[-+]?[0-9][0-9_]*", word)  # ASCII digits only: '١٢' is not 12
+            or "__" in word
+            or word.endswith("_")
+            or len(word) > 40
+        ):
             raise SpecError(f"option {name} must be {info.allowed}, not {word!r}")
         return _check_option_value(name, int(word))
     try:
@@ -566,6 +582,10 @@ def _quote_if_needed(text: str, pattern: re.Pattern[str]) -> str:
 
 
 # ------------------------------------------------------------------------------ regions
+#: How deeply '!' and parentheses may nest in an inline region.
+MAX_REGION_DEPTH = 100
+
+
 class _RegionParser:
     """``expr := term ('|' term)*``, ``term := factor ('&' factor)*``,
     ``factor := '!' factor | '(' expr ')' | shape '(' args ')'``."""
@@ -576,6 +596,7 @@ class _RegionParser:
         self.toks = toks
         self.i = 0
         self.line = line
+        self.depth = 0  # open '!' and '(' (the parser recurses on them)
 
     def peek(self) -> _Tok | None:
         return self.toks[self.i] if self.i < len(self.toks) else None
@@ -617,13 +638,22 @@ class _RegionParser:
                 "expected a region (disc, box, polygon), found end of line",
                 len(self.line.text.rstrip()) + 1,
             )
-        if t.kind == "!":
+        if t.kind in "!(":
+            # The parser (and every use of the region) recurses on '!' and '(': bound the
+            # nesting, since a spec may be hostile.
+            self.depth += 1
+            if self.depth > MAX_REGION_DEPTH:
+                raise self.line.error(
+                    f"region nested more than {MAX_REGION_DEPTH} levels deep ('!', '(')",
+                    t.column,
+                )
             self.i += 1
-            return Complement(self.factor())
-        if t.kind == "(":
-            self.i += 1
-            r = self.expr()
-            self.take(")", "')'")
+            if t.kind == "!":
+                r: Region = Complement(self.factor())
+            else:
+                r = self.expr()
+                self.take(")", "')'")
+            self.depth -= 1
             return r
         if t.kind == "name" and t.value in self.SHAPES:
             self.i += 1
@@ -905,6 +935,15 @@ def parse_spec(
         ) from None
     # ------------------------------------------------------------------ bindings
     aps = formula.aps()
+    from ltlsynth.automata.guards import MAX_APS
+
+    if len(aps) > MAX_APS:  # before anything widens guards to 2^|AP| bits
+        raise SpecError(
+            f"the formula has {len(aps)} atomic propositions; at most {MAX_APS} are supported",
+            source=source,
+            line=f_line,
+            column=f_col,
+        )
     for ap, (number, col) in ap_name_pos.items():
         if ap not in aps:
             raise SpecError(
@@ -941,6 +980,29 @@ def parse_spec(
         regions = spec.regions()
         spec._cache["env"] = WithRegions(env, regions) if regions else env
     return spec
+
+
+def find_spec_file(arg: str | os.PathLike[str]) -> str:
+    """Return the path of the spec ``arg`` names: an existing file, else a bundled spec.
+
+    ``mars_exp1`` (or ``mars_exp1.ltl``) names the bundled example spec when no file of
+    that name exists, so ``ltlsynth run mars_exp1`` works from any folder; ``ltlsynth specs``
+    lists the names.  SpecError when neither exists.
+    """
+    p = Path(arg)
+    if p.is_file():
+        return str(p)
+    text = str(arg)
+    if p.exists():
+        raise SpecError(f"{text}: not a spec file (a folder or a special file)")
+    if "/" in text or os.sep in text or not text:
+        raise SpecError(f"{text}: no such spec file")
+    from ltlsynth.data import bundled_spec
+
+    res = bundled_spec(text)
+    if not isinstance(res, Path):  # a zipped install: the bundled file has no path
+        raise SpecError(f"{text}: the bundled spec is not a file on disk in this installation")
+    return str(res)
 
 
 def load_spec(

@@ -59,6 +59,16 @@ __all__ = ["read_hoa", "read_hoa_many", "write_hoa", "write_hoa_many"]
 
 
 # ===================================================================== writing
+#: Limits of the reader (HOA files may come from strangers and from other tools): states,
+#: nesting of a label (the label parser recurses), the bits all guards may hold, and the
+#: work of restoring the jumps.
+MAX_HOA_STATES = 100_000
+MAX_LABEL_DEPTH = 100
+MAX_GUARD_BITS = 1 << 31
+#: Entries of all jump closures that restoring an LDBA's jumps may visit.
+MAX_JUMP_CLOSURE = 1_000_000
+
+
 def _quote(s: str) -> str:
     return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
@@ -277,6 +287,10 @@ class _Parser:
             h = tok.text
             if h == "States:":
                 num_states = self._single_int(tok, args)
+                if num_states > MAX_HOA_STATES:
+                    raise self.fail(
+                        tok, f"'States: {num_states}' is more than the {MAX_HOA_STATES} supported"
+                    )
             elif h == "Start:":
                 if len(args) != 1 or args[0].kind != "int":
                     where = args[1] if len(args) > 1 else tok
@@ -284,6 +298,8 @@ class _Parser:
                         where,
                         "universal initial states (conjunctions in 'Start:') are not supported",
                     )
+                if int(args[0].text) >= MAX_HOA_STATES:
+                    raise self.fail(args[0], f"at most {MAX_HOA_STATES} states are supported")
                 starts.append((int(args[0].text), args[0]))
             elif h == "AP:":
                 count = self._int_arg(tok, args, 0)
@@ -340,6 +356,8 @@ class _Parser:
             if self._at("punct", "["):
                 state_label = labels.bracketed()
             q, qtok = self.integer("a state number")
+            if q >= MAX_HOA_STATES:
+                raise self.fail(qtok, f"state {q}: at most {MAX_HOA_STATES} states are supported")
             if q in declared:
                 raise self.fail(qtok, f"state {q} is declared twice")
             declared.add(q)
@@ -360,6 +378,10 @@ class _Parser:
                 elif state_label is not None:
                     guard = state_label
                 dst, dtok = self.integer("a destination state")
+                if dst >= MAX_HOA_STATES:
+                    raise self.fail(
+                        dtok, f"state {dst}: at most {MAX_HOA_STATES} states are supported"
+                    )
                 if self._at("punct", "&"):
                     raise self.fail(
                         self.peek() or dtok, "universal branching (alternation) is not supported"
@@ -375,6 +397,12 @@ class _Parser:
                     edge_marks_seen = edge_marks_seen or bool(marks)
                 max_ref = max(max_ref, dst)
                 edges.append((q, guard, dst, marks, True))
+                if len(edges) << len(aps) > MAX_GUARD_BITS:  # each guard holds 2^|AP| bits
+                    raise self.fail(
+                        dtok,
+                        f"more than {MAX_GUARD_BITS >> len(aps)} edges over {len(aps)} "
+                        "atomic propositions: the guards would not fit in memory",
+                    )
         n = num_states if num_states is not None else max_ref + 1
         for q, tq in starts:
             max_ref = max(max_ref, q)
@@ -527,7 +555,18 @@ def _remove_jump_copies(
     With ``unmarked`` (the header ``ltlsynth-jump-copies: unmarked``) a copy was written
     without the marks of the edge it mirrors.
     """
-    closures = [jump_closure(a, q) for q in range(a.num_states)]
+    closures: list[list[int]] = []
+    total = 0
+    for q in range(a.num_states):
+        closures.append(list(jump_closure(a, q)))
+        total += len(closures[-1])
+        if total > MAX_JUMP_CLOSURE:  # long jump chains would cost quadratic time
+            raise lx.error(
+                f"'ltlsynth-jumps:' chains are too long to restore (over {MAX_JUMP_CLOSURE} "
+                "closure entries)",
+                tok.line,
+                tok.col,
+            )
     if any(q in closures[q] for q in range(a.num_states)):
         raise lx.error("cyclic 'ltlsynth-jumps:' cannot be restored", tok.line, tok.col)
     by_src: list[Counter[tuple[int, int, frozenset[int]]]] = [
@@ -536,24 +575,21 @@ def _remove_jump_copies(
     for e in a.edges:
         by_src[e.src][(e.guard, e.dst, e.marks)] += 1
     originals: dict[int, Counter[tuple[int, int, frozenset[int]]]] = {}
-    pending = list(range(a.num_states))
-    while pending:
-        ready = [q for q in pending if all(d in originals for d in closures[q])]
-        assert ready, "acyclic jumps always leave a state ready"
-        for q in ready:
-            own = Counter(by_src[q])
-            for d in closures[q]:
-                for key0, c in originals[d].items():
-                    key = (key0[0], key0[1], frozenset()) if unmarked else key0
-                    if own[key] < c:
-                        raise lx.error(
-                            f"state {q}: the edges written for 'ltlsynth-jumps:' are missing",
-                            tok.line,
-                            tok.col,
-                        )
-                    own[key] -= c
-            originals[q] = +own
-        pending = [q for q in pending if q not in originals]
+    # Jumps are acyclic, so a state's closure strictly contains the closures of its members:
+    # settling states by increasing closure size settles every member first (one pass).
+    for q in sorted(range(a.num_states), key=lambda q: len(closures[q])):
+        own = Counter(by_src[q])
+        for d in closures[q]:
+            for key0, c in originals[d].items():
+                key = (key0[0], key0[1], frozenset()) if unmarked else key0
+                if own[key] < c:
+                    raise lx.error(
+                        f"state {q}: the edges written for 'ltlsynth-jumps:' are missing",
+                        tok.line,
+                        tok.col,
+                    )
+                own[key] -= c
+        originals[q] = +own
     keep = [Counter(originals[q]) for q in range(a.num_states)]
     edges = []
     for e in a.edges:  # the originals come first in the file: keep first occurrences
@@ -572,6 +608,7 @@ class _LabelParser:
         self.full = G.full(self.k)
         self.alias_cache: dict[str, int] = {}
         self.active: set[str] = set()
+        self.depth = 0  # parentheses and aliases being expanded (the parser recurses)
 
     def bracketed(self) -> int:
         self.p.expect("punct", "[", "'['")
@@ -610,11 +647,19 @@ class _LabelParser:
         return g
 
     def _not(self) -> int:
-        t = self._peek()
-        if t is not None and t.text == "!":
+        negations = 0  # a run of '!' is read in a loop, not by recursion
+        while (t := self._peek()) is not None and t.text == "!":
             self.i += 1
-            return self.full & ~self._not()
-        return self._atom()
+            negations += 1
+        g = self._atom()
+        return self.full & ~g if negations % 2 else g
+
+    def _enter(self, t: _Tok) -> None:
+        self.depth += 1
+        if self.depth > MAX_LABEL_DEPTH:
+            raise self.p.fail(
+                t, f"label nested more than {MAX_LABEL_DEPTH} levels deep (parentheses, aliases)"
+            )
 
     def _atom(self) -> int:
         t = self._peek()
@@ -627,11 +672,13 @@ class _LabelParser:
             v = int(t.text)
             if v >= self.k:
                 raise self.p.fail(t, f"AP index {v} out of range ({self.k} APs)")
-            return G.literal(v, self.k)
+            return G._literal_cached(v, self.k)
         if t.kind == "alias":
             return self._alias(t)
         if t.text == "(":
+            self._enter(t)
             g = self._or()
+            self.depth -= 1
             close = self._peek()
             if close is None or close.text != ")":
                 raise self.p.fail(close or self.end, "missing ')' in label")
@@ -648,9 +695,11 @@ class _LabelParser:
         if t.text in self.active:
             raise self.p.fail(t, f"alias {t.text} is defined in terms of itself")
         self.active.add(t.text)
+        self._enter(t)
         saved = (self.toks, self.i, self.end)
         g = self.expr(body, t)
         self.toks, self.i, self.end = saved
+        self.depth -= 1
         self.active.discard(t.text)
         self.alias_cache[t.text] = g
         return g

@@ -51,6 +51,7 @@ from collections import deque
 from collections.abc import Hashable, Iterable
 from typing import Any, cast
 
+from ltlsynth import limits
 from ltlsynth.automata import graphs as Gr
 from ltlsynth.automata import guards as Gd
 from ltlsynth.automata import minimise as Mn
@@ -112,6 +113,7 @@ class _Builder:
 
     def edge(self, src: int, guard: int, dst: int, marks: frozenset[int] = frozenset()) -> None:
         self.edges.append(Edge(src, guard, dst, marks))
+        limits.check_edges(len(self.edges), self.what)  # the edge and time budget
 
 
 def _universal_states(t: Automaton) -> set[int]:

@@ -25,6 +25,7 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Iterable
 
+from ltlsynth import limits
 from ltlsynth.automata import guards as Gd
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.automata.constructors import sort_key as _s
@@ -49,7 +50,7 @@ from ltlsynth.ltl.formula import (
 __all__ = ["DEFAULT_MAX_STATES", "Tableau", "tgba_of"]
 
 #: The default state budget of every construction.
-DEFAULT_MAX_STATES = 10_000
+DEFAULT_MAX_STATES = limits.DEFAULT_MAX_STATES
 
 Term = tuple[int, tuple[int, ...], int]  # guard, next obligations (sorted ids), pending bitmask
 
@@ -281,6 +282,7 @@ def tgba_of(
                 states.append(n)
                 queue.append(n)
             raw.append((src, g, d, allmarks & ~p))
+        limits.check_edges(len(raw), formula)
     aut = _compact_marks(tab.aps, len(states), raw, k)
     names = tuple(str(tab.state_formula(s)) for s in states)
     return aut.with_(state_names=names), tab, states

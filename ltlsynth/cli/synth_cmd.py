@@ -21,10 +21,15 @@ from typing import Any
 
 import click
 
-from ltlsynth.errors import SpecError
+from ltlsynth.cli import limit_options, trust_env_option
+from ltlsynth.errors import PolicyError, SpecError
 from ltlsynth.pipeline import ALGORITHMS, SynthOutcome, failure, synthesise
 
 __all__ = ["run", "synth"]
+
+#: The most hidden units per net the command line accepts (more does not fit in memory for
+#: the nets of a real automaton, and a huge value must be an error, not an allocator crash).
+MAX_HIDDEN = 4096
 
 
 def _progress_line(rec: Any, cfg: Any) -> str:
@@ -46,19 +51,34 @@ def _common_options(f: Any) -> Any:
             help="Policy file to write (default: SPEC's name with .policy.pt).",
         ),
         click.option(
-            "--seed", type=click.IntRange(min=0), default=None, help="Override the spec's seed."
+            "--seed",
+            type=click.IntRange(min=0, max=2**63 - 1),
+            default=None,
+            help="Override the spec's seed.",
         ),
         click.option(
-            "--cycles", type=click.IntRange(min=1), default=None, help="Most LCNFQ cycles."
+            "--cycles",
+            type=click.IntRange(min=1, max=10**9),
+            default=None,
+            help="Most LCNFQ cycles.",
         ),
         click.option(
-            "--episodes", type=click.IntRange(min=1), default=None, help="Episodes per cycle."
+            "--episodes",
+            type=click.IntRange(min=1, max=10**9),
+            default=None,
+            help="Episodes per cycle.",
         ),
         click.option(
-            "--samples", type=click.IntRange(min=1), default=None, help="Most experience samples."
+            "--samples",
+            type=click.IntRange(min=1, max=10**9),
+            default=None,
+            help="Most experience samples.",
         ),
         click.option(
-            "--hidden", type=click.IntRange(min=1), default=None, help="Hidden units per net."
+            "--hidden",
+            type=click.IntRange(min=1, max=MAX_HIDDEN),
+            default=None,
+            help="Hidden units per net.",
         ),
         click.option(
             "--epochs",
@@ -97,7 +117,7 @@ def _common_options(f: Any) -> Any:
     ]
     for opt in reversed(options):
         f = opt(f)
-    return f
+    return limit_options(trust_env_option(f))
 
 
 def _run_synth(
@@ -114,9 +134,11 @@ def _run_synth(
     quiet: bool,
     algo: str = "lcnfq",
 ) -> SynthOutcome:
+    from ltlsynth.spec import find_spec_file
+
+    spec = find_spec_file(spec)  # a file, or the name of a bundled spec (ltlsynth specs)
     out = Path(output) if output else Path(Path(spec).stem + ".policy.pt")
-    if not Path(spec).is_file():
-        raise SpecError(f"{spec}: no such spec file")
+    check_writable(out)  # before any work: a bad -o must not cost a training run
     if algo != "lcnfq":
         lcnfq_only = {"--cycles": cycles, "--episodes": episodes, "--hidden": hidden}
         lcnfq_only.update({"--epochs": epochs})
@@ -145,6 +167,30 @@ def _run_synth(
         epochs=epochs,
         device=device,
     )
+
+
+def check_writable(path: Path) -> None:
+    """Refuse (PolicyError) an output path that cannot be written, before any work is done.
+
+    A temporary file is created and removed in the folder (its nearest existing ancestor,
+    since the writer creates missing folders), which is what the atomic writer will do.
+    """
+    import os
+    import tempfile
+
+    if path.is_dir():
+        raise PolicyError(f"{path}: is a folder; give a file name with -o")
+    folder = path.parent if str(path.parent) else Path(".")
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".ltlsynth-check-", dir=folder)
+        os.close(fd)
+        os.unlink(tmp)
+    except OSError as exc:
+        raise PolicyError(
+            f"{path}: cannot write the output there ({exc.strerror or type(exc).__name__})"
+        ) from None
 
 
 #: The exit status of a synthesis whose policy misses the spec's threshold (or, without
@@ -192,11 +238,11 @@ def synth(as_json: bool, allow_fail: bool, **kw: Any) -> None:
     misses the spec's threshold, or without one, when no test run succeeded; --allow-fail
     exits 0 then.
     """
-    from ltlsynth.spec import load_spec
+    from ltlsynth.spec import find_spec_file, load_spec
 
     outcome = _run_synth(**kw)
     _print_summary(outcome.summary, as_json)
-    _judge(outcome, load_spec(kw["spec"]).options.threshold, allow_fail)
+    _judge(outcome, load_spec(find_spec_file(kw["spec"])).options.threshold, allow_fail)
 
 
 @click.command()
@@ -218,14 +264,13 @@ def run(as_json: bool, allow_fail: bool, runs: int | None, **kw: Any) -> None:
     from ltlsynth.check.run import check_policy
     from ltlsynth.cli.check_cmd import exit_code, print_certificate
     from ltlsynth.report.render import write_report
-    from ltlsynth.spec import load_spec
+    from ltlsynth.spec import find_spec_file, load_spec
 
-    if not Path(kw["spec"]).is_file():
-        raise SpecError(f"{kw['spec']}: no such spec file")
+    spec_file = find_spec_file(kw["spec"])  # a file, or the name of a bundled spec
     outcome = _run_synth(**kw)
     policy_path = Path(outcome.summary["policy"])
     cert = check_policy(policy_path, runs=runs, seed=kw["seed"])
-    out_dir = policy_path.parent / (Path(kw["spec"]).stem + ".report")
+    out_dir = policy_path.parent / (Path(spec_file).stem + ".report")
     write_report(cert, out_dir)
     if as_json:
         report = {**outcome.summary, "check": cert.summary(), "report": str(out_dir)}
@@ -233,5 +278,5 @@ def run(as_json: bool, allow_fail: bool, runs: int | None, **kw: Any) -> None:
     else:
         _print_summary(outcome.summary, False)
         print_certificate(cert, out_dir)
-    _judge(outcome, load_spec(kw["spec"]).options.threshold, allow_fail)
+    _judge(outcome, load_spec(spec_file).options.threshold, allow_fail)
     sys.exit(exit_code(cert.judgement))
