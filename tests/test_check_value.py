@@ -48,7 +48,7 @@ def fixed_policy(spec_text: str = CORRIDOR_SPEC, action: int = 1, value: float =
         product,
         config={"gamma": spec.options.discount},
         spec_text=spec_text,
-        spec_sha256="0" * 64,
+        spec_sha256=spec.sha256,  # the loader checks the text against its hash
         env_ref=spec.env_ref,
         seed=spec.options.seed,
     )

@@ -236,7 +236,7 @@ def test_hostile_options_are_refused_before_any_work(args: list[str], tmp_path: 
 @pytest.fixture(scope="module")
 def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     """A genuine policy file and checkpoint of a one-cycle run on the corridor task."""
-    from ltlsynth.cli.synth_cmd import lcnfq_config
+    from ltlsynth.pipeline import lcnfq_config
     from ltlsynth.spec import find_spec_file, load_spec
     from ltlsynth.synth.lcnfq import Trainer
     from ltlsynth.synth.policy import (

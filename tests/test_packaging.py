@@ -84,7 +84,7 @@ def test_run_a_bundled_spec_by_name_from_an_empty_folder(
     )
     assert r.exit_code == 0, r.output
     assert (tmp_path / "corridor_avoid_until.policy.pt").is_file()
-    assert "check:" in r.output
+    assert "report:" in r.output  # synth -> check -> report
     missing = CliRunner().invoke(cli.main, ["run", "no_such_spec", "--cycles", "1"])
     assert missing.exit_code == 2
     assert "no such spec file and no bundled spec" in missing.output
@@ -166,6 +166,7 @@ def test_the_wheel_runs_mars_exp1_from_a_temporary_folder(tmp_path: Path) -> Non
         timeout=600,
     )
     assert r.returncode == 0, r.stderr
-    assert "check:" in r.stdout and (work / "mars_exp1.policy.pt").is_file()
+    assert "report:" in r.stdout and (work / "mars_exp1.policy.pt").is_file()
+    assert (work / "mars_exp1.report" / "report.html").is_file()
     listed = subprocess.run([str(exe), "specs"], cwd=work, env=env, capture_output=True, text=True)
     assert "mars_exp1" in listed.stdout

@@ -176,22 +176,49 @@ def _int(x: Any, source: str, name: str, lo: int, hi: int) -> int:
 
 
 def _weights(nets: Any, arch: Mapping[str, Any], source: str, name: str) -> None:
+    """Check the value model's tensors against its architecture, by ``architecture["kind"]``.
+
+    ``qnets`` (LCNFQ's nets ``w1 b1 w2 b2``, plus input-scaling buffers), ``centroids`` (VQ:
+    ``centroids [Q, C, n]``, ``sizes [Q]`` in ``0..C``, ``table [Q, C, A]``) and ``kernel``
+    (FVI: ``support [Q, M, n]``, ``qvals [Q, M, A]``, a positive scalar ``bandwidth``).
+    """
     if not isinstance(nets, Mapping) or not nets:
         raise _fail(source, f"{name} must be a non-empty dict of tensors")
+    kind = arch.get("kind", "qnets")
+    nq, ns, na = (arch.get(k) for k in ("num_q", "state_dim", "num_actions"))
+    expected: dict[str, tuple[int, ...]]
+    if kind == "qnets":
+        floating = ("w1", "b1", "w2", "b2")
+        nh = arch.get("hidden")
+        expected = {"w1": (nq, ns, nh), "b1": (nq, nh), "w2": (nq, nh, na), "b2": (nq, na)}
+    elif kind == "centroids":
+        floating = ("centroids", "table")
+        cap = arch.get("capacity")
+        expected = {"centroids": (nq, cap, ns), "sizes": (nq,), "table": (nq, cap, na)}
+    else:  # "kernel" (validate_policy refuses other kinds first)
+        floating = ("support", "qvals", "bandwidth")
+        m = arch.get("points")
+        expected = {"support": (nq, m, ns), "qvals": (nq, m, na), "bandwidth": ()}
     for k, v in nets.items():
         # The parameters must be finite; buffers (the input scaling) only tensors.
-        _tensor(v, source, f"{name}[{k!r}]", floating=k in ("w1", "b1", "w2", "b2"))
-    missing = {"w1", "b1", "w2", "b2"} - set(nets)
+        _tensor(v, source, f"{name}[{k!r}]", floating=k in floating)
+    missing = set(expected) - set(nets)
     if missing:
         raise _fail(source, f"{name} lacks {', '.join(sorted(missing))}")
-    nq, ns, na, nh = (arch.get(k) for k in ("num_q", "state_dim", "num_actions", "hidden"))
-    expected = {"w1": (nq, ns, nh), "b1": (nq, nh), "w2": (nq, nh, na), "b2": (nq, na)}
     for k, shape in expected.items():
-        if k in nets and tuple(nets[k].shape) != shape:
+        if tuple(nets[k].shape) != shape:
             raise _fail(
                 source,
                 f"{name}[{k!r}] has shape {tuple(nets[k].shape)}, the architecture says {shape}",
             )
+    if kind == "centroids":
+        sizes = nets["sizes"]
+        if sizes.dtype not in (torch.int64, torch.int32) or bool(
+            ((sizes < 0) | (sizes > arch["capacity"])).any()
+        ):
+            raise _fail(source, f"{name}['sizes'] must be integers in 0..{arch['capacity']}")
+    if kind == "kernel" and not float(nets["bandwidth"]) > 0:
+        raise _fail(source, f"{name}['bandwidth'] must be positive")
 
 
 def _env_ref(ref: Any, source: str) -> None:
@@ -220,10 +247,16 @@ def validate_policy(d: Mapping[str, Any], source: str, *, check_automaton: bool 
     nq = _int(arch.get("num_q"), source, "architecture.num_q", 1, 1_000_000)
     ns = _int(arch.get("state_dim"), source, "architecture.state_dim", 1, 1_000_000)
     na = _int(arch.get("num_actions"), source, "architecture.num_actions", 1, 1_000_000)
-    nh = _int(arch.get("hidden"), source, "architecture.hidden", 1, 1_000_000)
+    kind = arch.get("kind", "qnets")
+    size_key = {"qnets": "hidden", "centroids": "capacity", "kernel": "points"}.get(kind)
+    if size_key is None:
+        raise _fail(source, f"unknown value model kind {kind!r} (qnets, centroids or kernel)")
+    nh = _int(arch.get(size_key), source, f"architecture.{size_key}", 1, 1_000_000)
     if nq * max(ns, na) * nh > 500_000_000:
-        raise _fail(source, "the nets' architecture is too large to load")
-    for key in ("low", "high"):
+        raise _fail(source, "the value model's architecture is too large to load")
+    if kind == "kernel":
+        _int(arch.get("neighbours"), source, "architecture.neighbours", 1, nh)
+    for key in ("low", "high") if kind == "qnets" else ():
         box = arch.get(key)
         if (
             not isinstance(box, list)
@@ -236,7 +269,7 @@ def validate_policy(d: Mapping[str, Any], source: str, *, check_automaton: bool 
             raise _fail(
                 source, f"architecture.{key} must be {ns} finite numbers (the nets' input box)"
             )
-    if any(lo > hi for lo, hi in zip(arch["low"], arch["high"], strict=True)):
+    if kind == "qnets" and any(lo > hi for lo, hi in zip(arch["low"], arch["high"], strict=True)):
         raise _fail(source, "architecture.low exceeds architecture.high")
     _weights(d.get("weights"), arch, source, "weights")
     mask = d.get("action_mask")
