@@ -24,6 +24,8 @@ COMMANDS: dict[str, str] = {
     "run": "ltlsynth.cli.synth_cmd:run",
     "crosscheck": "ltlsynth.cli.crosscheck_cmd:crosscheck",
     "plot": "ltlsynth.cli.plot_cmd:plot",
+    "check": "ltlsynth.cli.check_cmd:check",
+    "report": "ltlsynth.cli.check_cmd:report",
 }
 
 
