@@ -20,6 +20,7 @@ from ltlsynth.synth.experience import (
     mask_table,
     random_valid_actions,
 )
+from ltlsynth.synth import packing
 from ltlsynth.synth.lcnfq import LcnfqConfig, Trainer, rollout, train
 
 # guards over aps (t, u): valuation v has bit0 = t, bit1 = u; guard bit v set iff v satisfies
@@ -37,8 +38,10 @@ class Bridge(LabelledEnv):
     state_dim = 2
     actions = ("right", "dash", "stay")
     label_names = ("t", "u")
-    bounds = (np.array([0.0, 0.0]), np.array([3.0, 1.0]))
     ref = "tests:bridge"
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.array([0.0, 0.0]), np.array([3.0, 1.0])
 
     def reset_batch(self, n: int, rng: np.random.Generator) -> np.ndarray:
         return np.zeros((n, 2))
@@ -102,6 +105,12 @@ FAST = LcnfqConfig(
     patience=12,
     test_runs=20,
     seed=3,
+    # the paper's plain setting: identity values, plain epsilon-greedy, fresh Rprop per sweep
+    value_map="identity",
+    explore_hold=1.0,
+    explore_uniform=0.0,
+    rprop_carry=False,
+    stop_after_perfect=None,
 )
 
 
@@ -215,7 +224,7 @@ def test_count_exploration_is_deterministic_and_off_by_default() -> None:
     runs = []
     for _ in range(2):
         e = ExperienceSet(2)
-        c = VisitCounts.grid(*Bridge.bounds, 1.0, p.num_q)
+        c = VisitCounts.grid(*Bridge().bounds(), 1.0, p.num_q)
         collect_episodes(
             p, e, episodes=4, length=6, epsilon=1.0, values=None,
             rng=np.random.default_rng(1), counts=c, hold=2.0,
@@ -317,6 +326,11 @@ def test_corridor_reaches_its_optimum() -> None:
         cycles=10,
         explore_hold=4.0,
         seed=0,
+        value_map="identity",
+        explore_uniform=0.0,
+        rprop_carry=False,
+        sweeps=1,
+        stop_after_perfect=None,
     )
     res = train(p, config)
     out = rollout(p, make_greedy(res.nets, mask_table(p)), 4000, horizon, np.random.default_rng(7))
@@ -392,7 +406,7 @@ def test_counterfactual_and_projection_both_learn_the_bridge() -> None:
     from ltlsynth.synth.lcnfq import make_greedy
 
     p = bridge_product()
-    res = train(p, LcnfqConfig(**{**FAST.to_dict(), "counterfactual": False}))
+    res = train(p, LcnfqConfig(**{**FAST.to_dict(), "fit": "projection"}))
     out = rollout(p, make_greedy(res.nets, mask_table(p)), 4000, 12, np.random.default_rng(99))
     assert out.success_rate == pytest.approx(0.729, abs=0.04)
 
@@ -403,7 +417,7 @@ def test_counterfactual_and_projection_both_learn_the_bridge() -> None:
 def test_pad_buckets_hold_every_nonempty_net_once_within_the_slack(
     sizes: list[int], slack: float
 ) -> None:
-    from ltlsynth.synth.lcnfq import pad_buckets
+    from ltlsynth.synth.packing import pad_buckets
 
     groups = pad_buckets(sizes, slack)
     held = [i for g in groups for i in g]
@@ -415,7 +429,7 @@ def test_pad_buckets_hold_every_nonempty_net_once_within_the_slack(
 
 
 def test_pad_buckets_refuse_a_slack_below_one() -> None:
-    from ltlsynth.synth.lcnfq import pad_buckets
+    from ltlsynth.synth.packing import pad_buckets
 
     with pytest.raises(ValueError, match="slack"):
         pad_buckets([3, 2], 0.5)
@@ -439,10 +453,10 @@ def test_packed_losses_equal_the_dense_per_net_losses(
     cfg = {**FAST.to_dict(), "value_map": value_map, "zero_init": False, "seed": seed % 997}
     tr = Trainer(p, LcnfqConfig(**cfg))
     tr.experience = e
-    cf = tr._counterfactual_set()
-    pats = tr._patterns(cf)
-    flat = tr._targets(pats)
-    packed = tr._batch_losses(pats.batches, [flat[b.target_index] for b in pats.batches])
+    cf = tr.counterfactual_set()
+    pats = packing.pack(cf, tr.nets, tr.device)
+    flat = tr.targets(cf)
+    packed = packing.losses(tr.nets, pats.batches, [flat[b.target_index] for b in pats.batches])
     n, k = cf.s.shape[0], cf.states.shape[0]
     u = cf.jump_w.shape[1]
     s = torch.as_tensor(cf.s, dtype=torch.float32)
