@@ -17,7 +17,7 @@ import math
 import os
 import platform
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -29,11 +29,13 @@ from ltlsynth.check.certificate import (
     Trajectory,
     judge,
 )
-from ltlsynth.check.traces import CHECK_STREAM, CHUNK, Traces, TraceSampler
+from ltlsynth.check.traces import CHECK_STREAM, CHUNK, Traces
 from ltlsynth.errors import CheckError, PolicyError, SpecError
 
 if TYPE_CHECKING:
     from ltlsynth.product import Product
+    from ltlsynth.scale.batches import BatchResult
+    from ltlsynth.scale.executor import Executor
     from ltlsynth.spec import Spec
     from ltlsynth.synth.policy import Policy
 
@@ -142,17 +144,21 @@ def _versions() -> dict[str, str]:
 
 
 class _Record:
-    """The per-run outcomes of the batches drawn so far, in run order."""
+    """The per-run outcomes of the batches drawn so far, in run order.
 
-    def __init__(self, setup: CheckSetup, sampler: TraceSampler, progress: Progress | None):
-        from ltlsynth.check.finite import evaluate_finite
+    The runs come from :func:`ltlsynth.scale.batches.batch_results`, batch by batch in
+    index order, whichever executor computed them; ``draw(k)`` hands out the next ``k``.
+    """
+
+    def __init__(
+        self, setup: CheckSetup, batches: Iterator[BatchResult], progress: Progress | None
+    ):
         from ltlsynth.check.verdicts import VerdictChecker
 
         self.setup = setup
-        self.sampler = sampler
+        self.batches = batches
         self.progress = progress
         self.total: int | None = None
-        self._evaluate = evaluate_finite
         self.checker = VerdictChecker(setup.formula, setup.aps)
         self.bounded: list[np.ndarray] = []
         self.verdicts: list[np.ndarray] = []
@@ -162,23 +168,31 @@ class _Record:
         self.predicted: list[np.ndarray] = []
         self.kept: Traces | None = None
         self.drawn = 0
+        self._batch: BatchResult | None = None
+        self._pos = 0
 
     def draw(self, k: int) -> np.ndarray:
-        tr = self.sampler.draw(k)
-        ok = np.asarray(self._evaluate(self.setup.formula, tr.letters, self.setup.aps), bool)
-        self.bounded.append(ok)
-        self.verdicts.append(np.asarray(self.checker.classify(tr.letters), dtype=np.int8))
-        self.proxy.append(tr.proxy_success)
-        self.first_hit.append(tr.first_hit)
-        self.returns.append(tr.returns)
-        vals = self.setup.policy.values(tr.start, np.maximum(tr.q_start, 0))
-        self.predicted.append(np.where(tr.q_start >= 0, vals.max(axis=1), 0.0))
-        if tr.states.shape[0]:
-            self.kept = tr if self.kept is None else _join_kept(self.kept, tr)
+        need, parts = k, []
+        while need > 0:
+            if self._batch is None or self._pos >= self._batch.size:
+                self._batch, self._pos = next(self.batches), 0
+                if self._batch.kept is not None:
+                    kept = self._batch.kept
+                    self.kept = kept if self.kept is None else _join_kept(self.kept, kept)
+            b, lo = self._batch, self._pos
+            hi = min(b.size, lo + need)
+            self.bounded.append(b.bounded[lo:hi])
+            self.verdicts.append(b.verdicts[lo:hi])
+            self.proxy.append(b.proxy[lo:hi])
+            self.first_hit.append(b.first_hit[lo:hi])
+            self.returns.append(b.returns[lo:hi])
+            self.predicted.append(b.predicted[lo:hi])
+            parts.append(b.bounded[lo:hi])
+            self._pos, need = hi, need - (hi - lo)
         self.drawn += k
         if self.progress is not None:
             self.progress(self.drawn, self.total)
-        return ok
+        return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
     def cat(self, name: str, n: int) -> np.ndarray:
         parts = getattr(self, name)
@@ -207,6 +221,7 @@ def check_policy(
     indifference: float = 0.01,
     max_runs: int = 1_000_000,
     abstraction_samples: int = 64,
+    executor: Executor | None = None,
 ) -> Certificate:
     """Check ``policy`` (a :class:`Policy` or a policy file) and return its certificate.
 
@@ -216,6 +231,8 @@ def check_policy(
     ±ε for the confidence sequence).  ``abstraction`` (a cell size) adds the exact figures of
     a grid abstraction (:mod:`ltlsynth.check.abstraction`).  ``progress(done, total)`` is
     called after every batch (``total`` is None when the method decides as it goes).
+    ``executor`` (:mod:`ltlsynth.scale`: in-process, a pool, Ray) computes the batches of
+    runs; the certificate is the same whichever it is (:mod:`ltlsynth.scale.batches`).
     """
     from ltlsynth.automata.automaton import Automaton
     from ltlsynth.check import bounds as B
@@ -253,21 +270,27 @@ def check_policy(
     if not 0.0 < gamma < 1.0:
         gamma = min(max(o.discount, 1e-9), 1 - 1e-9)
 
-    sampler = TraceSampler(
-        setup.product,
-        pol.act,
-        horizon,
-        seed,
-        aps=setup.aps,
-        label_columns=setup.label_columns,
+    from ltlsynth.scale.batches import batch_results
+    from ltlsynth.scale.executor import InProcess
+
+    total: int | None = None
+    if method in B.FIXED_METHODS:
+        total = runs if runs is not None else B.hoeffding_runs(epsilon or 1.0, confidence)
+    elif runs is not None:
+        total = runs
+    batches = batch_results(
+        setup,
+        executor if executor is not None else InProcess(),
+        horizon=horizon,
+        seed=seed,
         gamma=gamma,
         keep_states=KEEP_TRAJECTORIES,
+        chunk=CHUNK,
+        most_runs=total if total is not None else max_runs,
+        trust_env=trust_env,
     )
-    rec = _Record(setup, sampler, progress)
-    if method in B.FIXED_METHODS:
-        rec.total = runs if runs is not None else B.hoeffding_runs(epsilon or 1.0, confidence)
-    elif runs is not None:
-        rec.total = runs
+    rec = _Record(setup, batches, progress)
+    rec.total = total
     res = B.sequential(
         rec.draw,
         method=method,
@@ -279,6 +302,7 @@ def check_policy(
         batch=CHUNK if method in B.FIXED_METHODS else SEQUENTIAL_BATCH,
         max_runs=max_runs,
     )
+    batches.close()  # cancels the batches computed ahead that the method did not need
     n = res.runs
     bounded = rec.cat("bounded", n).astype(bool)
     verdicts = rec.cat("verdicts", n).astype(np.int8)

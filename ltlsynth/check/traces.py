@@ -51,6 +51,7 @@ __all__ = [
     "SINK_ACTION",
     "TraceSampler",
     "Traces",
+    "chunk_rng",
     "concat",
     "letter_dtype",
     "simulate_chunk",
@@ -65,6 +66,11 @@ CHUNK = 512
 SINK_ACTION = 0
 #: Most APs a letter can carry (``uint64``).
 MAX_APS = 64
+
+
+def chunk_rng(seed: int, c: int) -> np.random.Generator:
+    """The generator of chunk ``c``: child ``c`` of ``SeedSequence([seed, CHECK_STREAM])``."""
+    return np.random.default_rng(np.random.SeedSequence([seed, CHECK_STREAM], spawn_key=(c,)))
 
 
 def letter_dtype(num_aps: int) -> np.dtype[Any]:
@@ -364,10 +370,8 @@ class TraceSampler:
         self.env_steps = 0
 
     def chunk_rng(self, c: int) -> np.random.Generator:
-        """The generator of chunk ``c``: child ``c`` of ``SeedSequence([seed, CHECK_STREAM])``."""
-        return np.random.default_rng(
-            np.random.SeedSequence([self.seed, CHECK_STREAM], spawn_key=(c,))
-        )
+        """The generator of chunk ``c`` (:func:`chunk_rng`)."""
+        return chunk_rng(self.seed, c)
 
     def _simulate(self) -> Traces:
         c = self._next_chunk
