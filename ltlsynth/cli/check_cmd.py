@@ -21,6 +21,8 @@ from typing import Any
 
 import click
 
+from ltlsynth.scale.options import executor_from, executor_options
+
 __all__ = ["EXIT_FAIL", "EXIT_INCONCLUSIVE", "check", "exit_code", "report"]
 
 EXIT_FAIL = 3
@@ -176,6 +178,7 @@ def print_certificate(cert: Any, out_dir: Path | None) -> None:
     help="Allow a policy whose environment is Python code (package.module:factory).",
 )
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
+@executor_options
 def check(
     policy: str,
     runs: int | None,
@@ -191,6 +194,9 @@ def check(
     as_json: bool,
     trust_env: bool,
     quiet: bool,
+    workers: int | None,
+    use_ray: bool,
+    ray_address: str | None,
 ) -> None:
     """Certify POLICY: the probability that its runs satisfy the spec's formula.
 
@@ -201,7 +207,10 @@ def check(
 
     if runs is not None and epsilon is not None:
         raise CheckError("--runs and --epsilon are alternatives: give one of them")
-    with _Progress(not quiet and not as_json) as progress:
+    with (
+        executor_from(workers, use_ray, ray_address) as executor,
+        _Progress(not quiet and not as_json) as progress,
+    ):
         cert = check_policy(
             policy,
             runs=runs,
@@ -215,6 +224,7 @@ def check(
             progress=progress,
             trust_env=trust_env,
             indifference=indifference,
+            executor=executor,
         )
     out_dir = None
     if output is not None:
