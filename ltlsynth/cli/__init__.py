@@ -26,6 +26,7 @@ COMMANDS: dict[str, str] = {
     "plot": "ltlsynth.cli.plot_cmd:plot",
     "check": "ltlsynth.cli.check_cmd:check",
     "report": "ltlsynth.cli.check_cmd:report",
+    "sweep": "ltlsynth.cli.sweep_cmd:sweep",
 }
 
 
