@@ -459,8 +459,10 @@ class RayExecutor(Executor):
             )
             return Outcome(index, job, None, fail, 0.0, self.max_retries + 1)
         except ex.RayError as exc:
-            first = (str(exc).strip().splitlines() or [""])[0]
-            return Outcome(index, job, None, JobFailure(type(exc).__name__, first), 0.0)
+            lines = [ln.strip() for ln in str(exc).strip().splitlines() if ln.strip()]
+            why = lines[-1] if lines else ""  # Ray's message ends with the cause
+            fail = JobFailure(type(exc).__name__, why, str(exc))
+            return Outcome(index, job, None, fail, 0.0)
         return Outcome(index, job, value, fail, secs)
 
     def _cancel(self, handles: list[Any]) -> None:
