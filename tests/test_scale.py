@@ -86,7 +86,13 @@ def ray_executor() -> Iterator[RayExecutor]:
     before = os.environ.get("PYTHONPATH")
     os.environ["PYTHONPATH"] = os.pathsep.join([here, *([before] if before else [])])
     try:
-        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, logging_level="ERROR")
+        ray.init(
+            num_cpus=2,
+            include_dashboard=False,
+            log_to_driver=False,
+            logging_level="ERROR",
+            _node_ip_address="127.0.0.1",  # loopback only: CI needs no network
+        )
     finally:
         if before is None:
             del os.environ["PYTHONPATH"]
@@ -185,6 +191,7 @@ def test_a_dead_ray_worker_is_retried_and_a_dead_pool_worker_resubmitted(
             assert all(o.value[1] != dead_pid for o in outs), name  # another process finished it
 
 
+@pytest.mark.slow  # restarts workers / starts its own pool: ~10 s
 def test_a_worker_that_always_dies_is_reported_after_the_retries(ray_executor: RayExecutor) -> None:
     """Catches a job whose worker keeps dying hanging the run or vanishing from it."""
     outs = list(ray_executor.run([Job(die_always, (1,)), Job(square, (4,))], ordered=True))
@@ -229,6 +236,7 @@ def test_the_certificate_is_the_same_in_every_mode(
         assert c == base, name
 
 
+@pytest.mark.slow  # restarts workers / starts its own pool: ~10 s
 def test_check_cli_options_give_the_same_json(ray_executor: RayExecutor, tmp_path: Path) -> None:
     """Catches --workers/--ray changing a certificate, or a bad combination not refused."""
     path = tmp_path / "p.policy.pt"
