@@ -11,7 +11,7 @@ bound — in one process, in a pool or on Ray with any number of workers, and th
 sequential methods (SPRT, confidence sequence), which read the runs in order and stop on
 them, stop at the same run.
 
-A worker rebuilds the policy's product once per check (cached by the check's token) from
+A worker rebuilds the policy's product once per policy (cached by a hash of it) from
 the policy file's plain dict; the policy's spec must therefore resolve on the worker (a
 registry environment, or a map file at the same path on every node).
 """
@@ -19,9 +19,10 @@ registry environment, or a map file at the same path on every node).
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import itertools
 import math
-import os
+import pickle
 from collections.abc import Generator, Iterator
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -85,7 +86,10 @@ def register_setup(token: str, setup: CheckSetup) -> None:
     """Give this process's ready setup to the batches of check ``token`` (no rebuild)."""
     from ltlsynth.check.verdicts import VerdictChecker
 
-    _SETUPS.clear()
+    if token in _SETUPS:
+        return
+    if len(_SETUPS) >= 4:
+        _SETUPS.pop(next(iter(_SETUPS)))
     _SETUPS[token] = (setup, VerdictChecker(setup.formula, setup.aps))
 
 
@@ -178,11 +182,14 @@ def batch_results(
     a few ahead of the consumer, and closing this generator cancels them.  A batch that
     fails stops the check with a :class:`CheckError` naming it.
     """
-    token = os.urandom(8).hex()
+    policy = setup.policy.to_dict()
+    # The same policy gets the same token, so a worker rebuilds its product once, not once
+    # per check (a missed match only costs a rebuild).
+    token = hashlib.sha256(pickle.dumps((policy, trust_env), protocol=4)).hexdigest()[:24]
     register_setup(token, setup)
     task = BatchTask(
         token=token,
-        policy=setup.policy.to_dict(),
+        policy=policy,
         trust_env=trust_env,
         horizon=int(horizon),
         seed=int(seed),
