@@ -8,11 +8,12 @@ Without ``--policy`` a policy is trained first with the real command (``ltlsynth
 specs/mars_exp1.ltl --cycles 2``: the checker's speed depends on the nets' size and the
 map, not on how good the policy is).
 
-Table 1 — ``check_policy`` end to end on N runs of H steps (batches of 512 runs, the job
-unit of :mod:`ltlsynth.scale.batches`) for each executor, its runs/s, the ratio to the
-in-process baseline measured in the same run, and whether the certificate equals the
-baseline's (it must).  Pools and Ray are started and warmed up (one small check) before
-the clock starts (so is this process, for the baseline): their start-up is reported apart.
+Table 1 — ``check_policy`` end to end on N runs of H steps, best of ``--repeat`` (3)
+(batches of 512 runs, the job unit of :mod:`ltlsynth.scale.batches`) for each executor,
+its runs/s, the ratio to the in-process baseline measured in the same run, and whether
+the certificate equals the baseline's (it must).  Pools and Ray are started and warmed up
+(one small check) before the clock starts (so is this process, for the baseline): their
+start-up is reported apart.
 
 Table 2 — the cost of one job: a batch's seconds in-process, the round trip of an empty
 Ray task and of an empty pool job (mean over many, minus an in-process call), the size of
@@ -79,6 +80,16 @@ def _cert(c: Any) -> str:
     return json.dumps(d, sort_keys=True)
 
 
+def _best(ex: Any, policy: Path, kw: dict[str, Any], repeat: int) -> tuple[Any, float, float]:
+    """The certificate, the best and the worst time of ``repeat`` identical checks."""
+    times, cert = [], None
+    for _ in range(repeat):
+        t = time.perf_counter()
+        cert = check_policy(policy, executor=ex, **kw)
+        times.append(time.perf_counter() - t)
+    return cert, min(times), max(times)
+
+
 def _round_trip(ex: Any, n: int) -> float:
     t = time.perf_counter()
     for o in ex.run([Job(nothing, (i,)) for i in range(n)]):
@@ -92,6 +103,7 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=8192)
     ap.add_argument("--horizon", type=int, default=300)
     ap.add_argument("--quick", action="store_true", help="2048 runs of 100 steps")
+    ap.add_argument("--repeat", type=int, default=3, help="checks per executor (best is shown)")
     a = ap.parse_args()
     runs, horizon = (2048, 100) if a.quick else (a.runs, a.horizon)
     tmp = Path(tempfile.mkdtemp(prefix="ltlsynth-scale-"))
@@ -103,10 +115,8 @@ def main() -> None:
 
     rows = []
     check_policy(policy, executor=InProcess(), runs=1024, horizon=10, seed=0)  # warm up
-    t = time.perf_counter()
-    base = check_policy(policy, executor=InProcess(), **kw)
-    t_base = time.perf_counter() - t
-    rows.append(("in-process", 1, "-", t_base, True))
+    base, t_base, spread = _best(InProcess(), policy, kw, a.repeat)
+    rows.append(("in-process", 1, "-", t_base, spread, True))
     for name, make in (
         ("pool", lambda: Pool(2)),
         ("ray", lambda: RayExecutor(2)),
@@ -115,22 +125,21 @@ def main() -> None:
         ex = make()
         check_policy(policy, executor=ex, runs=1024, horizon=10, seed=0)  # start and warm up
         t_start = time.perf_counter() - t
-        t = time.perf_counter()
-        cert = check_policy(policy, executor=ex, **kw)
-        t_run = time.perf_counter() - t
-        rows.append((name, 2, f"{t_start:.1f}", t_run, _cert(cert) == _cert(base)))
+        cert, t_run, spread = _best(ex, policy, kw, a.repeat)
+        rows.append((name, 2, f"{t_start:.1f}", t_run, spread, _cert(cert) == _cert(base)))
         if name == "ray":
             ray_ex = ex
         else:
             ex.close()
     print(f"\nTable 1 — check_policy, {runs} runs of {horizon} steps, Melas map (loaded machine)")
+    print(f"best of {a.repeat} checks (slowest in brackets)")
     print(
         "| executor | workers | start-up s | check s | runs/s | vs in-process | same certificate |"
     )
     print("|---|---|---|---|---|---|---|")
-    for name, w, start, secs, same in rows:
+    for name, w, start, secs, worst, same in rows:
         print(
-            f"| {name} | {w} | {start} | {secs:.2f} | {runs / secs:,.0f} | "
+            f"| {name} | {w} | {start} | {secs:.2f} ({worst:.2f}) | {runs / secs:,.0f} | "
             f"{t_base / secs:.2f}x | {'yes' if same else 'NO'} |"
         )
 
