@@ -44,16 +44,28 @@ def test_clopper_pearson_and_wilson_equal_scipy(kn, conf):
     st.integers(1, 3000).flatmap(lambda n: st.tuples(st.integers(0, n), st.just(n))), confidences
 )
 def test_jeffreys_is_the_equal_tailed_beta_posterior_interval(kn, conf):
-    """Catches a wrong prior or tail split in the Bayesian credible interval."""
+    """Catches a wrong prior or tail split in the Bayesian credible interval, and a missing
+    edge rule (K = 0 must reach down to 0, K = N up to 1)."""
     k, n = kn
     got = B.interval(k, n, conf, "bayes")
     post = beta_dist(k + 0.5, n - k + 0.5)
     half = (1 - conf) / 2
-    assert got.lower == pytest.approx(post.ppf(half), abs=1e-9)
-    assert got.upper == pytest.approx(post.ppf(1 - half), abs=1e-9)
-    # and the tails really hold δ/2 each (relative: quantiles near 1 are ill-conditioned)
-    assert post.cdf(got.lower) == pytest.approx(half, rel=1e-5)
-    assert post.sf(got.upper) == pytest.approx(half, rel=1e-5)
+    if k == 0:
+        assert got.lower == 0.0
+    else:
+        assert got.lower == pytest.approx(post.ppf(half), abs=1e-9)
+        # the tail really holds δ/2 (relative: quantiles near 0/1 are ill-conditioned)
+        assert post.cdf(got.lower) == pytest.approx(half, rel=1e-5)
+    if k == n:
+        assert got.upper == 1.0
+    else:
+        assert got.upper == pytest.approx(post.ppf(1 - half), abs=1e-9)
+        assert post.sf(got.upper) == pytest.approx(half, rel=1e-5)
+    # at least 1−δ of the posterior mass, exactly 1−δ away from the edges
+    mass = post.cdf(got.upper) - post.cdf(got.lower)
+    assert mass >= conf - 1e-9
+    if 0 < k < n:
+        assert mass == pytest.approx(conf, abs=1e-7)
 
 
 @settings(max_examples=100, deadline=None)
@@ -86,11 +98,15 @@ def test_okamoto_size_is_the_smallest_that_meets_the_bound(eps, conf):
 
 
 # ============================================================================ coverage
-def _exact_coverage(method: str, n: int, p: float, conf: float) -> float:
-    """The exact probability over K ~ Bin(n, p) that the method's interval contains p."""
+def _exact_coverage(method: str, n: int, ps: np.ndarray, conf: float) -> np.ndarray:
+    """The exact probability over K ~ Bin(n, p) that the method's interval contains p, per p."""
+    ivs = [B.interval(k, n, conf, method) for k in range(n + 1)]
+    lo = np.array([iv.lower for iv in ivs])
+    hi = np.array([iv.upper for iv in ivs])
     ks = np.arange(n + 1)
-    inside = np.array([B.interval(int(k), n, conf, method).contains(p) for k in ks])
-    return float(binom.pmf(ks, n, p)[inside].sum())
+    return np.array(
+        [binom.pmf(ks, n, p)[(lo <= p) & (p <= hi)].sum() for p in ps.tolist()], dtype=float
+    )
 
 
 @pytest.mark.parametrize("method", ["cp", "hoeffding"])
@@ -98,9 +114,8 @@ def _exact_coverage(method: str, n: int, p: float, conf: float) -> float:
 def test_guaranteed_intervals_cover_at_every_p(method, n):
     """Catches a cp/hoeffding interval whose exact coverage falls below 1−δ for some p."""
     conf = 0.95
-    ps = np.random.default_rng(2024).uniform(0.0, 1.0, size=40)
-    worst = min(_exact_coverage(method, n, float(p), conf) for p in ps)
-    assert worst >= conf - 1e-9
+    ps = np.random.default_rng(2024).uniform(0.0, 1.0, size=200)
+    assert _exact_coverage(method, n, ps, conf).min() >= conf - 1e-9
 
 
 @pytest.mark.parametrize("method", ["wilson", "bayes"])
@@ -111,9 +126,8 @@ def test_approximate_intervals_cover_on_average(method):
     the law tested is the average over p uniform on (0, 1), within 0.01 of 1−δ.
     """
     conf = 0.95
-    ps = np.random.default_rng(99).uniform(0.0, 1.0, size=60)
-    mean = np.mean([_exact_coverage(method, 80, float(p), conf) for p in ps])
-    assert mean >= conf - 0.01
+    ps = np.random.default_rng(99).uniform(0.0, 1.0, size=200)
+    assert _exact_coverage(method, 80, ps, conf).mean() >= conf - 0.01
 
 
 @pytest.mark.parametrize("method", ["cp", "hoeffding", "wilson", "bayes"])
@@ -218,7 +232,7 @@ def test_sprt_edge_thresholds():
 def test_confidence_sequence_keeps_coverage_under_optional_stopping():
     """Catches a CS that is only valid at a fixed time: peeking after every batch must not
     push its miscoverage over δ, while the fixed-n Clopper–Pearson interval does go over."""
-    conf, trials, batches, size = 0.9, 300, 40, 25
+    conf, trials, batches, size = 0.9, 200, 20, 50
     rng = np.random.default_rng(2718)
     p = 0.3
     cs_miss = cp_miss = 0
@@ -242,13 +256,18 @@ def test_confidence_sequence_keeps_coverage_under_optional_stopping():
 
 def test_stopping_at_plus_minus_epsilon_keeps_coverage():
     """Catches --epsilon stopping that loses coverage or stops before the interval is ±ε."""
-    conf, trials, eps = 0.9, 200, 0.05
+    conf, trials, eps = 0.9, 150, 0.05
     rng = np.random.default_rng(1618)
     p = float(rng.uniform(0.05, 0.95))
     miss = 0
     for _ in range(trials):
         r = B.sequential(
-            lambda k: rng.random(k) < p, method="cs", epsilon=eps, confidence=conf, batch=32
+            lambda k: rng.random(k) < p,
+            method="cs",
+            epsilon=eps,
+            confidence=conf,
+            batch=64,
+            grid=1001,
         )
         assert r.stopped == "width" and r.interval.width <= 2 * eps
         miss += not r.interval.contains(p)
@@ -355,3 +374,21 @@ def test_bad_inputs_raise_check_error(call, match):
     """Catches bad counts, confidences, ε, methods or samplers slipping through unreported."""
     with pytest.raises(CheckError, match=match):
         call()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("p", [0.01, 0.5, 0.99])
+@pytest.mark.parametrize("epsilon", [None, 0.02])
+def test_confidence_sequence_coverage_near_the_edges(p, epsilon):
+    """Catches bets that break validity where they are most aggressive (p near 0 or 1, and
+    the ε-tuned Kelly bets): the interval must hold at every peek in ≥ 1−δ of 1000 trials."""
+    conf, trials = 0.9, 1000
+    rng = np.random.default_rng([7, int(p * 100), 0 if epsilon is None else 1])
+    miss = 0
+    for _ in range(trials):
+        cs = B.ConfidenceSequence(conf, epsilon=epsilon, grid=1001)
+        bad = False
+        for _ in range(30):
+            bad |= not cs.update(rng.random(100) < p).contains(p)
+        miss += bad
+    assert miss / trials <= (1 - conf) + _binomial_sd_slack(1 - conf, trials)

@@ -21,6 +21,7 @@ from ltlsynth.check.mdp import (
 from ltlsynth.check.prism import (
     explicit_files,
     export,
+    export_product,
     ltl_to_prism,
     marks_model,
     prism_text,
@@ -204,3 +205,61 @@ def test_storm_value_with_start_distribution_and_binding() -> None:
     assert theirs == pytest.approx(ours, abs=1e-6)
     with pytest.raises(CheckError, match="does not have"):
         storm_value(m, f, binding={"x": "nope", "y": "bad"})
+
+
+def test_product_export_round_trips_through_storm_files(tmp_path: Path) -> None:
+    """Catches: a written product export that Storm reads with another acceptance value."""
+    stormpy = pytest.importorskip("stormpy")
+    pm = product(_random_mdp(21), translate("G F a & G F b"))
+    ex, prop = export_product(pm)
+    tra, lab = write_explicit(ex, tmp_path / "p")
+    model = stormpy.build_model_from_explicit(str(tra), str(lab))
+    r = stormpy.model_checking(model, stormpy.parse_properties(prop)[0])
+    assert r.get_value(ex.mdp.initial) == pytest.approx(max_acceptance(pm)[pm.initial], abs=1e-6)
+    write_prism(ex, tmp_path / "p.nm")
+    prog = stormpy.parse_prism_program(str(tmp_path / "p.nm"))
+    model2 = stormpy.build_model(prog)
+    r2 = stormpy.model_checking(model2, stormpy.parse_properties(prop, prog)[0])
+    assert r2.get_value(model2.initial_states[0]) == pytest.approx(
+        max_acceptance(pm)[pm.initial], abs=1e-6
+    )
+
+
+def _chain(m: FiniteMDP, choice: np.ndarray) -> FiniteMDP:
+    """The Markov chain of a memoryless policy of ``m`` (one choice per state)."""
+    from ltlsynth.check.mdp import _ranges
+
+    rows = m.row_groups[:-1] + choice
+    cnt = m.row_ptr[rows + 1] - m.row_ptr[rows]
+    ents = _ranges(m.row_ptr[rows], cnt)
+    return FiniteMDP(
+        np.arange(m.num_states + 1),
+        np.concatenate([[0], np.cumsum(cnt)]),
+        m.succ[ents],
+        m.prob[ents],
+        m.labels,
+        m.aps,
+        m.initial,
+    )
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_policy_value_equals_storm_on_the_traces(seed: int) -> None:
+    """Catches: a product that reads letters wrongly, judged by Storm's own automaton.
+
+    A memoryless policy of the MDP, read on the product (the same choice in every automaton
+    state): for automata without jumps a product run accepts iff its trace satisfies φ (a
+    run that dies has a bad prefix), so the policy's acceptance probability must be Storm's
+    ``P=? [φ]`` on the MDP's own chain under that policy, with Storm's own automaton.
+    """
+    pytest.importorskip("stormpy")
+    m = _random_mdp(40 + seed)
+    rng = np.random.default_rng(seed)
+    for f in ["X a", "X X b", "!b U a", "X (a U b)", "F a & G !b", "G (a -> X b)", "G F a & G F b"]:
+        aut = translate(f)
+        assert not aut.jumps
+        pm = product(m, aut)
+        mdp_choice = rng.integers(0, np.diff(m.row_groups))
+        choice = np.where(pm.s_of >= 0, mdp_choice[np.maximum(pm.s_of, 0)], 0)
+        ours = policy_probability(pm, choice)[pm.initial]
+        assert storm_value(_chain(m, mdp_choice), f) == pytest.approx(ours, abs=1e-5), f

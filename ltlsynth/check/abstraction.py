@@ -47,8 +47,8 @@ from ltlsynth.check.mdp import (
     accepting_states,
     max_reachability,
     policy_probability,
-    product,
 )
+from ltlsynth.check.mdp import product as build_product
 from ltlsynth.errors import CheckError
 
 if TYPE_CHECKING:
@@ -76,6 +76,8 @@ MAX_CELLS = 1_000_000
 MAX_PRODUCT_STATES = 200_000
 #: Draws of the start distribution (when the start is not a fixed point).
 START_SAMPLES = 4096
+#: Storm and ltlsynth may differ by this much (Storm's default precision is 1e-6, relative).
+STORM_TOLERANCE = 1e-4
 #: Points stepped per call of ``env.step_batch`` (bounds the memory).
 CHUNK = 1 << 18
 
@@ -116,16 +118,21 @@ class Grid:
         ijk = np.stack(np.unravel_index(np.asarray(cells, dtype=np.int64), self.shape), axis=1)
         return self.lo + ijk * self.cell
 
+    def sides(self, corners: np.ndarray) -> np.ndarray:
+        """The side lengths of the cells with these corners, cut to the box (the last cells
+        of an axis whose length is not a multiple of ``cell`` are shorter)."""
+        return np.minimum(self.cell, self.hi - corners)
+
     def centres(self, cells: np.ndarray | None = None) -> np.ndarray:
-        """The centre of each cell (all cells when ``cells`` is None)."""
+        """The centre of each cell's part inside the box (all cells when ``cells`` is None)."""
         c = np.arange(self.num_cells) if cells is None else cells
-        return self.corners(c) + self.cell / 2
+        lo = self.corners(c)
+        return lo + self.sides(lo) / 2
 
     def uniform(self, cells: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """One uniform point in each of ``cells`` (clipped to the box)."""
+        """One uniform point in each of ``cells``, inside the box."""
         lo = self.corners(cells)
-        p = lo + rng.random(lo.shape) * self.cell
-        return np.minimum(p, self.hi)
+        return lo + rng.random(lo.shape) * self.sides(lo)
 
 
 @dataclass(frozen=True, eq=False)
@@ -322,12 +329,12 @@ def policy_choices(
         raise CheckError(f"unknown policy reading {how!r} (centre or majority)")
     if acts.shape != (len(x),):
         raise CheckError("the policy returned the wrong number of actions")
-    n_env = pmdp.num_env_actions
     m = pmdp.mdp
     k = np.diff(m.row_groups)
     choice = np.zeros(m.num_states, dtype=np.int64)
-    # Environment rows of a cell state come first, in action order (see abstract()).
-    local = np.where(acts < n_env, acts, n_env + (acts - n_env))
+    # A cell state's rows are its n_env environment actions in order (see abstract()), then
+    # its jumps in order, so a product action is its own local choice index.
+    local = acts
     if bool((acts < 0).any()) or bool((local >= k[x]).any()):
         bad = int(np.flatnonzero((acts < 0) | (local >= k[x]))[0])
         raise CheckError(
@@ -346,7 +353,9 @@ class AbstractionResult:
     centre; ``kernel`` is ``"sampled"`` or ``"exact"``; ``optimum`` the LP's maximal
     satisfaction probability, ``optimum_vi`` value iteration's (the two agree to ~1e-6);
     ``policy_value`` the policy's; ``storm_*`` Storm's (None without stormpy or with
-    ``storm=False``); ``seconds`` the wall time of it all.
+    ``storm=False``; ``storm_error`` says why when Storm was tried and failed); ``seconds``
+    the wall time of it all; ``sentence`` the report's summary (it flags a disagreement
+    with Storm beyond ``1e-4``).
     """
 
     cell: float
@@ -354,7 +363,7 @@ class AbstractionResult:
     mixed_cells: float
     samples: int
     kernel: str
-    product_states: int
+    productstates: int
     optimum: float
     optimum_vi: float
     policy_value: float
@@ -362,6 +371,7 @@ class AbstractionResult:
     storm_policy: float | None
     seconds: float
     sentence: str
+    storm_error: str | None = None
 
     @property
     def gap(self) -> float:
@@ -376,7 +386,7 @@ class AbstractionResult:
             "mixed_cells": self.mixed_cells,
             "samples": self.samples,
             "kernel": self.kernel,
-            "product_states": self.product_states,
+            "productstates": self.productstates,
             "optimum": self.optimum,
             "optimum_vi": self.optimum_vi,
             "policy_value": self.policy_value,
@@ -385,6 +395,7 @@ class AbstractionResult:
             "storm_policy": self.storm_policy,
             "seconds": self.seconds,
             "sentence": self.sentence,
+            "storm_error": self.storm_error,
         }
 
 
@@ -397,6 +408,7 @@ def _sentence(
     pol: float,
     storm_opt: float | None,
     storm_pol: float | None,
+    storm_error: str | None,
 ) -> str:
     gap = opt - pol
     if abs(gap) < 1e-9:  # rounding of the two solvers, not a policy better than optimal
@@ -408,6 +420,14 @@ def _sentence(
     )
     if storm_opt is not None and storm_pol is not None:
         text += f"; Storm gives {storm_opt:.4f} and {storm_pol:.4f}"
+        off = max(abs(storm_opt - opt), abs(storm_pol - pol))
+        if off > STORM_TOLERANCE:
+            text += (
+                f" — a disagreement of {off:.2g} beyond Storm's precision, so one of the "
+                "two computations is wrong"
+            )
+    elif storm_error is not None:
+        text += f"; the Storm cross-check failed ({storm_error})"
     return (
         text + ". These are figures of the abstraction, not guarantees for the continuous system."
     )
@@ -448,7 +468,7 @@ def _aps(f: Formula) -> list[str]:
 
 
 def check_abstraction(
-    product_: Product,
+    product: Product,
     act: Act,
     *,
     cell: float,
@@ -461,9 +481,9 @@ def check_abstraction(
     max_cells: int = MAX_CELLS,
     exact: bool = True,
 ) -> AbstractionResult:
-    """Abstract ``product_.env`` on a grid and compute the optimum and the policy's value.
+    """Abstract ``product.env`` on a grid and compute the optimum and the policy's value.
 
-    ``product_`` is the :class:`~ltlsynth.product.Product` the policy was trained on (its
+    ``product`` is the :class:`~ltlsynth.product.Product` the policy was trained on (its
     LDBA and binding are used); ``act(states, qs)`` the policy.  ``formula`` (default: the
     automaton's name, when it parses as a formula over its APs) is what Storm checks on the
     abstract MDP; without it Storm checks the product's acceptance condition instead.
@@ -474,11 +494,19 @@ def check_abstraction(
     """
     t0 = time.perf_counter()
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    # The product has a state for (nearly) every cell, so refuse before sampling a grid
+    # that cannot fit (sampling it may take minutes).
+    cells = _box(product.env, cell).num_cells
+    if cells > max_states:
+        raise CheckError(
+            f"abstraction: {cells} cells of side {cell} give a product over the limit of "
+            f"{max_states} states (use a larger cell, or raise max_states)"
+        )
     ab = abstract(
-        product_.env, cell=cell, samples=samples, seed=rng, max_cells=max_cells, exact=exact
+        product.env, cell=cell, samples=samples, seed=rng, max_cells=max_cells, exact=exact
     )
     try:
-        pm = product(ab.mdp, product_, max_states=max_states)
+        pm = build_product(ab.mdp, product, max_states=max_states)
     except CheckError as exc:
         raise CheckError(
             f"{exc} (abstraction: max_states={max_states}; the CLI's limit is an option)"
@@ -489,6 +517,7 @@ def check_abstraction(
     choice = policy_choices(ab, pm, act, how=policy_reading, rng=rng)
     pol = float(policy_probability(pm, choice)[pm.initial])
     storm_opt = storm_pol = None
+    storm_error = None
     if storm:
         try:
             import stormpy
@@ -497,12 +526,16 @@ def check_abstraction(
         if stormpy is not None:
             from ltlsynth.check.prism import storm_acceptance, storm_value
 
-            f = _formula_of(product_, formula)
-            if f is not None:
-                storm_opt = storm_value(ab.mdp, f, binding=product_.binding, stormpy=stormpy)
-            else:
-                storm_opt = storm_acceptance(pm, stormpy=stormpy)
-            storm_pol = storm_acceptance(pm, choice, stormpy=stormpy)
+            f = _formula_of(product, formula)
+            try:
+                if f is not None:
+                    storm_opt = storm_value(ab.mdp, f, binding=product.binding, stormpy=stormpy)
+                else:
+                    storm_opt = storm_acceptance(pm, stormpy=stormpy)
+                storm_pol = storm_acceptance(pm, choice, stormpy=stormpy)
+            except CheckError as exc:  # a failed cross-check is reported, not fatal
+                storm_opt = storm_pol = None
+                storm_error = exc.one_line()
     mixed = float(ab.mixed.mean())
     return AbstractionResult(
         cell=float(cell),
@@ -510,7 +543,7 @@ def check_abstraction(
         mixed_cells=mixed,
         samples=samples,
         kernel=ab.kernel,
-        product_states=pm.num_states,
+        productstates=pm.num_states,
         optimum=opt_lp,
         optimum_vi=opt_vi,
         policy_value=pol,
@@ -528,5 +561,7 @@ def check_abstraction(
             pol,
             storm_opt,
             storm_pol,
+            storm_error,
         ),
+        storm_error=storm_error,
     )

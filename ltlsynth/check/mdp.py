@@ -17,6 +17,10 @@ entries ``row_ptr[r] .. row_ptr[r+1]-1``, each a successor ``succ[e]`` with prob
 convention of :mod:`ltlsynth.automata.guards`).
 
 Everything here is numpy and scipy; cvxpy is imported only by the LP (the ``lp`` extra).
+The graph algorithms (MECs, the prob-0/prob-1 precomputations, bottom SCCs of a policy's
+chain) are written here on top of scipy's SCC and breadth-first search because no Python
+library we depend on offers them for MDPs; Storm has them but is an optional extra, and it
+serves as the independent reference in the tests instead.
 """
 
 from __future__ import annotations
@@ -324,8 +328,15 @@ def _mec_rows(mdp: FiniteMDP, rows: np.ndarray | None = None) -> tuple[np.ndarra
         if not bad.any():
             break
         row_alive[e_row[bad]] = False
-        state_alive = np.bincount(mdp.state_of_row[row_alive], minlength=n) > 0
-        row_alive &= state_alive[mdp.state_of_row]
+        # Cascade before the next (costly) SCC pass: a state left without choices dies, and
+        # so does every choice that may enter it.
+        while True:
+            state_alive = np.bincount(mdp.state_of_row[row_alive], minlength=n) > 0
+            row_alive &= state_alive[mdp.state_of_row]
+            into_dead = row_alive[e_row] & ~state_alive[e_dst]
+            if not into_dead.any():
+                break
+            row_alive[e_row[into_dead]] = False
     # Renumber the surviving components 0..k-1; dead states get -1.
     out = np.full(n, -1, dtype=np.int64)
     if state_alive.any():

@@ -20,11 +20,15 @@ the good prefixes.
 Vectorisation.  The reachable live sets are the states of the subset automaton of ``A``
 restricted to live states, which is deterministic: one table ``next[set, letter]``.  The
 table is built lazily — only the (set, letter) pairs that some run actually meets are
-expanded, from per-state successor bitmasks (Python ints, so any number of states) — and
-every time step is then a single numpy gather ``ids = next[ids, letters[:, t]]`` over all
-runs.  This replaces the per-state bitmask loop (one pass per automaton state per step) by one
-gather per step; the distinct sets met are few in practice (the subset automaton of a
-reach/avoid formula has a handful of states).
+expanded, from per-state successor bitmasks over the automaton's own valuations (Python
+ints, so any number of states; caller letters that agree on the formula's APs share an
+entry) — and every time step is then a single numpy gather ``ids = next[ids, letters[t]]``
+over all runs (letters time-major, one contiguous row per step).  This replaces the
+per-state bitmask loop (one pass per automaton state per step) by one gather per step; the
+distinct sets met are few in practice (the subset automaton of a reach/avoid formula has a
+handful of states).  Written by hand: Spot decides safety classes and builds monitors, but
+nothing classifies numpy batches of prefixes; ``benchmarks/check_stats.py`` measures it
+against a per-run set-of-states loop.
 
 Counting undetermined runs as failures gives a sound lower bound on ``P(φ)``, counting them as
 successes a sound upper bound (:func:`interval_infinite`).  For properties with no good
@@ -187,9 +191,14 @@ class LiveSets:
         return nxt
 
     def reaches_empty(self, limit: int = MAX_SUBSETS) -> bool | None:
-        """Return whether some finite word leads to the empty set (None past ``limit`` sets)."""
+        """Return whether some finite word leads to the empty set (None past ``limit`` sets).
+
+        The limit shrinks with the alphabet so that the exploration never takes more than a
+        quarter of the table's memory budget.
+        """
         if self.initial == 0:
             return True
+        limit = max(1, min(limit, _MAX_TABLE // (4 * self.num_letters)))
         seen = {self.initial}
         queue = deque([self.initial])
         while queue:
@@ -336,9 +345,19 @@ class VerdictChecker:
         small = np.uint8 if self._pos.num_letters <= 256 else np.uint16
         wt = np.ascontiguousarray(w.T.astype(small))  # one contiguous row of runs per step
         cut = None if bool((ln == w.shape[1]).all()) else ln
-        bad_ids, bad_t = self._run(self._pos, wt, cut, times)
-        good_ids, good_t = self._run(self._neg, wt, cut, times)
-        bad, good = bad_ids == 0, good_ids == 0
+        n = w.shape[0]
+        never = np.zeros(n, dtype=bool), (np.full(n, -1, dtype=np.int64) if times else None)
+        # An automaton whose subset automaton never reaches the empty set need not be run.
+        if self.can_be_violated_finitely is False:
+            bad, bad_t = never
+        else:
+            bad_ids, bad_t = self._run(self._pos, wt, cut, times)
+            bad = bad_ids == 0
+        if self.can_be_satisfied_finitely is False:
+            good, good_t = never
+        else:
+            good_ids, good_t = self._run(self._neg, wt, cut, times)
+            good = good_ids == 0
         if bool((bad & good).any()):  # pragma: no cover - a translation bug
             raise CheckError("a prefix came out both good and bad: the automata disagree")
         verdict = np.zeros(w.shape[0], dtype=np.int8)
@@ -351,8 +370,7 @@ class VerdictChecker:
 
     def counts(self, words: np.ndarray, lengths: np.ndarray | None = None) -> tuple[int, int, int]:
         """Return ``(satisfied, violated, undetermined)`` over the runs."""
-        v = self.classify(words, lengths)
-        assert isinstance(v, np.ndarray)
+        v = np.asarray(self.classify(words, lengths))
         s, b = int((v == SATISFIED).sum()), int((v == VIOLATED).sum())
         return s, b, int(v.size) - s - b
 
