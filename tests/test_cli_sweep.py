@@ -98,7 +98,7 @@ def test_an_algorithm_the_pipeline_lacks_fails_its_jobs_only(spec: Path, tmp_pat
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--set", "nonsense=1"], "not a setting of the learner"),
+        (["--set", "nonsense=1"], "not a setting of the learners"),
         (["--set", "seed=1,2"], "--seeds"),
         (["--seeds", "3..1"], "below"),
         (["--seeds", "x"], "expected A..B"),
@@ -168,3 +168,29 @@ def test_a_killed_sweep_resumes_and_reruns_only_unfinished_jobs(spec: Path, tmp_
     after = {p.name: p.read_bytes() for p in jobs.glob("*.json")}
     assert len(after) == total
     assert all(after[name] == data for name, data in finished.items())
+
+
+def test_the_job_hands_its_algorithm_to_a_pipeline_that_takes_one(
+    spec: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Catches --algo vq being trained as LCNFQ by a pipeline that knows vq (issue 11's)."""
+    from ltlsynth import pipeline
+    from ltlsynth.scale.sweep import sweep_job
+
+    real = pipeline.synthesise
+    seen = []
+
+    def with_algo(spec_path, output, *, algo="lcnfq", **kw):  # type: ignore[no-untyped-def]
+        seen.append(algo)
+        return real(spec_path, output, **kw)
+
+    monkeypatch.setattr(pipeline, "synthesise", with_algo)
+    monkeypatch.setattr(pipeline, "ALGORITHMS", ("lcnfq", "vq"), raising=False)
+    inputs = Grid(
+        specs=(str(spec),),
+        seeds=(1,),
+        algos=("vq",),
+        settings={"cycles": (1,), "episodes": (1,), "epochs": (1,), "sweeps": (1,)},
+    ).inputs()[0]
+    out = sweep_job(inputs)
+    assert seen == ["vq"] and out["summary"]["seed"] == 1

@@ -102,17 +102,34 @@ def _value(text: str) -> Any:
     return t
 
 
+def _setting_names() -> set[str]:
+    """The fields of every learner configuration this installation has."""
+    import importlib
+    from dataclasses import fields, is_dataclass
+
+    names: set[str] = set()
+    for mod, cls in (
+        ("ltlsynth.synth.lcnfq", "LcnfqConfig"),
+        ("ltlsynth.synth.baselines.vq", "VqConfig"),
+        ("ltlsynth.synth.baselines.fvi", "FviConfig"),
+    ):
+        try:
+            c = getattr(importlib.import_module(mod), cls)
+        except (ImportError, AttributeError):
+            continue
+        if is_dataclass(c):
+            names |= {f.name for f in fields(c)}
+    return names
+
+
 def parse_settings(items: Sequence[str]) -> dict[str, tuple[Any, ...]]:
     """``key=v1,v2`` items as ``{key: (v1, v2)}`` (ints, floats, true/false, none, text).
 
-    The keys are :class:`ltlsynth.synth.lcnfq.LcnfqConfig` fields (checked here, before
-    any job runs); a key given twice is an error.
+    The keys are fields of :class:`ltlsynth.synth.lcnfq.LcnfqConfig` or of a baseline's
+    config where the installed pipeline has them (checked here, before any job runs; a
+    field the job's algorithm lacks fails that job); a key given twice is an error.
     """
-    from dataclasses import fields
-
-    from ltlsynth.synth.lcnfq import LcnfqConfig
-
-    known = {f.name for f in fields(LcnfqConfig)}
+    known = _setting_names()
     out: dict[str, tuple[Any, ...]] = {}
     for item in items:
         if "=" not in item:
@@ -123,8 +140,7 @@ def parse_settings(items: Sequence[str]) -> dict[str, tuple[Any, ...]]:
             raise SweepError("--set seed=...: give seeds with --seeds")
         if key not in known:
             raise SweepError(
-                f"--set {key}: not a setting of the learner (LcnfqConfig has "
-                f"{', '.join(sorted(known))})"
+                f"--set {key}: not a setting of the learners (they have {', '.join(sorted(known))})"
             )
         if key in out:
             raise SweepError(f"--set {key} is given twice")
@@ -212,8 +228,14 @@ def sweep_job(inputs: Mapping[str, Any]) -> dict[str, Any]:
             f"trains: {', '.join(known)})"
         )
     overrides = dict(inputs["set"])
-    if "algorithm" in inspect.signature(pipeline.synthesise).parameters:
-        overrides["algorithm"] = algo
+    params = inspect.signature(pipeline.synthesise).parameters
+    for name in ("algo", "algorithm"):  # issue 11's pipeline takes ``algo=``
+        if name in params:
+            overrides[name] = algo
+            break
+    else:
+        if algo != "lcnfq":
+            raise SweepError(f"ltlsynth.pipeline.synthesise cannot be told to train {algo!r}")
     with _one_thread():
         out = pipeline.synthesise(
             inputs["spec"], None, checkpoint=False, seed=int(inputs["seed"]), **overrides
