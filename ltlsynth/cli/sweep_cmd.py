@@ -27,7 +27,7 @@ __all__ = ["sweep"]
     "--seeds",
     default=None,
     metavar="A..B",
-    help="Seeds: A..B (inclusive), A, or A,B,C [default: each spec's own seed, 0].",
+    help="Seeds: A..B (inclusive), A, or A,B,C (each overrides the spec's seed) [default: 0].",
 )
 @click.option(
     "--algo",
@@ -43,7 +43,8 @@ __all__ = ["sweep"]
     "settings",
     multiple=True,
     metavar="KEY=V1,V2",
-    help="A learner setting (an LcnfqConfig field) and its values; repeat for a grid.",
+    help="A learner setting (a field of LcnfqConfig, or of a baseline's config) and its "
+    "values; repeat for a grid.",
 )
 @click.option(
     "-o",
