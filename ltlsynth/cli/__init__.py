@@ -29,6 +29,7 @@ COMMANDS: dict[str, str] = {
     "autfilt": "ltlsynth.cli.autfilt_cmd:autfilt",
     "bench": "ltlsynth.cli.bench_cmd:bench",
     "specs": "ltlsynth.cli.specs_cmd:specs",
+    "sweep": "ltlsynth.cli.sweep_cmd:sweep",
 }
 
 
