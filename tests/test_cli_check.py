@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import pickle
@@ -169,11 +170,14 @@ def test_a_policy_whose_environment_is_code_is_refused(tmp_path: Path) -> None:
     """Catches a policy file making the checker import a module it names."""
     pol = fixed_policy()
     pol.spec_text = CORRIDOR_SPEC.replace("env corridor", "env ltlsynth.envs.tasks:Corridor")
+    pol.spec_sha256 = hashlib.sha256(pol.spec_text.encode()).hexdigest()
     path = tmp_path / "code.pt"
     save_policy(pol, path)
     r = _invoke("check", str(path))
-    assert r.exit_code == 2 and "--trust-env" in r.stderr
-    r2 = _invoke("check", str(path), "--trust-env", "--runs", "64", "-q")
+    assert r.exit_code == 2 and "--trust-env-module ltlsynth.envs.tasks" in r.stderr
+    r2 = _invoke(
+        "check", str(path), "--trust-env-module", "ltlsynth.envs.tasks", "--runs", "64", "-q"
+    )
     assert r2.exit_code == 0, r2.output
 
 

@@ -76,8 +76,10 @@ def policy_setup(policy: Policy, *, trust_env: bool = False) -> CheckSetup:
     """Rebuild the spec and the product a policy was trained on, from the policy file alone.
 
     The policy file is data from a stranger: its spec's environment reference is resolved
-    only when it names a registry environment or a map file; a ``package.module:factory``
-    reference would import code, so it is refused unless ``trust_env``.
+    only when it names a registered environment or a map file; a ``package.module:factory``
+    reference would import code, so the registry refuses it unless its module is trusted
+    (``--trust-env-module``, :func:`ltlsynth.envs.registry.trust_env_module`, or here
+    ``trust_env``, which trusts the module the policy names).
     """
     from ltlsynth.product import Product, RewardConfig
     from ltlsynth.spec import parse_spec
@@ -88,11 +90,10 @@ def policy_setup(policy: Policy, *, trust_env: bool = False) -> CheckSetup:
     base = Path(policy.spec_path).resolve().parent if policy.spec_path else Path.cwd()
     spec = parse_spec(policy.spec_text, source=source, base_dir=str(base), resolve=False)
     ref = spec.env_ref
-    if ":" in ref and not ref.endswith(".toml") and not trust_env:
-        raise PolicyError(
-            f"the policy's environment {ref!r} is Python code (package.module:factory); "
-            "checking it would import and run that code — pass --trust-env if you trust it"
-        )
+    if trust_env and ":" in ref and not ref.endswith(".toml"):
+        from ltlsynth.envs.registry import trust_env_module
+
+        trust_env_module(ref.partition(":")[0].strip())
     env = spec.load_env()
     if int(env.num_actions) != policy.num_env_actions:
         raise PolicyError(

@@ -21,6 +21,7 @@ from typing import Any
 
 import click
 
+from ltlsynth.cli import trust_env_option
 from ltlsynth.scale.options import executor_from, executor_options
 
 __all__ = ["EXIT_FAIL", "EXIT_INCONCLUSIVE", "check", "exit_code", "report"]
@@ -172,13 +173,9 @@ def print_certificate(cert: Any, out_dir: Path | None) -> None:
     help="Write certificate.json, report.html, report.md and pictures into this folder.",
 )
 @click.option("--json", "as_json", is_flag=True, help="Print the certificate as JSON on stdout.")
-@click.option(
-    "--trust-env",
-    is_flag=True,
-    help="Allow a policy whose environment is Python code (package.module:factory).",
-)
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 @executor_options
+@trust_env_option
 def check(
     policy: str,
     runs: int | None,
@@ -192,7 +189,6 @@ def check(
     indifference: float,
     output: str | None,
     as_json: bool,
-    trust_env: bool,
     quiet: bool,
     workers: int | None,
     use_ray: bool,
@@ -222,7 +218,6 @@ def check(
             seed=seed,
             abstraction=cell,
             progress=progress,
-            trust_env=trust_env,
             indifference=indifference,
             executor=executor,
         )
