@@ -255,6 +255,8 @@ def synthesise(
                 "format": CHECKPOINT_FORMAT,
                 "format_version": FORMAT_VERSION,
                 "spec_sha256": spec.sha256,
+                # where the policy goes, so that --resume without -o writes the same file
+                "output": "" if output is None else str(output),
                 "trainer": trainer.state_dict(),
                 "policy": make_policy(summary(trainer)).to_dict(),
             }

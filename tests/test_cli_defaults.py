@@ -19,6 +19,12 @@ COMMANDS = [
     ("env", "list"),
     ("crosscheck",),
     ("plot",),
+    ("synth",),
+    ("run",),
+    ("check",),
+    ("sweep",),
+    ("autfilt",),
+    ("bench", "table1"),
 ]
 
 

@@ -9,6 +9,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
 import torch
@@ -178,3 +179,34 @@ def test_no_success_at_all_is_a_failure_without_a_threshold(tmp_path: Path) -> N
     assert r.exit_code == 3
     # The check still runs and reports after the warning (synth -> check -> report).
     assert "misses any success" in r.stderr and "report:" in r.stdout
+
+
+def test_ctrl_c_names_the_checkpoint_and_the_command_that_resumes_it(
+    spec: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Catches Ctrl-C printing only 'Aborted!' and --resume without -o writing elsewhere."""
+    import ltlsynth.cli.synth_cmd as sc
+
+    out = tmp_path / "custom-name.pt"
+    calls = {"n": 0}
+    real = sc._progress_line
+
+    def interrupt_on_second_cycle(rec: Any, cfg: Any) -> str:
+        calls["n"] += 1
+        if calls["n"] == 2:  # the first cycle's checkpoint is on disk by now
+            raise KeyboardInterrupt
+        return real(rec, cfg)
+
+    monkeypatch.setattr(sc, "_progress_line", interrupt_on_second_cycle)
+    r = CliRunner().invoke(main, ["synth", str(spec), "-o", str(out), *FAST])
+    ckpt = Path(str(out) + ".ckpt")
+    assert r.exit_code == sc.EXIT_INTERRUPTED, r.output
+    assert ckpt.is_file() and not out.exists()
+    hint = r.stderr.splitlines()[-1].strip()
+    assert hint == f"ltlsynth synth {spec} --resume {ckpt}", r.stderr
+    monkeypatch.setattr(sc, "_progress_line", real)
+    # The hint's command, run as printed (no -o), finishes the run under the original name.
+    r2 = CliRunner().invoke(main, ["synth", str(spec), "--resume", str(ckpt), "-q", *FAST])
+    assert r2.exit_code in (0, 3), r2.output
+    assert out.is_file() and not ckpt.exists()
+    assert not (Path.cwd() / "corridor.policy.pt").exists()

@@ -93,7 +93,7 @@ def _common_options(f: Any) -> Any:
             "--resume",
             type=click.Path(dir_okay=False),
             default=None,
-            help="Go on from a checkpoint.",
+            help="Go on from a checkpoint (the policy goes to the name it was started with).",
         ),
         click.option(
             "--json",
@@ -137,6 +137,8 @@ def _run_synth(
     from ltlsynth.spec import find_spec_file
 
     spec = find_spec_file(spec)  # a file, or the name of a bundled spec (ltlsynth specs)
+    if output is None and resume is not None:
+        output = _checkpoint_output(resume)  # the name the interrupted run was writing
     out = Path(output) if output else Path(Path(spec).stem + ".policy.pt")
     check_writable(out)  # before any work: a bad -o must not cost a training run
     if algo != "lcnfq":
@@ -154,19 +156,51 @@ def _run_synth(
     def progress(trainer: Any, rec: Any) -> None:
         click.echo(_progress_line(rec, trainer.config), err=True)
 
-    return synthesise(
-        spec,
-        out,
-        resume=resume,
-        on_cycle=None if quiet else progress,
-        seed=seed,
-        cycles=cycles,
-        episodes=episodes,
-        max_samples=samples,
-        hidden=hidden,
-        epochs=epochs,
-        device=device,
-    )
+    try:
+        return synthesise(
+            spec,
+            out,
+            resume=resume,
+            on_cycle=None if quiet else progress,
+            seed=seed,
+            cycles=cycles,
+            episodes=episodes,
+            max_samples=samples,
+            hidden=hidden,
+            epochs=epochs,
+            device=device,
+        )
+    except KeyboardInterrupt:
+        _interrupted(spec, Path(resume) if resume else Path(str(out) + ".ckpt"))
+        raise  # not reached: _interrupted exits
+
+
+#: The exit status after Ctrl-C (128 + SIGINT, as shells report it).
+EXIT_INTERRUPTED = 130
+
+
+def _checkpoint_output(resume: str) -> str | None:
+    """The policy file name stored in the checkpoint ``resume`` (None when it has none)."""
+    from ltlsynth.synth.policy import read_torch_dict
+
+    name = read_torch_dict(resume).get("output")
+    return name if isinstance(name, str) and name else None
+
+
+def _interrupted(spec: str, ckpt: Path) -> None:
+    """Say where the checkpoint is and the exact command that resumes it; exit 130."""
+    import shlex
+
+    cmd = click.get_current_context().info_name or "synth"
+    if ckpt.is_file():
+        click.echo(
+            f"ltlsynth: interrupted; the last finished cycle is saved in {ckpt}. Resume with:\n"
+            f"  ltlsynth {cmd} {shlex.quote(spec)} --resume {shlex.quote(str(ckpt))}",
+            err=True,
+        )
+    else:
+        click.echo("ltlsynth: interrupted before the first cycle finished; nothing saved", err=True)
+    sys.exit(EXIT_INTERRUPTED)
 
 
 def check_writable(path: Path) -> None:
@@ -229,7 +263,21 @@ def _judge(outcome: SynthOutcome, threshold: float | None, allow_fail: bool) -> 
         sys.exit(EXIT_FAILED)
 
 
-@click.command()
+#: What the progress lines and the summary say (docs/reading-the-output.md), for --help.
+PROGRESS_EPILOG = (
+    "Progress lines (stderr), one per LCNFQ cycle: 'samples' is the experience collected so "
+    "far and 'env steps' all environment interaction, test runs included; 'U(s0)' is the "
+    "nets' estimate of the expected discounted reward from the start (1 per accepting-frontier "
+    "hit, discounted by the spec's discount), so it lies between 0 and 1/(1-discount) (10 at "
+    "0.9) and is not a probability; 'greedy success' is the share of the fixed test runs in "
+    "which the greedy policy hit the accepting frontier and stayed alive. The kept policy is "
+    "the cycle with the best greedy success, an optimistic figure on few runs: the check of "
+    "'ltlsynth run' / 'ltlsynth check' (fresh runs, bounds) is the one to trust. See "
+    "docs/reading-the-output.md."
+)
+
+
+@click.command(context_settings={"show_default": True}, epilog=PROGRESS_EPILOG)
 @_common_options
 def synth(as_json: bool, allow_fail: bool, **kw: Any) -> None:
     """Synthesise a policy for SPEC (LCNFQ, or --algo vq|fvi) and write it to a policy file.
@@ -245,7 +293,7 @@ def synth(as_json: bool, allow_fail: bool, **kw: Any) -> None:
     _judge(outcome, load_spec(find_spec_file(kw["spec"])).options.threshold, allow_fail)
 
 
-@click.command()
+@click.command(context_settings={"show_default": True}, epilog=PROGRESS_EPILOG)
 @_common_options
 @click.option(
     "--runs",
