@@ -11,13 +11,12 @@ iterations.  The table gives mean ± sd over the seeds and the worst seed; the M
 HTML reports add the machine, the versions and the seeds, and the HTML one plots success
 and samples per seed and LCNFQ's training curves.
 
-The certified lower bound column waits for the statistical checker
-(``ltlsynth.check.check_policy``, its own issue); until it lands it reads "n/a".
+The certified column is the lower bound of ``ltlsynth check`` (Clopper–Pearson on
+P(φ within H), the spec's runs and confidence) for each trained policy.
 """
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import datetime as _dt
 import html
 import io
@@ -33,6 +32,8 @@ from typing import Any
 import click
 
 from ltlsynth._io import write_atomic
+from ltlsynth.scale.executor import Job, ScaleError
+from ltlsynth.scale.options import executor_from, executor_options
 
 __all__ = ["PAPER", "bench", "run_job", "table1"]
 
@@ -96,6 +97,10 @@ def run_job(exp: str, method: str, seed: int, runs: int) -> dict[str, Any]:
     seconds = time.perf_counter() - t0
     s = out.summary
     fresh = rollout(out.product, out.policy.act, runs, int(s["horizon"]), stream(seed, "fresh"))
+    checker = _checker()
+    # The certified column: the lower Clopper-Pearson bound on P(φ within H) from
+    # `ltlsynth check` (the spec's runs and confidence, the checker's own seed stream).
+    certified = None if checker is None else float(checker(out.policy, seed=seed).lower)
     curve = [
         (int(h.get("env_steps", 0)), float(h.get("success_rate", 0.0)))
         for h in out.policy.history
@@ -112,7 +117,7 @@ def run_job(exp: str, method: str, seed: int, runs: int) -> dict[str, Any]:
         "seconds": seconds,
         "iterations": int(s["cycles"]),
         "stop_reason": str(s["stop_reason"]),
-        "certified": None,
+        "certified": certified,
         "curve": curve,
     }
 
@@ -335,7 +340,7 @@ def bench() -> None:
 @click.option("--first-seed", type=click.IntRange(min=0), default=0, show_default=True)
 @click.option("--quick", is_flag=True, help="Two seeds: a check that it all runs (~2 min).")
 @click.option("--runs", type=click.IntRange(min=1), default=100, show_default=True)
-@click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True)
+@executor_options
 @click.option(
     "-o",
     "--output",
@@ -360,7 +365,9 @@ def table1(
     first_seed: int,
     quick: bool,
     runs: int,
-    workers: int,
+    workers: int | None,
+    use_ray: bool,
+    ray_address: str | None,
     output: str,
     only: str | None,
     methods: str,
@@ -377,14 +384,29 @@ def table1(
     rows: list[dict[str, Any]] = []
     t0 = time.perf_counter()
     checker = _checker()
+    if workers is None and not use_ray and ray_address is None:
+        workers = 2  # a process pool of two: this command's default on a 2-core machine
+    work = [
+        Job(run_job, (e, m, s, runs), key="table1", inputs={"exp": e, "method": m, "seed": s})
+        for e, m, s in jobs
+    ]
+    failures: list[str] = []
     with (
-        cf.ProcessPoolExecutor(max_workers=workers) as pool,
-        click.progressbar(length=len(jobs), label="table1", file=sys.stderr) as bar,
+        executor_from(workers, use_ray, ray_address) as executor,
+        click.progressbar(length=len(work), label="table1", file=sys.stderr) as bar,
     ):
-        futures = [pool.submit(run_job, e, m, s, runs) for e, m, s in jobs]
-        for fut in cf.as_completed(futures):
-            rows.append(fut.result())
+        for out in executor.run(work):
+            if out.ok:
+                rows.append(out.value)
+            else:
+                assert out.error is not None
+                failures.append(f"{out.job.describe()}: {out.error.one_line()}")
             bar.update(1)
+    for line in failures:  # reported with their inputs; the other jobs went on
+        click.echo(f"ltlsynth: error: job failed: {line}", err=True)
+    if not rows:
+        raise ScaleError("every Table 1 job failed (see the lines above)")
+    workers = executor.workers
     meta = {
         "seeds": f"{seed_list[0]}–{seed_list[-1]} ({len(seed_list)})",
         "runs": runs,
@@ -407,3 +429,5 @@ def table1(
         )
     click.echo(md)
     click.echo(f"wrote {out} and {out.with_suffix('.html')}", err=True)
+    if failures:
+        sys.exit(1)
