@@ -155,3 +155,38 @@ def test_cli_algo_flag_and_lcnfq_only_options(spec: Path, tmp_path: Path) -> Non
     assert summary["algorithm"] == "fvi" and {"samples", "env_steps"} <= set(summary)
     r = CliRunner().invoke(main, ["synth", str(spec), "--algo", "vq", "--hidden", "8"])
     assert r.exit_code == 2 and "--hidden" in r.stderr
+
+
+def test_tampered_baseline_value_models_are_refused(spec: Path, tmp_path: Path) -> None:
+    """Catches the policy-file validator letting a VQ or FVI model with bad tensors load.
+
+    The file is resealed after each change, so the digest passes and only the field checks
+    can refuse it.
+    """
+    from ltlsynth.errors import PolicyError
+    from ltlsynth.synth.integrity import seal
+    from ltlsynth.synth.policy import read_torch_dict
+
+    vq = synthesise(spec, tmp_path / "vq.pt", algo="vq", delta=0.4, episodes=20)
+    fvi = synthesise(spec, tmp_path / "fvi.pt", algo="fvi", points=50)
+    assert load_policy(tmp_path / "vq.pt").algorithm == "vq"
+    assert load_policy(tmp_path / "fvi.pt").algorithm == "fvi"
+    cases = {
+        "vq.pt": [
+            ("sizes", lambda w: w["sizes"].fill_(10**6), "sizes"),
+            ("table", lambda w: w["table"].fill_(float("nan")), "finite"),
+        ],
+        "fvi.pt": [
+            ("bandwidth", lambda w: w["bandwidth"].fill_(-1.0), "bandwidth"),
+            ("qvals", lambda w: w.__setitem__("qvals", w["qvals"][:, :1]), "shape"),
+        ],
+    }
+    assert vq.policy.algorithm == "vq" and fvi.policy.algorithm == "fvi"
+    for name, edits in cases.items():
+        for key, edit, why in edits:
+            d = read_torch_dict(tmp_path / name)
+            edit(d["weights"])
+            bad = tmp_path / f"bad-{key}.pt"
+            torch.save(seal(d), bad)
+            with pytest.raises(PolicyError, match=why):
+                load_policy(bad)
