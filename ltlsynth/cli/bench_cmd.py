@@ -178,30 +178,34 @@ def _ranking(rows: list[dict[str, Any]], exp: str) -> list[str]:
         return statistics.fmean(xs) if xs else math_nan()
 
     lines = []
-    u = {m: mean(m, "value_s0") for m in METHODS}
-    others = [m for m in METHODS if m != "LCNFQ"]
-    top = all(u["LCNFQ"] > u[m] for m in others if u[m] == u[m])
+    ran = [m for m in METHODS if any(r["exp"] == exp and r["method"] == m for r in rows)]
+    others = [m for m in ran if m != "LCNFQ"]
+    if "LCNFQ" not in ran or not others:
+        return ["- The paper's ranking is not measured here: it needs LCNFQ and a baseline."]
+    u = {m: mean(m, "value_s0") for m in ran}
+    top = all(u["LCNFQ"] > u[m] for m in others)
     lines.append(
         f"- LCNFQ's U(s0) above FVI's and VQ's: **{'holds' if top else 'does not hold'}** "
-        f"({', '.join(f'{m} {u[m]:.4f}' for m in METHODS)}). U(s0) is each method's own "
+        f"({', '.join(f'{m} {u[m]:.4f}' for m in ran)}). U(s0) is each method's own "
         "estimate of its value (learned, not measured: VQ's tabular max is biased upwards, "
         "FVI's averager downwards), on our reward scale (r = 1 per accepting step, the "
         "spec's discount), not the paper's."
     )
-    vq2 = mean("VQ (Δ = 2)", "success")
-    lines.append(
-        f"- VQ with Δ = 2 failing: **{'holds' if vq2 < 0.5 else 'does not hold'}** "
-        f"(mean success {100 * vq2:.0f} %)."
-    )
-    steps = {m: mean(m, "env_steps") for m in METHODS}
-    fewer = all(steps["LCNFQ"] < steps[m] for m in others if steps[m] == steps[m])
-    exp_mean = {m: mean(m, "samples") for m in METHODS}
-    exp_fewer = all(exp_mean["LCNFQ"] < exp_mean[m] for m in others if exp_mean[m] == exp_mean[m])
+    if "VQ (Δ = 2)" in ran:
+        vq2 = mean("VQ (Δ = 2)", "success")
+        lines.append(
+            f"- VQ with Δ = 2 failing: **{'holds' if vq2 < 0.5 else 'does not hold'}** "
+            f"(mean success {100 * vq2:.0f} %)."
+        )
+    steps = {m: mean(m, "env_steps") for m in ran}
+    fewer = all(steps["LCNFQ"] < steps[m] for m in others)
+    exp_mean = {m: mean(m, "samples") for m in ran}
+    exp_fewer = all(exp_mean["LCNFQ"] < exp_mean[m] for m in others)
     lines.append(
         f"- LCNFQ needing fewer samples than VQ and FVI: experience samples "
         f"**{'hold' if exp_fewer else 'do not hold'}**; all env steps (its greedy test runs "
         f"after every cycle included) **{'hold' if fewer else 'do not hold'}** "
-        f"({', '.join(f'{m} {steps[m]:.0f}' for m in METHODS)})."
+        f"({', '.join(f'{m} {steps[m]:.0f}' for m in ran)})."
     )
     return lines
 
