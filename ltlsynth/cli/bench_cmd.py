@@ -76,7 +76,7 @@ def specs_dir() -> Path:
 def _checker() -> Any:
     """``ltlsynth.check.check_policy`` once the checker has landed, else None."""
     try:
-        from ltlsynth.check import check_policy  # type: ignore[attr-defined]
+        from ltlsynth.check import check_policy
     except ImportError:
         return None
     return check_policy
@@ -399,12 +399,12 @@ def table1(
         executor_from(workers, use_ray, ray_address) as executor,
         click.progressbar(length=len(work), label="table1", file=sys.stderr) as bar,
     ):
-        for out in executor.run(work):
-            if out.ok:
-                rows.append(out.value)
+        for done in executor.run(work):
+            if done.ok:
+                rows.append(done.value)
             else:
-                assert out.error is not None
-                failures.append(f"{out.job.describe()}: {out.error.one_line()}")
+                assert done.error is not None
+                failures.append(f"{done.job.describe()}: {done.error.one_line()}")
             bar.update(1)
     for line in failures:  # reported with their inputs; the other jobs went on
         click.echo(f"ltlsynth: error: job failed: {line}", err=True)

@@ -186,7 +186,8 @@ def _weights(nets: Any, arch: Mapping[str, Any], source: str, name: str) -> None
         raise _fail(source, f"{name} must be a non-empty dict of tensors")
     kind = arch.get("kind", "qnets")
     nq, ns, na = (arch.get(k) for k in ("num_q", "state_dim", "num_actions"))
-    expected: dict[str, tuple[int, ...]]
+    expected: dict[str, tuple[Any, ...]]
+    floating: tuple[str, ...]
     if kind == "qnets":
         floating = ("w1", "b1", "w2", "b2")
         nh = arch.get("hidden")
