@@ -49,6 +49,10 @@ def test_html_has_tables_and_plots() -> None:
     rows = _rows()
     page = html_report(rows, META, markdown(rows, META))
     assert page.count("<table>") == 1 and "<svg" in page and "LCNFQ training curves" in page
+    # Markdown's bold and code spans are rendered, not shown as raw ** and backticks.
+    assert "<b>holds</b>" in page and "<code>" in page
+    text = page.split("<svg", 1)[0]
+    assert "**" not in text and "`" not in text
 
 
 def test_table1_runs_end_to_end_on_a_subset(tmp_path: Path) -> None:

@@ -23,6 +23,7 @@ import io
 import json
 import os
 import platform
+import re
 import statistics
 import sys
 import time
@@ -276,9 +277,17 @@ def _svg(fig: Any) -> str:
     return text[text.index("<svg") :]
 
 
+def _inline(text: str) -> str:
+    """Escape a Markdown line for HTML, rendering its **bold** and `code` spans."""
+    out = html.escape(text)
+    out = re.sub(r"\*\*(.+?)\*\*", r"<b>\1</b>", out)
+    return re.sub(r"`([^`]+)`", r"<code>\1</code>", out)
+
+
 def html_report(rows: list[dict[str, Any]], meta: dict[str, Any], md: str) -> str:
     """The report as one self-contained HTML page (tables and inline SVG plots)."""
     import matplotlib
+    import matplotlib.ticker
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -300,9 +309,9 @@ def html_report(rows: list[dict[str, Any]], meta: dict[str, Any], md: str) -> st
             tag = "th" if "Algorithm" in line else "td"
             parts.append("<tr>" + "".join(f"<{tag}>{c}</{tag}>" for c in cells) + "</tr>")
         elif line.startswith("- "):
-            parts.append(f"<p>{html.escape(line[2:]).replace('**', '')}</p>")
+            parts.append(f"<p>{_inline(line[2:])}</p>")
         elif line:
-            parts.append(f"<p>{html.escape(line)}</p>")
+            parts.append(f"<p>{_inline(line)}</p>")
     page = "\n".join(parts).replace("</h2>\n<tr>", "</h2>\n<table><tr>")
     page = page.replace("</tr>\n<p>", "</tr></table>\n<p>")
     figs = []
@@ -325,6 +334,8 @@ def html_report(rows: list[dict[str, Any]], meta: dict[str, Any], md: str) -> st
         axes[0].set(title=f"{exp}: success per seed", xlabel="seed", ylabel="success (%)")
         axes[1].set(title=f"{exp}: env steps per seed", xlabel="seed", ylabel="env steps")
         axes[1].set_yscale("log")
+        for ax in axes[:2]:  # seeds are integers
+            ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
         axes[2].set(
             title=f"{exp}: LCNFQ training curves", xlabel="env steps", ylabel="test success (%)"
         )
