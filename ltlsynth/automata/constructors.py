@@ -255,30 +255,10 @@ def normalise(f: Formula) -> Formula:
     """
     if not isinstance(f, Formula):
         raise FormulaError(f"translate() takes a Formula or a string, not {type(f).__name__}")
-    from ltlsynth.ltl.rewrite import nnf
+    from ltlsynth.ltl.rewrite import NnfBuilders, nnf, rebuild
 
-    g = nnf(f)
-    done: dict[Formula, Formula] = {}
-    for node in g.subformulas():
-        r: Formula
-        if isinstance(node, Constant | Ap | Not):
-            r = node
-        elif isinstance(node, And):
-            r = and_(done[c] for c in node.args)
-        elif isinstance(node, Or):
-            r = or_(done[c] for c in node.args)
-        elif isinstance(node, X):
-            r = next_(done[node.arg])
-        elif isinstance(node, F):
-            r = eventually(done[node.arg])
-        elif isinstance(node, G):
-            r = globally(done[node.arg])
-        elif isinstance(node, U | R | W | M):
-            r = _BUILD[type(node)](done[node.left], done[node.right])
-        else:  # pragma: no cover - nnf leaves no other operator
-            raise FormulaError(f"cannot translate the operator {type(node).__name__}")
-        done[node] = r
-    return done[g]
+    ops = NnfBuilders(and_, or_, next_, eventually, globally, _BUILD)
+    return rebuild(nnf(f), ops, "translate")
 
 
 def is_safety(f: Formula) -> bool:

@@ -618,29 +618,55 @@ def _mk_or(args: Iterable[Formula]) -> Formula:
     return _mk_nary(args, False)
 
 
-def _pass(f: Formula) -> Formula:
-    """Rebuild the NNF formula ``f`` bottom-up with the rewriting constructors."""
+@dataclass(frozen=True)
+class NnfBuilders:
+    """The smart constructors that :func:`rebuild` calls, one per NNF operator."""
+
+    and_: Callable[[Iterable[Formula]], Formula]
+    or_: Callable[[Iterable[Formula]], Formula]
+    next_: Callable[[Formula], Formula]
+    eventually: Callable[[Formula], Formula]
+    globally: Callable[[Formula], Formula]
+    #: ``U R W M`` -> constructor of ``(left, right)``.
+    binary: dict[type[Formula], Callable[[Formula, Formula], Formula]]
+
+
+def rebuild(f: Formula, ops: NnfBuilders, what: str = "a rewrite") -> Formula:
+    """Rebuild the NNF formula ``f`` bottom-up, every node made by its constructor in ``ops``.
+
+    Each distinct subformula is rebuilt once (``f.subformulas()`` lists children before
+    parents), so shared subterms stay shared.  ``what`` names the caller in the error raised
+    for an operator outside NNF.
+    """
     done: dict[Formula, Formula] = {}
     for node in f.subformulas():
         r: Formula
         if isinstance(node, Constant | Ap | Not):
             r = node
         elif isinstance(node, And):
-            r = _mk_and(done[c] for c in node.args)
+            r = ops.and_(done[c] for c in node.args)
         elif isinstance(node, Or):
-            r = _mk_or(done[c] for c in node.args)
+            r = ops.or_(done[c] for c in node.args)
         elif isinstance(node, X):
-            r = _mk_x(done[node.arg])
+            r = ops.next_(done[node.arg])
         elif isinstance(node, F):
-            r = _mk_f(done[node.arg])
+            r = ops.eventually(done[node.arg])
         elif isinstance(node, G):
-            r = _mk_g(done[node.arg])
-        elif isinstance(node, Binary) and type(node) in _BUILD:
-            r = _BUILD[type(node)](done[node.left], done[node.right])
+            r = ops.globally(done[node.arg])
+        elif isinstance(node, Binary) and type(node) in ops.binary:
+            r = ops.binary[type(node)](done[node.left], done[node.right])
         else:
-            raise FormulaError(f"simplify expects NNF, got {node.kind!r}")
+            raise FormulaError(f"{what} expects NNF, got {node.kind!r}")
         done[node] = r
     return done[f]
+
+
+_REWRITERS = NnfBuilders(_mk_and, _mk_or, _mk_x, _mk_f, _mk_g, _BUILD)
+
+
+def _pass(f: Formula) -> Formula:
+    """Rebuild the NNF formula ``f`` bottom-up with the rewriting constructors."""
+    return rebuild(f, _REWRITERS, "simplify")
 
 
 @_deep
