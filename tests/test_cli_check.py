@@ -200,3 +200,15 @@ def test_report_refuses_a_non_certificate(tmp_path: Path) -> None:
     r = _invoke("report", str(bad), "-o", str(tmp_path / "r"))
     assert r.exit_code == 2 and "malformed certificate" in r.stderr
     assert not (tmp_path / "r" / "report.html").exists()
+
+
+def test_abstraction_samples_reach_the_abstraction_and_need_a_cell(policy_file: Path) -> None:
+    """Catches --abstraction-samples being ignored, or accepted without --abstraction."""
+    r = _invoke(
+        "check", str(policy_file), "--runs", "64", "--abstraction", "1",
+        "--abstraction-samples", "3", "--json", "-q",
+    )  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["abstraction"]["samples"] == 3
+    r = _invoke("check", str(policy_file), "--abstraction-samples", "3")
+    assert r.exit_code == 2 and "--abstraction" in r.output

@@ -159,6 +159,14 @@ def print_certificate(cert: Any, out_dir: Path | None) -> None:
     help="Also check a grid abstraction with cells of this side (exact LP figures).",
 )
 @click.option(
+    "--abstraction-samples",
+    "cell_samples",
+    type=click.IntRange(min=1, max=100_000),
+    default=None,
+    show_default="64",
+    help="With --abstraction: points drawn per cell and action to estimate its transitions.",
+)
+@click.option(
     "--indifference",
     type=click.FloatRange(min=0, max=0.5, min_open=True, max_open=True),
     default=0.01,
@@ -186,6 +194,7 @@ def check(
     horizon: int | None,
     seed: int | None,
     cell: float | None,
+    cell_samples: int | None,
     indifference: float,
     output: str | None,
     as_json: bool,
@@ -203,6 +212,9 @@ def check(
 
     if runs is not None and epsilon is not None:
         raise CheckError("--runs and --epsilon are alternatives: give one of them")
+    if cell_samples is not None and cell is None:
+        raise CheckError("--abstraction-samples needs --abstraction (the cell side)")
+    extra: dict[str, Any] = {} if cell_samples is None else {"abstraction_samples": cell_samples}
     with (
         executor_from(workers, use_ray, ray_address) as executor,
         _Progress(not quiet and not as_json) as progress,
@@ -220,6 +232,7 @@ def check(
             progress=progress,
             indifference=indifference,
             executor=executor,
+            **extra,
         )
     out_dir = None
     if output is not None:
