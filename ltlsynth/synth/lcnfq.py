@@ -80,6 +80,7 @@ from ltlsynth.synth.qnets import (
     masked_max,
     masked_values,
 )
+from ltlsynth.synth.rprop import FlatRprop
 
 __all__ = [
     "STREAMS",
@@ -420,25 +421,24 @@ class CounterfactualFit:
         pats = packing.pack(trainer.counterfactual_set(), trainer.nets, trainer.device)
         if not pats.batches:
             return math.nan
-        carried = (
-            torch.optim.Rprop(trainer.nets.parameters(), lr=cfg.rprop_lr)
-            if cfg.rprop_carry
-            else None
-        )
+        carried = FlatRprop(trainer.nets.parameters(), lr=cfg.rprop_lr) if cfg.rprop_carry else None
         loss = math.nan
         for _ in range(cfg.sweeps):
-            opt = carried or torch.optim.Rprop(trainer.nets.parameters(), lr=cfg.rprop_lr)
+            opt = carried or FlatRprop(trainer.nets.parameters(), lr=cfg.rprop_lr)
             loss = self.sweep(trainer, pats, opt)
         return loss
 
     @staticmethod
-    def sweep(trainer: Trainer, pats: packing.PackedPatterns, opt: torch.optim.Optimizer) -> float:
-        """One sweep: fresh targets, then ``epochs`` Rprop epochs; return the mean loss."""
+    def sweep(trainer: Trainer, pats: packing.PackedPatterns, opt: FlatRprop) -> float:
+        """One sweep: fresh targets, then ``epochs`` Rprop epochs; return the mean loss.
+
+        :class:`FlatRprop` is ``torch.optim.Rprop``'s update bit for bit, in fewer calls.
+        """
         flat = trainer.targets(pats.cf)
         targets = [flat[b.target_index] for b in pats.batches]
         per = torch.full((1,), math.nan)
         for _ in range(trainer.config.epochs):
-            opt.zero_grad(set_to_none=False)
+            opt.zero_grad()
             per = packing.losses(trainer.nets, pats.batches, targets)
             per.sum().backward()
             opt.step()
@@ -486,10 +486,10 @@ class ProjectionFit:
                 target = r[idx] + cfg.gamma * torch.where(stop, torch.zeros_like(nxt), nxt)
                 target = target.clamp(trainer.v_lo, trainer.v_hi)
             xs, acts = s[idx], a[idx]
-            opt = torch.optim.Rprop(nets.parameters(), lr=cfg.rprop_lr)
+            opt = FlatRprop(nets.parameters(), lr=cfg.rprop_lr)
             loss = torch.zeros(())
             for _ in range(cfg.epochs):
-                opt.zero_grad(set_to_none=False)
+                opt.zero_grad()
                 pred = nets.forward_one(xs, q).gather(1, acts[:, None]).squeeze(1)
                 loss = torch.mean(nets.fit_loss(pred, target))
                 loss.backward()
