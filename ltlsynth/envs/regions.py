@@ -36,6 +36,8 @@ SHAPES = ("disc", "box", "polygon", "union", "intersection", "complement")
 
 #: Samples used for the Monte Carlo estimate of a composite region's area.
 _AREA_SAMPLES = 200_000
+#: Polygon._inside works on at most about this many (edge, point) pairs at a time.
+_INSIDE_CHUNK = 1 << 16
 
 
 def _columns(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -255,18 +257,25 @@ class Polygon(Region):
         y0: np.ndarray = self._y0  # type: ignore[attr-defined]
         y1: np.ndarray = self._y1  # type: ignore[attr-defined]
         slope: np.ndarray = self._slope  # type: ignore[attr-defined]
+        # All edges at once ([edges, points] arrays, in chunks of points), with the same
+        # float ops per (edge, point) as an edge-by-edge loop, so the same booleans.
+        n = len(x)
+        if n == 0:
+            return np.zeros(0, dtype=bool)
+        step = max(1, _INSIDE_CHUNK // max(1, len(x0)))
+        if n > step:
+            return np.concatenate(
+                [self._inside(x[i : i + step], y[i : i + step]) for i in range(0, n, step)]
+            )
+        x0c, y0c, y1c, sc = x0[:, None], y0[:, None], y1[:, None], slope[:, None]
+        below0 = y0c <= y
+        below1 = y1c <= y
+        right = x < x0c + (y - y0c) * sc
         if self.rule == "evenodd":
-            odd = np.zeros(len(x), dtype=bool)
-            for k in range(len(x0)):
-                up = (y0[k] <= y) != (y1[k] <= y)  # half-open: each vertex counted once
-                cross = up & (x < x0[k] + (y - y0[k]) * slope[k])
-                odd ^= cross
-            return odd
-        wind = np.zeros(len(x), dtype=np.int64)
-        for k in range(len(x0)):
-            right = x < x0[k] + (y - y0[k]) * slope[k]
-            wind += ((y0[k] <= y) & (y1[k] > y) & right).astype(np.int64)
-            wind -= ((y1[k] <= y) & (y0[k] > y) & right).astype(np.int64)
+            cross = (below0 != below1) & right  # half-open: each vertex counted once
+            return np.logical_xor.reduce(cross, axis=0)
+        wind = np.count_nonzero(below0 & (y1c > y) & right, axis=0)
+        wind -= np.count_nonzero(below1 & (y0c > y) & right, axis=0)
         return wind != 0
 
     def contains(self, points: np.ndarray) -> np.ndarray:
