@@ -11,13 +11,15 @@ interpreter with one torch/OpenMP thread: once with the code at ``--before`` on
 ``PYTHONPATH`` (the reference, e.g. a checkout of main), once with this checkout.  The two
 runs of a seed are interleaved, so a change in the machine's load hits both alike.
 
-It prints, per spec, the mean seconds of each phase of a cycle — *collect* (exploration
-episodes), *fit* (the fit without its targets), *targets* (the fitted Q-iteration targets),
-*test* (the greedy test runs) and *other* (U(s0), bookkeeping) — and of the whole training
-(the trainer's own ``seconds``: the sum of its cycles), before, after and the ratio; the
-phases are timed by wrapping the trainer's methods, so both versions are timed alike and the
-wrappers' own cost is in both.  The first cycle's one-off costs (imports torch makes on first
-use) are inside the trainer's time, as a user of ``ltlsynth synth`` pays them.
+It prints, per spec, the mean *CPU* seconds (of the one-threaded process, so that the
+ratio means something on a machine that others load too) of each phase of a cycle --
+*collect* (exploration episodes), *fit* (the fit without its targets), *targets* (the fitted
+Q-iteration targets), *test* (the greedy test runs) and *other* (U(s0), bookkeeping) -- and
+of the whole training (the trainer's cycles), then *wall*, the trainer's own wall-clock
+seconds (what ``ltlsynth synth`` reports; it depends on the load), before, after and the
+ratio.  The phases are timed by wrapping the trainer's methods, so both versions are timed
+alike and the wrappers' own cost is in both.  The first cycle's one-off costs (imports torch
+makes on first use) are inside the training, as a user of ``ltlsynth synth`` pays them.
 
 The check: every tensor of the trained and of the kept nets (the policy file's weights) must
 be ``torch.equal`` *and* byte-identical between the two versions, and so must the history
@@ -40,6 +42,8 @@ from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 PHASES = ("collect", "fit", "targets", "test", "other", "total")
+#: The table's rows: the phases in CPU seconds, then the trainer's own wall-clock seconds.
+ROWS = (*PHASES, "wall")
 
 
 def worker(spec: str, seed: int, out: str) -> None:
@@ -49,15 +53,15 @@ def worker(spec: str, seed: int, out: str) -> None:
     from ltlsynth.pipeline import synthesise
     from ltlsynth.synth import lcnfq
 
-    spent = dict.fromkeys(PHASES[:-1], 0.0)
+    spent = dict.fromkeys(PHASES, 0.0)  # CPU seconds of this process (one thread)
 
     def timed(name: str, fn: Any) -> Any:
         def wrapper(*args: Any, **kwargs: Any) -> Any:
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             try:
                 return fn(*args, **kwargs)
             finally:
-                spent[name] += time.perf_counter() - t0
+                spent[name] += time.process_time() - t0
 
         return wrapper
 
@@ -65,6 +69,7 @@ def worker(spec: str, seed: int, out: str) -> None:
     lcnfq.Trainer.targets = timed("targets", lcnfq.Trainer.targets)  # type: ignore[method-assign]
     lcnfq.CounterfactualFit.fit = timed("fit", lcnfq.CounterfactualFit.fit)  # type: ignore[method-assign]
     lcnfq.rollout = timed("test", lcnfq.rollout)
+    lcnfq.Trainer.step = timed("total", lcnfq.Trainer.step)  # type: ignore[method-assign]
 
     captured: dict[str, Any] = {}
     orig_result = lcnfq.Trainer.result
@@ -86,15 +91,15 @@ def worker(spec: str, seed: int, out: str) -> None:
         },
         out,
     )
-    total = float(tr.seconds)
-    fit = spent["fit"] - spent["targets"]
+    total = spent["total"]
     phases = {
         "collect": spent["collect"],
-        "fit": fit,
+        "fit": spent["fit"] - spent["targets"],
         "targets": spent["targets"],
         "test": spent["test"],
         "other": total - spent["collect"] - spent["fit"] - spent["test"],
         "total": total,
+        "wall": float(tr.seconds),
     }
     print(json.dumps({"phases": phases, "cycles": len(hist)}))
 
@@ -185,14 +190,15 @@ def main(argv: list[str] | None = None) -> int:
                 bad += bool(diffs)
                 t_b, t_a = rows[name]["before"][-1]["total"], rows[name]["after"][-1]["total"]
                 print(
-                    f"{name} seed {seed}: {status} (total {t_b:.2f} s -> {t_a:.2f} s)",
+                    f"{name} seed {seed}: {status} (total {t_b:.2f} -> {t_a:.2f} CPU s)",
                     flush=True,
                 )
     if not args.check_only:
         load = os.getloadavg()
         print()
         print(
-            f"Mean seconds per training run over seeds 0..{args.seeds - 1}; one torch thread; "
+            f"Mean CPU seconds per training run over seeds 0..{args.seeds - 1} (wall: the "
+            "trainer's own wall-clock seconds); one torch thread; "
             f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores"
         )
         print(f"before: {args.before}   after: {ROOT}")
@@ -200,7 +206,7 @@ def main(argv: list[str] | None = None) -> int:
         print("| spec | phase   | before s | after s | before/after |")
         print("|------|---------|---------:|--------:|-------------:|")
         for name, r in rows.items():
-            for ph in PHASES:
+            for ph in ROWS:
                 b = statistics.fmean(x[ph] for x in r["before"])
                 a = statistics.fmean(x[ph] for x in r["after"])
                 ratio = f"{b / a:.2f}x" if a > 0 else "-"
