@@ -176,6 +176,12 @@ class VisitCounts:
     #: The most cells a grid may have (per automaton state).
     MAX_CELLS = 1 << 22
 
+    def __post_init__(self) -> None:
+        # cells(): the largest index per axis and the row-major strides of the grid
+        shape = np.asarray(self.shape, dtype=np.int64)
+        self._top = shape - 1
+        self._strides = np.concatenate([np.cumprod(shape[::-1])[::-1][1:], [1]]).astype(np.int64)
+
     @classmethod
     def grid(
         cls, lo: np.ndarray, hi: np.ndarray, cell: float, num_q: int, num_actions: int = 0
@@ -198,10 +204,11 @@ class VisitCounts:
         return cls(lo, float(cell), shape, np.zeros((num_q, size), dtype=np.int64), tried)
 
     def cells(self, s: np.ndarray) -> np.ndarray:
-        """The flat cell index of each row of ``s`` (float[N, n])."""
+        """The flat cell index of each row of ``s`` (float[..., n]; row-major over the grid)."""
         idx = np.floor((np.asarray(s, dtype=np.float64) - self.lo) / self.cell).astype(np.int64)
-        idx = np.clip(idx, 0, np.asarray(self.shape, dtype=np.int64) - 1)
-        return np.ravel_multi_index(tuple(idx.T), self.shape).astype(np.int64)
+        np.maximum(idx, 0, out=idx)
+        np.minimum(idx, self._top, out=idx)
+        return idx @ self._strides
 
     def add(self, s: np.ndarray, q: np.ndarray, a: np.ndarray | None = None) -> None:
         """Count one visit of each ``(s[i], q[i])`` (and try of ``a[i]``); sink rows are skipped."""
@@ -244,8 +251,10 @@ def count_guided_actions(
     n_env = reach.shape[0]
     num_a = mask.shape[1]
     score = np.full((s.shape[0], num_a), np.inf)
-    for a in range(n_env):
-        score[:, a] = counts.of(s + reach[a], q)
+    if n_env:
+        # every env action's lookahead cell at once: [A, N] (the same sums as one at a time)
+        ahead = counts.cells(s[None, :, :] + reach[:, None, :])
+        score[:, :n_env] = np.where(q >= 0, counts.counts[qc[None, :], ahead], 0).T
     jt = np.asarray(jump_targets, dtype=np.int64)
     for i in range(num_a - n_env):
         tgt = jt[qc, i] if jt.size else np.full(q.shape, -1)

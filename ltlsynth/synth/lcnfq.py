@@ -678,11 +678,11 @@ class Trainer:
         nets, mask_t, dev = self.nets, self.mask_t, self.device
 
         def values(s: np.ndarray, q: np.ndarray) -> np.ndarray:
-            with torch.no_grad():
+            with torch.inference_mode():
                 st = torch.as_tensor(s, dtype=torch.float32, device=dev)
-                qt = torch.as_tensor(q, device=dev).long()
-                v = masked_values(nets(st, qt), mask_t[qt])
-            return v.cpu().double().numpy()
+                qt = torch.as_tensor(np.asarray(q, dtype=np.int64), device=dev)
+                v = masked_values(nets.forward(st, qt), mask_t[qt])
+                return v.cpu().double().numpy()
 
         return values
 
@@ -889,10 +889,11 @@ def make_greedy(
     mask_t = torch.as_tensor(mask, device=dev)
 
     def choose(s: np.ndarray, q: np.ndarray) -> np.ndarray:
-        with torch.no_grad():
+        # inference_mode and the plain forward: the same values, fewer Python-level steps
+        with torch.inference_mode():
             st = torch.as_tensor(s, dtype=torch.float32, device=dev)
-            qt = torch.as_tensor(q, device=dev).long()
-            return masked_argmax(nets(st, qt), mask_t[qt]).cpu().numpy().astype(np.int64)
+            qt = torch.as_tensor(np.asarray(q, dtype=np.int64), device=dev)
+            return masked_argmax(nets.forward(st, qt), mask_t[qt]).cpu().numpy()
 
     return choose
 
