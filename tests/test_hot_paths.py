@@ -7,12 +7,18 @@ reference on random inputs.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ltlsynth.envs.regions import Polygon
+from ltlsynth.envs.maps import load_map
+from ltlsynth.envs.regions import Disc, Polygon
 from ltlsynth.synth.experience import VisitCounts
+
+MAPS = Path(__file__).resolve().parents[1] / "specs" / "maps"
 
 
 def _inside_edge_by_edge(poly: Polygon, x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -85,3 +91,29 @@ def test_visit_cells_match_ravel_multi_index(
     got = grid.cells(s)
     assert got.dtype == np.int64
     np.testing.assert_array_equal(got, ref)
+
+
+@pytest.mark.parametrize("name", ["mars-melas", "mars-coprates"])
+def test_map_labels_match_region_by_region(name: str) -> None:
+    """Catches the all-discs-at-once labelling disagreeing with each region's own test."""
+    env = load_map(MAPS / f"{name}.toml")
+    rng = np.random.default_rng(11)
+    lo, hi = env.bounds()
+    s = rng.uniform(lo, hi, size=(4000, 2))
+    rims = [
+        (r.region.center[0] + r.region.radius, r.region.center[1])
+        for r in env.spec.regions
+        if isinstance(r.region, Disc)
+    ]
+    s = np.concatenate([np.asarray(rims).reshape(-1, 2), s])  # points on (or by) disc rims
+    want = np.zeros((len(s), len(env.label_names)), dtype=bool)
+    cols = {lab: i for i, lab in enumerate(env.label_names)}
+    for r in env.spec.regions:
+        inside = r.region.contains(s)
+        for lab in r.labels:
+            want[:, cols[lab]] |= inside
+    b = env.spec.dynamics.boundary_label
+    if b is not None:
+        w, h = env.spec.width, env.spec.height
+        want[:, cols[b]] |= (s[:, 0] < 0) | (s[:, 0] > w) | (s[:, 1] < 0) | (s[:, 1] > h)
+    np.testing.assert_array_equal(env.labels_batch(s), want)

@@ -465,6 +465,19 @@ class MapEnv(LabelledEnv):
         ]
         b = spec.dynamics.boundary_label
         self._out_col = cols[b] if b is not None else None
+        # labels_batch tests every 2-D disc at once: centres, squared radii and, per disc, a
+        # row of which label columns it carries; the other regions one at a time
+        discs = [(r, c) for r, c in self._region_cols if type(r) is Disc and r.dim == 2]
+        self._disc_cx = np.array([r.center[0] for r, _ in discs], dtype=np.float64)[:, None]
+        self._disc_cy = np.array([r.center[1] for r, _ in discs], dtype=np.float64)[:, None]
+        self._disc_r2 = np.array([r.radius * r.radius for r, _ in discs], dtype=np.float64)
+        self._disc_of_col = [
+            np.array([i for i, (_, c) in enumerate(discs) if lab in c.tolist()], dtype=np.int64)
+            for lab in range(len(self.label_names))
+        ]
+        self._other_cols = [
+            (r, c) for r, c in self._region_cols if not any(r is d for d, _ in discs)
+        ]
 
     # ---------------------------------------------------------------- protocol
     @property
@@ -558,7 +571,18 @@ class MapEnv(LabelledEnv):
         x = np.ascontiguousarray(s[:, 0])
         y = np.ascontiguousarray(s[:, 1])
         out = np.zeros((len(self.label_names), len(s)), dtype=bool)  # rows: contiguous ORs
-        for region, cols in self._region_cols:
+        if self._disc_r2.size:
+            # the ops of Disc.contains_xy, for all discs at once: [discs, N]
+            dx = x - self._disc_cx
+            dy = y - self._disc_cy
+            dx *= dx
+            dy *= dy
+            dx += dy
+            in_disc = dx <= self._disc_r2[:, None]
+            for c, rows in enumerate(self._disc_of_col):
+                if rows.size:
+                    out[c] |= in_disc[rows].any(axis=0)
+        for region, cols in self._other_cols:
             inside = region.contains_xy(x, y)
             for c in cols:
                 out[c] |= inside
