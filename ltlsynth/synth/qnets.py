@@ -187,8 +187,11 @@ class QNets(nn.Module):
             w1, b1, w2, b2 = self.w1, self.b1, self.w2, self.b2
         else:
             w1, b1, w2, b2 = self.w1[states], self.b1[states], self.w2[states], self.b2[states]
-        h = self._act(torch.matmul(x, w1) + b1[:, None, :])
-        return torch.matmul(h, w2) + b2[:, None, :]
+        # In place on the fresh products (nothing autograd saved is overwritten: a matmul
+        # keeps its inputs, tanh/relu their own result): the same values, fewer big buffers.
+        h = torch.matmul(x, w1).add_(b1[:, None, :])
+        h = h.tanh_() if self.activation == "tanh" else h.relu_()
+        return torch.matmul(h, w2).add_(b2[:, None, :])
 
     def forward(self, s: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
         """Return the values ``B_{q[i]}(s[i])`` for each row: shape ``[N, num_actions]``.
