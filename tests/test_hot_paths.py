@@ -56,7 +56,7 @@ def test_polygon_inside_matches_edge_by_edge(
     half-open cases), and more points than one chunk, so the chunking is exercised too.
     """
     try:
-        poly = Polygon(vertices=verts, rule=rule)
+        poly = Polygon(vertices=tuple(verts), rule=rule)
     except ValueError:
         return  # degenerate polygons are refused at construction
     rng = np.random.default_rng(seed)

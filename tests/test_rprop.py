@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import pytest
 import torch
 from hypothesis import given, settings
@@ -17,7 +19,7 @@ def _problem(seed: int, shapes: list[tuple[int, ...]]) -> tuple[list[torch.Tenso
     return params, target
 
 
-def _loss(params: list[torch.Tensor], target: torch.Tensor, zero_first: bool) -> torch.Tensor:
+def _loss(params: Sequence[torch.Tensor], target: torch.Tensor, zero_first: bool) -> torch.Tensor:
     # a non-convex loss whose gradient changes sign often, so every Rprop branch is taken;
     # with zero_first the first parameter gets an exactly zero gradient (the "sign 0" branch)
     total = torch.zeros(())

@@ -59,10 +59,10 @@ class FlatRprop:
         self.step_min, self.step_max = float(step_sizes[0]), float(step_sizes[1])
         sizes = [p.numel() for p in self.params]
         total = sum(sizes)
-        kw = {"dtype": first.dtype, "device": first.device}
-        self.grad = torch.zeros(total, **kw)  # type: ignore[arg-type]
-        self.prev = torch.zeros(total, **kw)  # type: ignore[arg-type]
-        self.step_size = torch.full((total,), float(lr), **kw)  # type: ignore[arg-type]
+        dt, dev = first.dtype, first.device
+        self.grad = torch.zeros(total, dtype=dt, device=dev)
+        self.prev = torch.zeros(total, dtype=dt, device=dev)
+        self.step_size = torch.full((total,), float(lr), dtype=dt, device=dev)
         self._grad_views: list[torch.Tensor] = []
         off = 0
         for p, n in zip(self.params, sizes, strict=True):
