@@ -11,7 +11,8 @@ The algorithm of Section 3, as this module runs it, one *cycle* at a time:
    ``r + γ · max_{a' valid at q'} B_q'(s', a')`` read from the nets as they are at that moment
    (so values flow backwards through the automaton within one cycle); a transition into the
    rejecting sink has target ``r``.  Fit B_q on it, full batch, with ``epochs`` epochs of Rprop
-   (Riedmiller & Braun 1993; ``torch.optim.Rprop``) on the squared error of the taken action.
+   (Riedmiller & Braun 1993; torch's ``Rprop`` update, bit for bit, by
+   :class:`ltlsynth.synth.rprop.FlatRprop`) on the squared error of the taken action.
 
    With ``counterfactual`` (the default) the pattern set of B_q is not the projection E_q
    but the *counterfactual product experience* of :mod:`ltlsynth.synth.experience`: every
