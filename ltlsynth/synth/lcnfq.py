@@ -11,7 +11,8 @@ The algorithm of Section 3, as this module runs it, one *cycle* at a time:
    ``r + γ · max_{a' valid at q'} B_q'(s', a')`` read from the nets as they are at that moment
    (so values flow backwards through the automaton within one cycle); a transition into the
    rejecting sink has target ``r``.  Fit B_q on it, full batch, with ``epochs`` epochs of Rprop
-   (Riedmiller & Braun 1993; ``torch.optim.Rprop``) on the squared error of the taken action.
+   (Riedmiller & Braun 1993; torch's ``Rprop`` update, bit for bit, by
+   :class:`ltlsynth.synth.rprop.FlatRprop`) on the squared error of the taken action.
 
    With ``counterfactual`` (the default) the pattern set of B_q is not the projection E_q
    but the *counterfactual product experience* of :mod:`ltlsynth.synth.experience`: every
@@ -80,6 +81,7 @@ from ltlsynth.synth.qnets import (
     masked_max,
     masked_values,
 )
+from ltlsynth.synth.rprop import FlatRprop
 
 __all__ = [
     "STREAMS",
@@ -420,25 +422,24 @@ class CounterfactualFit:
         pats = packing.pack(trainer.counterfactual_set(), trainer.nets, trainer.device)
         if not pats.batches:
             return math.nan
-        carried = (
-            torch.optim.Rprop(trainer.nets.parameters(), lr=cfg.rprop_lr)
-            if cfg.rprop_carry
-            else None
-        )
+        carried = FlatRprop(trainer.nets.parameters(), lr=cfg.rprop_lr) if cfg.rprop_carry else None
         loss = math.nan
         for _ in range(cfg.sweeps):
-            opt = carried or torch.optim.Rprop(trainer.nets.parameters(), lr=cfg.rprop_lr)
+            opt = carried or FlatRprop(trainer.nets.parameters(), lr=cfg.rprop_lr)
             loss = self.sweep(trainer, pats, opt)
         return loss
 
     @staticmethod
-    def sweep(trainer: Trainer, pats: packing.PackedPatterns, opt: torch.optim.Optimizer) -> float:
-        """One sweep: fresh targets, then ``epochs`` Rprop epochs; return the mean loss."""
+    def sweep(trainer: Trainer, pats: packing.PackedPatterns, opt: FlatRprop) -> float:
+        """One sweep: fresh targets, then ``epochs`` Rprop epochs; return the mean loss.
+
+        :class:`FlatRprop` is ``torch.optim.Rprop``'s update bit for bit, in fewer calls.
+        """
         flat = trainer.targets(pats.cf)
         targets = [flat[b.target_index] for b in pats.batches]
         per = torch.full((1,), math.nan)
         for _ in range(trainer.config.epochs):
-            opt.zero_grad(set_to_none=False)
+            opt.zero_grad()
             per = packing.losses(trainer.nets, pats.batches, targets)
             per.sum().backward()
             opt.step()
@@ -486,10 +487,10 @@ class ProjectionFit:
                 target = r[idx] + cfg.gamma * torch.where(stop, torch.zeros_like(nxt), nxt)
                 target = target.clamp(trainer.v_lo, trainer.v_hi)
             xs, acts = s[idx], a[idx]
-            opt = torch.optim.Rprop(nets.parameters(), lr=cfg.rprop_lr)
+            opt = FlatRprop(nets.parameters(), lr=cfg.rprop_lr)
             loss = torch.zeros(())
             for _ in range(cfg.epochs):
-                opt.zero_grad(set_to_none=False)
+                opt.zero_grad()
                 pred = nets.forward_one(xs, q).gather(1, acts[:, None]).squeeze(1)
                 loss = torch.mean(nets.fit_loss(pred, target))
                 loss.backward()
@@ -678,11 +679,11 @@ class Trainer:
         nets, mask_t, dev = self.nets, self.mask_t, self.device
 
         def values(s: np.ndarray, q: np.ndarray) -> np.ndarray:
-            with torch.no_grad():
+            with torch.inference_mode():
                 st = torch.as_tensor(s, dtype=torch.float32, device=dev)
-                qt = torch.as_tensor(q, device=dev).long()
-                v = masked_values(nets(st, qt), mask_t[qt])
-            return v.cpu().double().numpy()
+                qt = torch.as_tensor(np.asarray(q, dtype=np.int64), device=dev)
+                v = masked_values(nets.forward(st, qt), mask_t[qt])
+                return v.cpu().double().numpy()
 
         return values
 
@@ -889,10 +890,11 @@ def make_greedy(
     mask_t = torch.as_tensor(mask, device=dev)
 
     def choose(s: np.ndarray, q: np.ndarray) -> np.ndarray:
-        with torch.no_grad():
+        # inference_mode and the plain forward: the same values, fewer Python-level steps
+        with torch.inference_mode():
             st = torch.as_tensor(s, dtype=torch.float32, device=dev)
-            qt = torch.as_tensor(q, device=dev).long()
-            return masked_argmax(nets(st, qt), mask_t[qt]).cpu().numpy().astype(np.int64)
+            qt = torch.as_tensor(np.asarray(q, dtype=np.int64), device=dev)
+            return masked_argmax(nets.forward(st, qt), mask_t[qt]).cpu().numpy()
 
     return choose
 
