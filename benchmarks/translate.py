@@ -37,22 +37,37 @@ def _spot(text: str) -> tuple[int | None, float]:
     return a.num_states(), time.perf_counter() - t0
 
 
-def _one(args: tuple[str, bool]) -> tuple[str, int | None, float, str, int | None, float]:
+#: Per formula: text, our states, seconds, error, Spot's states and seconds, stage seconds.
+Result = tuple[str, int | None, float, str, int | None, float, dict[str, float]]
+
+
+def _one(args: tuple[str, bool, bool]) -> Result:
+    from ltlsynth.automata.profiling import timed_stages
     from ltlsynth.automata.translate import translate
     from ltlsynth.ltl.parser import parse
 
-    text, with_spot = args
+    text, with_spot, staged = args
+    stages: dict[str, float] = {}
+    c0 = time.process_time()
     t0 = time.perf_counter()
     try:
-        a = translate(parse(text), kind="ldba")
+        if staged:  # the portfolio's stages timed (ltlsynth.automata.profiling)
+            with timed_stages() as tst:
+                a = translate(parse(text), kind="ldba")
+            stages = tst.seconds
+        else:
+            a = translate(parse(text), kind="ldba")
         ok = a.is_product_ready()
         err = "" if ok else "not product-ready"
         n: int | None = a.num_states
     except Exception as exc:
         n, err = None, f"{type(exc).__name__}: {exc}"
     dt = time.perf_counter() - t0
+    if staged:  # stage times are CPU seconds; so is this total (the list's "cpu")
+        stages["cpu"] = time.process_time() - c0
+        stages["other"] = max(0.0, stages["cpu"] - sum(stages.values()))
     sn, st = _spot(text) if with_spot else (None, 0.0)
-    return text, n, dt, err, sn, st
+    return text, n, dt, err, sn, st, stages
 
 
 def _families(formulas_dir: Path) -> dict[object, str]:
@@ -73,6 +88,25 @@ def _families(formulas_dir: Path) -> dict[object, str]:
     return fam
 
 
+def _print_slowest(results: list[Result], count: int) -> None:
+    """The ``count`` slowest formulas: states, total and exclusive seconds per stage."""
+    top = sorted(results, key=lambda r: -r[2])[:count]
+    labels = sorted(
+        {k for r in top for k in r[6] if k != "cpu"},
+        key=lambda k: -sum(r[6].get(k, 0) for r in top),
+    )
+    print(
+        f"\nslowest {len(top)} formulas (wall seconds; then CPU seconds in all and per stage,"
+        " exclusive; 'other' = the rest):"
+    )
+    head = " ".join(f"{k[:9]:>9}" for k in labels)
+    print(f"{'wall':>6} {'states':>6} {'cpu':>6} {head}  formula")
+    for text, n, dt, _, _, _, stages in top:
+        cells = " ".join(f"{stages.get(k, 0.0):>9.3f}" for k in labels)
+        cpu = stages.get("cpu", 0.0)
+        print(f"{dt:>6.3f} {n if n is not None else '-':>6} {cpu:>6.3f} {cells}  {text}")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--owl", required=True, type=Path, help="owl-sizes.tsv")
@@ -84,6 +118,13 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="skip Spot's column (otherwise used when its Python bindings are installed)",
     )
+    ap.add_argument(
+        "--slowest",
+        type=int,
+        default=0,
+        metavar="N",
+        help="list the N slowest formulas with the time in each stage of the portfolio",
+    )
     args = ap.parse_args(argv)
 
     from ltlsynth.ltl.parser import parse
@@ -94,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
     fam_of = _families(args.formulas or args.owl.parent / "formulas")
     t_all = time.perf_counter()
     with_spot = not args.no_spot and _spot("a")[0] is not None
-    work = [(t, with_spot) for t in texts]
+    work = [(t, with_spot, args.slowest > 0) for t in texts]
     if args.jobs > 1:
         with Pool(args.jobs) as pool:
             results = pool.map(_one, work, chunksize=4)
@@ -108,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
     failures = []
     times = []
     spot_times = []
-    for r, (text, n, dt, err, sn, st) in zip(rows, results, strict=True):
+    for r, (text, n, dt, err, sn, st, _) in zip(rows, results, strict=True):
         times.append(dt)
         if n is None or err:
             failures.append((text, err))
@@ -167,9 +208,11 @@ def main(argv: list[str] | None = None) -> int:
             f"Spot's time per formula: median {statistics.median(ss) * 1000:.1f} ms, "
             f"max {ss[-1]:.2f} s, sum {sum(ss):.1f} s"
         )
-    slow = [(dt, t) for (t, _, dt, _, _, _) in results if dt > 1.0]
+    slow = [(dt, t) for (t, _, dt, _, _, _, _) in results if dt > 1.0]
     for dt, t in sorted(slow, reverse=True)[:10]:
         print(f"  {dt:.2f} s  {t}")
+    if args.slowest:
+        _print_slowest(results, args.slowest)
     if failures:
         print("\nfailures:")
         for text, err in failures:

@@ -98,7 +98,10 @@ def test_bisimilar_states_merge():
         ),
     )
     m = minimise(a)
-    assert m.num_states == 2
+    # The loops merge by bisimulation; the automaton is weak, so Löding's colouring also
+    # merges the transient initial state, whose language is Σ^ω too (one universal state).
+    assert m.num_states == 1
+    assert merge_bisimilar(strip_transient(a)).num_states == 1
 
 
 def test_dead_states_go():

@@ -120,6 +120,20 @@ def _reduce(clauses: Iterable[Clause]) -> Dnf:
     return frozenset(kept)
 
 
+def _absorb(clauses: list[Clause]) -> Dnf:
+    """Drop clauses that another one subsumes (the clauses are known not contradictory)."""
+    if len(clauses) <= 1:
+        return frozenset(clauses)
+    cs = sorted(set(clauses), key=len)
+    if not cs[0]:
+        return D_TRUE
+    kept: list[Clause] = []
+    for c in cs:
+        if not any(k <= c for k in kept):
+            kept.append(c)
+    return frozenset(kept)
+
+
 def dnf_or(a: Dnf, b: Dnf) -> Dnf:
     """The disjunction of two DNFs."""
     if not a:
@@ -392,7 +406,8 @@ class AfEngine:
             if r == D_TRUE:
                 return D_TRUE
             parts.extend(r)
-        return _reduce(parts)
+        # Each part is a clause of a reduced DNF, hence not contradictory: only absorb.
+        return _absorb(parts)
 
     def _step_clause(self, c: Clause, letter: frozenset[str]) -> Dnf:
         ca = self._clause_aps.get(c)
@@ -577,14 +592,21 @@ def asymmetric_ldba(
         accepting.add(x)
         return x
 
+    init_memo: dict[Dnf, int | None] = {}  # one lookup per letter instead of canonical+kinds
+
     def init_node(d: Dnf) -> int | None:
-        key, d = canonical(d)
-        if not d:
-            return None
-        mus, _ = kinds(d)
-        if not mus:  # safe (or true): accepted iff af never reaches false
-            return acc_node(d, (), 0, D_TRUE)
-        return b.node(("I", key), ("I", d))
+        hit = init_memo.get(d, -1)
+        if hit != -1:
+            return hit
+        key, dc = canonical(d)
+        if not dc:
+            x = None
+        elif not kinds(dc)[0]:  # safe (or true): accepted iff af never reaches false
+            x = acc_node(dc, (), 0, D_TRUE)
+        else:
+            x = b.node(("I", key), ("I", dc))
+        init_memo[d] = x
+        return x
 
     spent = [0]
 

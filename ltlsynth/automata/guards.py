@@ -9,12 +9,14 @@ With APs ``aps = (p0, ..., pk-1)`` a *valuation* is an int ``v`` in ``[0, 2**k)`
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Iterator, Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeVar
 
 from ltlsynth.errors import FormulaError
 
 if TYPE_CHECKING:
     from ltlsynth.ltl.formula import Formula
+
+T = TypeVar("T")
 
 #: Above this many APs a guard would need more than 2**20 bits.
 MAX_APS = 20
@@ -111,6 +113,71 @@ def lift(guard: int, src_aps: Sequence[str], dst_aps: Sequence[str]) -> int:
                 sv |= 1 << i
         if guard >> sv & 1:
             out |= 1 << v
+    return out
+
+
+def letter_classes(guards: Iterable[int], full: int) -> list[int]:
+    """Partition the valuations ``full`` into the classes that no guard distinguishes.
+
+    The classes are the non-empty atoms of the Boolean algebra the guards generate, found
+    by refining ``[full]`` with one guard at a time (cost: guards × classes).
+    """
+    parts = [full]
+    for g in dict.fromkeys(guards):
+        if g == full or not g:
+            continue
+        nxt = []
+        for c in parts:
+            a = c & g
+            if a and a != c:
+                nxt.append(a)
+                nxt.append(c & ~g)
+            else:
+                nxt.append(c)
+        parts = nxt
+    return parts
+
+
+def split_by_targets(items: Iterable[tuple[int, T]], full: int) -> dict[frozenset[T], int]:
+    """Map each non-empty set ``S`` of targets to the valuations whose enabled targets are ``S``.
+
+    ``items`` are ``(guard, target)`` pairs (targets hashable, repeats allowed): valuation
+    ``v`` enables the targets of the pairs whose guard holds at ``v``.  This is the successor
+    function of a subset construction grouped by successor, computed in one refinement pass:
+    guards of the same target are united first, then each class of the partition carries
+    the bitmask of the (distinct) targets enabled on it, so no class is tested against every
+    pair afterwards (the quadratic part of the textbook loop).
+    """
+    by_target: dict[T, int] = {}
+    for g, t in items:
+        by_target[t] = by_target.get(t, 0) | g
+    targets = list(by_target)
+    parts: list[tuple[int, int]] = [(full, 0)]
+    for j, t in enumerate(targets):
+        g = by_target[t]
+        bit = 1 << j
+        if g == full:
+            parts = [(c, m | bit) for c, m in parts]
+            continue
+        nxt: list[tuple[int, int]] = []
+        for c, m in parts:
+            a = c & g
+            if not a:
+                nxt.append((c, m))
+            elif a == c:
+                nxt.append((c, m | bit))
+            else:
+                nxt.append((a, m | bit))
+                nxt.append((c & ~g, m))
+        parts = nxt
+    grouped: dict[int, int] = {}
+    for c, m in parts:
+        if m:
+            grouped[m] = grouped.get(m, 0) | c
+    out: dict[frozenset[T], int] = {}
+    for m, c in grouped.items():
+        key = frozenset(targets[j] for j in range(m.bit_length()) if m >> j & 1)
+        out[key] = c
     return out
 
 

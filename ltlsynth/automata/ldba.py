@@ -166,13 +166,12 @@ def subset_automaton(
     while b.queue:
         s = b.queue.popleft()
         src = b.index[s]
-        es = [e for q in sorted(s) for e in out[q]]
         succ: dict[frozenset[int], int] = {}
-        for c in _classes((e.guard for e in es), full):
-            v = _low(c)
-            d = key(frozenset(e.dst for e in es if e.guard >> v & 1))
-            if d:
-                succ[d] = succ.get(d, 0) | c
+        for d0, c in Gd.split_by_targets(
+            ((e.guard, e.dst) for q in sorted(s) for e in out[q]), full
+        ).items():
+            d = key(d0)
+            succ[d] = succ.get(d, 0) | c
         for d, g in succ.items():
             b.edge(src, g, b.node(d), mark)
     n = len(b.keys)
@@ -258,14 +257,11 @@ def semi_determinise(
         elif tag == "S":
             s: frozenset[int] = key[1]
             order = sorted(s)
-            es = [e for q in order for e in out[q]]
             succ: dict[Hashable, int] = {}
-            for cl in _classes((e.guard for e in es), full):
-                v = _low(cl)
-                d = frozenset(e.dst for e in es if e.guard >> v & 1)
-                if d:
-                    dk = subset_key(d)
-                    succ[dk] = succ.get(dk, 0) | cl
+            pairs = ((e.guard, e.dst) for q in order for e in out[q])
+            for d, cl in Gd.split_by_targets(pairs, full).items():
+                dk = subset_key(d)
+                succ[dk] = succ.get(dk, 0) | cl
             for dk, g in succ.items():
                 b.edge(src, g, b.node(dk))
             for q in order:

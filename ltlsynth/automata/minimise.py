@@ -28,6 +28,7 @@ from collections.abc import Sequence
 
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.automata.graphs import accepting_sccs, scc_ids, sccs, spread
+from ltlsynth.automata.simulation import reduce_by_delayed_simulation
 
 # The graph algorithms moved to :mod:`ltlsynth.automata.graphs`; these names stay importable
 # from here for existing callers.
@@ -46,6 +47,7 @@ __all__ = [
     "spread",
     "strip_transient",
     "trim",
+    "weak_colours",
 ]
 
 
@@ -159,30 +161,130 @@ def drop_redundant_sets(aut: Automaton) -> Automaton:
     return aut.with_(edges=edges, num_sets=len(keep))
 
 
+def weak_colours(aut: Automaton, states: Sequence[int]) -> dict[int, int] | None:
+    """Colour an edge-closed weak region so that the colour's parity decides acceptance.
+
+    The region (closed under letter edges) is *weak* when each of its SCCs is either
+    accepting with every internal edge carrying every set, or rejecting (some set missing
+    from all its internal edges); then a run that ends in the region accepts iff its last SCC
+    is accepting.  Colours follow Löding's normal form for deterministic weak automata
+    (Löding, "Efficient minimization of deterministic weak ω-automata", IPL 79(3), 2001):
+    SCCs are coloured sinks first, an SCC with a cycle gets the largest colour of its
+    parity (even = accepting) not above its successors' colours, a transient state the least
+    of its successors' colours; a state missing some letter counts a rejecting sink among
+    its successors (as the completed automaton would have), so colours never drop along an
+    edge, every run's colour becomes constant, and that colour's parity is its verdict.  In
+    this form language-equivalent states of a deterministic weak automaton get the same
+    colour, and Moore refinement from the colours yields the minimal automaton (Löding,
+    Thm. 2).  Returns ``None`` when the region is not weak.
+    """
+    inside = set(states)
+    idx = {q: i for i, q in enumerate(states)}
+    out = aut.out
+    succ = [[idx[e.dst] for e in out[q]] for q in states]
+    if any(e.dst not in inside for q in states for e in out[q]):
+        raise ValueError("weak_colours needs a region closed under letter edges")
+    comps = sccs(succ)  # sinks first
+    comp = [0] * len(states)
+    for c, nodes in enumerate(comps):
+        for x in nodes:
+            comp[x] = c
+    need = frozenset(range(aut.num_sets))
+    full = (1 << (1 << aut.num_aps)) - 1
+    top = 2 * len(comps) + 2  # even, above every colour given
+    colour: list[int] = [0] * len(states)
+    for c, nodes in enumerate(comps):
+        cyclic = len(nodes) > 1 or any(d == nodes[0] for d in succ[nodes[0]])
+        bound = top
+        union: set[int] = set()
+        all_full = True
+        for x in nodes:
+            q = states[x]
+            seen = 0
+            for e in out[q]:
+                seen |= e.guard
+                y = idx[e.dst]
+                if comp[y] != c:
+                    bound = min(bound, colour[y])
+                else:
+                    union |= e.marks
+                    all_full = all_full and e.marks >= need
+            if seen != full:
+                bound = min(bound, top - 1)  # the missing letters lead to a rejecting sink
+        if not cyclic:
+            col = bound
+        else:
+            accepting = union >= need
+            if accepting and not all_full:
+                return None  # acceptance inside this SCC depends on the cycle: not weak
+            col = bound if (bound % 2 == 0) == accepting else bound - 1
+        for x in nodes:
+            colour[x] = col
+    return {q: colour[i] for i, q in enumerate(states)}
+
+
+def _weak_region(aut: Automaton) -> list[int]:
+    """The states whose marks :func:`merge_bisimilar` may replace by colours (if weak).
+
+    For an LDBA that is deterministic without jumps, or an automaton without partition, all
+    states; for other LDBAs the accepting part (closed under edges, holding every mark).
+    """
+    if aut.accepting_part is None or (not aut.jumps and aut.is_deterministic()):
+        return list(range(aut.num_states))
+    return sorted(aut.accepting_part)
+
+
 def merge_bisimilar(aut: Automaton) -> Automaton:
-    """Quotient by the coarsest mark-respecting bisimulation (see the module docstring)."""
+    """Quotient by the coarsest mark-respecting bisimulation (see the module docstring).
+
+    Where the automaton (or an LDBA's accepting part) is weak (:func:`weak_colours`), marks
+    there are replaced by Löding colours before refining: states are split by colour instead
+    of by the marks of their edges, and the quotient's edges from an even-coloured state
+    carry every set.  A run of the quotient has the colours of the runs it stands for, so it
+    accepts exactly when they do (the colour it settles on is that of its last SCC, whose
+    parity is its verdict); for a deterministic weak automaton this is Löding's
+    minimisation, exact up to the LDBA partition, which is kept (no class mixes the two
+    parts).
+    """
     n = aut.num_states
     if n <= 1:
         return _merge_parallel(aut)
+    colours = weak_colours(aut, _weak_region(aut))
     acc = aut.accepting_part or frozenset()
-    block = [1 if q in acc else 0 for q in range(n)]
-    out = aut.out
+    if colours is not None:
+        # Colours split further, never across the partition: the constructions that combine
+        # LDBAs (unions, products) copy accepting parts, which must not grow.
+        block = [
+            2 * (colours[q] + 1) + int(q in acc) if q in colours else int(q in acc)
+            for q in range(n)
+        ]
+    else:
+        block = [int(q in acc) for q in range(n)]
+    # Per state: (destination, marks id, guard), parallel edges united once.
+    mark_ids: dict[frozenset[int], int] = {}
+    succ: list[list[tuple[int, int, int]]] = []
+    for q in range(n):
+        agg0: dict[tuple[int, int], int] = {}
+        for e in aut.out[q]:
+            m = frozenset() if colours is not None and q in colours else e.marks
+            mid = mark_ids.setdefault(m, len(mark_ids))
+            agg0[e.dst, mid] = agg0.get((e.dst, mid), 0) | e.guard
+        succ.append([(d, mid, g) for (d, mid), g in agg0.items()])
     jumps = aut.jumps_from
-    marks_key = [tuple(sorted(e.marks)) for e in aut.edges]
-    eidx = {id(e): i for i, e in enumerate(aut.edges)}
     count = len(set(block))
     while True:
         sigs: dict[tuple[object, ...], int] = {}
         new = [0] * n
         for q in range(n):
-            agg: dict[tuple[int, tuple[int, ...]], int] = {}
-            for e in out[q]:
-                key = (block[e.dst], marks_key[eidx[id(e)]])
-                agg[key] = agg.get(key, 0) | e.guard
+            agg: dict[tuple[int, int], int] = {}
+            for d, mid, g in succ[q]:
+                key = (block[d], mid)
+                agg[key] = agg.get(key, 0) | g
+            jq = jumps[q]
             sig = (
                 block[q],
                 tuple(sorted(agg.items())),
-                tuple(sorted({block[d] for d in jumps[q]})),
+                tuple(sorted({block[d] for d in jq})) if jq else (),
             )
             b = sigs.get(sig)
             if b is None:
@@ -192,27 +294,39 @@ def merge_bisimilar(aut: Automaton) -> Automaton:
         if len(sigs) == count:
             break
         count = len(sigs)
-    if count == n:
+    if count == n and colours is None:
         return _merge_parallel(aut)
     rep: dict[int, int] = {}
     for q in range(n):
         rep.setdefault(block[q], q)
-    agg2: dict[tuple[int, int, tuple[int, ...]], int] = {}
+    allm = frozenset(range(aut.num_sets))
+    agg2: dict[tuple[int, int, frozenset[int]], int] = {}
     for b, q in rep.items():
-        for e in out[q]:
-            k3 = (b, block[e.dst], marks_key[eidx[id(e)]])
+        for e in aut.out[q]:
+            if colours is not None and q in colours:
+                # An initial-part state is cyclic only in a rejecting SCC (it has no marks),
+                # so an even one is transient: leaving it unmarked keeps the LDBA shape.
+                even = colours[q] % 2 == 0 and (aut.accepting_part is None or q in acc)
+                m = allm if even else frozenset()
+            else:
+                m = e.marks
+            k3 = (b, block[e.dst], m)
             agg2[k3] = agg2.get(k3, 0) | e.guard
-    edges = tuple(Edge(s, g, d, frozenset(m)) for (s, d, m), g in sorted(agg2.items()))
+    edges = tuple(
+        Edge(s, g, d, m)
+        for (s, d, m), g in sorted(agg2.items(), key=lambda x: (x[0][0], x[0][1], sorted(x[0][2])))
+    )
     jset = sorted({(block[s], block[d]) for s, d in aut.jumps})
     names = (
         None if aut.state_names is None else tuple(aut.state_names[rep[b]] for b in range(count))
     )
+    part = None if aut.accepting_part is None else frozenset(block[q] for q in acc)
     return aut.with_(
         num_states=count,
         initial=tuple(dict.fromkeys(block[q] for q in aut.initial)),
         edges=edges,
         jumps=tuple(jset),
-        accepting_part=None if aut.accepting_part is None else frozenset(block[q] for q in acc),
+        accepting_part=part,
         state_names=names,
     )
 
@@ -381,6 +495,7 @@ def minimise(aut: Automaton) -> Automaton:
     a = trim(a)
     if a.accepting_part is not None:
         b = reduce_by_simulation(a)
+        b = reduce_by_delayed_simulation(b)
         if b is not a:
             a = trim(b)
             a = strip_transient(a)

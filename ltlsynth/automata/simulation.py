@@ -1,0 +1,268 @@
+"""Delayed simulation on the deterministic accepting part of an LDBA, and the quotient by it.
+
+*Delayed simulation* (Etessami, Wilke, Schuller, "Fair simulation relations, parity games,
+and state space reduction for Büchi automata", SIAM J. Comput. 34(5), 2005, Sec. 2–4) is
+the game in which Spoiler moves a pebble from ``q`` and Duplicator answers from ``p`` on the
+same letter; Duplicator loses if she cannot answer, or if Spoiler takes an edge of
+acceptance set ``i`` and Duplicator never takes one of set ``i`` at that step or later.  With
+several sets the obligations are independent, one pending bit per set (the generalised
+delayed simulation of Juvekar and Piterman, "Minimizing generalized Büchi automata",
+CAV 2006).  ``p`` *delayed-simulates* ``q`` (``q ≤de p``) when Duplicator wins from
+``(q, p)`` with nothing pending.  Direct simulation implies delayed simulation, which implies
+fair simulation; EWS show that quotients by delayed-simulation equivalence keep the
+language, and that quotients by fair-simulation equivalence need not.
+
+On a deterministic part both players have at most one move per letter, so the game is a
+graph: :func:`delayed_simulation` computes it by three fixed points over pairs of states
+(numpy boolean matrices over the letter classes that the guards induce):
+
+* ``S``: Duplicator can always answer (the greatest fixed point of "every letter that ``q``
+  reads, ``p`` reads, and the successors are in ``S``");
+* for each set ``i``, ``Stuck_i``: pairs from which some word keeps Duplicator off set ``i``
+  forever (greatest fixed point of "some common letter whose ``p``-edge lacks ``i`` leads
+  into ``Stuck_i``");
+* ``Lose_i(b)``: pairs, with ``b`` the pending bit of set ``i``, from which some word
+  reaches ``Stuck_i`` with the bit set (least fixed point; the bit becomes
+  ``(b or q's edge has i) and not p's edge has i``).
+
+Then ``q ≤de p`` iff ``S(q, p)`` and ``not Lose_i(0)(q, p)`` for every ``i``.
+
+:func:`reduce_by_delayed_simulation` uses it on an LDBA's accepting part ``Q_D`` (which is
+deterministic, closed under edges and holds every marked edge), in two steps:
+
+1. **Quotient.**  Delayed-simulation equivalence ``≈`` is a congruence on a deterministic
+   part: if ``q ≈ p`` then their ``σ``-successors are equivalent (a won position with
+   obligations pending is won without them).  So each class has one successor class per
+   letter and the quotient is deterministic.  Its edge on ``σ`` carries the *union* of the
+   marks of the class members' ``σ``-edges (EWS's quotient: a class is accepting when a
+   member is).  Claim: on every word, the quotient's run from ``[q]`` is the image of the
+   run from ``q`` (by the congruence) and accepts **iff** that run accepts.  "If": the union
+   contains the run's own marks.  "Only if": if the quotient's run carries set ``i`` at
+   time ``t``, some ``q'' ≈ q_t`` has ``i`` on its edge at ``t``; ``q_t`` delayed-simulates
+   ``q''`` and both runs are infinite (each simulates the other), so ``q_t``'s run carries
+   ``i`` at some ``t' ≥ t``; infinitely many such ``t`` give infinitely many ``i`` on the
+   original run.
+2. **Jumps.**  A jump ``s ⇒ d`` is dropped when ``s`` also jumps to some ``d' ≠ d`` with
+   ``d ≤de d'``: on a deterministic part that implies ``L(d) ⊆ L(d')``, word by word.
+
+**Good for MDPs.**  The initial part, its edges and the jump sources are untouched; jump
+and edge targets in ``Q_D`` are replaced by their classes.  By step 1 the paths of
+``MDP × quotient`` are the images of those of ``MDP × LDBA`` under the map ``q ↦ [q]``, a
+bijection on paths for the same scheduler choices, and a path accepts iff its preimage
+does; so every scheduler reaches acceptance with the same probability in both, and
+``Pmax`` is unchanged.  Step 2 removes choices only (``Pmax`` cannot rise) and a scheduler
+that would jump to ``d`` may jump to ``d'`` at the same moment instead, accepting on every
+path where it did (``Pmax`` cannot drop).  Neither step touches the initial part, so the
+LDBA keeps one initial state, letter-determinism and jumps only from the initial part.
+
+What would be wrong (and ``tests/test_simulation.py`` plants both, caught by the Storm and
+Spot tests' machinery): merging *fair*-simulation-equivalent (here: language-equivalent)
+states — the union-of-marks quotient may accept more — or merging delayed-equivalent
+states but keeping the representative's marks, which may accept less.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from ltlsynth.automata import guards as Gd
+from ltlsynth.automata.automaton import Automaton, Edge
+
+__all__ = [
+    "DELAYED_MAX_CELLS",
+    "DELAYED_MAX_STATES",
+    "delayed_simulation",
+    "quotient_by_delayed_simulation",
+    "reduce_by_delayed_simulation",
+]
+
+#: :func:`reduce_by_delayed_simulation` skips accepting parts larger than this.
+DELAYED_MAX_STATES = 300
+
+#: :func:`delayed_simulation` returns only the identity past this many pair-letter cells
+#: (pairs of states × letter classes), to bound its time (each fixed-point sweep costs that).
+DELAYED_MAX_CELLS = 400_000
+
+
+def _tables(aut: Automaton, states: Sequence[int]) -> tuple[object, object, int] | None:
+    """Successor and mark tables over the letter classes, or ``None`` past the budget."""
+    import numpy as np
+
+    n = len(states)
+    idx = {q: i for i, q in enumerate(states)}
+    out = aut.out
+    guards = {e.guard for q in states for e in out[q]}
+    classes = Gd.letter_classes(sorted(guards), Gd.full(aut.num_aps))
+    if n * n * len(classes) > DELAYED_MAX_CELLS:
+        return None
+    succ = np.full((n, len(classes)), -1, dtype=np.int64)
+    marks = np.zeros((n, len(classes)), dtype=np.int64)
+    for q in states:
+        for e in out[q]:
+            if e.dst not in idx:
+                raise ValueError("delayed_simulation needs states closed under edges")
+            m = 0
+            for i in e.marks:
+                m |= 1 << i
+            for c, cl in enumerate(classes):
+                if cl & e.guard:
+                    if succ[idx[q], c] >= 0:
+                        raise ValueError("delayed_simulation needs deterministic states")
+                    succ[idx[q], c] = idx[e.dst]
+                    marks[idx[q], c] = m
+    return succ, marks, len(classes)
+
+
+def delayed_simulation(aut: Automaton, states: Sequence[int]) -> dict[int, set[int]]:
+    """Delayed simulation on deterministic, edge-closed ``states``: ``q -> {p : q ≤de p}``.
+
+    See the module docstring for the game and the fixed points.  Past
+    :data:`DELAYED_MAX_CELLS` only the identity is returned (a valid, if useless, relation).
+    """
+    import numpy as np
+
+    got = _tables(aut, states)
+    if got is None:
+        return {q: {q} for q in states}
+    succ, marks, nc = got
+    assert isinstance(succ, np.ndarray) and isinstance(marks, np.ndarray)
+    n = len(states)
+    has = succ >= 0
+    rows_of = [np.flatnonzero(has[:, c]) for c in range(nc)]
+
+    # S: Duplicator can always answer.
+    rel = np.ones((n, n), dtype=bool)
+    for c in range(nc):
+        rel &= ~has[:, c][:, None] | has[None, :, c]
+    while True:
+        before = rel.copy()
+        for c in range(nc):
+            r = rows_of[c]
+            if r.size:
+                s = succ[r, c]
+                cell = np.ix_(r, r)
+                rel[cell] &= rel[np.ix_(s, s)]
+        if np.array_equal(before, rel):
+            break
+
+    for i in range(aut.num_sets):
+        mi = (marks >> i) & 1 == 1
+        # Stuck_i: some word keeps p off set i forever (greatest fixed point).
+        stuck = np.ones((n, n), dtype=bool)
+        while True:
+            new = np.zeros((n, n), dtype=bool)
+            for c in range(nc):
+                r = rows_of[c]
+                if not r.size:
+                    continue
+                cols = r[~mi[r, c]]
+                if cols.size:
+                    new[np.ix_(r, cols)] |= stuck[np.ix_(succ[r, c], succ[cols, c])]
+            new &= stuck
+            if np.array_equal(new, stuck):
+                break
+            stuck = new
+        # Lose_i(b): some word reaches Stuck_i with the bit set (least fixed point).
+        lose0 = np.zeros((n, n), dtype=bool)
+        lose1 = stuck.copy()
+        while True:
+            b0, b1 = lose0.copy(), lose1.copy()
+            for c in range(nc):
+                r = rows_of[c]
+                if not r.size:
+                    continue
+                s = succ[r, c]
+                cell = np.ix_(r, r)
+                t0, t1 = lose0[np.ix_(s, s)], lose1[np.ix_(s, s)]
+                q_has = mi[r, c][:, None]
+                p_has = mi[r, c][None, :]
+                lose0[cell] |= np.where(q_has & ~p_has, t1, t0)
+                lose1[cell] |= np.where(~p_has, t1, t0)
+            if np.array_equal(b0, lose0) and np.array_equal(b1, lose1):
+                break
+        rel &= ~lose0
+    return {q: {states[int(j)] for j in np.flatnonzero(rel[k])} for k, q in enumerate(states)}
+
+
+def _classes_of(states: Sequence[int], sim: dict[int, set[int]]) -> dict[int, int]:
+    """Each state's representative: the least state of its delayed-equivalence class."""
+    return {q: min(p for p in sim[q] if q in sim[p]) for q in states}
+
+
+def quotient_by_delayed_simulation(
+    aut: Automaton, states: Sequence[int], sim: dict[int, set[int]]
+) -> Automaton:
+    """Merge delayed-equivalent ``states`` (deterministic, edge-closed) into one each.
+
+    The representative keeps its edges, each carrying the union of the marks that the class
+    members' edges carry on the same letters (see the module docstring, step 1); every edge,
+    jump and initial state into a merged state goes to its representative.  The merged-away
+    states are left unreachable (``trim`` drops them).
+    """
+    rep = _classes_of(states, sim)
+    if all(rep[q] == q for q in states):
+        return aut
+    members: dict[int, list[int]] = {}
+    for q in states:
+        members.setdefault(rep[q], []).append(q)
+    out = aut.out
+    edges: list[Edge] = []
+    for e in aut.edges:
+        r = rep.get(e.src)
+        if r is not None and r != e.src:
+            continue  # a merged-away state: its edges go with it
+        d = rep.get(e.dst, e.dst)
+        if r is None or len(members[r]) == 1:
+            edges.append(Edge(e.src, e.guard, d, e.marks) if d != e.dst else e)
+            continue
+        # Split the representative's edge by the marks the other members carry.
+        parts: dict[frozenset[int], int] = {frozenset(e.marks): e.guard}
+        for m in members[r]:
+            if m == r:
+                continue
+            for f in out[m]:
+                if not f.marks:
+                    continue
+                nxt: dict[frozenset[int], int] = {}
+                for mk, g in parts.items():
+                    a = g & f.guard
+                    if a:
+                        nxt[mk | f.marks] = nxt.get(mk | f.marks, 0) | a
+                    if g & ~f.guard:
+                        nxt[mk] = nxt.get(mk, 0) | (g & ~f.guard)
+                parts = nxt
+        for mk, g in parts.items():
+            edges.append(Edge(e.src, g, d, mk))
+    jumps = tuple(dict.fromkeys((s, rep.get(d, d)) for s, d in aut.jumps))
+    initial = tuple(dict.fromkeys(rep.get(q, q) for q in aut.initial))
+    return aut.with_(edges=tuple(edges), jumps=jumps, initial=initial)
+
+
+def reduce_by_delayed_simulation(aut: Automaton) -> Automaton:
+    """Quotient an LDBA's accepting part by delayed simulation and prune dominated jumps.
+
+    See the module docstring for both steps and why they keep the language and the
+    good-for-MDPs property.  Automata without a partition, with a nondeterministic accepting
+    part, or with one larger than :data:`DELAYED_MAX_STATES` come back unchanged (the result
+    is not trimmed).
+    """
+    part = aut.accepting_part
+    if part is None or len(part) < 2 or len(part) > DELAYED_MAX_STATES:
+        return aut
+    if not aut.is_limit_deterministic():
+        return aut
+    acc = sorted(part)
+    sim = delayed_simulation(aut, acc)
+    q = quotient_by_delayed_simulation(aut, acc, sim)
+    rep = _classes_of(acc, sim)
+    jumps: list[tuple[int, int]] = []
+    by_src: dict[int, list[int]] = {}
+    for s, d in q.jumps:
+        by_src.setdefault(s, []).append(d)
+    for s, ts in by_src.items():
+        for d in ts:
+            if not any(d2 != d and d2 in sim[d] and rep[d2] != rep[d] for d2 in ts):
+                jumps.append((s, d))
+    if q is aut and len(jumps) == len(aut.jumps):
+        return aut
+    return q.with_(jumps=tuple(jumps))
