@@ -319,6 +319,7 @@ class AfEngine:
         self._now: dict[Formula, frozenset[str]] = {}
         self._clause_aps: dict[Clause, frozenset[str]] = {}
         self._cmemo: dict[tuple[Clause, frozenset[str]], Dnf] = {}
+        self._umemo: dict[frozenset[Dnf], Dnf] = {}
 
     def suspendable(self, f: Formula) -> bool:
         """Whether ``f`` is prefix-invariant (then ``af(f, σ) = f`` is a valid unrolling)."""
@@ -400,14 +401,19 @@ class AfEngine:
 
     def step_dnf(self, d: Dnf, letter: frozenset[str]) -> Dnf:
         """``af`` of a DNF: the union over clauses of the product over atoms."""
-        parts: list[Clause] = []
+        rs = []
         for c in d:
             r = self._step_clause(c, letter)
             if r == D_TRUE:
                 return D_TRUE
-            parts.extend(r)
-        # Each part is a clause of a reduced DNF, hence not contradictory: only absorb.
-        return _absorb(parts)
+            rs.append(r)
+        # Many letters give the same clause results: their union is memoised.
+        key = frozenset(rs)
+        hit = self._umemo.get(key)
+        if hit is None:
+            # Each part is a clause of a reduced DNF, hence not contradictory: only absorb.
+            hit = self._umemo[key] = _absorb([x for r in rs for x in r])
+        return hit
 
     def _step_clause(self, c: Clause, letter: frozenset[str]) -> Dnf:
         ca = self._clause_aps.get(c)

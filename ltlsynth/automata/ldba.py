@@ -667,8 +667,18 @@ def ldba_of(
     # The guesses are what the asymmetric construction costs; with a small candidate in hand
     # a construction that needs thousands of them is cut short (deterministically).
     guesses = MAX_GUESSES if best is None else min(MAX_GUESSES, max(1024, 64 * best.num_states))
-    with contextlib.suppress(ResourceLimitError):
-        cands.append(finish(asymmetric_ldba(f, max_states=budget, max_guesses=guesses)))
+    # For safety and co-safety formulas both the asymmetric and the general construction
+    # give deterministic weak automata, which minimise() makes minimal (Löding's
+    # minimisation, minimise.merge_bisimilar): they tie, so only the cheaper one is built
+    # (subsets for safety, af for co-safety; tests/test_simulation.py checks the tie).
+    safe, cosafe = minimise and is_safety(f), minimise and is_cosafety(f)
+    asym_done = False
+    if not safe:
+        with contextlib.suppress(ResourceLimitError):
+            cands.append(finish(asymmetric_ldba(f, max_states=budget, max_guesses=guesses)))
+            asym_done = True
+    if cosafe and asym_done:
+        return min(cands, key=lambda a: a.num_states)
     best = min(cands, key=lambda a: a.num_states, default=None)
     budget = max_states if best is None else min(max_states, max(64, 8 * best.num_states))
     try:

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from ltlsynth.automata import guards as Gd
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.automata.graphs import accepting_sccs, scc_ids, sccs, spread
 from ltlsynth.automata.simulation import reduce_by_delayed_simulation
@@ -243,17 +244,26 @@ def merge_bisimilar(aut: Automaton) -> Automaton:
     carry every set.  A run of the quotient has the colours of the runs it stands for, so it
     accepts exactly when they do (the colour it settles on is that of its last SCC, whose
     parity is its verdict); for a deterministic weak automaton this is Löding's
-    minimisation, exact up to the LDBA partition, which is kept (no class mixes the two
-    parts).
+    minimisation, exact.  For an LDBA with jumps the partition is kept (no class mixes the
+    two parts).  A deterministic LDBA without jumps is coloured as a whole and its classes
+    may mix the parts: a class is in the accepting part when a member is (so that part is
+    closed under edges and no larger than before; the constructions that combine LDBAs copy
+    accepting parts).  A class of initial-part members only carries no marks, and needs
+    none: a run stays in it forever only if the original run stays among its members,
+    which lie in rejecting SCCs or are transient.
     """
     n = aut.num_states
     if n <= 1:
         return _merge_parallel(aut)
-    colours = weak_colours(aut, _weak_region(aut))
+    region = _weak_region(aut)
+    colours = weak_colours(aut, region)
     acc = aut.accepting_part or frozenset()
-    if colours is not None:
-        # Colours split further, never across the partition: the constructions that combine
-        # LDBAs (unions, products) copy accepting parts, which must not grow.
+    # A deterministic LDBA without jumps is weak as a whole: its classes may mix the two
+    # parts (see the docstring); otherwise the partition is never crossed.
+    whole = colours is not None and aut.accepting_part is not None and len(region) == n
+    if colours is not None and whole:
+        block = [colours[q] for q in range(n)]
+    elif colours is not None:
         block = [
             2 * (colours[q] + 1) + int(q in acc) if q in colours else int(q in acc)
             for q in range(n)
@@ -300,13 +310,15 @@ def merge_bisimilar(aut: Automaton) -> Automaton:
     for q in range(n):
         rep.setdefault(block[q], q)
     allm = frozenset(range(aut.num_sets))
+    part = None if aut.accepting_part is None else frozenset(block[q] for q in acc)
     agg2: dict[tuple[int, int, frozenset[int]], int] = {}
     for b, q in rep.items():
         for e in aut.out[q]:
             if colours is not None and q in colours:
-                # An initial-part state is cyclic only in a rejecting SCC (it has no marks),
-                # so an even one is transient: leaving it unmarked keeps the LDBA shape.
-                even = colours[q] % 2 == 0 and (aut.accepting_part is None or q in acc)
+                # A class of initial-part states only is cyclic only where its members are
+                # (in a rejecting SCC: they carry no marks), so an even one is transient:
+                # leaving it unmarked keeps the LDBA shape.
+                even = colours[q] % 2 == 0 and (part is None or b in part)
                 m = allm if even else frozenset()
             else:
                 m = e.marks
@@ -320,7 +332,6 @@ def merge_bisimilar(aut: Automaton) -> Automaton:
     names = (
         None if aut.state_names is None else tuple(aut.state_names[rep[b]] for b in range(count))
     )
-    part = None if aut.accepting_part is None else frozenset(block[q] for q in acc)
     return aut.with_(
         num_states=count,
         initial=tuple(dict.fromkeys(block[q] for q in aut.initial)),
@@ -351,21 +362,6 @@ SIMULATION_MAX_STATES = 400
 SIMULATION_MAX_CELLS = 2_000_000
 
 
-def _letter_classes(guards: set[int], full: int) -> list[int]:
-    """Partition the valuations into the classes no guard distinguishes."""
-    parts = [full]
-    for g in sorted(guards):
-        nxt = []
-        for c in parts:
-            a = c & g
-            if a and a != c:
-                nxt += [a, c & ~g]
-            else:
-                nxt.append(c)
-        parts = nxt
-    return parts
-
-
 def direct_simulation(aut: Automaton, states: Sequence[int]) -> dict[int, set[int]]:
     """Direct simulation on a deterministic, edge-closed set of states: ``q -> {p ≥ q}``.
 
@@ -388,7 +384,7 @@ def direct_simulation(aut: Automaton, states: Sequence[int]) -> dict[int, set[in
     idx = {q: i for i, q in enumerate(states)}
     out = aut.out
     guards = {e.guard for q in states for e in out[q]}
-    classes = _letter_classes(guards, (1 << (1 << aut.num_aps)) - 1)
+    classes = Gd.letter_classes(sorted(guards), Gd.full(aut.num_aps))
     num_edges = sum(len(out[q]) for q in states)
     if max(n * n, num_edges) * len(classes) > SIMULATION_MAX_CELLS:
         return {q: {q} for q in states}
@@ -403,21 +399,21 @@ def direct_simulation(aut: Automaton, states: Sequence[int]) -> dict[int, set[in
                 if cl & e.guard:
                     succ[idx[q], c] = idx[e.dst]
                     marks[idx[q], c] = m
-    rel = np.ones((n, n), dtype=bool)
-    for c in range(len(classes)):
-        has = succ[:, c] >= 0
-        more = (marks[:, c][:, None] & ~marks[:, c][None, :]) == 0
-        rel &= ~has[:, None] | (has[None, :] & more)
+    has = succ >= 0
+    # One vectorised sweep per iteration over pairs × classes; missing successors point at
+    # a sentinel row/column n.
+    sx = np.where(has, succ, n)[:, None, :]
+    sy = np.where(has, succ, n)[None, :, :]
+    hx, hy = has[:, None, :], has[None, :, :]
+    more = (marks[:, None, :] & ~marks[None, :, :]) == 0
+    rel = np.all(~hx | (hy & more), axis=2)
+    pad = np.zeros((n + 1, n + 1), dtype=bool)
     while True:
-        before = rel.copy()
-        for c in range(len(classes)):
-            s = succ[:, c]
-            rows, cols = np.flatnonzero(s >= 0), np.flatnonzero(s >= 0)
-            if rows.size:
-                cell = np.ix_(rows, cols)
-                rel[cell] &= rel[np.ix_(s[rows], s[cols])]
-        if np.array_equal(before, rel):
+        pad[:n, :n] = rel
+        new = rel & np.all(~hx | pad[sx, sy], axis=2)
+        if np.array_equal(new, rel):
             break
+        rel = new
     return {q: {states[int(j)] for j in np.flatnonzero(rel[idx[q]])} for q in states}
 
 

@@ -14,7 +14,8 @@ language, and that quotients by fair-simulation equivalence need not.
 
 On a deterministic part both players have at most one move per letter, so the game is a
 graph: :func:`delayed_simulation` computes it by three fixed points over pairs of states
-(numpy boolean matrices over the letter classes that the guards induce):
+(numpy boolean arrays over pairs × the letter classes that the guards induce, one
+vectorised sweep per iteration):
 
 * ``S``: Duplicator can always answer (the greatest fixed point of "every letter that ``q``
   reads, ``p`` reads, and the successors are in ``S``");
@@ -65,6 +66,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
+
 from ltlsynth.automata import guards as Gd
 from ltlsynth.automata.automaton import Automaton, Edge
 
@@ -84,10 +87,8 @@ DELAYED_MAX_STATES = 300
 DELAYED_MAX_CELLS = 400_000
 
 
-def _tables(aut: Automaton, states: Sequence[int]) -> tuple[object, object, int] | None:
+def _tables(aut: Automaton, states: Sequence[int]) -> tuple[np.ndarray, np.ndarray] | None:
     """Successor and mark tables over the letter classes, or ``None`` past the budget."""
-    import numpy as np
-
     n = len(states)
     idx = {q: i for i, q in enumerate(states)}
     out = aut.out
@@ -110,7 +111,7 @@ def _tables(aut: Automaton, states: Sequence[int]) -> tuple[object, object, int]
                         raise ValueError("delayed_simulation needs deterministic states")
                     succ[idx[q], c] = idx[e.dst]
                     marks[idx[q], c] = m
-    return succ, marks, len(classes)
+    return succ, marks
 
 
 def delayed_simulation(aut: Automaton, states: Sequence[int]) -> dict[int, set[int]]:
@@ -119,67 +120,60 @@ def delayed_simulation(aut: Automaton, states: Sequence[int]) -> dict[int, set[i
     See the module docstring for the game and the fixed points.  Past
     :data:`DELAYED_MAX_CELLS` only the identity is returned (a valid, if useless, relation).
     """
-    import numpy as np
-
     got = _tables(aut, states)
     if got is None:
         return {q: {q} for q in states}
-    succ, marks, nc = got
-    assert isinstance(succ, np.ndarray) and isinstance(marks, np.ndarray)
+    succ, marks = got
     n = len(states)
     has = succ >= 0
-    rows_of = [np.flatnonzero(has[:, c]) for c in range(nc)]
+    # Missing successors point at a sentinel row/column n; every sweep is one gather of
+    # shape (n, n, classes) over the padded matrix (within DELAYED_MAX_CELLS).
+    sx = np.where(has, succ, n)[:, None, :]
+    sy = np.where(has, succ, n)[None, :, :]
+    hx, hy = has[:, None, :], has[None, :, :]
+    both = hx & hy
+
+    def gather(m: np.ndarray) -> np.ndarray:
+        pad = np.zeros((n + 1, n + 1), dtype=bool)
+        pad[:n, :n] = m
+        return pad[sx, sy]
 
     # S: Duplicator can always answer.
-    rel = np.ones((n, n), dtype=bool)
-    for c in range(nc):
-        rel &= ~has[:, c][:, None] | has[None, :, c]
+    rel = np.all(~hx | hy, axis=2)
     while True:
-        before = rel.copy()
-        for c in range(nc):
-            r = rows_of[c]
-            if r.size:
-                s = succ[r, c]
-                cell = np.ix_(r, r)
-                rel[cell] &= rel[np.ix_(s, s)]
-        if np.array_equal(before, rel):
+        new = rel & np.all(~hx | (hy & gather(rel)), axis=2)
+        if np.array_equal(new, rel):
             break
+        rel = new
 
+    eye = np.eye(n, dtype=bool)
     for i in range(aut.num_sets):
+        if np.array_equal(rel, eye):
+            break  # only the identity is left: no set can remove more
         mi = (marks >> i) & 1 == 1
+        if not mi.any():
+            continue  # no edge carries set i: nothing is ever pending
+        mx, my = mi[:, None, :], mi[None, :, :]
         # Stuck_i: some word keeps p off set i forever (greatest fixed point).
+        keep_off = both & ~my
         stuck = np.ones((n, n), dtype=bool)
         while True:
-            new = np.zeros((n, n), dtype=bool)
-            for c in range(nc):
-                r = rows_of[c]
-                if not r.size:
-                    continue
-                cols = r[~mi[r, c]]
-                if cols.size:
-                    new[np.ix_(r, cols)] |= stuck[np.ix_(succ[r, c], succ[cols, c])]
-            new &= stuck
+            new = stuck & np.any(keep_off & gather(stuck), axis=2)
             if np.array_equal(new, stuck):
                 break
             stuck = new
-        # Lose_i(b): some word reaches Stuck_i with the bit set (least fixed point).
+        # Lose_i(b): some word reaches Stuck_i with the bit set (least fixed point); the bit
+        # after a letter is (b or q's edge has i) and not p's edge has i.
+        set_from0 = mx & ~my
         lose0 = np.zeros((n, n), dtype=bool)
         lose1 = stuck.copy()
         while True:
-            b0, b1 = lose0.copy(), lose1.copy()
-            for c in range(nc):
-                r = rows_of[c]
-                if not r.size:
-                    continue
-                s = succ[r, c]
-                cell = np.ix_(r, r)
-                t0, t1 = lose0[np.ix_(s, s)], lose1[np.ix_(s, s)]
-                q_has = mi[r, c][:, None]
-                p_has = mi[r, c][None, :]
-                lose0[cell] |= np.where(q_has & ~p_has, t1, t0)
-                lose1[cell] |= np.where(~p_has, t1, t0)
-            if np.array_equal(b0, lose0) and np.array_equal(b1, lose1):
+            g0, g1 = gather(lose0), gather(lose1)
+            n0 = lose0 | np.any(both & np.where(set_from0, g1, g0), axis=2)
+            n1 = lose1 | np.any(both & np.where(~my, g1, g0), axis=2)
+            if np.array_equal(n0, lose0) and np.array_equal(n1, lose1):
                 break
+            lose0, lose1 = n0, n1
         rel &= ~lose0
     return {q: {states[int(j)] for j in np.flatnonzero(rel[k])} for k, q in enumerate(states)}
 

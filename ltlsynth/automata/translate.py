@@ -121,8 +121,9 @@ def _translate(
         raise FormulaError("max_states must be at least 1")
     f = _prepare(formula, simplify)
     Gd.check_ap_count(len(f.aps()))  # before any guard is widened to 2^|AP| bits
+    built: Automaton | None = None  # the portfolio's result, already minimised
     if kind == "ldba":
-        aut = L.ldba_of(f, max_states=max_states, minimise=minimise)
+        aut = built = L.ldba_of(f, max_states=max_states, minimise=minimise)
         if not generalised:
             aut = T.degeneralise(aut)
     else:
@@ -134,7 +135,7 @@ def _translate(
     aut = T.at_least_one_set(aut)
     if acceptance == "state":
         aut = T.to_state_based(aut)
-    if minimise and kind != "tgba":
+    if minimise and kind != "tgba" and aut is not built:
         aut = Mn.minimise(aut)
     if kind == "ldba" and aut.num_states == 0:
         aut = L.empty_ldba(aut.aps).with_(state_based=acceptance == "state")
