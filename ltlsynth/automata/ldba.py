@@ -670,7 +670,7 @@ def ldba_of(
     # For safety and co-safety formulas both the asymmetric and the general construction
     # give deterministic weak automata, which minimise() makes minimal (Löding's
     # minimisation, minimise.merge_bisimilar): they tie, so only the cheaper one is built
-    # (subsets for safety, af for co-safety; tests/test_simulation.py checks the tie).
+    # (subsets for safety, af for co-safety; tests/test_delayed_simulation.py checks the tie).
     safe, cosafe = minimise and is_safety(f), minimise and is_cosafety(f)
     asym_done = False
     if not safe:

@@ -56,7 +56,7 @@ that would jump to ``d`` may jump to ``d'`` at the same moment instead, acceptin
 path where it did (``Pmax`` cannot drop).  Neither step touches the initial part, so the
 LDBA keeps one initial state, letter-determinism and jumps only from the initial part.
 
-What would be wrong (and ``tests/test_simulation.py`` plants both, caught by the Storm and
+What would be wrong (and ``tests/test_delayed_simulation.py`` plants both, caught by the Storm and
 Spot tests' machinery): merging *fair*-simulation-equivalent (here: language-equivalent)
 states — the union-of-marks quotient may accept more — or merging delayed-equivalent
 states but keeping the representative's marks, which may accept less.
