@@ -107,17 +107,9 @@ def _negation(a: Formula) -> Formula | None:
 
 def _reduce(clauses: Iterable[Clause]) -> Dnf:
     """Drop contradictory clauses and clauses that another one subsumes."""
-    cs = [c for c in set(clauses) if not any(isinstance(a, Not) and a.arg in c for a in c)]
-    if len(cs) <= 1:
-        return frozenset(cs)
-    cs.sort(key=len)
-    if not cs[0]:
-        return D_TRUE
-    kept: list[Clause] = []
-    for c in cs:
-        if not any(k <= c for k in kept):
-            kept.append(c)
-    return frozenset(kept)
+    return _absorb(
+        [c for c in set(clauses) if not any(isinstance(a, Not) and a.arg in c for a in c)]
+    )
 
 
 def _absorb(clauses: list[Clause]) -> Dnf:

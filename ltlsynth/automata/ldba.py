@@ -48,7 +48,7 @@ from __future__ import annotations
 
 import contextlib
 from collections import deque
-from collections.abc import Hashable, Iterable
+from collections.abc import Hashable
 from typing import Any, cast
 
 from ltlsynth import limits
@@ -66,20 +66,8 @@ from ltlsynth.ltl.formula import FALSE, And, F, Formula, G, Or
 __all__ = ["empty_ldba", "ldba_of", "semi_determinise", "subset_automaton"]
 
 
-def _classes(guards: Iterable[int], full: int) -> list[int]:
-    """Partition the valuations into the classes no guard distinguishes."""
-    parts = [full]
-    for g in dict.fromkeys(guards):
-        nxt = []
-        for c in parts:
-            a = c & g
-            if a and a != c:
-                nxt.append(a)
-                nxt.append(c & ~g)
-            else:
-                nxt.append(c)
-        parts = nxt
-    return parts
+#: The letter classes of a set of guards (one implementation, in guards.py).
+_classes = Gd.letter_classes
 
 
 def _low(c: int) -> int:

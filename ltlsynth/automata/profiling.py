@@ -4,13 +4,14 @@
 construction of the LDBA portfolio wrapped by a timer, and returns the total time and the
 *exclusive* time of each stage (time in a stage's own code, not in the timed stages it calls),
 so the stages add up to the total.  Times are CPU seconds of this process
-(:func:`time.process_time`), which a loaded machine inflates far less than wall time.  The wrapped names are looked up where the portfolio calls
-them (``ldba``'s module globals, and the ``minimise``, ``af`` and ``tableau`` functions it
-reaches through them); a construction added to the portfolio later is timed as soon as its
-function is listed in :data:`STAGES`.  The wrappers are installed for the one call only and
-removed afterwards, also on an exception, so the module costs nothing unless it is used.
-This is a benchmark aid (``benchmarks/translate.py --slowest N``), not part of the
-translation: it patches module attributes and is therefore not thread-safe.
+(:func:`time.process_time`), which a loaded machine inflates far less than wall time.  The
+wrapped names are looked up where the portfolio calls them (``ldba``'s module globals, and
+the ``minimise``, ``af`` and ``tableau`` functions it reaches through them); a construction
+added to the portfolio later is timed as soon as its function is listed in :data:`STAGES`.
+The wrappers are installed for the one call only and removed afterwards, also on an
+exception, so the module costs nothing unless it is used.  This is a benchmark aid
+(``benchmarks/translate.py --slowest N``), not part of the translation: it patches module
+attributes and is therefore not thread-safe.
 """
 
 from __future__ import annotations
@@ -93,8 +94,8 @@ def timed_stages() -> Iterator[StageTimes]:
             setattr(mod, name, wrapped)
         yield st
     finally:
-        for mod, name, fn in reversed(saved):
-            setattr(mod, name, fn)
+        for owner, attr, orig in reversed(saved):
+            setattr(owner, attr, orig)
 
 
 def profile_translate(text: str, **options: Any) -> tuple[int, float, dict[str, float]]:
