@@ -11,6 +11,9 @@ The names ``normalise``, ``is_safety``, ``is_cosafety``, ``Tableau``, ``tgba_of`
 
 from __future__ import annotations
 
+import contextlib
+import gc
+from collections.abc import Iterator
 from typing import Literal
 
 from ltlsynth import limits
@@ -93,7 +96,7 @@ def translate(
     if timeout is not None and not timeout > 0:
         raise FormulaError("timeout must be a positive number of seconds")
     what = "the translation of the formula"
-    with limits.budget(what=what, max_edges=max_edges, timeout=timeout):
+    with _collector_paused(), limits.budget(what=what, max_edges=max_edges, timeout=timeout):
         aut = _translate(formula, kind, acceptance, generalised, simplify, minimise, max_states)
     if len(aut.edges) > max_edges:
         raise ResourceLimitError(
@@ -101,6 +104,28 @@ def translate(
             "(raise --max-edges / max_edges= to allow more)"
         )
     return aut
+
+
+@contextlib.contextmanager
+def _collector_paused() -> Iterator[None]:
+    """Pause Python's cyclic garbage collector for one translation (restored afterwards).
+
+    A translation allocates many small objects that live until it ends, so the collector's
+    generation thresholds trigger full collections, and each of those traverses every
+    object of the process — every interned formula and memo entry of earlier translations
+    included.  In a long run (the benchmark's 785 formulas in one process) that made late
+    formulas two to three times slower than the same formulas alone.  The constructions make
+    no reference cycles that must be freed before they end (reference counting frees the
+    rest at once), and whatever cycles there are get collected once the collector resumes.
+    """
+    paused = gc.isenabled()
+    if paused:
+        gc.disable()
+    try:
+        yield
+    finally:
+        if paused:
+            gc.enable()
 
 
 def _translate(
