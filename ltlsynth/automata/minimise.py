@@ -14,12 +14,17 @@
 4. :func:`merge_bisimilar`: quotient by the coarsest bisimulation that respects marks, jumps
    and the LDBA partition (signature-based partition refinement, as in Moore's algorithm: a
    state's signature maps each (successor block, marks) to the union of its guards).  On a
-   deterministic part this is Moore minimisation with marks on transitions; merging never
-   mixes the initial and the accepting part, and the quotient of a deterministic part is
-   deterministic, so an LDBA stays product-ready;
+   deterministic part this is Moore minimisation with marks on transitions; the quotient of
+   a deterministic part is deterministic, so an LDBA stays product-ready.  Where the
+   automaton (or an LDBA's accepting part) is *weak* — every SCC accepting on all its edges
+   or rejecting — the marks are first replaced by Löding's colours (:func:`weak_colours`),
+   which makes the quotient of a deterministic weak automaton minimal; only a deterministic
+   LDBA without jumps may then merge across its partition (see the function);
 5. for an LDBA, :func:`reduce_by_simulation`: merge states of the deterministic accepting
    part that directly simulate each other, and drop jumps to a state that another jump target
-   of the same source simulates (language and good-for-MDPs property kept, pathwise).
+   of the same source simulates (language and good-for-MDPs property kept, pathwise); then
+   :func:`ltlsynth.automata.simulation.reduce_by_delayed_simulation`, the same with delayed
+   simulation (Etessami, Wilke, Schuller 2005), whose quotient unites the members' marks.
 """
 
 from __future__ import annotations
