@@ -26,6 +26,7 @@ from ltlsynth.automata.language import accepts
 from ltlsynth.automata.minimise import direct_simulation, merge_bisimilar, minimise, trim
 from ltlsynth.automata.simulation import (
     delayed_simulation,
+    included,
     quotient_by_delayed_simulation,
     reduce_by_delayed_simulation,
 )
@@ -177,6 +178,44 @@ def test_weak_colour_quotient_keeps_acceptance(a, seed):
     assert m.is_deterministic()
     for w in _lassos(random.Random(seed), 1, 30):
         assert _accepts(m, w) == _accepts(a, w), w
+
+
+@settings(max_examples=80, deadline=None)
+@given(deterministic_parts(), st.integers(0, 10**6))
+def test_inclusion_is_implied_by_delayed_simulation_and_holds_on_words(a, seed):
+    """q ≤de p implies included(q, p); included(q, p) implies L(q) ⊆ L(p) on random lassos."""
+    states = list(range(a.num_states))
+    de = delayed_simulation(a, states)
+    words = _lassos(random.Random(seed), 1, 25)
+    for q in states:
+        for p in states:
+            inc = included(a, q, p)
+            if p in de[q]:
+                assert inc, (q, p)
+            if inc:
+                for w in words:
+                    if _accepts(_from(a, q), w):
+                        assert _accepts(_from(a, p), w), (q, p, w)
+
+
+def test_inclusion_sees_what_delayed_simulation_cannot():
+    """The two states of the repeated-letter DBA have one language; delayed sees neither way."""
+    a = _same_letter_twice()
+    assert included(a, 0, 1) and included(a, 1, 0)
+    assert delayed_simulation(a, [0, 1]) == {0: {0}, 1: {1}}
+    # Σ^ω from both states of the two-step loop; a never-marking state is included in all.
+    t = _two_step_loop()
+    assert included(t, 0, 1) and included(t, 1, 0)
+    x = Gd.literal(0, 1, True)
+    m = Automaton(
+        aps=("a",),
+        num_states=2,
+        initial=(0,),
+        edges=(Edge(0, x, 0, frozenset({0})), Edge(1, Gd.full(1), 1)),
+        num_sets=1,
+        accepting_part=frozenset({0, 1}),
+    )
+    assert included(m, 1, 0) and not included(m, 0, 1)
 
 
 # ----------------------------------------------------------------------------- planted merges

@@ -43,8 +43,11 @@ deterministic, closed under edges and holds every marked edge), in two steps:
    ``q''`` and both runs are infinite (each simulates the other), so ``q_t``'s run carries
    ``i`` at some ``t' ≥ t``; infinitely many such ``t`` give infinitely many ``i`` on the
    original run.
-2. **Jumps.**  A jump ``s ⇒ d`` is dropped when ``s`` also jumps to some ``d' ≠ d`` with
-   ``d ≤de d'``: on a deterministic part that implies ``L(d) ⊆ L(d')``, word by word.
+2. **Jumps.**  A jump ``s ⇒ d`` is dropped when ``s`` also keeps a jump to some ``d' ≠ d``
+   with ``L(d) ⊆ L(d')`` — implied by ``d ≤de d'``, else decided by :func:`included`
+   (fair simulation, which on a deterministic part *is* language inclusion).  Fair
+   simulation may not merge states, but it may prune jumps: after a jump the run is fixed
+   by the word, so the run from ``d'`` accepts every word the run from ``d`` accepts.
 
 **Good for MDPs.**  The initial part, its edges and the jump sources are untouched; jump
 and edge targets in ``Q_D`` are replaced by their classes.  By step 1 the paths of
@@ -53,7 +56,8 @@ bijection on paths for the same scheduler choices, and a path accepts iff its pr
 does; so every scheduler reaches acceptance with the same probability in both, and
 ``Pmax`` is unchanged.  Step 2 removes choices only (``Pmax`` cannot rise) and a scheduler
 that would jump to ``d`` may jump to ``d'`` at the same moment instead, accepting on every
-path where it did (``Pmax`` cannot drop).  Neither step touches the initial part, so the
+path where it did, because the path's word from then on is in ``L(d) ⊆ L(d')`` (``Pmax``
+cannot drop).  Neither step touches the initial part, so the
 LDBA keeps one initial state, letter-determinism and jumps only from the initial part.
 
 What would be wrong (and ``tests/test_delayed_simulation.py`` plants both, caught by the Storm and
@@ -70,11 +74,14 @@ import numpy as np
 
 from ltlsynth.automata import guards as Gd
 from ltlsynth.automata.automaton import Automaton, Edge
+from ltlsynth.automata.graphs import sccs
 
 __all__ = [
     "DELAYED_MAX_CELLS",
     "DELAYED_MAX_STATES",
+    "INCLUSION_MAX_NODES",
     "delayed_simulation",
+    "included",
     "quotient_by_delayed_simulation",
     "reduce_by_delayed_simulation",
 ]
@@ -232,13 +239,103 @@ def quotient_by_delayed_simulation(
     return aut.with_(edges=tuple(edges), jumps=jumps, initial=initial)
 
 
+#: :func:`included` gives up (answers "not known to be included") past this many pair nodes;
+#: :func:`reduce_by_delayed_simulation` shares ten times that among all its inclusion checks.
+INCLUSION_MAX_NODES = 1_500
+
+
+class _Inclusion:
+    """Language inclusion between states of a deterministic part, with a node budget."""
+
+    def __init__(self, aut: Automaton, budget: int) -> None:
+        self.full = Gd.full(aut.num_aps)
+        self.k = aut.num_sets
+        self.budget = budget
+        # Per state: (guard, destination, marks as a bitmask), computed once.
+        self.out = [[(e.guard, e.dst, sum(1 << m for m in e.marks)) for e in es] for es in aut.out]
+
+    def __call__(self, q: int, p: int) -> bool:
+        if q == p:
+            return True
+        if self.k == 0:
+            return False  # not needed by the LDBAs here (they carry a set): "not known"
+        out, full = self.out, self.full
+        need = (1 << self.k) - 1
+        # Product nodes (x, y) with y = -1 once p's run has died.
+        index: dict[tuple[int, int], int] = {(q, p): 0}
+        nodes = [(q, p)]
+        edges: list[list[tuple[int, int, int]]] = []  # per node: (dst, x marks, y marks)
+        limit = min(INCLUSION_MAX_NODES, self.budget)
+        i = 0
+        while i < len(nodes):
+            x, y = nodes[i]
+            i += 1
+            row: list[tuple[int, int, int]] = []
+            ys = out[y] if y >= 0 else ()
+            for g, xd, xm in out[x]:
+                rest = g
+                for h, yd, ym in ys:
+                    if not rest & h:
+                        continue
+                    rest &= ~h
+                    d = index.get((xd, yd))
+                    if d is None:
+                        d = index[xd, yd] = len(nodes)
+                        nodes.append((xd, yd))
+                    row.append((d, xm, ym))
+                if rest & full:
+                    d = index.get((xd, -1))
+                    if d is None:
+                        d = index[xd, -1] = len(nodes)
+                        nodes.append((xd, -1))
+                    row.append((d, xm, 0))
+            edges.append(row)
+            if len(nodes) > limit:
+                self.budget -= len(nodes)
+                return False
+        self.budget -= len(nodes)
+        # Every product node was reached from (q, p); the lasso's cycle must avoid set j on
+        # p's side, the path to it need not.
+        everything = range(len(nodes))
+        for j in range(self.k):
+            bit = 1 << j
+            succ = [[d for d, _, ym in row if not ym & bit] for row in edges]
+            for comp in sccs(succ, everything):
+                members = set(comp)
+                seen, cyclic = 0, False
+                for a in comp:
+                    for d, xm, ym in edges[a]:
+                        if d in members and not ym & bit:
+                            cyclic = True
+                            seen |= xm
+                if cyclic and seen & need == need:
+                    return False  # q accepts a word on which p misses set j forever or dies
+        return True
+
+
+def included(aut: Automaton, q: int, p: int) -> bool:
+    """Whether ``L(q) ⊆ L(p)`` for states of a deterministic, edge-closed accepting part.
+
+    On a deterministic part this is fair simulation (the game is trivial: Duplicator's
+    answer is forced).  Decided on the product of the runs from ``q`` and ``p`` (``p``'s run
+    may die: a sink that carries no set): a word of ``L(q) \\ L(p)`` exists iff for some set
+    ``j`` the product restricted to the letters where ``p``'s side misses ``j`` has a
+    reachable SCC whose ``q``-side edges carry every set (a lasso accepted from ``q`` on
+    which ``p`` sees ``j`` finitely often).  Past :data:`INCLUSION_MAX_NODES` product nodes
+    the answer is ``False`` (sound for pruning: nothing is dropped).
+    """
+    return _Inclusion(aut, INCLUSION_MAX_NODES)(q, p)
+
+
 def reduce_by_delayed_simulation(aut: Automaton) -> Automaton:
     """Quotient an LDBA's accepting part by delayed simulation and prune dominated jumps.
 
     See the module docstring for both steps and why they keep the language and the
-    good-for-MDPs property.  Automata without a partition, with a nondeterministic accepting
-    part, or with one larger than :data:`DELAYED_MAX_STATES` come back unchanged (the result
-    is not trimmed).
+    good-for-MDPs property.  Jumps are pruned by delayed simulation and, among the few
+    targets of one source, by language inclusion (:func:`included`; on a deterministic part
+    inclusion is all the step-2 argument needs).  Automata without a partition, with a
+    nondeterministic accepting part, or with one larger than :data:`DELAYED_MAX_STATES` come
+    back unchanged (the result is not trimmed).
     """
     part = aut.accepting_part
     if part is None or len(part) < 2 or len(part) > DELAYED_MAX_STATES:
@@ -248,15 +345,33 @@ def reduce_by_delayed_simulation(aut: Automaton) -> Automaton:
     acc = sorted(part)
     sim = delayed_simulation(aut, acc)
     q = quotient_by_delayed_simulation(aut, acc, sim)
-    rep = _classes_of(acc, sim)
     jumps: list[tuple[int, int]] = []
     by_src: dict[int, list[int]] = {}
     for s, d in q.jumps:
         by_src.setdefault(s, []).append(d)
+    memo: dict[tuple[int, int], bool] = {}
+    inclusion = _Inclusion(q, 10 * INCLUSION_MAX_NODES)
+
+    def below(d: int, d2: int) -> bool:
+        """``L(d) ⊆ L(d2)`` (delayed simulation first: it is cheaper and implies it)."""
+        if d2 in sim[d]:
+            return True
+        r = memo.get((d, d2))
+        if r is None:
+            r = memo[d, d2] = inclusion(d, d2)
+        return r
+
     for s, ts in by_src.items():
+        ts = sorted(set(ts))
+        keep = list(ts)
         for d in ts:
-            if not any(d2 != d and d2 in sim[d] and rep[d2] != rep[d] for d2 in ts):
-                jumps.append((s, d))
+            # Drop d when a kept target includes it (mutual inclusion: the larger one goes).
+            if any(
+                d2 != d and d2 in keep and below(d, d2) and (not below(d2, d) or d2 < d)
+                for d2 in ts
+            ):
+                keep.remove(d)
+        jumps.extend((s, d) for d in keep)
     if q is aut and len(jumps) == len(aut.jumps):
         return aut
     return q.with_(jumps=tuple(jumps))
