@@ -3,6 +3,7 @@
 Usage::
 
     python benchmarks/translate.py --owl PATH/owl-sizes.tsv [--formulas DIR] [--jobs N]
+        [--slowest N]
 
 The TSV has a header line and one formula per line with Owl's state counts per construction;
 we compare our product-ready LDBA (``translate(f, kind="ldba")``) with the columns
@@ -12,7 +13,10 @@ the same formula, else by their top operator.  Prints totals, a per-family table
 where we are larger than Owl's portfolio, and our time per formula; when Spot's Python
 bindings are installed (and ``--no-spot`` is not given), also Spot's ``ltl2tgba`` state count
 and time per formula, measured in the same run (a size reference: Spot builds a
-nondeterministic TGBA, not an LDBA).  Exits 1 if any translation fails.
+nondeterministic TGBA, not an LDBA).  ``--slowest N`` lists the N slowest formulas with the
+CPU time of each stage of the portfolio (:mod:`ltlsynth.automata.profiling`: tableau, af's
+asymmetric construction, subsets, semi-determinisation, products, minimisation, ...), so one
+sees which construction is slow.  Exits 1 if any translation fails.
 """
 
 from __future__ import annotations
