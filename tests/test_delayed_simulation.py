@@ -365,3 +365,34 @@ def test_safety_and_cosafety_constructions_tie_after_minimisation(f):
 def test_safety_and_cosafety_constructions_tie_thoroughly(f):
     """The tie of the (co-)safety constructions on many larger random formulas (slow)."""
     test_safety_and_cosafety_constructions_tie_after_minimisation.hypothesis.inner_test(f)
+
+
+#: Formulas over a, b, c whose LDBAs shrink when jumps are pruned by language inclusion
+#: (11 -> 8, 11 -> 5 and 21 -> 7 states when this was written).
+PRUNED_BY_INCLUSION = [
+    "(FGa | GFb) & (FGc | GFa | (FGb & GFc))",
+    "FG((a & Fb) | ((Fc) U (a & Fc)))",
+    "(FGa | GF(b & XXc)) & (GFc | FG(a | X(b & Xa)))",
+]
+
+
+@pytest.mark.parametrize("text", PRUNED_BY_INCLUSION)
+def test_inclusion_pruned_ldbas_are_good_for_mdps(text):
+    """Every LDBA variant of a formula where inclusion prunes jumps gives Storm's Pmax."""
+    _compare, random_mdp = _gfm_tools()
+    from tests.test_gfm import _mismatches
+
+    f = parse(text)
+    # Seeds divisible by 3 give branchy MDPs, where a jump taken too early is punished.
+    assert _mismatches(f, [random_mdp(3 * i, max_states=6) for i in range(2)]) == []
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("text", PRUNED_BY_INCLUSION)
+def test_inclusion_pruned_ldbas_on_many_mdps(text):
+    """The same on 20 random MDPs up to 8 states, half of them branchy (slow)."""
+    _compare, random_mdp = _gfm_tools()
+    from tests.test_gfm import _mismatches
+
+    mdps = [random_mdp(7000 + i, max_states=8) for i in range(20)]
+    assert _mismatches(parse(text), mdps) == []
