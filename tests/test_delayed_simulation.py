@@ -390,7 +390,7 @@ def test_inclusion_pruned_ldbas_are_good_for_mdps(text):
 @pytest.mark.slow
 @pytest.mark.parametrize("text", PRUNED_BY_INCLUSION)
 def test_inclusion_pruned_ldbas_on_many_mdps(text):
-    """The same on 20 random MDPs up to 8 states, half of them branchy (slow)."""
+    """The same on 20 random MDPs up to 8 states, a third of them branchy (slow)."""
     _compare, random_mdp = _gfm_tools()
     from tests.test_gfm import _mismatches
 
