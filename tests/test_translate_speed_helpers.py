@@ -94,3 +94,31 @@ def test_stage_timers_add_up_and_are_removed():
     except RuntimeError:
         pass
     assert L.asymmetric_ldba is before[0]  # restored after an exception too
+
+
+def test_translate_pauses_the_collector_only_while_it_runs():
+    """The cyclic GC is off inside translate and back on afterwards, also after an error."""
+    import gc
+
+    import pytest
+
+    from ltlsynth.automata import ldba as ldba_module
+    from ltlsynth.errors import ResourceLimitError
+
+    seen = []
+    real = ldba_module.ldba_of
+
+    def spy(*args, **kwargs):
+        seen.append(gc.isenabled())
+        return real(*args, **kwargs)
+
+    assert gc.isenabled()
+    ldba_module.ldba_of = spy
+    try:
+        translate("G F a")
+        with pytest.raises(ResourceLimitError):
+            translate("G (a -> X X X X X X b)", max_states=3)
+    finally:
+        ldba_module.ldba_of = real
+    assert seen and not any(seen)
+    assert gc.isenabled()
