@@ -107,10 +107,16 @@ def _negation(a: Formula) -> Formula | None:
 
 def _reduce(clauses: Iterable[Clause]) -> Dnf:
     """Drop contradictory clauses and clauses that another one subsumes."""
-    cs = [c for c in set(clauses) if not any(isinstance(a, Not) and a.arg in c for a in c)]
-    if len(cs) <= 1:
-        return frozenset(cs)
-    cs.sort(key=len)
+    return _absorb(
+        [c for c in set(clauses) if not any(isinstance(a, Not) and a.arg in c for a in c)]
+    )
+
+
+def _absorb(clauses: list[Clause]) -> Dnf:
+    """Drop clauses that another one subsumes (the clauses are known not contradictory)."""
+    if len(clauses) <= 1:
+        return frozenset(clauses)
+    cs = sorted(set(clauses), key=len)
     if not cs[0]:
         return D_TRUE
     kept: list[Clause] = []
@@ -305,6 +311,7 @@ class AfEngine:
         self._now: dict[Formula, frozenset[str]] = {}
         self._clause_aps: dict[Clause, frozenset[str]] = {}
         self._cmemo: dict[tuple[Clause, frozenset[str]], Dnf] = {}
+        self._umemo: dict[frozenset[Dnf], Dnf] = {}
 
     def suspendable(self, f: Formula) -> bool:
         """Whether ``f`` is prefix-invariant (then ``af(f, σ) = f`` is a valid unrolling)."""
@@ -386,13 +393,19 @@ class AfEngine:
 
     def step_dnf(self, d: Dnf, letter: frozenset[str]) -> Dnf:
         """``af`` of a DNF: the union over clauses of the product over atoms."""
-        parts: list[Clause] = []
+        rs = []
         for c in d:
             r = self._step_clause(c, letter)
             if r == D_TRUE:
                 return D_TRUE
-            parts.extend(r)
-        return _reduce(parts)
+            rs.append(r)
+        # Many letters give the same clause results: their union is memoised.
+        key = frozenset(rs)
+        hit = self._umemo.get(key)
+        if hit is None:
+            # Each part is a clause of a reduced DNF, hence not contradictory: only absorb.
+            hit = self._umemo[key] = _absorb([x for r in rs for x in r])
+        return hit
 
     def _step_clause(self, c: Clause, letter: frozenset[str]) -> Dnf:
         ca = self._clause_aps.get(c)
@@ -577,14 +590,21 @@ def asymmetric_ldba(
         accepting.add(x)
         return x
 
+    init_memo: dict[Dnf, int | None] = {}  # one lookup per letter instead of canonical+kinds
+
     def init_node(d: Dnf) -> int | None:
-        key, d = canonical(d)
-        if not d:
-            return None
-        mus, _ = kinds(d)
-        if not mus:  # safe (or true): accepted iff af never reaches false
-            return acc_node(d, (), 0, D_TRUE)
-        return b.node(("I", key), ("I", d))
+        hit = init_memo.get(d, -1)
+        if hit != -1:
+            return hit
+        key, dc = canonical(d)
+        if not dc:
+            x = None
+        elif not kinds(dc)[0]:  # safe (or true): accepted iff af never reaches false
+            x = acc_node(dc, (), 0, D_TRUE)
+        else:
+            x = b.node(("I", key), ("I", dc))
+        init_memo[d] = x
+        return x
 
     spent = [0]
 

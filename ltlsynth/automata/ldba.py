@@ -48,7 +48,7 @@ from __future__ import annotations
 
 import contextlib
 from collections import deque
-from collections.abc import Hashable, Iterable
+from collections.abc import Hashable
 from typing import Any, cast
 
 from ltlsynth import limits
@@ -66,20 +66,8 @@ from ltlsynth.ltl.formula import FALSE, And, F, Formula, G, Or
 __all__ = ["empty_ldba", "ldba_of", "semi_determinise", "subset_automaton"]
 
 
-def _classes(guards: Iterable[int], full: int) -> list[int]:
-    """Partition the valuations into the classes no guard distinguishes."""
-    parts = [full]
-    for g in dict.fromkeys(guards):
-        nxt = []
-        for c in parts:
-            a = c & g
-            if a and a != c:
-                nxt.append(a)
-                nxt.append(c & ~g)
-            else:
-                nxt.append(c)
-        parts = nxt
-    return parts
+#: The letter classes of a set of guards (one implementation, in guards.py).
+_classes = Gd.letter_classes
 
 
 def _low(c: int) -> int:
@@ -166,13 +154,12 @@ def subset_automaton(
     while b.queue:
         s = b.queue.popleft()
         src = b.index[s]
-        es = [e for q in sorted(s) for e in out[q]]
         succ: dict[frozenset[int], int] = {}
-        for c in _classes((e.guard for e in es), full):
-            v = _low(c)
-            d = key(frozenset(e.dst for e in es if e.guard >> v & 1))
-            if d:
-                succ[d] = succ.get(d, 0) | c
+        for d0, c in Gd.split_by_targets(
+            ((e.guard, e.dst) for q in sorted(s) for e in out[q]), full
+        ).items():
+            d = key(d0)
+            succ[d] = succ.get(d, 0) | c
         for d, g in succ.items():
             b.edge(src, g, b.node(d), mark)
     n = len(b.keys)
@@ -258,14 +245,11 @@ def semi_determinise(
         elif tag == "S":
             s: frozenset[int] = key[1]
             order = sorted(s)
-            es = [e for q in order for e in out[q]]
             succ: dict[Hashable, int] = {}
-            for cl in _classes((e.guard for e in es), full):
-                v = _low(cl)
-                d = frozenset(e.dst for e in es if e.guard >> v & 1)
-                if d:
-                    dk = subset_key(d)
-                    succ[dk] = succ.get(dk, 0) | cl
+            pairs = ((e.guard, e.dst) for q in order for e in out[q])
+            for d, cl in Gd.split_by_targets(pairs, full).items():
+                dk = subset_key(d)
+                succ[dk] = succ.get(dk, 0) | cl
             for dk, g in succ.items():
                 b.edge(src, g, b.node(dk))
             for q in order:
@@ -671,8 +655,18 @@ def ldba_of(
     # The guesses are what the asymmetric construction costs; with a small candidate in hand
     # a construction that needs thousands of them is cut short (deterministically).
     guesses = MAX_GUESSES if best is None else min(MAX_GUESSES, max(1024, 64 * best.num_states))
-    with contextlib.suppress(ResourceLimitError):
-        cands.append(finish(asymmetric_ldba(f, max_states=budget, max_guesses=guesses)))
+    # For safety and co-safety formulas both the asymmetric and the general construction
+    # give deterministic weak automata, which minimise() makes minimal (Löding's
+    # minimisation, minimise.merge_bisimilar): they tie, so only the cheaper one is built
+    # (subsets for safety, af for co-safety; tests/test_delayed_simulation.py checks the tie).
+    safe, cosafe = minimise and is_safety(f), minimise and is_cosafety(f)
+    asym_done = False
+    if not safe:
+        with contextlib.suppress(ResourceLimitError):
+            cands.append(finish(asymmetric_ldba(f, max_states=budget, max_guesses=guesses)))
+            asym_done = True
+    if cosafe and asym_done:
+        return min(cands, key=lambda a: a.num_states)
     best = min(cands, key=lambda a: a.num_states, default=None)
     budget = max_states if best is None else min(max_states, max(64, 8 * best.num_states))
     try:

@@ -1,0 +1,377 @@
+"""Delayed simulation on the deterministic accepting part of an LDBA, and the quotient by it.
+
+*Delayed simulation* (Etessami, Wilke, Schuller, "Fair simulation relations, parity games,
+and state space reduction for Büchi automata", SIAM J. Comput. 34(5), 2005, Sec. 2–4) is
+the game in which Spoiler moves a pebble from ``q`` and Duplicator answers from ``p`` on the
+same letter; Duplicator loses if she cannot answer, or if Spoiler takes an edge of
+acceptance set ``i`` and Duplicator never takes one of set ``i`` at that step or later.  With
+several sets the obligations are independent, one pending bit per set (the generalised
+delayed simulation of Juvekar and Piterman, "Minimizing generalized Büchi automata",
+CAV 2006).  ``p`` *delayed-simulates* ``q`` (``q ≤de p``) when Duplicator wins from
+``(q, p)`` with nothing pending.  Direct simulation implies delayed simulation, which implies
+fair simulation; EWS show that quotients by delayed-simulation equivalence keep the
+language, and that quotients by fair-simulation equivalence need not.
+
+On a deterministic part both players have at most one move per letter, so the game is a
+graph: :func:`delayed_simulation` computes it by three fixed points over pairs of states
+(numpy boolean arrays over pairs × the letter classes that the guards induce, one
+vectorised sweep per iteration):
+
+* ``S``: Duplicator can always answer (the greatest fixed point of "every letter that ``q``
+  reads, ``p`` reads, and the successors are in ``S``");
+* for each set ``i``, ``Stuck_i``: pairs from which some word keeps Duplicator off set ``i``
+  forever (greatest fixed point of "some common letter whose ``p``-edge lacks ``i`` leads
+  into ``Stuck_i``");
+* ``Lose_i(b)``: pairs, with ``b`` the pending bit of set ``i``, from which some word
+  reaches ``Stuck_i`` with the bit set (least fixed point; the bit becomes
+  ``(b or q's edge has i) and not p's edge has i``).
+
+Then ``q ≤de p`` iff ``S(q, p)`` and ``not Lose_i(0)(q, p)`` for every ``i``.
+
+:func:`reduce_by_delayed_simulation` uses it on an LDBA's accepting part ``Q_D`` (which is
+deterministic, closed under edges and holds every marked edge), in two steps:
+
+1. **Quotient.**  Delayed-simulation equivalence ``≈`` is a congruence on a deterministic
+   part: if ``q ≈ p`` then their ``σ``-successors are equivalent (a won position with
+   obligations pending is won without them).  So each class has one successor class per
+   letter and the quotient is deterministic.  Its edge on ``σ`` carries the *union* of the
+   marks of the class members' ``σ``-edges (EWS's quotient: a class is accepting when a
+   member is).  Claim: on every word, the quotient's run from ``[q]`` is the image of the
+   run from ``q`` (by the congruence) and accepts **iff** that run accepts.  "If": the union
+   contains the run's own marks.  "Only if": if the quotient's run carries set ``i`` at
+   time ``t``, some ``q'' ≈ q_t`` has ``i`` on its edge at ``t``; ``q_t`` delayed-simulates
+   ``q''`` and both runs are infinite (each simulates the other), so ``q_t``'s run carries
+   ``i`` at some ``t' ≥ t``; infinitely many such ``t`` give infinitely many ``i`` on the
+   original run.
+2. **Jumps.**  A jump ``s ⇒ d`` is dropped when ``s`` also keeps a jump to some ``d' ≠ d``
+   with ``L(d) ⊆ L(d')`` — implied by ``d ≤de d'``, else decided by :func:`included`
+   (fair simulation, which on a deterministic part *is* language inclusion).  Fair
+   simulation may not merge states, but it may prune jumps: after a jump the run is fixed
+   by the word, so the run from ``d'`` accepts every word the run from ``d`` accepts.
+
+**Good for MDPs.**  The initial part, its edges and the jump sources are untouched; jump
+and edge targets in ``Q_D`` are replaced by their classes.  By step 1 the paths of
+``MDP × quotient`` are the images of those of ``MDP × LDBA`` under the map ``q ↦ [q]``, a
+bijection on paths for the same scheduler choices, and a path accepts iff its preimage
+does; so every scheduler reaches acceptance with the same probability in both, and
+``Pmax`` is unchanged.  Step 2 removes choices only (``Pmax`` cannot rise) and a scheduler
+that would jump to ``d`` may jump to ``d'`` at the same moment instead, accepting on every
+path where it did, because the path's word from then on is in ``L(d) ⊆ L(d')`` (``Pmax``
+cannot drop).  Neither step touches the initial part, so the
+LDBA keeps one initial state, letter-determinism and jumps only from the initial part.
+
+What would be wrong (and ``tests/test_delayed_simulation.py`` plants both, caught by the Storm and
+Spot tests' machinery): merging *fair*-simulation-equivalent (here: language-equivalent)
+states — the union-of-marks quotient may accept more — or merging delayed-equivalent
+states but keeping the representative's marks, which may accept less.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from ltlsynth.automata import guards as Gd
+from ltlsynth.automata.automaton import Automaton, Edge
+from ltlsynth.automata.graphs import sccs
+
+__all__ = [
+    "DELAYED_MAX_CELLS",
+    "DELAYED_MAX_STATES",
+    "INCLUSION_MAX_NODES",
+    "delayed_simulation",
+    "included",
+    "quotient_by_delayed_simulation",
+    "reduce_by_delayed_simulation",
+]
+
+#: :func:`reduce_by_delayed_simulation` skips accepting parts larger than this.
+DELAYED_MAX_STATES = 300
+
+#: :func:`delayed_simulation` returns only the identity past this many pair-letter cells
+#: (pairs of states × letter classes), to bound its time (each fixed-point sweep costs that).
+DELAYED_MAX_CELLS = 400_000
+
+
+def _tables(aut: Automaton, states: Sequence[int]) -> tuple[np.ndarray, np.ndarray] | None:
+    """Successor and mark tables over the letter classes, or ``None`` past the budget."""
+    n = len(states)
+    idx = {q: i for i, q in enumerate(states)}
+    out = aut.out
+    guards = {e.guard for q in states for e in out[q]}
+    classes = Gd.letter_classes(sorted(guards), Gd.full(aut.num_aps))
+    if n * n * len(classes) > DELAYED_MAX_CELLS:
+        return None
+    succ = np.full((n, len(classes)), -1, dtype=np.int64)
+    marks = np.zeros((n, len(classes)), dtype=np.int64)
+    for q in states:
+        for e in out[q]:
+            if e.dst not in idx:
+                raise ValueError("delayed_simulation needs states closed under edges")
+            m = 0
+            for i in e.marks:
+                m |= 1 << i
+            for c, cl in enumerate(classes):
+                if cl & e.guard:
+                    if succ[idx[q], c] >= 0:
+                        raise ValueError("delayed_simulation needs deterministic states")
+                    succ[idx[q], c] = idx[e.dst]
+                    marks[idx[q], c] = m
+    return succ, marks
+
+
+def delayed_simulation(aut: Automaton, states: Sequence[int]) -> dict[int, set[int]]:
+    """Delayed simulation on deterministic, edge-closed ``states``: ``q -> {p : q ≤de p}``.
+
+    See the module docstring for the game and the fixed points.  Past
+    :data:`DELAYED_MAX_CELLS` only the identity is returned (a valid, if useless, relation).
+    """
+    got = _tables(aut, states)
+    if got is None:
+        return {q: {q} for q in states}
+    succ, marks = got
+    n = len(states)
+    has = succ >= 0
+    # Missing successors point at a sentinel row/column n; every sweep is one gather of
+    # shape (n, n, classes) over the padded matrix (within DELAYED_MAX_CELLS).
+    sx = np.where(has, succ, n)[:, None, :]
+    sy = np.where(has, succ, n)[None, :, :]
+    hx, hy = has[:, None, :], has[None, :, :]
+    both = hx & hy
+
+    def gather(m: np.ndarray) -> np.ndarray:
+        pad = np.zeros((n + 1, n + 1), dtype=bool)
+        pad[:n, :n] = m
+        return pad[sx, sy]
+
+    # S: Duplicator can always answer.
+    rel = np.all(~hx | hy, axis=2)
+    while True:
+        new = rel & np.all(~hx | (hy & gather(rel)), axis=2)
+        if np.array_equal(new, rel):
+            break
+        rel = new
+
+    eye = np.eye(n, dtype=bool)
+    for i in range(aut.num_sets):
+        if np.array_equal(rel, eye):
+            break  # only the identity is left: no set can remove more
+        mi = (marks >> i) & 1 == 1
+        if not mi.any():
+            continue  # no edge carries set i: nothing is ever pending
+        mx, my = mi[:, None, :], mi[None, :, :]
+        # Stuck_i: some word keeps p off set i forever (greatest fixed point).
+        keep_off = both & ~my
+        stuck = np.ones((n, n), dtype=bool)
+        while True:
+            new = stuck & np.any(keep_off & gather(stuck), axis=2)
+            if np.array_equal(new, stuck):
+                break
+            stuck = new
+        # Lose_i(b): some word reaches Stuck_i with the bit set (least fixed point); the bit
+        # after a letter is (b or q's edge has i) and not p's edge has i.
+        set_from0 = mx & ~my
+        lose0 = np.zeros((n, n), dtype=bool)
+        lose1 = stuck.copy()
+        while True:
+            g0, g1 = gather(lose0), gather(lose1)
+            n0 = lose0 | np.any(both & np.where(set_from0, g1, g0), axis=2)
+            n1 = lose1 | np.any(both & np.where(~my, g1, g0), axis=2)
+            if np.array_equal(n0, lose0) and np.array_equal(n1, lose1):
+                break
+            lose0, lose1 = n0, n1
+        rel &= ~lose0
+    return {q: {states[int(j)] for j in np.flatnonzero(rel[k])} for k, q in enumerate(states)}
+
+
+def _classes_of(states: Sequence[int], sim: dict[int, set[int]]) -> dict[int, int]:
+    """Each state's representative: the least state of its delayed-equivalence class."""
+    return {q: min(p for p in sim[q] if q in sim[p]) for q in states}
+
+
+def quotient_by_delayed_simulation(
+    aut: Automaton, states: Sequence[int], sim: dict[int, set[int]]
+) -> Automaton:
+    """Merge delayed-equivalent ``states`` (deterministic, edge-closed) into one each.
+
+    The representative keeps its edges, each carrying the union of the marks that the class
+    members' edges carry on the same letters (see the module docstring, step 1); every edge,
+    jump and initial state into a merged state goes to its representative.  The merged-away
+    states are left unreachable (``trim`` drops them).
+    """
+    rep = _classes_of(states, sim)
+    if all(rep[q] == q for q in states):
+        return aut
+    members: dict[int, list[int]] = {}
+    for q in states:
+        members.setdefault(rep[q], []).append(q)
+    out = aut.out
+    edges: list[Edge] = []
+    for e in aut.edges:
+        r = rep.get(e.src)
+        if r is not None and r != e.src:
+            continue  # a merged-away state: its edges go with it
+        d = rep.get(e.dst, e.dst)
+        if r is None or len(members[r]) == 1:
+            edges.append(Edge(e.src, e.guard, d, e.marks) if d != e.dst else e)
+            continue
+        # Split the representative's edge by the marks the other members carry.
+        parts: dict[frozenset[int], int] = {frozenset(e.marks): e.guard}
+        for m in members[r]:
+            if m == r:
+                continue
+            for f in out[m]:
+                if not f.marks:
+                    continue
+                nxt: dict[frozenset[int], int] = {}
+                for mk, g in parts.items():
+                    a = g & f.guard
+                    if a:
+                        nxt[mk | f.marks] = nxt.get(mk | f.marks, 0) | a
+                    if g & ~f.guard:
+                        nxt[mk] = nxt.get(mk, 0) | (g & ~f.guard)
+                parts = nxt
+        for mk, g in parts.items():
+            edges.append(Edge(e.src, g, d, mk))
+    jumps = tuple(dict.fromkeys((s, rep.get(d, d)) for s, d in aut.jumps))
+    initial = tuple(dict.fromkeys(rep.get(q, q) for q in aut.initial))
+    return aut.with_(edges=tuple(edges), jumps=jumps, initial=initial)
+
+
+#: :func:`included` gives up (answers "not known to be included") past this many pair nodes;
+#: :func:`reduce_by_delayed_simulation` shares ten times that among all its inclusion checks.
+INCLUSION_MAX_NODES = 1_500
+
+
+class _Inclusion:
+    """Language inclusion between states of a deterministic part, with a node budget."""
+
+    def __init__(self, aut: Automaton, budget: int) -> None:
+        self.full = Gd.full(aut.num_aps)
+        self.k = aut.num_sets
+        self.budget = budget
+        # Per state: (guard, destination, marks as a bitmask), computed once.
+        self.out = [[(e.guard, e.dst, sum(1 << m for m in e.marks)) for e in es] for es in aut.out]
+
+    def __call__(self, q: int, p: int) -> bool:
+        if q == p:
+            return True
+        if self.k == 0:
+            return False  # not needed by the LDBAs here (they carry a set): "not known"
+        out, full = self.out, self.full
+        need = (1 << self.k) - 1
+        # Product nodes (x, y) with y = -1 once p's run has died.
+        index: dict[tuple[int, int], int] = {(q, p): 0}
+        nodes = [(q, p)]
+        edges: list[list[tuple[int, int, int]]] = []  # per node: (dst, x marks, y marks)
+        limit = min(INCLUSION_MAX_NODES, self.budget)
+        i = 0
+        while i < len(nodes):
+            x, y = nodes[i]
+            i += 1
+            row: list[tuple[int, int, int]] = []
+            ys = out[y] if y >= 0 else ()
+            for g, xd, xm in out[x]:
+                rest = g
+                for h, yd, ym in ys:
+                    if not rest & h:
+                        continue
+                    rest &= ~h
+                    d = index.get((xd, yd))
+                    if d is None:
+                        d = index[xd, yd] = len(nodes)
+                        nodes.append((xd, yd))
+                    row.append((d, xm, ym))
+                if rest & full:
+                    d = index.get((xd, -1))
+                    if d is None:
+                        d = index[xd, -1] = len(nodes)
+                        nodes.append((xd, -1))
+                    row.append((d, xm, 0))
+            edges.append(row)
+            if len(nodes) > limit:
+                self.budget -= len(nodes)
+                return False
+        self.budget -= len(nodes)
+        # Every product node was reached from (q, p); the lasso's cycle must avoid set j on
+        # p's side, the path to it need not.
+        everything = range(len(nodes))
+        for j in range(self.k):
+            bit = 1 << j
+            succ = [[d for d, _, ym in row if not ym & bit] for row in edges]
+            for comp in sccs(succ, everything):
+                members = set(comp)
+                seen, cyclic = 0, False
+                for a in comp:
+                    for d, xm, ym in edges[a]:
+                        if d in members and not ym & bit:
+                            cyclic = True
+                            seen |= xm
+                if cyclic and seen & need == need:
+                    return False  # q accepts a word on which p misses set j forever or dies
+        return True
+
+
+def included(aut: Automaton, q: int, p: int) -> bool:
+    """Whether ``L(q) ⊆ L(p)`` for states of a deterministic, edge-closed accepting part.
+
+    On a deterministic part this is fair simulation (the game is trivial: Duplicator's
+    answer is forced).  Decided on the product of the runs from ``q`` and ``p`` (``p``'s run
+    may die: a sink that carries no set): a word of ``L(q) \\ L(p)`` exists iff for some set
+    ``j`` the product restricted to the letters where ``p``'s side misses ``j`` has a
+    reachable SCC whose ``q``-side edges carry every set (a lasso accepted from ``q`` on
+    which ``p`` sees ``j`` finitely often).  Past :data:`INCLUSION_MAX_NODES` product nodes
+    the answer is ``False`` (sound for pruning: nothing is dropped).
+    """
+    return _Inclusion(aut, INCLUSION_MAX_NODES)(q, p)
+
+
+def reduce_by_delayed_simulation(aut: Automaton) -> Automaton:
+    """Quotient an LDBA's accepting part by delayed simulation and prune dominated jumps.
+
+    See the module docstring for both steps and why they keep the language and the
+    good-for-MDPs property.  Jumps are pruned by delayed simulation and, among the few
+    targets of one source, by language inclusion (:func:`included`; on a deterministic part
+    inclusion is all the step-2 argument needs).  Automata without a partition, with a
+    nondeterministic accepting part, or with one larger than :data:`DELAYED_MAX_STATES` come
+    back unchanged (the result is not trimmed).
+    """
+    part = aut.accepting_part
+    if part is None or len(part) < 2 or len(part) > DELAYED_MAX_STATES:
+        return aut
+    if not aut.is_limit_deterministic():
+        return aut
+    acc = sorted(part)
+    sim = delayed_simulation(aut, acc)
+    q = quotient_by_delayed_simulation(aut, acc, sim)
+    jumps: list[tuple[int, int]] = []
+    by_src: dict[int, list[int]] = {}
+    for s, d in q.jumps:
+        by_src.setdefault(s, []).append(d)
+    memo: dict[tuple[int, int], bool] = {}
+    inclusion = _Inclusion(q, 10 * INCLUSION_MAX_NODES)
+
+    def below(d: int, d2: int) -> bool:
+        """``L(d) ⊆ L(d2)`` (delayed simulation first: it is cheaper and implies it)."""
+        if d2 in sim[d]:
+            return True
+        r = memo.get((d, d2))
+        if r is None:
+            r = memo[d, d2] = inclusion(d, d2)
+        return r
+
+    for s, ts in by_src.items():
+        ts = sorted(set(ts))
+        keep = list(ts)
+        for d in ts:
+            # Drop d when a kept target includes it (mutual inclusion: the larger one goes).
+            if any(
+                d2 != d and d2 in keep and below(d, d2) and (not below(d2, d) or d2 < d)
+                for d2 in ts
+            ):
+                keep.remove(d)
+        jumps.extend((s, d) for d in keep)
+    if q is aut and len(jumps) == len(aut.jumps):
+        return aut
+    return q.with_(jumps=tuple(jumps))
