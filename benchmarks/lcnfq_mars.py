@@ -3,6 +3,7 @@
 Usage::
 
     python benchmarks/lcnfq_mars.py [--seeds 10] [--first-seed 0] [--runs 100] [--only exp1|exp2]
+        [--jobs N] [--table] [--config KEY=VALUE ...]
 
 For each of ``specs/mars_exp1.ltl`` and ``specs/mars_exp2.ltl`` and each seed
 ``first-seed .. first-seed + seeds - 1`` it runs
@@ -22,15 +23,28 @@ each cycle (they choose the kept policy and drive the stopping rule).  The paper
 on its own reward scale and discount, so it is printed for reference only.  Training time
 here is wall-clock of the trainer on one torch thread (it includes the trainer's own greedy
 test runs after each cycle).
+
+``--jobs N`` trains N seeds at a time in a process pool (each worker with one torch thread
+and ``OMP_NUM_THREADS=1``; the results do not depend on N).  ``--table`` also prints one row
+per seed: fresh success, experience samples, env steps, cycles, time and the stop reason.
+``--config KEY=VALUE`` (repeatable) overrides a field of
+:class:`ltlsynth.synth.lcnfq.LcnfqConfig` for experiments (values are parsed as Python
+literals: ``--config fit_clip=1.0 --config support_max=True``); without it the benchmark runs
+exactly the product's defaults.
 """
 
 from __future__ import annotations
 
 import argparse
+import ast
+import os
 import statistics
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import fields
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -41,25 +55,78 @@ PAPER = {
 }
 
 
-def run_one(name: str, seed: int, runs: int) -> dict[str, float]:
-    """Train on one spec with one seed, exactly as ``ltlsynth synth SPEC --seed S`` does."""
+def run_one(
+    name: str, seed: int, runs: int, overrides: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """Train on one spec with one seed, exactly as ``ltlsynth synth SPEC --seed S`` does.
+
+    ``overrides`` are :class:`~ltlsynth.synth.lcnfq.LcnfqConfig` fields (experiments only).
+    """
+    import torch
+
     from ltlsynth.pipeline import synthesise
     from ltlsynth.synth.lcnfq import rollout, stream
 
+    torch.set_num_threads(1)
     spec_path = ROOT / "specs" / f"mars_{name}.ltl"
     t0 = time.perf_counter()
-    outcome = synthesise(spec_path, None, seed=seed)
+    outcome = synthesise(spec_path, None, seed=seed, **(overrides or {}))
     seconds = time.perf_counter() - t0
     summary, product = outcome.summary, outcome.product
     out = rollout(product, outcome.policy.act, runs, summary["horizon"], stream(seed, "fresh"))
     return {
+        "name": name,
+        "seed": seed,
         "samples": summary["samples"],
         "env_steps": summary["env_steps"],
         "cycles": summary["cycles"],
         "seconds": seconds,
         "value": summary["value_s0"],
         "success": out.success_rate,
+        "stop": summary.get("stop_reason", ""),
     }
+
+
+def _run_job(job: tuple[str, int, int, dict[str, Any]]) -> dict[str, Any]:
+    return run_one(*job)
+
+
+def parse_overrides(items: list[str]) -> dict[str, Any]:
+    """``KEY=VALUE`` strings to LcnfqConfig overrides (values as Python literals)."""
+    from ltlsynth.synth.lcnfq import LcnfqConfig
+
+    names = {f.name for f in fields(LcnfqConfig)}
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, raw = item.partition("=")
+        key = key.strip()
+        if not sep or key not in names:
+            raise SystemExit(f"--config {item!r}: need KEY=VALUE with KEY a LcnfqConfig field")
+        try:
+            out[key] = ast.literal_eval(raw.strip())
+        except (ValueError, SyntaxError):
+            out[key] = raw.strip()
+    return out
+
+
+def per_seed_table(name: str, per: list[dict[str, Any]], threshold: float) -> str:
+    """One markdown row per seed, and how many seeds reach ``threshold``."""
+    lines = [
+        f"### {name}",
+        "",
+        "| seed | success | experience samples | env steps | cycles | time (s) | stop |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in per:
+        mark = "" if r["success"] >= threshold - 1e-9 else "**"
+        lines.append(
+            f"| {r['seed']} | {mark}{100 * r['success']:.0f} %{mark} | {r['samples']} | "
+            f"{r['env_steps']} | {r['cycles']} | {r['seconds']:.1f} | {r['stop']} |"
+        )
+    good = sum(r["success"] >= threshold - 1e-9 for r in per)
+    lines.append("")
+    lines.append(f"{good} of {len(per)} seeds reach >= {100 * threshold:.0f} %")
+    return "\n".join(lines)
 
 
 def fmt(values: list[float], spec: str) -> str:
@@ -76,18 +143,38 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--runs", type=int, default=100)
     ap.add_argument("--only", choices=["exp1", "exp2"], default=None)
+    ap.add_argument("--jobs", type=int, default=1, help="seeds trained at a time")
+    ap.add_argument("--table", action="store_true", help="print one row per seed")
+    ap.add_argument(
+        "--config", action="append", default=[], metavar="KEY=VALUE", help="LcnfqConfig override"
+    )
     ap.add_argument("-v", "--verbose", action="store_true")
     args = ap.parse_args(argv)
+    overrides = parse_overrides(args.config)
     names = [args.only] if args.only else ["exp1", "exp2"]
-    rows = []
-    for name in names:
-        per_seed = []
-        for seed in range(args.first_seed, args.first_seed + args.seeds):
-            r = run_one(name, seed, args.runs)
-            per_seed.append(r)
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
+    jobs = [(name, seed, args.runs, overrides) for name in names for seed in seeds]
+    results: list[dict[str, Any]] = []
+    if args.jobs > 1:
+        os.environ["OMP_NUM_THREADS"] = "1"
+        with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+            for r in pool.map(_run_job, jobs):
+                results.append(r)
+                if args.verbose:
+                    print(f"{r['name']} seed {r['seed']}: {r}", file=sys.stderr, flush=True)
+    else:
+        for job in jobs:
+            r = _run_job(job)
+            results.append(r)
             if args.verbose:
-                print(f"{name} seed {seed}: {r}", file=sys.stderr)
-        rows.append((name, per_seed))
+                print(f"{r['name']} seed {r['seed']}: {r}", file=sys.stderr, flush=True)
+    rows = [(name, [r for r in results if r["name"] == name]) for name in names]
+    if overrides:
+        print(f"LcnfqConfig overrides: {overrides}")
+    if args.table:
+        for name, per in rows:
+            print(per_seed_table(name, per, PAPER[name]["success"]))
+            print()
     last = args.first_seed + args.seeds - 1
     print(
         f"LCNFQ on the Mars tasks: seeds {args.first_seed}..{last}, greedy success over "
@@ -99,7 +186,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     for name, per in rows:
         p = PAPER[name]
-        col = {k: [r[k] for r in per] for k in per[0]}
+        col = {k: [r[k] for r in per] for k in ("samples", "env_steps", "cycles", "seconds")}
+        col |= {k: [r[k] for r in per] for k in ("value", "success")}
         print(
             f"{name:6} {'ours':6} {fmt(col['samples'], '.0f'):>16} "
             f"{fmt(col['env_steps'], '.0f'):>18} {fmt(col['cycles'], '.1f'):>12} "
