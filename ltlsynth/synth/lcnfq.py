@@ -94,6 +94,7 @@ __all__ = [
     "rollout",
     "stream",
     "train",
+    "wilson_lower",
 ]
 
 
@@ -103,7 +104,8 @@ __all__ = [
 #: "train" is the one sequential stream of collection (exploration and env noise).
 STREAMS: dict[str, int] = {
     "train": 0,
-    "test": 1,  # the trainer's greedy test runs after each cycle (the same every cycle)
+    "test": 1,  # the trainer's greedy test runs after each cycle (fresh each cycle)
+    "confirm": 3,  # the confirmation runs of a cycle whose test runs all succeeded
     "evaluate": 2,  # pipeline.evaluate's Monte Carlo runs
     "reward_noise": 5,  # the random reward term of counterfactual rows (per cycle)
     "probe": 7,  # start states that scale the inputs of an env without declared bounds
@@ -140,6 +142,9 @@ class LcnfqConfig:
     value_map: str = "log"
     #: The offset c of the log value map, as a fraction of the largest value.
     log_offset: float = 1e-3
+    #: The residual the log map's fit squares: "relative" ``(Q - y) / (Q + c)`` or "log"
+    #: ``log(Q + c) - log(y + c)`` (:meth:`QNets.fit_error`).
+    fit_space: str = "relative"
     #: Huber threshold of the fit's residual (:meth:`QNets.fit_loss`); None: plain squares.
     fit_clip: float | None = None
     #: Start every net's output layer at zero (every value 0, the lower end of the range).
@@ -191,8 +196,16 @@ class LcnfqConfig:
     support_max: bool = False
 
     # -- evaluation and stopping -------------------------------------------------------
-    #: Greedy test runs after each cycle (their env steps are counted in ``env_steps``).
+    #: Greedy test runs after each cycle, fresh draws every cycle (their env steps are
+    #: counted in ``env_steps``).
     test_runs: int = 20
+    #: When every test run of a cycle succeeded, this many more fresh runs confirm it (a
+    #: sequential test: the extra runs are spent only on policies that look perfect); None:
+    #: no confirmation.
+    confirm_runs: int | None = 100
+    #: The one-sided normal quantile of the Wilson lower bound that ranks the cycles'
+    #: policies by their test evidence (1.645: 95 %).
+    confidence_z: float = 1.645
     #: Steps H of a test run (a spec's ``horizon``); None: the episode length.
     test_horizon: int | None = None
     #: Most cycles (a spec's ``cycles``).
@@ -218,6 +231,7 @@ class LcnfqConfig:
             (self.value_map in VALUE_MAPS, f"value_map must be one of {VALUE_MAPS}"),
             (0.0 < self.log_offset < 1.0, "log_offset must be in (0, 1)"),
             (self.fit_clip is None or self.fit_clip > 0, "fit_clip must be > 0"),
+            (self.fit_space in ("relative", "log"), "fit_space must be relative or log"),
             (0.0 <= self.gamma < 1.0, "gamma (the discount) must be in [0, 1)"),
             (self.episodes >= 1, "episodes must be >= 1"),
             (self.episode_length >= 1, "episode_length must be >= 1"),
@@ -241,6 +255,8 @@ class LcnfqConfig:
             (self.epochs >= 0, "epochs must be >= 0"),
             (self.rprop_lr > 0, "rprop_lr must be > 0"),
             (self.test_runs >= 1, "test_runs must be >= 1"),
+            (self.confirm_runs is None or self.confirm_runs >= 1, "confirm_runs must be >= 1"),
+            (self.confidence_z >= 0, "confidence_z must be >= 0"),
             (self.test_horizon is None or self.test_horizon >= 1, "test_horizon must be >= 1"),
             (self.cycles >= 1, "cycles must be >= 1"),
             (self.max_samples is None or self.max_samples >= 1, "max_samples must be >= 1"),
@@ -302,6 +318,12 @@ class CycleRecord:
     eval_steps: int = 0
     #: Every env step so far: the experience samples plus ``eval_steps``.
     env_steps: int = 0
+    #: Greedy runs this cycle's policy was judged on (test runs plus confirmation runs);
+    #: ``success_rate`` is over all of them.
+    test_count: int = 0
+    #: The Wilson lower bound of ``success_rate`` over ``test_count`` runs: what ranks the
+    #: cycles' policies.
+    score: float = 0.0
 
     def to_dict(self) -> dict[str, float | int]:
         """A plain dict for the training history."""
@@ -559,6 +581,7 @@ class Trainer:
             value_offset=offset,
         ).to(self.device)
         self.nets.clip = cfg.fit_clip
+        self.nets.log_fit = cfg.fit_space == "log"
         self.best_nets = copy.deepcopy(self.nets)
         self.experience = ExperienceSet(p.env.state_dim)
         self.count_box = box
@@ -592,17 +615,41 @@ class Trainer:
         t0 = time.perf_counter()
         eps = self._collect()
         loss = self.fitter.fit(self)
-        res = rollout(
-            self.product,
-            self.greedy(),
-            self.config.test_runs,
-            self.config.horizon,
-            self._test_rng(),
-        )
+        res = self._evaluate()
         rec = self._record(eps, loss, res, time.perf_counter() - t0)
         self._keep_best(rec)
         self._apply_stopping_rules()
         return rec
+
+    def _evaluate(self) -> RolloutResult:
+        """Judge the greedy policy on fresh test runs, confirming a perfect-looking one.
+
+        Every cycle draws its own test runs (``stream(seed, "test", cycle)``): judged on the
+        same runs every cycle, a policy that fails 3-4 % of fresh runs passes them by
+        chance in some cycle, and the stopping rule and the choice of the kept policy
+        overfit those runs.  When all ``test_runs`` succeed, ``confirm_runs`` more are drawn
+        (a two-stage sequential test, so the extra environment steps go only to candidates);
+        the cycle's evidence is all of them together.
+        """
+        cfg, choose = self.config, self.greedy()
+        res = rollout(
+            self.product, choose, cfg.test_runs, cfg.horizon, stream(cfg.seed, "test", self.cycle)
+        )
+        if cfg.confirm_runs is not None and bool(res.success.all()):
+            more = rollout(
+                self.product,
+                choose,
+                cfg.confirm_runs,
+                cfg.horizon,
+                stream(cfg.seed, "confirm", self.cycle),
+            )
+            res = RolloutResult(
+                success=np.concatenate([res.success, more.success]),
+                hits=np.concatenate([res.hits, more.hits]),
+                alive=np.concatenate([res.alive, more.alive]),
+                steps=res.steps + more.steps,
+            )
+        return res
 
     def _collect(self) -> float:
         """Add this cycle's exploration episodes to E (within the budget); return ε."""
@@ -639,21 +686,30 @@ class Trainer:
             seconds=self.seconds + seconds,
             eval_steps=eval_steps,
             env_steps=len(self.experience) + eval_steps,
+            test_count=int(res.success.size),
+            score=wilson_lower(
+                int(res.success.sum()), int(res.success.size), self.config.confidence_z
+            ),
         )
         self.seconds = rec.seconds
         self.history.append(rec)
         return rec
 
     def _keep_best(self, rec: CycleRecord) -> None:
-        """Keep the nets of the best test success so far (the later on ties)."""
+        """Keep the nets of the best test evidence so far (the later on ties).
+
+        Policies are ranked by the Wilson lower bound of their success (``rec.score``), not
+        by the raw rate: 20 of 20 is weaker evidence than 119 of 120.  A cycle counts as
+        perfect when every one of its runs, the confirmation runs included, succeeded.
+        """
         if rec.success_rate >= 1.0:
             self.perfect_cycles += 1
-        if rec.success_rate > self.best_success:
+        if rec.score > self.best_success:
             self.since_improvement = 0
         else:
             self.since_improvement += 1
-        if rec.success_rate >= self.best_success:
-            self.best_success = rec.success_rate
+        if rec.score >= self.best_success:
+            self.best_success = rec.score
             self.best_cycle = rec.cycle
             self.best_nets.load_state_dict(self.nets.state_dict())
 
@@ -687,9 +743,9 @@ class Trainer:
         return values
 
     def value_s0(self, nets: QNets | None = None) -> float:
-        """``U(s0) = max_a B_q0(s0, a)``, averaged over the fixed test runs' start states."""
+        """``U(s0) = max_a B_q0(s0, a)``, averaged over a fixed set of start states."""
         n = self.nets if nets is None else nets
-        batch = self.product.reset(self.config.test_runs, self._test_rng())
+        batch = self.product.reset(self.config.test_runs, stream(self.config.seed, "test"))
         with torch.no_grad():
             st = torch.as_tensor(batch.s, dtype=torch.float32, device=self.device)
             qt = torch.as_tensor(batch.q, device=self.device).long()
@@ -709,9 +765,6 @@ class Trainer:
             raise LtlsynthError(f"bad LCNFQ option: explore_counts: {exc}") from exc
         counts.add(self.experience.s, self.experience.q, self.experience.a)
         return counts
-
-    def _test_rng(self) -> np.random.Generator:
-        return stream(self.config.seed, "test")
 
     def _scale_from_data(self) -> None:
         """Fix the input box to the states seen in the first collection round (+25% margin)."""
@@ -879,6 +932,21 @@ def _rng_state_from_plain(state: dict[str, Any]) -> dict[str, Any]:
         return x
 
     return dict(conv(state))
+
+
+def wilson_lower(successes: int, runs: int, z: float) -> float:
+    """The Wilson score interval's lower end for ``successes`` of ``runs`` (0 for no runs).
+
+    Wilson, "Probable inference, the law of succession, and statistical inference", JASA
+    1927.  Unlike the raw rate it grows with the number of runs at the same rate, so more
+    evidence of the same success ranks higher.
+    """
+    if runs <= 0:
+        return 0.0
+    p, z2 = successes / runs, z * z
+    centre = p + z2 / (2 * runs)
+    spread = z * math.sqrt(p * (1 - p) / runs + z2 / (4 * runs * runs))
+    return max(0.0, (centre - spread) / (1 + z2 / runs))
 
 
 def make_greedy(

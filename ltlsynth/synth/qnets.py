@@ -80,6 +80,9 @@ class QNets(nn.Module):
         #: The Huber threshold of :meth:`fit_loss` (None: plain squares); not part of the
         #: architecture (only the fit reads it).
         self.clip: float | None = None
+        #: With the log map, fit the squared error in log space (:meth:`fit_error`) instead
+        #: of the relative error; set by the trainer, not part of the architecture.
+        self.log_fit: bool = False
 
         if min(num_q, state_dim, num_actions, hidden) < 1:
             raise ValueError("num_q, state_dim, num_actions and hidden must be positive")
@@ -144,6 +147,8 @@ class QNets(nn.Module):
         give (that one shrinks every backup of a stochastic transition).
         """
         if self.value_map == "log":
+            if self.log_fit:
+                return z - torch.log((target + self.value_offset).clamp(min=1e-30))
             scale = torch.exp(z)
             return (scale - self.value_offset - target) / scale.detach()
         return z - target
