@@ -69,9 +69,9 @@ def run_one(
 
     torch.set_num_threads(1)
     spec_path = ROOT / "specs" / f"mars_{name}.ltl"
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     outcome = synthesise(spec_path, None, seed=seed, **(overrides or {}))
-    seconds = time.perf_counter() - t0
+    seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
     summary, product = outcome.summary, outcome.product
     out = rollout(product, outcome.policy.act, runs, summary["horizon"], stream(seed, "fresh"))
     return {
@@ -81,6 +81,7 @@ def run_one(
         "env_steps": summary["env_steps"],
         "cycles": summary["cycles"],
         "seconds": seconds,
+        "cpu": cpu,
         "value": summary["value_s0"],
         "success": out.success_rate,
         "stop": summary.get("stop_reason", ""),
@@ -114,14 +115,15 @@ def per_seed_table(name: str, per: list[dict[str, Any]], threshold: float) -> st
     lines = [
         f"### {name}",
         "",
-        "| seed | success | experience samples | env steps | cycles | time (s) | stop |",
-        "|---|---|---|---|---|---|---|",
+        "| seed | success | experience samples | env steps | cycles | time (s) | CPU (s) | stop |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for r in per:
         mark = "" if r["success"] >= threshold - 1e-9 else "**"
         lines.append(
             f"| {r['seed']} | {mark}{100 * r['success']:.0f} %{mark} | {r['samples']} | "
-            f"{r['env_steps']} | {r['cycles']} | {r['seconds']:.1f} | {r['stop']} |"
+            f"{r['env_steps']} | {r['cycles']} | {r['seconds']:.1f} | {r['cpu']:.1f} | "
+            f"{r['stop']} |"
         )
     good = sum(r["success"] >= threshold - 1e-9 for r in per)
     lines.append("")
@@ -143,6 +145,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--runs", type=int, default=100)
     ap.add_argument("--only", choices=["exp1", "exp2"], default=None)
+    ap.add_argument("--seed-list", default=None, help="comma-separated seeds (instead of --seeds)")
     ap.add_argument("--jobs", type=int, default=1, help="seeds trained at a time")
     ap.add_argument("--table", action="store_true", help="print one row per seed")
     ap.add_argument(
@@ -152,7 +155,11 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     overrides = parse_overrides(args.config)
     names = [args.only] if args.only else ["exp1", "exp2"]
-    seeds = range(args.first_seed, args.first_seed + args.seeds)
+    seeds: list[int] = (
+        [int(x) for x in args.seed_list.split(",")]
+        if args.seed_list
+        else list(range(args.first_seed, args.first_seed + args.seeds))
+    )
     jobs = [(name, seed, args.runs, overrides) for name in names for seed in seeds]
     results: list[dict[str, Any]] = []
     if args.jobs > 1:
@@ -175,9 +182,8 @@ def main(argv: list[str] | None = None) -> int:
         for name, per in rows:
             print(per_seed_table(name, per, PAPER[name]["success"]))
             print()
-    last = args.first_seed + args.seeds - 1
     print(
-        f"LCNFQ on the Mars tasks: seeds {args.first_seed}..{last}, greedy success over "
+        f"LCNFQ on the Mars tasks: seeds {seeds[0]}..{seeds[-1]}, greedy success over "
         f"{args.runs} runs"
     )
     print(
@@ -186,7 +192,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     for name, per in rows:
         p = PAPER[name]
-        col = {k: [r[k] for r in per] for k in ("samples", "env_steps", "cycles", "seconds")}
+        col = {k: [r[k] for r in per] for k in ("samples", "env_steps", "cycles", "seconds", "cpu")}
         col |= {k: [r[k] for r in per] for k in ("value", "success")}
         print(
             f"{name:6} {'ours':6} {fmt(col['samples'], '.0f'):>16} "

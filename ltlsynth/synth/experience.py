@@ -61,6 +61,7 @@ __all__ = [
     "collect_episodes",
     "count_guided_actions",
     "counterfactual",
+    "hopeless_letters",
     "mask_table",
     "random_valid_actions",
 ]
@@ -280,6 +281,7 @@ def collect_episodes(
     hold: float = 1.0,
     counts: VisitCounts | None = None,
     uniform_share: float = 0.0,
+    restart: np.ndarray | None = None,
 ) -> int:
     """Run ``episodes`` ε-greedy episodes of at most ``length`` steps; add them to ``experience``.
 
@@ -304,6 +306,11 @@ def collect_episodes(
     actions a move looks ahead into unvisited cells while an action whose lookahead cell is
     the current one ("stay") looks at a visited cell, so pure count guidance almost never
     samples it, and its value (often the one a "stay there" property needs) is hardly fitted.
+
+    With ``restart`` (``bool[num_letters]``, :func:`hopeless_letters`) a run that died or
+    reached an env state with a hopeless letter ends its episode there and a fresh one
+    starts in its place (a new reset), so the ``episodes x length`` steps of a round are
+    spent on runs that can still reach the goal instead of on runs stuck in the unsafe trap.
     """
     mask = mask_table(product)
     n_env = int(getattr(product, "num_env_actions", None) or mask.shape[1])
@@ -372,7 +379,27 @@ def collect_episodes(
         batch = nb
         if max_new is not None and added >= max_new:
             break
+        if restart is not None:
+            letters = np.asarray(
+                product.labels_to_valuation(product.env.labels_batch(nb.s)), dtype=np.int64
+            )
+            over = ~np.asarray(nb.alive, dtype=bool) | restart[letters]
+            if over.any():
+                k = int(over.sum())
+                fresh_runs = product.reset(k, rng)
+                batch = _replace_runs(nb, over, fresh_runs)
+                left = np.where(over, 0, left)
     return added
+
+
+def _replace_runs(batch: Any, rows: np.ndarray, fresh: Any) -> Any:
+    """``batch`` with the runs at ``rows`` (bool) replaced by those of ``fresh``, in order."""
+    out = {}
+    for name in ("s", "q", "frontier", "alive", "t"):
+        col = np.array(getattr(batch, name), copy=True)
+        col[rows] = np.asarray(getattr(fresh, name))
+        out[name] = col
+    return type(batch)(**out)
 
 
 @dataclass(frozen=True)
@@ -409,6 +436,44 @@ class CounterfactualSet:
     def __len__(self) -> int:
         """The number of (consistent) product transitions it holds."""
         return int(np.count_nonzero(self.weight) + np.count_nonzero(self.jump_w))
+
+
+def hopeless_letters(product: Any, seen: np.ndarray) -> np.ndarray:
+    """``bool[num_letters]``: letters at which a run can no longer earn any reward, as far as seen.
+
+    ``seen`` (``bool[num_letters]``) marks the letters the runs have read so far.  An
+    automaton state is *hopeless* when no accepting edge is reachable from it along edges
+    (and ε-jumps) on seen letters: for the rover, "entered unsafe terrain", or "entered
+    target 2 before target 1" -- states that are alive (the unsafe trap ``G (u -> G u)`` is
+    no sink) but can never succeed.  A letter v is hopeless when every automaton state a run
+    can be in after reading v (:func:`consistent_states`) is hopeless: then no live net is
+    fitted on rows from an env state labelled v, and a run there only spends the sample
+    budget.  If the initial state is hopeless itself (no accepting edge seen yet), nothing is.
+
+    The judgement is relative to the letters seen: a letter never observed may reopen a path
+    (a region where target and unsafe overlap), so it is recomputed as new letters appear.
+    """
+    delta = np.asarray(product.delta, dtype=np.int64)
+    marks = np.asarray(product.marks, dtype=np.int64)
+    dead = np.asarray(product.dead, dtype=bool)
+    jt = np.asarray(product.jump_targets, dtype=np.int64).reshape(delta.shape[0], -1)
+    seen = np.asarray(seen, dtype=bool)
+    live = (delta >= 0) & ~dead[np.maximum(delta, 0)] & seen[None, :]
+    good = (live & (marks != 0)).any(axis=1)
+    while True:
+        succ = np.where(live, delta, 0)
+        more = good | (live & good[succ]).any(axis=1)
+        if jt.size:
+            more |= ((jt >= 0) & good[np.maximum(jt, 0)]).any(axis=1)
+        if (more == good).all():
+            break
+        good = more
+    nv = delta.shape[1]
+    initial = np.asarray(getattr(product, "q0", 0)).reshape(-1)
+    if not good[initial].any():
+        return np.zeros(nv, dtype=bool)
+    ok = consistent_states(product)
+    return ~(ok & good[:, None]).any(axis=0)
 
 
 def consistent_states(product: Any) -> np.ndarray:

@@ -69,6 +69,7 @@ from ltlsynth.synth.experience import (
     VisitCounts,
     collect_episodes,
     counterfactual,
+    hopeless_letters,
     mask_table,
 )
 from ltlsynth.synth.protocol import BoundedEnv, EnvLike, ProductLike
@@ -106,6 +107,7 @@ STREAMS: dict[str, int] = {
     "train": 0,
     "test": 1,  # the trainer's greedy test runs after each cycle (fresh each cycle)
     "confirm": 3,  # the confirmation runs of a cycle whose test runs all succeeded
+    "twin": 4,  # the initial weights of the twin nets (``twin``)
     "evaluate": 2,  # pipeline.evaluate's Monte Carlo runs
     "reward_noise": 5,  # the random reward term of counterfactual rows (per cycle)
     "probe": 7,  # start states that scale the inputs of an env without declared bounds
@@ -147,6 +149,10 @@ class LcnfqConfig:
     fit_space: str = "relative"
     #: Huber threshold of the fit's residual (:meth:`QNets.fit_loss`); None: plain squares.
     fit_clip: float | None = None
+    #: Clipped double Q (Fujimoto, van Hoof, Meger, ICML 2018): a second set of nets with
+    #: its own initial weights is fitted on the same targets, and a target bootstraps from
+    #: ``min`` of the two nets at the first set's greedy action.
+    twin: bool = False
     #: Start every net's output layer at zero (every value 0, the lower end of the range).
     zero_init: bool = True
 
@@ -175,6 +181,10 @@ class LcnfqConfig:
     #: Share of exploratory actions drawn uniformly instead of by the counts (count guidance
     #: alone almost never tries "stay", the action a "stay there" property needs).
     explore_uniform: float = 0.5
+    #: End an exploration run that died or can no longer earn any reward on the letters seen
+    #: so far (:func:`~ltlsynth.synth.experience.hopeless_letters`: the unsafe trap) and
+    #: start a fresh one in its place.
+    restart_hopeless: bool = False
     #: Count-guided exploration tries first the action least tried from the current cell at
     #: q (then the least-visited lookahead cell).
     count_actions: bool = False
@@ -447,21 +457,45 @@ class CounterfactualFit:
             if cfg.rprop_carry
             else None
         )
+        twin = trainer.twin
+        twin_carried = (
+            torch.optim.Rprop(twin.parameters(), lr=cfg.rprop_lr)
+            if twin is not None and cfg.rprop_carry
+            else None
+        )
         loss = math.nan
         for _ in range(cfg.sweeps):
             opt = carried or torch.optim.Rprop(trainer.nets.parameters(), lr=cfg.rprop_lr)
-            loss = self.sweep(trainer, pats, opt)
+            if twin is None:
+                loss = self.sweep(trainer, pats, opt)
+                continue
+            twin_opt = twin_carried or torch.optim.Rprop(twin.parameters(), lr=cfg.rprop_lr)
+            flat = trainer.targets(pats.cf)
+            loss = self.sweep(trainer, pats, opt, flat)
+            self.sweep(trainer, pats, twin_opt, flat, nets=twin)
         return loss
 
     @staticmethod
-    def sweep(trainer: Trainer, pats: packing.PackedPatterns, opt: torch.optim.Optimizer) -> float:
-        """One sweep: fresh targets, then ``epochs`` Rprop epochs; return the mean loss."""
-        flat = trainer.targets(pats.cf)
+    def sweep(
+        trainer: Trainer,
+        pats: packing.PackedPatterns,
+        opt: torch.optim.Optimizer,
+        flat: torch.Tensor | None = None,
+        nets: QNets | None = None,
+    ) -> float:
+        """One sweep: fresh targets, then ``epochs`` Rprop epochs; return the mean loss.
+
+        ``flat``: the sweep's targets, if already computed (the twin nets fit the same);
+        ``nets``: the nets to fit (default: the trainer's).
+        """
+        if flat is None:
+            flat = trainer.targets(pats.cf)
+        fitted = trainer.nets if nets is None else nets
         targets = [flat[b.target_index] for b in pats.batches]
         per = torch.full((1,), math.nan)
         for _ in range(trainer.config.epochs):
             opt.zero_grad(set_to_none=False)
-            per = packing.losses(trainer.nets, pats.batches, targets)
+            per = packing.losses(fitted, pats.batches, targets)
             per.sum().backward()
             opt.step()
         return float(per.detach().mean())
@@ -583,6 +617,24 @@ class Trainer:
         self.nets.clip = cfg.fit_clip
         self.nets.log_fit = cfg.fit_space == "log"
         self.best_nets = copy.deepcopy(self.nets)
+        self.twin: QNets | None = None
+        if cfg.twin:
+            twin_seed = int(stream(cfg.seed, "twin").integers(2**62))
+            self.twin = QNets(
+                p.num_q,
+                p.env.state_dim,
+                p.num_actions,
+                cfg.hidden,
+                activation=cfg.activation,
+                low=box[0],
+                high=box[1],
+                generator=torch.Generator().manual_seed(twin_seed),
+                zero_output=cfg.zero_init,
+                value_map=cfg.value_map,
+                value_offset=offset,
+            ).to(self.device)
+            self.twin.clip = self.nets.clip
+            self.twin.log_fit = self.nets.log_fit
         self.experience = ExperienceSet(p.env.state_dim)
         self.count_box = box
         self.mask = mask_table(p)
@@ -669,6 +721,7 @@ class Trainer:
                 hold=cfg.explore_hold,
                 counts=self._visit_counts(),
                 uniform_share=cfg.explore_uniform,
+                restart=self._hopeless() if cfg.restart_hopeless else None,
             )
         if self.cycle == 0 and len(self.experience):
             self._scale_from_data()
@@ -752,6 +805,17 @@ class Trainer:
             v = masked_max(n(st, qt), self.mask_t[qt])
         return float(v.mean())
 
+    def _hopeless(self) -> np.ndarray:
+        """The letters at which an exploration run is restarted (from the letters in E)."""
+        p, e = self.product, self.experience
+        nv = np.asarray(p.delta).shape[1]
+        seen = np.zeros(nv, dtype=bool)
+        if len(e):
+            states = np.concatenate([e.s, e.s2])
+            letters = p.labels_to_valuation(p.env.labels_batch(states))
+            seen[np.asarray(letters, dtype=np.int64)] = True
+        return hopeless_letters(p, seen)
+
     def _visit_counts(self) -> VisitCounts | None:
         """The visit counts of the experience so far (None unless ``explore_counts`` is set)."""
         cell = self.config.explore_counts
@@ -774,6 +838,8 @@ class Trainer:
         margin = np.maximum(0.25 * (hi - lo), 1e-3)
         self.nets.set_input_box(lo - margin, hi + margin)
         self.best_nets.set_input_box(lo - margin, hi + margin)
+        if self.twin is not None:
+            self.twin.set_input_box(lo - margin, hi + margin)
 
     # ------------------------------------------------------------------ fitting helpers
     def counterfactual_set(self) -> CounterfactualSet:
@@ -820,6 +886,14 @@ class Trainer:
         mask = self.mask_t[:, None, :]
         if support is not None:
             mask = mask & support[None, :, :]
+        if self.twin is not None:
+            # clipped double Q: the first nets choose, the smaller of the two values counts
+            first = self.nets.forward_all(s)
+            best = masked_argmax(first, mask)[..., None]  # [Q, N, 1]
+            pair = torch.minimum(first.gather(2, best), self.twin.forward_all(s).gather(2, best))
+            values = self.nets.to_value(pair.squeeze(2))
+            none = ~mask.expand_as(first).any(dim=2)
+            return torch.where(none, torch.zeros_like(values), values)
         scores = masked_max(self.nets.forward_all(s), mask, empty=math.nan)
         values = self.nets.to_value(scores)
         return torch.where(torch.isnan(values), torch.zeros_like(values), values)
@@ -877,6 +951,11 @@ class Trainer:
             "config": self.config.to_dict(),
             "nets": {k: v.detach().cpu() for k, v in self.nets.state_dict().items()},
             "best_nets": {k: v.detach().cpu() for k, v in self.best_nets.state_dict().items()},
+            **(
+                {}
+                if self.twin is None
+                else {"twin": {k: v.detach().cpu() for k, v in self.twin.state_dict().items()}}
+            ),
             "experience": {
                 k: (torch.from_numpy(np.ascontiguousarray(v)) if isinstance(v, np.ndarray) else v)
                 for k, v in self.experience.to_dict().items()
@@ -896,6 +975,8 @@ class Trainer:
         """Restore a snapshot taken by :meth:`state_dict` (same product and architecture)."""
         self.nets.load_state_dict({k: v.to(self.device) for k, v in d["nets"].items()})
         self.best_nets.load_state_dict({k: v.to(self.device) for k, v in d["best_nets"].items()})
+        if self.twin is not None:
+            self.twin.load_state_dict({k: v.to(self.device) for k, v in d["twin"].items()})
         ex = {
             k: (v.numpy() if isinstance(v, torch.Tensor) else v) for k, v in d["experience"].items()
         }
