@@ -1,0 +1,241 @@
+"""Issue 11's LCNFQ changes: fresh test runs and their confirmation, the Wilson ranking of the
+kept policy, restarting hopeless exploration runs, and the twin nets of clipped double Q."""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import numpy as np
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ltlsynth.automata.automaton import Automaton, Edge
+from ltlsynth.product import Product, RewardConfig
+from ltlsynth.synth.experience import ExperienceSet, collect_episodes, hopeless_letters
+from ltlsynth.synth.lcnfq import LcnfqConfig, Trainer, wilson_lower
+from tests.test_lcnfq import FAST, Bridge, bridge_product
+
+# letters over aps (t, u): bit0 = t, bit1 = u; a guard has bit v set iff letter v satisfies it
+NONE, T, U, TU = 1 << 0b00, 1 << 0b01, 1 << 0b10, 1 << 0b11
+
+
+class Cliff(Bridge):
+    """The bridge, but t is "at x >= 3 and on the bridge": a fallen run never reads ``{t, u}``."""
+
+    ref = "tests:cliff"
+
+    def labels_batch(self, s: np.ndarray) -> np.ndarray:
+        on = s[:, 1] < 0.5
+        return np.stack([(s[:, 0] >= 3) & on, ~on], axis=1)
+
+
+class Landed(Bridge):
+    """The bridge with every run starting at x = 3 (inside t): "stay" always succeeds."""
+
+    ref = "tests:landed"
+
+    def reset_batch(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        return np.tile(np.array([3.0, 0.0]), (n, 1))
+
+
+def reach_stay_trap() -> Automaton:
+    """``F t & G (t -> G t)``-like with the unsafe trap of the rover specs.
+
+    q0 waits; on t it enters q1 (accepting while not u); on u it enters q2, a trap that
+    loops on u and leaves only on ``{t, u}`` (so q2 is not structurally dead, as the rover's
+    trap states are not: their way out needs a letter the map never shows).
+    """
+    return Automaton(
+        aps=("t", "u"),
+        num_states=3,
+        initial=(0,),
+        edges=(
+            Edge(0, NONE, 0),
+            Edge(0, T, 1),
+            Edge(0, U, 2),
+            Edge(1, NONE | T, 1, frozenset({0})),
+            Edge(2, U, 2),
+            Edge(2, TU, 1),
+        ),
+        num_sets=1,
+        accepting_part=frozenset({1}),
+    )
+
+
+def trap_product() -> Product:
+    return Product(Cliff(), reach_stay_trap(), reward=RewardConfig())
+
+
+# ---------------------------------------------------------------------- hopeless letters
+def test_hopeless_letters_mark_the_trap_once_the_goal_has_been_seen() -> None:
+    """The unsafe letter is hopeless (only the trap q2 reads it); the others are not.
+
+    Breaks if a trap with a structural way out (on the unseen ``{t, u}``) is kept alive, or
+    if a letter that a live state can read (``{}``, ``{t}``) is declared hopeless.
+    """
+    p = trap_product()
+    assert not bool(np.asarray(p.dead)[2])  # structurally alive: the trap is no sink
+    seen = np.array([True, True, True, False])  # {}, {t}, {u}
+    assert hopeless_letters(p, seen).tolist() == [False, False, True, False]
+    # once {t, u} has been read the trap has a way out, and nothing is hopeless
+    assert not hopeless_letters(p, np.ones(4, dtype=bool)).any()
+
+
+def test_nothing_is_hopeless_before_any_reward_was_seen() -> None:
+    """Before an accepting edge is reachable on seen letters, the initial state itself is
+    hopeless by the definition; restarting then would end every run, so nothing is.
+
+    Breaks if ``collect_episodes`` would restart every run from the first step.
+    """
+    p = trap_product()
+    assert not hopeless_letters(p, np.array([True, False, True, False])).any()
+
+
+def test_restarted_runs_spend_the_round_on_live_states() -> None:
+    """With ``restart`` no row leaves an unsafe state, and the round still takes
+    ``episodes x length`` steps (fallen runs are replaced by fresh ones).
+
+    Breaks if fallen runs keep filling E with trap rows (the sample budget lost to runs that
+    can no longer succeed), or if a restarted run stops collecting.
+    """
+    p = trap_product()
+    restart = hopeless_letters(p, np.array([True, True, True, False]))
+    counts = {}
+    for flag in (False, True):
+        e = ExperienceSet(2)
+        added = collect_episodes(
+            p, e, episodes=16, length=20, epsilon=1.0, values=None,
+            rng=np.random.default_rng(4), restart=restart if flag else None,
+        )  # fmt: skip
+        in_trap = int((e.q == 2).sum())
+        counts[flag] = (added, in_trap)
+    (plain_added, plain_trap), (re_added, re_trap) = counts[False], counts[True]
+    assert plain_trap > 50  # random runs fall and then sit in the trap
+    assert re_trap == 0
+    assert re_added == 16 * 20 >= plain_added
+
+
+def test_trainer_restarts_only_when_asked() -> None:
+    """``restart_hopeless`` is what turns the restarts on (the letters come from E)."""
+    p = trap_product()
+    for flag in (False, True):
+        cfg = LcnfqConfig(**{**FAST.to_dict(), "restart_hopeless": flag, "cycles": 3})
+        tr = Trainer(p, cfg)
+        for _ in range(3):
+            tr.step()
+        rows_in_trap = int((tr.experience.q == 2).sum())
+        # cycle 0 cannot restart (nothing seen yet); later cycles add no trap rows
+        first = tr.history[0].samples
+        later_trap = int((tr.experience.q[first:] == 2).sum())
+        if flag:
+            assert later_trap == 0
+        else:
+            assert rows_in_trap > later_trap > 0
+
+
+# ---------------------------------------------------------------------- fresh test runs
+def test_every_cycle_draws_its_own_test_runs() -> None:
+    """Nets that never change (no fit epochs) are judged on new runs every cycle.
+
+    Zero-initialised nets choose "right" everywhere, which succeeds with probability 0.729;
+    judged on the same 20 runs every cycle the rate would be the same in every cycle.
+    """
+    cfg = LcnfqConfig(**{**FAST.to_dict(), "epochs": 0, "cycles": 6, "patience": 99})
+    tr = Trainer(bridge_product(), cfg)
+    res = tr.run()
+    rates = {r.success_rate for r in res.history}
+    assert len(rates) > 1
+    assert all(r.test_count == cfg.test_runs for r in res.history if r.success_rate < 1.0)
+
+
+def test_a_perfect_screen_is_confirmed_on_more_runs_and_counted() -> None:
+    """A policy that passes all test runs gets ``confirm_runs`` more, and their env steps count.
+
+    Breaks if the confirmation is skipped (a 96 % policy would stop training after 20 lucky
+    runs) or if its environment steps go unreported.
+    """
+    p = Product(Landed(), bridge_product().automaton, reward=RewardConfig())
+    stay = list(Landed.actions).index("stay")
+    cfg = LcnfqConfig(**{**FAST.to_dict(), "test_runs": 5, "confirm_runs": 30, "seed": 1})
+    tr = Trainer(p, cfg)
+    tr.greedy = lambda nets=None: lambda s, q: np.full(len(q), stay)  # type: ignore[method-assign]
+    res = tr._evaluate()
+    assert res.success.size == 35 and bool(res.success.all())
+    assert res.steps == 35 * cfg.horizon
+    tr.config = cfg.replace(confirm_runs=None)
+    assert tr._evaluate().success.size == 5
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 400), st.data(), st.floats(0.5, 3.0))
+def test_wilson_lower_bound_ranks_more_evidence_higher(
+    n: int, data: st.DataObject, z: float
+) -> None:
+    """The bound lies in [0, rate], grows with successes, and with runs at the same rate.
+
+    Breaks if the kept policy is ranked by the raw rate (20 of 20 over 119 of 120) or if
+    the bound leaves [0, 1].
+    """
+    k = data.draw(st.integers(0, n))
+    lb = wilson_lower(k, n, z)
+    assert 0.0 <= lb <= k / n + 1e-12
+    if k < n:
+        assert wilson_lower(k + 1, n, z) >= lb
+    if z > 0 and k > 0:
+        assert wilson_lower(2 * k, 2 * n, z) > lb
+    assert wilson_lower(0, 0, z) == 0.0
+
+
+def test_confirmed_evidence_outranks_a_lucky_screen() -> None:
+    """The ranking the trainer keeps by: 119 of 120 beats 20 of 20, which beats 19 of 20."""
+    z = LcnfqConfig().confidence_z
+    assert wilson_lower(119, 120, z) > wilson_lower(20, 20, z) > wilson_lower(19, 20, z)
+
+
+# ---------------------------------------------------------------------- twin nets
+def test_twin_targets_bootstrap_from_the_smaller_of_the_two_nets() -> None:
+    """With ``twin`` the bootstrapped value is the min of both nets at the first's argmax.
+
+    Breaks if the twin is ignored (targets as high as the single net's max) or if it takes
+    its own argmax (the max of the smaller net, not clipped double Q).
+    """
+    p = bridge_product()
+    cfg = LcnfqConfig(**{**FAST.to_dict(), "twin": True, "zero_init": False})
+    tr = Trainer(p, cfg)
+    assert tr.twin is not None
+    s = torch.rand(50, 2) * torch.tensor([3.0, 1.0])
+    got = tr._max_valid_all(s)
+    with torch.no_grad():
+        first, second = tr.nets.forward_all(s), tr.twin.forward_all(s)
+        mask = tr.mask_t[:, None, :].expand_as(first)
+        a = torch.where(mask, first, torch.full_like(first, -math.inf)).argmax(dim=2, keepdim=True)
+        want = tr.nets.to_value(torch.minimum(first.gather(2, a), second.gather(2, a)).squeeze(2))
+        single = tr.nets.to_value(
+            torch.where(mask, first, torch.full_like(first, -math.inf)).amax(2)
+        )
+    assert torch.allclose(got, want)
+    assert bool((got <= single + 1e-6).all()) and bool((got < single - 1e-4).any())
+
+
+def test_twin_training_is_reproducible_and_resumable() -> None:
+    """The twin's weights come from the seed, and a snapshot resumes to the same weights."""
+    cfg = LcnfqConfig(**{**FAST.to_dict(), "twin": True, "cycles": 4, "patience": 99})
+    a = Trainer(bridge_product(), cfg)
+    a.step()
+    snap = copy.deepcopy(a.state_dict())  # as written to disk (the live tensors move on)
+    a.step()
+    b = Trainer(bridge_product(), cfg)
+    b.load_state_dict(snap)
+    b.step()
+    assert a.twin is not None and b.twin is not None
+    for k, v in a.twin.state_dict().items():
+        assert torch.equal(v, b.twin.state_dict()[k])
+    for k, v in a.nets.state_dict().items():
+        assert torch.equal(v, b.nets.state_dict()[k])
+    with pytest.raises(KeyError):  # a snapshot without the twin cannot resume a twin run
+        Trainer(bridge_product(), cfg).load_state_dict(
+            {k: v for k, v in snap.items() if k != "twin"}
+        )
