@@ -23,15 +23,18 @@ The algorithm of Section 3, as this module runs it, one *cycle* at a time:
    target of the rover) is trained on all the samples from the first cycle on.  All nets are
    then fitted together (:meth:`Trainer._fit_counterfactual`); ``fit="projection"`` is
    the paper's plain projection with its backward schedule.
-3. **Evaluate.**  Run the greedy policy on a fixed, seeded set of ``test_runs`` runs of
-   ``test_horizon`` steps and record its *success* (see :func:`rollout`), the value
-   ``U(s0) = max_a B_q0(s0, a)`` (mean over the test runs' start states), the samples used,
+3. **Evaluate.**  Run the greedy policy on ``test_runs`` fresh runs of ``test_horizon``
+   steps (new draws every cycle) and, when all of them succeed, on ``confirm_runs`` more
+   (:meth:`Trainer._evaluate`, a two-stage sequential test); record its *success* over all of
+   them (see :func:`rollout`), its Wilson lower bound (:func:`wilson_lower`), the value
+   ``U(s0) = max_a B_q0(s0, a)`` (mean over a fixed set of start states), the samples used,
    every env step so far (the test runs' included: they are environment interaction too)
    and the time.
-4. **Stop** when the greedy success has not improved for ``patience`` cycles, when
-   ``stop_after_perfect`` cycles have succeeded in every test run, or at the cycle budget
-   (the sample budget stops collection, not training).  No rule reads the wall clock.  The
-   result is the best greedy policy seen (highest test success; the later one on ties).
+4. **Stop** when the ranking score has not improved for ``patience`` cycles, when
+   ``stop_after_perfect`` cycles have succeeded in every test and confirmation run, or at the
+   cycle budget (the sample budget stops collection, not training).  No rule reads the wall
+   clock.  The result is the greedy policy with the best evidence seen (the highest Wilson
+   lower bound of its success; the later one on ties).
 
 How the defaults differ from the paper, and the measurements behind them: ``docs/lcnfq.md``.
 
