@@ -293,7 +293,9 @@ def summary(trainer: Trainer) -> dict[str, Any]:
         "value_s0": None if best is None else best.value_s0,
         "success_rate": None if best is None else best.success_rate,
         "best_cycle": res.best_cycle,
-        "test_runs": trainer.config.test_runs,
+        # the runs the kept policy's success is over (its test runs, and its confirmation
+        # runs when every test run succeeded)
+        "test_runs": (best.test_count if best is not None else 0) or trainer.config.test_runs,
         "horizon": trainer.config.horizon,
         "stop_reason": res.stop_reason,
         "seed": trainer.config.seed,
