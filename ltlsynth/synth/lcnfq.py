@@ -225,9 +225,11 @@ class LcnfqConfig:
     cycles: int = 40
     #: Most experience samples (a spec's ``samples``); None: no limit.
     max_samples: int | None = None
-    #: Stop when the test success has not improved for this many cycles (once it is > 0).
+    #: Stop when the ranking score (the Wilson lower bound of the test success) has not
+    #: improved for this many cycles (once it is > 0).
     patience: int = 10
-    #: Stop once this many cycles' greedy policies succeeded in every test run; None: off.
+    #: Stop once this many cycles' greedy policies succeeded in every test run and every
+    #: confirmation run; None: off.
     stop_after_perfect: int | None = 3
 
     # -- execution ---------------------------------------------------------------------
