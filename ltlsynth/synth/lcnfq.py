@@ -11,7 +11,8 @@ The algorithm of Section 3, as this module runs it, one *cycle* at a time:
    ``r + γ · max_{a' valid at q'} B_q'(s', a')`` read from the nets as they are at that moment
    (so values flow backwards through the automaton within one cycle); a transition into the
    rejecting sink has target ``r``.  Fit B_q on it, full batch, with ``epochs`` epochs of Rprop
-   (Riedmiller & Braun 1993; ``torch.optim.Rprop``) on the squared error of the taken action.
+   (Riedmiller & Braun 1993; torch's ``Rprop`` update, bit for bit, by
+   :class:`ltlsynth.synth.rprop.FlatRprop`) on the squared error of the taken action.
 
    With ``counterfactual`` (the default) the pattern set of B_q is not the projection E_q
    but the *counterfactual product experience* of :mod:`ltlsynth.synth.experience`: every
@@ -84,6 +85,7 @@ from ltlsynth.synth.qnets import (
     masked_max,
     masked_values,
 )
+from ltlsynth.synth.rprop import FlatRprop
 
 __all__ = [
     "STREAMS",
@@ -457,24 +459,20 @@ class CounterfactualFit:
         pats = packing.pack(trainer.counterfactual_set(), trainer.nets, trainer.device)
         if not pats.batches:
             return math.nan
-        carried = (
-            torch.optim.Rprop(trainer.nets.parameters(), lr=cfg.rprop_lr)
-            if cfg.rprop_carry
-            else None
-        )
+
+        def rprop(nets: QNets) -> FlatRprop:
+            return FlatRprop(nets.parameters(), lr=cfg.rprop_lr)
+
         twin = trainer.twin
-        twin_carried = (
-            torch.optim.Rprop(twin.parameters(), lr=cfg.rprop_lr)
-            if twin is not None and cfg.rprop_carry
-            else None
-        )
+        carried = rprop(trainer.nets) if cfg.rprop_carry else None
+        twin_carried = rprop(twin) if twin is not None and cfg.rprop_carry else None
         loss = math.nan
         for _ in range(cfg.sweeps):
-            opt = carried or torch.optim.Rprop(trainer.nets.parameters(), lr=cfg.rprop_lr)
+            opt = carried or rprop(trainer.nets)
             if twin is None:
                 loss = self.sweep(trainer, pats, opt)
                 continue
-            twin_opt = twin_carried or torch.optim.Rprop(twin.parameters(), lr=cfg.rprop_lr)
+            twin_opt = twin_carried or rprop(twin)
             flat = trainer.targets(pats.cf)
             loss = self.sweep(trainer, pats, opt, flat)
             self.sweep(trainer, pats, twin_opt, flat, nets=twin)
@@ -484,12 +482,13 @@ class CounterfactualFit:
     def sweep(
         trainer: Trainer,
         pats: packing.PackedPatterns,
-        opt: torch.optim.Optimizer,
+        opt: FlatRprop,
         flat: torch.Tensor | None = None,
         nets: QNets | None = None,
     ) -> float:
         """One sweep: fresh targets, then ``epochs`` Rprop epochs; return the mean loss.
 
+        :class:`FlatRprop` is ``torch.optim.Rprop``'s update bit for bit, in fewer calls.
         ``flat``: the sweep's targets, if already computed (the twin nets fit the same);
         ``nets``: the nets to fit (default: the trainer's).
         """
@@ -499,7 +498,7 @@ class CounterfactualFit:
         targets = [flat[b.target_index] for b in pats.batches]
         per = torch.full((1,), math.nan)
         for _ in range(trainer.config.epochs):
-            opt.zero_grad(set_to_none=False)
+            opt.zero_grad()
             per = packing.losses(fitted, pats.batches, targets)
             per.sum().backward()
             opt.step()
@@ -547,10 +546,10 @@ class ProjectionFit:
                 target = r[idx] + cfg.gamma * torch.where(stop, torch.zeros_like(nxt), nxt)
                 target = target.clamp(trainer.v_lo, trainer.v_hi)
             xs, acts = s[idx], a[idx]
-            opt = torch.optim.Rprop(nets.parameters(), lr=cfg.rprop_lr)
+            opt = FlatRprop(nets.parameters(), lr=cfg.rprop_lr)
             loss = torch.zeros(())
             for _ in range(cfg.epochs):
-                opt.zero_grad(set_to_none=False)
+                opt.zero_grad()
                 pred = nets.forward_one(xs, q).gather(1, acts[:, None]).squeeze(1)
                 loss = torch.mean(nets.fit_loss(pred, target))
                 loss.backward()
@@ -792,11 +791,11 @@ class Trainer:
         nets, mask_t, dev = self.nets, self.mask_t, self.device
 
         def values(s: np.ndarray, q: np.ndarray) -> np.ndarray:
-            with torch.no_grad():
+            with torch.inference_mode():
                 st = torch.as_tensor(s, dtype=torch.float32, device=dev)
-                qt = torch.as_tensor(q, device=dev).long()
-                v = masked_values(nets(st, qt), mask_t[qt])
-            return v.cpu().double().numpy()
+                qt = torch.as_tensor(np.asarray(q, dtype=np.int64), device=dev)
+                v = masked_values(nets.forward(st, qt), mask_t[qt])
+                return v.cpu().double().numpy()
 
         return values
 
@@ -1043,10 +1042,11 @@ def make_greedy(
     mask_t = torch.as_tensor(mask, device=dev)
 
     def choose(s: np.ndarray, q: np.ndarray) -> np.ndarray:
-        with torch.no_grad():
+        # inference_mode and the plain forward: the same values, fewer Python-level steps
+        with torch.inference_mode():
             st = torch.as_tensor(s, dtype=torch.float32, device=dev)
-            qt = torch.as_tensor(q, device=dev).long()
-            return masked_argmax(nets(st, qt), mask_t[qt]).cpu().numpy().astype(np.int64)
+            qt = torch.as_tensor(np.asarray(q, dtype=np.int64), device=dev)
+            return masked_argmax(nets.forward(st, qt), mask_t[qt]).cpu().numpy()
 
     return choose
 
