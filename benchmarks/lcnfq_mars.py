@@ -210,6 +210,7 @@ def main(argv: list[str] | None = None) -> int:
         slowest = max(col["seconds"])
         print(
             f"{'':6} speed-up {speed:.1f}x (mean time), slowest seed {slowest:.2f} s, "
+            f"mean CPU {statistics.fmean(col['cpu']):.2f} s, "
             f"worst seed success {100 * worst:.0f} %"
         )
     return 0
