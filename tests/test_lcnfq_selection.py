@@ -239,3 +239,34 @@ def test_twin_training_is_reproducible_and_resumable() -> None:
         Trainer(bridge_product(), cfg).load_state_dict(
             {k: v for k, v in snap.items() if k != "twin"}
         )
+
+
+# ---------------------------------------------------------------------- the benchmark driver
+def _bench() -> object:
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "lcnfq_mars.py"
+    spec = importlib.util.spec_from_file_location("lcnfq_mars_bench", path)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_bench_config_overrides_parse_literals_and_refuse_unknown_keys() -> None:
+    """``--config KEY=VALUE`` reaches LcnfqConfig typed; a typo is refused, not ignored."""
+    bench = _bench()
+    got = bench.parse_overrides(["twin=True", "fit_clip=1.0", "fit_space=log"])  # type: ignore[attr-defined]
+    assert got == {"twin": True, "fit_clip": 1.0, "fit_space": "log"}
+    with pytest.raises(SystemExit, match="twinn"):
+        bench.parse_overrides(["twinn=True"])  # type: ignore[attr-defined]
+
+
+def test_bench_per_seed_table_marks_and_counts_the_seeds_below_the_threshold() -> None:
+    bench = _bench()
+    row = {"samples": 10, "env_steps": 20, "cycles": 3, "seconds": 1.0, "cpu": 0.5, "stop": "x"}
+    per = [{**row, "seed": 0, "success": 1.0}, {**row, "seed": 1, "success": 0.97}]
+    text = bench.per_seed_table("exp1", per, 0.99)  # type: ignore[attr-defined]
+    assert "| 1 | **97 %** |" in text and "| 0 | 100 % |" in text
+    assert "1 of 2 seeds reach >= 99 %" in text
