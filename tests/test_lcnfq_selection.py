@@ -270,3 +270,24 @@ def test_bench_per_seed_table_marks_and_counts_the_seeds_below_the_threshold() -
     text = bench.per_seed_table("exp1", per, 0.99)  # type: ignore[attr-defined]
     assert "| 1 | **97 %** |" in text and "| 0 | 100 % |" in text
     assert "1 of 2 seeds reach >= 99 %" in text
+
+
+# ---------------------------------------------------------------------- patience and budget
+def test_patience_waits_for_the_sample_budget_when_asked() -> None:
+    """With ``patience_after_budget`` no-improvement never stops a run that can still collect.
+
+    Breaks if the flag is ignored (patience 1 would stop the bridge within a few cycles),
+    or if it also holds back the rule once the budget is spent (then it must act exactly
+    as without the flag).
+    """
+    base = {**FAST.to_dict(), "patience": 1, "cycles": 6, "stop_after_perfect": None}
+    open_budget = LcnfqConfig(**{**base, "patience_after_budget": True, "max_samples": 10**6})
+    res = Trainer(bridge_product(), open_budget).run()
+    assert len(res.history) == 6 and res.stop_reason.startswith("cycle budget")
+    plain = Trainer(bridge_product(), LcnfqConfig(**{**base, "max_samples": 50})).run()
+    spent = LcnfqConfig(**{**base, "max_samples": 50, "patience_after_budget": True})
+    waited = Trainer(bridge_product(), spent).run()
+    assert plain.stop_reason.startswith("no improvement")
+    assert [r.to_dict() | {"seconds": 0} for r in waited.history] == [
+        r.to_dict() | {"seconds": 0} for r in plain.history
+    ]

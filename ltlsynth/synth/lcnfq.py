@@ -230,6 +230,8 @@ class LcnfqConfig:
     #: Stop when the ranking score (the Wilson lower bound of the test success) has not
     #: improved for this many cycles (once it is > 0).
     patience: int = 10
+    #: Apply ``patience`` only once the sample budget (``max_samples``) is spent.
+    patience_after_budget: bool = False
     #: Stop once this many cycles' greedy policies succeeded in every test run and every
     #: confirmation run; None: off.
     stop_after_perfect: int | None = 3
@@ -771,12 +773,24 @@ class Trainer:
             self.best_nets.load_state_dict(self.nets.state_dict())
 
     def _apply_stopping_rules(self) -> None:
+        """Stop on confirmed success, on no improvement, or at the cycle budget.
+
+        With ``patience_after_budget`` the no-improvement rule waits until the sample budget
+        is spent: a policy that has not been confirmed while experience can still be
+        collected is not given up on (the budget caps the samples of a hard seed; it is
+        the mean over seeds that the paper's figure compares with).
+        """
         cfg = self.config
         self.cycle += 1
         done_after = cfg.stop_after_perfect
+        spent = (
+            not cfg.patience_after_budget
+            or cfg.max_samples is None
+            or len(self.experience) >= cfg.max_samples
+        )
         if done_after is not None and self.perfect_cycles >= done_after:
             self.stop_reason = f"every test run succeeded in {done_after} cycles"
-        elif self.best_success > 0 and self.since_improvement >= cfg.patience:
+        elif spent and self.best_success > 0 and self.since_improvement >= cfg.patience:
             self.stop_reason = f"no improvement for {cfg.patience} cycles"
         elif self.cycle >= cfg.cycles:
             self.stop_reason = f"cycle budget ({cfg.cycles})"
