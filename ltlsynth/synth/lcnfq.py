@@ -231,7 +231,7 @@ class LcnfqConfig:
     #: improved for this many cycles (once it is > 0).
     patience: int = 10
     #: Apply ``patience`` only once the sample budget (``max_samples``) is spent.
-    patience_after_budget: bool = False
+    patience_after_budget: bool = True
     #: Stop once this many cycles' greedy policies succeeded in every test run and every
     #: confirmation run; None: off.
     stop_after_perfect: int | None = 3
