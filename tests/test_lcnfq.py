@@ -313,7 +313,7 @@ def test_corridor_reaches_its_optimum() -> None:
 
     env = load_env("corridor")
     horizon = 40
-    optimum = env.bounded_value("F goal & G !hole", horizon)
+    optimum = env.bounded_value("F goal & G !hole", horizon)  # type: ignore[attr-defined]
     p = Product(env, reach_avoid(), {"t": "goal", "u": "hole"})
     config = LcnfqConfig(
         hidden=16,
@@ -495,7 +495,7 @@ def test_log_values_need_non_negative_rewards() -> None:
         Trainer(p, LcnfqConfig(**{**FAST.to_dict(), "value_map": "log"}))
     for bad in ({"value_map": "sqrt"}, {"log_offset": 0.0}, {"explore_uniform": 1.5}):
         with pytest.raises(LtlsynthError, match="bad LCNFQ option"):
-            LcnfqConfig(**bad)  # type: ignore[arg-type]
+            LcnfqConfig(**bad)
 
 
 def test_log_values_learn_the_bridge() -> None:
@@ -523,7 +523,7 @@ def test_uniform_share_lets_count_exploration_stay() -> None:
     shares = {}
     for share in (0.0, 1.0):
         e = ExperienceSet(2)
-        lo, hi = p.env.bounds()
+        lo, hi = p.env.bounds()  # type: ignore[attr-defined]
         counts = VisitCounts.grid(lo, hi, 4.0, p.num_q)
         rng = np.random.default_rng(3)
         for _ in range(3):
