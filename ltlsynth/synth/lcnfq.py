@@ -24,15 +24,18 @@ The algorithm of Section 3, as this module runs it, one *cycle* at a time:
    target of the rover) is trained on all the samples from the first cycle on.  All nets are
    then fitted together (:meth:`Trainer._fit_counterfactual`); ``fit="projection"`` is
    the paper's plain projection with its backward schedule.
-3. **Evaluate.**  Run the greedy policy on a fixed, seeded set of ``test_runs`` runs of
-   ``test_horizon`` steps and record its *success* (see :func:`rollout`), the value
-   ``U(s0) = max_a B_q0(s0, a)`` (mean over the test runs' start states), the samples used,
+3. **Evaluate.**  Run the greedy policy on ``test_runs`` fresh runs of ``test_horizon``
+   steps (new draws every cycle) and, when all of them succeed, on ``confirm_runs`` more
+   (:meth:`Trainer._evaluate`, a two-stage sequential test); record its *success* over all of
+   them (see :func:`rollout`), its Wilson lower bound (:func:`wilson_lower`), the value
+   ``U(s0) = max_a B_q0(s0, a)`` (mean over a fixed set of start states), the samples used,
    every env step so far (the test runs' included: they are environment interaction too)
    and the time.
-4. **Stop** when the greedy success has not improved for ``patience`` cycles, when
-   ``stop_after_perfect`` cycles have succeeded in every test run, or at the cycle budget
-   (the sample budget stops collection, not training).  No rule reads the wall clock.  The
-   result is the best greedy policy seen (highest test success; the later one on ties).
+4. **Stop** when the ranking score has not improved for ``patience`` cycles, when
+   ``stop_after_perfect`` cycles have succeeded in every test and confirmation run, or at the
+   cycle budget (the sample budget stops collection, not training).  No rule reads the wall
+   clock.  The result is the greedy policy with the best evidence seen (the highest Wilson
+   lower bound of its success; the later one on ties).
 
 How the defaults differ from the paper, and the measurements behind them: ``docs/lcnfq.md``.
 
@@ -70,6 +73,7 @@ from ltlsynth.synth.experience import (
     VisitCounts,
     collect_episodes,
     counterfactual,
+    hopeless_letters,
     mask_table,
 )
 from ltlsynth.synth.protocol import BoundedEnv, EnvLike, ProductLike
@@ -96,6 +100,7 @@ __all__ = [
     "rollout",
     "stream",
     "train",
+    "wilson_lower",
 ]
 
 
@@ -105,7 +110,9 @@ __all__ = [
 #: "train" is the one sequential stream of collection (exploration and env noise).
 STREAMS: dict[str, int] = {
     "train": 0,
-    "test": 1,  # the trainer's greedy test runs after each cycle (the same every cycle)
+    "test": 1,  # the trainer's greedy test runs after each cycle (fresh each cycle)
+    "confirm": 3,  # the confirmation runs of a cycle whose test runs all succeeded
+    "twin": 4,  # the initial weights of the twin nets (``twin``)
     "evaluate": 2,  # pipeline.evaluate's Monte Carlo runs
     "reward_noise": 5,  # the random reward term of counterfactual rows (per cycle)
     "probe": 7,  # start states that scale the inputs of an env without declared bounds
@@ -142,8 +149,15 @@ class LcnfqConfig:
     value_map: str = "log"
     #: The offset c of the log value map, as a fraction of the largest value.
     log_offset: float = 1e-3
+    #: The residual the log map's fit squares: "relative" ``(Q - y) / (Q + c)`` or "log"
+    #: ``log(Q + c) - log(y + c)`` (:meth:`QNets.fit_error`).
+    fit_space: str = "relative"
     #: Huber threshold of the fit's residual (:meth:`QNets.fit_loss`); None: plain squares.
     fit_clip: float | None = None
+    #: Clipped double Q (Fujimoto, van Hoof, Meger, ICML 2018): a second set of nets with
+    #: its own initial weights is fitted on the same targets, and a target bootstraps from
+    #: ``min`` of the two nets at the first set's greedy action.
+    twin: bool = False
     #: Start every net's output layer at zero (every value 0, the lower end of the range).
     zero_init: bool = True
 
@@ -172,6 +186,10 @@ class LcnfqConfig:
     #: Share of exploratory actions drawn uniformly instead of by the counts (count guidance
     #: alone almost never tries "stay", the action a "stay there" property needs).
     explore_uniform: float = 0.5
+    #: End an exploration run that died or can no longer earn any reward on the letters seen
+    #: so far (:func:`~ltlsynth.synth.experience.hopeless_letters`: the unsafe trap) and
+    #: start a fresh one in its place.
+    restart_hopeless: bool = False
     #: Count-guided exploration tries first the action least tried from the current cell at
     #: q (then the least-visited lookahead cell).
     count_actions: bool = False
@@ -193,17 +211,29 @@ class LcnfqConfig:
     support_max: bool = False
 
     # -- evaluation and stopping -------------------------------------------------------
-    #: Greedy test runs after each cycle (their env steps are counted in ``env_steps``).
+    #: Greedy test runs after each cycle, fresh draws every cycle (their env steps are
+    #: counted in ``env_steps``).
     test_runs: int = 20
+    #: When every test run of a cycle succeeded, this many more fresh runs confirm it (a
+    #: sequential test: the extra runs are spent only on policies that look perfect); None:
+    #: no confirmation.
+    confirm_runs: int | None = 100
+    #: The one-sided normal quantile of the Wilson lower bound that ranks the cycles'
+    #: policies by their test evidence (1.645: 95 %).
+    confidence_z: float = 1.645
     #: Steps H of a test run (a spec's ``horizon``); None: the episode length.
     test_horizon: int | None = None
     #: Most cycles (a spec's ``cycles``).
     cycles: int = 40
     #: Most experience samples (a spec's ``samples``); None: no limit.
     max_samples: int | None = None
-    #: Stop when the test success has not improved for this many cycles (once it is > 0).
+    #: Stop when the ranking score (the Wilson lower bound of the test success) has not
+    #: improved for this many cycles (once it is > 0).
     patience: int = 10
-    #: Stop once this many cycles' greedy policies succeeded in every test run; None: off.
+    #: Apply ``patience`` only once the sample budget (``max_samples``) is spent.
+    patience_after_budget: bool = True
+    #: Stop once this many cycles' greedy policies succeeded in every test run and every
+    #: confirmation run; None: off.
     stop_after_perfect: int | None = 3
 
     # -- execution ---------------------------------------------------------------------
@@ -220,6 +250,7 @@ class LcnfqConfig:
             (self.value_map in VALUE_MAPS, f"value_map must be one of {VALUE_MAPS}"),
             (0.0 < self.log_offset < 1.0, "log_offset must be in (0, 1)"),
             (self.fit_clip is None or self.fit_clip > 0, "fit_clip must be > 0"),
+            (self.fit_space in ("relative", "log"), "fit_space must be relative or log"),
             (0.0 <= self.gamma < 1.0, "gamma (the discount) must be in [0, 1)"),
             (self.episodes >= 1, "episodes must be >= 1"),
             (self.episode_length >= 1, "episode_length must be >= 1"),
@@ -243,6 +274,8 @@ class LcnfqConfig:
             (self.epochs >= 0, "epochs must be >= 0"),
             (self.rprop_lr > 0, "rprop_lr must be > 0"),
             (self.test_runs >= 1, "test_runs must be >= 1"),
+            (self.confirm_runs is None or self.confirm_runs >= 1, "confirm_runs must be >= 1"),
+            (self.confidence_z >= 0, "confidence_z must be >= 0"),
             (self.test_horizon is None or self.test_horizon >= 1, "test_horizon must be >= 1"),
             (self.cycles >= 1, "cycles must be >= 1"),
             (self.max_samples is None or self.max_samples >= 1, "max_samples must be >= 1"),
@@ -304,6 +337,12 @@ class CycleRecord:
     eval_steps: int = 0
     #: Every env step so far: the experience samples plus ``eval_steps``.
     env_steps: int = 0
+    #: Greedy runs this cycle's policy was judged on (test runs plus confirmation runs);
+    #: ``success_rate`` is over all of them.
+    test_count: int = 0
+    #: The Wilson lower bound of ``success_rate`` over ``test_count`` runs: what ranks the
+    #: cycles' policies.
+    score: float = 0.0
 
     def to_dict(self) -> dict[str, float | int]:
         """A plain dict for the training history."""
@@ -422,25 +461,47 @@ class CounterfactualFit:
         pats = packing.pack(trainer.counterfactual_set(), trainer.nets, trainer.device)
         if not pats.batches:
             return math.nan
-        carried = FlatRprop(trainer.nets.parameters(), lr=cfg.rprop_lr) if cfg.rprop_carry else None
+
+        def rprop(nets: QNets) -> FlatRprop:
+            return FlatRprop(nets.parameters(), lr=cfg.rprop_lr)
+
+        twin = trainer.twin
+        carried = rprop(trainer.nets) if cfg.rprop_carry else None
+        twin_carried = rprop(twin) if twin is not None and cfg.rprop_carry else None
         loss = math.nan
         for _ in range(cfg.sweeps):
-            opt = carried or FlatRprop(trainer.nets.parameters(), lr=cfg.rprop_lr)
-            loss = self.sweep(trainer, pats, opt)
+            opt = carried or rprop(trainer.nets)
+            if twin is None:
+                loss = self.sweep(trainer, pats, opt)
+                continue
+            twin_opt = twin_carried or rprop(twin)
+            flat = trainer.targets(pats.cf)
+            loss = self.sweep(trainer, pats, opt, flat)
+            self.sweep(trainer, pats, twin_opt, flat, nets=twin)
         return loss
 
     @staticmethod
-    def sweep(trainer: Trainer, pats: packing.PackedPatterns, opt: FlatRprop) -> float:
+    def sweep(
+        trainer: Trainer,
+        pats: packing.PackedPatterns,
+        opt: FlatRprop,
+        flat: torch.Tensor | None = None,
+        nets: QNets | None = None,
+    ) -> float:
         """One sweep: fresh targets, then ``epochs`` Rprop epochs; return the mean loss.
 
         :class:`FlatRprop` is ``torch.optim.Rprop``'s update bit for bit, in fewer calls.
+        ``flat``: the sweep's targets, if already computed (the twin nets fit the same);
+        ``nets``: the nets to fit (default: the trainer's).
         """
-        flat = trainer.targets(pats.cf)
+        if flat is None:
+            flat = trainer.targets(pats.cf)
+        fitted = trainer.nets if nets is None else nets
         targets = [flat[b.target_index] for b in pats.batches]
         per = torch.full((1,), math.nan)
         for _ in range(trainer.config.epochs):
             opt.zero_grad()
-            per = packing.losses(trainer.nets, pats.batches, targets)
+            per = packing.losses(fitted, pats.batches, targets)
             per.sum().backward()
             opt.step()
         return float(per.detach().mean())
@@ -560,7 +621,26 @@ class Trainer:
             value_offset=offset,
         ).to(self.device)
         self.nets.clip = cfg.fit_clip
+        self.nets.log_fit = cfg.fit_space == "log"
         self.best_nets = copy.deepcopy(self.nets)
+        self.twin: QNets | None = None
+        if cfg.twin:
+            twin_seed = int(stream(cfg.seed, "twin").integers(2**62))
+            self.twin = QNets(
+                p.num_q,
+                p.env.state_dim,
+                p.num_actions,
+                cfg.hidden,
+                activation=cfg.activation,
+                low=box[0],
+                high=box[1],
+                generator=torch.Generator().manual_seed(twin_seed),
+                zero_output=cfg.zero_init,
+                value_map=cfg.value_map,
+                value_offset=offset,
+            ).to(self.device)
+            self.twin.clip = self.nets.clip
+            self.twin.log_fit = self.nets.log_fit
         self.experience = ExperienceSet(p.env.state_dim)
         self.count_box = box
         self.mask = mask_table(p)
@@ -593,17 +673,41 @@ class Trainer:
         t0 = time.perf_counter()
         eps = self._collect()
         loss = self.fitter.fit(self)
-        res = rollout(
-            self.product,
-            self.greedy(),
-            self.config.test_runs,
-            self.config.horizon,
-            self._test_rng(),
-        )
+        res = self._evaluate()
         rec = self._record(eps, loss, res, time.perf_counter() - t0)
         self._keep_best(rec)
         self._apply_stopping_rules()
         return rec
+
+    def _evaluate(self) -> RolloutResult:
+        """Judge the greedy policy on fresh test runs, confirming a perfect-looking one.
+
+        Every cycle draws its own test runs (``stream(seed, "test", cycle)``): judged on the
+        same runs every cycle, a policy that fails 3-4 % of fresh runs passes them by
+        chance in some cycle, and the stopping rule and the choice of the kept policy
+        overfit those runs.  When all ``test_runs`` succeed, ``confirm_runs`` more are drawn
+        (a two-stage sequential test, so the extra environment steps go only to candidates);
+        the cycle's evidence is all of them together.
+        """
+        cfg, choose = self.config, self.greedy()
+        res = rollout(
+            self.product, choose, cfg.test_runs, cfg.horizon, stream(cfg.seed, "test", self.cycle)
+        )
+        if cfg.confirm_runs is not None and bool(res.success.all()):
+            more = rollout(
+                self.product,
+                choose,
+                cfg.confirm_runs,
+                cfg.horizon,
+                stream(cfg.seed, "confirm", self.cycle),
+            )
+            res = RolloutResult(
+                success=np.concatenate([res.success, more.success]),
+                hits=np.concatenate([res.hits, more.hits]),
+                alive=np.concatenate([res.alive, more.alive]),
+                steps=res.steps + more.steps,
+            )
+        return res
 
     def _collect(self) -> float:
         """Add this cycle's exploration episodes to E (within the budget); return ε."""
@@ -623,6 +727,7 @@ class Trainer:
                 hold=cfg.explore_hold,
                 counts=self._visit_counts(),
                 uniform_share=cfg.explore_uniform,
+                restart=self._hopeless() if cfg.restart_hopeless else None,
             )
         if self.cycle == 0 and len(self.experience):
             self._scale_from_data()
@@ -640,31 +745,52 @@ class Trainer:
             seconds=self.seconds + seconds,
             eval_steps=eval_steps,
             env_steps=len(self.experience) + eval_steps,
+            test_count=int(res.success.size),
+            score=wilson_lower(
+                int(res.success.sum()), int(res.success.size), self.config.confidence_z
+            ),
         )
         self.seconds = rec.seconds
         self.history.append(rec)
         return rec
 
     def _keep_best(self, rec: CycleRecord) -> None:
-        """Keep the nets of the best test success so far (the later on ties)."""
+        """Keep the nets of the best test evidence so far (the later on ties).
+
+        Policies are ranked by the Wilson lower bound of their success (``rec.score``), not
+        by the raw rate: 20 of 20 is weaker evidence than 119 of 120.  A cycle counts as
+        perfect when every one of its runs, the confirmation runs included, succeeded.
+        """
         if rec.success_rate >= 1.0:
             self.perfect_cycles += 1
-        if rec.success_rate > self.best_success:
+        if rec.score > self.best_success:
             self.since_improvement = 0
         else:
             self.since_improvement += 1
-        if rec.success_rate >= self.best_success:
-            self.best_success = rec.success_rate
+        if rec.score >= self.best_success:
+            self.best_success = rec.score
             self.best_cycle = rec.cycle
             self.best_nets.load_state_dict(self.nets.state_dict())
 
     def _apply_stopping_rules(self) -> None:
+        """Stop on confirmed success, on no improvement, or at the cycle budget.
+
+        With ``patience_after_budget`` the no-improvement rule waits until the sample budget
+        is spent: a policy that has not been confirmed while experience can still be
+        collected is not given up on (the budget caps the samples of a hard seed; it is
+        the mean over seeds that the paper's figure compares with).
+        """
         cfg = self.config
         self.cycle += 1
         done_after = cfg.stop_after_perfect
+        spent = (
+            not cfg.patience_after_budget
+            or cfg.max_samples is None
+            or len(self.experience) >= cfg.max_samples
+        )
         if done_after is not None and self.perfect_cycles >= done_after:
             self.stop_reason = f"every test run succeeded in {done_after} cycles"
-        elif self.best_success > 0 and self.since_improvement >= cfg.patience:
+        elif spent and self.best_success > 0 and self.since_improvement >= cfg.patience:
             self.stop_reason = f"no improvement for {cfg.patience} cycles"
         elif self.cycle >= cfg.cycles:
             self.stop_reason = f"cycle budget ({cfg.cycles})"
@@ -688,14 +814,25 @@ class Trainer:
         return values
 
     def value_s0(self, nets: QNets | None = None) -> float:
-        """``U(s0) = max_a B_q0(s0, a)``, averaged over the fixed test runs' start states."""
+        """``U(s0) = max_a B_q0(s0, a)``, averaged over a fixed set of start states."""
         n = self.nets if nets is None else nets
-        batch = self.product.reset(self.config.test_runs, self._test_rng())
+        batch = self.product.reset(self.config.test_runs, stream(self.config.seed, "test"))
         with torch.no_grad():
             st = torch.as_tensor(batch.s, dtype=torch.float32, device=self.device)
             qt = torch.as_tensor(batch.q, device=self.device).long()
             v = masked_max(n(st, qt), self.mask_t[qt])
         return float(v.mean())
+
+    def _hopeless(self) -> np.ndarray:
+        """The letters at which an exploration run is restarted (from the letters in E)."""
+        p, e = self.product, self.experience
+        nv = np.asarray(p.delta).shape[1]
+        seen = np.zeros(nv, dtype=bool)
+        if len(e):
+            states = np.concatenate([e.s, e.s2])
+            letters = p.labels_to_valuation(p.env.labels_batch(states))
+            seen[np.asarray(letters, dtype=np.int64)] = True
+        return hopeless_letters(p, seen)
 
     def _visit_counts(self) -> VisitCounts | None:
         """The visit counts of the experience so far (None unless ``explore_counts`` is set)."""
@@ -711,9 +848,6 @@ class Trainer:
         counts.add(self.experience.s, self.experience.q, self.experience.a)
         return counts
 
-    def _test_rng(self) -> np.random.Generator:
-        return stream(self.config.seed, "test")
-
     def _scale_from_data(self) -> None:
         """Fix the input box to the states seen in the first collection round (+25% margin)."""
         e = self.experience
@@ -722,6 +856,8 @@ class Trainer:
         margin = np.maximum(0.25 * (hi - lo), 1e-3)
         self.nets.set_input_box(lo - margin, hi + margin)
         self.best_nets.set_input_box(lo - margin, hi + margin)
+        if self.twin is not None:
+            self.twin.set_input_box(lo - margin, hi + margin)
 
     # ------------------------------------------------------------------ fitting helpers
     def counterfactual_set(self) -> CounterfactualSet:
@@ -768,6 +904,14 @@ class Trainer:
         mask = self.mask_t[:, None, :]
         if support is not None:
             mask = mask & support[None, :, :]
+        if self.twin is not None:
+            # clipped double Q: the first nets choose, the smaller of the two values counts
+            first = self.nets.forward_all(s)
+            best = masked_argmax(first, mask)[..., None]  # [Q, N, 1]
+            pair = torch.minimum(first.gather(2, best), self.twin.forward_all(s).gather(2, best))
+            values = self.nets.to_value(pair.squeeze(2))
+            none = ~mask.expand_as(first).any(dim=2)
+            return torch.where(none, torch.zeros_like(values), values)
         scores = masked_max(self.nets.forward_all(s), mask, empty=math.nan)
         values = self.nets.to_value(scores)
         return torch.where(torch.isnan(values), torch.zeros_like(values), values)
@@ -825,6 +969,11 @@ class Trainer:
             "config": self.config.to_dict(),
             "nets": {k: v.detach().cpu() for k, v in self.nets.state_dict().items()},
             "best_nets": {k: v.detach().cpu() for k, v in self.best_nets.state_dict().items()},
+            **(
+                {}
+                if self.twin is None
+                else {"twin": {k: v.detach().cpu() for k, v in self.twin.state_dict().items()}}
+            ),
             "experience": {
                 k: (torch.from_numpy(np.ascontiguousarray(v)) if isinstance(v, np.ndarray) else v)
                 for k, v in self.experience.to_dict().items()
@@ -844,6 +993,8 @@ class Trainer:
         """Restore a snapshot taken by :meth:`state_dict` (same product and architecture)."""
         self.nets.load_state_dict({k: v.to(self.device) for k, v in d["nets"].items()})
         self.best_nets.load_state_dict({k: v.to(self.device) for k, v in d["best_nets"].items()})
+        if self.twin is not None:
+            self.twin.load_state_dict({k: v.to(self.device) for k, v in d["twin"].items()})
         ex = {
             k: (v.numpy() if isinstance(v, torch.Tensor) else v) for k, v in d["experience"].items()
         }
@@ -880,6 +1031,21 @@ def _rng_state_from_plain(state: dict[str, Any]) -> dict[str, Any]:
         return x
 
     return dict(conv(state))
+
+
+def wilson_lower(successes: int, runs: int, z: float) -> float:
+    """The Wilson score interval's lower end for ``successes`` of ``runs`` (0 for no runs).
+
+    Wilson, "Probable inference, the law of succession, and statistical inference", JASA
+    1927.  Unlike the raw rate it grows with the number of runs at the same rate, so more
+    evidence of the same success ranks higher.
+    """
+    if runs <= 0:
+        return 0.0
+    p, z2 = successes / runs, z * z
+    centre = p + z2 / (2 * runs)
+    spread = z * math.sqrt(p * (1 - p) / runs + z2 / (4 * runs * runs))
+    return max(0.0, (centre - spread) / (1 + z2 / runs))
 
 
 def make_greedy(
