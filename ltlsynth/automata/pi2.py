@@ -1,0 +1,246 @@
+"""Deterministic Büchi automata for the Π2 (safety–co-safety) fragment of LTL.
+
+A formula is in the syntactic Π2 fragment when every least-fixpoint operator (``F``, ``U``,
+``M``) in it has a co-safe operand: the greatest-fixpoint operators ``G R W`` may enclose
+co-safe formulas, never the other way round (``G (a | F b)``, ``(F a) W b``; not ``F G a``).
+Such a formula is recognised by a deterministic Büchi automaton (Manna, Pnueli 1990;
+Esparza, Křetínský, Sickert, JACM 2020, "A unified translation of linear temporal logic to
+ω-automata", Sec. 6, where the Π2 fragment gets a DBA built on the "after" function).  A DBA
+is good for MDPs trivially (it is deterministic), and it needs no jumps.
+
+The construction is the breakpoint construction on unfolded af-states of Sickert's thesis
+(TU Munich 2019, Sec. 5.2) as Owl implements it for its portfolio (Křetínský, Meggendorfer,
+Sickert, ATVA 2018; Owl's ``SafetyCoSafety``).  A state is a pair ``(A, R)``:
+
+* ``A`` is the unfolding of ``af(φ, u)`` for the prefix ``u`` read so far: a Boolean
+  combination of *now-literals* (APs of the next letter) and *next-atoms* ``X χ``, where
+  ``unfold(F ψ) = unfold(ψ) | X F ψ``, ``unfold(G ψ) = unfold(ψ) & X G ψ`` and so on.  Reading
+  a letter evaluates the literals and strips the ``X``; a word ``σ w`` satisfies ``A`` iff
+  ``w`` satisfies ``step(A, σ)``.  ``A`` false: the run dies.  Two states are the same when
+  their unfoldings are propositionally equivalent (so ``G ψ`` and ``G ψ & ψ`` are one state,
+  which plain af-states keep apart).
+* ``R`` is the co-safety obligation under watch: ``A`` with every next-atom whose operand is
+  not co-safe replaced by ``true`` (the runs of the alternating weak automaton of ``φ`` that
+  sit in its rejecting, co-safe states), stepped along with ``A``.  When ``R`` becomes
+  ``true`` every watched obligation has been met: the edge is marked (a breakpoint) and ``R``
+  is taken afresh from ``A``.
+
+Correct because ``φ`` is Π2: a word violates ``φ`` iff some run of the weak alternating
+automaton either reaches ``false`` (then ``A`` does) or stays forever in co-safe states,
+i.e. an obligation ``F``/``U``/``M`` is never met; that obligation is in ``A`` from some
+time on and so in every ``R`` taken afterwards, which then never becomes ``true``.
+Conversely, with every run of the weak automaton leaving the co-safe states after finitely
+many steps, every ``R`` is met after finitely many letters.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+from ltlsynth.automata import guards as Gd
+from ltlsynth.automata.af import (
+    D_FALSE,
+    D_TRUE,
+    Clause,
+    Dnf,
+    _Build,
+    canonical,
+    dnf_and,
+    dnf_or,
+    to_dnf,
+)
+from ltlsynth.automata.automaton import Automaton, Edge
+from ltlsynth.automata.constructors import is_cosafety
+from ltlsynth.ltl.formula import (
+    Ap,
+    Constant,
+    F,
+    Formula,
+    G,
+    M,
+    Not,
+    R,
+    U,
+    W,
+    X,
+)
+
+__all__ = ["is_pi2", "pi2_dba"]
+
+
+def is_pi2(f: Formula) -> bool:
+    """Whether the NNF formula ``f`` is in the syntactic Π2 fragment (``F U M`` only co-safe)."""
+    return all(is_cosafety(s) for s in f.subformulas() if isinstance(s, F | U | M))
+
+
+class _Unfolder:
+    """Unfolding and letter steps on DNFs over now-literals and next-atoms ``X χ``."""
+
+    def __init__(self) -> None:
+        self._unf: dict[Formula, Dnf] = {}
+        self._step: dict[tuple[Dnf, frozenset[str]], Dnf] = {}
+        self._cos: dict[Formula, bool] = {}
+
+    def unfold(self, f: Formula) -> Dnf:
+        """The unfolding of ``f``: one step of the fixpoint equations, ``X`` kept as atoms."""
+        r = self._unf.get(f)
+        if r is not None:
+            return r
+        if isinstance(f, Constant):
+            r = to_dnf(f)
+        elif isinstance(f, Ap | Not | X):
+            r = frozenset({frozenset({f})})
+        elif isinstance(f, F | G | U | W | R | M):
+            me = frozenset({frozenset({X(f)})})
+            if isinstance(f, F):
+                r = dnf_or(self.unfold(f.arg), me)
+            elif isinstance(f, G):
+                r = dnf_and(self.unfold(f.arg), me)
+            elif isinstance(f, U | W):
+                r = dnf_or(self.unfold(f.right), dnf_and(self.unfold(f.left), me))
+            else:
+                r = dnf_and(self.unfold(f.right), dnf_or(self.unfold(f.left), me))
+        else:  # And / Or
+            r = self.unfold_dnf(to_dnf(f))
+        self._unf[f] = r
+        return r
+
+    def unfold_dnf(self, d: Dnf) -> Dnf:
+        """The unfolding of a DNF over atoms."""
+        out = D_FALSE
+        for c in d:
+            r = D_TRUE
+            for a in c:
+                r = dnf_and(r, self.unfold(a))
+                if not r:
+                    break
+            out = dnf_or(out, r)
+        return out
+
+    def step(self, d: Dnf, letter: frozenset[str]) -> Dnf:
+        """Read one letter on an unfolded DNF and unfold the result."""
+        key = (d, letter)
+        r = self._step.get(key)
+        if r is not None:
+            return r
+        out = D_FALSE
+        for c in d:
+            nxt = D_TRUE
+            for a in c:
+                if isinstance(a, Ap):
+                    ok = a.name in letter
+                elif isinstance(a, Not):
+                    ok = a.arg.name not in letter  # type: ignore[attr-defined]
+                else:
+                    continue
+                if not ok:
+                    nxt = D_FALSE
+                    break
+            if not nxt:
+                continue
+            for a in c:
+                if isinstance(a, X):
+                    nxt = dnf_and(nxt, self.unfold(a.arg))
+                    if not nxt:
+                        break
+            out = dnf_or(out, nxt)
+            if out == D_TRUE:
+                break
+        self._step[key] = out
+        return out
+
+    def cosafe(self, f: Formula) -> bool:
+        r = self._cos.get(f)
+        if r is None:
+            r = self._cos[f] = is_cosafety(f)
+        return r
+
+    def rejecting(self, d: Dnf) -> Dnf:
+        """``d`` with every next-atom that is not co-safe replaced by ``true``."""
+        cl: list[Clause] = []
+        for c in d:
+            kept = frozenset(a for a in c if not isinstance(a, X) or self.cosafe(a))
+            if not kept:
+                return D_TRUE
+            cl.append(kept)
+        out = D_FALSE
+        for c in cl:
+            out = dnf_or(out, frozenset({c}))
+        return out
+
+
+def _literal_aps(ds: Iterable[Dnf]) -> set[str]:
+    out: set[str] = set()
+    for d in ds:
+        for c in d:
+            for a in c:
+                if isinstance(a, Ap):
+                    out.add(a.name)
+                elif isinstance(a, Not):
+                    out.add(a.arg.name)  # type: ignore[attr-defined]
+    return out
+
+
+def pi2_dba(
+    f: Formula, *, aps: tuple[str, ...] | None = None, max_states: int = 10_000
+) -> Automaton:
+    """Build a deterministic Büchi automaton for a Π2 formula (see the module docstring).
+
+    Raises ``ValueError`` when ``f`` is not in the fragment and
+    :class:`~ltlsynth.errors.ResourceLimitError` past ``max_states`` states.
+    """
+    if not is_pi2(f):
+        raise ValueError(f"pi2_dba needs a formula of the Π2 fragment, not {f}")
+    aps = tuple(sorted(f.aps())) if aps is None else aps
+    k = len(aps)
+    Gd.check_ap_count(k)
+    pos = {p: i for i, p in enumerate(aps)}
+    u = _Unfolder()
+    b = _Build(str(f), max_states)
+    edges: list[Edge] = []
+    mark = frozenset({0})
+
+    def node(a: Dnf, r: Dnf) -> int:
+        ka, a = canonical(a)
+        kr, r = canonical(r)
+        return b.node((ka, kr), (a, r))
+
+    a0 = u.unfold(f)
+    if not a0:
+        return Automaton(aps=aps, num_states=0, initial=(), edges=(), num_sets=1)
+    node(a0, u.rejecting(a0))
+    while b.queue:
+        src = b.queue.popleft()
+        a, r = b.rep[src]
+        names = sorted(_literal_aps((a, r)), key=pos.__getitem__)  # type: ignore[arg-type]
+        succ: dict[tuple[int, bool], int] = {}
+        for v in range(1 << len(names)):
+            letter = frozenset(p for j, p in enumerate(names) if v >> j & 1)
+            a2 = u.step(a, letter)  # type: ignore[arg-type]
+            if not a2:
+                continue
+            if a2 == D_TRUE:
+                key = (node(D_TRUE, D_TRUE), True)
+            else:
+                r2 = u.step(r, letter)  # type: ignore[arg-type]
+                if r2 == D_TRUE:
+                    key = (node(a2, u.rejecting(a2)), True)
+                elif not r2:  # cannot happen while A implies R; restart the watch
+                    key = (node(a2, u.rejecting(a2)), False)
+                else:
+                    key = (node(a2, r2), False)
+            g = Gd.full(k)
+            for j, p in enumerate(names):
+                g &= Gd.literal(pos[p], k, bool(v >> j & 1))
+            succ[key] = succ.get(key, 0) | g
+        for (dst, hit), g in succ.items():
+            edges.append(Edge(src, g, dst, mark if hit else frozenset()))
+    n = len(b.rep)
+    return Automaton(
+        aps=aps,
+        num_states=n,
+        initial=(0,),
+        edges=tuple(edges),
+        num_sets=1,
+        accepting_part=frozenset(range(n)),
+    )
