@@ -58,6 +58,7 @@ from ltlsynth.automata import minimise as Mn
 from ltlsynth.automata.af import MAX_GUESSES, asymmetric_ldba, g_cosafety_dba
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.automata.constructors import is_cosafety, is_safety, suspendable
+from ltlsynth.automata.pi2 import is_pi2, pi2_dba
 from ltlsynth.automata.tableau import DEFAULT_MAX_STATES, tgba_of
 from ltlsynth.automata.transform import lift_aps
 from ltlsynth.errors import ResourceLimitError
@@ -666,6 +667,11 @@ def ldba_of(
     except ResourceLimitError:
         if not cands:
             pass
+    if is_pi2(f):  # a deterministic Büchi automaton by the breakpoint on unfolded af-states
+        best = min(cands, key=lambda a: a.num_states, default=None)
+        budget = max_states if best is None else min(max_states, max(64, 8 * best.num_states))
+        with contextlib.suppress(ResourceLimitError):
+            cands.append(finish(pi2_dba(f, max_states=budget)))
     best = min(cands, key=lambda a: a.num_states, default=None)
     budget = max_states if best is None else min(max_states, max(64, 8 * best.num_states))
     # The guesses are what the asymmetric construction costs; with a small candidate in hand

@@ -35,15 +35,15 @@ many steps, every ``R`` is met after finitely many letters.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 
 from ltlsynth.automata import guards as Gd
 from ltlsynth.automata.af import (
     D_FALSE,
     D_TRUE,
-    Clause,
     Dnf,
     _Build,
+    _reduce,
     canonical,
     dnf_and,
     dnf_or,
@@ -51,7 +51,9 @@ from ltlsynth.automata.af import (
 )
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.automata.constructors import is_cosafety
+from ltlsynth.errors import ResourceLimitError
 from ltlsynth.ltl.formula import (
+    And,
     Ap,
     Constant,
     F,
@@ -59,6 +61,7 @@ from ltlsynth.ltl.formula import (
     G,
     M,
     Not,
+    Or,
     R,
     U,
     W,
@@ -80,6 +83,9 @@ class _Unfolder:
         self._unf: dict[Formula, Dnf] = {}
         self._step: dict[tuple[Dnf, frozenset[str]], Dnf] = {}
         self._cos: dict[Formula, bool] = {}
+        self._fin: dict[Formula, bool] = {}
+        self._unf_dnf: dict[Dnf, Dnf] = {}
+        self._rej: dict[tuple[Dnf, bool], Dnf] = {}
 
     def unfold(self, f: Formula) -> Dnf:
         """The unfolding of ``f``: one step of the fixpoint equations, ``X`` kept as atoms."""
@@ -106,7 +112,13 @@ class _Unfolder:
         return r
 
     def unfold_dnf(self, d: Dnf) -> Dnf:
-        """The unfolding of a DNF over atoms."""
+        """The unfolding of a DNF over atoms (memoised)."""
+        r = self._unf_dnf.get(d)
+        if r is None:
+            r = self._unf_dnf[d] = self._unfold_dnf(d)
+        return r
+
+    def _unfold_dnf(self, d: Dnf) -> Dnf:
         out = D_FALSE
         for c in d:
             r = D_TRUE
@@ -118,7 +130,10 @@ class _Unfolder:
         return out
 
     def step(self, d: Dnf, letter: frozenset[str]) -> Dnf:
-        """Read one letter on an unfolded DNF and unfold the result."""
+        """Read one letter on an unfolded DNF: the af-successor, not yet unfolded.
+
+        Literals are evaluated and ``X χ`` becomes ``χ``.
+        """
         key = (d, letter)
         r = self._step.get(key)
         if r is not None:
@@ -140,9 +155,9 @@ class _Unfolder:
                 continue
             for a in c:
                 if isinstance(a, X):
-                    nxt = dnf_and(nxt, self.unfold(a.arg))
-                    if not nxt:
-                        break
+                    nxt = dnf_and(nxt, to_dnf(a.arg))
+                if not nxt:
+                    break
             out = dnf_or(out, nxt)
             if out == D_TRUE:
                 break
@@ -155,18 +170,58 @@ class _Unfolder:
             r = self._cos[f] = is_cosafety(f)
         return r
 
-    def rejecting(self, d: Dnf) -> Dnf:
-        """``d`` with every next-atom that is not co-safe replaced by ``true``."""
-        cl: list[Clause] = []
-        for c in d:
-            kept = frozenset(a for a in c if not isinstance(a, X) or self.cosafe(a))
-            if not kept:
-                return D_TRUE
-            cl.append(kept)
-        out = D_FALSE
-        for c in cl:
-            out = dnf_or(out, frozenset({c}))
-        return out
+    def finite(self, f: Formula) -> bool:
+        """Whether ``f`` has no temporal operator but ``X`` (its obligations are transient)."""
+        r = self._fin.get(f)
+        if r is None:
+            r = self._fin[f] = all(
+                isinstance(s, Ap | Not | X | Constant | And | Or) for s in f.subformulas()
+            )
+        return r
+
+    def finite_dnf(self, d: Dnf) -> bool:
+        return all(self.finite(a) for c in d for a in c)
+
+    def rejecting(self, d: Dnf, *, transient: bool = True) -> Dnf:
+        """The co-safety obligations of the af-state ``d`` to watch, unfolded (memoised).
+
+        In the unfolding of ``d``, every atom that is not co-safe is replaced by ``true``:
+        what is left are the obligations of the runs of the weak automaton that sit in
+        co-safe states, those nested in a ``G R W`` atom included (``G a R F b`` unfolds to
+        ``(b | X F b) & ...``).  With ``transient``, so is every ``X`` atom that is not the
+        recurrence ``X T`` of an ``F U M`` formula ``T`` (nor inside one): such a run of the
+        weak automaton leaves its state within a bounded number of steps, so it cannot be
+        the run that stays in co-safe states forever (as in Owl's construction, which drops
+        the ``X`` atoms no other temporal operator holds).
+        """
+        key = (d, transient)
+        r = self._rej.get(key)
+        if r is None:
+            r = self._rej[key] = self._rejecting(d, transient)
+        return r
+
+    def _rejecting(self, d: Dnf, transient: bool) -> Dnf:
+        r = _substitute(self.unfold_dnf(d), lambda a: isinstance(a, Ap | Not) or self.cosafe(a))
+        if not transient:
+            return r
+        prot: set[Formula] = set()
+        for c in r:
+            for a in c:
+                if isinstance(a, X) and isinstance(a.arg, F | U | M):
+                    prot.add(a)
+                    prot.update(s for s in a.arg.subformulas() if isinstance(s, X))
+        return _substitute(r, lambda a: not isinstance(a, X) or a in prot)
+
+
+def _substitute(d: Dnf, keep: Callable[[Formula], bool]) -> Dnf:
+    """``d`` with every atom that ``keep`` refuses replaced by ``true``."""
+    cl = []
+    for c in d:
+        kept = frozenset(a for a in c if keep(a))
+        if not kept:
+            return D_TRUE
+        cl.append(kept)
+    return _reduce(cl)
 
 
 def _literal_aps(ds: Iterable[Dnf]) -> set[str]:
@@ -182,7 +237,12 @@ def _literal_aps(ds: Iterable[Dnf]) -> set[str]:
 
 
 def pi2_dba(
-    f: Formula, *, aps: tuple[str, ...] | None = None, max_states: int = 10_000
+    f: Formula,
+    *,
+    aps: tuple[str, ...] | None = None,
+    max_states: int = 10_000,
+    transient: bool = True,
+    max_work: int | None = None,
 ) -> Automaton:
     """Build a deterministic Büchi automaton for a Π2 formula (see the module docstring).
 
@@ -208,25 +268,35 @@ def pi2_dba(
     a0 = u.unfold(f)
     if not a0:
         return Automaton(aps=aps, num_states=0, initial=(), edges=(), num_sets=1)
-    node(a0, u.rejecting(a0))
+    node(a0, u.rejecting(to_dnf(f), transient=transient))
+    work = 0
     while b.queue:
         src = b.queue.popleft()
         a, r = b.rep[src]
         names = sorted(_literal_aps((a, r)), key=pos.__getitem__)  # type: ignore[arg-type]
+        work += 1 << len(names)
+        if max_work is not None and work > max_work:
+            raise ResourceLimitError(
+                f"the deterministic Büchi automaton of {f} needs more than {max_work} letter steps"
+            )
         succ: dict[tuple[int, bool], int] = {}
         for v in range(1 << len(names)):
             letter = frozenset(p for j, p in enumerate(names) if v >> j & 1)
-            a2 = u.step(a, letter)  # type: ignore[arg-type]
+            raw = u.step(a, letter)  # type: ignore[arg-type]
+            a2 = u.unfold_dnf(raw)
             if not a2:
                 continue
             if a2 == D_TRUE:
                 key = (node(D_TRUE, D_TRUE), True)
             else:
-                r2 = u.step(r, letter)  # type: ignore[arg-type]
-                if r2 == D_TRUE:
-                    key = (node(a2, u.rejecting(a2)), True)
-                elif not r2:  # cannot happen while A implies R; restart the watch
-                    key = (node(a2, u.rejecting(a2)), False)
+                r2 = canonical(u.unfold_dnf(u.step(r, letter)))[1]  # type: ignore[arg-type]
+                if not r2:  # cannot happen while A implies R; restart the watch
+                    key = (node(a2, u.rejecting(raw, transient=transient)), False)
+                elif r2 == D_TRUE or (transient and u.finite_dnf(r2)):
+                    nxt = dnf_and(r2, u.rejecting(raw, transient=transient))
+                    if not nxt:
+                        continue
+                    key = (node(a2, nxt), True)
                 else:
                     key = (node(a2, r2), False)
             g = Gd.full(k)
