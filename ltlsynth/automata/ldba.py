@@ -58,7 +58,7 @@ from ltlsynth.automata import minimise as Mn
 from ltlsynth.automata.af import MAX_GUESSES, asymmetric_ldba, g_cosafety_dba
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.automata.constructors import is_cosafety, is_safety, suspendable
-from ltlsynth.automata.pi2 import is_pi2, pi2_dba
+from ltlsynth.automata.pi2 import pi2_candidate
 from ltlsynth.automata.tableau import DEFAULT_MAX_STATES, tgba_of
 from ltlsynth.automata.transform import lift_aps
 from ltlsynth.errors import ResourceLimitError
@@ -667,11 +667,6 @@ def ldba_of(
     except ResourceLimitError:
         if not cands:
             pass
-    if is_pi2(f):  # a deterministic Büchi automaton by the breakpoint on unfolded af-states
-        best = min(cands, key=lambda a: a.num_states, default=None)
-        budget = max_states if best is None else min(max_states, max(64, 8 * best.num_states))
-        with contextlib.suppress(ResourceLimitError):
-            cands.append(finish(pi2_dba(f, max_states=budget)))
     best = min(cands, key=lambda a: a.num_states, default=None)
     budget = max_states if best is None else min(max_states, max(64, 8 * best.num_states))
     # The guesses are what the asymmetric construction costs; with a small candidate in hand
@@ -679,6 +674,11 @@ def ldba_of(
     guesses = MAX_GUESSES if best is None else min(MAX_GUESSES, max(1024, 64 * best.num_states))
     with contextlib.suppress(ResourceLimitError):
         cands.append(finish(asymmetric_ldba(f, max_states=budget, max_guesses=guesses)))
+    # Π2: a deterministic Büchi automaton (breakpoint on unfolded af-states), budgeted.
+    best = min(cands, key=lambda a: a.num_states, default=None)
+    d = pi2_candidate(f, None if best is None else best.num_states, max_states)
+    if d is not None:
+        cands.append(finish(d))
     best = min(cands, key=lambda a: a.num_states, default=None)
     budget = max_states if best is None else min(max_states, max(64, 8 * best.num_states))
     try:

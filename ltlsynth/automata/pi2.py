@@ -37,6 +37,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable
 
+from ltlsynth import limits
 from ltlsynth.automata import guards as Gd
 from ltlsynth.automata.af import (
     D_FALSE,
@@ -50,7 +51,7 @@ from ltlsynth.automata.af import (
     to_dnf,
 )
 from ltlsynth.automata.automaton import Automaton, Edge
-from ltlsynth.automata.constructors import is_cosafety
+from ltlsynth.automata.constructors import is_cosafety, is_gf
 from ltlsynth.errors import ResourceLimitError
 from ltlsynth.ltl.formula import (
     And,
@@ -68,7 +69,11 @@ from ltlsynth.ltl.formula import (
     X,
 )
 
-__all__ = ["is_pi2", "pi2_dba"]
+__all__ = ["MAX_CLAUSES", "is_pi2", "pi2_candidate", "pi2_dba"]
+
+#: A state whose unfolded DNF has more clauses than this ends the construction (the DNF of
+#: ``G F a1 & ... & G F an`` unfolds to 2^n clauses; a round robin has n states).
+MAX_CLAUSES = 64
 
 
 def is_pi2(f: Formula) -> bool:
@@ -247,7 +252,10 @@ def pi2_dba(
     """Build a deterministic Büchi automaton for a Π2 formula (see the module docstring).
 
     Raises ``ValueError`` when ``f`` is not in the fragment and
-    :class:`~ltlsynth.errors.ResourceLimitError` past ``max_states`` states.
+    :class:`~ltlsynth.errors.ResourceLimitError` past ``max_states`` states, when a state's
+    DNF exceeds :data:`MAX_CLAUSES` clauses, or, with ``max_work``, once the clause-letter
+    steps of all states explored (``c * 2^k`` for a state of ``c`` clauses whose DNFs
+    mention ``k`` APs) exceed it: that is what the construction costs.
     """
     if not is_pi2(f):
         raise ValueError(f"pi2_dba needs a formula of the Π2 fragment, not {f}")
@@ -261,6 +269,11 @@ def pi2_dba(
     mark = frozenset({0})
 
     def node(a: Dnf, r: Dnf) -> int:
+        if len(a) > MAX_CLAUSES:
+            raise ResourceLimitError(
+                f"the deterministic Büchi automaton of {f} has a state of more than "
+                f"{MAX_CLAUSES} clauses"
+            )
         ka, a = canonical(a)
         kr, r = canonical(r)
         return b.node((ka, kr), (a, r))
@@ -274,7 +287,8 @@ def pi2_dba(
         src = b.queue.popleft()
         a, r = b.rep[src]
         names = sorted(_literal_aps((a, r)), key=pos.__getitem__)  # type: ignore[arg-type]
-        work += 1 << len(names)
+        work += max(1, len(a)) << len(names)  # type: ignore[arg-type]
+        limits.check_edges(len(edges), b.what)  # the edge and time budget
         if max_work is not None and work > max_work:
             raise ResourceLimitError(
                 f"the deterministic Büchi automaton of {f} needs more than {max_work} letter steps"
@@ -314,3 +328,28 @@ def pi2_dba(
         num_sets=1,
         accepting_part=frozenset(range(n)),
     )
+
+
+def _conjuncts(f: Formula) -> tuple[Formula, ...]:
+    return f.args if isinstance(f, And) else (f,)
+
+
+def pi2_candidate(f: Formula, best: int | None, max_states: int) -> Automaton | None:
+    """The DBA of a Π2 formula for a portfolio whose best candidate has ``best`` states.
+
+    ``None`` when ``f`` is not Π2 or the construction would take more than a few times the
+    best candidate's size: at most ``8 * best`` states (64 at least) and ``512 * best``
+    clause-letter steps (2048 at least; 16384 without a candidate), so that formulas where
+    it cannot win (``G F a1 & ... & G F a9``: 2^9 states here, one for the round robin)
+    cost little.
+    """
+    if not is_pi2(f):
+        return None
+    if all(isinstance(c, G) and is_gf(c) and is_cosafety(c.arg) for c in _conjuncts(f)):
+        return None  # G F ψ1 & ... (ψi co-safe): the round robin of ldba.py is as small
+    states = max_states if best is None else min(max_states, max(64, 8 * best))
+    work = 1 << 14 if best is None else max(2048, 512 * best)
+    try:
+        return pi2_dba(f, max_states=states, max_work=work)
+    except ResourceLimitError:
+        return None
