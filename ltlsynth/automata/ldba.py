@@ -676,9 +676,9 @@ def ldba_of(
         cands.append(finish(asymmetric_ldba(f, max_states=budget, max_guesses=guesses)))
     # Π2: a deterministic Büchi automaton (breakpoint on unfolded af-states), budgeted.
     best = min(cands, key=lambda a: a.num_states, default=None)
-    d = pi2_candidate(f, None if best is None else best.num_states, max_states)
-    if d is not None:
-        cands.append(finish(d))
+    dba = pi2_candidate(f, None if best is None else best.num_states, max_states)
+    if dba is not None:
+        cands.append(finish(dba))
     best = min(cands, key=lambda a: a.num_states, default=None)
     budget = max_states if best is None else min(max_states, max(64, 8 * best.num_states))
     try:
