@@ -1,5 +1,10 @@
 """Benchmark the LTL → LDBA translation against Owl's state counts.
 
+An automaton whose language is empty is counted as 0 states, as Owl's asymmetric
+construction outputs it (ours keeps one dead initial state: HOA readers and the product need
+a start state); the summary says how many formulas that concerns.  The time per formula
+includes that emptiness check.
+
 Usage::
 
     python benchmarks/translate.py --owl PATH/owl-sizes.tsv [--formulas DIR] [--jobs N]
@@ -38,6 +43,7 @@ def _spot(text: str) -> tuple[int | None, float]:
 
 
 def _one(args: tuple[str, bool]) -> tuple[str, int | None, float, str, int | None, float]:
+    from ltlsynth.automata.language import is_empty
     from ltlsynth.automata.translate import translate
     from ltlsynth.ltl.parser import parse
 
@@ -47,7 +53,9 @@ def _one(args: tuple[str, bool]) -> tuple[str, int | None, float, str, int | Non
         a = translate(parse(text), kind="ldba")
         ok = a.is_product_ready()
         err = "" if ok else "not product-ready"
-        n: int | None = a.num_states
+        # Counted as Owl counts: an empty language has no state (ours keeps one dead
+        # initial state, which HOA readers and the product need as a start).
+        n: int | None = 0 if is_empty(a) else a.num_states
     except Exception as exc:
         n, err = None, f"{type(exc).__name__}: {exc}"
     dt = time.perf_counter() - t0
@@ -134,7 +142,11 @@ def main(argv: list[str] | None = None) -> int:
         if n > port:
             larger.append((text, n, asym, port))
 
-    print(f"{len(rows)} formulas, {len(failures)} failed")
+    n_empty = sum(1 for (_, n, _, err, _, _) in results if n == 0 and not err)
+    print(
+        f"{len(rows)} formulas, {len(failures)} failed; {n_empty} with an empty language "
+        "(counted 0 states: ours has one dead initial state there)"
+    )
     sp = "spot.tgba" if with_spot else "(no spot)"
     print(
         f"{'family':<24} {'count':>5} {'ours':>7} {'owl.asym':>9} {'owl.port':>9} {'>port':>6}"
