@@ -35,7 +35,7 @@ many steps, every ``R`` is met after finitely many letters.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+from collections.abc import Iterable
 
 from ltlsynth import limits
 from ltlsynth.automata import guards as Gd
@@ -44,7 +44,6 @@ from ltlsynth.automata.af import (
     D_TRUE,
     Dnf,
     _Build,
-    _reduce,
     canonical,
     dnf_and,
     dnf_or,
@@ -91,6 +90,7 @@ class _Unfolder:
         self._fin: dict[Formula, bool] = {}
         self._unf_dnf: dict[Dnf, Dnf] = {}
         self._rej: dict[tuple[Dnf, bool], Dnf] = {}
+        self._w: dict[tuple[Formula, bool], Dnf] = {}
 
     def unfold(self, f: Formula) -> Dnf:
         """The unfolding of ``f``: one step of the fixpoint equations, ``X`` kept as atoms."""
@@ -190,43 +190,63 @@ class _Unfolder:
     def rejecting(self, d: Dnf, *, transient: bool = True) -> Dnf:
         """The co-safety obligations of the af-state ``d`` to watch, unfolded (memoised).
 
-        In the unfolding of ``d``, every atom that is not co-safe is replaced by ``true``:
-        what is left are the obligations of the runs of the weak automaton that sit in
-        co-safe states, those nested in a ``G R W`` atom included (``G a R F b`` unfolds to
-        ``(b | X F b) & ...``).  With ``transient``, so is every ``X`` atom that is not the
-        recurrence ``X T`` of an ``F U M`` formula ``T`` (nor inside one): such a run of the
-        weak automaton leaves its state within a bounded number of steps, so it cannot be
-        the run that stays in co-safe states forever (as in Owl's construction, which drops
-        the ``X`` atoms no other temporal operator holds).
+        This is the unfolding of ``d`` with every atom that is not co-safe replaced by
+        ``true``: what is left are the obligations of the runs of the weak automaton that sit
+        in co-safe states, those nested in a ``G R W`` atom included (``G a R F b`` unfolds
+        to ``(b | X F b) & ...``).  With ``transient``, an ``X χ`` of the formula (not the
+        recurrence ``X T`` that unfolding an ``F U M`` formula ``T`` adds) is replaced by
+        ``true`` too: a run of the weak automaton in such a state leaves it after one step,
+        so it cannot be the run that stays in co-safe states forever, and whatever it
+        becomes is watched from the next breakpoint on (Owl drops such ``X`` atoms too).
         """
         key = (d, transient)
         r = self._rej.get(key)
         if r is None:
-            r = self._rej[key] = self._rejecting(d, transient)
+            out = D_FALSE
+            for c in d:
+                w = D_TRUE
+                for a in c:
+                    w = dnf_and(w, self._watch(a, transient))
+                out = dnf_or(out, w)
+                if out == D_TRUE:
+                    break
+            r = self._rej[key] = out
         return r
 
-    def _rejecting(self, d: Dnf, transient: bool) -> Dnf:
-        r = _substitute(self.unfold_dnf(d), lambda a: isinstance(a, Ap | Not) or self.cosafe(a))
-        if not transient:
+    def _watch(self, f: Formula, transient: bool) -> Dnf:
+        """The unfolding of ``f`` with the atoms that need no watching replaced by ``true``."""
+        key = (f, transient)
+        r = self._w.get(key)
+        if r is not None:
             return r
-        prot: set[Formula] = set()
-        for c in r:
-            for a in c:
-                if isinstance(a, X) and isinstance(a.arg, F | U | M):
-                    prot.add(a)
-                    prot.update(s for s in a.arg.subformulas() if isinstance(s, X))
-        return _substitute(r, lambda a: not isinstance(a, X) or a in prot)
-
-
-def _substitute(d: Dnf, keep: Callable[[Formula], bool]) -> Dnf:
-    """``d`` with every atom that ``keep`` refuses replaced by ``true``."""
-    cl = []
-    for c in d:
-        kept = frozenset(a for a in c if keep(a))
-        if not kept:
-            return D_TRUE
-        cl.append(kept)
-    return _reduce(cl)
+        if isinstance(f, Constant):
+            r = to_dnf(f)
+        elif isinstance(f, Ap | Not):
+            r = frozenset({frozenset({f})})
+        elif isinstance(f, X):
+            r = D_TRUE if transient or not self.cosafe(f) else frozenset({frozenset({f})})
+        elif isinstance(f, G):
+            r = self._watch(f.arg, transient)
+        elif isinstance(f, R):
+            r = self._watch(f.right, transient)
+        elif isinstance(f, W):
+            r = dnf_or(self._watch(f.right, transient), self._watch(f.left, transient))
+        elif isinstance(f, F | U | M):  # co-safe in a Π2 formula: the recurrence is watched
+            me = frozenset({frozenset({X(f)})})
+            if isinstance(f, F):
+                r = dnf_or(self._watch(f.arg, transient), me)
+            elif isinstance(f, U):
+                r = dnf_or(
+                    self._watch(f.right, transient), dnf_and(self._watch(f.left, transient), me)
+                )
+            else:
+                r = dnf_and(
+                    self._watch(f.right, transient), dnf_or(self._watch(f.left, transient), me)
+                )
+        else:  # And / Or
+            r = self.rejecting(to_dnf(f), transient=transient)
+        self._w[key] = r
+        return r
 
 
 def _literal_aps(ds: Iterable[Dnf]) -> set[str]:
