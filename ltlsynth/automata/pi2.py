@@ -42,8 +42,10 @@ from ltlsynth.automata import guards as Gd
 from ltlsynth.automata.af import (
     D_FALSE,
     D_TRUE,
+    MAX_TABLE_VARS,
     Dnf,
     _Build,
+    _reduce,
     canonical,
     dnf_and,
     dnf_or,
@@ -90,7 +92,8 @@ class _Unfolder:
         self._fin: dict[Formula, bool] = {}
         self._unf_dnf: dict[Dnf, Dnf] = {}
         self._rej: dict[tuple[Dnf, bool], Dnf] = {}
-        self._w: dict[tuple[Formula, bool], Dnf] = {}
+        self._w: dict[Formula, tuple[Dnf, frozenset[Formula], frozenset[Formula]]] = {}
+        self._xsub: dict[Formula, frozenset[Formula]] = {}
 
     def unfold(self, f: Formula) -> Dnf:
         """The unfolding of ``f``: one step of the fixpoint equations, ``X`` kept as atoms."""
@@ -193,60 +196,139 @@ class _Unfolder:
         This is the unfolding of ``d`` with every atom that is not co-safe replaced by
         ``true``: what is left are the obligations of the runs of the weak automaton that sit
         in co-safe states, those nested in a ``G R W`` atom included (``G a R F b`` unfolds
-        to ``(b | X F b) & ...``).  With ``transient``, an ``X χ`` of the formula (not the
-        recurrence ``X T`` that unfolding an ``F U M`` formula ``T`` adds) is replaced by
+        to ``(b | X F b) & ...``).  With ``transient``, an ``X χ`` atom that comes from an
+        ``X`` of ``d`` itself or of the unfolding of a ``G R W`` atom — not from inside an
+        ``F U M`` atom, which protects its ``X`` subformulas, as in Owl — is replaced by
         ``true`` too: a run of the weak automaton in such a state leaves it after one step,
-        so it cannot be the run that stays in co-safe states forever, and whatever it
-        becomes is watched from the next breakpoint on (Owl drops such ``X`` atoms too).
+        so it cannot be the run that stays in co-safe states forever, and what it becomes is
+        an atom of a later af-state, watched from the next breakpoint on.
         """
         key = (d, transient)
         r = self._rej.get(key)
-        if r is None:
-            out = D_FALSE
-            for c in d:
-                w = D_TRUE
-                for a in c:
-                    w = dnf_and(w, self._watch(a, transient))
-                out = dnf_or(out, w)
-                if out == D_TRUE:
-                    break
-            r = self._rej[key] = out
-        return r
-
-    def _watch(self, f: Formula, transient: bool) -> Dnf:
-        """The unfolding of ``f`` with the atoms that need no watching replaced by ``true``."""
-        key = (f, transient)
-        r = self._w.get(key)
         if r is not None:
             return r
-        if isinstance(f, Constant):
-            r = to_dnf(f)
-        elif isinstance(f, Ap | Not):
-            r = frozenset({frozenset({f})})
-        elif isinstance(f, X):
-            r = D_TRUE if transient or not self.cosafe(f) else frozenset({frozenset({f})})
-        elif isinstance(f, G):
-            r = self._watch(f.arg, transient)
-        elif isinstance(f, R):
-            r = self._watch(f.right, transient)
-        elif isinstance(f, W):
-            r = dnf_or(self._watch(f.right, transient), self._watch(f.left, transient))
-        elif isinstance(f, F | U | M):  # co-safe in a Π2 formula: the recurrence is watched
-            me = frozenset({frozenset({X(f)})})
-            if isinstance(f, F):
-                r = dnf_or(self._watch(f.arg, transient), me)
-            elif isinstance(f, U):
-                r = dnf_or(
-                    self._watch(f.right, transient), dnf_and(self._watch(f.left, transient), me)
-                )
-            else:
-                r = dnf_and(
-                    self._watch(f.right, transient), dnf_or(self._watch(f.left, transient), me)
-                )
-        else:  # And / Or
-            r = self.rejecting(to_dnf(f), transient=transient)
-        self._w[key] = r
+        if transient:
+            r = self._shallow(d)
+            if r is not None:
+                self._rej[key] = r
+                return r
+        r = D_FALSE
+        loose: set[Formula] = set()
+        protected: set[Formula] = set()
+        for c in d:
+            w = D_TRUE
+            for a in c:
+                wa, ga, ra = self._watch(a)
+                w = dnf_and(w, wa)
+                loose |= ga
+                for t in ra:
+                    protected.add(X(t))
+                    protected.update(self._xs(t))
+            r = dnf_or(r, w)
+            if r == D_TRUE:
+                break
+        drop = loose - protected
+        if transient and drop and r != D_TRUE:
+            cl = []
+            for c in r:
+                kept = frozenset(a for a in c if a not in drop)
+                if not kept:
+                    cl = [kept]
+                    break
+                cl.append(kept)
+            r = _reduce(cl)
+        self._rej[key] = r
         return r
+
+    def _shallow(self, d: Dnf) -> Dnf | None:
+        """The watch of Owl's construction: the ``F U M`` atoms of ``d`` and its literals.
+
+        ``G R W`` atoms and the ``X`` atoms of ``d`` become ``true`` without being unfolded:
+        the co-safe runs nested in them are watched at a later breakpoint, once they are atoms
+        of the af-state.  When nothing but transient obligations is left this is no watch at
+        all, and ``None`` sends the caller to the unfolded one.  Decided on the canonical
+        form (which drops variables the function does not depend on: ``a | !a | X F !a``
+        is ``true``); ``None`` too when there are too many variables to decide it.
+        """
+        cl = []
+        for c in d:
+            w = D_TRUE
+            for a in c:
+                if isinstance(a, F | U | M):
+                    w = dnf_and(w, _substitute_cosafe(self.unfold(a), self))
+                elif isinstance(a, Ap | Not):
+                    w = dnf_and(w, frozenset({frozenset({a})}))
+            if w == D_TRUE:
+                return None
+            cl.append(w)
+        r = D_FALSE
+        for w in cl:
+            r = dnf_or(r, w)
+        atoms = {x.arg if isinstance(x, Not) else x for c in r for x in c}
+        if len(atoms) > MAX_TABLE_VARS:
+            return None
+        _, simple = canonical(r)
+        if all(self.finite(x) for c in simple for x in c):
+            return None
+        return r
+
+    def _xs(self, f: Formula) -> frozenset[Formula]:
+        r = self._xsub.get(f)
+        if r is None:
+            r = self._xsub[f] = frozenset(s for s in f.subformulas() if isinstance(s, X))
+        return r
+
+    def _watch(self, f: Formula) -> tuple[Dnf, frozenset[Formula], frozenset[Formula]]:
+        """The unfolding of ``f`` with the atoms that are not co-safe replaced by ``true``,
+        the ``X`` atoms in it that no ``F U M`` unfolding produced, and the ``F U M``
+        formulas whose recurrences ``X T`` it holds."""
+        r = self._w.get(f)
+        if r is not None:
+            return r
+        none: frozenset[Formula] = frozenset()
+        if isinstance(f, Constant):
+            r = (to_dnf(f), none, none)
+        elif isinstance(f, Ap | Not):
+            r = (frozenset({frozenset({f})}), none, none)
+        elif isinstance(f, X):
+            if self.cosafe(f):
+                r = (frozenset({frozenset({f})}), frozenset({f}), none)
+            else:
+                r = (D_TRUE, none, none)
+        elif isinstance(f, G | R):  # the recurrence X f is not co-safe
+            r = self._watch(f.arg if isinstance(f, G) else f.right)
+        elif isinstance(f, W):
+            (w1, g1, r1), (w2, g2, r2) = self._watch(f.left), self._watch(f.right)
+            r = (dnf_or(w2, w1), g1 | g2, r1 | r2)
+        elif isinstance(f, F | U | M):  # co-safe in a Π2 formula: the recurrence is watched
+            # unfold keeps every X of f (and its recurrence X f): all of them are protected
+            r = (_substitute_cosafe(self.unfold(f), self), none, frozenset({f}))
+        else:  # And / Or
+            out = D_FALSE
+            gs: set[Formula] = set()
+            rs: set[Formula] = set()
+            for c in to_dnf(f):
+                w = D_TRUE
+                for a in c:
+                    wa, ga, ra = self._watch(a)
+                    w = dnf_and(w, wa)
+                    gs |= ga
+                    rs |= ra
+                out = dnf_or(out, w)
+            r = (out, frozenset(gs), frozenset(rs))
+        self._w[f] = r
+        return r
+
+
+def _substitute_cosafe(d: Dnf, u: _Unfolder) -> Dnf:
+    """``d`` with every atom that is not co-safe replaced by ``true``."""
+    cl = []
+    for c in d:
+        kept = frozenset(a for a in c if isinstance(a, Ap | Not) or u.cosafe(a))
+        if not kept:
+            return D_TRUE
+        cl.append(kept)
+    return _reduce(cl)
 
 
 def _literal_aps(ds: Iterable[Dnf]) -> set[str]:
