@@ -102,6 +102,19 @@ def test_transient_x_atoms_are_not_waited_for_when_they_fail_to_matter():
         assert not accepts(pi2_dba(f, transient=transient), *word)
 
 
+def test_obligations_implied_by_a_globally_are_still_watched():
+    """``G((a & b) | (F a & F !b & F c))`` on ``{a} ({} {b,c})^ω`` (``F a`` fails at 1).
+
+    ``G ψ`` implies ``F a``, so a syntactic simplification of the af-state drops ``F a``
+    next to it; the watch, which does not look inside ``G`` atoms, then never waited for
+    ``a`` and accepted the word (the second draft did)."""
+    f = normalise(parse("G((a & b) | (F a & F !b & F c))"))
+    word = ([frozenset({"a"})], [frozenset(), frozenset({"b", "c"})])
+    assert not holds(f, *word)
+    for transient in (True, False):
+        assert not accepts(pi2_dba(f, transient=transient), *word)
+
+
 def test_budget_gives_up_quickly():
     """Past its budgets the candidate is ``None`` (and fast), not an error or a long wait."""
     f = normalise(parse("G(a | F b) & G(c | F d) & G(e | F f) & G(g | F h)"))

@@ -35,7 +35,7 @@ many steps, every ``R`` is met after finitely many letters.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Hashable, Iterable
 
 from ltlsynth import limits
 from ltlsynth.automata import guards as Gd
@@ -45,8 +45,8 @@ from ltlsynth.automata.af import (
     MAX_TABLE_VARS,
     Dnf,
     _Build,
+    _canonical,
     _reduce,
-    canonical,
     dnf_and,
     dnf_or,
     to_dnf,
@@ -246,7 +246,7 @@ class _Unfolder:
         ``G R W`` atoms and the ``X`` atoms of ``d`` become ``true`` without being unfolded:
         the co-safe runs nested in them are watched at a later breakpoint, once they are atoms
         of the af-state.  When nothing but transient obligations is left this is no watch at
-        all, and ``None`` sends the caller to the unfolded one.  Decided on the canonical
+        all, and ``None`` sends the caller to the unfolded one.  Decided on the propositional
         form (which drops variables the function does not depend on: ``a | !a | X F !a``
         is ``true``); ``None`` too when there are too many variables to decide it.
         """
@@ -267,7 +267,7 @@ class _Unfolder:
         atoms = {x.arg if isinstance(x, Not) else x for c in r for x in c}
         if len(atoms) > MAX_TABLE_VARS:
             return None
-        _, simple = canonical(r)
+        _, simple = _canon(r)
         if all(self.finite(x) for c in simple for x in c):
             return None
         return r
@@ -331,6 +331,26 @@ def _substitute_cosafe(d: Dnf, u: _Unfolder) -> Dnf:
     return _reduce(cl)
 
 
+_CANON: dict[Dnf, tuple[Hashable, Dnf]] = {}
+
+
+def _canon(d: Dnf) -> tuple[Hashable, Dnf]:
+    """:func:`ltlsynth.automata.af.canonical` without its syntactic simplification.
+
+    Only propositional equivalence over the atoms: dropping an atom that another implies
+    (``F a`` next to ``G (a & b)``) is sound for the af-state's language but would hide an
+    obligation inside a ``G R W`` atom, which the watch does not look into.
+    """
+    if d in (D_TRUE, D_FALSE):
+        return d, d
+    hit = _CANON.get(d)
+    if hit is None:
+        if len(_CANON) > 1 << 16:
+            _CANON.clear()
+        hit = _CANON[d] = _canonical(d)
+    return hit
+
+
 def _literal_aps(ds: Iterable[Dnf]) -> set[str]:
     out: set[str] = set()
     for d in ds:
@@ -376,8 +396,8 @@ def pi2_dba(
                 f"the deterministic Büchi automaton of {f} has a state of more than "
                 f"{MAX_CLAUSES} clauses"
             )
-        ka, a = canonical(a)
-        kr, r = canonical(r)
+        ka, a = _canon(a)
+        kr, r = _canon(r)
         return b.node((ka, kr), (a, r))
 
     a0 = u.unfold(f)
@@ -405,7 +425,7 @@ def pi2_dba(
             if a2 == D_TRUE:
                 key = (node(D_TRUE, D_TRUE), True)
             else:
-                r2 = canonical(u.unfold_dnf(u.step(r, letter)))[1]  # type: ignore[arg-type]
+                r2 = _canon(u.unfold_dnf(u.step(r, letter)))[1]  # type: ignore[arg-type]
                 if not r2:  # cannot happen while A implies R; restart the watch
                     key = (node(a2, u.rejecting(raw, transient=transient)), False)
                 elif r2 == D_TRUE or (transient and u.finite_dnf(r2)):
