@@ -115,6 +115,19 @@ def test_obligations_implied_by_a_globally_are_still_watched():
         assert not accepts(pi2_dba(f, transient=transient), *word)
 
 
+def test_attempts_of_an_eventually_are_watched_to_the_end():
+    """``G F (a & X b & X X c)`` on ``{a}{a,b}{a,b,c} ({a,b})^ω`` (no ``c`` in the loop).
+
+    After ``a``, the attempt at ``F (a & X b & X X c)`` is ``b & X c``; a watch that dropped
+    the transient ``X c`` took every ``b`` as success and accepted (the third draft did)."""
+    f = normalise(parse("G F (a & X b & X X c)"))
+    ab = frozenset({"a", "b"})
+    word = ([frozenset({"a"}), ab, frozenset({"a", "b", "c"})], [ab])
+    assert not holds(f, *word)
+    for transient in (True, False):
+        assert not accepts(pi2_dba(f, transient=transient), *word)
+
+
 def test_budget_gives_up_quickly():
     """Past its budgets the candidate is ``None`` (and fast), not an error or a long wait."""
     f = normalise(parse("G(a | F b) & G(c | F d) & G(e | F f) & G(g | F h)"))

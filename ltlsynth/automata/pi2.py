@@ -245,18 +245,27 @@ class _Unfolder:
 
         ``G R W`` atoms and the ``X`` atoms of ``d`` become ``true`` without being unfolded:
         the co-safe runs nested in them are watched at a later breakpoint, once they are atoms
-        of the af-state.  When nothing but transient obligations is left this is no watch at
-        all, and ``None`` sends the caller to the unfolded one.  Decided on the propositional
-        form (which drops variables the function does not depend on: ``a | !a | X F !a``
-        is ``true``); ``None`` too when there are too many variables to decide it.
+        of the af-state.  An ``X`` atom that is a subformula of an ``F U M`` atom of ``d`` is
+        kept, as in Owl: it may be the rest of an attempt at that atom (``F (a & X b)`` read
+        ``a`` is ``X b | F (a & X b)``), and an attempt taken as met before it is would let
+        the recurrence start another one forever.  When nothing but transient obligations
+        is left this is no watch at all, and ``None`` sends the caller to the unfolded one.
+        Decided on the propositional form (which drops variables the function does not
+        depend on: ``a | !a | X F !a`` is ``true``); ``None`` too when there are too many
+        variables to decide it.
         """
+        protected: set[Formula] = set()
+        for c in d:
+            for a in c:
+                if isinstance(a, F | U | M):
+                    protected |= self._xs(a)
         cl = []
         for c in d:
             w = D_TRUE
             for a in c:
                 if isinstance(a, F | U | M):
                     w = dnf_and(w, _substitute_cosafe(self.unfold(a), self))
-                elif isinstance(a, Ap | Not):
+                elif isinstance(a, Ap | Not) or (a in protected and self.cosafe(a)):
                     w = dnf_and(w, frozenset({frozenset({a})}))
             if w == D_TRUE:
                 return None
