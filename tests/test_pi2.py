@@ -67,6 +67,8 @@ def test_fragment_membership():
     assert not any(is_pi2(normalise(parse(t))) for t in outside)
     with pytest.raises(ValueError, match="Π2"):
         pi2_dba(parse("F G a"))
+    assert not is_pi2(parse("!(a U b)"))  # not in negation normal form
+    assert not is_pi2(parse("a -> F b"))
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])

@@ -3,34 +3,44 @@
 A formula is in the syntactic Π2 fragment when every least-fixpoint operator (``F``, ``U``,
 ``M``) in it has a co-safe operand: the greatest-fixpoint operators ``G R W`` may enclose
 co-safe formulas, never the other way round (``G (a | F b)``, ``(F a) W b``; not ``F G a``).
-Such a formula is recognised by a deterministic Büchi automaton (Manna, Pnueli 1990;
-Esparza, Křetínský, Sickert, JACM 2020, "A unified translation of linear temporal logic to
-ω-automata", Sec. 6, where the Π2 fragment gets a DBA built on the "after" function).  A DBA
-is good for MDPs trivially (it is deterministic), and it needs no jumps.
+Such formulas are recognised by deterministic Büchi automata (Manna, Pnueli, PODC 1990, the
+temporal hierarchy); a DBA is good for MDPs trivially (it is deterministic) and needs no
+jumps.  The construction is the breakpoint construction on af-states that Owl's portfolio
+uses for this fragment (Owl 21's ``DeterministicConstructions.SafetyCoSafety``; Owl:
+Křetínský, Meggendorfer, Sickert, ATVA 2018; the fragment constructions are those of
+Sickert's dissertation, TU Munich 2019, and of Sickert, Esparza, LICS 2020, "An efficient
+normalisation procedure for linear temporal logic and very weak alternating automata").
+It is reimplemented here on the DNFs of :mod:`ltlsynth.automata.af`.  A state is ``(A, R)``:
 
-The construction is the breakpoint construction on unfolded af-states of Sickert's thesis
-(TU Munich 2019, Sec. 5.2) as Owl implements it for its portfolio (Křetínský, Meggendorfer,
-Sickert, ATVA 2018; Owl's ``SafetyCoSafety``).  A state is a pair ``(A, R)``:
-
-* ``A`` is the unfolding of ``af(φ, u)`` for the prefix ``u`` read so far: a Boolean
-  combination of *now-literals* (APs of the next letter) and *next-atoms* ``X χ``, where
+* ``A`` is the *unfolding* of ``af(φ, u)`` for the prefix ``u`` read so far: a Boolean
+  combination of literals (of the next letter) and atoms ``X χ``, with
   ``unfold(F ψ) = unfold(ψ) | X F ψ``, ``unfold(G ψ) = unfold(ψ) & X G ψ`` and so on.  Reading
-  a letter evaluates the literals and strips the ``X``; a word ``σ w`` satisfies ``A`` iff
-  ``w`` satisfies ``step(A, σ)``.  ``A`` false: the run dies.  Two states are the same when
-  their unfoldings are propositionally equivalent (so ``G ψ`` and ``G ψ & ψ`` are one state,
-  which plain af-states keep apart).
-* ``R`` is the co-safety obligation under watch: ``A`` with every next-atom whose operand is
-  not co-safe replaced by ``true`` (the runs of the alternating weak automaton of ``φ`` that
-  sit in its rejecting, co-safe states), stepped along with ``A``.  When ``R`` becomes
-  ``true`` every watched obligation has been met: the edge is marked (a breakpoint) and ``R``
-  is taken afresh from ``A``.
+  a letter evaluates the literals and strips the ``X``: the af-state (``raw``) of the next
+  position, whose unfolding is the next ``A``.  ``A`` false: the run dies.  States are
+  identified up to propositional equivalence of ``A`` (so ``G ψ`` and ``G ψ & ψ`` are one
+  state, which plain af-states keep apart) — propositional only: a syntactic
+  simplification that drops ``F a`` next to ``G (a & b)`` is sound for the language but
+  would hide an obligation inside the ``G`` atom from the watch.
+* ``R`` is the co-safety obligation under watch, stepped along with ``A``.  When it becomes
+  ``true``, or holds transient obligations only (literals and ``X`` chains, met or failed
+  within a bounded number of letters), the edge is marked (a breakpoint) and ``R`` is taken
+  afresh from the af-state (:meth:`_Unfolder.rejecting`): its ``F U M`` atoms (unfolded)
+  and literals, with ``G R W`` atoms and ``X`` atoms taken as ``true`` — except an ``X``
+  atom inside an ``F U M`` atom of the state, which may be the rest of an attempt at it;
+  when that leaves nothing but transient obligations, the same is done on the unfolding of
+  the af-state (exposing the obligations nested in its ``G R W`` atoms).
 
-Correct because ``φ`` is Π2: a word violates ``φ`` iff some run of the weak alternating
-automaton either reaches ``false`` (then ``A`` does) or stays forever in co-safe states,
-i.e. an obligation ``F``/``U``/``M`` is never met; that obligation is in ``A`` from some
-time on and so in every ``R`` taken afterwards, which then never becomes ``true``.
-Conversely, with every run of the weak automaton leaving the co-safe states after finitely
-many steps, every ``R`` is met after finitely many letters.
+Why this is right, in the words of the alternating weak automaton of ``φ`` whose states are
+its subformulas: in a Π2 formula a run stays either in ``G R W`` states (accepting) or,
+from some time on, in one ``F U M`` state whose obligation is never met (rejecting, and
+only then).  ``A`` tracks every run exactly, so a word is rejected iff some choice of runs
+does either.  A run stuck forever in ``T`` is an atom ``T`` of every af-state from some time
+on; every watch taken after that time holds ``T``'s unfolding and is never met.  Conversely,
+when every run leaves the ``F U M`` states, every watch is met after finitely many letters.
+Runs in ``X`` states move on after one letter, so leaving them out of a watch only defers
+them to the next.  The implementation is tested for language equality against Spot on
+Owl's formula table and thousands of random Π2 formulas (``tests/test_pi2.py`` and the
+benchmark); each of the three drafts that failed there left a regression test.
 """
 
 from __future__ import annotations
@@ -77,9 +87,17 @@ __all__ = ["MAX_CLAUSES", "is_pi2", "pi2_candidate", "pi2_dba"]
 MAX_CLAUSES = 64
 
 
+_NNF = (Constant, Ap, Not, And, Or, X, F, G, U, R, W, M)
+
+
 def is_pi2(f: Formula) -> bool:
-    """Whether the NNF formula ``f`` is in the syntactic Π2 fragment (``F U M`` only co-safe)."""
-    return all(is_cosafety(s) for s in f.subformulas() if isinstance(s, F | U | M))
+    """Whether ``f`` is an NNF formula of the syntactic Π2 fragment (``F U M`` only co-safe)."""
+    subs = list(f.subformulas())
+    if not all(
+        isinstance(s, _NNF) and (not isinstance(s, Not) or isinstance(s.arg, Ap)) for s in subs
+    ):
+        return False
+    return all(is_cosafety(s) for s in subs if isinstance(s, F | U | M))
 
 
 class _Unfolder:
@@ -382,7 +400,11 @@ def pi2_dba(
 ) -> Automaton:
     """Build a deterministic Büchi automaton for a Π2 formula (see the module docstring).
 
-    Raises ``ValueError`` when ``f`` is not in the fragment and
+    With ``transient`` (the default), ``X`` atoms are left out of the watch where that is
+    sound (see the module docstring), as Owl does; without, the watch is always the whole
+    unfolded co-safe part of the state (simpler, and larger automata).
+
+    Raises ``ValueError`` when ``f`` is not an NNF formula of the fragment and
     :class:`~ltlsynth.errors.ResourceLimitError` past ``max_states`` states, when a state's
     DNF exceeds :data:`MAX_CLAUSES` clauses, or, with ``max_work``, once the clause-letter
     steps of all states explored (``c * 2^k`` for a state of ``c`` clauses whose DNFs
@@ -422,7 +444,8 @@ def pi2_dba(
         limits.check_edges(len(edges), b.what)  # the edge and time budget
         if max_work is not None and work > max_work:
             raise ResourceLimitError(
-                f"the deterministic Büchi automaton of {f} needs more than {max_work} letter steps"
+                f"the deterministic Büchi automaton of {f} needs more than {max_work} "
+                "clause-letter steps"
             )
         succ: dict[tuple[int, bool], int] = {}
         for v in range(1 << len(names)):
