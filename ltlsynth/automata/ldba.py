@@ -17,6 +17,10 @@ Portfolio (in the spirit of Owl's: Křetínský, Meggendorfer, Sickert, CAV'18 a
   automaton of ``G ψ``, every edge of which is accepting;
 * ``G ψ`` with ``ψ`` co-safe: a deterministic Büchi automaton, the breakpoint construction on
   af (:func:`ltlsynth.automata.af.g_cosafety_dba`);
+* a formula of the Π2 fragment (every ``F U M`` co-safe: ``G (a | F b)``, ``(F a) W b``): a
+  deterministic Büchi automaton, the breakpoint construction on unfolded af-states of Owl's
+  portfolio (:func:`ltlsynth.automata.pi2.pi2_dba`), within a budget set by the best
+  candidate so far;
 * for every formula, the asymmetric LDBA of the Master Theorem (Esparza, Křetínský, Sickert,
   LICS'18; :func:`ltlsynth.automata.af.asymmetric_ldba`), when its guesses stay few;
 * a deterministic TGBA is its own LDBA;
