@@ -17,6 +17,10 @@ Portfolio (in the spirit of Owl's: Křetínský, Meggendorfer, Sickert, CAV'18 a
   automaton of ``G ψ``, every edge of which is accepting;
 * ``G ψ`` with ``ψ`` co-safe: a deterministic Büchi automaton, the breakpoint construction on
   af (:func:`ltlsynth.automata.af.g_cosafety_dba`);
+* a formula of the Π2 fragment (every ``F U M`` co-safe: ``G (a | F b)``, ``(F a) W b``): a
+  deterministic Büchi automaton, the breakpoint construction on unfolded af-states of Owl's
+  portfolio (:func:`ltlsynth.automata.pi2.pi2_dba`), within a budget set by the best
+  candidate so far;
 * for every formula, the asymmetric LDBA of the Master Theorem (Esparza, Křetínský, Sickert,
   LICS'18; :func:`ltlsynth.automata.af.asymmetric_ldba`), when its guesses stay few;
 * a deterministic TGBA is its own LDBA;
@@ -58,6 +62,7 @@ from ltlsynth.automata import minimise as Mn
 from ltlsynth.automata.af import MAX_GUESSES, asymmetric_ldba, g_cosafety_dba
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.automata.constructors import is_cosafety, is_safety, suspendable
+from ltlsynth.automata.pi2 import pi2_candidate
 from ltlsynth.automata.tableau import DEFAULT_MAX_STATES, tgba_of
 from ltlsynth.automata.transform import lift_aps
 from ltlsynth.errors import ResourceLimitError
@@ -667,6 +672,12 @@ def ldba_of(
             asym_done = True
     if cosafe and asym_done:
         return min(cands, key=lambda a: a.num_states)
+    # Π2: a deterministic Büchi automaton (breakpoint on unfolded af-states), budgeted.
+    if not safe:
+        best = min(cands, key=lambda a: a.num_states, default=None)
+        dba = pi2_candidate(f, None if best is None else best.num_states, max_states)
+        if dba is not None:
+            cands.append(finish(dba))
     best = min(cands, key=lambda a: a.num_states, default=None)
     budget = max_states if best is None else min(max_states, max(64, 8 * best.num_states))
     try:
