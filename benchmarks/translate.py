@@ -75,9 +75,10 @@ def _one(args: tuple[str, bool, bool]) -> Result:
     except Exception as exc:
         n, err = None, f"{type(exc).__name__}: {exc}"
     dt = time.perf_counter() - t0
+    cpu = time.process_time() - c0  # what one core spent: the figure a loaded machine keeps
     if staged:  # stage times are CPU seconds; so is this total (the list's "cpu")
-        stages["cpu"] = time.process_time() - c0
-        stages["other"] = max(0.0, stages["cpu"] - sum(stages.values()))
+        stages["other"] = max(0.0, cpu - sum(stages.values()))
+    stages["cpu"] = cpu
     sn, st = _spot(text) if with_spot else (None, 0.0)
     return text, n, dt, err, sn, st, stages
 
@@ -214,9 +215,15 @@ def main(argv: list[str] | None = None) -> int:
     for text, n, a, p in larger[: args.larger]:
         print(f"  ours {n:>4}  asym {a:>4}  port {p:>4}  {text}")
     ts = sorted(times)
+    cs = sorted(r[6]["cpu"] for r in results)
     print(
         f"\ntime per formula: median {statistics.median(ts) * 1000:.1f} ms, "
         f"max {ts[-1]:.2f} s, sum {sum(ts):.1f} s, wall {wall:.1f} s ({args.jobs} jobs)"
+    )
+    print(
+        f"CPU time per formula (one core; the load does not inflate it): median "
+        f"{statistics.median(cs) * 1000:.1f} ms, max {cs[-1]:.2f} s, "
+        f"{sum(c > 0.5 for c in cs)} over 0.5 s"
     )
     if with_spot:
         ss = sorted(spot_times)
