@@ -37,7 +37,7 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Hashable, Iterable
-from itertools import chain, combinations
+from itertools import chain, combinations, product
 
 from ltlsynth import limits
 from ltlsynth.automata import guards as Gd
@@ -489,6 +489,47 @@ def _subsets(xs: list[Formula]) -> Iterable[frozenset[Formula]]:
     return (frozenset(c) for k in range(len(xs) + 1) for c in combinations(xs, k))
 
 
+def dnf_implies(a: Dnf, b: Dnf) -> bool:
+    """Whether ``a -> b`` is shown: propositionally, or clause by clause by syntax (sound)."""
+    if a == b or not a or b == D_TRUE:
+        return True
+    if not b or a == D_TRUE:
+        return False
+    if all(any(_clause_implies(c, k) for k in b) for c in a):
+        return True
+    return canonical(dnf_and(a, b))[0] == canonical(a)[0]
+
+
+def _clause_implies(c: Clause, k: Clause) -> bool:
+    return all(x in c or any(_implied(y, x) for y in c) for x in k)
+
+
+def _component_included(g: tuple[Dnf, tuple[Dnf, ...]], h: tuple[Dnf, tuple[Dnf, ...]]) -> bool:
+    """Whether the accepting component ``g`` (safety, monitors) accepts only words ``h`` does.
+
+    A component accepts the words satisfying its safety formula and ``G F m`` for every
+    monitor ``m``; so ``g ⊆ h`` when ``g``'s safety implies ``h``'s and every monitor of
+    ``h`` is implied by one of ``g``'s.
+    """
+    return dnf_implies(g[0], h[0]) and all(any(dnf_implies(y, x) for y in g[1]) for x in h[1])
+
+
+def _maximal(
+    gs: list[tuple[Dnf, tuple[Dnf, ...]]],
+) -> list[tuple[Dnf, tuple[Dnf, ...]]]:
+    """The components not included in another one (of two equal ones, the first in order)."""
+    kept: list[tuple[Dnf, tuple[Dnf, ...]]] = []
+    for i, g in enumerate(gs):
+        if any(
+            _component_included(g, h) and (j < i or not _component_included(h, g))
+            for j, h in enumerate(gs)
+            if j != i
+        ):
+            continue
+        kept.append(g)
+    return kept
+
+
 # ===================================================================== the LDBA
 class _Build:
     def __init__(self, what: str, max_states: int) -> None:
@@ -587,35 +628,93 @@ def asymmetric_ldba(
         return b.node(("I", key), ("I", d))
 
     spent = [0]
+    opt_memo: dict[Formula, list[tuple[frozenset[Formula], frozenset[Formula]]]] = {}
 
-    def guesses(d: Dnf) -> set[tuple[Dnf, tuple[Dnf, ...]]]:
-        mus, nus = kinds(d)
+    def atom_options(a: Formula) -> list[tuple[frozenset[Formula], frozenset[Formula]]]:
+        """The guesses restricted to the subformulas of one atom of a clause (memoised)."""
+        hit = opt_memo.get(a)
+        if hit is not None:
+            return hit
+        mus, nus = kinds(frozenset({frozenset({a})}))
         if len(mus) + len(nus) > MAX_GUESS_ATOMS:
             raise ResourceLimitError(
                 f"the asymmetric automaton of {f} needs too many guesses "
-                f"({len(mus)} μ- and {len(nus)} ν-subformulas in one state)"
+                f"({len(mus)} μ- and {len(nus)} ν-subformulas in one atom)"
             )
         spent[0] += 1 << (len(mus) + len(nus))
         if spent[0] > max_guesses:
             raise ResourceLimitError(f"the asymmetric automaton of {f} needs too many guesses")
-        phi = dnf_formula(d)
-        out: set[tuple[Dnf, tuple[Dnf, ...]]] = set()
-
-        # Only guesses closed as the true sets are (X = what holds infinitely often, Y = what
-        # holds almost always): ψ ∈ X and ψ → F χ give χ ∈ X; ψ ∈ Y and ψ → χ give χ ∈ Y;
-        # ψ ∈ Y and ψ → F χ give χ ∈ X.  The completeness argument uses only the true sets.
-        need_x = {p: {c for c in mus if c is not p and _implied(p, F(c))} for p in mus}
-        need_y = {p: {c for c in nus if c is not p and _implied(p, c)} for p in nus}
-        need_yx = {p: {c for c in mus if _implied(p, F(c))} for p in nus}
+        need_x, need_y, need_yx = closure(mus, nus)
+        opts = []
         for xs in _subsets(mus):
-            if any(not need_x[p] <= xs for p in xs):
+            # A μ-atom outside X is false in the clause: the clause is then no use.
+            if (_is_mu(a) and a not in xs) or any(not need_x[p] <= xs for p in xs):
                 continue
-            nu_memo: dict[Formula, Formula] = {}
-            base = _sub_nu(phi, xs, nu_memo)
-            if base is FALSE:
+            if _sub_nu(a, xs, {}) is FALSE:
                 continue
             for ys in _subsets(nus):
                 if any(not (need_y[p] <= ys and need_yx[p] <= xs) for p in ys):
+                    continue
+                opts.append((xs, ys))
+        opt_memo[a] = opts
+        return opts
+
+    def closure(
+        mus: Iterable[Formula], nus: Iterable[Formula]
+    ) -> tuple[dict[Formula, set[Formula]], ...]:
+        # Only guesses closed as the true sets are (X = what holds infinitely often, Y = what
+        # holds almost always): ψ ∈ X and ψ → F χ give χ ∈ X; ψ ∈ Y and ψ → χ give χ ∈ Y;
+        # ψ ∈ Y and ψ → F χ give χ ∈ X.  The completeness argument uses only the true sets.
+        mus, nus = list(mus), list(nus)
+        need_x = {p: {c for c in mus if c is not p and _implied(p, F(c))} for p in mus}
+        need_y = {p: {c for c in nus if c is not p and _implied(p, c)} for p in nus}
+        need_yx = {p: {c for c in mus if _implied(p, F(c))} for p in nus}
+        return need_x, need_y, need_yx
+
+    def guesses(d: Dnf) -> list[tuple[Dnf, tuple[Dnf, ...]]]:
+        """The jump targets of an initial-part state: one per guess, dominated ones dropped.
+
+        The guesses are enumerated clause by clause of the state's DNF, and within a clause
+        as the product of the guesses of its atoms, each over that atom's subformulas only.
+        This is complete: if ``w`` satisfies the state late enough, some clause ``C`` holds
+        under the true sets ``(X_w, Y_w)`` (Master Theorem), and ``C[X]ν``, ``ψ[Y]μ`` for
+        ``ψ ∈ X`` and ``ψ[X]ν`` for ``ψ ∈ Y`` only read ``X``, ``Y`` on subformulas of ``C``'s
+        atoms, so ``(X_w, Y_w)`` cut down to them is a guess that accepts (the same
+        observation as the Selector of Owl's asymmetric construction, which takes unions over
+        disjunctions instead of all subsets).  A guess whose accepting component has a
+        language included in another one's (its safety formula implies the other's and it has
+        every monitor of the other, up to implication) is dropped: jumping to the larger one is
+        never worse, so the automaton stays good for MDPs.
+        """
+        phi = dnf_formula(d)
+        found: dict[tuple[Hashable, tuple[Dnf, ...]], tuple[Dnf, tuple[Dnf, ...]]] = {}
+        for clause in sorted(d, key=lambda c: sorted(map(_s, c))):
+            atoms = sorted((a for a in clause if not isinstance(a, Ap | Not)), key=_s)
+            per_atom = [atom_options(a) for a in atoms]
+            n = 1
+            for o in per_atom:
+                n *= len(o)
+            spent[0] += n
+            if spent[0] > max_guesses:
+                raise ResourceLimitError(f"the asymmetric automaton of {f} needs too many guesses")
+            if n == 0:
+                continue
+            cmus, cnus = kinds(frozenset({frozenset(atoms)}))
+            need_x, need_y, need_yx = closure(cmus, cnus)
+            seen: set[tuple[frozenset[Formula], frozenset[Formula]]] = set()
+            for combo in product(*per_atom):
+                xs = frozenset().union(*(c[0] for c in combo))
+                ys = frozenset().union(*(c[1] for c in combo))
+                if (xs, ys) in seen:
+                    continue
+                seen.add((xs, ys))
+                if any(not need_x[p] <= xs for p in xs) or any(
+                    not (need_y[p] <= ys and need_yx[p] <= xs) for p in ys
+                ):
+                    continue
+                nu_memo: dict[Formula, Formula] = {}
+                base = _sub_nu(phi, xs, nu_memo)
+                if base is FALSE:
                     continue
                 safety = _and([base, *(_g(_sub_nu(y, xs, nu_memo)) for y in sorted(ys, key=_s))])
                 sd = to_dnf(safety)
@@ -630,9 +729,11 @@ def asymmetric_ldba(
                     if m is not TRUE:
                         mons.add(m)
                 else:
+                    ks, sd = canonical(sd)
                     ms = tuple(to_dnf(m) for m in sorted(mons, key=_s))
-                    out.add((canonical(sd)[1], ms))
-        return out
+                    found.setdefault((ks, ms), (sd, ms))
+        order = sorted(found.values(), key=lambda g: (dnf_key(g[0]), list(map(dnf_key, g[1]))))
+        return _maximal(order)
 
     start = init_node(to_dnf(f))
     if start is None:
@@ -654,8 +755,7 @@ def asymmetric_ldba(
             limits.check_edges(len(edges), f)
             _, nus = kinds(d)
             if nus:  # a co-safe state needs no guess: it is accepted iff af reaches true
-                order = sorted(guesses(d), key=lambda g: (dnf_key(g[0]), list(map(dnf_key, g[1]))))
-                for sd, ms in order:
+                for sd, ms in guesses(d):
                     jumps.append((src, acc_node(sd, ms, 0, ms[0] if ms else D_TRUE)))
         else:
             _, safety, mons, j, cur = rep
