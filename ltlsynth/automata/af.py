@@ -40,6 +40,7 @@ from collections.abc import Hashable, Iterable
 from itertools import chain, combinations, product
 
 from ltlsynth import limits
+from ltlsynth.automata import graphs as Gr
 from ltlsynth.automata import guards as Gd
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.automata.constructors import and_ as _and
@@ -85,6 +86,8 @@ __all__ = [
 
 Clause = frozenset[Formula]
 Dnf = frozenset[Clause]
+#: An accepting component: safety formula, monitors, co-safe remainder.
+Component = tuple[Dnf, tuple[Dnf, ...], Dnf]
 
 D_TRUE: Dnf = frozenset({frozenset()})
 D_FALSE: Dnf = frozenset()
@@ -504,21 +507,25 @@ def _clause_implies(c: Clause, k: Clause) -> bool:
     return all(x in c or any(_implied(y, x) for y in c) for x in k)
 
 
-def _component_included(g: tuple[Dnf, tuple[Dnf, ...]], h: tuple[Dnf, tuple[Dnf, ...]]) -> bool:
-    """Whether the accepting component ``g`` (safety, monitors) accepts only words ``h`` does.
+def _component_included(g: Component, h: Component) -> bool:
+    """Whether the accepting component ``g`` accepts only words that ``h`` accepts.
 
-    A component accepts the words satisfying its safety formula and ``G F m`` for every
-    monitor ``m``; so ``g ⊆ h`` when ``g``'s safety implies ``h``'s and every monitor of
-    ``h`` is implied by one of ``g``'s.
+    A component ``(S, M, R)`` accepts the words satisfying the co-safe remainder ``R``, the
+    safety formula ``S`` and ``G F m`` for every monitor ``m ∈ M``; so ``g ⊆ h`` when
+    ``S_g & R_g`` implies ``S_h`` and ``R_h`` and every monitor of ``h`` is implied by one
+    of ``g``'s.
     """
-    return dnf_implies(g[0], h[0]) and all(any(dnf_implies(y, x) for y in g[1]) for x in h[1])
+    sg = g[0] if g[2] == D_TRUE else dnf_and(g[0], g[2])
+    return (
+        dnf_implies(sg, h[0])
+        and (h[2] == D_TRUE or dnf_implies(sg, h[2]))
+        and all(any(dnf_implies(y, x) for y in g[1]) for x in h[1])
+    )
 
 
-def _maximal(
-    gs: list[tuple[Dnf, tuple[Dnf, ...]]],
-) -> list[tuple[Dnf, tuple[Dnf, ...]]]:
+def _maximal(gs: list[Component]) -> list[Component]:
     """The components not included in another one (of two equal ones, the first in order)."""
-    kept: list[tuple[Dnf, tuple[Dnf, ...]]] = []
+    kept: list[Component] = []
     for i, g in enumerate(gs):
         if any(
             _component_included(g, h) and (j < i or not _component_included(h, g))
@@ -528,6 +535,43 @@ def _maximal(
             continue
         kept.append(g)
     return kept
+
+
+def _blocked(d: Dnf) -> bool:
+    """Whether a state has a co-safe temporal conjunct that nothing in it can regenerate.
+
+    Such a conjunct ``C`` (in every clause, co-safe, not a proper subformula of any atom of
+    the state) must be met after finitely many letters on every accepted word, and af never
+    brings it back, so a run that is accepted leaves the states holding ``C`` for good: the
+    jumps can wait (Owl's ``BlockingElements.isBlockedByCoSafety`` rests on the same
+    observation; Esparza, Křetínský, Sickert, JACM 2020, Sec. 7).
+    """
+    if not d:
+        return False
+    common = frozenset.intersection(*d)
+    cands = [a for a in common if not isinstance(a, Ap | Not | Constant) and _is_cosafe(a)]
+    if not cands:
+        return False
+    others = _atoms(d)
+    return any(all(c not in _proper_subformulas(a) for a in others) for c in cands)
+
+
+_SUBS: dict[Formula, frozenset[Formula]] = {}
+
+
+def _proper_subformulas(a: Formula) -> frozenset[Formula]:
+    r = _SUBS.get(a)
+    if r is None:
+        if len(_SUBS) > 1 << 16:
+            _SUBS.clear()
+        r = _SUBS[a] = frozenset(x for x in a.subformulas() if x != a)
+    return r
+
+
+def _is_cosafe(a: Formula) -> bool:
+    from ltlsynth.automata.constructors import is_cosafety
+
+    return is_cosafety(a)
 
 
 # ===================================================================== the LDBA
@@ -558,6 +602,7 @@ def asymmetric_ldba(
     aps: tuple[str, ...] | None = None,
     max_states: int = 10_000,
     max_guesses: int = MAX_GUESSES,
+    mu_form: bool = False,
 ) -> Automaton:
     """Build the product-ready asymmetric LDBA of an NNF formula (see the module docstring).
 
@@ -610,7 +655,7 @@ def asymmetric_ldba(
 
     def acc_node(safety: Dnf, mons: tuple[Dnf, ...], j: int, cur: Dnf) -> int:
         ks, safety = canonical(safety)
-        if mons:
+        if mons or j < 0:
             kc, cur = canonical(cur)
         else:
             kc = None
@@ -631,7 +676,12 @@ def asymmetric_ldba(
     opt_memo: dict[Formula, list[tuple[frozenset[Formula], frozenset[Formula]]]] = {}
 
     def atom_options(a: Formula) -> list[tuple[frozenset[Formula], frozenset[Formula]]]:
-        """The guesses restricted to the subformulas of one atom of a clause (memoised)."""
+        """The guesses ``(X, Y)`` restricted to the subformulas of one atom (memoised).
+
+        Form ν (the Master Theorem's ``af(φ)[X]ν``): a μ-atom outside ``X`` is false, so a
+        μ-atom is in ``X``.  Form μ (the remainder ``φ[Y]μ``): a ν-atom outside ``Y`` is
+        false, and ``X`` only matters inside the members of ``Y``.
+        """
         hit = opt_memo.get(a)
         if hit is not None:
             return hit
@@ -646,14 +696,20 @@ def asymmetric_ldba(
             raise ResourceLimitError(f"the asymmetric automaton of {f} needs too many guesses")
         need_x, need_y, need_yx = closure(mus, nus)
         opts = []
-        for xs in _subsets(mus):
-            # A μ-atom outside X is false in the clause: the clause is then no use.
-            if (_is_mu(a) and a not in xs) or any(not need_x[p] <= xs for p in xs):
+        for ys in _subsets(nus):
+            if any(not need_y[p] <= ys for p in ys):
                 continue
-            if _sub_nu(a, xs, {}) is FALSE:
-                continue
-            for ys in _subsets(nus):
-                if any(not (need_y[p] <= ys and need_yx[p] <= xs) for p in ys):
+            if mu_form:
+                if _sub_mu(a, ys, {}) is FALSE:
+                    continue
+                inner = {x for y in ys for x in _proper_subformulas(y) if _is_mu(x)}
+                xmus = [x for x in mus if x in inner]
+            else:
+                xmus = mus
+            for xs in _subsets(xmus):
+                if any(not need_x[p] <= xs for p in xs) or any(not need_yx[p] <= xs for p in ys):
+                    continue
+                if not mu_form and ((_is_mu(a) and a not in xs) or _sub_nu(a, xs, {}) is FALSE):
                     continue
                 opts.append((xs, ys))
         opt_memo[a] = opts
@@ -669,9 +725,11 @@ def asymmetric_ldba(
         need_x = {p: {c for c in mus if c is not p and _implied(p, F(c))} for p in mus}
         need_y = {p: {c for c in nus if c is not p and _implied(p, c)} for p in nus}
         need_yx = {p: {c for c in mus if _implied(p, F(c))} for p in nus}
+        if mu_form:  # X lives inside Y: only what Y's members contain is asked for
+            need_yx = {p: {c for c in v if c in _proper_subformulas(p)} for p, v in need_yx.items()}
         return need_x, need_y, need_yx
 
-    def guesses(d: Dnf) -> list[tuple[Dnf, tuple[Dnf, ...]]]:
+    def guesses(d: Dnf) -> list[Component]:
         """The jump targets of an initial-part state: one per guess, dominated ones dropped.
 
         The guesses are enumerated clause by clause of the state's DNF, and within a clause
@@ -682,12 +740,11 @@ def asymmetric_ldba(
         atoms, so ``(X_w, Y_w)`` cut down to them is a guess that accepts (the same
         observation as the Selector of Owl's asymmetric construction, which takes unions over
         disjunctions instead of all subsets).  A guess whose accepting component has a
-        language included in another one's (its safety formula implies the other's and it has
-        every monitor of the other, up to implication) is dropped: jumping to the larger one is
-        never worse, so the automaton stays good for MDPs.
+        language included in another one's (see :func:`_component_included`) is dropped:
+        jumping to the larger one is never worse, so the automaton stays good for MDPs.
         """
         phi = dnf_formula(d)
-        found: dict[tuple[Hashable, tuple[Dnf, ...]], tuple[Dnf, tuple[Dnf, ...]]] = {}
+        found: dict[tuple[Hashable, tuple[Dnf, ...], Hashable], Component] = {}
         for clause in sorted(d, key=lambda c: sorted(map(_s, c))):
             atoms = sorted((a for a in clause if not isinstance(a, Ap | Not)), key=_s)
             per_atom = [atom_options(a) for a in atoms]
@@ -705,7 +762,9 @@ def asymmetric_ldba(
             for combo in product(*per_atom):
                 xs = frozenset().union(*(c[0] for c in combo))
                 ys = frozenset().union(*(c[1] for c in combo))
-                if (xs, ys) in seen:
+                if (xs, ys) in seen or (mu_form and not ys):
+                    # Y = ∅ in form μ: φ[∅]μ is co-safe and af commutes with [∅]μ, so the
+                    # initial part reaches true on every word it covers.
                     continue
                 seen.add((xs, ys))
                 if any(not need_x[p] <= xs for p in xs) or any(
@@ -713,9 +772,16 @@ def asymmetric_ldba(
                 ):
                     continue
                 nu_memo: dict[Formula, Formula] = {}
-                base = _sub_nu(phi, xs, nu_memo)
-                if base is FALSE:
-                    continue
+                if mu_form:
+                    rem = to_dnf(_sub_mu(phi, ys, {}))
+                    if not rem:
+                        continue
+                    base: Formula = TRUE
+                else:
+                    rem = D_TRUE
+                    base = _sub_nu(phi, xs, nu_memo)
+                    if base is FALSE:
+                        continue
                 safety = _and([base, *(_g(_sub_nu(y, xs, nu_memo)) for y in sorted(ys, key=_s))])
                 sd = to_dnf(safety)
                 if not sd:
@@ -730,9 +796,14 @@ def asymmetric_ldba(
                         mons.add(m)
                 else:
                     ks, sd = canonical(sd)
+                    kr, rem = canonical(rem)
+                    if implies_memo(sd, rem):
+                        kr, rem = D_TRUE, D_TRUE
                     ms = tuple(to_dnf(m) for m in sorted(mons, key=_s))
-                    found.setdefault((ks, ms), (sd, ms))
-        order = sorted(found.values(), key=lambda g: (dnf_key(g[0]), list(map(dnf_key, g[1]))))
+                    found.setdefault((ks, ms, kr), (sd, ms, rem))
+        order = sorted(
+            found.values(), key=lambda g: (dnf_key(g[0]), list(map(dnf_key, g[1])), dnf_key(g[2]))
+        )
         return _maximal(order)
 
     start = init_node(to_dnf(f))
@@ -740,46 +811,104 @@ def asymmetric_ldba(
         return Automaton(
             aps=aps, num_states=1, initial=(0,), edges=(), num_sets=1, accepting_part=frozenset({0})
         )
-    while b.queue:
-        src = b.queue.popleft()
-        rep = b.rep[src]
-        if rep[0] == "I":
-            d: Dnf = rep[1]  # type: ignore[assignment]
-            succ: dict[int, int] = {}
-            for letter, g in letters(eng.dnf_aps(d)):
-                nd = init_node(eng.step_dnf(d, letter))
-                if nd is not None:
-                    succ[nd] = succ.get(nd, 0) | g
-            for nd, g in succ.items():
-                edges.append(Edge(src, g, nd))
-            limits.check_edges(len(edges), f)
-            _, nus = kinds(d)
-            if nus:  # a co-safe state needs no guess: it is accepted iff af reaches true
-                for sd, ms in guesses(d):
-                    jumps.append((src, acc_node(sd, ms, 0, ms[0] if ms else D_TRUE)))
-        else:
-            _, safety, mons, j, cur = rep
-            names = eng.dnf_aps(safety) | (eng.dnf_aps(cur) if mons else frozenset())  # type: ignore[arg-type]
-            succ2: dict[tuple[int, bool], int] = {}
-            for letter, g in letters(names):
-                s2 = eng.step_dnf(safety, letter)  # type: ignore[arg-type]
-                if not s2:
+    init_succ: dict[int, list[int]] = {}
+
+    def explore() -> None:
+        while b.queue:
+            src = b.queue.popleft()
+            rep = b.rep[src]
+            if rep[0] == "I":
+                d: Dnf = rep[1]  # type: ignore[assignment]
+                succ: dict[int, int] = {}
+                for letter, g in letters(eng.dnf_aps(d)):
+                    nd = init_node(eng.step_dnf(d, letter))
+                    if nd is not None:
+                        succ[nd] = succ.get(nd, 0) | g
+                for nd, g in succ.items():
+                    edges.append(Edge(src, g, nd))
+                init_succ[src] = list(succ)
+                limits.check_edges(len(edges), f)
+            else:
+                accepting_edges(src, rep)
+
+    def accepting_edges(src: int, rep: tuple[object, ...]) -> None:
+        _, safety, mons, j, cur = rep
+        reads_cur = bool(mons) or j < 0  # type: ignore[operator]
+        names = eng.dnf_aps(safety) | (eng.dnf_aps(cur) if reads_cur else frozenset())  # type: ignore[arg-type]
+        succ2: dict[tuple[int, bool], int] = {}
+        for letter, g in letters(names):
+            s2 = eng.step_dnf(safety, letter)  # type: ignore[arg-type]
+            if not s2:
+                continue
+            j2: int = j  # type: ignore[assignment]
+            hit = False
+            c2 = eng.step_dnf(cur, letter) if reads_cur else D_TRUE  # type: ignore[arg-type]
+            if j2 < 0:
+                # The remainder φ[Y]μ: met once (co-safe), then the monitors take over.  A
+                # remainder the safety formula implies is met (the safety formula holds on
+                # every run that survives), as in Owl's accepting component.
+                if not c2:
                     continue
-                if not mons:
-                    key2 = (acc_node(s2, (), 0, D_TRUE), True)
+                if c2 == D_TRUE or implies_memo(s2, c2):
+                    j2, c2 = 0, (mons[0] if mons else D_TRUE)  # type: ignore[index]
+                    if not mons:
+                        key2 = (acc_node(s2, (), 0, D_TRUE), False)
+                        succ2[key2] = succ2.get(key2, 0) | g
+                        continue
                 else:
-                    c2 = eng.step_dnf(cur, letter)  # type: ignore[arg-type]
-                    hit = False
-                    j2 = j
-                    if c2 == D_TRUE:
-                        j2 = (j + 1) % len(mons)  # type: ignore[operator, arg-type]
-                        hit = j2 == 0
-                        c2 = mons[j2]  # type: ignore[index]
-                    key2 = (acc_node(s2, mons, j2, c2), hit)  # type: ignore[arg-type]
+                    key2 = (acc_node(s2, mons, -1, c2), False)  # type: ignore[arg-type]
+                    succ2[key2] = succ2.get(key2, 0) | g
+                    continue
+            elif not mons:
+                key2 = (acc_node(s2, (), 0, D_TRUE), True)
                 succ2[key2] = succ2.get(key2, 0) | g
-            for (nd, hit), g in succ2.items():
-                edges.append(Edge(src, g, nd, mark if hit else frozenset()))
-            limits.check_edges(len(edges), f)
+                continue
+            # A monitor that the safety formula implies is met as well: move on at once,
+            # past several if need be (Owl's scan).
+            for _ in range(len(mons)):  # type: ignore[arg-type]
+                if not (c2 == D_TRUE or implies_memo(s2, c2)):
+                    break
+                j2 = (j2 + 1) % len(mons)  # type: ignore[arg-type]
+                hit = hit or j2 == 0
+                c2 = mons[j2]  # type: ignore[index]
+            key2 = (acc_node(s2, mons, j2, c2), hit)  # type: ignore[arg-type]
+            succ2[key2] = succ2.get(key2, 0) | g
+        for (nd, hit), g in succ2.items():
+            edges.append(Edge(src, g, nd, mark if hit else frozenset()))
+        limits.check_edges(len(edges), f)
+
+    imp_memo: dict[tuple[Dnf, Dnf], bool] = {}
+
+    def implies_memo(a: Dnf, c: Dnf) -> bool:
+        r = imp_memo.get((a, c))
+        if r is None:
+            r = imp_memo[(a, c)] = dnf_implies(a, c)
+        return r
+
+    # First the initial part (and the safe states it enters), then the jumps: they are only
+    # offered from states on a cycle of the initial part and not blocked by a co-safe
+    # conjunct (see _blocked), then the accepting components they lead to.
+    explore()
+    inits = sorted(init_succ)
+    pos_of = {x: i for i, x in enumerate(inits)}
+    graph = [[pos_of[y] for y in init_succ[x] if y in pos_of] for x in inits]
+    cyclic: set[int] = set()
+    for comp in Gr.sccs(graph):
+        if len(comp) > 1 or comp[0] in graph[comp[0]]:
+            cyclic.update(inits[i] for i in comp)
+    for src in inits:
+        if src not in cyclic:
+            continue  # transient: every run leaves it for good, a later jump does as well
+        d = b.rep[src][1]  # type: ignore[assignment]
+        _, nus = kinds(d)  # type: ignore[arg-type]
+        if not nus or _blocked(d):  # type: ignore[arg-type]
+            continue  # a co-safe state needs no guess: it is accepted iff af reaches true
+        for sd, ms, rem in guesses(d):  # type: ignore[arg-type]
+            if rem != D_TRUE:
+                jumps.append((src, acc_node(sd, ms, -1, rem)))
+            else:
+                jumps.append((src, acc_node(sd, ms, 0, ms[0] if ms else D_TRUE)))
+    explore()
     n = len(b.rep)
     return Automaton(
         aps=aps,
