@@ -185,7 +185,11 @@ def _implied(a: Formula, b: Formula) -> bool:
 
         if len(_IMPL) > 1 << 18:
             _IMPL.clear()
-        r = _IMPL[key] = a is not b and syntactic_implies(a, b)
+        # G x -> G y and G x -> X y follow from G x -> y, since G x = G G x -> X G x.
+        r = _IMPL[key] = a is not b and (
+            syntactic_implies(a, b)
+            or (isinstance(a, G) and isinstance(b, G | X) and syntactic_implies(a, b.arg))
+        )
     return r
 
 
@@ -638,20 +642,58 @@ def asymmetric_ldba(
 
     kind_memo: dict[Formula, tuple[frozenset[Formula], frozenset[Formula]]] = {}
 
+    def kind_of(a: Formula) -> tuple[frozenset[Formula], frozenset[Formula]]:
+        km = kind_memo.get(a)
+        if km is None:
+            sub = list(a.subformulas())
+            km = kind_memo[a] = (
+                frozenset(x for x in sub if _is_mu(x)),
+                frozenset(x for x in sub if _is_nu(x)),
+            )
+        return km
+
     def kinds(d: Dnf) -> tuple[list[Formula], list[Formula]]:
         mus: set[Formula] = set()
         nus: set[Formula] = set()
         for a in _atoms(d):
-            km = kind_memo.get(a)
-            if km is None:
-                sub = list(a.subformulas())
-                km = kind_memo[a] = (
-                    frozenset(x for x in sub if _is_mu(x)),
-                    frozenset(x for x in sub if _is_nu(x)),
-                )
+            km = kind_of(a)
             mus |= km[0]
             nus |= km[1]
         return sorted(mus, key=_s), sorted(nus, key=_s)
+
+    sub_cache: dict[tuple[bool, Formula, frozenset[Formula]], Formula] = {}
+
+    def sub_of(a: Formula, guess: frozenset[Formula], nu: bool) -> Formula:
+        """``a[X]ν`` (``nu``) or ``a[Y]μ``, memoised on the part of the guess ``a`` reads."""
+        km = kind_of(a)
+        rel = guess & (km[0] if nu else km[1])
+        key = (nu, a, rel)
+        r = sub_cache.get(key)
+        if r is None:
+            r = sub_cache[key] = _sub_nu(a, rel, {}) if nu else _sub_mu(a, rel, {})
+        return r
+
+    sub_dnf_cache: dict[tuple[bool, Formula, frozenset[Formula]], Dnf] = {}
+
+    def sub_dnf(a: Formula, guess: frozenset[Formula], nu: bool) -> Dnf:
+        km = kind_of(a)
+        key = (nu, a, guess & (km[0] if nu else km[1]))
+        r = sub_dnf_cache.get(key)
+        if r is None:
+            r = sub_dnf_cache[key] = to_dnf(sub_of(a, guess, nu))
+        return r
+
+    def dnf_sub(d: Dnf, guess: frozenset[Formula], nu: bool) -> Dnf:
+        """``d[X]ν`` or ``d[Y]μ`` as a DNF, atom by atom."""
+        r = D_FALSE
+        for c in d:
+            cl = D_TRUE
+            for a in c:
+                cl = dnf_and(cl, sub_dnf(a, guess, nu))
+                if not cl:
+                    break
+            r = dnf_or(r, cl)
+        return r
 
     def acc_node(safety: Dnf, mons: tuple[Dnf, ...], j: int, cur: Dnf) -> int:
         ks, safety = canonical(safety)
@@ -700,7 +742,7 @@ def asymmetric_ldba(
             if any(not need_y[p] <= ys for p in ys):
                 continue
             if mu_form:
-                if _sub_mu(a, ys, {}) is FALSE:
+                if sub_of(a, ys, False) is FALSE:
                     continue
                 inner = {x for y in ys for x in _proper_subformulas(y) if _is_mu(x)}
                 xmus = [x for x in mus if x in inner]
@@ -709,7 +751,7 @@ def asymmetric_ldba(
             for xs in _subsets(xmus):
                 if any(not need_x[p] <= xs for p in xs) or any(not need_yx[p] <= xs for p in ys):
                     continue
-                if not mu_form and ((_is_mu(a) and a not in xs) or _sub_nu(a, xs, {}) is FALSE):
+                if not mu_form and ((_is_mu(a) and a not in xs) or sub_of(a, xs, True) is FALSE):
                     continue
                 opts.append((xs, ys))
         opt_memo[a] = opts
@@ -743,7 +785,6 @@ def asymmetric_ldba(
         language included in another one's (see :func:`_component_included`) is dropped:
         jumping to the larger one is never worse, so the automaton stays good for MDPs.
         """
-        phi = dnf_formula(d)
         found: dict[tuple[Hashable, tuple[Dnf, ...], Hashable], Component] = {}
         for clause in sorted(d, key=lambda c: sorted(map(_s, c))):
             atoms = sorted((a for a in clause if not isinstance(a, Ap | Not)), key=_s)
@@ -771,25 +812,23 @@ def asymmetric_ldba(
                     not (need_y[p] <= ys and need_yx[p] <= xs) for p in ys
                 ):
                     continue
-                nu_memo: dict[Formula, Formula] = {}
                 if mu_form:
-                    rem = to_dnf(_sub_mu(phi, ys, {}))
+                    rem = dnf_sub(d, ys, False)
                     if not rem:
                         continue
-                    base: Formula = TRUE
+                    sd = D_TRUE
                 else:
                     rem = D_TRUE
-                    base = _sub_nu(phi, xs, nu_memo)
-                    if base is FALSE:
-                        continue
-                safety = _and([base, *(_g(_sub_nu(y, xs, nu_memo)) for y in sorted(ys, key=_s))])
-                sd = to_dnf(safety)
+                    sd = dnf_sub(d, xs, True)
+                for y in sorted(ys, key=_s):
+                    if not sd:
+                        break
+                    sd = dnf_and(sd, to_dnf(_g(sub_of(y, xs, True))))
                 if not sd:
                     continue
-                mu_memo: dict[Formula, Formula] = {}
                 mons = set()
                 for x in xs:
-                    m = _f(_sub_mu(x, ys, mu_memo))
+                    m = _f(sub_of(x, ys, False))
                     if m is FALSE:
                         break
                     if m is not TRUE:

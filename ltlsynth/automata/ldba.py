@@ -671,8 +671,13 @@ def ldba_of(
     # The guesses are what the asymmetric construction costs; with a small candidate in hand
     # a construction that needs thousands of them is cut short (deterministically).
     guesses = MAX_GUESSES if best is None else min(MAX_GUESSES, max(1024, 64 * best.num_states))
-    with contextlib.suppress(ResourceLimitError):
-        cands.append(finish(asymmetric_ldba(f, max_states=budget, max_guesses=guesses)))
+    guessed = True
+    for mu_form in (False, True):  # the Master Theorem's [X]ν form, Owl's [Y]μ remainder form
+        with contextlib.suppress(ResourceLimitError):
+            if guessed:  # without jumps both forms build the same automaton
+                a = asymmetric_ldba(f, max_states=budget, max_guesses=guesses, mu_form=mu_form)
+                guessed = bool(a.jumps)
+                cands.append(finish(a))
     best = min(cands, key=lambda a: a.num_states, default=None)
     budget = max_states if best is None else min(max_states, max(64, 8 * best.num_states))
     try:
