@@ -81,6 +81,7 @@ __all__ = [
     "dnf_and",
     "dnf_or",
     "g_cosafety_dba",
+    "postpone_jumps",
     "to_dnf",
 ]
 
@@ -949,15 +950,77 @@ def asymmetric_ldba(
                 jumps.append((src, acc_node(sd, ms, 0, ms[0] if ms else D_TRUE)))
     explore()
     n = len(b.rep)
-    return Automaton(
-        aps=aps,
-        num_states=n,
-        initial=(start,),
-        edges=tuple(edges),
-        num_sets=1,
-        jumps=tuple(dict.fromkeys(jumps)),
-        accepting_part=frozenset(accepting),
+    return postpone_jumps(
+        Automaton(
+            aps=aps,
+            num_states=n,
+            initial=(start,),
+            edges=tuple(edges),
+            num_sets=1,
+            jumps=tuple(dict.fromkeys(jumps)),
+            accepting_part=frozenset(accepting),
+        )
     )
+
+
+def postpone_jumps(a: Automaton) -> Automaton:
+    """Replace the jumps into an entry state of the accepting part by jumps one letter later.
+
+    An accepting-part state ``c`` that no letter edge enters is only reached by jumps.  A
+    jump ``s -> c`` followed by the letter ``σ`` ends in ``δ(c, σ)``; staying in the initial
+    part for ``σ`` and jumping from ``δ(s, σ)`` to ``δ(c, σ)`` ends there too, so when every
+    ``δ(s, σ)`` is in the initial part the jumps into ``c`` can all be postponed and ``c``
+    becomes unreachable (left for :func:`ltlsynth.automata.minimise.trim`).  The language
+    stays the same when every initial state's language is its af-residual (``σ w`` from ``s``
+    iff ``w`` from ``δ(s, σ)``), as in :func:`asymmetric_ldba`; and the automaton stays good
+    for MDPs: a strategy may always jump one step later, having seen one more letter.
+    Repeated while it applies, so a component's transient entry path goes (the states a
+    jump enters then lie on cycles, as Owl's accepting components do).
+    """
+    acc = a.accepting_part
+    if not a.jumps or acc is None:
+        return a
+    jumps = list(dict.fromkeys(a.jumps))
+    indeg = [0] * a.num_states
+    for e in a.edges:
+        indeg[e.dst] += 1
+    initial = set(a.initial)
+    changed = True
+    while changed:
+        changed = False
+        for c in sorted({d for _, d in jumps}):
+            if indeg[c] or c in initial:
+                continue
+            new: list[tuple[int, int]] = []
+            ok = True
+            for s in [x for x, d in jumps if d == c]:
+                cover = 0
+                for e2 in a.out[s]:
+                    cover |= e2.guard
+                for e in a.out[c]:
+                    if e.guard & ~cover:
+                        ok = False
+                        break
+                    for e2 in a.out[s]:
+                        if not e.guard & e2.guard or e2.dst == e.dst:
+                            continue
+                        if e2.dst in acc:
+                            ok = False
+                            break
+                        new.append((e2.dst, e.dst))
+                    if not ok:
+                        break
+                if not ok:
+                    break
+            if not ok:
+                continue
+            jumps = [j for j in jumps if j[1] != c]
+            jumps = list(dict.fromkeys([*jumps, *new]))
+            for e in a.out[c]:
+                indeg[e.dst] -= 1
+            indeg[c] = -1  # gone: never looked at again
+            changed = True
+    return a.with_(jumps=tuple(jumps))
 
 
 def g_cosafety_dba(
