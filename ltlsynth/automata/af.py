@@ -978,7 +978,11 @@ def postpone_jumps(a: Automaton) -> Automaton:
     jump enters then lie on cycles, as Owl's accepting components do).
     """
     acc = a.accepting_part
-    if not a.jumps or acc is None:
+    if not a.jumps:
+        # Deterministic: all of it may count as the accepting part, which lets a minimiser
+        # merge an initial-part state with an accepting one (``F a | X F !a`` is one state).
+        return a.with_(accepting_part=frozenset(range(a.num_states)))
+    if acc is None:
         return a
     jumps = list(dict.fromkeys(a.jumps))
     indeg = [0] * a.num_states
