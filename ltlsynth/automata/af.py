@@ -837,9 +837,9 @@ def asymmetric_ldba(
                 else:
                     ks, sd = canonical(sd)
                     kr, rem = canonical(rem)
-                    if implies_memo(sd, rem):
-                        kr, rem = D_TRUE, D_TRUE
                     ms = tuple(to_dnf(m) for m in sorted(mons, key=_s))
+                    if implies_memo(dnf_and(sd, recurring(ms)), rem):
+                        kr, rem = D_TRUE, D_TRUE
                     found.setdefault((ks, ms, kr), (sd, ms, rem))
         order = sorted(
             found.values(), key=lambda g: (dnf_key(g[0]), list(map(dnf_key, g[1])), dnf_key(g[2]))
@@ -885,11 +885,12 @@ def asymmetric_ldba(
             c2 = eng.step_dnf(cur, letter) if reads_cur else D_TRUE  # type: ignore[arg-type]
             if j2 < 0:
                 # The remainder φ[Y]μ: met once (co-safe), then the monitors take over.  A
-                # remainder the safety formula implies is met (the safety formula holds on
-                # every run that survives), as in Owl's accepting component.
+                # remainder that the safety formula and the monitors' ``G F`` imply is met:
+                # every accepted run satisfies those (Owl's accepting component does so).
+                # (A monitor must not be met by the monitors' own ``G F``: that is circular.)
                 if not c2:
                     continue
-                if c2 == D_TRUE or implies_memo(s2, c2):
+                if c2 == D_TRUE or implies_memo(dnf_and(s2, recurring(mons)), c2):  # type: ignore[arg-type]
                     j2, c2 = 0, (mons[0] if mons else D_TRUE)  # type: ignore[index]
                     if not mons:
                         key2 = (acc_node(s2, (), 0, D_TRUE), False)
@@ -918,6 +919,17 @@ def asymmetric_ldba(
         limits.check_edges(len(edges), f)
 
     imp_memo: dict[tuple[Dnf, Dnf], bool] = {}
+    rec_memo: dict[tuple[Dnf, ...], Dnf] = {}
+
+    def recurring(ms: tuple[Dnf, ...]) -> Dnf:
+        """``G m`` for every monitor ``m = F ψ``: what an accepted run satisfies."""
+        r = rec_memo.get(ms)
+        if r is None:
+            r = D_TRUE
+            for m in ms:
+                r = dnf_and(r, to_dnf(_g(dnf_formula(m))))
+            rec_memo[ms] = r
+        return r
 
     def implies_memo(a: Dnf, c: Dnf) -> bool:
         r = imp_memo.get((a, c))
