@@ -428,7 +428,14 @@ def _is_nu(f: Formula) -> bool:
 
 
 def _sub_nu(f: Formula, xs: frozenset[Formula], memo: dict[Formula, Formula]) -> Formula:
-    """``f[X]ν``: μ-subformulas in ``X`` weakened, the others ``false``."""
+    """``f[X]ν``: μ-subformulas in ``X`` weakened, the others ``false``.
+
+    A ``G``-formula in ``xs`` (never a μ-subformula, so no clash) is replaced by ``false``:
+    the guesses put there the ``G``-subformulas outside ``Y``, which are false at every
+    position of a word whose almost-always-true set is ``Y`` (``G ψ`` true once is true from
+    then on), so the substitution is sound (it only strengthens) and loses no word under the
+    true guess.
+    """
 
     hit = memo.get(f)
     if hit is not None:
@@ -449,7 +456,7 @@ def _sub_nu(f: Formula, xs: frozenset[Formula], memo: dict[Formula, Formula]) ->
     elif isinstance(f, M):
         r = _r(_sub_nu(f.left, xs, memo), _sub_nu(f.right, xs, memo)) if f in xs else FALSE
     elif isinstance(f, G):
-        r = _g(_sub_nu(f.arg, xs, memo))
+        r = FALSE if f in xs else _g(_sub_nu(f.arg, xs, memo))
     elif isinstance(f, R):
         r = _r(_sub_nu(f.left, xs, memo), _sub_nu(f.right, xs, memo))
     elif isinstance(f, W):
@@ -641,15 +648,17 @@ def asymmetric_ldba(
                 cube_memo[(ns, v)] = g
             yield frozenset(p for j, p in enumerate(ns) if v >> j & 1), g
 
-    kind_memo: dict[Formula, tuple[frozenset[Formula], frozenset[Formula]]] = {}
+    kind_memo: dict[Formula, tuple[frozenset[Formula], frozenset[Formula], frozenset[Formula]]] = {}
 
-    def kind_of(a: Formula) -> tuple[frozenset[Formula], frozenset[Formula]]:
+    def kind_of(a: Formula) -> tuple[frozenset[Formula], frozenset[Formula], frozenset[Formula]]:
+        """The μ-, ν- and ``G``-subformulas of an atom (memoised)."""
         km = kind_memo.get(a)
         if km is None:
             sub = list(a.subformulas())
             km = kind_memo[a] = (
                 frozenset(x for x in sub if _is_mu(x)),
                 frozenset(x for x in sub if _is_nu(x)),
+                frozenset(x for x in sub if isinstance(x, G)),
             )
         return km
 
@@ -667,7 +676,7 @@ def asymmetric_ldba(
     def sub_of(a: Formula, guess: frozenset[Formula], nu: bool) -> Formula:
         """``a[X]ν`` (``nu``) or ``a[Y]μ``, memoised on the part of the guess ``a`` reads."""
         km = kind_of(a)
-        rel = guess & (km[0] if nu else km[1])
+        rel = guess & ((km[0] | km[2]) if nu else km[1])
         key = (nu, a, rel)
         r = sub_cache.get(key)
         if r is None:
@@ -678,7 +687,7 @@ def asymmetric_ldba(
 
     def sub_dnf(a: Formula, guess: frozenset[Formula], nu: bool) -> Dnf:
         km = kind_of(a)
-        key = (nu, a, guess & (km[0] if nu else km[1]))
+        key = (nu, a, guess & ((km[0] | km[2]) if nu else km[1]))
         r = sub_dnf_cache.get(key)
         if r is None:
             r = sub_dnf_cache[key] = to_dnf(sub_of(a, guess, nu))
@@ -752,7 +761,10 @@ def asymmetric_ldba(
             for xs in _subsets(xmus):
                 if any(not need_x[p] <= xs for p in xs) or any(not need_yx[p] <= xs for p in ys):
                     continue
-                if not mu_form and ((_is_mu(a) and a not in xs) or sub_of(a, xs, True) is FALSE):
+                gout = kind_of(a)[2] - ys
+                if not mu_form and (
+                    (_is_mu(a) and a not in xs) or sub_of(a, xs | gout, True) is FALSE
+                ):
                     continue
                 opts.append((xs, ys))
         opt_memo[a] = opts
@@ -787,6 +799,7 @@ def asymmetric_ldba(
         jumping to the larger one is never worse, so the automaton stays good for MDPs.
         """
         found: dict[tuple[Hashable, tuple[Dnf, ...], Hashable], Component] = {}
+        gs_d = frozenset().union(*(kind_of(a)[2] for a in _atoms(d)))
         for clause in sorted(d, key=lambda c: sorted(map(_s, c))):
             atoms = sorted((a for a in clause if not isinstance(a, Ap | Not)), key=_s)
             per_atom = [atom_options(a) for a in atoms]
@@ -820,11 +833,11 @@ def asymmetric_ldba(
                     sd = D_TRUE
                 else:
                     rem = D_TRUE
-                    sd = dnf_sub(d, xs, True)
+                    sd = dnf_sub(d, xs | (gs_d - ys), True)
                 for y in sorted(ys, key=_s):
                     if not sd:
                         break
-                    sd = dnf_and(sd, to_dnf(_g(sub_of(y, xs, True))))
+                    sd = dnf_and(sd, to_dnf(_g(sub_of(y, xs | (gs_d - ys), True))))
                 if not sd:
                     continue
                 mons = set()
@@ -835,9 +848,12 @@ def asymmetric_ldba(
                     if m is not TRUE:
                         mons.add(m)
                 else:
+                    ms = tuple(to_dnf(m) for m in sorted(mons, key=_s))
+                    sd = prune(sd, ms)
+                    if not sd:
+                        continue
                     ks, sd = canonical(sd)
                     kr, rem = canonical(rem)
-                    ms = tuple(to_dnf(m) for m in sorted(mons, key=_s))
                     if implies_memo(dnf_and(sd, recurring(ms)), rem):
                         kr, rem = D_TRUE, D_TRUE
                     found.setdefault((ks, ms, kr), (sd, ms, rem))
@@ -877,7 +893,7 @@ def asymmetric_ldba(
         names = eng.dnf_aps(safety) | (eng.dnf_aps(cur) if reads_cur else frozenset())  # type: ignore[arg-type]
         succ2: dict[tuple[int, bool], int] = {}
         for letter, g in letters(names):
-            s2 = eng.step_dnf(safety, letter)  # type: ignore[arg-type]
+            s2 = prune(eng.step_dnf(safety, letter), mons)  # type: ignore[arg-type]
             if not s2:
                 continue
             j2: int = j  # type: ignore[assignment]
@@ -919,6 +935,39 @@ def asymmetric_ldba(
         limits.check_edges(len(edges), f)
 
     imp_memo: dict[tuple[Dnf, Dnf], bool] = {}
+    prune_memo: dict[tuple[Dnf, tuple[Dnf, ...]], Dnf] = {}
+    never_memo: dict[tuple[Dnf, ...], list[Formula]] = {}
+
+    def prune(sd: Dnf, ms: tuple[Dnf, ...]) -> Dnf:
+        """Drop the clauses of a safety formula that contradict a monitor's ``G F χ``.
+
+        A clause with an atom implying ``G ¬χ`` cannot hold on a run that meets ``F χ``
+        infinitely often, and every accepted run does; so the component's language is the
+        same without it (``G !b`` next to the monitor ``F b`` goes).
+        """
+        if not ms or not sd:
+            return sd
+        key = (sd, ms)
+        r = prune_memo.get(key)
+        if r is None:
+            nev = never_memo.get(ms)
+            if nev is None:
+                from ltlsynth.ltl.rewrite import nnf
+
+                nev = []
+                for m in ms:
+                    x = dnf_formula(m)
+                    if isinstance(x, F):
+                        nev.append(_g(nnf(Not(x.arg))))
+                never_memo[ms] = nev
+            r = frozenset(
+                c for c in sd if not any(a == n or _implied(a, n) for a in c for n in nev)
+            )
+            if r != sd:
+                r = canonical(r)[1]
+            prune_memo[key] = r
+        return r
+
     rec_memo: dict[tuple[Dnf, ...], Dnf] = {}
 
     def recurring(ms: tuple[Dnf, ...]) -> Dnf:
