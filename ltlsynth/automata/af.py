@@ -510,9 +510,18 @@ def dnf_implies(a: Dnf, b: Dnf) -> bool:
         return True
     if not b or a == D_TRUE:
         return False
-    if all(any(_clause_implies(c, k) for k in b) for c in a):
-        return True
-    return canonical(dnf_and(a, b))[0] == canonical(a)[0]
+    key = (a, b)
+    r = _DNF_IMPL.get(key)
+    if r is None:
+        if len(_DNF_IMPL) > 1 << 16:
+            _DNF_IMPL.clear()
+        r = _DNF_IMPL[key] = all(any(_clause_implies(c, k) for k in b) for c in a) or (
+            canonical(dnf_and(a, b))[0] == canonical(a)[0]
+        )
+    return r
+
+
+_DNF_IMPL: dict[tuple[Dnf, Dnf], bool] = {}
 
 
 def _clause_implies(c: Clause, k: Clause) -> bool:
@@ -527,12 +536,10 @@ def _component_included(g: Component, h: Component) -> bool:
     ``S_g & R_g`` implies ``S_h`` and ``R_h`` and every monitor of ``h`` is implied by one
     of ``g``'s.
     """
+    if not all(x in g[1] or any(dnf_implies(y, x) for y in g[1]) for x in h[1]):
+        return False  # the cheap test first
     sg = g[0] if g[2] == D_TRUE else dnf_and(g[0], g[2])
-    return (
-        dnf_implies(sg, h[0])
-        and (h[2] == D_TRUE or dnf_implies(sg, h[2]))
-        and all(any(dnf_implies(y, x) for y in g[1]) for x in h[1])
-    )
+    return dnf_implies(sg, h[0]) and (h[2] == D_TRUE or dnf_implies(sg, h[2]))
 
 
 def _maximal(gs: list[Component]) -> list[Component]:
@@ -578,6 +585,10 @@ def _proper_subformulas(a: Formula) -> frozenset[Formula]:
             _SUBS.clear()
         r = _SUBS[a] = frozenset(x for x in a.subformulas() if x != a)
     return r
+
+
+#: The μ-, ν- and ``G``-subformulas of a formula (shared by all constructions, bounded).
+_KINDS: dict[Formula, tuple[frozenset[Formula], frozenset[Formula], frozenset[Formula]]] = {}
 
 
 def _is_cosafe(a: Formula) -> bool:
@@ -648,12 +659,14 @@ def asymmetric_ldba(
                 cube_memo[(ns, v)] = g
             yield frozenset(p for j, p in enumerate(ns) if v >> j & 1), g
 
-    kind_memo: dict[Formula, tuple[frozenset[Formula], frozenset[Formula], frozenset[Formula]]] = {}
+    kind_memo = _KINDS
 
     def kind_of(a: Formula) -> tuple[frozenset[Formula], frozenset[Formula], frozenset[Formula]]:
         """The μ-, ν- and ``G``-subformulas of an atom (memoised)."""
         km = kind_memo.get(a)
         if km is None:
+            if len(kind_memo) > 1 << 16:
+                kind_memo.clear()
             sub = list(a.subformulas())
             km = kind_memo[a] = (
                 frozenset(x for x in sub if _is_mu(x)),

@@ -678,6 +678,8 @@ def ldba_of(
                 a = asymmetric_ldba(f, max_states=budget, max_guesses=guesses, mu_form=mu_form)
                 guessed = bool(a.jumps)
                 cands.append(finish(a))
+                # On Owl's table form μ, where it wins, is at most 1.25 times form ν unminimised.
+                budget = min(budget, 2 * a.num_states + 8)
     best = min(cands, key=lambda a: a.num_states, default=None)
     budget = max_states if best is None else min(max_states, max(64, 8 * best.num_states))
     try:
