@@ -23,6 +23,7 @@ from ltlsynth.automata.af import (
     dnf_implies,
     to_dnf,
 )
+from ltlsynth.automata.automaton import Automaton
 from ltlsynth.automata.language import accepts
 from ltlsynth.automata.minimise import minimise
 from ltlsynth.automata.translate import normalise, translate
@@ -173,7 +174,7 @@ def _gfm_mismatches(fs, n_mdps: int) -> list[str]:
     for f in fs:
         aps = tuple(sorted(f.aps())) or ("a",)
         mdps = [random_mdp(s, aps=aps) for s in range(n_mdps)]
-        autos = {}
+        autos: dict[object, Automaton] = {}
         for form, a in zip(("nu", "mu"), _both(f), strict=True):
             autos[form] = a
             m = minimise(a)

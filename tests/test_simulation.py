@@ -73,8 +73,25 @@ def test_jump_targets_of_translations_are_an_antichain(f):
 
 
 def test_dominated_jump_is_dropped():
-    """``FG a & (FG b | FG c)``: the jump to the ``a & b & c`` part is dominated and goes."""
-    before = Mn.trim(translate("FG a & (FG b | FG c)", minimise=False))
-    after = translate("FG a & (FG b | FG c)")
+    """A jump to ``G (a & b)`` next to one to ``G a`` is dominated and goes.
+
+    (The asymmetric construction no longer builds such a jump for ``FG a & (FG b | FG c)``,
+    so the automaton is written out: a waiting state jumping to both loops.)
+    """
+    from ltlsynth.automata import guards as Gd
+    from ltlsynth.automata.automaton import Automaton, Edge
+
+    full, a, b = Gd.full(2), Gd.literal(0, 2, True), Gd.literal(1, 2, True)
+    before = Automaton(
+        aps=("a", "b"),
+        num_states=3,
+        initial=(0,),
+        edges=(Edge(0, full, 0), Edge(1, a & b, 1, frozenset({0})), Edge(2, a, 2, frozenset({0}))),
+        num_sets=1,
+        jumps=((0, 1), (0, 2)),
+        accepting_part=frozenset({1, 2}),
+    )
+    after = Mn.minimise(before)
     assert len(set(after.jumps)) < len(set(before.jumps))
     assert after.num_states < Mn.merge_bisimilar(before).num_states
+    assert accepts(after, [], [{"a"}]) and not accepts(after, [], [{"b"}])

@@ -1013,7 +1013,7 @@ def asymmetric_ldba(
     for src in inits:
         if src not in cyclic:
             continue  # transient: every run leaves it for good, a later jump does as well
-        d = b.rep[src][1]  # type: ignore[assignment]
+        d = b.rep[src][1]
         _, nus = kinds(d)  # type: ignore[arg-type]
         if not nus or _blocked(d):  # type: ignore[arg-type]
             continue  # a co-safe state needs no guess: it is accepted iff af reaches true
