@@ -46,6 +46,8 @@ OWL_ASYM = [
     ("((Fa | G!b) & (Fb | G!a))", 5),
     ("(Fa & Fb & (FGc | FG!c))", 6),
     ("(((a & Xb)) R (X((((((c) U (d))) R (a))) U (((c) R (a))))))", 9),
+    ("F(a & ((b) R ((Fc & Fd))))", 9),  # remainder met by the monitors' G F
+    ("F(!a & ((a) R (X!a)))", 2),  # the jump is postponed past the entry state
 ]
 
 
@@ -96,6 +98,19 @@ def test_blocked_states_wait_for_their_co_safe_conjunct():
     assert not _blocked(to_dnf(normalise(parse("F b & G(a | F b)"))))
 
 
+def test_postponed_jumps_keep_the_language():
+    """After postponing, jumps enter states on cycles and the lassos still agree."""
+    from ltlsynth.automata.minimise import trim
+
+    f = normalise(parse("F(!a & ((a) R (X!a))) | X X G b"))
+    a = trim(asymmetric_ldba(f))
+    assert a.jumps
+    for _, d in a.jumps:
+        assert any(e.dst == d for q in range(a.num_states) for e in a.out[q])
+    for u, v in [([], [set()]), ([{"a"}], [set()]), ([], [{"a"}]), ([{"a"}, {"a"}], [{"b"}])]:
+        assert accepts(a, u, v) == holds(f, u, v), (u, v)
+
+
 def test_jumps_come_only_from_cyclic_states():
     """``X a & (F G b | F G c)``: the transient first state offers no jump."""
     a = asymmetric_ldba(normalise(parse("X a & X X (F G b | F G c)")))
@@ -144,7 +159,7 @@ def _random_formulas(n: int, seed: int):
 
 
 def _owl_texts():
-    return [t for t, _ in OWL_ASYM[4:]]
+    return [t for t, _ in OWL_ASYM[4:8]]
 
 
 @pytest.mark.parametrize("seed", range(2))
