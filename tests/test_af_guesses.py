@@ -107,7 +107,13 @@ def test_postponed_jumps_keep_the_language():
     assert a.jumps
     for _, d in a.jumps:
         assert any(e.dst == d for q in range(a.num_states) for e in a.out[q])
-    for u, v in [([], [set()]), ([{"a"}], [set()]), ([], [{"a"}]), ([{"a"}, {"a"}], [{"b"}])]:
+    words: list[tuple[list[set[str]], list[set[str]]]] = [
+        ([], [set()]),
+        ([{"a"}], [set()]),
+        ([], [{"a"}]),
+        ([{"a"}, {"a"}], [{"b"}]),
+    ]
+    for u, v in words:
         assert accepts(a, u, v) == holds(f, u, v), (u, v)
 
 
