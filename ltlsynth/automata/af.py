@@ -31,6 +31,15 @@ guess at a late enough time is accepting, so the language is exact.
 States without ν-subformulas are co-safe (accepted iff af reaches ``true``) and states
 without μ-subformulas are safe (accepted iff af never reaches ``false``): those need no
 guesses, and safe states are put straight into the accepting part.
+
+With ``mu_form=True`` a component checks instead the co-safe *remainder* ``af(φ, u)[Y]μ``
+once, then ``G (ψ[X]ν)`` for ``ψ ∈ Y`` and the monitors, with ``X`` inside ``Y``'s members
+(the form of Owl's accepting components); both forms are exact, and neither is always the
+smaller, so the portfolio builds both.  The guesses are enumerated clause by clause
+(``guesses``), components included in another one are dropped, jumps are offered only from
+initial states on a cycle that no co-safe conjunct blocks (:func:`_blocked`), and jumps into
+an entry state are postponed by one letter (:func:`postpone_jumps`); each of these keeps the
+language and the good-for-MDPs property, for the reasons given where it is done.
 """
 
 from __future__ import annotations
