@@ -31,15 +31,25 @@ guess at a late enough time is accepting, so the language is exact.
 States without ν-subformulas are co-safe (accepted iff af reaches ``true``) and states
 without μ-subformulas are safe (accepted iff af never reaches ``false``): those need no
 guesses, and safe states are put straight into the accepting part.
+
+With ``mu_form=True`` a component checks instead the co-safe *remainder* ``af(φ, u)[Y]μ``
+once, then ``G (ψ[X]ν)`` for ``ψ ∈ Y`` and the monitors, with ``X`` inside ``Y``'s members
+(the form of Owl's accepting components); both forms are exact, and neither is always the
+smaller, so the portfolio builds both.  The guesses are enumerated clause by clause
+(``guesses``), components included in another one are dropped, jumps are offered only from
+initial states on a cycle that no co-safe conjunct blocks (:func:`_blocked`), and jumps into
+an entry state are postponed by one letter (:func:`postpone_jumps`); each of these keeps the
+language and the good-for-MDPs property, for the reasons given where it is done.
 """
 
 from __future__ import annotations
 
 from collections import deque
 from collections.abc import Hashable, Iterable
-from itertools import chain, combinations
+from itertools import chain, combinations, product
 
 from ltlsynth import limits
+from ltlsynth.automata import graphs as Gr
 from ltlsynth.automata import guards as Gd
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.automata.constructors import and_ as _and
@@ -80,11 +90,14 @@ __all__ = [
     "dnf_and",
     "dnf_or",
     "g_cosafety_dba",
+    "postpone_jumps",
     "to_dnf",
 ]
 
 Clause = frozenset[Formula]
 Dnf = frozenset[Clause]
+#: An accepting component: safety formula, monitors, co-safe remainder.
+Component = tuple[Dnf, tuple[Dnf, ...], Dnf]
 
 D_TRUE: Dnf = frozenset({frozenset()})
 D_FALSE: Dnf = frozenset()
@@ -188,7 +201,11 @@ def _implied(a: Formula, b: Formula) -> bool:
 
         if len(_IMPL) > 1 << 18:
             _IMPL.clear()
-        r = _IMPL[key] = a is not b and syntactic_implies(a, b)
+        # G x -> G y and G x -> X y follow from G x -> y, since G x = G G x -> X G x.
+        r = _IMPL[key] = a is not b and (
+            syntactic_implies(a, b)
+            or (isinstance(a, G) and isinstance(b, G | X) and syntactic_implies(a, b.arg))
+        )
     return r
 
 
@@ -433,7 +450,14 @@ def _is_nu(f: Formula) -> bool:
 
 
 def _sub_nu(f: Formula, xs: frozenset[Formula], memo: dict[Formula, Formula]) -> Formula:
-    """``f[X]ν``: μ-subformulas in ``X`` weakened, the others ``false``."""
+    """``f[X]ν``: μ-subformulas in ``X`` weakened, the others ``false``.
+
+    A ``G``-formula in ``xs`` (never a μ-subformula, so no clash) is replaced by ``false``:
+    the guesses put there the ``G``-subformulas outside ``Y``, which are false at every
+    position of a word whose almost-always-true set is ``Y`` (``G ψ`` true once is true from
+    then on), so the substitution is sound (it only strengthens) and loses no word under the
+    true guess.
+    """
 
     hit = memo.get(f)
     if hit is not None:
@@ -454,7 +478,7 @@ def _sub_nu(f: Formula, xs: frozenset[Formula], memo: dict[Formula, Formula]) ->
     elif isinstance(f, M):
         r = _r(_sub_nu(f.left, xs, memo), _sub_nu(f.right, xs, memo)) if f in xs else FALSE
     elif isinstance(f, G):
-        r = _g(_sub_nu(f.arg, xs, memo))
+        r = FALSE if f in xs else _g(_sub_nu(f.arg, xs, memo))
     elif isinstance(f, R):
         r = _r(_sub_nu(f.left, xs, memo), _sub_nu(f.right, xs, memo))
     elif isinstance(f, W):
@@ -502,6 +526,99 @@ def _subsets(xs: list[Formula]) -> Iterable[frozenset[Formula]]:
     return (frozenset(c) for k in range(len(xs) + 1) for c in combinations(xs, k))
 
 
+def dnf_implies(a: Dnf, b: Dnf) -> bool:
+    """Whether ``a -> b`` is shown: propositionally, or clause by clause by syntax (sound)."""
+    if a == b or not a or b == D_TRUE:
+        return True
+    if not b or a == D_TRUE:
+        return False
+    key = (a, b)
+    r = _DNF_IMPL.get(key)
+    if r is None:
+        if len(_DNF_IMPL) > 1 << 16:
+            _DNF_IMPL.clear()
+        r = _DNF_IMPL[key] = all(any(_clause_implies(c, k) for k in b) for c in a) or (
+            canonical(dnf_and(a, b))[0] == canonical(a)[0]
+        )
+    return r
+
+
+_DNF_IMPL: dict[tuple[Dnf, Dnf], bool] = {}
+
+
+def _clause_implies(c: Clause, k: Clause) -> bool:
+    return all(x in c or any(_implied(y, x) for y in c) for x in k)
+
+
+def _component_included(g: Component, h: Component) -> bool:
+    """Whether the accepting component ``g`` accepts only words that ``h`` accepts.
+
+    A component ``(S, M, R)`` accepts the words satisfying the co-safe remainder ``R``, the
+    safety formula ``S`` and ``G F m`` for every monitor ``m ∈ M``; so ``g ⊆ h`` when
+    ``S_g & R_g`` implies ``S_h`` and ``R_h`` and every monitor of ``h`` is implied by one
+    of ``g``'s.
+    """
+    if not all(x in g[1] or any(dnf_implies(y, x) for y in g[1]) for x in h[1]):
+        return False  # the cheap test first
+    sg = g[0] if g[2] == D_TRUE else dnf_and(g[0], g[2])
+    return dnf_implies(sg, h[0]) and (h[2] == D_TRUE or dnf_implies(sg, h[2]))
+
+
+def _maximal(gs: list[Component]) -> list[Component]:
+    """The components not included in another one (of two equal ones, the first in order)."""
+    kept: list[Component] = []
+    for i, g in enumerate(gs):
+        if any(
+            _component_included(g, h) and (j < i or not _component_included(h, g))
+            for j, h in enumerate(gs)
+            if j != i
+        ):
+            continue
+        kept.append(g)
+    return kept
+
+
+def _blocked(d: Dnf) -> bool:
+    """Whether a state has a co-safe temporal conjunct that nothing in it can regenerate.
+
+    Such a conjunct ``C`` (in every clause, co-safe, not a proper subformula of any atom of
+    the state) must be met after finitely many letters on every accepted word, and af never
+    brings it back, so a run that is accepted leaves the states holding ``C`` for good: the
+    jumps can wait (Owl's ``BlockingElements.isBlockedByCoSafety`` rests on the same
+    observation; Esparza, Křetínský, Sickert, JACM 2020, Sec. 7).
+    """
+    if not d:
+        return False
+    common = frozenset.intersection(*d)
+    cands = [a for a in common if not isinstance(a, Ap | Not | Constant) and _is_cosafe(a)]
+    if not cands:
+        return False
+    others = _atoms(d)
+    return any(all(c not in _proper_subformulas(a) for a in others) for c in cands)
+
+
+_SUBS: dict[Formula, frozenset[Formula]] = {}
+
+
+def _proper_subformulas(a: Formula) -> frozenset[Formula]:
+    r = _SUBS.get(a)
+    if r is None:
+        if len(_SUBS) > 1 << 16:
+            _SUBS.clear()
+        r = _SUBS[a] = frozenset(x for x in a.subformulas() if x != a)
+    return r
+
+
+#: The μ-, ν- and ``G``-subformulas of a formula (shared by all constructions, bounded).
+_KINDS: dict[Formula, tuple[frozenset[Formula], frozenset[Formula], frozenset[Formula]]] = {}
+
+
+def _is_cosafe(a: Formula) -> bool:
+    from ltlsynth.automata.constructors import is_cosafety
+
+    return is_cosafety(a)
+
+
 # ===================================================================== the LDBA
 class _Build:
     def __init__(self, what: str, max_states: int) -> None:
@@ -530,6 +647,7 @@ def asymmetric_ldba(
     aps: tuple[str, ...] | None = None,
     max_states: int = 10_000,
     max_guesses: int = MAX_GUESSES,
+    mu_form: bool = False,
 ) -> Automaton:
     """Build the product-ready asymmetric LDBA of an NNF formula (see the module docstring).
 
@@ -563,26 +681,68 @@ def asymmetric_ldba(
                 cube_memo[(ns, v)] = g
             yield frozenset(p for j, p in enumerate(ns) if v >> j & 1), g
 
-    kind_memo: dict[Formula, tuple[frozenset[Formula], frozenset[Formula]]] = {}
+    kind_memo = _KINDS
+
+    def kind_of(a: Formula) -> tuple[frozenset[Formula], frozenset[Formula], frozenset[Formula]]:
+        """The μ-, ν- and ``G``-subformulas of an atom (memoised)."""
+        km = kind_memo.get(a)
+        if km is None:
+            if len(kind_memo) > 1 << 16:
+                kind_memo.clear()
+            sub = list(a.subformulas())
+            km = kind_memo[a] = (
+                frozenset(x for x in sub if _is_mu(x)),
+                frozenset(x for x in sub if _is_nu(x)),
+                frozenset(x for x in sub if isinstance(x, G)),
+            )
+        return km
 
     def kinds(d: Dnf) -> tuple[list[Formula], list[Formula]]:
         mus: set[Formula] = set()
         nus: set[Formula] = set()
         for a in _atoms(d):
-            km = kind_memo.get(a)
-            if km is None:
-                sub = list(a.subformulas())
-                km = kind_memo[a] = (
-                    frozenset(x for x in sub if _is_mu(x)),
-                    frozenset(x for x in sub if _is_nu(x)),
-                )
+            km = kind_of(a)
             mus |= km[0]
             nus |= km[1]
         return sorted(mus, key=_s), sorted(nus, key=_s)
 
+    sub_cache: dict[tuple[bool, Formula, frozenset[Formula]], Formula] = {}
+
+    def sub_of(a: Formula, guess: frozenset[Formula], nu: bool) -> Formula:
+        """``a[X]ν`` (``nu``) or ``a[Y]μ``, memoised on the part of the guess ``a`` reads."""
+        km = kind_of(a)
+        rel = guess & ((km[0] | km[2]) if nu else km[1])
+        key = (nu, a, rel)
+        r = sub_cache.get(key)
+        if r is None:
+            r = sub_cache[key] = _sub_nu(a, rel, {}) if nu else _sub_mu(a, rel, {})
+        return r
+
+    sub_dnf_cache: dict[tuple[bool, Formula, frozenset[Formula]], Dnf] = {}
+
+    def sub_dnf(a: Formula, guess: frozenset[Formula], nu: bool) -> Dnf:
+        km = kind_of(a)
+        key = (nu, a, guess & ((km[0] | km[2]) if nu else km[1]))
+        r = sub_dnf_cache.get(key)
+        if r is None:
+            r = sub_dnf_cache[key] = to_dnf(sub_of(a, guess, nu))
+        return r
+
+    def dnf_sub(d: Dnf, guess: frozenset[Formula], nu: bool) -> Dnf:
+        """``d[X]ν`` or ``d[Y]μ`` as a DNF, atom by atom."""
+        r = D_FALSE
+        for c in d:
+            cl = D_TRUE
+            for a in c:
+                cl = dnf_and(cl, sub_dnf(a, guess, nu))
+                if not cl:
+                    break
+            r = dnf_or(r, cl)
+        return r
+
     def acc_node(safety: Dnf, mons: tuple[Dnf, ...], j: int, cur: Dnf) -> int:
         ks, safety = canonical(safety)
-        if mons:
+        if mons or j < 0:
             kc, cur = canonical(cur)
         else:
             kc = None
@@ -607,109 +767,367 @@ def asymmetric_ldba(
         return x
 
     spent = [0]
+    opt_memo: dict[Formula, list[tuple[frozenset[Formula], frozenset[Formula]]]] = {}
 
-    def guesses(d: Dnf) -> set[tuple[Dnf, tuple[Dnf, ...]]]:
-        mus, nus = kinds(d)
+    def atom_options(a: Formula) -> list[tuple[frozenset[Formula], frozenset[Formula]]]:
+        """The guesses ``(X, Y)`` restricted to the subformulas of one atom (memoised).
+
+        Form ν (the Master Theorem's ``af(φ)[X]ν``): a μ-atom outside ``X`` is false, so a
+        μ-atom is in ``X``.  Form μ (the remainder ``φ[Y]μ``): a ν-atom outside ``Y`` is
+        false, and ``X`` only matters inside the members of ``Y``.
+        """
+        hit = opt_memo.get(a)
+        if hit is not None:
+            return hit
+        mus, nus = kinds(frozenset({frozenset({a})}))
         if len(mus) + len(nus) > MAX_GUESS_ATOMS:
             raise ResourceLimitError(
                 f"the asymmetric automaton of {f} needs too many guesses "
-                f"({len(mus)} μ- and {len(nus)} ν-subformulas in one state)"
+                f"({len(mus)} μ- and {len(nus)} ν-subformulas in one atom)"
             )
         spent[0] += 1 << (len(mus) + len(nus))
         if spent[0] > max_guesses:
             raise ResourceLimitError(f"the asymmetric automaton of {f} needs too many guesses")
-        phi = dnf_formula(d)
-        out: set[tuple[Dnf, tuple[Dnf, ...]]] = set()
+        need_x, need_y, need_yx = closure(mus, nus)
+        opts = []
+        for ys in _subsets(nus):
+            if any(not need_y[p] <= ys for p in ys):
+                continue
+            if mu_form:
+                if sub_of(a, ys, False) is FALSE:
+                    continue
+                inner = {x for y in ys for x in _proper_subformulas(y) if _is_mu(x)}
+                xmus = [x for x in mus if x in inner]
+            else:
+                xmus = mus
+            for xs in _subsets(xmus):
+                if any(not need_x[p] <= xs for p in xs) or any(not need_yx[p] <= xs for p in ys):
+                    continue
+                gout = kind_of(a)[2] - ys
+                if not mu_form and (
+                    (_is_mu(a) and a not in xs) or sub_of(a, xs | gout, True) is FALSE
+                ):
+                    continue
+                opts.append((xs, ys))
+        opt_memo[a] = opts
+        return opts
 
+    def closure(
+        mus: Iterable[Formula], nus: Iterable[Formula]
+    ) -> tuple[dict[Formula, set[Formula]], ...]:
         # Only guesses closed as the true sets are (X = what holds infinitely often, Y = what
         # holds almost always): ψ ∈ X and ψ → F χ give χ ∈ X; ψ ∈ Y and ψ → χ give χ ∈ Y;
         # ψ ∈ Y and ψ → F χ give χ ∈ X.  The completeness argument uses only the true sets.
+        mus, nus = list(mus), list(nus)
         need_x = {p: {c for c in mus if c is not p and _implied(p, F(c))} for p in mus}
         need_y = {p: {c for c in nus if c is not p and _implied(p, c)} for p in nus}
         need_yx = {p: {c for c in mus if _implied(p, F(c))} for p in nus}
-        for xs in _subsets(mus):
-            if any(not need_x[p] <= xs for p in xs):
+        if mu_form:  # X lives inside Y: only what Y's members contain is asked for
+            need_yx = {p: {c for c in v if c in _proper_subformulas(p)} for p, v in need_yx.items()}
+        return need_x, need_y, need_yx
+
+    def guesses(d: Dnf) -> list[Component]:
+        """The jump targets of an initial-part state: one per guess, dominated ones dropped.
+
+        The guesses are enumerated clause by clause of the state's DNF, and within a clause
+        as the product of the guesses of its atoms, each over that atom's subformulas only.
+        This is complete: if ``w`` satisfies the state late enough, some clause ``C`` holds
+        under the true sets ``(X_w, Y_w)`` (Master Theorem), and ``C[X]ν``, ``ψ[Y]μ`` for
+        ``ψ ∈ X`` and ``ψ[X]ν`` for ``ψ ∈ Y`` only read ``X``, ``Y`` on subformulas of ``C``'s
+        atoms, so ``(X_w, Y_w)`` cut down to them is a guess that accepts (the same
+        observation as the Selector of Owl's asymmetric construction, which takes unions over
+        disjunctions instead of all subsets).  A guess whose accepting component has a
+        language included in another one's (see :func:`_component_included`) is dropped:
+        jumping to the larger one is never worse, so the automaton stays good for MDPs.
+        """
+        found: dict[tuple[Hashable, tuple[Dnf, ...], Hashable], Component] = {}
+        gs_d = frozenset().union(*(kind_of(a)[2] for a in _atoms(d)))
+        for clause in sorted(d, key=lambda c: sorted(map(_s, c))):
+            atoms = sorted((a for a in clause if not isinstance(a, Ap | Not)), key=_s)
+            per_atom = [atom_options(a) for a in atoms]
+            n = 1
+            for o in per_atom:
+                n *= len(o)
+            spent[0] += n
+            if spent[0] > max_guesses:
+                raise ResourceLimitError(f"the asymmetric automaton of {f} needs too many guesses")
+            if n == 0:
                 continue
-            nu_memo: dict[Formula, Formula] = {}
-            base = _sub_nu(phi, xs, nu_memo)
-            if base is FALSE:
-                continue
-            for ys in _subsets(nus):
-                if any(not (need_y[p] <= ys and need_yx[p] <= xs) for p in ys):
+            cmus, cnus = kinds(frozenset({frozenset(atoms)}))
+            need_x, need_y, need_yx = closure(cmus, cnus)
+            seen: set[tuple[frozenset[Formula], frozenset[Formula]]] = set()
+            for combo in product(*per_atom):
+                xs = frozenset().union(*(c[0] for c in combo))
+                ys = frozenset().union(*(c[1] for c in combo))
+                if (xs, ys) in seen or (mu_form and not ys):
+                    # Y = ∅ in form μ: φ[∅]μ is co-safe and af commutes with [∅]μ, so the
+                    # initial part reaches true on every word it covers.
                     continue
-                safety = _and([base, *(_g(_sub_nu(y, xs, nu_memo)) for y in sorted(ys, key=_s))])
-                sd = to_dnf(safety)
+                seen.add((xs, ys))
+                if any(not need_x[p] <= xs for p in xs) or any(
+                    not (need_y[p] <= ys and need_yx[p] <= xs) for p in ys
+                ):
+                    continue
+                if mu_form:
+                    rem = dnf_sub(d, ys, False)
+                    if not rem:
+                        continue
+                    sd = D_TRUE
+                else:
+                    rem = D_TRUE
+                    sd = dnf_sub(d, xs | (gs_d - ys), True)
+                for y in sorted(ys, key=_s):
+                    if not sd:
+                        break
+                    sd = dnf_and(sd, to_dnf(_g(sub_of(y, xs | (gs_d - ys), True))))
                 if not sd:
                     continue
-                mu_memo: dict[Formula, Formula] = {}
                 mons = set()
                 for x in xs:
-                    m = _f(_sub_mu(x, ys, mu_memo))
+                    m = _f(sub_of(x, ys, False))
                     if m is FALSE:
                         break
                     if m is not TRUE:
                         mons.add(m)
                 else:
                     ms = tuple(to_dnf(m) for m in sorted(mons, key=_s))
-                    out.add((canonical(sd)[1], ms))
-        return out
+                    sd = prune(sd, ms)
+                    if not sd:
+                        continue
+                    ks, sd = canonical(sd)
+                    kr, rem = canonical(rem)
+                    if implies_memo(dnf_and(sd, recurring(ms)), rem):
+                        kr, rem = D_TRUE, D_TRUE
+                    found.setdefault((ks, ms, kr), (sd, ms, rem))
+        order = sorted(
+            found.values(), key=lambda g: (dnf_key(g[0]), list(map(dnf_key, g[1])), dnf_key(g[2]))
+        )
+        return _maximal(order)
 
     start = init_node(to_dnf(f))
     if start is None:
         return Automaton(
             aps=aps, num_states=1, initial=(0,), edges=(), num_sets=1, accepting_part=frozenset({0})
         )
-    while b.queue:
-        src = b.queue.popleft()
-        rep = b.rep[src]
-        if rep[0] == "I":
-            d: Dnf = rep[1]  # type: ignore[assignment]
-            succ: dict[int, int] = {}
-            for letter, g in letters(eng.dnf_aps(d)):
-                nd = init_node(eng.step_dnf(d, letter))
-                if nd is not None:
-                    succ[nd] = succ.get(nd, 0) | g
-            for nd, g in succ.items():
-                edges.append(Edge(src, g, nd))
-            limits.check_edges(len(edges), f)
-            _, nus = kinds(d)
-            if nus:  # a co-safe state needs no guess: it is accepted iff af reaches true
-                order = sorted(guesses(d), key=lambda g: (dnf_key(g[0]), list(map(dnf_key, g[1]))))
-                for sd, ms in order:
-                    jumps.append((src, acc_node(sd, ms, 0, ms[0] if ms else D_TRUE)))
-        else:
-            _, safety, mons, j, cur = rep
-            names = eng.dnf_aps(safety) | (eng.dnf_aps(cur) if mons else frozenset())  # type: ignore[arg-type]
-            succ2: dict[tuple[int, bool], int] = {}
-            for letter, g in letters(names):
-                s2 = eng.step_dnf(safety, letter)  # type: ignore[arg-type]
-                if not s2:
+    init_succ: dict[int, list[int]] = {}
+
+    def explore() -> None:
+        while b.queue:
+            src = b.queue.popleft()
+            rep = b.rep[src]
+            if rep[0] == "I":
+                d: Dnf = rep[1]  # type: ignore[assignment]
+                succ: dict[int, int] = {}
+                for letter, g in letters(eng.dnf_aps(d)):
+                    nd = init_node(eng.step_dnf(d, letter))
+                    if nd is not None:
+                        succ[nd] = succ.get(nd, 0) | g
+                for nd, g in succ.items():
+                    edges.append(Edge(src, g, nd))
+                init_succ[src] = list(succ)
+                limits.check_edges(len(edges), f)
+            else:
+                accepting_edges(src, rep)
+
+    def accepting_edges(src: int, rep: tuple[object, ...]) -> None:
+        _, safety, mons, j, cur = rep
+        reads_cur = bool(mons) or j < 0  # type: ignore[operator]
+        names = eng.dnf_aps(safety) | (eng.dnf_aps(cur) if reads_cur else frozenset())  # type: ignore[arg-type]
+        succ2: dict[tuple[int, bool], int] = {}
+        for letter, g in letters(names):
+            s2 = prune(eng.step_dnf(safety, letter), mons)  # type: ignore[arg-type]
+            if not s2:
+                continue
+            j2: int = j  # type: ignore[assignment]
+            hit = False
+            c2 = eng.step_dnf(cur, letter) if reads_cur else D_TRUE  # type: ignore[arg-type]
+            if j2 < 0:
+                # The remainder φ[Y]μ: met once (co-safe), then the monitors take over.  A
+                # remainder that the safety formula and the monitors' ``G F`` imply is met:
+                # every accepted run satisfies those (Owl's accepting component does so).
+                # (A monitor must not be met by the monitors' own ``G F``: that is circular.)
+                if not c2:
                     continue
-                if not mons:
-                    key2 = (acc_node(s2, (), 0, D_TRUE), True)
+                if c2 == D_TRUE or implies_memo(dnf_and(s2, recurring(mons)), c2):  # type: ignore[arg-type]
+                    j2, c2 = 0, (mons[0] if mons else D_TRUE)  # type: ignore[index]
+                    if not mons:
+                        key2 = (acc_node(s2, (), 0, D_TRUE), False)
+                        succ2[key2] = succ2.get(key2, 0) | g
+                        continue
                 else:
-                    c2 = eng.step_dnf(cur, letter)  # type: ignore[arg-type]
-                    hit = False
-                    j2 = j
-                    if c2 == D_TRUE:
-                        j2 = (j + 1) % len(mons)  # type: ignore[operator, arg-type]
-                        hit = j2 == 0
-                        c2 = mons[j2]  # type: ignore[index]
-                    key2 = (acc_node(s2, mons, j2, c2), hit)  # type: ignore[arg-type]
+                    key2 = (acc_node(s2, mons, -1, c2), False)  # type: ignore[arg-type]
+                    succ2[key2] = succ2.get(key2, 0) | g
+                    continue
+            elif not mons:
+                key2 = (acc_node(s2, (), 0, D_TRUE), True)
                 succ2[key2] = succ2.get(key2, 0) | g
-            for (nd, hit), g in succ2.items():
-                edges.append(Edge(src, g, nd, mark if hit else frozenset()))
-            limits.check_edges(len(edges), f)
+                continue
+            # A monitor that the safety formula implies is met as well: move on at once,
+            # past several if need be (Owl's scan).
+            for _ in range(len(mons)):  # type: ignore[arg-type]
+                if not (c2 == D_TRUE or implies_memo(s2, c2)):
+                    break
+                j2 = (j2 + 1) % len(mons)  # type: ignore[arg-type]
+                hit = hit or j2 == 0
+                c2 = mons[j2]  # type: ignore[index]
+            key2 = (acc_node(s2, mons, j2, c2), hit)  # type: ignore[arg-type]
+            succ2[key2] = succ2.get(key2, 0) | g
+        for (nd, hit), g in succ2.items():
+            edges.append(Edge(src, g, nd, mark if hit else frozenset()))
+        limits.check_edges(len(edges), f)
+
+    imp_memo: dict[tuple[Dnf, Dnf], bool] = {}
+    prune_memo: dict[tuple[Dnf, tuple[Dnf, ...]], Dnf] = {}
+    never_memo: dict[tuple[Dnf, ...], list[Formula]] = {}
+
+    def prune(sd: Dnf, ms: tuple[Dnf, ...]) -> Dnf:
+        """Drop the clauses of a safety formula that contradict a monitor's ``G F χ``.
+
+        A clause with an atom implying ``G ¬χ`` cannot hold on a run that meets ``F χ``
+        infinitely often, and every accepted run does; so the component's language is the
+        same without it (``G !b`` next to the monitor ``F b`` goes).
+        """
+        if not ms or not sd:
+            return sd
+        key = (sd, ms)
+        r = prune_memo.get(key)
+        if r is None:
+            nev = never_memo.get(ms)
+            if nev is None:
+                from ltlsynth.ltl.rewrite import nnf
+
+                nev = []
+                for m in ms:
+                    x = dnf_formula(m)
+                    if isinstance(x, F):
+                        nev.append(_g(nnf(Not(x.arg))))
+                never_memo[ms] = nev
+            r = frozenset(
+                c for c in sd if not any(a == n or _implied(a, n) for a in c for n in nev)
+            )
+            if r != sd:
+                r = canonical(r)[1]
+            prune_memo[key] = r
+        return r
+
+    rec_memo: dict[tuple[Dnf, ...], Dnf] = {}
+
+    def recurring(ms: tuple[Dnf, ...]) -> Dnf:
+        """``G m`` for every monitor ``m = F ψ``: what an accepted run satisfies."""
+        r = rec_memo.get(ms)
+        if r is None:
+            r = D_TRUE
+            for m in ms:
+                r = dnf_and(r, to_dnf(_g(dnf_formula(m))))
+            rec_memo[ms] = r
+        return r
+
+    def implies_memo(a: Dnf, c: Dnf) -> bool:
+        r = imp_memo.get((a, c))
+        if r is None:
+            r = imp_memo[(a, c)] = dnf_implies(a, c)
+        return r
+
+    # First the initial part (and the safe states it enters), then the jumps: they are only
+    # offered from states on a cycle of the initial part and not blocked by a co-safe
+    # conjunct (see _blocked), then the accepting components they lead to.
+    explore()
+    inits = sorted(init_succ)
+    pos_of = {x: i for i, x in enumerate(inits)}
+    graph = [[pos_of[y] for y in init_succ[x] if y in pos_of] for x in inits]
+    cyclic: set[int] = set()
+    for comp in Gr.sccs(graph):
+        if len(comp) > 1 or comp[0] in graph[comp[0]]:
+            cyclic.update(inits[i] for i in comp)
+    for src in inits:
+        if src not in cyclic:
+            continue  # transient: every run leaves it for good, a later jump does as well
+        d = b.rep[src][1]
+        _, nus = kinds(d)  # type: ignore[arg-type]
+        if not nus or _blocked(d):  # type: ignore[arg-type]
+            continue  # a co-safe state needs no guess: it is accepted iff af reaches true
+        for sd, ms, rem in guesses(d):  # type: ignore[arg-type]
+            if rem != D_TRUE:
+                jumps.append((src, acc_node(sd, ms, -1, rem)))
+            else:
+                jumps.append((src, acc_node(sd, ms, 0, ms[0] if ms else D_TRUE)))
+    explore()
     n = len(b.rep)
-    return Automaton(
-        aps=aps,
-        num_states=n,
-        initial=(start,),
-        edges=tuple(edges),
-        num_sets=1,
-        jumps=tuple(dict.fromkeys(jumps)),
-        accepting_part=frozenset(accepting),
+    return postpone_jumps(
+        Automaton(
+            aps=aps,
+            num_states=n,
+            initial=(start,),
+            edges=tuple(edges),
+            num_sets=1,
+            jumps=tuple(dict.fromkeys(jumps)),
+            accepting_part=frozenset(accepting),
+        )
     )
+
+
+def postpone_jumps(a: Automaton) -> Automaton:
+    """Replace the jumps into an entry state of the accepting part by jumps one letter later.
+
+    An accepting-part state ``c`` that no letter edge enters is only reached by jumps.  A
+    jump ``s -> c`` followed by the letter ``σ`` ends in ``δ(c, σ)``; staying in the initial
+    part for ``σ`` and jumping from ``δ(s, σ)`` to ``δ(c, σ)`` ends there too, so when every
+    ``δ(s, σ)`` is in the initial part the jumps into ``c`` can all be postponed and ``c``
+    becomes unreachable (left for :func:`ltlsynth.automata.minimise.trim`).  The language
+    stays the same when every initial state's language is its af-residual (``σ w`` from ``s``
+    iff ``w`` from ``δ(s, σ)``), as in :func:`asymmetric_ldba`; and the automaton stays good
+    for MDPs: a strategy may always jump one step later, having seen one more letter.
+    Repeated while it applies, so a component's transient entry path goes (the states a
+    jump enters then lie on cycles, as Owl's accepting components do).
+    """
+    acc = a.accepting_part
+    if not a.jumps:
+        # Deterministic: all of it may count as the accepting part, which lets a minimiser
+        # merge an initial-part state with an accepting one (``F a | X F !a`` is one state).
+        return a.with_(accepting_part=frozenset(range(a.num_states)))
+    if acc is None:
+        return a
+    jumps = list(dict.fromkeys(a.jumps))
+    indeg = [0] * a.num_states
+    for e in a.edges:
+        indeg[e.dst] += 1
+    initial = set(a.initial)
+    changed = True
+    while changed:
+        changed = False
+        for c in sorted({d for _, d in jumps}):
+            if indeg[c] or c in initial:
+                continue
+            new: list[tuple[int, int]] = []
+            ok = True
+            for s in [x for x, d in jumps if d == c]:
+                cover = 0
+                for e2 in a.out[s]:
+                    cover |= e2.guard
+                for e in a.out[c]:
+                    if e.guard & ~cover:
+                        ok = False
+                        break
+                    for e2 in a.out[s]:
+                        if not e.guard & e2.guard or e2.dst == e.dst:
+                            continue
+                        if e2.dst in acc:
+                            ok = False
+                            break
+                        new.append((e2.dst, e.dst))
+                    if not ok:
+                        break
+                if not ok:
+                    break
+            if not ok:
+                continue
+            jumps = [j for j in jumps if j[1] != c]
+            jumps = list(dict.fromkeys([*jumps, *new]))
+            for e in a.out[c]:
+                indeg[e.dst] -= 1
+            indeg[c] = -1  # gone: never looked at again
+            changed = True
+    return a.with_(jumps=tuple(jumps))
 
 
 def g_cosafety_dba(

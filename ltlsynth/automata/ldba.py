@@ -666,10 +666,16 @@ def ldba_of(
     # (subsets for safety, af for co-safety; tests/test_delayed_simulation.py checks the tie).
     safe, cosafe = minimise and is_safety(f), minimise and is_cosafety(f)
     asym_done = False
-    if not safe:
+    guessed = not safe
+    for mu_form in (False, True):  # the Master Theorem's [X]ν form, Owl's [Y]μ remainder form
         with contextlib.suppress(ResourceLimitError):
-            cands.append(finish(asymmetric_ldba(f, max_states=budget, max_guesses=guesses)))
-            asym_done = True
+            if guessed:  # without jumps both forms build the same automaton
+                a = asymmetric_ldba(f, max_states=budget, max_guesses=guesses, mu_form=mu_form)
+                guessed = bool(a.jumps)
+                cands.append(finish(a))
+                asym_done = True
+                # On Owl's table form μ, where it wins, is at most 1.25 times form ν unminimised.
+                budget = min(budget, 2 * a.num_states + 8)
     if cosafe and asym_done:
         return min(cands, key=lambda a: a.num_states)
     # Π2: a deterministic Büchi automaton (breakpoint on unfolded af-states), budgeted.
