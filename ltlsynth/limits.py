@@ -8,9 +8,12 @@ the limit, instead of exhausting memory or running for minutes:
 
 - :data:`MAX_FORMULA_SIZE` bounds the tree size of a parsed formula (bounded operators are
   sized before they are expanded);
-- :func:`budget` sets, for the translation it surrounds, an edge limit and a wall-clock
-  timeout that the constructions check cooperatively (:func:`check`), with ``SIGALRM`` as
-  a backstop in the main thread for code that has no check (sympy, long single steps);
+- :func:`budget` sets, for the translation it surrounds, an edge limit and a timeout in
+  **CPU seconds** of the translating thread, which the constructions check cooperatively
+  (:func:`check`), with a CPU-time interval timer (``SIGVTALRM``) as a backstop in the main
+  thread for code that has no check (sympy, long single steps).  CPU time, not wall time:
+  a busy machine must not turn a formula that translates into one that fails, nor change
+  which candidate of the portfolio wins (some are cut short by the budget);
 - :func:`set_defaults` is how the command line's ``--max-states``, ``--max-edges`` and
   ``--timeout`` reach every translation a command makes, also those made deep inside the
   pipeline (``Spec.automaton``), without threading them through every signature.
@@ -50,8 +53,11 @@ __all__ = [
 DEFAULT_MAX_STATES = 10_000
 #: Edges of one automaton construction.
 DEFAULT_MAX_EDGES = 100_000
-#: Seconds of one translation.
+#: CPU seconds of one translation (of the thread that translates).
 DEFAULT_TIMEOUT = 5.0
+
+#: The clock of the timeouts: CPU time of the calling thread (see the module docstring).
+_clock = time.thread_time
 #: Nodes of a formula's syntax tree after bounded operators are expanded (the printed text
 #: is about as long, in words).
 MAX_FORMULA_SIZE = 200_000
@@ -120,7 +126,7 @@ _current: ContextVar[_Budget | None] = ContextVar("ltlsynth_budget", default=Non
 
 
 class _Alarm(BaseException):
-    """Raised by the SIGALRM backstop; turned into ResourceLimitError by :func:`budget`.
+    """Raised by the SIGVTALRM backstop; turned into ResourceLimitError by :func:`budget`.
 
     A BaseException, so that no ``except Exception`` fallback on the way swallows it.
     """
@@ -128,7 +134,7 @@ class _Alarm(BaseException):
 
 def _timeout_error(b: _Budget) -> ResourceLimitError:
     return ResourceLimitError(
-        f"{b.what} took longer than the time limit of {b.timeout:g} s "
+        f"{b.what} took longer than the time limit of {b.timeout:g} s of CPU time "
         "(raise --timeout / timeout= to allow more)"
     )
 
@@ -140,11 +146,13 @@ def budget(
     """Run the block under an edge limit and a timeout (both optional).
 
     Nested budgets keep the outer deadline when it is earlier.  In the main thread of a
-    process that has no other ``SIGALRM`` use, an interval timer interrupts code that never
-    calls :func:`check`; elsewhere only the cooperative checks apply.
+    process that has no other ``SIGVTALRM`` use, a CPU-time interval timer interrupts code
+    that never calls :func:`check`; elsewhere only the cooperative checks apply.  The timer
+    counts the whole process's user CPU time (other threads too), so it is set a quarter
+    later than the timeout: it is a backstop, and the thread's own clock decides first.
     """
     outer = _current.get()
-    deadline = None if timeout is None else time.monotonic() + timeout
+    deadline = None if timeout is None else _clock() + timeout
     if (
         outer is not None
         and outer.deadline is not None
@@ -160,17 +168,18 @@ def budget(
         and deadline is not None
         and hasattr(signal, "setitimer")
         and threading.current_thread() is threading.main_thread()
-        and signal.getsignal(signal.SIGALRM) in (signal.SIG_DFL, None)
-        and signal.getitimer(signal.ITIMER_REAL)[0] == 0
+        and signal.getsignal(signal.SIGVTALRM) in (signal.SIG_DFL, None)
+        and signal.getitimer(signal.ITIMER_VIRTUAL)[0] == 0
     ):
 
         def _ring(signum: int, frame: object) -> None:
             raise _Alarm()
 
-        previous = signal.signal(signal.SIGALRM, _ring)
-        # A little after the cooperative deadline, so that the checks usually win and the
-        # error is raised at a clean point.
-        signal.setitimer(signal.ITIMER_REAL, max(deadline - time.monotonic(), 0.0) + 0.25)
+        previous = signal.signal(signal.SIGVTALRM, _ring)
+        # Well after the cooperative deadline, so that the checks usually win and the error
+        # is raised at a clean point.
+        left = max(deadline - _clock(), 0.0)
+        signal.setitimer(signal.ITIMER_VIRTUAL, 1.25 * left + 0.25)
         armed = True
     try:
         yield
@@ -178,15 +187,15 @@ def budget(
         raise _timeout_error(b) from None
     finally:
         if armed:
-            signal.setitimer(signal.ITIMER_REAL, 0)
-            signal.signal(signal.SIGALRM, previous)
+            signal.setitimer(signal.ITIMER_VIRTUAL, 0)
+            signal.signal(signal.SIGVTALRM, previous)
         _current.reset(token)
 
 
 def check() -> None:
     """Raise ResourceLimitError when the current budget's time is up (cheap; call often)."""
     b = _current.get()
-    if b is not None and b.deadline is not None and time.monotonic() > b.deadline:
+    if b is not None and b.deadline is not None and _clock() > b.deadline:
         raise _timeout_error(b)
 
 
@@ -211,5 +220,5 @@ def check_edges(count: int, what: object = None) -> None:
             f"{b.max_edges} edges "
             "(raise --max-edges / max_edges= to allow more)"
         )
-    if b.deadline is not None and time.monotonic() > b.deadline:
+    if b.deadline is not None and _clock() > b.deadline:
         raise _timeout_error(b)

@@ -258,3 +258,26 @@ def test_lbtt_guards_are_depth_limited() -> None:
         with pytest.raises(ParseError, match="nested more than 100"):
             read_lbtt(f"1 1t\n0 1 0 -1 {guard} -1\n")
     assert read_lbtt("1 1t\n0 1 0 -1 ! p0 -1\n").num_states == 1
+
+
+def test_the_time_limit_counts_cpu_time_not_wall_time() -> None:
+    """Breaks if a busy machine (wall time passing, no CPU for us) can fail a translation."""
+    with limits.budget(what="sleeping", timeout=0.2):
+        time.sleep(0.4)  # wall time passes, the thread's CPU time does not
+        limits.check()
+    with (
+        pytest.raises(ResourceLimitError, match=r"0\.2 s of CPU time"),
+        limits.budget(what="spinning", timeout=0.2),
+    ):
+        t = time.thread_time()
+        while time.thread_time() - t < 0.4:
+            limits.check()
+
+
+def test_a_spent_budget_skips_the_remaining_candidates() -> None:
+    """Breaks if the portfolio keeps building candidates once the time is up (the call took
+    about twice its limit when the Π2 candidate unfolded a large formula after it)."""
+    t = time.thread_time()
+    with pytest.raises(ResourceLimitError, match="time limit"):
+        translate(parse(CONJ_F), timeout=1.0)
+    assert time.thread_time() - t < 1.5

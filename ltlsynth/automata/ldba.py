@@ -679,7 +679,9 @@ def ldba_of(
     if cosafe and asym_done:
         return min(cands, key=lambda a: a.num_states)
     # Π2: a deterministic Büchi automaton (breakpoint on unfolded af-states), budgeted.
-    if not safe:
+    # Skipped once the time is up: it unfolds before its first check, and it swallows
+    # the time error like a lost candidate.
+    if not safe and not _time_is_up():
         best = min(cands, key=lambda a: a.num_states, default=None)
         dba = pi2_candidate(f, None if best is None else best.num_states, max_states)
         if dba is not None:
@@ -687,8 +689,18 @@ def ldba_of(
     best = min(cands, key=lambda a: a.num_states, default=None)
     budget = max_states if best is None else min(max_states, max(64, 8 * best.num_states))
     try:
+        limits.check()
         cands.append(finish(_general(f, budget, minimise)))
     except ResourceLimitError:
         if best is None:
             raise
     return min(cands, key=lambda a: a.num_states)
+
+
+def _time_is_up() -> bool:
+    """Whether the current translation's time budget is spent (:func:`limits.check`)."""
+    try:
+        limits.check()
+    except ResourceLimitError:
+        return True
+    return False

@@ -175,7 +175,7 @@ def limit_options(f: Any = None, *, states: bool = True, timeout: bool = True) -
                     show_default=True,
                     expose_value=False,
                     callback=_set_limit,
-                    help="Seconds one translation may take (0: no limit).",
+                    help="CPU seconds one translation may take (0: no limit).",
                 )
             )
         for opt in reversed(opts):
