@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.product import Product, RewardConfig
 from ltlsynth.synth.experience import ExperienceSet, collect_episodes, hopeless_letters
-from ltlsynth.synth.lcnfq import LcnfqConfig, Trainer, wilson_lower
+from ltlsynth.synth.lcnfq import LcnfqConfig, Trainer, rollout, wilson_lower
 from tests.test_lcnfq import FAST, Bridge, bridge_product
 
 # letters over aps (t, u): bit0 = t, bit1 = u; a guard has bit v set iff letter v satisfies it
@@ -291,3 +291,76 @@ def test_patience_waits_for_the_sample_budget_when_asked() -> None:
     assert [r.to_dict() | {"seconds": 0} for r in waited.history] == [
         r.to_dict() | {"seconds": 0} for r in plain.history
     ]
+
+
+# ---------------------------------------------------------------------- stopping the confirmation
+class Shaky(Landed):
+    """Landed, but "dash" falls off the bridge (u, the sink of ``F t & G !u``) half the time."""
+
+    ref = "tests:shaky"
+
+    def step_batch(self, s: np.ndarray, a: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        s = s.copy()
+        u = rng.random(len(a))
+        s[(a == 1) & (u < 0.5), 1] = 1.0
+        return s
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), runs=st.integers(1, 40))
+def test_rollout_stopped_at_the_first_failure_is_the_full_rollout_cut_there(
+    seed: int, runs: int
+) -> None:
+    """``stop_at_failure`` returns exactly the runs of the full rollout that died first, and
+    the steps taken up to that step; with no death it is the full rollout.
+
+    Breaks if the early stop counts unfinished runs as failures or successes, miscounts the
+    environment steps it saved, or draws differently from the full rollout before the stop.
+    """
+    p = bridge_product()
+    right = list(Bridge.actions).index("right")
+
+    def choose(s: np.ndarray, q: np.ndarray) -> np.ndarray:
+        return np.full(len(q), right)
+
+    full = rollout(p, choose, runs, 6, np.random.default_rng(seed))
+    cut = rollout(p, choose, runs, 6, np.random.default_rng(seed), stop_at_failure=True)
+    died = full.died_at >= 0
+    assert (full.died_at >= 0).tolist() == (~full.alive).tolist()
+    if not died.any():
+        assert cut.success.tolist() == full.success.tolist() and cut.steps == full.steps
+        return
+    k = int(full.died_at[died].min())
+    first = full.died_at == k
+    assert cut.success.size == int(first.sum()) and not cut.success.any()
+    assert cut.died_at.tolist() == [k] * int(first.sum())
+    # every run took k + 1 steps, except those that died before (none did: k is the first)
+    assert cut.steps == runs * (k + 1) <= full.steps
+
+
+def test_confirm_stop_ends_the_confirmation_at_its_first_failed_run() -> None:
+    """A candidate that passes the screen and then fails is judged on the screen plus the
+    runs that failed first, for fewer env steps; ``confirm_stop`` off judges all of them.
+
+    Breaks if a failed confirmation still runs to the horizon, if the failure is dropped
+    from the evidence (the candidate would look perfect), or if the screen is cut short.
+    """
+    p = Product(Shaky(), bridge_product().automaton, reward=RewardConfig())
+    stay, dash = list(Shaky.actions).index("stay"), list(Shaky.actions).index("dash")
+    cfg = LcnfqConfig(**{**FAST.to_dict(), "test_runs": 5, "confirm_runs": 30, "seed": 2})
+    outcome = {}
+    for flag in (False, True):
+        tr = Trainer(p, cfg.replace(confirm_stop=flag))
+
+        def choose(s: np.ndarray, q: np.ndarray, calls: list[int] = [0]) -> np.ndarray:  # noqa: B006
+            calls[0] += 1  # the screen takes `horizon` calls; the confirmation dashes
+            return np.full(len(q), stay if calls[0] <= cfg.horizon else dash)
+
+        tr.greedy = lambda nets=None, c=choose: c  # type: ignore[method-assign]
+        outcome[flag] = tr._evaluate()
+    full, cut = outcome[False], outcome[True]
+    assert full.success.size == 35 and full.success[:5].all() and not full.success[5:].all()
+    assert cut.success[:5].all() and not cut.success[5:].any()
+    first = full.died_at[5:] == full.died_at[5:][full.died_at[5:] >= 0].min()
+    assert cut.success.size == 5 + int(first.sum())
+    assert cut.steps < full.steps and cut.steps >= 5 * cfg.horizon

@@ -218,6 +218,10 @@ class LcnfqConfig:
     #: sequential test: the extra runs are spent only on policies that look perfect); None:
     #: no confirmation.
     confirm_runs: int | None = 100
+    #: Stop the confirmation runs at the first one that enters the rejecting sink (the
+    #: candidate is then not perfect); the cycle's evidence is the test runs plus the runs
+    #: that failed at that step (:func:`rollout`'s ``stop_at_failure``).
+    confirm_stop: bool = False
     #: The one-sided normal quantile of the Wilson lower bound that ranks the cycles'
     #: policies by their test evidence (1.645: 95 %).
     confidence_z: float = 1.645
@@ -357,6 +361,9 @@ class RolloutResult:
     hits: np.ndarray  # int[N]
     alive: np.ndarray  # bool[N]
     steps: int = 0  # product steps taken by runs that were alive
+    #: The step at which each run entered the rejecting sink (its failure became certain);
+    #: -1 for a run that never did.
+    died_at: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
 
     @property
     def success_rate(self) -> float:
@@ -370,16 +377,22 @@ def rollout(
     runs: int,
     horizon: int,
     rng: np.random.Generator,
+    *,
+    stop_at_failure: bool = False,
 ) -> RolloutResult:
     """Run ``chooser`` for ``horizon`` steps on ``runs`` product runs; judge each one.
 
     Success = at least one accepting-frontier hit within the horizon and alive at the horizon
-    (see the module docstring).
+    (see the module docstring).  With ``stop_at_failure`` the batch stops at the first step
+    at which a run enters the rejecting sink (the first failure that is certain before the
+    horizon), and the result holds only the runs that failed at that step: the others'
+    outcomes are unknown.  Up to that step the draws are those of the full rollout.
     """
     batch = product.reset(runs, rng)
     hits = np.zeros(runs, dtype=np.int64)
+    died_at = np.full(runs, -1, dtype=np.int64)
     steps = 0
-    for _ in range(horizon):
+    for t in range(horizon):
         alive = np.asarray(batch.alive, dtype=bool)
         if not alive.any():
             break
@@ -388,9 +401,22 @@ def rollout(
         actions[alive] = chooser(batch.s[alive], batch.q[alive])
         res = product.step(batch, actions, rng)
         hits += np.asarray(res.hit, dtype=bool) & alive
+        died = alive & ~np.asarray(res.batch.alive, dtype=bool)
+        died_at[died] = t
         batch = res.batch
+        if stop_at_failure and died.any():
+            n = int(died.sum())
+            return RolloutResult(
+                success=np.zeros(n, dtype=bool),
+                hits=hits[died],
+                alive=np.zeros(n, dtype=bool),
+                steps=steps,
+                died_at=died_at[died],
+            )
     alive = np.asarray(batch.alive, dtype=bool)
-    return RolloutResult(success=(hits > 0) & alive, hits=hits, alive=alive, steps=steps)
+    return RolloutResult(
+        success=(hits > 0) & alive, hits=hits, alive=alive, steps=steps, died_at=died_at
+    )
 
 
 @dataclass
@@ -687,7 +713,9 @@ class Trainer:
         chance in some cycle, and the stopping rule and the choice of the kept policy
         overfit those runs.  When all ``test_runs`` succeed, ``confirm_runs`` more are drawn
         (a two-stage sequential test, so the extra environment steps go only to candidates);
-        the cycle's evidence is all of them together.
+        the cycle's evidence is all of them together.  With ``confirm_stop`` the confirmation
+        ends at its first run that enters the sink, and only the runs that failed then are
+        added to the evidence (measured in ``docs/lcnfq.md``, "Stopping the confirmation").
         """
         cfg, choose = self.config, self.greedy()
         res = rollout(
@@ -700,12 +728,14 @@ class Trainer:
                 cfg.confirm_runs,
                 cfg.horizon,
                 stream(cfg.seed, "confirm", self.cycle),
+                stop_at_failure=cfg.confirm_stop,
             )
             res = RolloutResult(
                 success=np.concatenate([res.success, more.success]),
                 hits=np.concatenate([res.hits, more.hits]),
                 alive=np.concatenate([res.alive, more.alive]),
                 steps=res.steps + more.steps,
+                died_at=np.concatenate([res.died_at, more.died_at]),
             )
         return res
 
