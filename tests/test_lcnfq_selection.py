@@ -364,3 +364,34 @@ def test_confirm_stop_ends_the_confirmation_at_its_first_failed_run() -> None:
     first = full.died_at[5:] == full.died_at[5:][full.died_at[5:] >= 0].min()
     assert cut.success.size == 5 + int(first.sum())
     assert cut.steps < full.steps and cut.steps >= 5 * cfg.horizon
+
+
+# ---------------------------------------------------------------------- the floor fit
+@settings(max_examples=60, deadline=None)
+@given(
+    q=st.floats(0.0, 10.0),
+    y=st.one_of(st.just(0.0), st.floats(0.0, 10.0)),
+    c=st.sampled_from([0.01, 0.1]),
+)
+def test_floor_fit_pulls_hard_on_worthless_targets_only(q: float, y: float, c: float) -> None:
+    """``fit_space="floor"``: a target worth at most c is fitted in log space, any other by
+    the relative error, and an overestimated zero target's residual grows with the value.
+
+    Breaks if the floor case leaks into positive targets (the relative fit's mean-seeking
+    lost: Exp 2's backups shrink) or if a trap row's pull stays bounded by 1, as the
+    relative error's does (the cause of Exp 1's deaths at the ridge's tip).
+    """
+    from ltlsynth.synth.qnets import QNets
+
+    nets = QNets(1, 2, 3, value_map="log", value_offset=c)
+    z = torch.log(torch.tensor([q + c], dtype=torch.float64))
+    t = torch.tensor([y], dtype=torch.float64)
+    rel = float(nets.fit_error(z, t))
+    nets.floor_fit = True
+    got = float(nets.fit_error(z, t))
+    if y <= c:
+        assert got == pytest.approx(math.log((q + c) / (y + c)), abs=1e-9)
+    else:
+        assert got == pytest.approx(rel, abs=1e-12)
+    if y == 0.0 and q > 2 * math.e * c:
+        assert abs(rel) <= 1.0 < got  # bounded by 1 in the relative fit; not in the floor fit

@@ -149,8 +149,9 @@ class LcnfqConfig:
     value_map: str = "log"
     #: The offset c of the log value map, as a fraction of the largest value.
     log_offset: float = 1e-3
-    #: The residual the log map's fit squares: "relative" ``(Q - y) / (Q + c)`` or "log"
-    #: ``log(Q + c) - log(y + c)`` (:meth:`QNets.fit_error`).
+    #: The residual the log map's fit squares: "relative" ``(Q - y) / (Q + c)``, "log"
+    #: ``log(Q + c) - log(y + c)``, or "floor": log where the target is at most c (no
+    #: reward ahead: the sink, the unsafe trap), relative elsewhere (:meth:`QNets.fit_error`).
     fit_space: str = "relative"
     #: Huber threshold of the fit's residual (:meth:`QNets.fit_loss`); None: plain squares.
     fit_clip: float | None = None
@@ -254,7 +255,10 @@ class LcnfqConfig:
             (self.value_map in VALUE_MAPS, f"value_map must be one of {VALUE_MAPS}"),
             (0.0 < self.log_offset < 1.0, "log_offset must be in (0, 1)"),
             (self.fit_clip is None or self.fit_clip > 0, "fit_clip must be > 0"),
-            (self.fit_space in ("relative", "log"), "fit_space must be relative or log"),
+            (
+                self.fit_space in ("relative", "log", "floor"),
+                "fit_space must be relative, log or floor",
+            ),
             (0.0 <= self.gamma < 1.0, "gamma (the discount) must be in [0, 1)"),
             (self.episodes >= 1, "episodes must be >= 1"),
             (self.episode_length >= 1, "episode_length must be >= 1"),
@@ -648,6 +652,7 @@ class Trainer:
         ).to(self.device)
         self.nets.clip = cfg.fit_clip
         self.nets.log_fit = cfg.fit_space == "log"
+        self.nets.floor_fit = cfg.fit_space == "floor"
         self.best_nets = copy.deepcopy(self.nets)
         self.twin: QNets | None = None
         if cfg.twin:
@@ -667,6 +672,7 @@ class Trainer:
             ).to(self.device)
             self.twin.clip = self.nets.clip
             self.twin.log_fit = self.nets.log_fit
+            self.twin.floor_fit = self.nets.floor_fit
         self.experience = ExperienceSet(p.env.state_dim)
         self.count_box = box
         self.mask = mask_table(p)

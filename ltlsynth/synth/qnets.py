@@ -83,6 +83,10 @@ class QNets(nn.Module):
         #: With the log map, fit the squared error in log space (:meth:`fit_error`) instead
         #: of the relative error; set by the trainer, not part of the architecture.
         self.log_fit: bool = False
+        #: With the log map, fit targets worth at most the offset c (a run that dies or is
+        #: trapped: no reward ahead) by the squared error in log space, the others by the
+        #: relative error; set by the trainer, not part of the architecture.
+        self.floor_fit: bool = False
 
         if min(num_q, state_dim, num_actions, hidden) < 1:
             raise ValueError("num_q, state_dim, num_actions and hidden must be positive")
@@ -150,7 +154,16 @@ class QNets(nn.Module):
             if self.log_fit:
                 return z - torch.log((target + self.value_offset).clamp(min=1e-30))
             scale = torch.exp(z)
-            return (scale - self.value_offset - target) / scale.detach()
+            rel = (scale - self.value_offset - target) / scale.detach()
+            if self.floor_fit:
+                # The relative error of an overestimated zero target is at most 1 however
+                # wrong the value is, so a few rows into a trap cannot pull down a smooth
+                # net that its neighbours' positive targets hold up (docs/lcnfq.md,
+                # "Why Exp 1 seeds fail").  In log space they pull by log(Q / c).
+                low = target <= self.value_offset
+                logerr = z - torch.log((target + self.value_offset).clamp(min=1e-30))
+                return torch.where(low, logerr, rel)
+            return rel
         return z - target
 
     def fit_loss(self, z: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
