@@ -26,7 +26,8 @@ The algorithm of Section 3, as this module runs it, one *cycle* at a time:
    the paper's plain projection with its backward schedule.
 3. **Evaluate.**  Run the greedy policy on ``test_runs`` fresh runs of ``test_horizon``
    steps (new draws every cycle) and, when all of them succeed, on ``confirm_runs`` more
-   (:meth:`Trainer._evaluate`, a two-stage sequential test); record its *success* over all of
+   (:meth:`Trainer._evaluate`, a two-stage sequential test; the confirmation stops at its
+   first run that enters the sink, ``confirm_stop``); record its *success* over all of
    them (see :func:`rollout`), its Wilson lower bound (:func:`wilson_lower`), the value
    ``U(s0) = max_a B_q0(s0, a)`` (mean over a fixed set of start states), the samples used,
    every env step so far (the test runs' included: they are environment interaction too)
@@ -221,8 +222,10 @@ class LcnfqConfig:
     confirm_runs: int | None = 100
     #: Stop the confirmation runs at the first one that enters the rejecting sink (the
     #: candidate is then not perfect); the cycle's evidence is the test runs plus the runs
-    #: that failed at that step (:func:`rollout`'s ``stop_at_failure``).
-    confirm_stop: bool = False
+    #: that failed at that step (:func:`rollout`'s ``stop_at_failure``).  On every Mars seed
+    #: 0-39 it keeps the same policy as the full confirmation, for 3-5 % fewer env steps
+    #: (``benchmarks/lcnfq_confirm_stop.py``, ``docs/lcnfq.md``).
+    confirm_stop: bool = True
     #: The one-sided normal quantile of the Wilson lower bound that ranks the cycles'
     #: policies by their test evidence (1.645: 95 %).
     confidence_z: float = 1.645
