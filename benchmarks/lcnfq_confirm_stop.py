@@ -5,8 +5,8 @@ Usage::
     python benchmarks/lcnfq_confirm_stop.py [--only exp1|exp2] [--seeds 20] [--first-seed 0]
         [--seed-list 2,5,16]
 
-For each Mars spec and seed it trains LCNFQ once with the default (``confirm_stop`` off: a
-candidate's 100 confirmation runs all go to the horizon), recording every cycle's test and
+For each Mars spec and seed it trains LCNFQ once with the default but ``confirm_stop`` off
+(a candidate's 100 confirmation runs all go to the horizon), recording every cycle's test and
 confirmation runs with the step at which each run entered the sink.  Collection and fitting
 do not depend on the evaluation (its runs draw from their own streams), so the cycles of a
 training with ``confirm_stop`` are the same up to its stop.  The script replays the trainer's
@@ -94,7 +94,8 @@ def run_seed(name: str, seed: int) -> dict[str, Any]:
 
     torch.set_num_threads(1)
     spec = load_spec(ROOT / "specs" / f"mars_{name}.ltl")
-    trainer = Trainer(spec.product(), lcnfq_config(spec, seed=seed))
+    # the full confirmation, whatever the default: the stopped one is replayed from it
+    trainer = Trainer(spec.product(), lcnfq_config(spec, seed=seed, confirm_stop=False))
     evals: list[Any] = []
     evaluate = trainer._evaluate
 
