@@ -26,7 +26,8 @@ The algorithm of Section 3, as this module runs it, one *cycle* at a time:
    the paper's plain projection with its backward schedule.
 3. **Evaluate.**  Run the greedy policy on ``test_runs`` fresh runs of ``test_horizon``
    steps (new draws every cycle) and, when all of them succeed, on ``confirm_runs`` more
-   (:meth:`Trainer._evaluate`, a two-stage sequential test); record its *success* over all of
+   (:meth:`Trainer._evaluate`, a two-stage sequential test; the confirmation stops at its
+   first run that enters the sink, ``confirm_stop``); record its *success* over all of
    them (see :func:`rollout`), its Wilson lower bound (:func:`wilson_lower`), the value
    ``U(s0) = max_a B_q0(s0, a)`` (mean over a fixed set of start states), the samples used,
    every env step so far (the test runs' included: they are environment interaction too)
@@ -149,8 +150,9 @@ class LcnfqConfig:
     value_map: str = "log"
     #: The offset c of the log value map, as a fraction of the largest value.
     log_offset: float = 1e-3
-    #: The residual the log map's fit squares: "relative" ``(Q - y) / (Q + c)`` or "log"
-    #: ``log(Q + c) - log(y + c)`` (:meth:`QNets.fit_error`).
+    #: The residual the log map's fit squares: "relative" ``(Q - y) / (Q + c)``, "log"
+    #: ``log(Q + c) - log(y + c)``, or "floor": log where the target is at most c (no
+    #: reward ahead: the sink, the unsafe trap), relative elsewhere (:meth:`QNets.fit_error`).
     fit_space: str = "relative"
     #: Huber threshold of the fit's residual (:meth:`QNets.fit_loss`); None: plain squares.
     fit_clip: float | None = None
@@ -218,6 +220,12 @@ class LcnfqConfig:
     #: sequential test: the extra runs are spent only on policies that look perfect); None:
     #: no confirmation.
     confirm_runs: int | None = 100
+    #: Stop the confirmation runs at the first one that enters the rejecting sink (the
+    #: candidate is then not perfect); the cycle's evidence is the test runs plus the runs
+    #: that failed at that step (:func:`rollout`'s ``stop_at_failure``).  On every Mars seed
+    #: 0-39 it keeps the same policy as the full confirmation, for 3-5 % fewer env steps
+    #: (``benchmarks/lcnfq_confirm_stop.py``, ``docs/lcnfq.md``).
+    confirm_stop: bool = True
     #: The one-sided normal quantile of the Wilson lower bound that ranks the cycles'
     #: policies by their test evidence (1.645: 95 %).
     confidence_z: float = 1.645
@@ -250,7 +258,10 @@ class LcnfqConfig:
             (self.value_map in VALUE_MAPS, f"value_map must be one of {VALUE_MAPS}"),
             (0.0 < self.log_offset < 1.0, "log_offset must be in (0, 1)"),
             (self.fit_clip is None or self.fit_clip > 0, "fit_clip must be > 0"),
-            (self.fit_space in ("relative", "log"), "fit_space must be relative or log"),
+            (
+                self.fit_space in ("relative", "log", "floor"),
+                "fit_space must be relative, log or floor",
+            ),
             (0.0 <= self.gamma < 1.0, "gamma (the discount) must be in [0, 1)"),
             (self.episodes >= 1, "episodes must be >= 1"),
             (self.episode_length >= 1, "episode_length must be >= 1"),
@@ -357,6 +368,9 @@ class RolloutResult:
     hits: np.ndarray  # int[N]
     alive: np.ndarray  # bool[N]
     steps: int = 0  # product steps taken by runs that were alive
+    #: The step at which each run entered the rejecting sink (its failure became certain);
+    #: -1 for a run that never did.
+    died_at: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
 
     @property
     def success_rate(self) -> float:
@@ -370,16 +384,22 @@ def rollout(
     runs: int,
     horizon: int,
     rng: np.random.Generator,
+    *,
+    stop_at_failure: bool = False,
 ) -> RolloutResult:
     """Run ``chooser`` for ``horizon`` steps on ``runs`` product runs; judge each one.
 
     Success = at least one accepting-frontier hit within the horizon and alive at the horizon
-    (see the module docstring).
+    (see the module docstring).  With ``stop_at_failure`` the batch stops at the first step
+    at which a run enters the rejecting sink (the first failure that is certain before the
+    horizon), and the result holds only the runs that failed at that step: the others'
+    outcomes are unknown.  Up to that step the draws are those of the full rollout.
     """
     batch = product.reset(runs, rng)
     hits = np.zeros(runs, dtype=np.int64)
+    died_at = np.full(runs, -1, dtype=np.int64)
     steps = 0
-    for _ in range(horizon):
+    for t in range(horizon):
         alive = np.asarray(batch.alive, dtype=bool)
         if not alive.any():
             break
@@ -388,9 +408,22 @@ def rollout(
         actions[alive] = chooser(batch.s[alive], batch.q[alive])
         res = product.step(batch, actions, rng)
         hits += np.asarray(res.hit, dtype=bool) & alive
+        died = alive & ~np.asarray(res.batch.alive, dtype=bool)
+        died_at[died] = t
         batch = res.batch
+        if stop_at_failure and died.any():
+            n = int(died.sum())
+            return RolloutResult(
+                success=np.zeros(n, dtype=bool),
+                hits=hits[died],
+                alive=np.zeros(n, dtype=bool),
+                steps=steps,
+                died_at=died_at[died],
+            )
     alive = np.asarray(batch.alive, dtype=bool)
-    return RolloutResult(success=(hits > 0) & alive, hits=hits, alive=alive, steps=steps)
+    return RolloutResult(
+        success=(hits > 0) & alive, hits=hits, alive=alive, steps=steps, died_at=died_at
+    )
 
 
 @dataclass
@@ -622,6 +655,7 @@ class Trainer:
         ).to(self.device)
         self.nets.clip = cfg.fit_clip
         self.nets.log_fit = cfg.fit_space == "log"
+        self.nets.floor_fit = cfg.fit_space == "floor"
         self.best_nets = copy.deepcopy(self.nets)
         self.twin: QNets | None = None
         if cfg.twin:
@@ -641,6 +675,7 @@ class Trainer:
             ).to(self.device)
             self.twin.clip = self.nets.clip
             self.twin.log_fit = self.nets.log_fit
+            self.twin.floor_fit = self.nets.floor_fit
         self.experience = ExperienceSet(p.env.state_dim)
         self.count_box = box
         self.mask = mask_table(p)
@@ -687,7 +722,9 @@ class Trainer:
         chance in some cycle, and the stopping rule and the choice of the kept policy
         overfit those runs.  When all ``test_runs`` succeed, ``confirm_runs`` more are drawn
         (a two-stage sequential test, so the extra environment steps go only to candidates);
-        the cycle's evidence is all of them together.
+        the cycle's evidence is all of them together.  With ``confirm_stop`` the confirmation
+        ends at its first run that enters the sink, and only the runs that failed then are
+        added to the evidence (measured in ``docs/lcnfq.md``, "Stopping the confirmation").
         """
         cfg, choose = self.config, self.greedy()
         res = rollout(
@@ -700,12 +737,14 @@ class Trainer:
                 cfg.confirm_runs,
                 cfg.horizon,
                 stream(cfg.seed, "confirm", self.cycle),
+                stop_at_failure=cfg.confirm_stop,
             )
             res = RolloutResult(
                 success=np.concatenate([res.success, more.success]),
                 hits=np.concatenate([res.hits, more.hits]),
                 alive=np.concatenate([res.alive, more.alive]),
                 steps=res.steps + more.steps,
+                died_at=np.concatenate([res.died_at, more.died_at]),
             )
         return res
 
