@@ -34,7 +34,7 @@ from collections.abc import Sequence
 from ltlsynth.automata import guards as Gd
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.automata.graphs import accepting_sccs, scc_ids, sccs, spread
-from ltlsynth.automata.simulation import reduce_by_delayed_simulation
+from ltlsynth.automata.simulation import prune_postponable_jumps, reduce_by_delayed_simulation
 
 # The graph algorithms moved to :mod:`ltlsynth.automata.graphs`; these names stay importable
 # from here for existing callers.
@@ -45,6 +45,7 @@ __all__ = [
     "accepting_sccs",
     "direct_simulation",
     "drop_redundant_sets",
+    "fill_transient",
     "merge_bisimilar",
     "minimise",
     "reduce_by_simulation",
@@ -127,6 +128,50 @@ def strip_transient(aut: Automaton) -> Automaton:
             changed = True
         edges.append(e)
     return aut.with_(edges=tuple(edges)) if changed else aut
+
+
+def fill_transient(aut: Automaton) -> Automaton:
+    """Put every acceptance set on the edges between SCCs (no effect on state-based automata).
+
+    The dual of :func:`strip_transient`: a run takes an edge between SCCs at most once, so
+    its marks never decide acceptance, and any choice keeps the language and every run's
+    verdict (hence the good-for-MDPs property).  "All marks" lets a state whose transient
+    edges go where another state's internal, fully marked edges go be merged with it; which
+    of the two choices merges more depends on the automaton, so :func:`minimise` tries both.
+    Marks put on edges of the initial part of an LDBA this way are taken off again by
+    :func:`strip_transient` after the quotient (a quotient cycle through such an edge would
+    stand for an original run taking a transient edge infinitely often, so the edges stay
+    transient in the quotient).
+    """
+    if aut.state_based or aut.num_sets == 0:
+        return aut
+    comp = scc_ids(aut.num_states, [(e.src, e.dst) for e in aut.edges])
+    allm = frozenset(range(aut.num_sets))
+    changed = False
+    edges = []
+    for e in aut.edges:
+        if comp[e.src] != comp[e.dst] and e.marks != allm:
+            e = Edge(e.src, e.guard, e.dst, allm)
+            changed = True
+        edges.append(e)
+    return aut.with_(edges=tuple(edges)) if changed else aut
+
+
+def _merge_best(aut: Automaton) -> Automaton:
+    """Quotient with transient marks stripped and filled; keep the smaller (stripped) result.
+
+    Both are quotients of automata that differ from ``aut`` only in the marks of edges
+    between SCCs (:func:`strip_transient`, :func:`fill_transient`), so both keep the
+    language and each run's verdict.  Ties go to the stripped one.
+    """
+    stripped = merge_bisimilar(strip_transient(aut))
+    filled_in = fill_transient(aut)
+    if filled_in is aut and strip_transient(aut) is aut:
+        return stripped
+    filled = merge_bisimilar(filled_in)
+    if filled.num_states < stripped.num_states:
+        return strip_transient(trim(filled))
+    return stripped
 
 
 def drop_redundant_sets(aut: Automaton) -> Automaton:
@@ -492,14 +537,14 @@ def minimise(aut: Automaton) -> Automaton:
     a = trim(aut)
     a = strip_transient(a)
     a = drop_redundant_sets(a)
-    a = merge_bisimilar(a)
+    a = _merge_best(a)
     a = trim(a)
     if a.accepting_part is not None:
         b = reduce_by_simulation(a)
         b = reduce_by_delayed_simulation(b)
+        b = prune_postponable_jumps(b)
         if b is not a:
             a = trim(b)
-            a = strip_transient(a)
-            a = merge_bisimilar(a)
+            a = _merge_best(a)
             a = trim(a)
     return a

@@ -81,7 +81,9 @@ __all__ = [
     "DELAYED_MAX_STATES",
     "INCLUSION_MAX_NODES",
     "delayed_simulation",
+    "POSTPONE_MAX_NODES",
     "included",
+    "prune_postponable_jumps",
     "quotient_by_delayed_simulation",
     "reduce_by_delayed_simulation",
 ]
@@ -375,3 +377,141 @@ def reduce_by_delayed_simulation(aut: Automaton) -> Automaton:
     if q is aut and len(jumps) == len(aut.jumps):
         return aut
     return q.with_(jumps=tuple(jumps))
+
+
+#: :func:`prune_postponable_jumps` keeps a jump whose product (see there) exceeds this many
+#: nodes, and stops looking at jumps once all its products together have used ten times that.
+POSTPONE_MAX_NODES = 2_000
+
+
+def prune_postponable_jumps(aut: Automaton) -> Automaton:
+    """Drop the jumps that a scheduler could as well take later, from another state.
+
+    A jump ``s ⇒ d`` is dropped when, on every word ``w ∈ L(d)``, the run of the initial
+    part from ``s`` reaches, at some time ``t``, a state ``p_t`` with another jump ``p_t ⇒ e``
+    such that ``L(d_t) ⊆ L(e)``, ``d_t`` being the run from ``d`` at time ``t`` (or a letter
+    edge of the initial part leads straight into the accepting part, to a state ``e`` with
+    ``L(d_t) ⊆ L(e)``).  Decided on the product of the two runs from ``(s, d)`` (``d``'s run
+    deterministic, ``s``'s run letter-deterministic), cut at the pairs where such a jump
+    exists: the jump is redundant iff no reachable SCC of the cut product has internal
+    edges whose ``d``-side marks carry every set (no lasso of ``L(d)`` avoids the cut).
+    Inclusion is :func:`included` (fair simulation: on a deterministic part, inclusion).
+    This generalises step 2 of :func:`reduce_by_delayed_simulation` (``t = 0``) to later
+    times, as Owl's automata for ``(F a) U (G b)`` show is needed: after ``¬a ∧ ¬b`` our
+    construction guesses ``G b`` with ``a`` still owed, which waiting for the next ``a``
+    and guessing ``G b`` there covers.
+
+    Language and good-for-MDPs property: the language cannot grow (jumps are only removed).
+    A scheduler of ``MDP × LDBA`` that took the dropped jump at some moment instead stays in
+    the initial part and takes the first jump ``p_t ⇒ e`` of the kind above — a choice that
+    depends on the past only (the current pair of states).  On every path where the run
+    from ``d`` accepted, the path's word from the jump on is in ``L(d)``, so such a ``t``
+    comes and the run from ``e`` accepts the rest of the word (``L(d_t) ⊆ L(e)``, and the
+    accepting part is deterministic); so ``Pmax`` does not drop.  Jumps are dropped one at
+    a time, each checked against the jumps left (so two jumps never justify each other).
+    LDBAs whose accepting part is larger than :data:`DELAYED_MAX_STATES`, or that are not
+    limit-deterministic, come back unchanged.
+    """
+    part = aut.accepting_part
+    if part is None or not aut.jumps or len(part) > DELAYED_MAX_STATES:
+        return aut
+    if aut.num_sets == 0 or not aut.is_limit_deterministic():
+        return aut
+    full = Gd.full(aut.num_aps)
+    need = (1 << aut.num_sets) - 1
+    inclusion = _Inclusion(aut, 10 * INCLUSION_MAX_NODES)
+    memo: dict[tuple[int, int], bool] = {}
+
+    def below(q: int, e: int) -> bool:
+        r = memo.get((q, e))
+        if r is None:
+            r = memo[q, e] = inclusion(q, e)
+        return r
+
+    out = [[(e.guard, e.dst, sum(1 << m for m in e.marks)) for e in es] for es in aut.out]
+    jumps = sorted(set(aut.jumps))
+    live = set(jumps)
+    targets: dict[int, set[int]] = {}
+    for s, d in jumps:
+        targets.setdefault(s, set()).add(d)
+    spent = 0
+    for s, d in jumps:
+        if spent > 10 * POSTPONE_MAX_NODES:
+            break
+        targets[s].discard(d)
+
+        def good(p: int, q: int) -> bool:
+            if p < 0:
+                return False
+            if p in part:
+                return below(q, p)
+            return any(below(q, e) for e in sorted(targets.get(p, ())))
+
+        index: dict[tuple[int, int], int] = {(s, d): 0}
+        nodes = [(s, d)]
+        rows: list[list[tuple[int, int]]] = []  # per node: (dst node or -1 if cut, d marks)
+        cut = [good(s, d)]
+        too_big = False
+        i = 0
+        while i < len(nodes):
+            p, q = nodes[i]
+            i += 1
+            row: list[tuple[int, int]] = []
+            if not cut[i - 1]:
+                ps = out[p] if p >= 0 else []
+                for g, qd, qm in out[q]:
+                    rest = g
+                    for h, pd, _ in ps:
+                        if rest & h:
+                            rest &= ~h
+                            row.append((_node(index, nodes, cut, (pd, qd), good), qm))
+                    if rest & full:
+                        row.append((_node(index, nodes, cut, (-1, qd), good), qm))
+            rows.append(row)
+            if len(nodes) > POSTPONE_MAX_NODES:
+                too_big = True
+                break
+        spent += len(nodes)
+        redundant = not too_big and not _accepting_lasso(rows, cut, need)
+        if redundant:
+            live.discard((s, d))
+        else:
+            targets[s].add(d)
+    if len(live) == len(jumps):
+        return aut
+    return aut.with_(jumps=tuple(j for j in aut.jumps if j in live))
+
+
+def _node(
+    index: dict[tuple[int, int], int],
+    nodes: list[tuple[int, int]],
+    cut: list[bool],
+    key: tuple[int, int],
+    good: object,
+) -> int:
+    """The product node of ``key``, added (with its cut flag) if new."""
+    x = index.get(key)
+    if x is None:
+        x = index[key] = len(nodes)
+        nodes.append(key)
+        cut.append(good(*key))  # type: ignore[operator]
+    return x
+
+
+def _accepting_lasso(rows: list[list[tuple[int, int]]], cut: list[bool], need: int) -> bool:
+    """Whether the product (cut nodes removed) has an SCC whose internal marks cover ``need``."""
+    n = len(rows)
+    succ = [[d for d, _ in row if not cut[d]] if not cut[x] else [] for x, row in enumerate(rows)]
+    for comp in sccs(succ, range(n)):
+        members = set(comp)
+        seen, cyclic = 0, False
+        for a in comp:
+            if cut[a]:
+                continue
+            for d, m in rows[a]:
+                if d in members and not cut[d]:
+                    cyclic = True
+                    seen |= m
+        if cyclic and seen & need == need:
+            return True
+    return False
