@@ -380,8 +380,10 @@ def reduce_by_delayed_simulation(aut: Automaton) -> Automaton:
 
 
 #: :func:`prune_postponable_jumps` keeps a jump whose product (see there) exceeds this many
-#: nodes, and stops looking at jumps once all its products together have used ten times that.
-POSTPONE_MAX_NODES = 2_000
+#: nodes, and stops looking at jumps once all its products together have used eight times
+#: that (and its inclusion checks share :data:`INCLUSION_MAX_NODES` × 4 nodes), to bound
+#: its time on automata with many jumps.
+POSTPONE_MAX_NODES = 256
 
 
 def prune_postponable_jumps(aut: Automaton) -> Automaton:
@@ -419,7 +421,7 @@ def prune_postponable_jumps(aut: Automaton) -> Automaton:
         return aut
     full = Gd.full(aut.num_aps)
     need = (1 << aut.num_sets) - 1
-    inclusion = _Inclusion(aut, 10 * INCLUSION_MAX_NODES)
+    inclusion = _Inclusion(aut, 4 * INCLUSION_MAX_NODES)
     memo: dict[tuple[int, int], bool] = {}
 
     def below(q: int, e: int) -> bool:
@@ -436,7 +438,7 @@ def prune_postponable_jumps(aut: Automaton) -> Automaton:
         targets.setdefault(s, set()).add(d)
     spent = 0
     for s, d in jumps:
-        if spent > 10 * POSTPONE_MAX_NODES:
+        if spent > 8 * POSTPONE_MAX_NODES:
             break
         targets[s].discard(d)
 
