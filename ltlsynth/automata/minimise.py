@@ -34,7 +34,11 @@ from collections.abc import Sequence
 from ltlsynth.automata import guards as Gd
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.automata.graphs import accepting_sccs, scc_ids, sccs, spread
-from ltlsynth.automata.simulation import prune_postponable_jumps, reduce_by_delayed_simulation
+from ltlsynth.automata.simulation import (
+    prune_postponable_jumps,
+    reduce_by_delayed_simulation,
+    share_jumps,
+)
 
 # The graph algorithms moved to :mod:`ltlsynth.automata.graphs`; these names stay importable
 # from here for existing callers.
@@ -547,4 +551,9 @@ def minimise(aut: Automaton) -> Automaton:
             a = trim(b)
             a = _merge_best(a)
             a = trim(a)
+        c = share_jumps(a)
+        if c is not a:
+            c = trim(prune_postponable_jumps(trim(_merge_best(c))))
+            if c.num_states < a.num_states:
+                a = c
     return a

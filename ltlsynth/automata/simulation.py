@@ -86,6 +86,7 @@ __all__ = [
     "prune_postponable_jumps",
     "quotient_by_delayed_simulation",
     "reduce_by_delayed_simulation",
+    "share_jumps",
 ]
 
 #: :func:`reduce_by_delayed_simulation` skips accepting parts larger than this.
@@ -419,28 +420,52 @@ def prune_postponable_jumps(aut: Automaton) -> Automaton:
         return aut
     if aut.num_sets == 0 or not aut.is_limit_deterministic():
         return aut
-    full = Gd.full(aut.num_aps)
-    need = (1 << aut.num_sets) - 1
-    inclusion = _Inclusion(aut, 4 * INCLUSION_MAX_NODES)
-    memo: dict[tuple[int, int], bool] = {}
-
-    def below(q: int, e: int) -> bool:
-        r = memo.get((q, e))
-        if r is None:
-            r = memo[q, e] = inclusion(q, e)
-        return r
-
-    out = [[(e.guard, e.dst, sum(1 << m for m in e.marks)) for e in es] for es in aut.out]
+    cover = _Cover(aut)
     jumps = sorted(set(aut.jumps))
     live = set(jumps)
     targets: dict[int, set[int]] = {}
     for s, d in jumps:
         targets.setdefault(s, set()).add(d)
-    spent = 0
     for s, d in jumps:
-        if spent > 8 * POSTPONE_MAX_NODES:
+        if cover.spent > 8 * POSTPONE_MAX_NODES:
             break
         targets[s].discard(d)
+        if cover(s, d, targets):
+            live.discard((s, d))
+        else:
+            targets[s].add(d)
+    if len(live) == len(jumps):
+        return aut
+    return aut.with_(jumps=tuple(j for j in aut.jumps if j in live))
+
+
+class _Cover:
+    """Whether the initial part's run from ``s`` covers ``L(d)`` by later jumps (see above)."""
+
+    def __init__(self, aut: Automaton) -> None:
+        self.part = aut.accepting_part or frozenset()
+        self.full = Gd.full(aut.num_aps)
+        self.need = (1 << aut.num_sets) - 1
+        self.inclusion = _Inclusion(aut, 4 * INCLUSION_MAX_NODES)
+        self.memo: dict[tuple[int, int], bool] = {}
+        self.out = [[(e.guard, e.dst, sum(1 << m for m in e.marks)) for e in es] for es in aut.out]
+        self.spent = 0
+
+    def below(self, q: int, e: int) -> bool:
+        r = self.memo.get((q, e))
+        if r is None:
+            r = self.memo[q, e] = self.inclusion(q, e)
+        return r
+
+    def __call__(self, s: int, d: int, targets: dict[int, set[int]]) -> bool:
+        """Whether every word of ``L(d)`` leads ``s``'s run to a jump (in ``targets``) covering it.
+
+        The product of the runs from ``(s, d)``, cut at the pairs ``(p, q)`` where ``p`` has
+        a jump to some ``e`` with ``L(q) ⊆ L(e)`` (or ``p`` is in the accepting part and
+        ``L(q) ⊆ L(p)``); covered iff no SCC of the rest has ``d``-side marks of every set.
+        ``False`` past :data:`POSTPONE_MAX_NODES` nodes.
+        """
+        part, out, full, below = self.part, self.out, self.full, self.below
 
         def good(p: int, q: int) -> bool:
             if p < 0:
@@ -451,9 +476,8 @@ def prune_postponable_jumps(aut: Automaton) -> Automaton:
 
         index: dict[tuple[int, int], int] = {(s, d): 0}
         nodes = [(s, d)]
-        rows: list[list[tuple[int, int]]] = []  # per node: (dst node or -1 if cut, d marks)
+        rows: list[list[tuple[int, int]]] = []  # per node: (successor node, d-side marks)
         cut = [good(s, d)]
-        too_big = False
         i = 0
         while i < len(nodes):
             p, q = nodes[i]
@@ -471,17 +495,10 @@ def prune_postponable_jumps(aut: Automaton) -> Automaton:
                         row.append((_node(index, nodes, cut, (-1, qd), good), qm))
             rows.append(row)
             if len(nodes) > POSTPONE_MAX_NODES:
-                too_big = True
-                break
-        spent += len(nodes)
-        redundant = not too_big and not _accepting_lasso(rows, cut, need)
-        if redundant:
-            live.discard((s, d))
-        else:
-            targets[s].add(d)
-    if len(live) == len(jumps):
-        return aut
-    return aut.with_(jumps=tuple(j for j in aut.jumps if j in live))
+                self.spent += len(nodes)
+                return False
+        self.spent += len(nodes)
+        return not _accepting_lasso(rows, cut, self.need)
 
 
 def _node(
@@ -517,3 +534,52 @@ def _accepting_lasso(rows: list[list[tuple[int, int]]], cut: list[bool], need: i
         if cyclic and seen & need == need:
             return True
     return False
+
+
+def share_jumps(aut: Automaton) -> Automaton:
+    """Give initial-part states with the same letter edges the union of their jumps, if sound.
+
+    Two states of the initial part whose letter edges are the same (guards, targets, marks)
+    differ only in their jumps, so bisimulation cannot merge them; constructions that
+    postpone jumps (:func:`ltlsynth.automata.af.postpone_jumps`) make such pairs, e.g. the
+    initial state of ``(a U G a) | (b U G b)`` and its successor on ``a ∧ b``.  A jump
+    ``s ⇒ d`` may be added whenever ``L(d) ⊆ L(s)``: an LDBA's run takes one jump at most,
+    so the language stays the same, and ``Pmax`` cannot drop by adding a choice nor exceed
+    the language's probability (every accepting run still reads a word of the language), so
+    the good-for-MDPs property stays too.  ``L(d) ⊆ L(s)`` is shown by the product of
+    :func:`prune_postponable_jumps` (``s``'s run reaches a jump covering ``d``'s run on every
+    word of ``L(d)``).  Only when every missing jump of a group can be added are they added
+    (then :func:`ltlsynth.automata.minimise.merge_bisimilar` merges the group); otherwise the
+    group is left alone, so no jump is added that no merge pays for.
+    """
+    part = aut.accepting_part
+    if part is None or not aut.jumps or len(part) > DELAYED_MAX_STATES:
+        return aut
+    if aut.num_sets == 0 or not aut.is_limit_deterministic():
+        return aut
+    groups: dict[frozenset[tuple[int, int, frozenset[int]]], list[int]] = {}
+    for q in range(aut.num_states):
+        if q not in part and aut.out[q]:
+            key = frozenset((e.guard, e.dst, e.marks) for e in aut.out[q])
+            groups.setdefault(key, []).append(q)
+    targets: dict[int, set[int]] = {}
+    for s, d in aut.jumps:
+        targets.setdefault(s, set()).add(d)
+    cover: _Cover | None = None
+    added: list[tuple[int, int]] = []
+    for members in groups.values():
+        if len(members) < 2:
+            continue
+        union = set().union(*(targets.get(q, set()) for q in members))
+        missing = [(q, d) for q in members for d in sorted(union - targets.get(q, set()))]
+        if not missing:
+            continue
+        if cover is None:
+            cover = _Cover(aut)
+        if cover.spent > 8 * POSTPONE_MAX_NODES:
+            break
+        if all(cover(q, d, targets) for q, d in missing):
+            added.extend(missing)
+    if not added:
+        return aut
+    return aut.with_(jumps=tuple(sorted(set(aut.jumps) | set(added))))
