@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.automata.language import accepts
 from ltlsynth.automata.minimise import fill_transient, minimise
-from ltlsynth.automata.simulation import prune_postponable_jumps
+from ltlsynth.automata.simulation import prune_postponable_jumps, share_jumps
 from ltlsynth.automata.translate import translate
 from ltlsynth.ltl.parser import parse
 from ltlsynth.ltl.rewrite import simplify
@@ -115,6 +115,34 @@ def test_pruned_raw_ldbas_keep_their_words(f, seed):
         assert accepts(pruned, *word) == accepts(raw, *word), (str(f), word)
 
 
+def test_states_with_the_same_edges_share_jumps_and_merge():
+    """``(a U G a) | (b U G b)``: the initial state gets its successor's jumps; 6 -> 5 states.
+
+    The initial state and its ``a ∧ b`` successor have the same letter edges, but only the
+    successor jumps (postponed jumps); sharing lets them merge, as in Owl's 5-state LDBA.
+    """
+    f = parse("(a U G a) | (b U G b)")
+    raw = translate(f, minimise=False)
+    shared = share_jumps(raw)
+    assert len(shared.jumps) > len(raw.jumps)
+    rng = random.Random(11)
+    for word in _lassos(rng, raw.aps, 300):
+        assert accepts(shared, *word) == accepts(raw, *word), word
+    assert translate(f).num_states == 5
+
+
+@settings(max_examples=30, deadline=None)
+@given(formulas(APS, max_depth=3), st.integers(0, 10**6))
+def test_shared_jumps_keep_every_verdict(f, seed):
+    """Sharing jumps on a minimised LDBA changes no lasso's verdict and keeps it product-ready."""
+    a = translate(f)
+    shared = share_jumps(a)
+    assert shared.is_product_ready()
+    rng = random.Random(seed)
+    for word in _lassos(rng, a.aps, 40):
+        assert accepts(shared, *word) == accepts(a, *word), (str(f), word)
+
+
 @settings(max_examples=30, deadline=None)
 @given(formulas(APS, max_depth=3), st.integers(0, 10**6))
 def test_filled_transient_marks_keep_every_verdict(f, seed):
@@ -138,8 +166,11 @@ def test_pruned_ldbas_keep_the_language_against_spot(f):
     assert res.too_big is None and res.too_small is None, (str(f), res)
 
 
-#: Formulas from Owl's table where postponed jumps shrink our LDBAs (4 -> 3, 5 -> 4, 11 -> 10).
+#: Formulas from Owl's table where postponed or shared jumps shrink our LDBAs (4 -> 3, 5 -> 4,
+#: 11 -> 10, 6 -> 5, 4 -> 3).
 POSTPONED = [
+    "(a U G a) | (b U G b)",
+    "F G (a | (b M !a))",
     "(F a) U (G b)",
     "G a & F G b & (F c | X F c)",
     "F a & (F G b | (F G a & F G c))",
