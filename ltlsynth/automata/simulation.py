@@ -68,7 +68,7 @@ states but keeping the representative's marks, which may accept less.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -80,8 +80,8 @@ __all__ = [
     "DELAYED_MAX_CELLS",
     "DELAYED_MAX_STATES",
     "INCLUSION_MAX_NODES",
-    "delayed_simulation",
     "POSTPONE_MAX_NODES",
+    "delayed_simulation",
     "included",
     "prune_postponable_jumps",
     "quotient_by_delayed_simulation",
@@ -506,14 +506,14 @@ def _node(
     nodes: list[tuple[int, int]],
     cut: list[bool],
     key: tuple[int, int],
-    good: object,
+    good: Callable[[int, int], bool],
 ) -> int:
     """The product node of ``key``, added (with its cut flag) if new."""
     x = index.get(key)
     if x is None:
         x = index[key] = len(nodes)
         nodes.append(key)
-        cut.append(good(*key))  # type: ignore[operator]
+        cut.append(good(*key))
     return x
 
 
