@@ -243,7 +243,7 @@ def quotient_by_delayed_simulation(
 
 
 #: :func:`included` gives up (answers "not known to be included") past this many pair nodes;
-#: :func:`reduce_by_delayed_simulation` shares ten times that among all its inclusion checks.
+#: :func:`reduce_by_delayed_simulation` shares four times that among all its inclusion checks.
 INCLUSION_MAX_NODES = 1_500
 
 
@@ -353,7 +353,7 @@ def reduce_by_delayed_simulation(aut: Automaton) -> Automaton:
     for s, d in q.jumps:
         by_src.setdefault(s, []).append(d)
     memo: dict[tuple[int, int], bool] = {}
-    inclusion = _Inclusion(q, 10 * INCLUSION_MAX_NODES)
+    inclusion = _Inclusion(q, 4 * INCLUSION_MAX_NODES)
 
     def below(d: int, d2: int) -> bool:
         """``L(d) ⊆ L(d2)`` (delayed simulation first: it is cheaper and implies it)."""
@@ -381,9 +381,9 @@ def reduce_by_delayed_simulation(aut: Automaton) -> Automaton:
 
 
 #: :func:`prune_postponable_jumps` keeps a jump whose product (see there) exceeds this many
-#: nodes, and stops looking at jumps once all its products together have used eight times
-#: that (and its inclusion checks share :data:`INCLUSION_MAX_NODES` × 4 nodes), to bound
-#: its time on automata with many jumps.
+#: nodes, and stops looking at jumps once all its products together have used four times
+#: that (and its inclusion checks share :data:`INCLUSION_MAX_NODES` × 2 nodes), to bound
+#: its time on automata with many jumps (:func:`share_jumps` likewise).
 POSTPONE_MAX_NODES = 256
 
 
@@ -427,7 +427,7 @@ def prune_postponable_jumps(aut: Automaton) -> Automaton:
     for s, d in jumps:
         targets.setdefault(s, set()).add(d)
     for s, d in jumps:
-        if cover.spent > 8 * POSTPONE_MAX_NODES:
+        if cover.spent > 4 * POSTPONE_MAX_NODES:
             break
         targets[s].discard(d)
         if cover(s, d, targets):
@@ -446,7 +446,7 @@ class _Cover:
         self.part = aut.accepting_part or frozenset()
         self.full = Gd.full(aut.num_aps)
         self.need = (1 << aut.num_sets) - 1
-        self.inclusion = _Inclusion(aut, 4 * INCLUSION_MAX_NODES)
+        self.inclusion = _Inclusion(aut, 2 * INCLUSION_MAX_NODES)
         self.memo: dict[tuple[int, int], bool] = {}
         self.out = [[(e.guard, e.dst, sum(1 << m for m in e.marks)) for e in es] for es in aut.out]
         self.spent = 0
@@ -576,7 +576,7 @@ def share_jumps(aut: Automaton) -> Automaton:
             continue
         if cover is None:
             cover = _Cover(aut)
-        if cover.spent > 8 * POSTPONE_MAX_NODES:
+        if cover.spent > 4 * POSTPONE_MAX_NODES:
             break
         if all(cover(q, d, targets) for q, d in missing):
             added.extend(missing)
