@@ -546,11 +546,17 @@ def minimise(aut: Automaton) -> Automaton:
     if a.accepting_part is not None:
         b = reduce_by_simulation(a)
         b = reduce_by_delayed_simulation(b)
-        b = prune_postponable_jumps(b)
         if b is not a:
             a = trim(b)
             a = _merge_best(a)
             a = trim(a)
+        # Pruning and sharing jumps are kept only where they save states: a jump moved to a
+        # later state can make the products and unions built from this LDBA larger.
+        c = prune_postponable_jumps(a)
+        if c is not a:
+            c = trim(_merge_best(trim(c)))
+            if c.num_states < a.num_states:
+                a = c
         c = share_jumps(a)
         if c is not a:
             c = trim(prune_postponable_jumps(trim(_merge_best(c))))
