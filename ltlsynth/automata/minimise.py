@@ -24,7 +24,16 @@
    part that directly simulate each other, and drop jumps to a state that another jump target
    of the same source simulates (language and good-for-MDPs property kept, pathwise); then
    :func:`ltlsynth.automata.simulation.reduce_by_delayed_simulation`, the same with delayed
-   simulation (Etessami, Wilke, Schuller 2005), whose quotient unites the members' marks.
+   simulation (Etessami, Wilke, Schuller 2005), whose quotient unites the members' marks;
+6. for an LDBA, :func:`ltlsynth.automata.simulation.prune_postponable_jumps` (drop a jump
+   when a later jump of the initial part's run covers every word it accepts) and
+   :func:`ltlsynth.automata.simulation.share_jumps` (give initial-part states with the same
+   letter edges each other's jumps, where inclusion allows, so that they merge); each is kept
+   only when the result, merged again, has fewer states.
+
+Step 4 runs twice, once with the marks of edges between SCCs stripped and once with every
+set on them (:func:`fill_transient`), and keeps the smaller quotient: those marks never
+decide acceptance, and which choice lets more states merge depends on the automaton.
 """
 
 from __future__ import annotations
