@@ -196,3 +196,20 @@ def test_postponed_formulas_are_good_for_mdps(text):
 
     f = parse(text)
     assert _mismatches(f, [random_mdp(3 * i, max_states=6) for i in range(3)]) == []
+
+
+@pytest.mark.xfail(strict=True, reason="af.asymmetric_ldba(mu_form=True) misses a guess (on main)")
+def test_mu_form_accepts_a_word_of_its_formula():
+    """Form μ of the asymmetric construction must accept ``(b ∧ c)^ω`` for this formula.
+
+    ``a R F(¬a ∧ F c)`` holds at once on ``(¬a ∧ b ∧ c)^ω`` (``a`` never, ``c`` infinitely
+    often), so the ``U`` does; form ν accepts it, form μ offers no jump from the initial
+    state (which loops on ``b ∧ c``).  Found by the Spot check on Owl's table; it reaches
+    ``translate`` for ``!a <-> (...)`` and two other formulas there.
+    """
+    from ltlsynth.automata.af import asymmetric_ldba
+
+    f = parse("(!b & G a | b & F !a) U a R F (!a & F c)")
+    word = ((), ({"b", "c"},))
+    assert accepts(asymmetric_ldba(f, mu_form=False), *word)
+    assert accepts(asymmetric_ldba(f, mu_form=True), *word)
