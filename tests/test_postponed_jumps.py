@@ -198,14 +198,14 @@ def test_postponed_formulas_are_good_for_mdps(text):
     assert _mismatches(f, [random_mdp(3 * i, max_states=6) for i in range(3)]) == []
 
 
-@pytest.mark.xfail(strict=True, reason="af.asymmetric_ldba(mu_form=True) misses a guess (on main)")
 def test_mu_form_accepts_a_word_of_its_formula():
-    """Form μ of the asymmetric construction must accept ``(b ∧ c)^ω`` for this formula.
+    """Form μ of the asymmetric construction accepts ``(b ∧ c)^ω`` for this formula.
 
     ``a R F(¬a ∧ F c)`` holds at once on ``(¬a ∧ b ∧ c)^ω`` (``a`` never, ``c`` infinitely
-    often), so the ``U`` does; form ν accepts it, form μ offers no jump from the initial
-    state (which loops on ``b ∧ c``).  Found by the Spot check on Owl's table; it reaches
-    ``translate`` for ``!a <-> (...)`` and two other formulas there.
+    often), so the ``U`` does.  Form μ used to offer no jump from the initial state: the
+    guess ``Y = {a R F(¬a ∧ F c)}`` was dropped because the closure of ``X`` asked for
+    ``F ¬a``, which is no subformula of ``Y``'s member (found by the Spot check on Owl's
+    table, where it reached ``translate`` for ``!a <-> (...)`` and two other formulas).
     """
     from ltlsynth.automata.af import asymmetric_ldba
 

@@ -800,8 +800,13 @@ def asymmetric_ldba(
                 xmus = [x for x in mus if x in inner]
             else:
                 xmus = mus
+            # In form μ, X is only asked for inside Y's members, so its closure is too (F ¬a
+            # is implied by F (¬a ∧ F c) but need not be a subformula of a member of Y).
+            within = set(xmus)
             for xs in _subsets(xmus):
-                if any(not need_x[p] <= xs for p in xs) or any(not need_yx[p] <= xs for p in ys):
+                if any(not need_x[p] & within <= xs for p in xs) or any(
+                    not need_yx[p] <= xs for p in ys
+                ):
                     continue
                 gout = kind_of(a)[2] - ys
                 if not mu_form and (
@@ -864,7 +869,12 @@ def asymmetric_ldba(
                     # initial part reaches true on every word it covers.
                     continue
                 seen.add((xs, ys))
-                if any(not need_x[p] <= xs for p in xs) or any(
+                within = (
+                    {x for y in ys for x in _proper_subformulas(y) if _is_mu(x)}
+                    if mu_form
+                    else set(cmus)
+                )
+                if any(not need_x[p] & within <= xs for p in xs) or any(
                     not (need_y[p] <= ys and need_yx[p] <= xs) for p in ys
                 ):
                     continue
