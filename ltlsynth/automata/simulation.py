@@ -68,7 +68,7 @@ states but keeping the representative's marks, which may accept less.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -80,10 +80,13 @@ __all__ = [
     "DELAYED_MAX_CELLS",
     "DELAYED_MAX_STATES",
     "INCLUSION_MAX_NODES",
+    "POSTPONE_MAX_NODES",
     "delayed_simulation",
     "included",
+    "prune_postponable_jumps",
     "quotient_by_delayed_simulation",
     "reduce_by_delayed_simulation",
+    "share_jumps",
 ]
 
 #: :func:`reduce_by_delayed_simulation` skips accepting parts larger than this.
@@ -240,7 +243,7 @@ def quotient_by_delayed_simulation(
 
 
 #: :func:`included` gives up (answers "not known to be included") past this many pair nodes;
-#: :func:`reduce_by_delayed_simulation` shares ten times that among all its inclusion checks.
+#: :func:`reduce_by_delayed_simulation` shares four times that among all its inclusion checks.
 INCLUSION_MAX_NODES = 1_500
 
 
@@ -350,7 +353,7 @@ def reduce_by_delayed_simulation(aut: Automaton) -> Automaton:
     for s, d in q.jumps:
         by_src.setdefault(s, []).append(d)
     memo: dict[tuple[int, int], bool] = {}
-    inclusion = _Inclusion(q, 10 * INCLUSION_MAX_NODES)
+    inclusion = _Inclusion(q, 4 * INCLUSION_MAX_NODES)
 
     def below(d: int, d2: int) -> bool:
         """``L(d) ⊆ L(d2)`` (delayed simulation first: it is cheaper and implies it)."""
@@ -375,3 +378,208 @@ def reduce_by_delayed_simulation(aut: Automaton) -> Automaton:
     if q is aut and len(jumps) == len(aut.jumps):
         return aut
     return q.with_(jumps=tuple(jumps))
+
+
+#: :func:`prune_postponable_jumps` keeps a jump whose product (see there) exceeds this many
+#: nodes, and stops looking at jumps once all its products together have used four times
+#: that (and its inclusion checks share :data:`INCLUSION_MAX_NODES` × 2 nodes), to bound
+#: its time on automata with many jumps (:func:`share_jumps` likewise).
+POSTPONE_MAX_NODES = 256
+
+
+def prune_postponable_jumps(aut: Automaton) -> Automaton:
+    """Drop the jumps that a scheduler could as well take later, from another state.
+
+    A jump ``s ⇒ d`` is dropped when, on every word ``w ∈ L(d)``, the run of the initial
+    part from ``s`` reaches, at some time ``t``, a state ``p_t`` with another jump ``p_t ⇒ e``
+    such that ``L(d_t) ⊆ L(e)``, ``d_t`` being the run from ``d`` at time ``t`` (or a letter
+    edge of the initial part leads straight into the accepting part, to a state ``e`` with
+    ``L(d_t) ⊆ L(e)``).  Decided on the product of the two runs from ``(s, d)`` (``d``'s run
+    deterministic, ``s``'s run letter-deterministic), cut at the pairs where such a jump
+    exists: the jump is redundant iff no reachable SCC of the cut product has internal
+    edges whose ``d``-side marks carry every set (no lasso of ``L(d)`` avoids the cut).
+    Inclusion is :func:`included` (fair simulation: on a deterministic part, inclusion).
+    This generalises step 2 of :func:`reduce_by_delayed_simulation` (``t = 0``) to later
+    times, as Owl's automata for ``(F a) U (G b)`` show is needed: after ``¬a ∧ ¬b`` our
+    construction guesses ``G b`` with ``a`` still owed, which waiting for the next ``a``
+    and guessing ``G b`` there covers.
+
+    Language and good-for-MDPs property: the language cannot grow (jumps are only removed).
+    A scheduler of ``MDP × LDBA`` that took the dropped jump at some moment instead stays in
+    the initial part and takes the first jump ``p_t ⇒ e`` of the kind above — a choice that
+    depends on the past only (the current pair of states).  On every path where the run
+    from ``d`` accepted, the path's word from the jump on is in ``L(d)``, so such a ``t``
+    comes and the run from ``e`` accepts the rest of the word (``L(d_t) ⊆ L(e)``, and the
+    accepting part is deterministic); so ``Pmax`` does not drop.  Jumps are dropped one at
+    a time, each checked against the jumps left (so two jumps never justify each other).
+    LDBAs whose accepting part is larger than :data:`DELAYED_MAX_STATES`, or that are not
+    limit-deterministic, come back unchanged.
+    """
+    part = aut.accepting_part
+    if part is None or not aut.jumps or len(part) > DELAYED_MAX_STATES:
+        return aut
+    if aut.num_sets == 0 or not aut.is_limit_deterministic():
+        return aut
+    cover = _Cover(aut)
+    jumps = sorted(set(aut.jumps))
+    live = set(jumps)
+    targets: dict[int, set[int]] = {}
+    for s, d in jumps:
+        targets.setdefault(s, set()).add(d)
+    for s, d in jumps:
+        if cover.spent > 4 * POSTPONE_MAX_NODES:
+            break
+        targets[s].discard(d)
+        if cover(s, d, targets):
+            live.discard((s, d))
+        else:
+            targets[s].add(d)
+    if len(live) == len(jumps):
+        return aut
+    return aut.with_(jumps=tuple(j for j in aut.jumps if j in live))
+
+
+class _Cover:
+    """Whether the initial part's run from ``s`` covers ``L(d)`` by later jumps (see above)."""
+
+    def __init__(self, aut: Automaton) -> None:
+        self.part = aut.accepting_part or frozenset()
+        self.full = Gd.full(aut.num_aps)
+        self.need = (1 << aut.num_sets) - 1
+        self.inclusion = _Inclusion(aut, 2 * INCLUSION_MAX_NODES)
+        self.memo: dict[tuple[int, int], bool] = {}
+        self.out = [[(e.guard, e.dst, sum(1 << m for m in e.marks)) for e in es] for es in aut.out]
+        self.spent = 0
+
+    def below(self, q: int, e: int) -> bool:
+        r = self.memo.get((q, e))
+        if r is None:
+            r = self.memo[q, e] = self.inclusion(q, e)
+        return r
+
+    def __call__(self, s: int, d: int, targets: dict[int, set[int]]) -> bool:
+        """Whether every word of ``L(d)`` leads ``s``'s run to a jump (in ``targets``) covering it.
+
+        The product of the runs from ``(s, d)``, cut at the pairs ``(p, q)`` where ``p`` has
+        a jump to some ``e`` with ``L(q) ⊆ L(e)`` (or ``p`` is in the accepting part and
+        ``L(q) ⊆ L(p)``); covered iff no SCC of the rest has ``d``-side marks of every set.
+        ``False`` past :data:`POSTPONE_MAX_NODES` nodes.
+        """
+        part, out, full, below = self.part, self.out, self.full, self.below
+
+        def good(p: int, q: int) -> bool:
+            if p < 0:
+                return False
+            if p in part:
+                return below(q, p)
+            return any(below(q, e) for e in sorted(targets.get(p, ())))
+
+        index: dict[tuple[int, int], int] = {(s, d): 0}
+        nodes = [(s, d)]
+        rows: list[list[tuple[int, int]]] = []  # per node: (successor node, d-side marks)
+        cut = [good(s, d)]
+        i = 0
+        while i < len(nodes):
+            p, q = nodes[i]
+            i += 1
+            row: list[tuple[int, int]] = []
+            if not cut[i - 1]:
+                ps = out[p] if p >= 0 else []
+                for g, qd, qm in out[q]:
+                    rest = g
+                    for h, pd, _ in ps:
+                        if rest & h:
+                            rest &= ~h
+                            row.append((_node(index, nodes, cut, (pd, qd), good), qm))
+                    if rest & full:
+                        row.append((_node(index, nodes, cut, (-1, qd), good), qm))
+            rows.append(row)
+            if len(nodes) > POSTPONE_MAX_NODES:
+                self.spent += len(nodes)
+                return False
+        self.spent += len(nodes)
+        return not _accepting_lasso(rows, cut, self.need)
+
+
+def _node(
+    index: dict[tuple[int, int], int],
+    nodes: list[tuple[int, int]],
+    cut: list[bool],
+    key: tuple[int, int],
+    good: Callable[[int, int], bool],
+) -> int:
+    """The product node of ``key``, added (with its cut flag) if new."""
+    x = index.get(key)
+    if x is None:
+        x = index[key] = len(nodes)
+        nodes.append(key)
+        cut.append(good(*key))
+    return x
+
+
+def _accepting_lasso(rows: list[list[tuple[int, int]]], cut: list[bool], need: int) -> bool:
+    """Whether the product (cut nodes removed) has an SCC whose internal marks cover ``need``."""
+    n = len(rows)
+    succ = [[d for d, _ in row if not cut[d]] if not cut[x] else [] for x, row in enumerate(rows)]
+    for comp in sccs(succ, range(n)):
+        members = set(comp)
+        seen, cyclic = 0, False
+        for a in comp:
+            if cut[a]:
+                continue
+            for d, m in rows[a]:
+                if d in members and not cut[d]:
+                    cyclic = True
+                    seen |= m
+        if cyclic and seen & need == need:
+            return True
+    return False
+
+
+def share_jumps(aut: Automaton) -> Automaton:
+    """Give initial-part states with the same letter edges the union of their jumps, if sound.
+
+    Two states of the initial part whose letter edges are the same (guards, targets, marks)
+    differ only in their jumps, so bisimulation cannot merge them; constructions that
+    postpone jumps (:func:`ltlsynth.automata.af.postpone_jumps`) make such pairs, e.g. the
+    initial state of ``(a U G a) | (b U G b)`` and its successor on ``a ∧ b``.  A jump
+    ``s ⇒ d`` may be added whenever ``L(d) ⊆ L(s)``: an LDBA's run takes one jump at most,
+    so the language stays the same, and ``Pmax`` cannot drop by adding a choice nor exceed
+    the language's probability (every accepting run still reads a word of the language), so
+    the good-for-MDPs property stays too.  ``L(d) ⊆ L(s)`` is shown by the product of
+    :func:`prune_postponable_jumps` (``s``'s run reaches a jump covering ``d``'s run on every
+    word of ``L(d)``).  Only when every missing jump of a group can be added are they added
+    (then :func:`ltlsynth.automata.minimise.merge_bisimilar` merges the group); otherwise the
+    group is left alone, so no jump is added that no merge pays for.
+    """
+    part = aut.accepting_part
+    if part is None or not aut.jumps or len(part) > DELAYED_MAX_STATES:
+        return aut
+    if aut.num_sets == 0 or not aut.is_limit_deterministic():
+        return aut
+    groups: dict[frozenset[tuple[int, int, frozenset[int]]], list[int]] = {}
+    for q in range(aut.num_states):
+        if q not in part and aut.out[q]:
+            key = frozenset((e.guard, e.dst, e.marks) for e in aut.out[q])
+            groups.setdefault(key, []).append(q)
+    targets: dict[int, set[int]] = {}
+    for s, d in aut.jumps:
+        targets.setdefault(s, set()).add(d)
+    cover: _Cover | None = None
+    added: list[tuple[int, int]] = []
+    for members in groups.values():
+        if len(members) < 2:
+            continue
+        union = set().union(*(targets.get(q, set()) for q in members))
+        missing = [(q, d) for q in members for d in sorted(union - targets.get(q, set()))]
+        if not missing:
+            continue
+        if cover is None:
+            cover = _Cover(aut)
+        if cover.spent > 4 * POSTPONE_MAX_NODES:
+            break
+        if all(cover(q, d, targets) for q, d in missing):
+            added.extend(missing)
+    if not added:
+        return aut
+    return aut.with_(jumps=tuple(sorted(set(aut.jumps) | set(added))))
