@@ -675,9 +675,7 @@ def asymmetric_ldba(
             limits.check()  # 2^|names| letters per state: the time budget
             g = cube_memo.get((ns, v))
             if g is None:
-                g = Gd.full(k)
-                for j, p in enumerate(ns):
-                    g &= Gd.literal(pos[p], k, bool(v >> j & 1))
+                g = Gd.cube_guard(tuple((pos[p], bool(v >> j & 1)) for j, p in enumerate(ns)), k)
                 cube_memo[(ns, v)] = g
             yield frozenset(p for j, p in enumerate(ns) if v >> j & 1), g
 
@@ -1193,9 +1191,7 @@ def g_cosafety_dba(
                 key = (node(o2, D_TRUE), False)
             else:
                 key = (node(o2, n2), False)
-            g = Gd.full(k)
-            for j, p in enumerate(names):
-                g &= Gd.literal(pos[p], k, bool(v >> j & 1))
+            g = Gd.cube_guard(tuple((pos[p], bool(v >> j & 1)) for j, p in enumerate(names)), k)
             succ[key] = succ.get(key, 0) | g
         for (dst, hit), g in succ.items():
             edges.append(Edge(src, g, dst, mark if hit else frozenset()))

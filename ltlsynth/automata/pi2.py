@@ -467,9 +467,7 @@ def pi2_dba(
                     key = (node(a2, nxt), True)
                 else:
                     key = (node(a2, r2), False)
-            g = Gd.full(k)
-            for j, p in enumerate(names):
-                g &= Gd.literal(pos[p], k, bool(v >> j & 1))
+            g = Gd.cube_guard(tuple((pos[p], bool(v >> j & 1)) for j, p in enumerate(names)), k)
             succ[key] = succ.get(key, 0) | g
         for (dst, hit), g in succ.items():
             edges.append(Edge(src, g, dst, mark if hit else frozenset()))
