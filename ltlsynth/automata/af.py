@@ -1193,14 +1193,28 @@ def g_cosafety_dba(
                 key = (node(o2, n2), False)
             g = Gd.cube_guard(tuple((pos[p], bool(v >> j & 1)) for j, p in enumerate(names)), k)
             succ[key] = succ.get(key, 0) | g
-        for (dst, hit), g in succ.items():
-            edges.append(Edge(src, g, dst, mark if hit else frozenset()))
-    nst = len(b.rep)
+        add_marked_edges(edges, src, succ, mark)
+    return deterministic_buchi(aps, len(b.rep), edges)
+
+
+def add_marked_edges(
+    edges: list[Edge],
+    src: int,
+    succ: dict[tuple[int, bool], int],
+    mark: frozenset[int],
+) -> None:
+    """Append one edge per ``(destination, hit) -> guard`` of ``succ``; a hit carries ``mark``."""
+    for (dst, hit), g in succ.items():
+        edges.append(Edge(src, g, dst, mark if hit else frozenset()))
+
+
+def deterministic_buchi(aps: tuple[str, ...], n: int, edges: list[Edge]) -> Automaton:
+    """A one-set deterministic Büchi automaton from state 0: all of it the accepting part."""
     return Automaton(
         aps=aps,
-        num_states=nst,
+        num_states=n,
         initial=(0,),
         edges=tuple(edges),
         num_sets=1,
-        accepting_part=frozenset(range(nst)),
+        accepting_part=frozenset(range(n)),
     )

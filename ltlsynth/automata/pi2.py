@@ -57,6 +57,8 @@ from ltlsynth.automata.af import (
     _Build,
     _canonical,
     _reduce,
+    add_marked_edges,
+    deterministic_buchi,
     dnf_and,
     dnf_or,
     to_dnf,
@@ -469,17 +471,8 @@ def pi2_dba(
                     key = (node(a2, r2), False)
             g = Gd.cube_guard(tuple((pos[p], bool(v >> j & 1)) for j, p in enumerate(names)), k)
             succ[key] = succ.get(key, 0) | g
-        for (dst, hit), g in succ.items():
-            edges.append(Edge(src, g, dst, mark if hit else frozenset()))
-    n = len(b.rep)
-    return Automaton(
-        aps=aps,
-        num_states=n,
-        initial=(0,),
-        edges=tuple(edges),
-        num_sets=1,
-        accepting_part=frozenset(range(n)),
-    )
+        add_marked_edges(edges, src, succ, mark)
+    return deterministic_buchi(aps, len(b.rep), edges)
 
 
 def _conjuncts(f: Formula) -> tuple[Formula, ...]:
