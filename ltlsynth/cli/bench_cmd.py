@@ -274,7 +274,9 @@ def _svg(fig: Any) -> str:
     buf = io.StringIO()
     fig.savefig(buf, format="svg", bbox_inches="tight")
     text = buf.getvalue()
-    return text[text.index("<svg") :]
+    svg = text[text.index("<svg") :]
+    # Scale to the page's width instead of overflowing it (the viewBox keeps the aspect).
+    return svg.replace("<svg ", "<svg style='max-width:100%;height:auto' ", 1)
 
 
 def _inline(text: str) -> str:
@@ -337,9 +339,16 @@ def html_report(rows: list[dict[str, Any]], meta: dict[str, Any], md: str) -> st
         for ax in axes[:2]:  # seeds are integers
             ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
         axes[2].set(
-            title=f"{exp}: LCNFQ training curves", xlabel="env steps", ylabel="test success (%)"
+            title=f"{exp}: LCNFQ training curves",
+            xlabel="env steps (thousands)",
+            ylabel="test success (%)",
+        )
+        axes[2].xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(5))
+        axes[2].xaxis.set_major_formatter(
+            matplotlib.ticker.FuncFormatter(lambda x, _: f"{x / 1000:g}")
         )
         axes[0].legend(fontsize=7)
+        fig.subplots_adjust(wspace=0.3)  # the log axis's labels otherwise touch the panel before
         figs.append(f"<h2>Plots, {exp}</h2>" + _svg(fig))
         plt.close(fig)
     return page + "\n" + "\n".join(figs) + "\n"
