@@ -36,6 +36,11 @@ class LabelledEnv(ABC):
     #: A short reference that :func:`ltlsynth.envs.registry.load_env` resolves again
     #: (a registry name, a map path, or ``package.module:factory``).
     ref: str = ""
+    #: An *idle* action: one whose successor is the state itself, up to a jitter far below
+    #: the scale of the labelled regions (a rover's "stay"); None when the env has none.
+    #: A learner may read the env's transition for it from any state it has seen without
+    #: taking it (LCNFQ's idle rows, :func:`ltlsynth.synth.experience.with_idle_rows`).
+    idle_action: int | None = None
 
     @property
     def num_actions(self) -> int:

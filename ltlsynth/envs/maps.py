@@ -453,6 +453,13 @@ class MapEnv(LabelledEnv):
         dirs = np.array([d for _, d in spec.dynamics.actions], dtype=np.float64).reshape(-1, 2)
         norms = np.linalg.norm(dirs, axis=1)
         self._is_stay = norms == 0
+        stays = np.flatnonzero(self._is_stay)
+        # "stay" moves to a point of a disc of radius stay_radius (0.02 km on the Mars maps,
+        # 1 % of a move): idle when that jitter is at most 5 % of the longest move
+        dy = spec.dynamics
+        reach = dy.step_length if dy.step == "fixed" else dy.step_max
+        idle = len(stays) > 0 and dy.stay_radius <= 0.05 * reach
+        self.idle_action = int(stays[0]) if idle else None
         unit = np.where(norms[:, None] > 0, dirs / np.where(norms > 0, norms, 1)[:, None], 0.0)
         self._ux = np.ascontiguousarray(unit[:, 0])
         self._uy = np.ascontiguousarray(unit[:, 1])

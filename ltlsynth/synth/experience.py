@@ -62,6 +62,7 @@ __all__ = [
     "count_guided_actions",
     "counterfactual",
     "hopeless_letters",
+    "with_idle_rows",
     "mask_table",
     "random_valid_actions",
 ]
@@ -510,6 +511,48 @@ def consistent_states(product: Any) -> np.ndarray:
                     if new.any():
                         out[d] |= new
                         changed = True
+    return out
+
+
+def with_idle_rows(
+    experience: ExperienceSet, idle: int, n_env: int, stride: int = 1
+) -> ExperienceSet:
+    """E plus an *idle* transition ``(s, idle, s)`` from every ``stride``-th env row's state.
+
+    ``idle`` is an action that the env declares to leave its state unchanged
+    (:attr:`ltlsynth.envs.base.LabelledEnv.idle_action`, a rover's "stay", whose jitter of
+    0.02 km is far below the labelled regions).  Its transition is then known without taking
+    it, as an ε-jump's is, so the counterfactual set can read it from the states the runs
+    visited.  Without these rows the nets value "stay" only by extrapolation wherever the runs
+    never tried it: inside the target of a "reach and stay" property (where it is the only
+    right action) and at places where an extrapolated "stay" beats every move, so the greedy
+    runs stall (``docs/lcnfq.md``).  The new rows have automaton state -1 (no run took them:
+    their reward is the counterfactual one) and are not environment samples.
+    """
+    env_rows = np.flatnonzero(experience.a < n_env)[::stride]
+    out = ExperienceSet(experience.state_dim)
+    n = len(env_rows)
+    if n == 0:
+        out.add(
+            experience.s,
+            experience.q,
+            experience.a,
+            experience.s2,
+            experience.q2,
+            experience.r,
+            experience.done,
+        )
+        return out
+    s = experience.s[env_rows]
+    out.add(
+        np.concatenate([experience.s, s]),
+        np.concatenate([experience.q, np.full(n, -1, dtype=np.int64)]),
+        np.concatenate([experience.a, np.full(n, idle, dtype=np.int64)]),
+        np.concatenate([experience.s2, s]),
+        np.concatenate([experience.q2, np.full(n, -1, dtype=np.int64)]),
+        np.concatenate([experience.r, np.zeros(n)]),
+        np.concatenate([experience.done, np.zeros(n, dtype=bool)]),
+    )
     return out
 
 

@@ -76,6 +76,7 @@ from ltlsynth.synth.experience import (
     counterfactual,
     hopeless_letters,
     mask_table,
+    with_idle_rows,
 )
 from ltlsynth.synth.protocol import BoundedEnv, EnvLike, ProductLike
 from ltlsynth.synth.qnets import (
@@ -208,6 +209,11 @@ class LcnfqConfig:
     rprop_lr: float = 0.01
     #: Keep Rprop's per-weight step sizes across the sweeps of a cycle.
     rprop_carry: bool = True
+    #: Idle rows: where the env declares an idle action (``env.idle_action``, the rover's
+    #: "stay"), the counterfactual set also reads it from the state of every
+    #: ``idle_stride``-th env transition of E (:func:`~ltlsynth.synth.experience.with_idle_rows`);
+    #: they are not environment samples.  0: off.
+    idle_stride: int = 1
     #: Batch-constrained bootstrap: the max of a target runs only over the env actions that
     #: E holds from the next state's count cell (needs ``explore_counts``).
     support_max: bool = False
@@ -282,6 +288,7 @@ class LcnfqConfig:
             (0.0 <= self.explore_uniform <= 1.0, "explore_uniform must be in [0, 1]"),
             (self.fit in FITS, f"fit must be one of {FITS}"),
             (self.sweeps >= 1, "sweeps must be >= 1"),
+            (self.idle_stride >= 0, "idle_stride must be >= 0"),
             (self.epochs >= 0, "epochs must be >= 0"),
             (self.rprop_lr > 0, "rprop_lr must be > 0"),
             (self.test_runs >= 1, "test_runs must be >= 1"),
@@ -906,7 +913,11 @@ class Trainer:
         from the cycle's own "reward_noise" stream, so a resumed run redraws the same.
         """
         noise = stream(self.config.seed, "reward_noise", self.cycle)
-        return counterfactual(self.product, self.experience, self.order, noise)
+        e = self.experience
+        idle = getattr(self.product.env, "idle_action", None)
+        if idle is not None and self.config.idle_stride > 0:
+            e = with_idle_rows(e, int(idle), self.product.num_env_actions, self.config.idle_stride)
+        return counterfactual(self.product, e, self.order, noise)
 
     def targets(self, cf: CounterfactualSet) -> torch.Tensor:
         """The fitted Q-iteration targets of every counterfactual row, flat (env, then jumps).
