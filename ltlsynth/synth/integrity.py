@@ -191,7 +191,9 @@ def _weights(nets: Any, arch: Mapping[str, Any], source: str, name: str) -> None
     if kind == "qnets":
         floating = ("w1", "b1", "w2", "b2")
         nh = arch.get("hidden")
-        expected = {"w1": (nq, ns, nh), "b1": (nq, nh), "w2": (nq, nh, na), "b2": (nq, na)}
+        # the survival factorisation adds a death logit per action (QNets.combine)
+        no = na * 2 if arch.get("survival", False) is True and isinstance(na, int) else na
+        expected = {"w1": (nq, ns, nh), "b1": (nq, nh), "w2": (nq, nh, no), "b2": (nq, no)}
     elif kind == "centroids":
         floating = ("centroids", "table")
         cap = arch.get("capacity")

@@ -163,6 +163,11 @@ class LcnfqConfig:
     twin: bool = False
     #: Start every net's output layer at zero (every value 0, the lower end of the range).
     zero_init: bool = True
+    #: Survival factorisation (:meth:`~ltlsynth.synth.qnets.QNets.combine`): each net also
+    #: outputs, per action, the logit of the move ending in the sink or a dead automaton
+    #: state; ``Q = P(alive) * Q_alive``, the value output fitted on the rows that stay
+    #: alive.  Counterfactual fit only.
+    survival: bool = False
 
     # -- the objective ------------------------------------------------------------------
     #: Discount gamma (a spec's ``discount``).
@@ -287,6 +292,10 @@ class LcnfqConfig:
             ),
             (0.0 <= self.explore_uniform <= 1.0, "explore_uniform must be in [0, 1]"),
             (self.fit in FITS, f"fit must be one of {FITS}"),
+            (
+                not (self.survival and self.fit == "projection"),
+                "survival works with the counterfactual fit only",
+            ),
             (self.sweeps >= 1, "sweeps must be >= 1"),
             (self.idle_stride >= 0, "idle_stride must be >= 0"),
             (self.epochs >= 0, "epochs must be >= 0"),
@@ -538,10 +547,14 @@ class CounterfactualFit:
             flat = trainer.targets(pats.cf)
         fitted = trainer.nets if nets is None else nets
         targets = [flat[b.target_index] for b in pats.batches]
+        dead = None
+        if fitted.survival:
+            flags = trainer.dead_flags(pats.cf)
+            dead = [flags[b.target_index] for b in pats.batches]
         per = torch.full((1,), math.nan)
         for _ in range(trainer.config.epochs):
             opt.zero_grad()
-            per = packing.losses(fitted, pats.batches, targets)
+            per = packing.losses(fitted, pats.batches, targets, dead)
             per.sum().backward()
             opt.step()
         return float(per.detach().mean())
@@ -659,6 +672,7 @@ class Trainer:
             zero_output=cfg.zero_init,
             value_map=cfg.value_map,
             value_offset=offset,
+            survival=cfg.survival,
         ).to(self.device)
         self.nets.clip = cfg.fit_clip
         self.nets.log_fit = cfg.fit_space == "log"
@@ -679,6 +693,7 @@ class Trainer:
                 zero_output=cfg.zero_init,
                 value_map=cfg.value_map,
                 value_offset=offset,
+                survival=cfg.survival,
             ).to(self.device)
             self.twin.clip = self.nets.clip
             self.twin.log_fit = self.nets.log_fit
@@ -945,6 +960,15 @@ class Trainer:
                 jt = torch.as_tensor(cf.jump_r, dtype=f32, device=dev) + cfg.gamma * jn
                 out.append(jt.clamp(self.v_lo, self.v_hi).reshape(-1))
             return torch.cat(out)
+
+    def dead_flags(self, cf: CounterfactualSet) -> torch.Tensor:
+        """Which flat targets (layout of :meth:`targets`) end in the sink or a dead state."""
+        env = torch.as_tensor(cf.done, device=self.device).reshape(-1)
+        if not cf.jump_q.shape[0]:
+            return env
+        jq2 = torch.as_tensor(cf.jump_q2, device=self.device)
+        jumps = (jq2 < 0)[:, None].expand(-1, cf.visited.shape[0]).reshape(-1)
+        return torch.cat([env, jumps])
 
     def _max_valid_all(self, s: torch.Tensor, support: torch.Tensor | None = None) -> torch.Tensor:
         """``max_{a valid at q} B_q(s, a)`` for every automaton state q, as values: ``[Q, N]``.

@@ -95,13 +95,35 @@ def pack(cf: CounterfactualSet, nets: QNets, dev: torch.device) -> PackedPattern
 
 
 def losses(
-    nets: QNets, batches: Sequence[PackedBatch], targets: Sequence[torch.Tensor]
+    nets: QNets,
+    batches: Sequence[PackedBatch],
+    targets: Sequence[torch.Tensor],
+    dead: Sequence[torch.Tensor] | None = None,
 ) -> torch.Tensor:
-    """The loss of each net of the packed batches (weighted mean squared fit error)."""
+    """The loss of each net of the packed batches (weighted mean squared fit error).
+
+    With the nets' survival factorisation (:meth:`QNets.combine`), ``dead`` (bool, like the
+    targets) marks the rows that end in the sink or a dead automaton state: the value output
+    is fitted on the other rows, the death logit on all by the logistic loss.
+    """
     out = []
-    for b, tgt in zip(batches, targets, strict=True):
-        pred = nets.head(b.x, b.states).gather(2, b.actions).squeeze(2)  # [G, W]
-        out.append((b.w * nets.fit_loss(pred, tgt)).sum(dim=1) / b.count)
+    if not nets.survival:
+        for b, tgt in zip(batches, targets, strict=True):
+            pred = nets.head(b.x, b.states).gather(2, b.actions).squeeze(2)  # [G, W]
+            out.append((b.w * nets.fit_loss(pred, tgt)).sum(dim=1) / b.count)
+        return torch.cat(out)
+    if dead is None:
+        raise ValueError("packing.losses: the survival factorisation needs the dead flags")
+    a = nets.num_actions
+    for b, tgt, d in zip(batches, targets, dead, strict=True):
+        raw = nets.raw_head(b.x, b.states)
+        z = raw[..., :a].gather(2, b.actions).squeeze(2)
+        logit = raw[..., a:].gather(2, b.actions).squeeze(2)
+        value = torch.where(d, torch.zeros_like(z), nets.fit_loss(z, tgt))
+        death = torch.nn.functional.binary_cross_entropy_with_logits(
+            logit, d.to(logit.dtype), reduction="none"
+        )
+        out.append((b.w * (value + death)).sum(dim=1) / b.count)
     return torch.cat(out)
 
 

@@ -197,6 +197,7 @@ class Policy:
                     activation=str(arch["activation"]),
                     value_map=str(arch.get("value_map", "identity")),
                     value_offset=float(arch.get("value_offset", 1.0)),
+                    survival=bool(arch.get("survival", False)),
                     low=np.asarray(arch["low"], dtype=np.float64),
                     high=np.asarray(arch["high"], dtype=np.float64),
                 )

@@ -67,6 +67,7 @@ class QNets(nn.Module):
         zero_output: bool = False,
         value_map: str = "identity",
         value_offset: float = 1.0,
+        survival: bool = False,
     ) -> None:
         super().__init__()
         if activation not in ACTIVATIONS:
@@ -97,6 +98,10 @@ class QNets(nn.Module):
             hidden,
         )
         self.activation = activation
+        #: Survival factorisation (:meth:`combine`): each net has a second output per action,
+        #: the logit of "this move ends in the rejecting sink or a dead automaton state".
+        self.survival = bool(survival)
+        outputs = num_actions * (2 if self.survival else 1)
         lo = np.zeros(state_dim) if low is None else np.asarray(low, dtype=np.float64)
         hi = np.ones(state_dim) if high is None else np.asarray(high, dtype=np.float64)
         if lo.shape != (state_dim,) or hi.shape != (state_dim,):
@@ -121,12 +126,14 @@ class QNets(nn.Module):
             # >= 0).  With the vector head an action's output column is only moved by the
             # targets of that action, so an action never tried in a region does not inherit
             # optimistic values there: no extrapolated max feeds on itself in fitted Q-iteration.
-            self.w2 = nn.Parameter(torch.zeros((num_q, hidden, num_actions), dtype=dtype))
-            zero = self.to_score(torch.zeros((), dtype=dtype))
-            self.b2 = nn.Parameter(torch.full((num_q, num_actions), float(zero), dtype=dtype))
+            self.w2 = nn.Parameter(torch.zeros((num_q, hidden, outputs), dtype=dtype))
+            zero = float(self.to_score(torch.zeros((), dtype=dtype)))
+            b2 = torch.full((num_q, outputs), zero, dtype=dtype)
+            b2[:, num_actions:] = 0.0  # death logits: even odds until the data speak
+            self.b2 = nn.Parameter(b2)
         else:
-            self.w2 = uniform((num_q, hidden, num_actions), hidden)
-            self.b2 = uniform((num_q, num_actions), hidden)
+            self.w2 = uniform((num_q, hidden, outputs), hidden)
+            self.b2 = uniform((num_q, outputs), hidden)
 
     def to_value(self, z: torch.Tensor) -> torch.Tensor:
         """Scores (what the nets output) to values: the value map (module docstring)."""
@@ -197,6 +204,35 @@ class QNets(nn.Module):
 
     def head(self, x: torch.Tensor, states: torch.Tensor | None = None) -> torch.Tensor:
         """:meth:`forward_all` on states already :meth:`normalise`-d (the fit reuses them)."""
+        raw = self.raw_head(x, states)
+        if not self.survival:
+            return raw
+        a = self.num_actions
+        return self.combine(raw[..., :a], raw[..., a:])
+
+    def combine(self, z: torch.Tensor, logit: torch.Tensor) -> torch.Tensor:
+        """The score of ``Q = P(alive) * Q_alive`` from a value score and a death logit.
+
+        Survival factorisation: a move either ends in the rejecting sink or in a dead
+        automaton state (value 0, known from the automaton) or it does not, so
+        ``E[target] = (1 - p_dead) * E[target | alive]``.  The value output is fitted on the
+        rows that stay alive only, and the death logit by logistic regression on all rows
+        (:func:`ltlsynth.synth.packing.losses`).  A smooth net fitted on mixed zero and
+        positive targets draws a wall of the unsafe trap as a gentle dip; the two outputs
+        keep the wall out of the value regression, and the classifier's log loss marks it.
+        This is the safety critic of constrained RL (Srinivasan et al., "Learning to be
+        Safe", 2020; Thananjeyan et al., "Recovery RL", RA-L 2021), for the value 0 that
+        the automaton fixes.
+        """
+        alive = torch.sigmoid(-logit)
+        if self.value_map == "log":
+            c = self.value_offset
+            v = (torch.exp(z) - c).clamp(min=0.0) * alive
+            return torch.log(v + c)
+        return z * alive
+
+    def raw_head(self, x: torch.Tensor, states: torch.Tensor | None = None) -> torch.Tensor:
+        """The nets' raw outputs on normalised states (with ``survival``: scores, then logits)."""
         w1: torch.Tensor
         b1: torch.Tensor
         w2: torch.Tensor
@@ -225,7 +261,10 @@ class QNets(nn.Module):
             return self.to_value(out.gather(0, idx).squeeze(0))
         x = self.normalise(s)
         h = self._act(torch.einsum("ni,nih->nh", x, self.w1[q]) + self.b1[q])
-        return self.to_value(torch.einsum("nh,nha->na", h, self.w2[q]) + self.b2[q])
+        out = torch.einsum("nh,nha->na", h, self.w2[q]) + self.b2[q]
+        if self.survival:
+            out = self.combine(out[:, : self.num_actions], out[:, self.num_actions :])
+        return self.to_value(out)
 
     def forward_all(self, s: torch.Tensor, states: torch.Tensor | None = None) -> torch.Tensor:
         """Return the scores of every automaton state's net on every row: ``[num_q, N, A]``.
@@ -241,7 +280,10 @@ class QNets(nn.Module):
         """The scores of net ``q`` on a batch of states (plain matmul; :meth:`to_value` maps)."""
         x = self.normalise(s)
         h = self._act(x @ self.w1[q] + self.b1[q])
-        return h @ self.w2[q] + self.b2[q]
+        out = h @ self.w2[q] + self.b2[q]
+        if self.survival:
+            out = self.combine(out[:, : self.num_actions], out[:, self.num_actions :])
+        return out
 
     def config(self) -> dict[str, int | str | float]:
         """The constructor arguments that fix the architecture (for the policy file)."""
@@ -253,6 +295,7 @@ class QNets(nn.Module):
             "activation": self.activation,
             "value_map": self.value_map,
             "value_offset": self.value_offset,
+            "survival": self.survival,
         }
 
     def set_input_box(self, low: np.ndarray, high: np.ndarray) -> None:
