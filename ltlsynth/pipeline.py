@@ -73,8 +73,8 @@ ENGINE_BUDGETS: dict[str, str] = {
 def lcnfq_config(spec: Spec, **overrides: Any) -> LcnfqConfig:
     """The LCNFQ configuration of ``spec``: engine defaults < options of the spec < overrides.
 
-    The spec always fixes the seed, the discount, the episode length and the test horizon;
-    the budgets ``episodes``, ``cycles`` and ``samples`` only where the spec sets them.
+    The spec always fixes the seed, the discount, the episode length, the test horizon,
+    ``clipped_double_q`` (``twin``) and ``idle_rows``; the budgets ``episodes``, ``cycles`` and ``samples`` only where the spec sets them.
     ``overrides`` are :class:`LcnfqConfig` fields (None: not overridden).
     """
     from ltlsynth.synth.lcnfq import LcnfqConfig
@@ -90,6 +90,8 @@ def lcnfq_config(spec: Spec, **overrides: Any) -> LcnfqConfig:
         "gamma": o.discount,
         "episode_length": o.episode_length,
         "test_horizon": o.horizon,
+        "twin": o.clipped_double_q,
+        "idle_rows": o.idle_rows,
     }
     for option, name in ENGINE_BUDGETS.items():
         value = getattr(o, option)

@@ -77,6 +77,8 @@ class Options:
     confidence: float = 0.99
     threshold: float | None = None
     random_reward: bool = False
+    clipped_double_q: bool = False
+    idle_rows: bool = False
 
     def non_default(self) -> dict[str, Any]:
         """The options whose value differs from the default, in declaration order."""
@@ -146,6 +148,18 @@ OPTIONS: dict[str, OptionInfo] = {
     "random_reward": OptionInfo(
         bool, "true or false", lambda v: True, "add LCNFQ's random term y*m*rand to rewards"
     ),
+    "clipped_double_q": OptionInfo(
+        bool,
+        "true or false",
+        lambda v: True,
+        "LCNFQ bootstraps from the smaller of two independently initialised sets of nets",
+    ),
+    "idle_rows": OptionInfo(
+        bool,
+        "true or false",
+        lambda v: True,
+        "LCNFQ reads the env's idle action (a map's stay) at every state it has seen",
+    ),
 }
 
 
@@ -188,6 +202,7 @@ class WithRegions(LabelledEnv):
         self.actions = tuple(env.actions)
         self.label_names = tuple(env.label_names) + tuple(self.regions)
         self.ref = env.ref
+        self.idle_action = env.idle_action
         self._shapes = tuple(self.regions.values())
 
     def reset_batch(self, n: int, rng: np.random.Generator) -> np.ndarray:

@@ -159,7 +159,8 @@ class LcnfqConfig:
     fit_clip: float | None = None
     #: Clipped double Q (Fujimoto, van Hoof, Meger, ICML 2018): a second set of nets with
     #: its own initial weights is fitted on the same targets, and a target bootstraps from
-    #: ``min`` of the two nets at the first set's greedy action.
+    #: ``min`` of the two nets at the first set's greedy action.  A spec's
+    #: ``clipped_double_q``.
     twin: bool = False
     #: Start every net's output layer at zero (every value 0, the lower end of the range).
     zero_init: bool = True
@@ -215,10 +216,10 @@ class LcnfqConfig:
     #: Keep Rprop's per-weight step sizes across the sweeps of a cycle.
     rprop_carry: bool = True
     #: Idle rows: where the env declares an idle action (``env.idle_action``, the rover's
-    #: "stay"), the counterfactual set also reads it from the state of every
-    #: ``idle_stride``-th env transition of E (:func:`~ltlsynth.synth.experience.with_idle_rows`);
-    #: they are not environment samples.  0: off.
-    idle_stride: int = 1
+    #: "stay"), the counterfactual set also reads it from the state of every env transition
+    #: of E (:func:`~ltlsynth.synth.experience.with_idle_rows`); they are not environment
+    #: samples.  A spec's ``idle_rows``.
+    idle_rows: bool = False
     #: Batch-constrained bootstrap: the max of a target runs only over the env actions that
     #: E holds from the next state's count cell (needs ``explore_counts``).
     support_max: bool = False
@@ -297,7 +298,6 @@ class LcnfqConfig:
                 "survival works with the counterfactual fit only",
             ),
             (self.sweeps >= 1, "sweeps must be >= 1"),
-            (self.idle_stride >= 0, "idle_stride must be >= 0"),
             (self.epochs >= 0, "epochs must be >= 0"),
             (self.rprop_lr > 0, "rprop_lr must be > 0"),
             (self.test_runs >= 1, "test_runs must be >= 1"),
@@ -930,8 +930,8 @@ class Trainer:
         noise = stream(self.config.seed, "reward_noise", self.cycle)
         e = self.experience
         idle = getattr(self.product.env, "idle_action", None)
-        if idle is not None and self.config.idle_stride > 0:
-            e = with_idle_rows(e, int(idle), self.product.num_env_actions, self.config.idle_stride)
+        if idle is not None and self.config.idle_rows:
+            e = with_idle_rows(e, int(idle), self.product.num_env_actions)
         return counterfactual(self.product, e, self.order, noise)
 
     def targets(self, cf: CounterfactualSet) -> torch.Tensor:
