@@ -74,8 +74,9 @@ def lcnfq_config(spec: Spec, **overrides: Any) -> LcnfqConfig:
     """The LCNFQ configuration of ``spec``: engine defaults < options of the spec < overrides.
 
     The spec always fixes the seed, the discount, the episode length, the test horizon,
-    ``clipped_double_q`` (``twin``) and ``idle_rows``; the budgets ``episodes``, ``cycles`` and ``samples`` only where the spec sets them.
-    ``overrides`` are :class:`LcnfqConfig` fields (None: not overridden).
+    ``clipped_double_q`` (``twin``) and ``idle_rows``; the budgets ``episodes``, ``cycles``
+    and ``samples`` only where the spec sets them.  ``overrides`` are :class:`LcnfqConfig`
+    fields (None: not overridden).
     """
     from ltlsynth.synth.lcnfq import LcnfqConfig
 

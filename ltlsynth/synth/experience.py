@@ -62,9 +62,9 @@ __all__ = [
     "count_guided_actions",
     "counterfactual",
     "hopeless_letters",
-    "with_idle_rows",
     "mask_table",
     "random_valid_actions",
+    "with_idle_rows",
 ]
 
 #: Action values: (env states [N, n], automaton states [N]) -> float[N, A], -inf where invalid.
