@@ -89,9 +89,7 @@ def test_the_trainer_reads_idle_rows_only_where_the_env_declares_an_idle_action(
     idle = Trainer(
         Product(IdleBridge(), reach_avoid(), reward=RewardConfig()), FAST.replace(idle_rows=True)
     )
-    off = Trainer(
-        Product(IdleBridge(), reach_avoid(), reward=RewardConfig()), FAST
-    )
+    off = Trainer(Product(IdleBridge(), reach_avoid(), reward=RewardConfig()), FAST)
     _, e = _collected(5)
     for t in (plain, idle, off):
         t.experience = e
@@ -241,3 +239,30 @@ def test_a_policy_file_whose_survival_weights_have_the_wrong_width_is_refused(
         load_policy(path)
     save_policy(pol, tmp_path / "ok.pt")  # the honest file still loads
     load_policy(tmp_path / "ok.pt")
+
+
+# ---------------------------------------------------------------------- the spec options
+SPECS = Path(__file__).resolve().parents[1] / "specs"
+
+
+def test_the_fit_options_reach_the_engine_only_from_the_spec_that_sets_them() -> None:
+    """mars_exp2 sets clipped_double_q and idle_rows; mars_exp1 and the engine leave them off."""
+    from ltlsynth.pipeline import lcnfq_config
+    from ltlsynth.spec import load_spec
+
+    exp1 = lcnfq_config(load_spec(SPECS / "mars_exp1.ltl"))
+    exp2 = lcnfq_config(load_spec(SPECS / "mars_exp2.ltl"))
+    assert not LcnfqConfig().twin and not LcnfqConfig().idle_rows
+    assert not exp1.twin and not exp1.idle_rows
+    assert exp2.twin and exp2.idle_rows
+    assert not lcnfq_config(load_spec(SPECS / "mars_exp2.ltl"), twin=False).twin
+
+
+def test_an_inline_region_keeps_the_maps_idle_action() -> None:
+    """A spec that binds an AP to a region wraps the env; the wrapper keeps "stay" idle."""
+    from ltlsynth.spec import WithRegions, parse_spec
+
+    text = "env mars-melas\nap g = disc(214, 158, 5)\nformula F g\n"
+    env = parse_spec(text).product().env
+    assert isinstance(env, WithRegions)  # the case under test: a wrapped map
+    assert env.idle_action == env.actions.index("stay")
