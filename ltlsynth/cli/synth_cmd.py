@@ -269,9 +269,10 @@ PROGRESS_EPILOG = (
     "far and 'env steps' all environment interaction, test runs included; 'U(s0)' is the "
     "nets' estimate of the expected discounted reward from the start (1 per accepting-frontier "
     "hit, discounted by the spec's discount), so it lies between 0 and 1/(1-discount) (10 at "
-    "0.9) and is not a probability; 'greedy success' is the share of the fixed test runs in "
-    "which the greedy policy hit the accepting frontier and stayed alive. The kept policy is "
-    "the cycle with the best greedy success, an optimistic figure on few runs: the check of "
+    "0.9) and is not a probability; 'greedy success' is the share of the cycle's fresh test "
+    "runs (20, and 100 confirmation runs when all 20 succeed) in which the greedy policy hit "
+    "the accepting frontier and stayed alive. The kept policy is the cycle with the best "
+    "Wilson lower bound of that success, a figure on few runs: the check of "
     "'ltlsynth run' / 'ltlsynth check' (fresh runs, bounds) is the one to trust. See "
     "docs/reading-the-output.md."
 )

@@ -11,7 +11,7 @@ paper's figures read in km — cells of a fifth of a move, of 0.6 moves and of o
 
 Training runs ``batch`` episodes side by side, Q-learning online at every step, with
 exploratory actions held as LCNFQ's are; every ``eval_every`` episodes it runs the greedy
-policy on the same fixed test runs as LCNFQ's (their env steps are counted); it stops
+policy on one fixed set of test runs (stream "test"; their env steps are counted); it stops
 once ``stop_after_perfect`` evaluations succeeded in every run, or at the sample or
 episode budget.  The result is a :class:`CentroidTable` -- the policy file's value
 model for this algorithm -- and the figures of Table 1.
