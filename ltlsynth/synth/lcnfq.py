@@ -76,6 +76,7 @@ from ltlsynth.synth.experience import (
     counterfactual,
     hopeless_letters,
     mask_table,
+    with_idle_rows,
 )
 from ltlsynth.synth.protocol import BoundedEnv, EnvLike, ProductLike
 from ltlsynth.synth.qnets import (
@@ -158,10 +159,16 @@ class LcnfqConfig:
     fit_clip: float | None = None
     #: Clipped double Q (Fujimoto, van Hoof, Meger, ICML 2018): a second set of nets with
     #: its own initial weights is fitted on the same targets, and a target bootstraps from
-    #: ``min`` of the two nets at the first set's greedy action.
+    #: ``min`` of the two nets at the first set's greedy action.  A spec's
+    #: ``clipped_double_q``.
     twin: bool = False
     #: Start every net's output layer at zero (every value 0, the lower end of the range).
     zero_init: bool = True
+    #: Survival factorisation (:meth:`~ltlsynth.synth.qnets.QNets.combine`): each net also
+    #: outputs, per action, the logit of the move ending in the sink or a dead automaton
+    #: state; ``Q = P(alive) * Q_alive``, the value output fitted on the rows that stay
+    #: alive.  Counterfactual fit only.
+    survival: bool = False
 
     # -- the objective ------------------------------------------------------------------
     #: Discount gamma (a spec's ``discount``).
@@ -208,6 +215,11 @@ class LcnfqConfig:
     rprop_lr: float = 0.01
     #: Keep Rprop's per-weight step sizes across the sweeps of a cycle.
     rprop_carry: bool = True
+    #: Idle rows: where the env declares an idle action (``env.idle_action``, the rover's
+    #: "stay"), the counterfactual set also reads it from the state of every env transition
+    #: of E (:func:`~ltlsynth.synth.experience.with_idle_rows`); they are not environment
+    #: samples.  A spec's ``idle_rows``.
+    idle_rows: bool = False
     #: Batch-constrained bootstrap: the max of a target runs only over the env actions that
     #: E holds from the next state's count cell (needs ``explore_counts``).
     support_max: bool = False
@@ -281,6 +293,10 @@ class LcnfqConfig:
             ),
             (0.0 <= self.explore_uniform <= 1.0, "explore_uniform must be in [0, 1]"),
             (self.fit in FITS, f"fit must be one of {FITS}"),
+            (
+                not (self.survival and self.fit == "projection"),
+                "survival works with the counterfactual fit only",
+            ),
             (self.sweeps >= 1, "sweeps must be >= 1"),
             (self.epochs >= 0, "epochs must be >= 0"),
             (self.rprop_lr > 0, "rprop_lr must be > 0"),
@@ -531,10 +547,14 @@ class CounterfactualFit:
             flat = trainer.targets(pats.cf)
         fitted = trainer.nets if nets is None else nets
         targets = [flat[b.target_index] for b in pats.batches]
+        dead = None
+        if fitted.survival:
+            flags = trainer.dead_flags(pats.cf)
+            dead = [flags[b.target_index] for b in pats.batches]
         per = torch.full((1,), math.nan)
         for _ in range(trainer.config.epochs):
             opt.zero_grad()
-            per = packing.losses(fitted, pats.batches, targets)
+            per = packing.losses(fitted, pats.batches, targets, dead)
             per.sum().backward()
             opt.step()
         return float(per.detach().mean())
@@ -652,6 +672,7 @@ class Trainer:
             zero_output=cfg.zero_init,
             value_map=cfg.value_map,
             value_offset=offset,
+            survival=cfg.survival,
         ).to(self.device)
         self.nets.clip = cfg.fit_clip
         self.nets.log_fit = cfg.fit_space == "log"
@@ -672,6 +693,7 @@ class Trainer:
                 zero_output=cfg.zero_init,
                 value_map=cfg.value_map,
                 value_offset=offset,
+                survival=cfg.survival,
             ).to(self.device)
             self.twin.clip = self.nets.clip
             self.twin.log_fit = self.nets.log_fit
@@ -906,7 +928,11 @@ class Trainer:
         from the cycle's own "reward_noise" stream, so a resumed run redraws the same.
         """
         noise = stream(self.config.seed, "reward_noise", self.cycle)
-        return counterfactual(self.product, self.experience, self.order, noise)
+        e = self.experience
+        idle = getattr(self.product.env, "idle_action", None)
+        if idle is not None and self.config.idle_rows:
+            e = with_idle_rows(e, int(idle), self.product.num_env_actions)
+        return counterfactual(self.product, e, self.order, noise)
 
     def targets(self, cf: CounterfactualSet) -> torch.Tensor:
         """The fitted Q-iteration targets of every counterfactual row, flat (env, then jumps).
@@ -934,6 +960,15 @@ class Trainer:
                 jt = torch.as_tensor(cf.jump_r, dtype=f32, device=dev) + cfg.gamma * jn
                 out.append(jt.clamp(self.v_lo, self.v_hi).reshape(-1))
             return torch.cat(out)
+
+    def dead_flags(self, cf: CounterfactualSet) -> torch.Tensor:
+        """Which flat targets (layout of :meth:`targets`) end in the sink or a dead state."""
+        env = torch.as_tensor(cf.done, device=self.device).reshape(-1)
+        if not cf.jump_q.shape[0]:
+            return env
+        jq2 = torch.as_tensor(cf.jump_q2, device=self.device)
+        jumps = (jq2 < 0)[:, None].expand(-1, cf.visited.shape[0]).reshape(-1)
+        return torch.cat([env, jumps])
 
     def _max_valid_all(self, s: torch.Tensor, support: torch.Tensor | None = None) -> torch.Tensor:
         """``max_{a valid at q} B_q(s, a)`` for every automaton state q, as values: ``[Q, N]``.
