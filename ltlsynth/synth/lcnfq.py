@@ -929,7 +929,7 @@ class Trainer:
         """
         noise = stream(self.config.seed, "reward_noise", self.cycle)
         e = self.experience
-        idle = getattr(self.product.env, "idle_action", None)
+        idle = self.product.env.idle_action
         if idle is not None and self.config.idle_rows:
             e = with_idle_rows(e, int(idle), self.product.num_env_actions)
         return counterfactual(self.product, e, self.order, noise)

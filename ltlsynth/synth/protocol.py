@@ -23,6 +23,8 @@ class EnvLike(Protocol):
     """A labelled environment, batched (:class:`ltlsynth.envs.base.LabelledEnv`)."""
 
     state_dim: int
+    #: An action whose successor is the state itself, or None (``LabelledEnv.idle_action``).
+    idle_action: int | None
 
     @property
     def actions(self) -> Sequence[str]: ...
