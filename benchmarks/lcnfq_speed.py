@@ -3,7 +3,7 @@
 Usage::
 
     python benchmarks/lcnfq_speed.py [--seeds 4] [--only exp1|exp2] [--before /work/main]
-                                     [--check-only]
+                                     [--check-only] [--config twin=True ...]
 
 For each of ``specs/mars_exp1.ltl`` and ``specs/mars_exp2.ltl`` and seeds ``0 .. seeds-1``
 it trains LCNFQ exactly as ``ltlsynth synth SPEC --seed S`` does, twice, each in a fresh
@@ -21,6 +21,11 @@ ratio.  The phases are timed by wrapping the trainer's methods, so both versions
 alike and the wrappers' own cost is in both.  The first cycle's one-off costs (imports torch
 makes on first use) are inside the training, as a user of ``ltlsynth synth`` pays them.
 
+``--config KEY=VALUE`` (repeatable) overrides an :class:`~ltlsynth.synth.lcnfq.LcnfqConfig`
+field in both versions, as ``synthesise(..., KEY=VALUE)`` does (the value is read as a Python
+literal, else taken as a string), e.g. ``--config twin=True`` to time and check the clipped
+double-Q path.
+
 The check: every tensor of the trained and of the kept nets (the policy file's weights) must
 be ``torch.equal`` *and* byte-identical between the two versions, and so must the history
 (samples, env steps, success, U(s0), loss of every cycle; not the seconds).  Any difference
@@ -30,6 +35,7 @@ is printed and the exit status is 1.
 from __future__ import annotations
 
 import argparse
+import ast
 import json
 import os
 import statistics
@@ -46,7 +52,21 @@ PHASES = ("collect", "fit", "targets", "test", "other", "total")
 ROWS = (*PHASES, "wall")
 
 
-def worker(spec: str, seed: int, out: str) -> None:
+def parse_overrides(items: list[str]) -> dict[str, Any]:
+    """``["KEY=VALUE", ...]`` to keyword overrides (values as Python literals, else strings)."""
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, raw = item.partition("=")
+        if not sep or not key.isidentifier():
+            raise SystemExit(f"--config wants KEY=VALUE, not {item!r}")
+        try:
+            out[key] = ast.literal_eval(raw)
+        except (ValueError, SyntaxError):
+            out[key] = raw
+    return out
+
+
+def worker(spec: str, seed: int, out: str, overrides: dict[str, Any] | None = None) -> None:
     """Train one seed with whatever ``ltlsynth`` is importable; save weights, print timings."""
     import torch
 
@@ -79,7 +99,7 @@ def worker(spec: str, seed: int, out: str) -> None:
         return orig_result(self)
 
     lcnfq.Trainer.result = result  # type: ignore[method-assign]
-    outcome = synthesise(spec, None, checkpoint=False, seed=seed)
+    outcome = synthesise(spec, None, checkpoint=False, seed=seed, **(overrides or {}))
     tr = captured["trainer"]
     hist = [{k: v for k, v in r.to_dict().items() if k != "seconds"} for r in tr.history]
     torch.save(
@@ -104,7 +124,9 @@ def worker(spec: str, seed: int, out: str) -> None:
     print(json.dumps({"phases": phases, "cycles": len(hist)}))
 
 
-def run_worker(pythonpath: Path, spec: Path, seed: int, out: Path) -> dict[str, Any]:
+def run_worker(
+    pythonpath: Path, spec: Path, seed: int, out: Path, config: list[str]
+) -> dict[str, Any]:
     """Run :func:`worker` in a fresh interpreter with ``pythonpath`` first on the path."""
     env = dict(os.environ, PYTHONPATH=str(pythonpath), OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
     cmd = [
@@ -114,6 +136,7 @@ def run_worker(pythonpath: Path, spec: Path, seed: int, out: Path) -> dict[str, 
         str(spec),
         str(seed),
         str(out),
+        *config,
     ]
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False)
     if proc.returncode != 0:
@@ -161,7 +184,15 @@ def main(argv: list[str] | None = None) -> int:
         type=Path,
         help="keep the reference runs here and reuse them (their timings too) on a rerun",
     )
+    ap.add_argument(
+        "--config",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="an LcnfqConfig override for both versions (repeatable), e.g. twin=True",
+    )
     args = ap.parse_args(argv)
+    parse_overrides(args.config)  # refuse a malformed one before any run
     names = [args.only] if args.only else ["exp1", "exp2"]
     bad = 0
     rows: dict[str, dict[str, list[dict[str, float]]]] = {}
@@ -176,12 +207,13 @@ def main(argv: list[str] | None = None) -> int:
                     cached = None
                     if which == "before" and args.cache is not None:
                         args.cache.mkdir(parents=True, exist_ok=True)
-                        paths[which] = args.cache / f"{name}-{seed}.pt"
-                        cached = args.cache / f"{name}-{seed}.json"
+                        tag = "".join(f"-{c}" for c in args.config)
+                        paths[which] = args.cache / f"{name}-{seed}{tag}.pt"
+                        cached = args.cache / f"{name}-{seed}{tag}.json"
                         if cached.exists() and paths[which].exists():
                             rows[name][which].append(json.loads(cached.read_text())["phases"])
                             continue
-                    res = run_worker(pp, spec, seed, paths[which])
+                    res = run_worker(pp, spec, seed, paths[which], args.config)
                     rows[name][which].append(res["phases"])
                     if cached is not None:
                         cached.write_text(json.dumps(res))
@@ -201,7 +233,7 @@ def main(argv: list[str] | None = None) -> int:
             "trainer's own wall-clock seconds); one torch thread; "
             f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores"
         )
-        print(f"before: {args.before}   after: {ROOT}")
+        print(f"before: {args.before}   after: {ROOT}   config: {' '.join(args.config) or '-'}")
         print()
         print("| spec | phase   | before s | after s | before/after |")
         print("|------|---------|---------:|--------:|-------------:|")
@@ -217,7 +249,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    if len(sys.argv) == 5 and sys.argv[1] == "--worker":
-        worker(sys.argv[2], int(sys.argv[3]), sys.argv[4])
+    if len(sys.argv) >= 5 and sys.argv[1] == "--worker":
+        worker(sys.argv[2], int(sys.argv[3]), sys.argv[4], parse_overrides(sys.argv[5:]))
     else:
         sys.exit(main())

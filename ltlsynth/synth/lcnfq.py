@@ -499,44 +499,40 @@ class CounterfactualFit:
             return FlatRprop(nets.parameters(), lr=cfg.rprop_lr)
 
         twin = trainer.twin
-        carried = rprop(trainer.nets) if cfg.rprop_carry else None
-        twin_carried = rprop(twin) if twin is not None and cfg.rprop_carry else None
+        sets = [trainer.nets] if twin is None else [trainer.nets, twin]
+        # The twin nets fit the same targets as the first set; both are fitted in one
+        # stacked pass (packing.PackedFit), the same floats as one sweep after the other.
+        kernel = packing.PackedFit(pats, sets)
+        carried = [rprop(n) for n in sets] if cfg.rprop_carry else None
         loss = math.nan
         for _ in range(cfg.sweeps):
-            opt = carried or rprop(trainer.nets)
-            if twin is None:
-                loss = self.sweep(trainer, pats, opt)
-                continue
-            twin_opt = twin_carried or rprop(twin)
-            flat = trainer.targets(pats.cf)
-            loss = self.sweep(trainer, pats, opt, flat)
-            self.sweep(trainer, pats, twin_opt, flat, nets=twin)
+            opts = carried or [rprop(n) for n in sets]
+            loss = self.sweep(trainer, pats, opts, kernel)
         return loss
 
     @staticmethod
     def sweep(
         trainer: Trainer,
         pats: packing.PackedPatterns,
-        opt: FlatRprop,
-        flat: torch.Tensor | None = None,
-        nets: QNets | None = None,
+        opts: list[FlatRprop],
+        kernel: packing.PackedFit,
     ) -> float:
         """One sweep: fresh targets, then ``epochs`` Rprop epochs; return the mean loss.
 
-        :class:`FlatRprop` is ``torch.optim.Rprop``'s update bit for bit, in fewer calls.
-        ``flat``: the sweep's targets, if already computed (the twin nets fit the same);
-        ``nets``: the nets to fit (default: the trainer's).
+        :class:`FlatRprop` is ``torch.optim.Rprop``'s update bit for bit, in fewer calls;
+        :class:`~ltlsynth.synth.packing.PackedFit` is the gradient of
+        ``packing.losses(...).sum()`` bit for bit, for every set of nets it holds (``opts``:
+        their optimisers, in its order).  The loss is the first set's.
         """
-        if flat is None:
-            flat = trainer.targets(pats.cf)
-        fitted = trainer.nets if nets is None else nets
+        flat = trainer.targets(pats.cf)
         targets = [flat[b.target_index] for b in pats.batches]
         per = torch.full((1,), math.nan)
         for _ in range(trainer.config.epochs):
-            opt.zero_grad()
-            per = packing.losses(fitted, pats.batches, targets)
-            per.sum().backward()
-            opt.step()
+            for opt in opts:
+                opt.zero_grad()
+            per = kernel.epoch(targets)
+            for opt in opts:
+                opt.step()
         return float(per.detach().mean())
 
 

@@ -21,7 +21,7 @@ import torch
 from ltlsynth.synth.experience import CounterfactualSet
 from ltlsynth.synth.qnets import QNets
 
-__all__ = ["PackedBatch", "PackedPatterns", "losses", "pack", "pad_buckets"]
+__all__ = ["PackedBatch", "PackedFit", "PackedPatterns", "losses", "pack", "pad_buckets"]
 
 
 @dataclass(frozen=True)
@@ -103,6 +103,130 @@ def losses(
         pred = nets.head(b.x, b.states).gather(2, b.actions).squeeze(2)  # [G, W]
         out.append((b.w * nets.fit_loss(pred, tgt)).sum(dim=1) / b.count)
     return torch.cat(out)
+
+
+class PackedFit:
+    """The gradient of :func:`losses` for one or more sets of nets, by a hand-written backward.
+
+    One Rprop epoch of the counterfactual fit is memory-bound: its big tensors are the
+    hidden activations ``[G, W, H]`` of the packed batches, and autograd makes about a dozen
+    passes over fresh buffers of that size per epoch.  This class computes the same floats
+    with fewer passes: the bias is added by the batched matmul itself (``baddbmm``), the
+    hidden layer and its gradient live in two buffers allocated once per cycle, the
+    activation's backward runs in place, and autograd is used only for the small part from
+    the output scores ``z`` to the loss (so whatever :meth:`QNets.fit_loss` computes, its
+    gradient is autograd's).  The backward of the two layers is written out with the very
+    ops autograd's ``BmmBackward0``/``AddBackward0``/``TanhBackward0``/``ReluBackward0`` and
+    ``IndexBackward0`` run, in the same order, so every gradient, hence every Rprop step, is
+    bit for bit the one of ``losses(...).sum().backward()`` (``tests/test_packing.py``).
+    Written by hand because torch has no fused two-layer backward that keeps autograd's
+    rounding.
+
+    Several sets (the ``twin`` nets of the clipped double-Q fit) are stacked along the
+    batch axis of every matmul, so one pass fits them all; every set's rows, reductions
+    and gradients are those of a pass of its own (the batched matmul and the per-row
+    reductions compute each batch element alike whatever the others are).  All sets must
+    share the architecture and the fit's loss settings.
+    """
+
+    def __init__(self, pats: PackedPatterns, sets: Sequence[QNets]) -> None:
+        if not sets:
+            raise ValueError("PackedFit needs at least one set of nets")
+        first = sets[0]
+        key = (first.config(), first.clip, first.log_fit, first.floor_fit)
+        for nets in sets[1:]:
+            if (nets.config(), nets.clip, nets.log_fit, nets.floor_fit) != key:
+                raise ValueError(
+                    "PackedFit: every set of nets needs the same architecture and loss"
+                )
+        self.sets = list(sets)
+        self.batches = list(pats.batches)
+        k = len(self.sets)
+        hidden = first.hidden
+        dt = first.w1.dtype
+        self._x: list[torch.Tensor] = []
+        self._xt: list[torch.Tensor] = []
+        self._actions: list[torch.Tensor] = []
+        self._w: list[torch.Tensor] = []
+        self._count: list[torch.Tensor] = []
+        self._h: list[torch.Tensor] = []
+        self._gh: list[torch.Tensor] = []
+        for b in self.batches:
+            g, width, _ = b.x.shape
+            x = b.x if k == 1 else b.x.repeat(k, 1, 1)
+            self._x.append(x)
+            self._xt.append(x.transpose(1, 2))
+            self._actions.append(b.actions if k == 1 else b.actions.repeat(k, 1, 1))
+            self._w.append(b.w if k == 1 else b.w.repeat(k, 1))
+            self._count.append(b.count if k == 1 else b.count.repeat(k))
+            self._h.append(torch.empty((k * g, width, hidden), dtype=dt, device=b.x.device))
+            self._gh.append(torch.empty((k * g, width, hidden), dtype=dt, device=b.x.device))
+
+    def _weights(self, b: PackedBatch) -> tuple[torch.Tensor, ...]:
+        """The weights of the batch's nets, every set stacked along the batch axis."""
+        parts = [[t.detach()[b.states] for t in (n.w1, n.b1, n.w2, n.b2)] for n in self.sets]
+        if len(parts) == 1:
+            return tuple(parts[0])
+        return tuple(torch.cat(ts) for ts in zip(*parts, strict=True))
+
+    def epoch(self, targets: Sequence[torch.Tensor]) -> torch.Tensor:
+        """Write the gradient of every set's summed losses into its params' ``.grad``.
+
+        The ``.grad`` buffers must be zero (an optimiser's ``zero_grad``); the gradients are
+        accumulated into them, as ``backward()`` does.  Return the first set's per-net
+        losses, as :func:`losses` orders them.
+        """
+        k = len(self.sets)
+        loss_fn = self.sets[0].fit_loss
+        relu = self.sets[0].activation == "relu"
+        saved = []
+        first_losses = []
+        all_losses = []
+        with torch.no_grad():
+            for bi, b in enumerate(self.batches):
+                w1, b1, w2, b2 = self._weights(b)
+                h = torch.baddbmm(b1[:, None, :], self._x[bi], w1, out=self._h[bi])
+                if relu:
+                    h.relu_()
+                else:
+                    h.tanh_()
+                z = torch.baddbmm(b2[:, None, :], h, w2)
+                saved.append((z, w2))
+        zs = [z.requires_grad_(True) for z, _ in saved]
+        with torch.enable_grad():
+            for bi, (b, tgt) in enumerate(zip(self.batches, targets, strict=True)):
+                pred = zs[bi].gather(2, self._actions[bi]).squeeze(2)
+                t = tgt if k == 1 else tgt.repeat(k, 1)
+                per = (self._w[bi] * loss_fn(pred, t)).sum(dim=1) / self._count[bi]
+                all_losses.append(per)
+                first_losses.append(per[: b.states.shape[0]])
+            grads = torch.autograd.grad(torch.cat(all_losses).sum(), zs)
+        with torch.no_grad():
+            for bi, b in enumerate(self.batches):
+                gz, (_, w2) = grads[bi], saved[bi]
+                h, gh = self._h[bi], self._gh[bi]
+                gb2 = gz.sum(1)
+                gw2 = torch.bmm(h.transpose(1, 2), gz)
+                torch.bmm(gz, w2.transpose(1, 2), out=gh)
+                if relu:
+                    torch.ops.aten.threshold_backward.grad_input(gh, h, 0, grad_input=gh)
+                else:
+                    torch.ops.aten.tanh_backward.grad_input(gh, h, grad_input=gh)
+                gb1 = gh.sum(1)
+                gw1 = torch.bmm(self._xt[bi], gh)
+                g = b.states.shape[0]
+                for j, nets in enumerate(self.sets):
+                    rows = slice(j * g, (j + 1) * g)
+                    for param, grad in (
+                        (nets.w1, gw1),
+                        (nets.b1, gb1),
+                        (nets.w2, gw2),
+                        (nets.b2, gb2),
+                    ):
+                        if param.grad is None:
+                            param.grad = torch.zeros_like(param)
+                        param.grad.index_put_((b.states,), grad[rows], accumulate=True)
+        return torch.cat(first_losses).detach()
 
 
 def pad_buckets(sizes: list[int], slack: float = 1.5) -> list[list[int]]:
