@@ -467,6 +467,31 @@ def _input_box(env: EnvLike, seed: int) -> tuple[np.ndarray, np.ndarray]:
     return lo - span, hi + span
 
 
+@dataclass
+class _TargetPlan:
+    """The per-cycle constants of :meth:`Trainer.targets` (see :meth:`Trainer._target_plan`)."""
+
+    cf: CounterfactualSet
+    rows_s2: list[_RowGroup | None]  # per automaton state q' (None: no row reads it)
+    q2: torch.Tensor  # long[K, N], the sink clamped to 0 (masked by ``done``)
+    cols: torch.Tensor
+    done: torch.Tensor
+    r: torch.Tensor
+    rows_vis: list[_RowGroup | None] | None = None
+    jq2: torch.Tensor | None = None
+    jr: torch.Tensor | None = None
+
+
+@dataclass(frozen=True)
+class _RowGroup:
+    """The rows one net is evaluated on in the targets: indices, inputs, support, a buffer."""
+
+    idx: torch.Tensor  # long[R], into the rows of s' (or of the visited states)
+    x: torch.Tensor  # float[R, n], those rows normalised
+    support: torch.Tensor | None  # bool[R, A]
+    h: torch.Tensor  # float[R, H], the hidden layer's buffer
+
+
 class FitStrategy(Protocol):
     """How one cycle fits the nets on the experience (chosen once, from ``config.fit``)."""
 
@@ -679,6 +704,7 @@ class Trainer:
         self.dead_t = torch.as_tensor(np.asarray(p.dead, dtype=bool), device=self.device)
         self.order = [int(q) for q in p.backward_order()]
         self.fitter: FitStrategy = FIT_STRATEGIES[cfg.fit]()
+        self._plan: _TargetPlan | None = None
 
     # ------------------------------------------------------------------ one cycle
     @property
@@ -908,28 +934,102 @@ class Trainer:
         """The fitted Q-iteration targets of every counterfactual row, flat (env, then jumps).
 
         ``r + γ max_{a' valid at q'} B_q'(s', a')`` from the nets as they are now, ``r``
-        where the row ends in the sink; clipped to the value range.
+        where the row ends in the sink; clipped to the value range.  Only the pairs
+        ``(q', s')`` that some row bootstraps from are evaluated (:meth:`_target_plan`, about
+        a quarter of all ``|Q| x N`` on the Mars tasks); the others are never read.
         """
-        cfg, dev, f32 = self.config, self.device, torch.float32
+        cfg = self.config
+        plan = self._target_plan(cf)
         n = cf.s.shape[0]
         with torch.no_grad():
-            s2 = torch.as_tensor(cf.s2, dtype=f32, device=dev)
-            v2 = self._max_valid_all(s2, self._support(cf.s2))  # [Q, N]
-            q2 = torch.as_tensor(cf.q2, device=dev)
-            nxt = v2[q2.clamp(min=0), torch.arange(n, device=dev)[None, :]]
-            done = torch.as_tensor(cf.done, device=dev)
-            r = torch.as_tensor(cf.r, dtype=f32, device=dev)
-            target = r + cfg.gamma * torch.where(done, torch.zeros_like(nxt), nxt)
+            v2 = self._max_valid_rows(plan.rows_s2, n)  # [Q, N]
+            nxt = v2[plan.q2, plan.cols]
+            target = plan.r + cfg.gamma * torch.where(plan.done, torch.zeros_like(nxt), nxt)
             out = [target.clamp(self.v_lo, self.v_hi).reshape(-1)]
             if cf.jump_q.shape[0]:
-                vis = torch.as_tensor(cf.visited, dtype=f32, device=dev)
-                vv = self._max_valid_all(vis, self._support(cf.visited))
-                jq2 = torch.as_tensor(cf.jump_q2, device=dev)
-                jn = vv[jq2.clamp(min=0)]
-                jn = torch.where((jq2 >= 0)[:, None], jn, torch.zeros_like(jn))
-                jt = torch.as_tensor(cf.jump_r, dtype=f32, device=dev) + cfg.gamma * jn
+                assert plan.rows_vis is not None and plan.jq2 is not None and plan.jr is not None
+                vv = self._max_valid_rows(plan.rows_vis, cf.visited.shape[0])
+                jn = vv[plan.jq2.clamp(min=0)]
+                jn = torch.where((plan.jq2 >= 0)[:, None], jn, torch.zeros_like(jn))
+                jt = plan.jr + cfg.gamma * jn
                 out.append(jt.clamp(self.v_lo, self.v_hi).reshape(-1))
             return torch.cat(out)
+
+    def _target_plan(self, cf: CounterfactualSet) -> _TargetPlan:
+        """What :meth:`targets` reads of ``cf``, as tensors, made once per counterfactual set.
+
+        Within a cycle the targets are recomputed every sweep from the same ``cf`` (and the
+        nets' input box is fixed after the first collection): its tensors, which rows each
+        net is evaluated on, their normalised inputs and support masks do not change.
+        """
+        if self._plan is not None and self._plan.cf is cf:
+            return self._plan
+        dev, f32 = self.device, torch.float32
+        num_q, n = self.nets.num_q, cf.s.shape[0]
+
+        def groups(states: np.ndarray, need: np.ndarray) -> list[_RowGroup | None]:
+            st = torch.as_tensor(states, dtype=f32, device=dev)
+            sup = self._support(states)
+            out: list[_RowGroup | None] = []
+            with torch.no_grad():
+                for q in range(num_q):
+                    if not need[q].any():
+                        out.append(None)
+                        continue
+                    idx = torch.as_tensor(np.flatnonzero(need[q]), device=dev)
+                    x = self.nets.normalise(st[idx])
+                    h = torch.empty((idx.shape[0], self.nets.hidden), dtype=x.dtype, device=dev)
+                    out.append(_RowGroup(idx, x, None if sup is None else sup[idx], h))
+            return out
+
+        need = np.zeros((num_q, n), dtype=bool)
+        for j in range(cf.q2.shape[0]):
+            live = np.flatnonzero(cf.q2[j] >= 0)
+            need[cf.q2[j, live], live] = True
+        plan = _TargetPlan(
+            cf=cf,
+            rows_s2=groups(cf.s2, need),
+            q2=torch.as_tensor(cf.q2, device=dev).clamp(min=0),
+            cols=torch.arange(n, device=dev)[None, :],
+            done=torch.as_tensor(cf.done, device=dev),
+            r=torch.as_tensor(cf.r, dtype=f32, device=dev),
+        )
+        if cf.jump_q.shape[0]:
+            jneed = np.zeros((num_q, cf.visited.shape[0]), dtype=bool)
+            jneed[cf.jump_q2[cf.jump_q2 >= 0]] = True
+            plan.rows_vis = groups(cf.visited, jneed)
+            plan.jq2 = torch.as_tensor(cf.jump_q2, device=dev)
+            plan.jr = torch.as_tensor(cf.jump_r, dtype=f32, device=dev)
+        self._plan = plan
+        return plan
+
+    def _max_valid_rows(self, groups: list[_RowGroup | None], n: int) -> torch.Tensor:
+        """:meth:`_max_valid_all` on the rows of ``groups`` only (per q); 0 elsewhere: ``[Q, n]``.
+
+        Every entry is the same float as in the dense evaluation: a net's output on a row
+        does not depend on the other rows of the matmul (``tests/test_lcnfq.py`` checks it).
+        """
+        out = torch.zeros((self.nets.num_q, n), dtype=self.nets.w1.dtype, device=self.device)
+        for q, g in enumerate(groups):
+            if g is None:
+                continue
+            mask = self.mask_t[q][None, :]
+            if g.support is not None:
+                mask = mask & g.support
+            first = self.nets.head_one(g.x, q, out=g.h)
+            if self.twin is not None:
+                # clipped double Q, as in _max_valid_all
+                best = masked_argmax(first, mask)[:, None]
+                second = self.twin.head_one(g.x, q, out=g.h)
+                pair = torch.minimum(first.gather(1, best), second.gather(1, best))
+                values = self.nets.to_value(pair.squeeze(1))
+                none = ~mask.expand_as(first).any(dim=1)
+                values = torch.where(none, torch.zeros_like(values), values)
+            else:
+                values = self.nets.to_value(masked_max(first, mask, empty=math.nan))
+                values = torch.where(torch.isnan(values), torch.zeros_like(values), values)
+            out[q, g.idx] = values
+        return out
 
     def _max_valid_all(self, s: torch.Tensor, support: torch.Tensor | None = None) -> torch.Tensor:
         """``max_{a valid at q} B_q(s, a)`` for every automaton state q, as values: ``[Q, N]``.

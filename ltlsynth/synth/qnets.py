@@ -243,6 +243,17 @@ class QNets(nn.Module):
         h = self._act(x @ self.w1[q] + self.b1[q])
         return h @ self.w2[q] + self.b2[q]
 
+    def head_one(self, x: torch.Tensor, q: int, out: torch.Tensor | None = None) -> torch.Tensor:
+        """:meth:`forward_one` on rows already :meth:`normalise`-d; ``out``: the hidden buffer.
+
+        The same ops as :meth:`forward_one` (the hidden layer in place in ``out``, shape
+        ``[N, hidden]``), so the same floats, without allocating the hidden layer.
+        """
+        h = torch.mm(x, self.w1[q], out=out) if out is not None else x @ self.w1[q]
+        h.add_(self.b1[q])
+        h = h.tanh_() if self.activation == "tanh" else h.relu_()
+        return h @ self.w2[q] + self.b2[q]
+
     def config(self) -> dict[str, int | str | float]:
         """The constructor arguments that fix the architecture (for the policy file)."""
         return {
