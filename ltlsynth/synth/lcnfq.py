@@ -469,7 +469,7 @@ def _input_box(env: EnvLike, seed: int) -> tuple[np.ndarray, np.ndarray]:
 
 @dataclass
 class _TargetPlan:
-    """The per-cycle constants of :meth:`Trainer.targets` (see :meth:`Trainer._target_plan`)."""
+    """The per-cycle constants of :meth:`Trainer.targets` (see :meth:`Trainer.target_plan`)."""
 
     cf: CounterfactualSet
     rows_s2: list[_RowGroup | None]  # per automaton state q' (None: no row reads it)
@@ -528,11 +528,12 @@ class CounterfactualFit:
         # The twin nets fit the same targets as the first set; both are fitted in one
         # stacked pass (packing.PackedFit), the same floats as one sweep after the other.
         kernel = packing.PackedFit(pats, sets)
+        plan = trainer.target_plan(pats.cf)
         carried = [rprop(n) for n in sets] if cfg.rprop_carry else None
         loss = math.nan
         for _ in range(cfg.sweeps):
             opts = carried or [rprop(n) for n in sets]
-            loss = self.sweep(trainer, pats, opts, kernel)
+            loss = self.sweep(trainer, pats, opts, kernel, plan)
         return loss
 
     @staticmethod
@@ -541,15 +542,17 @@ class CounterfactualFit:
         pats: packing.PackedPatterns,
         opts: list[FlatRprop],
         kernel: packing.PackedFit,
+        plan: _TargetPlan | None = None,
     ) -> float:
         """One sweep: fresh targets, then ``epochs`` Rprop epochs; return the mean loss.
 
         :class:`FlatRprop` is ``torch.optim.Rprop``'s update bit for bit, in fewer calls;
         :class:`~ltlsynth.synth.packing.PackedFit` is the gradient of
         ``packing.losses(...).sum()`` bit for bit, for every set of nets it holds (``opts``:
-        their optimisers, in its order).  The loss is the first set's.
+        their optimisers, in its order).  The loss is the first set's.  ``plan``: the
+        cycle's :meth:`Trainer.target_plan`.
         """
-        flat = trainer.targets(pats.cf)
+        flat = trainer.targets(pats.cf, plan)
         targets = [flat[b.target_index] for b in pats.batches]
         per = torch.full((1,), math.nan)
         for _ in range(trainer.config.epochs):
@@ -704,7 +707,6 @@ class Trainer:
         self.dead_t = torch.as_tensor(np.asarray(p.dead, dtype=bool), device=self.device)
         self.order = [int(q) for q in p.backward_order()]
         self.fitter: FitStrategy = FIT_STRATEGIES[cfg.fit]()
-        self._plan: _TargetPlan | None = None
 
     # ------------------------------------------------------------------ one cycle
     @property
@@ -930,16 +932,18 @@ class Trainer:
         noise = stream(self.config.seed, "reward_noise", self.cycle)
         return counterfactual(self.product, self.experience, self.order, noise)
 
-    def targets(self, cf: CounterfactualSet) -> torch.Tensor:
+    def targets(self, cf: CounterfactualSet, plan: _TargetPlan | None = None) -> torch.Tensor:
         """The fitted Q-iteration targets of every counterfactual row, flat (env, then jumps).
 
         ``r + γ max_{a' valid at q'} B_q'(s', a')`` from the nets as they are now, ``r``
         where the row ends in the sink; clipped to the value range.  Only the pairs
-        ``(q', s')`` that some row bootstraps from are evaluated (:meth:`_target_plan`, about
-        a quarter of all ``|Q| x N`` on the Mars tasks); the others are never read.
+        ``(q', s')`` that some row bootstraps from are evaluated (:meth:`target_plan`, about
+        a quarter of all ``|Q| x N`` on the Mars tasks); the others are never read.  ``plan``:
+        :meth:`target_plan` of ``cf``, made once for the sweeps of a cycle (default: anew).
         """
         cfg = self.config
-        plan = self._target_plan(cf)
+        if plan is None or plan.cf is not cf:
+            plan = self.target_plan(cf)
         n = cf.s.shape[0]
         with torch.no_grad():
             v2 = self._max_valid_rows(plan.rows_s2, n)  # [Q, N]
@@ -955,15 +959,14 @@ class Trainer:
                 out.append(jt.clamp(self.v_lo, self.v_hi).reshape(-1))
             return torch.cat(out)
 
-    def _target_plan(self, cf: CounterfactualSet) -> _TargetPlan:
-        """What :meth:`targets` reads of ``cf``, as tensors, made once per counterfactual set.
+    def target_plan(self, cf: CounterfactualSet) -> _TargetPlan:
+        """What :meth:`targets` reads of ``cf``, as tensors: which rows each net is evaluated on.
 
-        Within a cycle the targets are recomputed every sweep from the same ``cf`` (and the
-        nets' input box is fixed after the first collection): its tensors, which rows each
-        net is evaluated on, their normalised inputs and support masks do not change.
+        Within a cycle's fit the targets are recomputed every sweep from the same ``cf``,
+        experience, configuration and input box, so the counterfactual fit makes this once
+        per cycle: the tensors of ``cf``, the rows per net, their normalised inputs and
+        support masks, and the hidden-layer buffers.
         """
-        if self._plan is not None and self._plan.cf is cf:
-            return self._plan
         dev, f32 = self.device, torch.float32
         num_q, n = self.nets.num_q, cf.s.shape[0]
 
@@ -1000,7 +1003,6 @@ class Trainer:
             plan.rows_vis = groups(cf.visited, jneed)
             plan.jq2 = torch.as_tensor(cf.jump_q2, device=dev)
             plan.jr = torch.as_tensor(cf.jump_r, dtype=f32, device=dev)
-        self._plan = plan
         return plan
 
     def _max_valid_rows(self, groups: list[_RowGroup | None], n: int) -> torch.Tensor:
