@@ -472,14 +472,29 @@ class _TargetPlan:
     """The per-cycle constants of :meth:`Trainer.targets` (see :meth:`Trainer.target_plan`)."""
 
     cf: CounterfactualSet
-    rows_s2: list[_RowGroup | None]  # per automaton state q' (None: no row reads it)
+    rows_s2: _RowPlan
     q2: torch.Tensor  # long[K, N], the sink clamped to 0 (masked by ``done``)
     cols: torch.Tensor
     done: torch.Tensor
     r: torch.Tensor
-    rows_vis: list[_RowGroup | None] | None = None
+    rows_vis: _RowPlan | None = None
     jq2: torch.Tensor | None = None
     jr: torch.Tensor | None = None
+
+
+@dataclass(frozen=True)
+class _RowPlan:
+    """Where :meth:`Trainer._max_valid_rows` evaluates the nets: per net its rows, or densely.
+
+    ``groups`` per automaton state (None: no row reads it); ``groups`` None: every net on
+    every row of ``s`` (``support``: its support mask), for the small sets where the dense
+    batched matmul does not use BLAS (see :meth:`Trainer.target_plan`).
+    """
+
+    n: int
+    groups: list[_RowGroup | None] | None
+    s: torch.Tensor | None = None
+    support: torch.Tensor | None = None
 
 
 @dataclass(frozen=True)
@@ -944,15 +959,14 @@ class Trainer:
         cfg = self.config
         if plan is None or plan.cf is not cf:
             plan = self.target_plan(cf)
-        n = cf.s.shape[0]
         with torch.no_grad():
-            v2 = self._max_valid_rows(plan.rows_s2, n)  # [Q, N]
+            v2 = self._max_valid_rows(plan.rows_s2)  # [Q, N]
             nxt = v2[plan.q2, plan.cols]
             target = plan.r + cfg.gamma * torch.where(plan.done, torch.zeros_like(nxt), nxt)
             out = [target.clamp(self.v_lo, self.v_hi).reshape(-1)]
             if cf.jump_q.shape[0]:
                 assert plan.rows_vis is not None and plan.jq2 is not None and plan.jr is not None
-                vv = self._max_valid_rows(plan.rows_vis, cf.visited.shape[0])
+                vv = self._max_valid_rows(plan.rows_vis)
                 jn = vv[plan.jq2.clamp(min=0)]
                 jn = torch.where((plan.jq2 >= 0)[:, None], jn, torch.zeros_like(jn))
                 jt = plan.jr + cfg.gamma * jn
@@ -970,20 +984,34 @@ class Trainer:
         dev, f32 = self.device, torch.float32
         num_q, n = self.nets.num_q, cf.s.shape[0]
 
-        def groups(states: np.ndarray, need: np.ndarray) -> list[_RowGroup | None]:
+        hidden, state_dim, acts = self.nets.hidden, self.nets.state_dim, self.nets.num_actions
+
+        def groups(states: np.ndarray, need: np.ndarray) -> _RowPlan:
             st = torch.as_tensor(states, dtype=f32, device=dev)
             sup = self._support(states)
+            rows = states.shape[0]
+            # torch's batched matmul multiplies a pair with rows * inner * columns < 400 by
+            # a plain loop of its own instead of BLAS (torch.mm always uses BLAS; measured:
+            # the floats differ), so the row-wise evaluation gives the dense floats only
+            # where the dense one uses BLAS in both layers; smaller sets stay dense.
+            if rows * state_dim * hidden < 400 or rows * hidden * acts < 400:
+                return _RowPlan(rows, None, st, sup)
             out: list[_RowGroup | None] = []
             with torch.no_grad():
                 for q in range(num_q):
                     if not need[q].any():
                         out.append(None)
                         continue
-                    idx = torch.as_tensor(np.flatnonzero(need[q]), device=dev)
-                    x = self.nets.normalise(st[idx])
-                    h = torch.empty((idx.shape[0], self.nets.hidden), dtype=x.dtype, device=dev)
-                    out.append(_RowGroup(idx, x, None if sup is None else sup[idx], h))
-            return out
+                    picked = np.flatnonzero(need[q])
+                    # BLAS multiplies a single row by another kernel (a matrix-vector
+                    # product): evaluate it twice, as a matrix of two rows
+                    padded = np.repeat(picked, 2) if picked.size == 1 else picked
+                    idx = torch.as_tensor(picked, device=dev)
+                    x = self.nets.normalise(st[torch.as_tensor(padded, device=dev)])
+                    h = torch.empty((x.shape[0], hidden), dtype=x.dtype, device=dev)
+                    sub = None if sup is None else sup[torch.as_tensor(padded, device=dev)]
+                    out.append(_RowGroup(idx, x, sub, h))
+            return _RowPlan(rows, out)
 
         need = np.zeros((num_q, n), dtype=bool)
         for j in range(cf.q2.shape[0]):
@@ -1005,14 +1033,17 @@ class Trainer:
             plan.jr = torch.as_tensor(cf.jump_r, dtype=f32, device=dev)
         return plan
 
-    def _max_valid_rows(self, groups: list[_RowGroup | None], n: int) -> torch.Tensor:
-        """:meth:`_max_valid_all` on the rows of ``groups`` only (per q); 0 elsewhere: ``[Q, n]``.
+    def _max_valid_rows(self, plan: _RowPlan) -> torch.Tensor:
+        """:meth:`_max_valid_all` on the rows of ``plan`` only (per q); 0 elsewhere: ``[Q, n]``.
 
         Every entry is the same float as in the dense evaluation: a net's output on a row
-        does not depend on the other rows of the matmul (``tests/test_lcnfq.py`` checks it).
+        does not depend on the other rows of the BLAS matmul (``tests/test_packing.py``).
         """
-        out = torch.zeros((self.nets.num_q, n), dtype=self.nets.w1.dtype, device=self.device)
-        for q, g in enumerate(groups):
+        if plan.groups is None:
+            assert plan.s is not None
+            return self._max_valid_all(plan.s, plan.support)
+        out = torch.zeros((self.nets.num_q, plan.n), dtype=self.nets.w1.dtype, device=self.device)
+        for q, g in enumerate(plan.groups):
             if g is None:
                 continue
             mask = self.mask_t[q][None, :]
@@ -1030,7 +1061,7 @@ class Trainer:
             else:
                 values = self.nets.to_value(masked_max(first, mask, empty=math.nan))
                 values = torch.where(torch.isnan(values), torch.zeros_like(values), values)
-            out[q, g.idx] = values
+            out[q, g.idx] = values[: g.idx.shape[0]]
         return out
 
     def _max_valid_all(self, s: torch.Tensor, support: torch.Tensor | None = None) -> torch.Tensor:

@@ -136,9 +136,7 @@ class PackedFit:
         key = (first.config(), first.clip, first.log_fit, first.floor_fit)
         for nets in sets[1:]:
             if (nets.config(), nets.clip, nets.log_fit, nets.floor_fit) != key:
-                raise ValueError(
-                    "PackedFit: every set of nets needs the same architecture and loss"
-                )
+                raise ValueError("PackedFit: the sets of nets differ in architecture or loss")
         self.sets = list(sets)
         self.batches = list(pats.batches)
         k = len(self.sets)
