@@ -334,6 +334,9 @@ def collect_episodes(
     left = np.zeros(episodes, dtype=np.int64)
     p_end = 1.0 / max(hold, 1.0)
     added = 0
+    # The steps' transitions, added to E in one block at the end (the loop never reads E):
+    # appending every step would copy all of E each time.
+    blocks: list[tuple[np.ndarray, ...]] = []
     for _ in range(length):
         alive = np.asarray(batch.alive, dtype=bool)
         if not alive.any():
@@ -375,14 +378,16 @@ def collect_episodes(
                 env_rows = rows[actions[rows] < n_env]
                 np.add.at(d_sum, actions[env_rows], nb.s[env_rows] - s[env_rows])
                 d_num += np.bincount(actions[env_rows], minlength=n_env)
-            experience.add(
-                s[rows],
-                q[rows],
-                actions[rows],
-                nb.s[rows],
-                nb.q[rows],
-                np.asarray(res.reward)[rows],
-                np.asarray(res.died, dtype=bool)[rows],
+            blocks.append(
+                (
+                    s[rows],
+                    q[rows],
+                    actions[rows],
+                    nb.s[rows],
+                    nb.q[rows],
+                    np.asarray(res.reward)[rows],
+                    np.asarray(res.died, dtype=bool)[rows],
+                )
             )
             added += int(rows.size)
         batch = nb
@@ -398,6 +403,8 @@ def collect_episodes(
                 fresh_runs = product.reset(k, rng)
                 batch = _replace_runs(nb, over, fresh_runs)
                 left = np.where(over, 0, left)
+    if blocks:
+        experience.add(*(np.concatenate(col) for col in zip(*blocks, strict=True)))
     return added
 
 

@@ -159,6 +159,21 @@ class PackedFit:
             self._count.append(b.count if k == 1 else b.count.repeat(k))
             self._h.append(torch.empty((k * g, width, hidden), dtype=dt, device=b.x.device))
             self._gh.append(torch.empty((k * g, width, hidden), dtype=dt, device=b.x.device))
+        self._sizes = [w.numel() for w in self._w]
+        self._w_flat = torch.cat([w.reshape(-1) for w in self._w]) if self._w else torch.zeros(0)
+        self._t_key: list[torch.Tensor] = []
+        self._t_flat = torch.zeros(0)
+
+    def _flat_targets(self, targets: Sequence[torch.Tensor]) -> torch.Tensor:
+        """The batches' targets laid end to end as the loss reads them (kept while the same)."""
+        if len(targets) == len(self._t_key) and all(
+            a is b for a, b in zip(targets, self._t_key, strict=True)
+        ):
+            return self._t_flat
+        k = len(self.sets)
+        self._t_key = list(targets)
+        self._t_flat = torch.cat([(t if k == 1 else t.repeat(k, 1)).reshape(-1) for t in targets])
+        return self._t_flat
 
     def _weights(self, b: PackedBatch) -> tuple[torch.Tensor, ...]:
         """The weights of the batch's nets, every set stacked along the batch axis."""
@@ -174,7 +189,6 @@ class PackedFit:
         accumulated into them, as ``backward()`` does.  Return the first set's per-net
         losses, as :func:`losses` orders them.
         """
-        k = len(self.sets)
         loss_fn = self.sets[0].fit_loss
         relu = self.sets[0].activation == "relu"
         saved = []
@@ -191,11 +205,14 @@ class PackedFit:
                 z = torch.baddbmm(b2[:, None, :], h, w2)
                 saved.append((z, w2))
         zs = [z.requires_grad_(True) for z, _ in saved]
+        t_flat = self._flat_targets(targets)
         with torch.enable_grad():
-            for bi, (b, tgt) in enumerate(zip(self.batches, targets, strict=True)):
-                pred = zs[bi].gather(2, self._actions[bi]).squeeze(2)
-                t = tgt if k == 1 else tgt.repeat(k, 1)
-                per = (self._w[bi] * loss_fn(pred, t)).sum(dim=1) / self._count[bi]
+            # The loss is elementwise up to the per-net sums: computed once on all batches'
+            # rows laid end to end (the same floats per element), then summed per batch.
+            preds = [z.gather(2, a).reshape(-1) for z, a in zip(zs, self._actions, strict=True)]
+            rows = (self._w_flat * loss_fn(torch.cat(preds), t_flat)).split(self._sizes)
+            for bi, b in enumerate(self.batches):
+                per = rows[bi].view(self._w[bi].shape).sum(dim=1) / self._count[bi]
                 all_losses.append(per)
                 first_losses.append(per[: b.states.shape[0]])
             grads = torch.autograd.grad(torch.cat(all_losses).sum(), zs)
