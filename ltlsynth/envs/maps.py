@@ -56,7 +56,7 @@ import tomli_w
 
 from ltlsynth._io import write_atomic
 from ltlsynth.envs.base import LabelledEnv
-from ltlsynth.envs.regions import Box, Disc, Region, region_from_dict
+from ltlsynth.envs.regions import Box, Disc, Polygon, Region, region_from_dict
 from ltlsynth.errors import MapError
 
 __all__ = [
@@ -475,9 +475,18 @@ class MapEnv(LabelledEnv):
             np.array([i for i, (_, c) in enumerate(discs) if lab in c.tolist()], dtype=np.int64)
             for lab in range(len(self.label_names))
         ]
-        self._other_cols = [
-            (r, c) for r, c in self._region_cols if not any(r is d for d, _ in discs)
-        ]
+        others = [(r, c) for r, c in self._region_cols if not any(r is d for d, _ in discs)]
+        # 2-D polygons: their bounding-box prefilters run for all of them at once ([P, N]);
+        # the crossing test then runs per polygon on its candidates only, as in
+        # Polygon.contains_xy (the same per-point float ops, so the same booleans)
+        polys = [(r, c) for r, c in others if type(r) is Polygon]
+        self._polys = polys
+        boxes = [r.bounding_box() for r, _ in polys]
+        self._poly_lox = np.array([b[0][0] for b in boxes], dtype=np.float64)[:, None]
+        self._poly_hix = np.array([b[1][0] for b in boxes], dtype=np.float64)[:, None]
+        self._poly_loy = np.array([b[0][1] for b in boxes], dtype=np.float64)[:, None]
+        self._poly_hiy = np.array([b[1][1] for b in boxes], dtype=np.float64)[:, None]
+        self._other_cols = [(r, c) for r, c in others if not any(r is p for p, _ in polys)]
 
     # ---------------------------------------------------------------- protocol
     @property
@@ -582,6 +591,17 @@ class MapEnv(LabelledEnv):
             for c, rows in enumerate(self._disc_of_col):
                 if rows.size:
                     out[c] |= in_disc[rows].any(axis=0)
+        if self._polys:
+            cand = x >= self._poly_lox
+            cand &= x <= self._poly_hix
+            cand &= y >= self._poly_loy
+            cand &= y <= self._poly_hiy
+            for p in np.flatnonzero(cand.any(axis=1)).tolist():
+                poly, pcols = self._polys[p]
+                idx = np.flatnonzero(cand[p])
+                inside = poly._inside(x[idx], y[idx])
+                for c in pcols:
+                    out[c, idx] |= inside
         for region, cols in self._other_cols:
             inside = region.contains_xy(x, y)
             for c in cols:
