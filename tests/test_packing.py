@@ -243,3 +243,33 @@ def test_targets_on_the_needed_rows_equal_the_dense_targets(
     with torch.no_grad():
         tr.nets.w1.mul_(1.5)
     assert _same(tr.targets(cf, plan), _dense_targets(tr))
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.integers(1, 300),
+    num_q=st.integers(1, 9),
+    hidden=st.sampled_from([3, 16, 64]),
+    used=st.integers(1, 4),
+    activation=st.sampled_from(["tanh", "relu"]),
+    value_map=st.sampled_from(["identity", "log"]),
+)
+def test_forward_grouped_is_forward_bit_for_bit(
+    seed: int, n: int, num_q: int, hidden: int, used: int, activation: str, value_map: str
+) -> None:
+    """Each net on only its own rows gives the dense forward's values, every bit.
+
+    Would catch a row given another net's values (or a single row's padding leaking), or a
+    small batch leaving the dense path while torch's batched matmul uses its own loop there
+    (measured: other floats).
+    """
+    g = torch.Generator().manual_seed(seed)
+    nets = QNets(num_q, 2, 5, hidden, activation=activation, value_map=value_map, generator=g)
+    with torch.no_grad():
+        nets.w2.mul_(3.0)
+    s = torch.rand((n, 2), generator=g) * 4 - 2
+    states = torch.randperm(num_q, generator=g)[: min(used, num_q)]
+    q = states[torch.randint(0, states.numel(), (n,), generator=g)]
+    with torch.inference_mode():
+        assert _same(nets.forward_grouped(s, q), nets.forward(s, q))

@@ -1228,7 +1228,7 @@ def make_greedy(
         with torch.inference_mode():
             st = torch.as_tensor(s, dtype=torch.float32, device=dev)
             qt = torch.as_tensor(np.asarray(q, dtype=np.int64), device=dev)
-            return masked_argmax(nets.forward(st, qt), mask_t[qt]).cpu().numpy()
+            return masked_argmax(nets.forward_grouped(st, qt), mask_t[qt]).cpu().numpy()
 
     return choose
 

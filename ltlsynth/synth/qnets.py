@@ -227,6 +227,38 @@ class QNets(nn.Module):
         h = self._act(torch.einsum("ni,nih->nh", x, self.w1[q]) + self.b1[q])
         return self.to_value(torch.einsum("nh,nha->na", h, self.w2[q]) + self.b2[q])
 
+    def forward_grouped(self, s: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
+        """:meth:`forward`, the same floats, evaluating only the nets of the states in ``q``.
+
+        :meth:`forward` evaluates every net on every row (``num_q`` times the work when the
+        runs are in one automaton state, as greedy test runs mostly are).  Here each net
+        present in ``q`` runs on its own rows.  That gives :meth:`forward`'s floats because
+        BLAS computes each row of a matrix product alike whatever the other rows are
+        (``tests/test_packing.py`` checks it), with two exceptions, both avoided: torch's
+        batched matmul, which :meth:`forward` uses, multiplies small pairs (rows x inner x
+        columns < 400) by a loop of its own instead of BLAS, so small batches go to
+        :meth:`forward`; and BLAS multiplies a single row by its matrix-vector kernel, so
+        a net with one row evaluates it twice.
+        """
+        n = s.shape[0]
+        if (
+            self.num_q > DENSE_MAX_Q
+            or n < 2
+            or n * self.state_dim * self.hidden < 400
+            or n * self.hidden * self.num_actions < 400
+        ):
+            return self.forward(s, q)
+        x = self.normalise(s)
+        present = torch.unique(q)
+        if present.numel() == 1:
+            return self.to_value(self.head_one(x, int(present[0])))
+        out = torch.empty((n, self.num_actions), dtype=x.dtype, device=x.device)
+        for qq in present.tolist():
+            idx = (q == qq).nonzero().squeeze(1)
+            rows = idx if idx.numel() > 1 else idx.repeat(2)
+            out[idx] = self.to_value(self.head_one(x[rows], qq))[: idx.numel()]
+        return out
+
     def forward_all(self, s: torch.Tensor, states: torch.Tensor | None = None) -> torch.Tensor:
         """Return the scores of every automaton state's net on every row: ``[num_q, N, A]``.
 
