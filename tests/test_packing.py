@@ -67,11 +67,12 @@ def _autograd_grads(
 def _packed_grads(
     sets: list[QNets], pats: packing.PackedPatterns, targets: list[torch.Tensor]
 ) -> tuple[torch.Tensor, list[list[torch.Tensor]]]:
-    opts = [FlatRprop(n.parameters()) for n in sets]
-    for o in opts:
-        o.zero_grad()
-    per = packing.PackedFit(pats, sets).epoch(targets)
-    return per, [[p.grad.clone() for p in n.parameters()] for n in sets]  # type: ignore[union-attr]
+    kernel = packing.PackedFit(pats, sets)
+    opt = FlatRprop([kernel.param])
+    opt.zero_grad()
+    per = kernel.epoch(targets)
+    assert kernel.param.grad is not None
+    return per, kernel.unpacked(kernel.param.grad)
 
 
 @settings(max_examples=25, deadline=None)
@@ -128,8 +129,9 @@ def test_stacked_sets_fit_as_if_alone(seed: int, jumps: bool, extra: dict[str, o
 def test_packed_fit_rprop_epochs_keep_the_autograd_weights() -> None:
     """Many Rprop epochs on the hand-written gradient end on autograd's weights, every bit.
 
-    Would catch a gradient left over between epochs (a buffer not overwritten) or grads
-    written where the optimiser does not read them.
+    Would catch a gradient left over between epochs (a buffer not overwritten), grads
+    written where the optimiser does not read them, or packed weights stored back into the
+    wrong nets.
     """
     tr = _trainer(11, True, {"value_map": "log", "zero_init": True})
     cf = tr.counterfactual_set()
@@ -137,8 +139,8 @@ def test_packed_fit_rprop_epochs_keep_the_autograd_weights() -> None:
     flat = tr.targets(cf)
     targets = [flat[b.target_index] for b in pats.batches]
     a, b = copy.deepcopy(tr.nets), copy.deepcopy(tr.nets)
-    opt_a, opt_b = FlatRprop(a.parameters()), FlatRprop(b.parameters())
     kernel = packing.PackedFit(pats, [b])
+    opt_a, opt_b = FlatRprop(a.parameters()), FlatRprop([kernel.param])
     for _ in range(25):
         opt_a.zero_grad()
         packing.losses(a, pats.batches, targets).sum().backward()
@@ -146,6 +148,7 @@ def test_packed_fit_rprop_epochs_keep_the_autograd_weights() -> None:
         opt_b.zero_grad()
         kernel.epoch(targets)
         opt_b.step()
+    kernel.store()
     start = tr.nets.parameters()
     moved = any(not torch.equal(p, q) for p, q in zip(a.parameters(), start, strict=True))
     assert moved

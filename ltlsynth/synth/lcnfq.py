@@ -535,27 +535,31 @@ class CounterfactualFit:
         if not pats.batches:
             return math.nan
 
-        def rprop(nets: QNets) -> FlatRprop:
-            return FlatRprop(nets.parameters(), lr=cfg.rprop_lr)
-
         twin = trainer.twin
         sets = [trainer.nets] if twin is None else [trainer.nets, twin]
-        # The twin nets fit the same targets as the first set; both are fitted in one
-        # stacked pass (packing.PackedFit), the same floats as one sweep after the other.
+        # The nets' weights are fitted packed per batch (packing.PackedFit), the twin nets'
+        # too (they fit the same targets): the same floats as one optimiser per set over
+        # the nets' own weights, sweep after sweep.
         kernel = packing.PackedFit(pats, sets)
         plan = trainer.target_plan(pats.cf)
-        carried = [rprop(n) for n in sets] if cfg.rprop_carry else None
+
+        def rprop() -> FlatRprop:
+            return FlatRprop([kernel.param], lr=cfg.rprop_lr)
+
+        carried = rprop() if cfg.rprop_carry else None
         loss = math.nan
-        for _ in range(cfg.sweeps):
-            opts = carried or [rprop(n) for n in sets]
-            loss = self.sweep(trainer, pats, opts, kernel, plan)
+        for i in range(cfg.sweeps):
+            if i:
+                kernel.store()  # the targets read the nets
+            loss = self.sweep(trainer, pats, carried or rprop(), kernel, plan)
+        kernel.store()
         return loss
 
     @staticmethod
     def sweep(
         trainer: Trainer,
         pats: packing.PackedPatterns,
-        opts: list[FlatRprop],
+        opt: FlatRprop,
         kernel: packing.PackedFit,
         plan: _TargetPlan | None = None,
     ) -> float:
@@ -563,19 +567,17 @@ class CounterfactualFit:
 
         :class:`FlatRprop` is ``torch.optim.Rprop``'s update bit for bit, in fewer calls;
         :class:`~ltlsynth.synth.packing.PackedFit` is the gradient of
-        ``packing.losses(...).sum()`` bit for bit, for every set of nets it holds (``opts``:
-        their optimisers, in its order).  The loss is the first set's.  ``plan``: the
-        cycle's :meth:`Trainer.target_plan`.
+        ``packing.losses(...).sum()`` bit for bit on its packed weights (``opt`` steps
+        them; the nets must hold them, :meth:`~ltlsynth.synth.packing.PackedFit.store`).
+        The loss is the first set's.  ``plan``: the cycle's :meth:`Trainer.target_plan`.
         """
         flat = trainer.targets(pats.cf, plan)
         targets = [flat[b.target_index] for b in pats.batches]
         per = torch.full((1,), math.nan)
         for _ in range(trainer.config.epochs):
-            for opt in opts:
-                opt.zero_grad()
+            opt.zero_grad()
             per = kernel.epoch(targets)
-            for opt in opts:
-                opt.step()
+            opt.step()
         return float(per.detach().mean())
 
 

@@ -12,6 +12,7 @@ Written by hand: torch has no segment-batched matmul for a few small per-net row
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -106,27 +107,39 @@ def losses(
 
 
 class PackedFit:
-    """The gradient of :func:`losses` for one or more sets of nets, by a hand-written backward.
+    """The counterfactual fit's Rprop epochs on packed weights, with a hand-written backward.
 
-    One Rprop epoch of the counterfactual fit is memory-bound: its big tensors are the
-    hidden activations ``[G, W, H]`` of the packed batches, and autograd makes about a dozen
-    passes over fresh buffers of that size per epoch.  This class computes the same floats
-    with fewer passes: the bias is added by the batched matmul itself (``baddbmm``), the
-    hidden layer and its gradient live in two buffers allocated once per cycle, the
-    activation's backward runs in place, and autograd is used only for the small part from
-    the output scores ``z`` to the loss (so whatever :meth:`QNets.fit_loss` computes, its
-    gradient is autograd's).  The backward of the two layers is written out with the very
-    ops autograd's ``BmmBackward0``/``AddBackward0``/``TanhBackward0``/``ReluBackward0`` and
-    ``IndexBackward0`` run, in the same order, so every gradient, hence every Rprop step, is
-    bit for bit the one of ``losses(...).sum().backward()`` (``tests/test_packing.py``).
+    One Rprop epoch of the counterfactual fit is memory-bound on the hidden activations
+    ``[G, W, H]`` of the packed batches, and the rest of it is a hundred-odd small torch
+    calls; autograd makes about a dozen passes over fresh buffers of that size per epoch and
+    gathers every net's weights anew.  This class computes the same floats with fewer
+    passes and calls:
+
+    - the weights of each batch's nets live packed (``[G, ...]`` per batch, all in one flat
+      parameter :attr:`param`, so one :class:`~ltlsynth.synth.rprop.FlatRprop` steps them);
+      Rprop is elementwise, so stepping a permutation of the weights is stepping the
+      weights, and a net in no batch has zero gradient, which Rprop leaves unchanged.
+      :meth:`store` writes them back into the nets (the targets read the nets);
+    - the bias is added by the batched matmul itself (``baddbmm``), the hidden layer and
+      its gradient live in two buffers allocated once per cycle, and the activation's
+      backward runs in place;
+    - autograd is used only from the output scores ``z`` to the loss (so whatever
+      :meth:`QNets.fit_loss` computes, its gradient is autograd's), on all batches' rows
+      laid end to end (the loss is elementwise up to the per-net sums).
+
+    The backward of the two layers is written with the very ops that autograd's
+    ``BmmBackward0``, ``AddBackward0``, ``TanhBackward0``/``ReluBackward0`` and
+    ``IndexBackward0`` run, in the same order (the gradient is accumulated into a zeroed
+    buffer, ``0 + g``, as autograd does), so every gradient, hence every Rprop step, is bit
+    for bit that of ``losses(...).sum().backward()`` on the nets (``tests/test_packing.py``).
     Written by hand because torch has no fused two-layer backward that keeps autograd's
     rounding.
 
-    Several sets (the ``twin`` nets of the clipped double-Q fit) are stacked along the
-    batch axis of every matmul, so one pass fits them all; every set's rows, reductions
-    and gradients are those of a pass of its own (the batched matmul and the per-row
-    reductions compute each batch element alike whatever the others are).  All sets must
-    share the architecture and the fit's loss settings.
+    Several sets (the ``twin`` nets of the clipped double-Q fit, which fit the same
+    targets) are stacked along the batch axis of every matmul, so one pass fits them all;
+    each set's rows, reductions and gradients are those of a pass of its own (the batched
+    matmul and the per-row reductions compute each batch element alike whatever the others
+    are).  All sets must share the architecture and the fit's loss settings.
     """
 
     def __init__(self, pats: PackedPatterns, sets: Sequence[QNets]) -> None:
@@ -140,8 +153,8 @@ class PackedFit:
         self.sets = list(sets)
         self.batches = list(pats.batches)
         k = len(self.sets)
-        hidden = first.hidden
-        dt = first.w1.dtype
+        hidden, acts, n_in = first.hidden, first.num_actions, first.state_dim
+        dt, dev = first.w1.dtype, first.w1.device
         self._x: list[torch.Tensor] = []
         self._xt: list[torch.Tensor] = []
         self._actions: list[torch.Tensor] = []
@@ -149,6 +162,7 @@ class PackedFit:
         self._count: list[torch.Tensor] = []
         self._h: list[torch.Tensor] = []
         self._gh: list[torch.Tensor] = []
+        shapes: list[tuple[int, ...]] = []
         for b in self.batches:
             g, width, _ = b.x.shape
             x = b.x if k == 1 else b.x.repeat(k, 1, 1)
@@ -157,12 +171,66 @@ class PackedFit:
             self._actions.append(b.actions if k == 1 else b.actions.repeat(k, 1, 1))
             self._w.append(b.w if k == 1 else b.w.repeat(k, 1))
             self._count.append(b.count if k == 1 else b.count.repeat(k))
-            self._h.append(torch.empty((k * g, width, hidden), dtype=dt, device=b.x.device))
-            self._gh.append(torch.empty((k * g, width, hidden), dtype=dt, device=b.x.device))
+            self._h.append(torch.empty((k * g, width, hidden), dtype=dt, device=dev))
+            self._gh.append(torch.empty((k * g, width, hidden), dtype=dt, device=dev))
+            shapes += [(k * g, n_in, hidden), (k * g, hidden), (k * g, hidden, acts), (k * g, acts)]
+        self._shapes = shapes
+        sizes = [math.prod(sh) for sh in shapes]
+        #: The packed weights of every batch's nets, every set (a leaf for the optimiser).
+        self.param = torch.nn.Parameter(torch.zeros(sum(sizes), dtype=dt, device=dev))
+        self._weights = self._views(self.param.detach())
+        self._bias_views = [(b1[:, None, :], b2[:, None, :]) for _, b1, _, b2 in self._weights]
+        self._grad_src: torch.Tensor | None = None
+        self._grads: list[tuple[torch.Tensor, ...]] = []
         self._sizes = [w.numel() for w in self._w]
         self._w_flat = torch.cat([w.reshape(-1) for w in self._w]) if self._w else torch.zeros(0)
         self._t_key: list[torch.Tensor] = []
         self._t_flat = torch.zeros(0)
+        self.load()
+
+    def _views(self, flat: torch.Tensor) -> list[tuple[torch.Tensor, ...]]:
+        """``flat`` (laid out as :attr:`param`) as per-batch ``(w1, b1, w2, b2)`` views."""
+        out, off, parts = [], 0, []
+        for sh in self._shapes:
+            n = math.prod(sh)
+            parts.append(flat[off : off + n].view(sh))
+            off += n
+            if len(parts) == 4:
+                out.append(tuple(parts))
+                parts = []
+        return out
+
+    def _rows(self, bi: int, j: int) -> slice:
+        g = self.batches[bi].states.shape[0]
+        return slice(j * g, (j + 1) * g)
+
+    @torch.no_grad()
+    def load(self) -> None:
+        """Copy the nets' weights into :attr:`param`."""
+        for bi, b in enumerate(self.batches):
+            for j, nets in enumerate(self.sets):
+                rows = self._rows(bi, j)
+                for dst, src in zip(self._weights[bi], _params(nets), strict=True):
+                    dst[rows] = src.detach()[b.states]
+
+    @torch.no_grad()
+    def store(self) -> None:
+        """Copy :attr:`param` back into the nets' weights (the nets in no batch keep theirs)."""
+        for bi, b in enumerate(self.batches):
+            for j, nets in enumerate(self.sets):
+                rows = self._rows(bi, j)
+                for src, dst in zip(self._weights[bi], _params(nets), strict=True):
+                    dst[b.states] = src[rows]
+
+    def unpacked(self, flat: torch.Tensor) -> list[list[torch.Tensor]]:
+        """``flat`` (laid out as :attr:`param`, e.g. its gradient) per set, shaped as the nets'
+        ``(w1, b1, w2, b2)``, zero for the nets in no batch."""
+        out = [[torch.zeros_like(p) for p in _params(n)] for n in self.sets]
+        for bi, (b, views) in enumerate(zip(self.batches, self._views(flat), strict=True)):
+            for j in range(len(self.sets)):
+                for full, v in zip(out[j], views, strict=True):
+                    full[b.states] = v[self._rows(bi, j)]
+        return out
 
     def _flat_targets(self, targets: Sequence[torch.Tensor]) -> torch.Tensor:
         """The batches' targets laid end to end as the loss reads them (kept while the same)."""
@@ -175,40 +243,35 @@ class PackedFit:
         self._t_flat = torch.cat([(t if k == 1 else t.repeat(k, 1)).reshape(-1) for t in targets])
         return self._t_flat
 
-    def _weights(self, b: PackedBatch) -> tuple[torch.Tensor, ...]:
-        """The weights of the batch's nets, every set stacked along the batch axis."""
-        parts = [[t.detach()[b.states] for t in (n.w1, n.b1, n.w2, n.b2)] for n in self.sets]
-        if len(parts) == 1:
-            return tuple(parts[0])
-        return tuple(torch.cat(ts) for ts in zip(*parts, strict=True))
+    def _grad_views(self) -> list[tuple[torch.Tensor, ...]]:
+        grad = self.param.grad
+        if grad is None:
+            grad = self.param.grad = torch.zeros_like(self.param)
+        if grad is not self._grad_src:
+            self._grad_src, self._grads = grad, self._views(grad)
+        return self._grads
 
     def epoch(self, targets: Sequence[torch.Tensor]) -> torch.Tensor:
-        """Write the gradient of every set's summed losses into its params' ``.grad``.
+        """Accumulate the gradient of every set's summed losses into ``param.grad``.
 
-        The ``.grad`` buffers must be zero (an optimiser's ``zero_grad``); the gradients are
-        accumulated into them, as ``backward()`` does.  Return the first set's per-net
-        losses, as :func:`losses` orders them.
+        ``param.grad`` must be zero (an optimiser's ``zero_grad``), as for ``backward()``.
+        Return the first set's per-net losses, as :func:`losses` orders them.
         """
         loss_fn = self.sets[0].fit_loss
         relu = self.sets[0].activation == "relu"
-        saved = []
-        first_losses = []
-        all_losses = []
+        zs, first_losses, all_losses = [], [], []
         with torch.no_grad():
-            for bi, b in enumerate(self.batches):
-                w1, b1, w2, b2 = self._weights(b)
-                h = torch.baddbmm(b1[:, None, :], self._x[bi], w1, out=self._h[bi])
+            for bi, (w1, _, w2, _) in enumerate(self._weights):
+                b1, b2 = self._bias_views[bi]
+                h = torch.baddbmm(b1, self._x[bi], w1, out=self._h[bi])
                 if relu:
                     h.relu_()
                 else:
                     h.tanh_()
-                z = torch.baddbmm(b2[:, None, :], h, w2)
-                saved.append((z, w2))
-        zs = [z.requires_grad_(True) for z, _ in saved]
+                zs.append(torch.baddbmm(b2, h, w2).requires_grad_(True))
         t_flat = self._flat_targets(targets)
         with torch.enable_grad():
-            # The loss is elementwise up to the per-net sums: computed once on all batches'
-            # rows laid end to end (the same floats per element), then summed per batch.
+            # elementwise up to the per-net sums: once over all batches' rows, end to end
             preds = [z.gather(2, a).reshape(-1) for z, a in zip(zs, self._actions, strict=True)]
             rows = (self._w_flat * loss_fn(torch.cat(preds), t_flat)).split(self._sizes)
             for bi, b in enumerate(self.batches):
@@ -217,31 +280,24 @@ class PackedFit:
                 first_losses.append(per[: b.states.shape[0]])
             grads = torch.autograd.grad(torch.cat(all_losses).sum(), zs)
         with torch.no_grad():
-            for bi, b in enumerate(self.batches):
-                gz, (_, w2) = grads[bi], saved[bi]
+            for bi, gz in enumerate(grads):
                 h, gh = self._h[bi], self._gh[bi]
-                gb2 = gz.sum(1)
-                gw2 = torch.bmm(h.transpose(1, 2), gz)
+                w2 = self._weights[bi][2]
+                g_w1, g_b1, g_w2, g_b2 = self._grad_views()[bi]
+                g_b2.add_(gz.sum(1))
+                g_w2.add_(torch.bmm(h.transpose(1, 2), gz))
                 torch.bmm(gz, w2.transpose(1, 2), out=gh)
                 if relu:
                     torch.ops.aten.threshold_backward.grad_input(gh, h, 0, grad_input=gh)
                 else:
                     torch.ops.aten.tanh_backward.grad_input(gh, h, grad_input=gh)
-                gb1 = gh.sum(1)
-                gw1 = torch.bmm(self._xt[bi], gh)
-                g = b.states.shape[0]
-                for j, nets in enumerate(self.sets):
-                    rows = slice(j * g, (j + 1) * g)
-                    for param, grad in (
-                        (nets.w1, gw1),
-                        (nets.b1, gb1),
-                        (nets.w2, gw2),
-                        (nets.b2, gb2),
-                    ):
-                        if param.grad is None:
-                            param.grad = torch.zeros_like(param)
-                        param.grad.index_put_((b.states,), grad[rows], accumulate=True)
+                g_b1.add_(gh.sum(1))
+                g_w1.add_(torch.bmm(self._xt[bi], gh))
         return torch.cat(first_losses).detach()
+
+
+def _params(nets: QNets) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    return nets.w1, nets.b1, nets.w2, nets.b2
 
 
 def pad_buckets(sizes: list[int], slack: float = 1.5) -> list[list[int]]:
