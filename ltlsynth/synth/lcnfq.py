@@ -981,11 +981,11 @@ class Trainer:
         Within a cycle's fit the targets are recomputed every sweep from the same ``cf``,
         experience, configuration and input box, so the counterfactual fit makes this once
         per cycle: the tensors of ``cf``, the rows per net, their normalised inputs and
-        support masks, and the hidden-layer buffers.
+        support masks, and the hidden-layer buffers.  The inputs are normalised by the
+        first nets' box, which the twin nets share (:meth:`_scale_from_data`).
         """
         dev, f32 = self.device, torch.float32
         num_q, n = self.nets.num_q, cf.s.shape[0]
-
         hidden, state_dim, acts = self.nets.hidden, self.nets.state_dim, self.nets.num_actions
 
         def groups(states: np.ndarray, need: np.ndarray) -> _RowPlan:
