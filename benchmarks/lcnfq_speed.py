@@ -13,8 +13,10 @@ runs of a seed are interleaved, so a change in the machine's load hits both alik
 
 It prints, per spec, the mean *CPU* seconds (of the one-threaded process, so that the
 ratio means something on a machine that others load too) of each phase of a cycle --
-*collect* (exploration episodes), *fit* (the fit without its targets), *targets* (the fitted
-Q-iteration targets), *test* (the greedy test runs) and *other* (U(s0), bookkeeping) -- and
+*collect* (exploration episodes), *fit* (the fit without its targets: the counterfactual
+set, the packing, the Rprop epochs, and where the version has one the per-cycle plan of the
+targets), *targets* (the fitted Q-iteration targets of each sweep), *test* (the greedy test
+runs) and *other* (U(s0), bookkeeping) -- and
 of the whole training (the trainer's cycles), then *wall*, the trainer's own wall-clock
 seconds (what ``ltlsynth synth`` reports; it depends on the load), before, after and the
 ratio.  The phases are timed by wrapping the trainer's methods, so both versions are timed
