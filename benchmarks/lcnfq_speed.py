@@ -30,7 +30,8 @@ double-Q path.
 
 The check: every tensor of the trained and of the kept nets (the policy file's weights) must
 be ``torch.equal`` *and* byte-identical between the two versions, and so must the history
-(samples, env steps, success, U(s0), loss of every cycle; not the seconds).  Any difference
+(samples, env steps, success, U(s0), loss of every cycle; not the seconds; floats compared
+by their bits, so a NaN loss in both versions counts as the same).  Any difference
 is printed and the exit status is 1.
 """
 
@@ -41,6 +42,7 @@ import ast
 import json
 import os
 import statistics
+import struct
 import subprocess
 import sys
 import tempfile
@@ -167,11 +169,22 @@ def compare(before: Path, after: Path) -> list[str]:
             )
             if not same:
                 diffs.append(f"{part}.{k} differs")
-    if a["history"] != b["history"]:
+    if not _same_plain(a["history"], b["history"]):
         diffs.append("history differs")
-    if a["summary"] != b["summary"]:
+    if not _same_plain(a["summary"], b["summary"]):
         diffs.append("summary differs")
     return diffs
+
+
+def _same_plain(a: Any, b: Any) -> bool:
+    """Equal plain data, floats compared by their bits (so NaN equals the same NaN)."""
+    if isinstance(a, float) and isinstance(b, float):
+        return struct.pack("<d", a) == struct.pack("<d", b)
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_same_plain(a[k], b[k]) for k in a)
+    if isinstance(a, list | tuple) and isinstance(b, list | tuple):
+        return len(a) == len(b) and all(_same_plain(x, y) for x, y in zip(a, b, strict=True))
+    return type(a) is type(b) and a == b
 
 
 def main(argv: list[str] | None = None) -> int:
