@@ -454,8 +454,7 @@ class MapEnv(LabelledEnv):
         norms = np.linalg.norm(dirs, axis=1)
         self._is_stay = norms == 0
         unit = np.where(norms[:, None] > 0, dirs / np.where(norms > 0, norms, 1)[:, None], 0.0)
-        self._ux = np.ascontiguousarray(unit[:, 0])
-        self._uy = np.ascontiguousarray(unit[:, 1])
+        self._unit = np.ascontiguousarray(unit)
         self._hi = np.array([spec.width, spec.height])
         # label column -> the regions that carry it
         cols = {lab: i for i, lab in enumerate(self.label_names)}
@@ -524,19 +523,18 @@ class MapEnv(LabelledEnv):
     def step_batch(
         self, states: np.ndarray, actions: np.ndarray, rng: np.random.Generator
     ) -> np.ndarray:
+        # Both coordinates at once ([N, 2] arrays): the same float ops per coordinate and
+        # the same draws from rng in the same order as coordinate by coordinate.
         s = np.asarray(states, dtype=np.float64).reshape(-1, 2)
         a = np.asarray(actions, dtype=np.int64)
         n = len(s)
         dy = self.spec.dynamics
-        width, height = self.spec.width, self.spec.height
-        x = np.ascontiguousarray(s[:, 0])
-        y = np.ascontiguousarray(s[:, 1])
-        ux = self._ux[a]
-        uy = self._uy[a]
+        u = self._unit[a]  # [N, 2]
         if dy.noise == "angular" and dy.noise_sigma > 0:
             th = rng.normal(0.0, dy.noise_sigma, size=n)
             c, si = np.cos(th), np.sin(th)
-            ux, uy = c * ux - si * uy, si * ux + c * uy
+            ux, uy = u[:, 0], u[:, 1]
+            u = np.stack([c * ux - si * uy, si * ux + c * uy], axis=1)
         if dy.step == "uniform":
             length = rng.random(n)
             np.subtract(1.0, length, out=length)  # uniform on (0, 1]
@@ -545,34 +543,25 @@ class MapEnv(LabelledEnv):
             length = np.full(n, dy.step_length)
         else:
             length = np.clip(rng.normal(dy.step_length, dy.step_sigma, size=n), 0.0, dy.step_max)
-        nx = ux * length
-        nx += x
-        ny = uy * length
-        ny += y
+        out = u * length[:, None]
+        out += s
         stay = self._is_stay[a]
         if dy.noise == "gaussian" and dy.noise_sigma > 0:
             moving = ~stay
-            nx += rng.normal(0.0, dy.noise_sigma, size=n) * moving
-            ny += rng.normal(0.0, dy.noise_sigma, size=n) * moving
+            noise_x = rng.normal(0.0, dy.noise_sigma, size=n)
+            noise_y = rng.normal(0.0, dy.noise_sigma, size=n)
+            out += np.stack([noise_x * moving, noise_y * moving], axis=1)
         idx = np.flatnonzero(stay)
         if len(idx):
-            jitter = _uniform_disc(rng, len(idx), dy.stay_radius)
-            nx[idx] = x[idx] + jitter[:, 0]
-            ny[idx] = y[idx] + jitter[:, 1]
+            out[idx] = s[idx] + _uniform_disc(rng, len(idx), dy.stay_radius)
         if dy.boundary == "clip":
-            np.clip(nx, 0.0, width, out=nx)
-            np.clip(ny, 0.0, height, out=ny)
+            np.clip(out, 0.0, self._hi, out=out)
         elif dy.boundary == "reflect":
-            nx = _reflect(nx, width)
-            ny = _reflect(ny, height)
+            out = _reflect(out, self._hi)
         else:
-            outside = (x < 0) | (x > width) | (y < 0) | (y > height)
+            outside = (s < 0).any(axis=1) | (s > self._hi).any(axis=1)
             if outside.any():
-                nx[outside] = x[outside]
-                ny[outside] = y[outside]
-        out = np.empty((n, 2))
-        out[:, 0] = nx
-        out[:, 1] = ny
+                out[outside] = s[outside]
         return out
 
     def labels_batch(self, states: np.ndarray) -> np.ndarray:
@@ -623,7 +612,7 @@ def _uniform_disc(rng: np.random.Generator, n: int, radius: float) -> np.ndarray
     return np.stack([r * np.cos(th), r * np.sin(th)], axis=1)
 
 
-def _reflect(x: np.ndarray, hi: float) -> np.ndarray:
+def _reflect(x: np.ndarray, hi: float | np.ndarray) -> np.ndarray:
     """Fold coordinates into ``[0, hi]`` by mirror reflection at both walls."""
     period = 2 * hi
     y = np.mod(x, period)

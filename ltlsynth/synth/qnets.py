@@ -315,7 +315,7 @@ class QNets(nn.Module):
 
 def masked_values(vals: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     """``vals`` with the actions that ``mask`` (same shape, or broadcastable) forbids at -inf."""
-    return torch.where(mask, vals, torch.full_like(vals, -math.inf))
+    return torch.where(mask, vals, -math.inf)
 
 
 def masked_max(vals: torch.Tensor, mask: torch.Tensor, empty: float = 0.0) -> torch.Tensor:
