@@ -3,7 +3,7 @@
 Usage::
 
     python benchmarks/lcnfq_speed.py [--seeds 4] [--only exp1|exp2] [--before /work/main]
-                                     [--check-only] [--config twin=True ...]
+                                     [--check-only] [--config twin=True ...] [--repeat R]
 
 For each of ``specs/mars_exp1.ltl`` and ``specs/mars_exp2.ltl`` and seeds ``0 .. seeds-1``
 it trains LCNFQ exactly as ``ltlsynth synth SPEC --seed S`` does, twice, each in a fresh
@@ -16,12 +16,15 @@ ratio means something on a machine that others load too) of each phase of a cycl
 *collect* (exploration episodes), *fit* (the fit without its targets: the counterfactual
 set, the packing, the Rprop epochs, and where the version has one the per-cycle plan of the
 targets), *targets* (the fitted Q-iteration targets of each sweep), *test* (the greedy test
-runs) and *other* (U(s0), bookkeeping) -- and
-of the whole training (the trainer's cycles), then *wall*, the trainer's own wall-clock
-seconds (what ``ltlsynth synth`` reports; it depends on the load), before, after and the
-ratio.  The phases are timed by wrapping the trainer's methods, so both versions are timed
+runs) and *other* (U(s0), bookkeeping) -- and of the whole training (the trainer's
+cycles), then *wall*, the trainer's own wall-clock seconds (what ``ltlsynth synth``
+reports; it depends on the load), before, after and the ratio.  The phases are timed by wrapping the trainer's methods, so both versions are timed
 alike and the wrappers' own cost is in both.  The first cycle's one-off costs (imports torch
 makes on first use) are inside the training, as a user of ``ltlsynth synth`` pays them.
+
+``--repeat R`` runs each version R times per seed, interleaved, and keeps the run of least
+total CPU time (the computation is the same each time; on a shared machine the minimum is
+the least disturbed measurement).
 
 ``--config KEY=VALUE`` (repeatable) overrides an :class:`~ltlsynth.synth.lcnfq.LcnfqConfig`
 field in both versions, as ``synthesise(..., KEY=VALUE)`` does (the value is read as a Python
@@ -195,6 +198,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--before", type=Path, default=Path("/work/main"))
     ap.add_argument("--check-only", action="store_true", help="print only the identity check")
     ap.add_argument(
+        "--repeat",
+        type=int,
+        default=1,
+        help="run each version this many times per seed (interleaved) and keep the run of "
+        "least total CPU time: on a shared machine the minimum is the least disturbed one",
+    )
+    ap.add_argument(
         "--cache",
         type=Path,
         help="keep the reference runs here and reuse them (their timings too) on a rerun",
@@ -208,6 +218,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = ap.parse_args(argv)
     parse_overrides(args.config)  # refuse a malformed one before any run
+    if args.repeat < 1:
+        raise SystemExit("--repeat must be >= 1")
     names = [args.only] if args.only else ["exp1", "exp2"]
     bad = 0
     rows: dict[str, dict[str, list[dict[str, float]]]] = {}
@@ -217,21 +229,26 @@ def main(argv: list[str] | None = None) -> int:
             rows[name] = {"before": [], "after": []}
             for seed in range(args.seeds):
                 paths = {}
-                for which, pp in (("before", args.before), ("after", ROOT)):
-                    paths[which] = Path(tmp) / f"{name}-{seed}-{which}.pt"
-                    cached = None
-                    if which == "before" and args.cache is not None:
-                        args.cache.mkdir(parents=True, exist_ok=True)
-                        tag = "".join(f"-{c}" for c in args.config)
-                        paths[which] = args.cache / f"{name}-{seed}{tag}.pt"
-                        cached = args.cache / f"{name}-{seed}{tag}.json"
-                        if cached.exists() and paths[which].exists():
-                            rows[name][which].append(json.loads(cached.read_text())["phases"])
-                            continue
-                    res = run_worker(pp, spec, seed, paths[which], args.config)
-                    rows[name][which].append(res["phases"])
-                    if cached is not None:
-                        cached.write_text(json.dumps(res))
+                runs: dict[str, list[dict[str, float]]] = {"before": [], "after": []}
+                for _ in range(args.repeat):
+                    for which, pp in (("before", args.before), ("after", ROOT)):
+                        paths[which] = Path(tmp) / f"{name}-{seed}-{which}.pt"
+                        cached = None
+                        if which == "before" and args.cache is not None:
+                            args.cache.mkdir(parents=True, exist_ok=True)
+                            tag = "".join(f"-{c}" for c in args.config)
+                            paths[which] = args.cache / f"{name}-{seed}{tag}.pt"
+                            cached = args.cache / f"{name}-{seed}{tag}.json"
+                            if cached.exists() and paths[which].exists():
+                                runs[which].append(json.loads(cached.read_text())["phases"])
+                                continue
+                        res = run_worker(pp, spec, seed, paths[which], args.config)
+                        runs[which].append(res["phases"])
+                        if cached is not None:
+                            cached.write_text(json.dumps(res))
+                for which in ("before", "after"):
+                    # the least disturbed of the repeats (the same computation each time)
+                    rows[name][which].append(min(runs[which], key=lambda r: r["total"]))
                 diffs = compare(paths["before"], paths["after"])
                 status = "identical" if not diffs else "DIFFERENT: " + "; ".join(diffs)
                 bad += bool(diffs)
@@ -245,7 +262,8 @@ def main(argv: list[str] | None = None) -> int:
         print()
         print(
             f"Mean CPU seconds per training run over seeds 0..{args.seeds - 1} (wall: the "
-            "trainer's own wall-clock seconds); one torch thread; "
+            f"trainer's own wall-clock seconds; per seed the least of {args.repeat} run(s)); "
+            "one torch thread; "
             f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores"
         )
         print(f"before: {args.before}   after: {ROOT}   config: {' '.join(args.config) or '-'}")
