@@ -18,9 +18,10 @@ set, the packing, the Rprop epochs, and where the version has one the per-cycle 
 targets), *targets* (the fitted Q-iteration targets of each sweep), *test* (the greedy test
 runs) and *other* (U(s0), bookkeeping) -- and of the whole training (the trainer's
 cycles), then *wall*, the trainer's own wall-clock seconds (what ``ltlsynth synth``
-reports; it depends on the load), before, after and the ratio.  The phases are timed by wrapping the trainer's methods, so both versions are timed
-alike and the wrappers' own cost is in both.  The first cycle's one-off costs (imports torch
-makes on first use) are inside the training, as a user of ``ltlsynth synth`` pays them.
+reports; it depends on the load), before, after and the ratio.  The phases are timed by
+wrapping the trainer's methods, so both versions are timed alike and the wrappers' own cost
+is in both.  The first cycle's one-off costs (imports torch makes on first use) are inside
+the training, as a user of ``ltlsynth synth`` pays them.
 
 ``--repeat R`` runs each version R times per seed, interleaved, and keeps the run of least
 total CPU time (the computation is the same each time; on a shared machine the minimum is
