@@ -483,6 +483,46 @@ def _input_box(env: EnvLike, seed: int) -> tuple[np.ndarray, np.ndarray]:
     return lo - span, hi + span
 
 
+@dataclass
+class _TargetPlan:
+    """The per-cycle constants of :meth:`Trainer.targets` (see :meth:`Trainer.target_plan`)."""
+
+    cf: CounterfactualSet
+    rows_s2: _RowPlan
+    q2: torch.Tensor  # long[K, N], the sink clamped to 0 (masked by ``done``)
+    cols: torch.Tensor
+    done: torch.Tensor
+    r: torch.Tensor
+    rows_vis: _RowPlan | None = None
+    jq2: torch.Tensor | None = None
+    jr: torch.Tensor | None = None
+
+
+@dataclass(frozen=True)
+class _RowPlan:
+    """Where :meth:`Trainer._max_valid_rows` evaluates the nets: per net its rows, or densely.
+
+    ``groups`` per automaton state (None: no row reads it); ``groups`` None: every net on
+    every row of ``s`` (``support``: its support mask), for the small sets where the dense
+    batched matmul does not use BLAS (see :meth:`Trainer.target_plan`).
+    """
+
+    n: int
+    groups: list[_RowGroup | None] | None
+    s: torch.Tensor | None = None
+    support: torch.Tensor | None = None
+
+
+@dataclass(frozen=True)
+class _RowGroup:
+    """The rows one net is evaluated on in the targets: indices, inputs, support, a buffer."""
+
+    idx: torch.Tensor  # long[R], into the rows of s' (or of the visited states)
+    x: torch.Tensor  # float[R, n], those rows normalised
+    support: torch.Tensor | None  # bool[R, A]
+    h: torch.Tensor  # float[R, H], the hidden layer's buffer
+
+
 class FitStrategy(Protocol):
     """How one cycle fits the nets on the experience (chosen once, from ``config.fit``)."""
 
@@ -510,23 +550,27 @@ class CounterfactualFit:
         pats = packing.pack(trainer.counterfactual_set(), trainer.nets, trainer.device)
         if not pats.batches:
             return math.nan
-
-        def rprop(nets: QNets) -> FlatRprop:
-            return FlatRprop(nets.parameters(), lr=cfg.rprop_lr)
+        if trainer.nets.survival:
+            return self.fit_autograd(trainer, pats)
 
         twin = trainer.twin
-        carried = rprop(trainer.nets) if cfg.rprop_carry else None
-        twin_carried = rprop(twin) if twin is not None and cfg.rprop_carry else None
+        sets = [trainer.nets] if twin is None else [trainer.nets, twin]
+        # The nets' weights are fitted packed per batch (packing.PackedFit), the twin nets'
+        # too (they fit the same targets): the same floats as one optimiser per set over
+        # the nets' own weights, sweep after sweep.
+        kernel = packing.PackedFit(pats, sets)
+        plan = trainer.target_plan(pats.cf)
+
+        def rprop() -> FlatRprop:
+            return FlatRprop([kernel.param], lr=cfg.rprop_lr)
+
+        carried = rprop() if cfg.rprop_carry else None
         loss = math.nan
-        for _ in range(cfg.sweeps):
-            opt = carried or rprop(trainer.nets)
-            if twin is None:
-                loss = self.sweep(trainer, pats, opt)
-                continue
-            twin_opt = twin_carried or rprop(twin)
-            flat = trainer.targets(pats.cf)
-            loss = self.sweep(trainer, pats, opt, flat)
-            self.sweep(trainer, pats, twin_opt, flat, nets=twin)
+        for i in range(cfg.sweeps):
+            if i:
+                kernel.store()  # the targets read the nets
+            loss = self.sweep(trainer, pats, carried or rprop(), kernel, plan)
+        kernel.store()
         return loss
 
     @staticmethod
@@ -534,30 +578,56 @@ class CounterfactualFit:
         trainer: Trainer,
         pats: packing.PackedPatterns,
         opt: FlatRprop,
-        flat: torch.Tensor | None = None,
-        nets: QNets | None = None,
+        kernel: packing.PackedFit,
+        plan: _TargetPlan | None = None,
     ) -> float:
         """One sweep: fresh targets, then ``epochs`` Rprop epochs; return the mean loss.
 
-        :class:`FlatRprop` is ``torch.optim.Rprop``'s update bit for bit, in fewer calls.
-        ``flat``: the sweep's targets, if already computed (the twin nets fit the same);
-        ``nets``: the nets to fit (default: the trainer's).
+        :class:`FlatRprop` is ``torch.optim.Rprop``'s update bit for bit, in fewer calls;
+        :class:`~ltlsynth.synth.packing.PackedFit` is the gradient of
+        ``packing.losses(...).sum()`` bit for bit on its packed weights (``opt`` steps
+        them; the nets must hold them, :meth:`~ltlsynth.synth.packing.PackedFit.store`).
+        The loss is the first set's.  ``plan``: the cycle's :meth:`Trainer.target_plan`.
         """
-        if flat is None:
-            flat = trainer.targets(pats.cf)
-        fitted = trainer.nets if nets is None else nets
+        flat = trainer.targets(pats.cf, plan)
         targets = [flat[b.target_index] for b in pats.batches]
-        dead = None
-        if fitted.survival:
-            flags = trainer.dead_flags(pats.cf)
-            dead = [flags[b.target_index] for b in pats.batches]
         per = torch.full((1,), math.nan)
         for _ in range(trainer.config.epochs):
             opt.zero_grad()
-            per = packing.losses(fitted, pats.batches, targets, dead)
-            per.sum().backward()
+            per = kernel.epoch(targets)
             opt.step()
         return float(per.detach().mean())
+
+    @staticmethod
+    def fit_autograd(trainer: Trainer, pats: packing.PackedPatterns) -> float:
+        """The fit by autograd on the nets' own weights, for the survival factorisation.
+
+        :class:`~ltlsynth.synth.packing.PackedFit`'s hand-written backward covers the plain
+        value loss; the survival nets' second output and logistic loss
+        (:func:`ltlsynth.synth.packing.losses`) go through autograd instead.
+        """
+        cfg = trainer.config
+        sets = [trainer.nets] if trainer.twin is None else [trainer.nets, trainer.twin]
+        carried = [FlatRprop(n.parameters(), lr=cfg.rprop_lr) for n in sets]
+        flags = trainer.dead_flags(pats.cf)
+        dead = [flags[b.target_index] for b in pats.batches]
+        loss = math.nan
+        for _ in range(cfg.sweeps):
+            flat = trainer.targets(pats.cf)
+            targets = [flat[b.target_index] for b in pats.batches]
+            for k, nets in enumerate(sets):
+                opt = (
+                    carried[k] if cfg.rprop_carry else FlatRprop(nets.parameters(), lr=cfg.rprop_lr)
+                )
+                per = torch.full((1,), math.nan)
+                for _ in range(cfg.epochs):
+                    opt.zero_grad()
+                    per = packing.losses(nets, pats.batches, targets, dead)
+                    per.sum().backward()
+                    opt.step()
+                if k == 0:
+                    loss = float(per.detach().mean())
+        return loss
 
 
 class ProjectionFit:
@@ -934,30 +1004,29 @@ class Trainer:
             e = with_idle_rows(e, int(idle), self.product.num_env_actions)
         return counterfactual(self.product, e, self.order, noise)
 
-    def targets(self, cf: CounterfactualSet) -> torch.Tensor:
+    def targets(self, cf: CounterfactualSet, plan: _TargetPlan | None = None) -> torch.Tensor:
         """The fitted Q-iteration targets of every counterfactual row, flat (env, then jumps).
 
         ``r + γ max_{a' valid at q'} B_q'(s', a')`` from the nets as they are now, ``r``
-        where the row ends in the sink; clipped to the value range.
+        where the row ends in the sink; clipped to the value range.  Only the pairs
+        ``(q', s')`` that some row bootstraps from are evaluated (:meth:`target_plan`, about
+        a quarter of all ``|Q| x N`` on the Mars tasks); the others are never read.  ``plan``:
+        :meth:`target_plan` of ``cf``, made once for the sweeps of a cycle (default: anew).
         """
-        cfg, dev, f32 = self.config, self.device, torch.float32
-        n = cf.s.shape[0]
+        cfg = self.config
+        if plan is None or plan.cf is not cf:
+            plan = self.target_plan(cf)
         with torch.no_grad():
-            s2 = torch.as_tensor(cf.s2, dtype=f32, device=dev)
-            v2 = self._max_valid_all(s2, self._support(cf.s2))  # [Q, N]
-            q2 = torch.as_tensor(cf.q2, device=dev)
-            nxt = v2[q2.clamp(min=0), torch.arange(n, device=dev)[None, :]]
-            done = torch.as_tensor(cf.done, device=dev)
-            r = torch.as_tensor(cf.r, dtype=f32, device=dev)
-            target = r + cfg.gamma * torch.where(done, torch.zeros_like(nxt), nxt)
+            v2 = self._max_valid_rows(plan.rows_s2)  # [Q, N]
+            nxt = v2[plan.q2, plan.cols]
+            target = plan.r + cfg.gamma * torch.where(plan.done, torch.zeros_like(nxt), nxt)
             out = [target.clamp(self.v_lo, self.v_hi).reshape(-1)]
             if cf.jump_q.shape[0]:
-                vis = torch.as_tensor(cf.visited, dtype=f32, device=dev)
-                vv = self._max_valid_all(vis, self._support(cf.visited))
-                jq2 = torch.as_tensor(cf.jump_q2, device=dev)
-                jn = vv[jq2.clamp(min=0)]
-                jn = torch.where((jq2 >= 0)[:, None], jn, torch.zeros_like(jn))
-                jt = torch.as_tensor(cf.jump_r, dtype=f32, device=dev) + cfg.gamma * jn
+                assert plan.rows_vis is not None and plan.jq2 is not None and plan.jr is not None
+                vv = self._max_valid_rows(plan.rows_vis)
+                jn = vv[plan.jq2.clamp(min=0)]
+                jn = torch.where((plan.jq2 >= 0)[:, None], jn, torch.zeros_like(jn))
+                jt = plan.jr + cfg.gamma * jn
                 out.append(jt.clamp(self.v_lo, self.v_hi).reshape(-1))
             return torch.cat(out)
 
@@ -969,6 +1038,97 @@ class Trainer:
         jq2 = torch.as_tensor(cf.jump_q2, device=self.device)
         jumps = (jq2 < 0)[:, None].expand(-1, cf.visited.shape[0]).reshape(-1)
         return torch.cat([env, jumps])
+
+    def target_plan(self, cf: CounterfactualSet) -> _TargetPlan:
+        """What :meth:`targets` reads of ``cf``, as tensors: which rows each net is evaluated on.
+
+        Within a cycle's fit the targets are recomputed every sweep from the same ``cf``,
+        experience, configuration and input box, so the counterfactual fit makes this once
+        per cycle: the tensors of ``cf``, the rows per net, their normalised inputs and
+        support masks, and the hidden-layer buffers.  The inputs are normalised by the
+        first nets' box, which the twin nets share (:meth:`_scale_from_data`).
+        """
+        dev, f32 = self.device, torch.float32
+        num_q, n = self.nets.num_q, cf.s.shape[0]
+        hidden, state_dim, acts = self.nets.hidden, self.nets.state_dim, self.nets.num_actions
+
+        def groups(states: np.ndarray, need: np.ndarray) -> _RowPlan:
+            st = torch.as_tensor(states, dtype=f32, device=dev)
+            sup = self._support(states)
+            rows = states.shape[0]
+            # torch's batched matmul multiplies a pair with rows * inner * columns < 400 by
+            # a plain loop of its own instead of BLAS (torch.mm always uses BLAS; measured:
+            # the floats differ), so the row-wise evaluation gives the dense floats only
+            # where the dense one uses BLAS in both layers; smaller sets stay dense.
+            if rows * state_dim * hidden < 400 or rows * hidden * acts < 400:
+                return _RowPlan(rows, None, st, sup)
+            out: list[_RowGroup | None] = []
+            with torch.no_grad():
+                for q in range(num_q):
+                    if not need[q].any():
+                        out.append(None)
+                        continue
+                    picked = np.flatnonzero(need[q])
+                    # BLAS multiplies a single row by another kernel (a matrix-vector
+                    # product): evaluate it twice, as a matrix of two rows
+                    padded = np.repeat(picked, 2) if picked.size == 1 else picked
+                    idx = torch.as_tensor(picked, device=dev)
+                    x = self.nets.normalise(st[torch.as_tensor(padded, device=dev)])
+                    h = torch.empty((x.shape[0], hidden), dtype=x.dtype, device=dev)
+                    sub = None if sup is None else sup[torch.as_tensor(padded, device=dev)]
+                    out.append(_RowGroup(idx, x, sub, h))
+            return _RowPlan(rows, out)
+
+        need = np.zeros((num_q, n), dtype=bool)
+        for j in range(cf.q2.shape[0]):
+            live = np.flatnonzero(cf.q2[j] >= 0)
+            need[cf.q2[j, live], live] = True
+        plan = _TargetPlan(
+            cf=cf,
+            rows_s2=groups(cf.s2, need),
+            q2=torch.as_tensor(cf.q2, device=dev).clamp(min=0),
+            cols=torch.arange(n, device=dev)[None, :],
+            done=torch.as_tensor(cf.done, device=dev),
+            r=torch.as_tensor(cf.r, dtype=f32, device=dev),
+        )
+        if cf.jump_q.shape[0]:
+            jneed = np.zeros((num_q, cf.visited.shape[0]), dtype=bool)
+            jneed[cf.jump_q2[cf.jump_q2 >= 0]] = True
+            plan.rows_vis = groups(cf.visited, jneed)
+            plan.jq2 = torch.as_tensor(cf.jump_q2, device=dev)
+            plan.jr = torch.as_tensor(cf.jump_r, dtype=f32, device=dev)
+        return plan
+
+    def _max_valid_rows(self, plan: _RowPlan) -> torch.Tensor:
+        """:meth:`_max_valid_all` on the rows of ``plan`` only (per q); 0 elsewhere: ``[Q, n]``.
+
+        Every entry is the same float as in the dense evaluation: a net's output on a row
+        does not depend on the other rows of the BLAS matmul (``tests/test_packing.py``).
+        """
+        if plan.groups is None:
+            assert plan.s is not None
+            return self._max_valid_all(plan.s, plan.support)
+        out = torch.zeros((self.nets.num_q, plan.n), dtype=self.nets.w1.dtype, device=self.device)
+        for q, g in enumerate(plan.groups):
+            if g is None:
+                continue
+            mask = self.mask_t[q][None, :]
+            if g.support is not None:
+                mask = mask & g.support
+            first = self.nets.head_one(g.x, q, out=g.h)
+            if self.twin is not None:
+                # clipped double Q, as in _max_valid_all
+                best = masked_argmax(first, mask)[:, None]
+                second = self.twin.head_one(g.x, q, out=g.h)
+                pair = torch.minimum(first.gather(1, best), second.gather(1, best))
+                values = self.nets.to_value(pair.squeeze(1))
+                none = ~mask.expand_as(first).any(dim=1)
+                values = torch.where(none, torch.zeros_like(values), values)
+            else:
+                values = self.nets.to_value(masked_max(first, mask, empty=math.nan))
+                values = torch.where(torch.isnan(values), torch.zeros_like(values), values)
+            out[q, g.idx] = values[: g.idx.shape[0]]
+        return out
 
     def _max_valid_all(self, s: torch.Tensor, support: torch.Tensor | None = None) -> torch.Tensor:
         """``max_{a valid at q} B_q(s, a)`` for every automaton state q, as values: ``[Q, N]``.
@@ -1134,7 +1294,7 @@ def make_greedy(
         with torch.inference_mode():
             st = torch.as_tensor(s, dtype=torch.float32, device=dev)
             qt = torch.as_tensor(np.asarray(q, dtype=np.int64), device=dev)
-            return masked_argmax(nets.forward(st, qt), mask_t[qt]).cpu().numpy()
+            return masked_argmax(nets.forward_grouped(st, qt), mask_t[qt]).cpu().numpy()
 
     return choose
 

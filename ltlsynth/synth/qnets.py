@@ -266,6 +266,38 @@ class QNets(nn.Module):
             out = self.combine(out[:, : self.num_actions], out[:, self.num_actions :])
         return self.to_value(out)
 
+    def forward_grouped(self, s: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
+        """:meth:`forward`, the same floats, evaluating only the nets of the states in ``q``.
+
+        :meth:`forward` evaluates every net on every row (``num_q`` times the work when the
+        runs are in one automaton state, as greedy test runs mostly are).  Here each net
+        present in ``q`` runs on its own rows.  That gives :meth:`forward`'s floats because
+        BLAS computes each row of a matrix product alike whatever the other rows are
+        (``tests/test_packing.py`` checks it), with two exceptions, both avoided: torch's
+        batched matmul, which :meth:`forward` uses, multiplies small pairs (rows x inner x
+        columns < 400) by a loop of its own instead of BLAS, so small batches go to
+        :meth:`forward`; and BLAS multiplies a single row by its matrix-vector kernel, so
+        a net with one row evaluates it twice.
+        """
+        n = s.shape[0]
+        if (
+            self.num_q > DENSE_MAX_Q
+            or n < 2
+            or n * self.state_dim * self.hidden < 400
+            or n * self.hidden * self.num_actions < 400
+        ):
+            return self.forward(s, q)
+        x = self.normalise(s)
+        present = torch.unique(q)
+        if present.numel() == 1:
+            return self.to_value(self.head_one(x, int(present[0])))
+        out = torch.empty((n, self.num_actions), dtype=x.dtype, device=x.device)
+        for qq in present.tolist():
+            idx = (q == qq).nonzero().squeeze(1)
+            rows = idx if idx.numel() > 1 else idx.repeat(2)
+            out[idx] = self.to_value(self.head_one(x[rows], qq))[: idx.numel()]
+        return out
+
     def forward_all(self, s: torch.Tensor, states: torch.Tensor | None = None) -> torch.Tensor:
         """Return the scores of every automaton state's net on every row: ``[num_q, N, A]``.
 
@@ -284,6 +316,20 @@ class QNets(nn.Module):
         if self.survival:
             out = self.combine(out[:, : self.num_actions], out[:, self.num_actions :])
         return out
+
+    def head_one(self, x: torch.Tensor, q: int, out: torch.Tensor | None = None) -> torch.Tensor:
+        """:meth:`forward_one` on rows already :meth:`normalise`-d; ``out``: the hidden buffer.
+
+        The same ops as :meth:`forward_one` (the hidden layer in place in ``out``, shape
+        ``[N, hidden]``), so the same floats, without allocating the hidden layer.
+        """
+        h = torch.mm(x, self.w1[q], out=out) if out is not None else x @ self.w1[q]
+        h.add_(self.b1[q])
+        h = h.tanh_() if self.activation == "tanh" else h.relu_()
+        z = h @ self.w2[q] + self.b2[q]
+        if self.survival:
+            return self.combine(z[:, : self.num_actions], z[:, self.num_actions :])
+        return z
 
     def config(self) -> dict[str, int | str | float]:
         """The constructor arguments that fix the architecture (for the policy file)."""
@@ -315,7 +361,7 @@ class QNets(nn.Module):
 
 def masked_values(vals: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     """``vals`` with the actions that ``mask`` (same shape, or broadcastable) forbids at -inf."""
-    return torch.where(mask, vals, torch.full_like(vals, -math.inf))
+    return torch.where(mask, vals, -math.inf)
 
 
 def masked_max(vals: torch.Tensor, mask: torch.Tensor, empty: float = 0.0) -> torch.Tensor:
