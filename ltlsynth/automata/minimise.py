@@ -47,6 +47,7 @@ from ltlsynth.automata.simulation import (
     prune_postponable_jumps,
     reduce_by_delayed_simulation,
     share_jumps,
+    widen_jump_targets,
 )
 
 # The graph algorithms moved to :mod:`ltlsynth.automata.graphs`; these names stay importable
@@ -571,4 +572,5 @@ def minimise(aut: Automaton) -> Automaton:
             c = trim(prune_postponable_jumps(trim(_merge_best(c))))
             if c.num_states < a.num_states:
                 a = c
+        a = widen_jump_targets(a, lambda x: trim(_merge_best(trim(x))))
     return a

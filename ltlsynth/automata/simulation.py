@@ -81,12 +81,14 @@ __all__ = [
     "DELAYED_MAX_STATES",
     "INCLUSION_MAX_NODES",
     "POSTPONE_MAX_NODES",
+    "WIDEN_MAX_NODES",
     "delayed_simulation",
     "included",
     "prune_postponable_jumps",
     "quotient_by_delayed_simulation",
     "reduce_by_delayed_simulation",
     "share_jumps",
+    "widen_jump_targets",
 ]
 
 #: :func:`reduce_by_delayed_simulation` skips accepting parts larger than this.
@@ -583,3 +585,201 @@ def share_jumps(aut: Automaton) -> Automaton:
     if not added:
         return aut
     return aut.with_(jumps=tuple(sorted(set(aut.jumps) | set(added))))
+
+
+#: :func:`widen_jump_targets` gives up on a check whose NCSB product
+#: (:func:`ltlsynth.automata.language.difference_ldba`) exceeds this many nodes, and stops
+#: trying candidates once all its checks together have built four times that.
+WIDEN_MAX_NODES = 400
+
+
+def _transferred_marks(aut: Automaton, d1: int, d2: int) -> tuple[Edge, ...] | None:
+    """``aut``'s edges with ``d1``'s marks copied onto ``d2``'s run where ``d1``'s run accepts.
+
+    On the product of the (deterministic) runs from ``d1`` and ``d2``, every SCC whose
+    ``d1``-side internal edges carry every set may end an accepting run of ``d1``; each of
+    its internal edges gives the ``d2``-side edge, on the product edge's letters, the marks
+    of the ``d1``-side edge.  Afterwards ``d2``'s run carries every set infinitely often on
+    every word of ``L(d1)`` on which it does not die.  ``None`` when nothing changes.
+    """
+    out = [[(i, aut.edges[i]) for i in ids] for ids in _edge_ids(aut)]
+    need = frozenset(range(aut.num_sets))
+    index: dict[tuple[int, int], int] = {(d1, d2): 0}
+    nodes = [(d1, d2)]
+    # per node: (dst node, letters, d1-side marks, d2-side edge index)
+    rows: list[list[tuple[int, int, frozenset[int], int]]] = []
+    i = 0
+    while i < len(nodes):
+        x, y = nodes[i]
+        i += 1
+        row: list[tuple[int, int, frozenset[int], int]] = []
+        for _, ex in out[x]:
+            for j, ey in out[y]:
+                g = ex.guard & ey.guard
+                if g:
+                    key = (ex.dst, ey.dst)
+                    k = index.get(key)
+                    if k is None:
+                        k = index[key] = len(nodes)
+                        nodes.append(key)
+                    row.append((k, g, ex.marks, j))
+        rows.append(row)
+        if len(nodes) > POSTPONE_MAX_NODES:
+            return None
+    add: dict[int, list[tuple[int, frozenset[int]]]] = {}
+    for comp in sccs([[d for d, _, _, _ in row] for row in rows]):
+        members = set(comp)
+        inner = [r for x in comp for r in rows[x] if r[0] in members]
+        if frozenset().union(*(m for _, _, m, _ in inner)) < need or not inner:
+            continue
+        for _, g, m, j in inner:
+            if not m <= aut.edges[j].marks:
+                add.setdefault(j, []).append((g, m))
+    if not add:
+        return None
+    edges: list[Edge] = []
+    for j, e in enumerate(aut.edges):
+        if j not in add:
+            edges.append(e)
+            continue
+        parts: dict[frozenset[int], int] = {e.marks: e.guard}
+        for g, m in add[j]:
+            nxt: dict[frozenset[int], int] = {}
+            for mk, h in parts.items():
+                if h & g:
+                    nxt[mk | m] = nxt.get(mk | m, 0) | (h & g)
+                if h & ~g:
+                    nxt[mk] = nxt.get(mk, 0) | (h & ~g)
+            parts = nxt
+        edges.extend(Edge(e.src, h, e.dst, mk) for mk, h in parts.items())
+    return tuple(edges)
+
+
+def _edge_ids(aut: Automaton) -> list[list[int]]:
+    """The indices into ``aut.edges`` of the edges leaving each state."""
+    ids: list[list[int]] = [[] for _ in range(aut.num_states)]
+    for j, e in enumerate(aut.edges):
+        ids[e.src].append(j)
+    return ids
+
+
+def _widening_keeps_language(aut: Automaton, wide: Automaton, budget: list[int]) -> bool:
+    """Whether ``L(wide) ⊆ L(aut)``, for ``wide`` = ``aut`` with more marks in ``Q_D``.
+
+    An accepting run of ``wide`` enters the accepting part once, by a jump ``s ⇒ d``, a
+    letter edge ``s --g--> d`` of the initial part, or as its initial state; the prefix is a
+    run of ``aut`` too.  So ``L(wide) ⊆ L(aut)`` iff for every entry into a state whose
+    language changed, the words ``wide`` accepts after it are accepted by ``aut`` from the
+    entry's source: ``L_wide(d) ⊆ L_aut(s)``, ``g · L_wide(d) ⊆ L_aut(s)``, or
+    ``L_wide(q) ⊆ L_aut(q)``.  Each is decided exactly by the NCSB-style complement of
+    :func:`ltlsynth.automata.language.difference_ldba` (``aut`` is product-ready), within
+    ``budget[0]`` product nodes in all (then the answer is ``False``).
+    """
+    from ltlsynth.automata.language import TooLarge, difference_ldba
+
+    part = aut.accepting_part or frozenset()
+    changed = {e.src for e in set(wide.edges) - set(aut.edges)}
+    pred: dict[int, set[int]] = {}
+    for e in aut.edges:
+        if e.src in part:
+            pred.setdefault(e.dst, set()).add(e.src)
+    affected = set(changed)
+    stack = list(changed)
+    while stack:
+        q = stack.pop()
+        for p in pred.get(q, ()):
+            if p not in affected:
+                affected.add(p)
+                stack.append(p)
+    n = aut.num_states
+    inner = tuple(e for e in wide.edges if e.src in part)
+    checks: list[tuple[Automaton, int]] = []
+    for s, d in sorted(set(aut.jumps)):
+        if d in affected:
+            checks.append((wide.with_(initial=(d,), jumps=(), edges=inner), s))
+    for e in aut.edges:
+        if e.src not in part and e.dst in affected:
+            x = wide.with_(
+                num_states=n + 1,
+                initial=(n,),
+                jumps=(),
+                edges=(*inner, Edge(n, e.guard, e.dst)),
+                state_names=None,
+                accepting_part=None,
+            )
+            checks.append((x, e.src))
+    for q in aut.initial:
+        if q in affected:
+            checks.append((wide.with_(initial=(q,), jumps=(), edges=inner), q))
+    for x, s in checks:
+        y = aut.with_(initial=(s,))
+        try:
+            got, used = difference_ldba(x.with_(accepting_part=None), y, budget[0])
+        except TooLarge:
+            budget[0] = 0
+            return False
+        budget[0] -= used
+        if got is not None:
+            return False
+    return True
+
+
+def widen_jump_targets(aut: Automaton, shrink: Callable[[Automaton], Automaton]) -> Automaton:
+    """Drop a jump ``s ⇒ d1`` by letting another target ``d2`` of ``s`` accept ``L(d1)`` too.
+
+    Where ``L(d1) ⊄ L(d2)`` but ``d2``'s run survives every word of ``L(d1)``, copying
+    ``d1``'s marks onto ``d2``'s run on the product SCCs where ``d1``'s run accepts
+    (:func:`_transferred_marks`) makes ``L(d1) ⊆ L(d2)``; the jump to ``d1`` is then as good
+    as the jump to ``d2`` and is dropped.  More marks can only let more runs accept, so the
+    widened automaton ``A'`` is kept only where its language is still ``L(A)``
+    (:func:`_widening_keeps_language`, exact): the widened states may be the targets of
+    other sources, and each of them must still accept only its own language.  E.g. for
+    ``G(a | (!b U (b U (c R !b))))`` the state that waits for ``c ∧ ¬b`` can mark its
+    ``a``-loop, since the initial part could have jumped to ``G a`` then, which saves the
+    ``G a`` state (Owl's portfolio has 9 states, we had 10).
+
+    Good for MDPs: with ``L(A') = L(A)``, ``A'`` is good for MDPs whenever ``A`` is:
+    every accepting run of ``A`` accepts in ``A'`` (``Pmax`` cannot drop), and every
+    accepting run of ``A'`` reads a word of ``L(A)`` (``Pmax`` cannot exceed the language's
+    probability).  Dropping ``s ⇒ d1`` then keeps it as step 2 of
+    :func:`reduce_by_delayed_simulation` does (the inclusion is checked in ``A'``).  Each
+    widening is kept only when the result shrunk by ``shrink`` (trim and merge, from
+    :mod:`ltlsynth.automata.minimise`, which imports this module) has fewer states.
+    """
+    part = aut.accepting_part
+    if part is None or not aut.jumps or len(part) > DELAYED_MAX_STATES:
+        return aut
+    if aut.num_sets == 0 or not aut.is_product_ready():
+        return aut
+    budget = [4 * WIDEN_MAX_NODES]
+    improved = True
+    while improved and budget[0] > 0:
+        improved = False
+        by_src: dict[int, list[int]] = {}
+        for s, d in aut.jumps:
+            by_src.setdefault(s, []).append(d)
+        for s, ts in sorted(by_src.items()):
+            for d1 in sorted(set(ts)):
+                for d2 in sorted(set(ts)):
+                    if d1 == d2 or budget[0] <= 0:
+                        continue
+                    edges = _transferred_marks(aut, d1, d2)
+                    if edges is None:
+                        continue
+                    wide = aut.with_(edges=edges)
+                    if not included(wide, d1, d2):
+                        continue
+                    cand = wide.with_(jumps=tuple(j for j in aut.jumps if j != (s, d1)))
+                    cand = shrink(cand)
+                    if cand.num_states >= aut.num_states:
+                        continue
+                    if not _widening_keeps_language(aut, wide, budget):
+                        continue
+                    aut = cand
+                    improved = True
+                    break
+                if improved:
+                    break
+            if improved:
+                break
+    return aut
