@@ -39,12 +39,10 @@ __all__ = [
     "Counterexample",
     "LanguageCheck",
     "Letter",
-    "TooLarge",
     "accepts",
     "check_inclusion",
     "check_language",
     "complete",
-    "difference_ldba",
     "equivalent",
     "find_accepting_lasso",
     "find_counterexample",
@@ -612,11 +610,8 @@ def _closure(a: Automaton, states: Iterable[int]) -> frozenset[int]:
     return frozenset(seen)
 
 
-class TooLarge(Exception):
-    """An exact language check would build more product nodes than it was allowed."""
-
-
-_TooLarge = TooLarge
+class _TooLarge(Exception):
+    pass
 
 
 def jumps_deterministic(a: Automaton) -> bool:
@@ -643,9 +638,7 @@ def jumps_deterministic(a: Automaton) -> bool:
     return all(comp_id[s] != comp_id[d] for s, d in a.jumps)
 
 
-def _difference_jumps(
-    x: Automaton, y: Automaton, max_nodes: int, used: list[int] | None = None
-) -> tuple[Word, Word] | None:
+def _difference_jumps(x: Automaton, y: Automaton, max_nodes: int) -> tuple[Word, Word] | None:
     """A word of ``L(x) \\ L(y)`` for ``y`` of the :func:`jumps_deterministic` shape (exact).
 
     The complement of ``y`` follows the NCSB idea for semi-deterministic automata (Blahoudek,
@@ -657,8 +650,7 @@ def _difference_jumps(
     ``j`` again (seeing it kills the branch); ``B ⊆ C`` the breakpoint.  After each letter
     the jump targets of all tracked states join ``C`` and any of ``C`` may be declared safe;
     an edge where ``B`` runs empty is marked (then ``B := C``).  ``x``'s sets and that mark
-    must all recur.  Raises :class:`TooLarge` past ``max_nodes`` product states; appends
-    the number of product states built to ``used`` when given.
+    must all recur.  Raises :class:`_TooLarge` past ``max_nodes`` product states.
     """
     import itertools
 
@@ -747,29 +739,12 @@ def _difference_jumps(
                     out.append((node((e.dst, c3, b3, s3)), mask, 1 << v))
         succ.append(out)
         i += 1
-    if used is not None:
-        used.append(len(order))
     found = _accepting_component(succ, init, need)
     if found is None:
         return None
     comp, allowed = found
     pre, loop = _lasso_in(succ, init, comp, allowed, need)
     return _lasso_letters(xl, pre, loop)
-
-
-def difference_ldba(
-    x: Automaton, y: Automaton, max_nodes: int
-) -> tuple[tuple[Word, Word] | None, int]:
-    """A lasso word of ``L(x) \\ L(y)`` (or ``None``) and the product states it took.
-
-    Exact for ``y`` of the :func:`jumps_deterministic` shape (a product-ready LDBA, or a
-    deterministic automaton): the NCSB-style complement of :func:`_difference_jumps`.
-    ``x``'s jumps are not followed (give it none).  Raises :class:`TooLarge` past
-    ``max_nodes`` product states.
-    """
-    used: list[int] = []
-    got = _difference_jumps(x, y, max_nodes, used)
-    return got, used[0]
 
 
 def _difference_sampled(

@@ -587,10 +587,9 @@ def share_jumps(aut: Automaton) -> Automaton:
     return aut.with_(jumps=tuple(sorted(set(aut.jumps) | set(added))))
 
 
-#: :func:`widen_jump_targets` gives up on a check whose NCSB product
-#: (:func:`ltlsynth.automata.language.difference_ldba`) exceeds this many nodes, and stops
-#: trying candidates once all its checks together have built four times that.
-WIDEN_MAX_NODES = 400
+#: :func:`widen_jump_targets` stops once its products have built this many nodes in all
+#: (a check cut short counts as failed: nothing is widened), to bound its time.
+WIDEN_MAX_NODES = 5_000
 
 
 def _transferred_marks(aut: Automaton, d1: int, d2: int) -> tuple[Edge, ...] | None:
@@ -663,21 +662,96 @@ def _edge_ids(aut: Automaton) -> list[list[int]]:
     return ids
 
 
+def _det_difference(
+    rows: Sequence[Sequence[tuple[int, int, int]]],
+    x0: int,
+    yout: Sequence[Sequence[tuple[int, int, int]]],
+    y0: int,
+    k: int,
+    budget: list[int],
+) -> bool:
+    """Whether a word's run from ``x0`` in ``rows`` accepts while the run from ``y0`` rejects.
+
+    Both are deterministic graphs over letter guards, rows as ``(dst, guard, marks mask)``
+    (``yout`` as ``(guard, dst, mask)``); the ``y``-run may die (a rejecting sink).  As
+    :func:`included`: some set ``j`` and a reachable SCC of the product, over the edges where
+    ``y``'s side lacks ``j``, whose ``x``-side marks carry all ``k`` sets.  Costs its
+    product's nodes from ``budget[0]``; past it the answer is ``True`` (not known to differ
+    is not claimed).
+    """
+    need = (1 << k) - 1
+    index: dict[tuple[int, int], int] = {(x0, y0): 0}
+    nodes = [(x0, y0)]
+    edges: list[list[tuple[int, int, int]]] = []
+    i = 0
+    while i < len(nodes):
+        x, y = nodes[i]
+        i += 1
+        row: list[tuple[int, int, int]] = []
+        ys = yout[y] if y >= 0 else ()
+        for xd, g, xm in rows[x]:
+            rest = g
+            for h, yd, ym in ys:
+                if rest & h:
+                    rest &= ~h
+                    key = (xd, yd)
+                    d = index.get(key)
+                    if d is None:
+                        d = index[key] = len(nodes)
+                        nodes.append(key)
+                    row.append((d, xm, ym))
+            if rest:
+                key = (xd, -1)
+                d = index.get(key)
+                if d is None:
+                    d = index[key] = len(nodes)
+                    nodes.append(key)
+                row.append((d, xm, 0))
+        edges.append(row)
+        if len(nodes) > budget[0]:
+            budget[0] = 0
+            return True
+    budget[0] -= len(nodes)
+    return any(_fair_cycle(edges, need, 1 << j) for j in range(k))
+
+
+def _fair_cycle(edges: Sequence[Sequence[tuple[int, int, int]]], need: int, avoid: int) -> bool:
+    """Whether an SCC over the edges whose second mask lacks ``avoid`` has first masks ``need``."""
+    succ = [[d for d, _, ym in row if not ym & avoid] for row in edges]
+    for comp in sccs(succ):
+        members = set(comp)
+        inner = [xm for a in comp for d, xm, ym in edges[a] if d in members and not ym & avoid]
+        seen = 0
+        for xm in inner:
+            seen |= xm
+        if inner and seen & need == need:
+            return True
+    return False
+
+
 def _widening_keeps_language(aut: Automaton, wide: Automaton, budget: list[int]) -> bool:
     """Whether ``L(wide) ⊆ L(aut)``, for ``wide`` = ``aut`` with more marks in ``Q_D``.
 
-    An accepting run of ``wide`` enters the accepting part once, by a jump ``s ⇒ d``, a
-    letter edge ``s --g--> d`` of the initial part, or as its initial state; the prefix is a
-    run of ``aut`` too.  So ``L(wide) ⊆ L(aut)`` iff for every entry into a state whose
-    language changed, the words ``wide`` accepts after it are accepted by ``aut`` from the
-    entry's source: ``L_wide(d) ⊆ L_aut(s)``, ``g · L_wide(d) ⊆ L_aut(s)``, or
-    ``L_wide(q) ⊆ L_aut(q)``.  Each is decided exactly by the NCSB-style complement of
-    :func:`ltlsynth.automata.language.difference_ldba` (``aut`` is product-ready), within
-    ``budget[0]`` product nodes in all (then the answer is ``False``).
+    An accepting run of ``wide`` enters the accepting part ``Q_D`` once, by a jump
+    ``s ⇒ d`` (a letter edge from the initial part into a widened state, or a widened
+    initial state, makes this check answer ``False``), after a prefix that ``aut`` reads
+    too; so it suffices that ``L_wide(d) ⊆ L_aut(s)`` for each jump into a state whose
+    language changed.  A word of ``L_wide(d) \\ L_aut(d)`` (the rest lie in
+    ``L_aut(d) ⊆ L_aut(s)``) has a set ``j`` that ``aut``'s marks on the run from ``d`` carry
+    finitely often, so the product ``Π`` of the initial part's run from ``s`` and the run
+    from ``d`` ends in an SCC ``K`` of ``Π`` restricted to the edges where ``aut``'s ``d``-side
+    lacks ``j``, with ``wide``'s marks of every set on ``K``'s internal edges.  Call a node
+    ``(p, q)`` of ``K`` *covered* when ``p`` jumps (in ``aut``) to some ``e`` — or is itself
+    in ``Q_D``, ``e = p`` — such that every word whose run from ``(p, q)`` stays on ``K``'s
+    edges and carries ``wide``'s sets accepts from ``e`` (:func:`_det_difference`).  If the
+    uncovered nodes of every such ``K`` hold no SCC with ``wide``'s sets, every such word's
+    run visits covered nodes infinitely often after it stays in ``K``; at such a visit ``aut``
+    may jump to ``e`` and accept the rest.  This is sufficient, not necessary (``False`` may
+    be an answer that is only not proven; so is running out of ``budget[0]`` nodes).
     """
-    from ltlsynth.automata.language import TooLarge, difference_ldba
-
     part = aut.accepting_part or frozenset()
+    k = aut.num_sets
+    need = (1 << k) - 1
     changed = {e.src for e in set(wide.edges) - set(aut.edges)}
     pred: dict[int, set[int]] = {}
     for e in aut.edges:
@@ -691,37 +765,95 @@ def _widening_keeps_language(aut: Automaton, wide: Automaton, budget: list[int])
             if p not in affected:
                 affected.add(p)
                 stack.append(p)
-    n = aut.num_states
-    inner = tuple(e for e in wide.edges if e.src in part)
-    checks: list[tuple[Automaton, int]] = []
+    if any(q in affected for q in aut.initial):
+        return False
+    if any(e.src not in part and e.dst in affected for e in aut.edges):
+        return False
+
+    def mask(m: frozenset[int]) -> int:
+        return sum(1 << i for i in m)
+
+    yout = [[(e.guard, e.dst, mask(e.marks)) for e in es] for es in aut.out]
+    # Per Q_D state: (guard, dst, old mask, new mask) on the common refinement of both edges.
+    qout: dict[int, list[tuple[int, int, int, int]]] = {}
+    for q in part:
+        row = []
+        for ew in wide.out[q]:
+            for ea in aut.out[q]:
+                g = ew.guard & ea.guard
+                if g:
+                    row.append((g, ew.dst, mask(ea.marks), mask(ew.marks)))
+        qout[q] = row
+    jumps = aut.jumps_from
     for s, d in sorted(set(aut.jumps)):
-        if d in affected:
-            checks.append((wide.with_(initial=(d,), jumps=(), edges=inner), s))
-    for e in aut.edges:
-        if e.src not in part and e.dst in affected:
-            x = wide.with_(
-                num_states=n + 1,
-                initial=(n,),
-                jumps=(),
-                edges=(*inner, Edge(n, e.guard, e.dst)),
-                state_names=None,
-                accepting_part=None,
-            )
-            checks.append((x, e.src))
-    for q in aut.initial:
-        if q in affected:
-            checks.append((wide.with_(initial=(q,), jumps=(), edges=inner), q))
-    for x, s in checks:
-        y = aut.with_(initial=(s,))
-        try:
-            got, used = difference_ldba(x.with_(accepting_part=None), y, budget[0])
-        except TooLarge:
-            budget[0] = 0
-            return False
-        budget[0] -= used
-        if got is not None:
-            return False
+        if d not in affected:
+            continue
+        index: dict[tuple[int, int], int] = {(s, d): 0}
+        nodes = [(s, d)]
+        rows: list[list[tuple[int, int, int, int]]] = []  # (dst, guard, old, new)
+        i = 0
+        while i < len(nodes):
+            p, q = nodes[i]
+            i += 1
+            row = []
+            ps = yout[p] if p >= 0 else []
+            for g, qd, old, new in qout[q]:
+                rest = g
+                for h, pd, _ in ps:
+                    if rest & h:
+                        row.append((_pair(index, nodes, (pd, qd)), rest & h, old, new))
+                        rest &= ~h
+                if rest:
+                    row.append((_pair(index, nodes, (-1, qd)), rest, old, new))
+            rows.append(row)
+            if len(nodes) > budget[0]:
+                budget[0] = 0
+                return False
+        budget[0] -= len(nodes)
+        for j in range(k):
+            bit = 1 << j
+            starved = [[r for r in row if not r[2] & bit] for row in rows]
+            for comp in sccs([[r[0] for r in row] for row in starved]):
+                members = set(comp)
+                kin = [[(r[0], r[1], r[3]) for r in starved[x] if r[0] in members] for x in range(len(rows))]
+                if not _covers(kin, comp, need):
+                    continue
+                covered = set()
+                for x in comp:
+                    p, q = nodes[x]
+                    if p < 0:
+                        continue
+                    es = [p] if p in part else list(jumps[p])
+                    if any(not _det_difference(kin, x, yout, e, k, budget) for e in es):
+                        covered.add(x)
+                    if budget[0] <= 0:
+                        return False
+                rest = [x for x in comp if x not in covered]
+                sub = [[r[0] for r in kin[x] if r[0] not in covered] if x not in covered else [] for x in range(len(rows))]
+                for c2 in sccs(sub, rest):
+                    inside = set(c2)
+                    k2 = [[r for r in kin[x] if r[0] in inside] if x in inside else [] for x in range(len(rows))]
+                    if _covers(k2, c2, need):
+                        return False
     return True
+
+
+def _pair(index: dict[tuple[int, int], int], nodes: list[tuple[int, int]], key: tuple[int, int]) -> int:
+    x = index.get(key)
+    if x is None:
+        x = index[key] = len(nodes)
+        nodes.append(key)
+    return x
+
+
+def _covers(kin: Sequence[Sequence[tuple[int, int, int]]], comp: Sequence[int], need: int) -> bool:
+    """Whether the internal edges ``kin`` of ``comp`` exist and their masks carry ``need``."""
+    seen, cyclic = 0, False
+    for x in comp:
+        for _, _, m in kin[x]:
+            cyclic = True
+            seen |= m
+    return cyclic and seen & need == need
 
 
 def widen_jump_targets(aut: Automaton, shrink: Callable[[Automaton], Automaton]) -> Automaton:
@@ -751,7 +883,7 @@ def widen_jump_targets(aut: Automaton, shrink: Callable[[Automaton], Automaton])
         return aut
     if aut.num_sets == 0 or not aut.is_product_ready():
         return aut
-    budget = [4 * WIDEN_MAX_NODES]
+    budget = [WIDEN_MAX_NODES]
     improved = True
     while improved and budget[0] > 0:
         improved = False
