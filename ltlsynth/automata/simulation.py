@@ -881,8 +881,8 @@ def widen_jump_targets(aut: Automaton, shrink: Callable[[Automaton], Automaton])
     part = aut.accepting_part
     if part is None or not aut.jumps or len(part) > DELAYED_MAX_STATES:
         return aut
-    if aut.num_sets == 0 or not aut.is_product_ready():
-        return aut
+    if aut.num_sets == 0 or aut.state_based or not aut.is_product_ready():
+        return aut  # marks copied onto some of a state's edges would break a state-based shape
     budget = [WIDEN_MAX_NODES]
     improved = True
     while improved and budget[0] > 0:
