@@ -55,7 +55,7 @@ def _without_widening(f: Formula | str, **options: object) -> Automaton:
 def _unchecked(f: Formula | str) -> Automaton:
     """``translate`` with the widening's language check answering yes (the planted bug)."""
     orig = S._widening_keeps_language
-    S._widening_keeps_language = lambda aut, wide, budget: True  # type: ignore[assignment]
+    S._widening_keeps_language = lambda aut, wide, budget: True
     try:
         return translate(f)
     finally:

@@ -815,7 +815,10 @@ def _widening_keeps_language(aut: Automaton, wide: Automaton, budget: list[int])
             starved = [[r for r in row if not r[2] & bit] for row in rows]
             for comp in sccs([[r[0] for r in row] for row in starved]):
                 members = set(comp)
-                kin = [[(r[0], r[1], r[3]) for r in starved[x] if r[0] in members] for x in range(len(rows))]
+                kin = [
+                    [(r[0], r[1], r[3]) for r in starved[x] if r[0] in members]
+                    for x in range(len(rows))
+                ]
                 if not _covers(kin, comp, need):
                     continue
                 covered = set()
@@ -828,17 +831,25 @@ def _widening_keeps_language(aut: Automaton, wide: Automaton, budget: list[int])
                         covered.add(x)
                     if budget[0] <= 0:
                         return False
-                rest = [x for x in comp if x not in covered]
-                sub = [[r[0] for r in kin[x] if r[0] not in covered] if x not in covered else [] for x in range(len(rows))]
-                for c2 in sccs(sub, rest):
+                uncovered = [x for x in comp if x not in covered]
+                sub = [
+                    [r[0] for r in kin[x] if r[0] not in covered] if x not in covered else []
+                    for x in range(len(rows))
+                ]
+                for c2 in sccs(sub, uncovered):
                     inside = set(c2)
-                    k2 = [[r for r in kin[x] if r[0] in inside] if x in inside else [] for x in range(len(rows))]
+                    k2 = [
+                        [r for r in kin[x] if r[0] in inside] if x in inside else []
+                        for x in range(len(rows))
+                    ]
                     if _covers(k2, c2, need):
                         return False
     return True
 
 
-def _pair(index: dict[tuple[int, int], int], nodes: list[tuple[int, int]], key: tuple[int, int]) -> int:
+def _pair(
+    index: dict[tuple[int, int], int], nodes: list[tuple[int, int]], key: tuple[int, int]
+) -> int:
     x = index.get(key)
     if x is None:
         x = index[key] = len(nodes)
@@ -863,9 +874,10 @@ def widen_jump_targets(aut: Automaton, shrink: Callable[[Automaton], Automaton])
     ``d1``'s marks onto ``d2``'s run on the product SCCs where ``d1``'s run accepts
     (:func:`_transferred_marks`) makes ``L(d1) ⊆ L(d2)``; the jump to ``d1`` is then as good
     as the jump to ``d2`` and is dropped.  More marks can only let more runs accept, so the
-    widened automaton ``A'`` is kept only where its language is still ``L(A)``
-    (:func:`_widening_keeps_language`, exact): the widened states may be the targets of
-    other sources, and each of them must still accept only its own language.  E.g. for
+    widened automaton ``A'`` is kept only where its language is shown to be still ``L(A)``
+    (:func:`_widening_keeps_language`, a sufficient check): the widened states may be the
+    targets of other sources, or of ``s`` at other times, and each entry must still accept
+    only words of its source's language.  E.g. for
     ``G(a | (!b U (b U (c R !b))))`` the state that waits for ``c ∧ ¬b`` can mark its
     ``a``-loop, since the initial part could have jumped to ``G a`` then, which saves the
     ``G a`` state (Owl's portfolio has 9 states, we had 10).
