@@ -74,7 +74,7 @@ import numpy as np
 
 from ltlsynth.automata import guards as Gd
 from ltlsynth.automata.automaton import Automaton, Edge
-from ltlsynth.automata.graphs import sccs
+from ltlsynth.automata.graphs import reachable, sccs
 
 __all__ = [
     "DELAYED_MAX_CELLS",
@@ -902,8 +902,18 @@ def widen_jump_targets(aut: Automaton, shrink: Callable[[Automaton], Automaton])
         by_src: dict[int, list[int]] = {}
         for s, d in aut.jumps:
             by_src.setdefault(s, []).append(d)
+        succ: list[list[int]] = [list(aut.jumps_from[q]) for q in range(aut.num_states)]
+        for e in aut.edges:
+            succ[e.src].append(e.dst)
+        everything = len(reachable(succ, aut.initial))
         for s, ts in sorted(by_src.items()):
             for d1 in sorted(set(ts)):
+                # Only a jump without which some state is unreachable is worth the checks.
+                succ[s].remove(d1)
+                orphans = len(reachable(succ, aut.initial)) < everything
+                succ[s].append(d1)
+                if not orphans:
+                    continue
                 for d2 in sorted(set(ts)):
                     if d1 == d2 or budget[0] <= 0:
                         continue
