@@ -29,7 +29,12 @@
    when a later jump of the initial part's run covers every word it accepts) and
    :func:`ltlsynth.automata.simulation.share_jumps` (give initial-part states with the same
    letter edges each other's jumps, where inclusion allows, so that they merge); each is kept
-   only when the result, merged again, has fewer states.
+   only when the result, merged again, has fewer states;
+7. for a transition-based LDBA, :func:`ltlsynth.automata.simulation.widen_jump_targets`:
+   where a source jumps to ``d1`` and ``d2``, copy ``d1``'s marks onto ``d2``'s run so that
+   ``L(d1) ⊆ L(d2)`` and drop the jump to ``d1``, when a check shows that every entry into
+   the widened states still accepts only its source's language (kept only when it saves
+   states).
 
 Step 4 runs twice, once with the marks of edges between SCCs stripped and once with every
 set on them (:func:`fill_transient`), and keeps the smaller quotient: those marks never
