@@ -43,7 +43,9 @@ decide acceptance, and which choice lets more states merge depends on the automa
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from contextvars import ContextVar
 
 from ltlsynth.automata import guards as Gd
 from ltlsynth.automata.automaton import Automaton, Edge
@@ -74,6 +76,7 @@ __all__ = [
     "strip_transient",
     "trim",
     "weak_colours",
+    "without_shared_jumps",
 ]
 
 
@@ -547,6 +550,30 @@ def reduce_by_simulation(aut: Automaton) -> Automaton:
     return aut.with_(edges=edges, jumps=tuple(jumps), initial=initial)
 
 
+#: How many times :func:`minimise` kept shared jumps (in this process; a hint for
+#: :func:`ltlsynth.automata.translate.translate`, which reads it before and after a build).
+shared_jumps_kept = [0]
+
+#: Whether :func:`minimise` lets states share jumps (see :func:`without_shared_jumps`).
+_SHARING: ContextVar[bool] = ContextVar("ltlsynth_share_jumps", default=True)
+
+
+@contextmanager
+def without_shared_jumps() -> Iterator[None]:
+    """Make :func:`minimise` skip :func:`ltlsynth.automata.simulation.share_jumps` inside.
+
+    Sharing pays on transition-based LDBAs, but the state-based conversion of a shared LDBA
+    can be larger than that of the unshared one (on Owl's table: 20 of the 40 formulas that
+    sharing changes, 474 -> 528 states in all), so ``translate(acceptance="state")`` builds
+    both and keeps the smaller.
+    """
+    token = _SHARING.set(False)
+    try:
+        yield
+    finally:
+        _SHARING.reset(token)
+
+
 def minimise(aut: Automaton) -> Automaton:
     """Trim, strip transient marks, merge bisimilar states and reduce an LDBA by simulation.
 
@@ -572,10 +599,11 @@ def minimise(aut: Automaton) -> Automaton:
             c = trim(_merge_best(trim(c)))
             if c.num_states < a.num_states:
                 a = c
-        c = share_jumps(a)
+        c = share_jumps(a) if _SHARING.get() else a
         if c is not a:
             c = trim(prune_postponable_jumps(trim(_merge_best(c))))
             if c.num_states < a.num_states:
                 a = c
+                shared_jumps_kept[0] += 1
         a = widen_jump_targets(a, lambda x: trim(_merge_best(trim(x))))
     return a

@@ -148,7 +148,9 @@ def _translate(
     Gd.check_ap_count(len(f.aps()))  # before any guard is widened to 2^|AP| bits
     built: Automaton | None = None  # the portfolio's result, already minimised
     if kind == "ldba":
+        shared = Mn.shared_jumps_kept[0]
         aut = built = L.ldba_of(f, max_states=max_states, minimise=minimise)
+        shared = Mn.shared_jumps_kept[0] != shared
         if not generalised:
             aut = T.degeneralise(aut)
     else:
@@ -162,6 +164,15 @@ def _translate(
         aut = T.to_state_based(aut)
     if minimise and kind != "tgba" and aut is not built:
         aut = Mn.minimise(aut)
+    if kind == "ldba" and acceptance == "state" and minimise and shared:
+        # Shared jumps pay on the transition-based LDBA, but its state-based conversion can
+        # be larger than the unshared one's (Mn.without_shared_jumps): keep the smaller.
+        with Mn.without_shared_jumps():
+            alt = L.ldba_of(f, max_states=max_states, minimise=True)
+            alt = T.at_least_one_set(alt if generalised else T.degeneralise(alt))
+            alt = Mn.minimise(T.to_state_based(alt))
+        if alt.num_states < aut.num_states:
+            aut = alt
     if kind == "ldba" and aut.num_states == 0:
         aut = L.empty_ldba(aut.aps).with_(state_based=acceptance == "state")
     if aut.num_states > max_states:
