@@ -1,8 +1,9 @@
 """State-based LDBAs: the conversion of the shared or of the unshared LDBA, whichever is smaller.
 
-:func:`ltlsynth.automata.simulation.share_jumps` is kept when it shrinks the transition-based
-LDBA, but the state-based conversion of the shared LDBA can be larger than that of the
-unshared one (on Owl's table: 20 of the 40 formulas that sharing changes).  So
+:func:`ltlsynth.automata.simulation.share_jumps` and
+:func:`ltlsynth.automata.simulation.widen_jump_targets` are kept when they shrink the
+transition-based LDBA, but its state-based conversion can be larger than without them (on
+Owl's table: 20 of the 40 formulas that sharing changes).  So
 ``translate(acceptance="state")`` converts both and keeps the smaller
 (:func:`ltlsynth.automata.minimise.without_shared_jumps`).  Tested on sizes, shape, Spot and
 Storm.
@@ -50,6 +51,20 @@ def test_state_based_ldba_is_smaller_than_the_shared_ldbas_conversion(text):
     ours = translate(text, acceptance="state")
     assert ours.num_states < _shared_conversion(text).num_states
     assert ours.is_product_ready() and _state_shaped(ours)
+
+
+def test_widened_ldba_is_not_converted_when_that_is_larger():
+    """A widened LDBA whose state-based conversion is larger is not the one converted.
+
+    ``(G(a M b) U (b <-> G c)) -> !c`` (a random formula): widening keeps the
+    transition-based size, but its state-based conversion would have one state more.
+    """
+    text = "(G(a M b) U (b <-> Gc)) -> !c"
+    with Mn.without_shared_jumps():
+        plain = translate(text, acceptance="state")
+    ours = translate(text, acceptance="state")
+    assert ours.num_states <= plain.num_states < _shared_conversion(text).num_states
+    assert _state_shaped(ours)
 
 
 def test_sharing_is_kept_where_its_conversion_is_smaller():

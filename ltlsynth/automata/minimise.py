@@ -550,22 +550,23 @@ def reduce_by_simulation(aut: Automaton) -> Automaton:
     return aut.with_(edges=edges, jumps=tuple(jumps), initial=initial)
 
 
-#: How many times :func:`minimise` kept shared jumps (in this process; a hint for
-#: :func:`ltlsynth.automata.translate.translate`, which reads it before and after a build).
+#: How many times :func:`minimise` kept shared jumps or widened targets (in this process; a
+#: hint for :func:`ltlsynth.automata.translate.translate`, which reads it around a build).
 shared_jumps_kept = [0]
 
-#: Whether :func:`minimise` lets states share jumps (see :func:`without_shared_jumps`).
+#: Whether :func:`minimise` shares jumps and widens targets (see :func:`without_shared_jumps`).
 _SHARING: ContextVar[bool] = ContextVar("ltlsynth_share_jumps", default=True)
 
 
 @contextmanager
 def without_shared_jumps() -> Iterator[None]:
-    """Make :func:`minimise` skip :func:`ltlsynth.automata.simulation.share_jumps` inside.
+    """Make :func:`minimise` skip steps 6's sharing and 7 (jumps shared, targets widened).
 
-    Sharing pays on transition-based LDBAs, but the state-based conversion of a shared LDBA
-    can be larger than that of the unshared one (on Owl's table: 20 of the 40 formulas that
-    sharing changes, 474 -> 528 states in all), so ``translate(acceptance="state")`` builds
-    both and keeps the smaller.
+    Both pay on transition-based LDBAs, but the state-based conversion of the result can be
+    larger than that of the LDBA without them (on Owl's table sharing made 20 state-based
+    LDBAs larger, 474 -> 528 states in all; widening copies marks onto some of a state's
+    edges, which the conversion may have to split), so ``translate(acceptance="state")``
+    converts both and keeps the smaller.
     """
     token = _SHARING.set(False)
     try:
@@ -605,5 +606,9 @@ def minimise(aut: Automaton) -> Automaton:
             if c.num_states < a.num_states:
                 a = c
                 shared_jumps_kept[0] += 1
-        a = widen_jump_targets(a, lambda x: trim(_merge_best(trim(x))))
+        if _SHARING.get():
+            c = widen_jump_targets(a, lambda x: trim(_merge_best(trim(x))))
+            if c is not a:
+                a = c
+                shared_jumps_kept[0] += 1
     return a

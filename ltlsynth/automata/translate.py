@@ -165,8 +165,8 @@ def _translate(
     if minimise and kind != "tgba" and aut is not built:
         aut = Mn.minimise(aut)
     if kind == "ldba" and acceptance == "state" and minimise and shared:
-        # Shared jumps pay on the transition-based LDBA, but its state-based conversion can
-        # be larger than the unshared one's (Mn.without_shared_jumps): keep the smaller.
+        # Shared jumps and widened targets pay on the transition-based LDBA, but its
+        # state-based conversion can be larger than without them (Mn.without_shared_jumps).
         with Mn.without_shared_jumps():
             alt = L.ldba_of(f, max_states=max_states, minimise=True)
             alt = T.at_least_one_set(alt if generalised else T.degeneralise(alt))
