@@ -68,7 +68,7 @@ states but keeping the representative's marks, which may accept less.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -589,7 +589,7 @@ def share_jumps(aut: Automaton) -> Automaton:
 
 #: :func:`widen_jump_targets` stops once its products have built this many nodes in all
 #: (a check cut short counts as failed: nothing is widened), to bound its time.
-WIDEN_MAX_NODES = 5_000
+WIDEN_MAX_NODES = 2_000
 
 
 def _transferred_marks(aut: Automaton, d1: int, d2: int) -> tuple[Edge, ...] | None:
@@ -663,7 +663,7 @@ def _edge_ids(aut: Automaton) -> list[list[int]]:
 
 
 def _det_difference(
-    rows: Sequence[Sequence[tuple[int, int, int]]],
+    rows: Mapping[int, Sequence[tuple[int, int, int]]],
     x0: int,
     yout: Sequence[Sequence[tuple[int, int, int]]],
     y0: int,
@@ -812,13 +812,14 @@ def _widening_keeps_language(aut: Automaton, wide: Automaton, budget: list[int])
         budget[0] -= len(nodes)
         for j in range(k):
             bit = 1 << j
-            starved = [[r for r in row if not r[2] & bit] for row in rows]
-            for comp in sccs([[r[0] for r in row] for row in starved]):
+            starved = [[r[0] for r in row if not r[2] & bit] for row in rows]
+            for comp in sccs(starved):
                 members = set(comp)
-                kin = [
-                    [(r[0], r[1], r[3]) for r in starved[x] if r[0] in members]
-                    for x in range(len(rows))
-                ]
+                # K's internal edges (not starved of set j on the d-side), by member.
+                kin = {
+                    x: [(r[0], r[1], r[3]) for r in rows[x] if not r[2] & bit and r[0] in members]
+                    for x in comp
+                }
                 if not _covers(kin, comp, need):
                     continue
                 covered = set()
@@ -832,17 +833,12 @@ def _widening_keeps_language(aut: Automaton, wide: Automaton, budget: list[int])
                     if budget[0] <= 0:
                         return False
                 uncovered = [x for x in comp if x not in covered]
-                sub = [
-                    [r[0] for r in kin[x] if r[0] not in covered] if x not in covered else []
-                    for x in range(len(rows))
-                ]
-                for c2 in sccs(sub, uncovered):
-                    inside = set(c2)
-                    k2 = [
-                        [r for r in kin[x] if r[0] in inside] if x in inside else []
-                        for x in range(len(rows))
-                    ]
-                    if _covers(k2, c2, need):
+                local = {x: i for i, x in enumerate(uncovered)}
+                sub = [[local[r[0]] for r in kin[x] if r[0] in local] for x in uncovered]
+                for c2 in sccs(sub):
+                    inside = {uncovered[i] for i in c2}
+                    k2 = {x: [r for r in kin[x] if r[0] in inside] for x in inside}
+                    if _covers(k2, list(inside), need):
                         return False
     return True
 
@@ -857,7 +853,9 @@ def _pair(
     return x
 
 
-def _covers(kin: Sequence[Sequence[tuple[int, int, int]]], comp: Sequence[int], need: int) -> bool:
+def _covers(
+    kin: Mapping[int, Sequence[tuple[int, int, int]]], comp: Sequence[int], need: int
+) -> bool:
     """Whether the internal edges ``kin`` of ``comp`` exist and their masks carry ``need``."""
     seen, cyclic = 0, False
     for x in comp:
