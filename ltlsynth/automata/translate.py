@@ -167,12 +167,13 @@ def _translate(
     if kind == "ldba" and acceptance == "state" and minimise and shared:
         # Shared jumps and widened targets pay on the transition-based LDBA, but its
         # state-based conversion can be larger than without them (Mn.without_shared_jumps).
-        with Mn.without_shared_jumps():
+        # Out of time or states there, the result in hand stands.
+        with Mn.without_shared_jumps(), contextlib.suppress(ResourceLimitError):
             alt = L.ldba_of(f, max_states=max_states, minimise=True)
             alt = T.at_least_one_set(alt if generalised else T.degeneralise(alt))
             alt = Mn.minimise(T.to_state_based(alt))
-        if alt.num_states < aut.num_states:
-            aut = alt
+            if alt.num_states < aut.num_states:
+                aut = alt
     if kind == "ldba" and aut.num_states == 0:
         aut = L.empty_ldba(aut.aps).with_(state_based=acceptance == "state")
     if aut.num_states > max_states:
