@@ -29,7 +29,12 @@
    when a later jump of the initial part's run covers every word it accepts) and
    :func:`ltlsynth.automata.simulation.share_jumps` (give initial-part states with the same
    letter edges each other's jumps, where inclusion allows, so that they merge); each is kept
-   only when the result, merged again, has fewer states.
+   only when the result, merged again, has fewer states;
+7. for a transition-based LDBA, :func:`ltlsynth.automata.simulation.widen_jump_targets`:
+   where a source jumps to ``d1`` and ``d2``, copy ``d1``'s marks onto ``d2``'s run so that
+   ``L(d1) ⊆ L(d2)`` and drop the jump to ``d1``, when a check shows that every entry into
+   the widened states still accepts only its source's language (kept only when it saves
+   states).
 
 Step 4 runs twice, once with the marks of edges between SCCs stripped and once with every
 set on them (:func:`fill_transient`), and keeps the smaller quotient: those marks never
@@ -38,7 +43,9 @@ decide acceptance, and which choice lets more states merge depends on the automa
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from contextvars import ContextVar
 
 from ltlsynth.automata import guards as Gd
 from ltlsynth.automata.automaton import Automaton, Edge
@@ -47,6 +54,7 @@ from ltlsynth.automata.simulation import (
     prune_postponable_jumps,
     reduce_by_delayed_simulation,
     share_jumps,
+    widen_jump_targets,
 )
 
 # The graph algorithms moved to :mod:`ltlsynth.automata.graphs`; these names stay importable
@@ -68,6 +76,7 @@ __all__ = [
     "strip_transient",
     "trim",
     "weak_colours",
+    "without_shared_jumps",
 ]
 
 
@@ -541,6 +550,31 @@ def reduce_by_simulation(aut: Automaton) -> Automaton:
     return aut.with_(edges=edges, jumps=tuple(jumps), initial=initial)
 
 
+#: How many times :func:`minimise` kept shared jumps or widened targets (in this process; a
+#: hint for :func:`ltlsynth.automata.translate.translate`, which reads it around a build).
+shared_jumps_kept = [0]
+
+#: Whether :func:`minimise` shares jumps and widens targets (see :func:`without_shared_jumps`).
+_SHARING: ContextVar[bool] = ContextVar("ltlsynth_share_jumps", default=True)
+
+
+@contextmanager
+def without_shared_jumps() -> Iterator[None]:
+    """Make :func:`minimise` skip steps 6's sharing and 7 (jumps shared, targets widened).
+
+    Both pay on transition-based LDBAs, but the state-based conversion of the result can be
+    larger than that of the LDBA without them (on Owl's table sharing made 20 state-based
+    LDBAs larger, 474 -> 528 states in all; widening copies marks onto some of a state's
+    edges, which the conversion may have to split), so ``translate(acceptance="state")``
+    converts both and keeps the smaller.
+    """
+    token = _SHARING.set(False)
+    try:
+        yield
+    finally:
+        _SHARING.reset(token)
+
+
 def minimise(aut: Automaton) -> Automaton:
     """Trim, strip transient marks, merge bisimilar states and reduce an LDBA by simulation.
 
@@ -566,9 +600,15 @@ def minimise(aut: Automaton) -> Automaton:
             c = trim(_merge_best(trim(c)))
             if c.num_states < a.num_states:
                 a = c
-        c = share_jumps(a)
+        c = share_jumps(a) if _SHARING.get() else a
         if c is not a:
             c = trim(prune_postponable_jumps(trim(_merge_best(c))))
             if c.num_states < a.num_states:
                 a = c
+                shared_jumps_kept[0] += 1
+        if _SHARING.get():
+            c = widen_jump_targets(a, lambda x: trim(_merge_best(trim(x))))
+            if c is not a:
+                a = c
+                shared_jumps_kept[0] += 1
     return a

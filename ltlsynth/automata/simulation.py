@@ -68,25 +68,27 @@ states but keeping the representative's marks, which may accept less.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
 from ltlsynth.automata import guards as Gd
 from ltlsynth.automata.automaton import Automaton, Edge
-from ltlsynth.automata.graphs import sccs
+from ltlsynth.automata.graphs import reachable, sccs
 
 __all__ = [
     "DELAYED_MAX_CELLS",
     "DELAYED_MAX_STATES",
     "INCLUSION_MAX_NODES",
     "POSTPONE_MAX_NODES",
+    "WIDEN_MAX_NODES",
     "delayed_simulation",
     "included",
     "prune_postponable_jumps",
     "quotient_by_delayed_simulation",
     "reduce_by_delayed_simulation",
     "share_jumps",
+    "widen_jump_targets",
 ]
 
 #: :func:`reduce_by_delayed_simulation` skips accepting parts larger than this.
@@ -583,3 +585,353 @@ def share_jumps(aut: Automaton) -> Automaton:
     if not added:
         return aut
     return aut.with_(jumps=tuple(sorted(set(aut.jumps) | set(added))))
+
+
+#: :func:`widen_jump_targets` stops once its products have built this many nodes in all
+#: (a check cut short counts as failed: nothing is widened), to bound its time.
+WIDEN_MAX_NODES = 2_000
+
+
+def _transferred_marks(aut: Automaton, d1: int, d2: int) -> tuple[Edge, ...] | None:
+    """``aut``'s edges with ``d1``'s marks copied onto ``d2``'s run where ``d1``'s run accepts.
+
+    On the product of the (deterministic) runs from ``d1`` and ``d2``, every SCC whose
+    ``d1``-side internal edges carry every set may end an accepting run of ``d1``; each of
+    its internal edges gives the ``d2``-side edge, on the product edge's letters, the marks
+    of the ``d1``-side edge.  Afterwards ``d2``'s run carries every set infinitely often on
+    every word of ``L(d1)`` on which it does not die.  ``None`` when nothing changes.
+    """
+    out = [[(i, aut.edges[i]) for i in ids] for ids in _edge_ids(aut)]
+    need = frozenset(range(aut.num_sets))
+    index: dict[tuple[int, int], int] = {(d1, d2): 0}
+    nodes = [(d1, d2)]
+    # per node: (dst node, letters, d1-side marks, d2-side edge index)
+    rows: list[list[tuple[int, int, frozenset[int], int]]] = []
+    i = 0
+    while i < len(nodes):
+        x, y = nodes[i]
+        i += 1
+        row: list[tuple[int, int, frozenset[int], int]] = []
+        for _, ex in out[x]:
+            for j, ey in out[y]:
+                g = ex.guard & ey.guard
+                if g:
+                    key = (ex.dst, ey.dst)
+                    k = index.get(key)
+                    if k is None:
+                        k = index[key] = len(nodes)
+                        nodes.append(key)
+                    row.append((k, g, ex.marks, j))
+        rows.append(row)
+        if len(nodes) > POSTPONE_MAX_NODES:
+            return None
+    add: dict[int, list[tuple[int, frozenset[int]]]] = {}
+    for comp in sccs([[d for d, _, _, _ in row] for row in rows]):
+        members = set(comp)
+        inner = [r for x in comp for r in rows[x] if r[0] in members]
+        if frozenset().union(*(m for _, _, m, _ in inner)) < need or not inner:
+            continue
+        for _, g, m, j in inner:
+            if not m <= aut.edges[j].marks:
+                add.setdefault(j, []).append((g, m))
+    if not add:
+        return None
+    edges: list[Edge] = []
+    for j, e in enumerate(aut.edges):
+        if j not in add:
+            edges.append(e)
+            continue
+        parts: dict[frozenset[int], int] = {e.marks: e.guard}
+        for g, m in add[j]:
+            nxt: dict[frozenset[int], int] = {}
+            for mk, h in parts.items():
+                if h & g:
+                    nxt[mk | m] = nxt.get(mk | m, 0) | (h & g)
+                if h & ~g:
+                    nxt[mk] = nxt.get(mk, 0) | (h & ~g)
+            parts = nxt
+        edges.extend(Edge(e.src, h, e.dst, mk) for mk, h in parts.items())
+    return tuple(edges)
+
+
+def _edge_ids(aut: Automaton) -> list[list[int]]:
+    """The indices into ``aut.edges`` of the edges leaving each state."""
+    ids: list[list[int]] = [[] for _ in range(aut.num_states)]
+    for j, e in enumerate(aut.edges):
+        ids[e.src].append(j)
+    return ids
+
+
+def _det_difference(
+    rows: Mapping[int, Sequence[tuple[int, int, int]]],
+    x0: int,
+    yout: Sequence[Sequence[tuple[int, int, int]]],
+    y0: int,
+    k: int,
+    budget: list[int],
+) -> bool:
+    """Whether a word's run from ``x0`` in ``rows`` accepts while the run from ``y0`` rejects.
+
+    Both are deterministic graphs over letter guards, rows as ``(dst, guard, marks mask)``
+    (``yout`` as ``(guard, dst, mask)``); the ``y``-run may die (a rejecting sink).  As
+    :func:`included`: some set ``j`` and a reachable SCC of the product, over the edges where
+    ``y``'s side lacks ``j``, whose ``x``-side marks carry all ``k`` sets.  Costs its
+    product's nodes from ``budget[0]``; past it the answer is ``True`` (not known to differ
+    is not claimed).
+    """
+    need = (1 << k) - 1
+    index: dict[tuple[int, int], int] = {(x0, y0): 0}
+    nodes = [(x0, y0)]
+    edges: list[list[tuple[int, int, int]]] = []
+    i = 0
+    while i < len(nodes):
+        x, y = nodes[i]
+        i += 1
+        row: list[tuple[int, int, int]] = []
+        ys = yout[y] if y >= 0 else ()
+        for xd, g, xm in rows[x]:
+            rest = g
+            for h, yd, ym in ys:
+                if rest & h:
+                    rest &= ~h
+                    key = (xd, yd)
+                    d = index.get(key)
+                    if d is None:
+                        d = index[key] = len(nodes)
+                        nodes.append(key)
+                    row.append((d, xm, ym))
+            if rest:
+                key = (xd, -1)
+                d = index.get(key)
+                if d is None:
+                    d = index[key] = len(nodes)
+                    nodes.append(key)
+                row.append((d, xm, 0))
+        edges.append(row)
+        if len(nodes) > budget[0]:
+            budget[0] = 0
+            return True
+    budget[0] -= len(nodes)
+    return any(_fair_cycle(edges, need, 1 << j) for j in range(k))
+
+
+def _fair_cycle(edges: Sequence[Sequence[tuple[int, int, int]]], need: int, avoid: int) -> bool:
+    """Whether an SCC over the edges whose second mask lacks ``avoid`` has first masks ``need``."""
+    succ = [[d for d, _, ym in row if not ym & avoid] for row in edges]
+    for comp in sccs(succ):
+        members = set(comp)
+        inner = [xm for a in comp for d, xm, ym in edges[a] if d in members and not ym & avoid]
+        seen = 0
+        for xm in inner:
+            seen |= xm
+        if inner and seen & need == need:
+            return True
+    return False
+
+
+def _widening_keeps_language(aut: Automaton, wide: Automaton, budget: list[int]) -> bool:
+    """Whether ``L(wide) ⊆ L(aut)``, for ``wide`` = ``aut`` with more marks in ``Q_D``.
+
+    An accepting run of ``wide`` enters the accepting part ``Q_D`` once, by a jump
+    ``s ⇒ d`` (a letter edge from the initial part into a widened state, or a widened
+    initial state, makes this check answer ``False``), after a prefix that ``aut`` reads
+    too; so it suffices that ``L_wide(d) ⊆ L_aut(s)`` for each jump into a state whose
+    language changed.  A word of ``L_wide(d) \\ L_aut(d)`` (the rest lie in
+    ``L_aut(d) ⊆ L_aut(s)``) has a set ``j`` that ``aut``'s marks on the run from ``d`` carry
+    finitely often, so the product ``Π`` of the initial part's run from ``s`` and the run
+    from ``d`` ends in an SCC ``K`` of ``Π`` restricted to the edges where ``aut``'s ``d``-side
+    lacks ``j``, with ``wide``'s marks of every set on ``K``'s internal edges.  Call a node
+    ``(p, q)`` of ``K`` *covered* when ``p`` jumps (in ``aut``) to some ``e`` — or is itself
+    in ``Q_D``, ``e = p`` — such that every word whose run from ``(p, q)`` stays on ``K``'s
+    edges and carries ``wide``'s sets accepts from ``e`` (:func:`_det_difference`).  If the
+    uncovered nodes of every such ``K`` hold no SCC with ``wide``'s sets, every such word's
+    run visits covered nodes infinitely often after it stays in ``K``; at such a visit ``aut``
+    may jump to ``e`` and accept the rest.  This is sufficient, not necessary (``False`` may
+    be an answer that is only not proven; so is running out of ``budget[0]`` nodes).
+    """
+    part = aut.accepting_part or frozenset()
+    k = aut.num_sets
+    need = (1 << k) - 1
+    changed = {e.src for e in set(wide.edges) - set(aut.edges)}
+    pred: dict[int, set[int]] = {}
+    for e in aut.edges:
+        if e.src in part:
+            pred.setdefault(e.dst, set()).add(e.src)
+    affected = set(changed)
+    stack = list(changed)
+    while stack:
+        q = stack.pop()
+        for p in pred.get(q, ()):
+            if p not in affected:
+                affected.add(p)
+                stack.append(p)
+    if any(q in affected for q in aut.initial):
+        return False
+    if any(e.src not in part and e.dst in affected for e in aut.edges):
+        return False
+
+    def mask(m: frozenset[int]) -> int:
+        return sum(1 << i for i in m)
+
+    yout = [[(e.guard, e.dst, mask(e.marks)) for e in es] for es in aut.out]
+    # Per Q_D state: (guard, dst, old mask, new mask) on the common refinement of both edges.
+    qout: dict[int, list[tuple[int, int, int, int]]] = {}
+    for q in part:
+        row = []
+        for ew in wide.out[q]:
+            for ea in aut.out[q]:
+                g = ew.guard & ea.guard
+                if g:
+                    row.append((g, ew.dst, mask(ea.marks), mask(ew.marks)))
+        qout[q] = row
+    jumps = aut.jumps_from
+    for s, d in sorted(set(aut.jumps)):
+        if d not in affected:
+            continue
+        index: dict[tuple[int, int], int] = {(s, d): 0}
+        nodes = [(s, d)]
+        rows: list[list[tuple[int, int, int, int]]] = []  # (dst, guard, old, new)
+        i = 0
+        while i < len(nodes):
+            p, q = nodes[i]
+            i += 1
+            row = []
+            ps = yout[p] if p >= 0 else []
+            for g, qd, old, new in qout[q]:
+                rest = g
+                for h, pd, _ in ps:
+                    if rest & h:
+                        row.append((_pair(index, nodes, (pd, qd)), rest & h, old, new))
+                        rest &= ~h
+                if rest:
+                    row.append((_pair(index, nodes, (-1, qd)), rest, old, new))
+            rows.append(row)
+            if len(nodes) > budget[0]:
+                budget[0] = 0
+                return False
+        budget[0] -= len(nodes)
+        for j in range(k):
+            bit = 1 << j
+            starved = [[r[0] for r in row if not r[2] & bit] for row in rows]
+            for comp in sccs(starved):
+                members = set(comp)
+                # K's internal edges (not starved of set j on the d-side), by member.
+                kin = {
+                    x: [(r[0], r[1], r[3]) for r in rows[x] if not r[2] & bit and r[0] in members]
+                    for x in comp
+                }
+                if not _covers(kin, comp, need):
+                    continue
+                covered = set()
+                for x in comp:
+                    p, q = nodes[x]
+                    if p < 0:
+                        continue
+                    es = [p] if p in part else list(jumps[p])
+                    if any(not _det_difference(kin, x, yout, e, k, budget) for e in es):
+                        covered.add(x)
+                    if budget[0] <= 0:
+                        return False
+                uncovered = [x for x in comp if x not in covered]
+                local = {x: i for i, x in enumerate(uncovered)}
+                sub = [[local[r[0]] for r in kin[x] if r[0] in local] for x in uncovered]
+                for c2 in sccs(sub):
+                    inside = {uncovered[i] for i in c2}
+                    k2 = {x: [r for r in kin[x] if r[0] in inside] for x in inside}
+                    if _covers(k2, list(inside), need):
+                        return False
+    return True
+
+
+def _pair(
+    index: dict[tuple[int, int], int], nodes: list[tuple[int, int]], key: tuple[int, int]
+) -> int:
+    x = index.get(key)
+    if x is None:
+        x = index[key] = len(nodes)
+        nodes.append(key)
+    return x
+
+
+def _covers(
+    kin: Mapping[int, Sequence[tuple[int, int, int]]], comp: Sequence[int], need: int
+) -> bool:
+    """Whether the internal edges ``kin`` of ``comp`` exist and their masks carry ``need``."""
+    seen, cyclic = 0, False
+    for x in comp:
+        for _, _, m in kin[x]:
+            cyclic = True
+            seen |= m
+    return cyclic and seen & need == need
+
+
+def widen_jump_targets(aut: Automaton, shrink: Callable[[Automaton], Automaton]) -> Automaton:
+    """Drop a jump ``s ⇒ d1`` by letting another target ``d2`` of ``s`` accept ``L(d1)`` too.
+
+    Where ``L(d1) ⊄ L(d2)`` but ``d2``'s run survives every word of ``L(d1)``, copying
+    ``d1``'s marks onto ``d2``'s run on the product SCCs where ``d1``'s run accepts
+    (:func:`_transferred_marks`) makes ``L(d1) ⊆ L(d2)``; the jump to ``d1`` is then as good
+    as the jump to ``d2`` and is dropped.  More marks can only let more runs accept, so the
+    widened automaton ``A'`` is kept only where its language is shown to be still ``L(A)``
+    (:func:`_widening_keeps_language`, a sufficient check): the widened states may be the
+    targets of other sources, or of ``s`` at other times, and each entry must still accept
+    only words of its source's language.  E.g. for
+    ``G(a | (!b U (b U (c R !b))))`` the state that waits for ``c ∧ ¬b`` can mark its
+    ``a``-loop, since the initial part could have jumped to ``G a`` then, which saves the
+    ``G a`` state (Owl's portfolio has 9 states, we had 10).
+
+    Good for MDPs: with ``L(A') = L(A)``, ``A'`` is good for MDPs whenever ``A`` is:
+    every accepting run of ``A`` accepts in ``A'`` (``Pmax`` cannot drop), and every
+    accepting run of ``A'`` reads a word of ``L(A)`` (``Pmax`` cannot exceed the language's
+    probability).  Dropping ``s ⇒ d1`` then keeps it as step 2 of
+    :func:`reduce_by_delayed_simulation` does (the inclusion is checked in ``A'``).  Each
+    widening is kept only when the result shrunk by ``shrink`` (trim and merge, from
+    :mod:`ltlsynth.automata.minimise`, which imports this module) has fewer states.
+    """
+    part = aut.accepting_part
+    if part is None or not aut.jumps or len(part) > DELAYED_MAX_STATES:
+        return aut
+    if aut.num_sets == 0 or aut.state_based or not aut.is_product_ready():
+        return aut  # marks copied onto some of a state's edges would break a state-based shape
+    budget = [WIDEN_MAX_NODES]
+    improved = True
+    while improved and budget[0] > 0:
+        improved = False
+        by_src: dict[int, list[int]] = {}
+        for s, d in aut.jumps:
+            by_src.setdefault(s, []).append(d)
+        succ: list[list[int]] = [list(aut.jumps_from[q]) for q in range(aut.num_states)]
+        for e in aut.edges:
+            succ[e.src].append(e.dst)
+        everything = len(reachable(succ, aut.initial))
+        for s, ts in sorted(by_src.items()):
+            for d1 in sorted(set(ts)):
+                # Only a jump without which some state is unreachable is worth the checks.
+                succ[s].remove(d1)
+                orphans = len(reachable(succ, aut.initial)) < everything
+                succ[s].append(d1)
+                if not orphans:
+                    continue
+                for d2 in sorted(set(ts)):
+                    if d1 == d2 or budget[0] <= 0:
+                        continue
+                    edges = _transferred_marks(aut, d1, d2)
+                    if edges is None:
+                        continue
+                    wide = aut.with_(edges=edges)
+                    if not included(wide, d1, d2):
+                        continue
+                    cand = wide.with_(jumps=tuple(j for j in aut.jumps if j != (s, d1)))
+                    cand = shrink(cand)
+                    if cand.num_states >= aut.num_states:
+                        continue
+                    if not _widening_keeps_language(aut, wide, budget):
+                        continue
+                    aut = cand
+                    improved = True
+                    break
+                if improved:
+                    break
+            if improved:
+                break
+    return aut
