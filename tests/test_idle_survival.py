@@ -266,3 +266,17 @@ def test_an_inline_region_keeps_the_maps_idle_action() -> None:
     env = parse_spec(text).product().env
     assert isinstance(env, WithRegions)  # the case under test: a wrapped map
     assert env.idle_action == env.actions.index("stay")
+
+
+@pytest.mark.parametrize("twin", [False, True])
+def test_survival_nets_learn_the_bridge(twin: bool) -> None:
+    """The survival fit (autograd path, with and without the twin) reaches the optimum 0.729."""
+    from ltlsynth.synth.experience import mask_table
+    from ltlsynth.synth.lcnfq import make_greedy, rollout, train
+
+    p = bridge_product()
+    cfg = FAST.replace(value_map="log", survival=True, twin=twin)
+    res = train(p, cfg)
+    assert res.nets.survival
+    out = rollout(p, make_greedy(res.nets, mask_table(p)), 4000, 12, np.random.default_rng(99))
+    assert out.success_rate == pytest.approx(0.729, abs=0.04)
