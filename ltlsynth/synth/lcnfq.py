@@ -730,28 +730,9 @@ class Trainer:
                     f"(this product's are in [{r_lo:g}, {r_hi:g}])"
                 )
             offset = cfg.log_offset * self.v_hi
-        self.nets = QNets(
-            p.num_q,
-            p.env.state_dim,
-            p.num_actions,
-            cfg.hidden,
-            activation=cfg.activation,
-            low=box[0],
-            high=box[1],
-            generator=torch.Generator().manual_seed(cfg.seed),
-            zero_output=cfg.zero_init,
-            value_map=cfg.value_map,
-            value_offset=offset,
-            survival=cfg.survival,
-        ).to(self.device)
-        self.nets.clip = cfg.fit_clip
-        self.nets.log_fit = cfg.fit_space == "log"
-        self.nets.floor_fit = cfg.fit_space == "floor"
-        self.best_nets = copy.deepcopy(self.nets)
-        self.twin: QNets | None = None
-        if cfg.twin:
-            twin_seed = int(stream(cfg.seed, "twin").integers(2**62))
-            self.twin = QNets(
+
+        def make_nets(seed: int) -> QNets:
+            nets = QNets(
                 p.num_q,
                 p.env.state_dim,
                 p.num_actions,
@@ -759,15 +740,22 @@ class Trainer:
                 activation=cfg.activation,
                 low=box[0],
                 high=box[1],
-                generator=torch.Generator().manual_seed(twin_seed),
+                generator=torch.Generator().manual_seed(seed),
                 zero_output=cfg.zero_init,
                 value_map=cfg.value_map,
                 value_offset=offset,
                 survival=cfg.survival,
             ).to(self.device)
-            self.twin.clip = self.nets.clip
-            self.twin.log_fit = self.nets.log_fit
-            self.twin.floor_fit = self.nets.floor_fit
+            nets.clip = cfg.fit_clip
+            nets.log_fit = cfg.fit_space == "log"
+            nets.floor_fit = cfg.fit_space == "floor"
+            return nets
+
+        self.nets = make_nets(cfg.seed)
+        self.best_nets = copy.deepcopy(self.nets)
+        self.twin: QNets | None = None
+        if cfg.twin:
+            self.twin = make_nets(int(stream(cfg.seed, "twin").integers(2**62)))
         self.experience = ExperienceSet(p.env.state_dim)
         self.count_box = box
         self.mask = mask_table(p)
