@@ -534,22 +534,14 @@ def with_idle_rows(
     never tried it: inside the target of a "reach and stay" property (where it is the only
     right action) and at places where an extrapolated "stay" beats every move, so the greedy
     runs stall (``docs/lcnfq.md``).  The new rows have automaton state -1 (no run took them:
-    their reward is the counterfactual one) and are not environment samples.
+    their reward is the counterfactual one) and are not environment samples.  Without env
+    rows, E itself is returned.
     """
     env_rows = np.flatnonzero(experience.a < n_env)[::stride]
-    out = ExperienceSet(experience.state_dim)
     n = len(env_rows)
     if n == 0:
-        out.add(
-            experience.s,
-            experience.q,
-            experience.a,
-            experience.s2,
-            experience.q2,
-            experience.r,
-            experience.done,
-        )
-        return out
+        return experience
+    out = ExperienceSet(experience.state_dim)
     s = experience.s[env_rows]
     out.add(
         np.concatenate([experience.s, s]),
