@@ -102,6 +102,8 @@ def lcnfq_config(spec: Spec, **overrides: Any) -> LcnfqConfig:
     cfg = LcnfqConfig(**kw)
     if cfg.explore_counts is None and "explore_counts" not in kw:
         cfg = cfg.replace(explore_counts=count_cell(spec, cfg.count_cell_moves))
+    if cfg.correct_cell is None and "correct_cell" not in kw:
+        cfg = cfg.replace(correct_cell=count_cell(spec, cfg.correct_cell_moves))
     return cfg
 
 
@@ -247,6 +249,8 @@ def synthesise(
             spec_path=str(spec_path),
             env_ref=spec.env_ref,
             seed=cfg.seed,
+            idle_rule=cfg.idle_choice and product.env.idle_action is not None,
+            correction=res.correction,
         )
 
     while not trainer.finished:

@@ -113,6 +113,7 @@ def policy_setup(policy: Policy, *, trust_env: bool = False) -> CheckSetup:
     )
     if product.num_actions != policy.num_actions:
         raise PolicyError("the policy's actions do not match its automaton's jumps")
+    policy.bind(product)
     return CheckSetup(policy, spec, product)
 
 

@@ -26,7 +26,9 @@ def _product_of(policy: Any) -> Any:
         env = load_env(policy.env_ref)
     else:
         raise PolicyError("the policy names no environment to draw its runs in")
-    return Product(env, policy.automaton, policy.binding)
+    product = Product(env, policy.automaton, policy.binding)
+    policy.bind(product)
+    return product
 
 
 def _horizon(policy: Any) -> int:

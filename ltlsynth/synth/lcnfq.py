@@ -78,6 +78,8 @@ from ltlsynth.synth.experience import (
     mask_table,
     with_idle_rows,
 )
+from ltlsynth.synth.correction import CellCorrection, fit_correction
+from ltlsynth.synth.idle import IdleRule
 from ltlsynth.synth.protocol import BoundedEnv, EnvLike, ProductLike
 from ltlsynth.synth.qnets import (
     ACTIVATIONS,
@@ -225,6 +227,24 @@ class LcnfqConfig:
     support_max: bool = False
 
     # -- evaluation and stopping -------------------------------------------------------
+    #: The idle rule of the greedy choice: where the env declares an idle action and the
+    #: automaton settles its value (a loop with no marks: never better than the best other
+    #: action; a loop marking every set: the best), the choice follows the automaton, not the
+    #: fitted idle column (:mod:`ltlsynth.synth.idle`).  It changes the choice only (test
+    #: runs and the kept policy), not collection or the fit.
+    idle_choice: bool = False
+    #: The local correction of the greedy choice (:mod:`ltlsynth.synth.correction`): the
+    #: cell side of its grid in env units; None: off.  When a cycle's plain greedy policy
+    #: fails one of its test runs, the corrected choice is judged on the same test runs,
+    #: and the better of the two (the plain one on ties) is the cycle's candidate.  Both
+    #: candidates' env steps are counted.  :func:`ltlsynth.pipeline.lcnfq_config` derives
+    #: it from ``correct_cell_moves``.
+    correct_cell: float | None = None
+    #: The correction grid's cell side in longest moves of the env, where the env declares
+    #: its move length (a TOML map); None: no correction.
+    correct_cell_moves: float | None = None
+    #: The correction's prior weight λ: a cell's mean residual is shrunk by ``n / (n + λ)``.
+    correct_prior: float = 5.0
     #: Greedy test runs after each cycle, fresh draws every cycle (their env steps are
     #: counted in ``env_steps``).
     test_runs: int = 20
@@ -370,6 +390,8 @@ class CycleRecord:
     #: The Wilson lower bound of ``success_rate`` over ``test_count`` runs: what ranks the
     #: cycles' policies.
     score: float = 0.0
+    #: Whether the cycle's candidate is the corrected choice (``LcnfqConfig.correct_cell``).
+    corrected: bool = False
 
     def to_dict(self) -> dict[str, float | int]:
         """A plain dict for the training history."""
@@ -454,6 +476,8 @@ class LcnfqResult:
     stop_reason: str
     #: Every environment step the learner took: ``samples`` plus its greedy test runs.
     env_steps: int = 0
+    #: The kept candidate's choice correction (None: the plain greedy choice).
+    correction: CellCorrection | None = None
 
     @property
     def best(self) -> CycleRecord:
@@ -763,6 +787,11 @@ class Trainer:
         self.dead_t = torch.as_tensor(np.asarray(p.dead, dtype=bool), device=self.device)
         self.order = [int(q) for q in p.backward_order()]
         self.fitter: FitStrategy = FIT_STRATEGIES[cfg.fit]()
+        self.idle_rule = IdleRule.of(p) if cfg.idle_choice else None
+        #: This cycle's candidate correction, and the kept candidate's.
+        self.correction: CellCorrection | None = None
+        self.best_correction: CellCorrection | None = None
+        self._cf_cache: tuple[int, int, CounterfactualSet] | None = None
 
     # ------------------------------------------------------------------ one cycle
     @property
@@ -805,11 +834,34 @@ class Trainer:
         the cycle's evidence is all of them together.  With ``confirm_stop`` the confirmation
         ends at its first run that enters the sink, and only the runs that failed then are
         added to the evidence (measured in ``docs/lcnfq.md``, "Stopping the confirmation").
+        With ``correct_cell``, a plain choice that fails a test run has a rival, the
+        corrected choice on the same runs (:meth:`fit_correction`); the better one goes on.
         """
-        cfg, choose = self.config, self.greedy()
+        cfg = self.config
         res = rollout(
-            self.product, choose, cfg.test_runs, cfg.horizon, stream(cfg.seed, "test", self.cycle)
+            self.product,
+            self.greedy(),
+            cfg.test_runs,
+            cfg.horizon,
+            stream(cfg.seed, "test", self.cycle),
         )
+        self.correction = None
+        if cfg.correct_cell is not None and not bool(res.success.all()):
+            corr = self.fit_correction()
+            if corr is not None:
+                # the corrected choice on the same test runs (common random numbers)
+                alt = rollout(
+                    self.product,
+                    self.greedy(correction=corr),
+                    cfg.test_runs,
+                    cfg.horizon,
+                    stream(cfg.seed, "test", self.cycle),
+                )
+                both = res.steps + alt.steps
+                if int(alt.success.sum()) > int(res.success.sum()):
+                    res, self.correction = alt, corr
+                res = dataclasses.replace(res, steps=both)
+        choose = self.greedy(correction=self.correction)
         if cfg.confirm_runs is not None and bool(res.success.all()):
             more = rollout(
                 self.product,
@@ -868,6 +920,7 @@ class Trainer:
             score=wilson_lower(
                 int(res.success.sum()), int(res.success.size), self.config.confidence_z
             ),
+            corrected=self.correction is not None,
         )
         self.seconds = rec.seconds
         self.history.append(rec)
@@ -890,6 +943,7 @@ class Trainer:
             self.best_success = rec.score
             self.best_cycle = rec.cycle
             self.best_nets.load_state_dict(self.nets.state_dict())
+            self.best_correction = self.correction
 
     def _apply_stopping_rules(self) -> None:
         """Stop on confirmed success, on no improvement, or at the cycle budget.
@@ -915,9 +969,55 @@ class Trainer:
             self.stop_reason = f"cycle budget ({cfg.cycles})"
 
     # ------------------------------------------------------------------ acting
-    def greedy(self, nets: QNets | None = None) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
-        """The greedy chooser ``(s, q) -> argmax_{a valid at q} B_q(s, a)`` of ``nets``."""
-        return make_greedy(self.nets if nets is None else nets, self.mask, self.device)
+    def greedy(
+        self, nets: QNets | None = None, correction: CellCorrection | None = None
+    ) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+        """The greedy chooser ``(s, q) -> argmax_{a valid at q} B_q(s, a)`` of ``nets``.
+
+        With ``correction`` the values are corrected first; with ``idle_choice`` the idle
+        rule applies (:func:`make_greedy`).
+        """
+        return make_greedy(
+            self.nets if nets is None else nets, self.mask, self.device, self.idle_rule, correction
+        )
+
+    def fit_correction(self) -> CellCorrection | None:
+        """The local correction of the nets as they are, from their residuals on E.
+
+        The residual of a counterfactual env row is its fitted Q-iteration target
+        (:meth:`targets`) minus the nets' value of its action (:mod:`ltlsynth.synth.correction`).
+        """
+        cfg, p = self.config, self.product
+        if cfg.correct_cell is None or not len(self.experience):
+            return None
+        cf = self.counterfactual_set()
+        k, n = cf.q2.shape
+        if not k or not n:
+            return None
+        y = self.targets(cf)[: k * n].reshape(k, n)
+        with torch.inference_mode():
+            st = torch.as_tensor(cf.s, dtype=torch.float32, device=self.device)
+            at = torch.as_tensor(cf.a, device=self.device)[:, None]
+            pred = torch.stack(
+                [
+                    self.nets.forward(st, torch.full_like(at[:, 0], int(q))).gather(1, at)[:, 0]
+                    for q in cf.states
+                ]
+            )
+        residual = (y - pred).double().cpu().numpy()
+        return fit_correction(
+            low=self.count_box[0],
+            high=self.count_box[1],
+            cell=cfg.correct_cell,
+            num_q=p.num_q,
+            num_env_actions=p.num_env_actions,
+            states=cf.states,
+            s=cf.s,
+            a=cf.a,
+            residual=residual,
+            weight=cf.weight,
+            prior=cfg.correct_prior,
+        )
 
     def values_fn(self) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
         """``(s, q) -> B_q(s, ·)`` as float64 numpy, -inf at invalid actions (for exploration)."""
@@ -985,12 +1085,17 @@ class Trainer:
         The random reward term of the counterfactual rows (if the product has one) is drawn
         from the cycle's own "reward_noise" stream, so a resumed run redraws the same.
         """
+        key = (self.cycle, len(self.experience))
+        if self._cf_cache is not None and self._cf_cache[:2] == key:
+            return self._cf_cache[2]
         noise = stream(self.config.seed, "reward_noise", self.cycle)
         e = self.experience
         idle = self.product.env.idle_action
         if idle is not None and self.config.idle_rows:
             e = with_idle_rows(e, int(idle), self.product.num_env_actions)
-        return counterfactual(self.product, e, self.order, noise)
+        cf = counterfactual(self.product, e, self.order, noise)
+        self._cf_cache = (*key, cf)
+        return cf
 
     def targets(self, cf: CounterfactualSet, plan: _TargetPlan | None = None) -> torch.Tensor:
         """The fitted Q-iteration targets of every counterfactual row, flat (env, then jumps).
@@ -1180,6 +1285,7 @@ class Trainer:
             seconds=self.seconds,
             stop_reason=self.stop_reason,
             env_steps=len(self.experience) + (self.history[-1].eval_steps if self.history else 0),
+            correction=self.best_correction,
         )
 
     def state_dict(self) -> dict[str, Any]:
@@ -1209,6 +1315,11 @@ class Trainer:
             "perfect_cycles": self.perfect_cycles,
             "seconds": self.seconds,
             "stop_reason": self.stop_reason,
+            **(
+                {}
+                if self.best_correction is None
+                else {"best_correction": self.best_correction.to_plain()}
+            ),
         }
 
     def load_state_dict(self, d: dict[str, Any]) -> None:
@@ -1230,6 +1341,18 @@ class Trainer:
         self.perfect_cycles = int(d.get("perfect_cycles", 0))
         self.seconds = float(d["seconds"])
         self.stop_reason = str(d["stop_reason"])
+        p = self.product
+        self.best_correction = (
+            CellCorrection.from_plain(
+                d["best_correction"],
+                state_dim=p.env.state_dim,
+                num_q=p.num_q,
+                num_env_actions=p.num_env_actions,
+                source="checkpoint",
+            )
+            if "best_correction" in d
+            else None
+        )
 
 
 def _rng_state_to_plain(state: dict[str, Any]) -> dict[str, Any]:
@@ -1271,9 +1394,18 @@ def wilson_lower(successes: int, runs: int, z: float) -> float:
 
 
 def make_greedy(
-    nets: QNets, mask: np.ndarray, device: torch.device | str = "cpu"
+    nets: QNets,
+    mask: np.ndarray,
+    device: torch.device | str = "cpu",
+    idle: IdleRule | None = None,
+    correction: CellCorrection | None = None,
 ) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
-    """A chooser ``(s, q) -> argmax_{a: mask[q, a]} B_q(s, a)`` (ties: the lowest action)."""
+    """A chooser ``(s, q) -> argmax_{a: mask[q, a]} B_q(s, a)`` (ties: the lowest action).
+
+    With ``correction`` the values are corrected first
+    (:class:`~ltlsynth.synth.correction.CellCorrection`), then with ``idle`` the idle column
+    is ruled (:class:`~ltlsynth.synth.idle.IdleRule`).
+    """
     dev = torch.device(device)
     mask_t = torch.as_tensor(mask, device=dev)
 
@@ -1282,7 +1414,15 @@ def make_greedy(
         with torch.inference_mode():
             st = torch.as_tensor(s, dtype=torch.float32, device=dev)
             qt = torch.as_tensor(np.asarray(q, dtype=np.int64), device=dev)
-            return masked_argmax(nets.forward_grouped(st, qt), mask_t[qt]).cpu().numpy()
+            vals = nets.forward_grouped(st, qt)
+            if idle is None and correction is None:
+                return masked_argmax(vals, mask_t[qt]).cpu().numpy()
+            vals = masked_values(vals, mask_t[qt])
+            if correction is not None:
+                vals = correction.apply(vals, s, np.asarray(q))
+            if idle is not None:
+                vals = idle.apply(vals, s, np.asarray(q))
+            return vals.argmax(dim=-1).cpu().numpy()
 
     return choose
 

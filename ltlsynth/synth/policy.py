@@ -13,7 +13,10 @@ strings, lists and dicts only, so a policy file from a stranger cannot run code.
 ``automaton`` (the exact automaton as plain lists, what :func:`load_policy` rebuilds from),
 ``env`` (the environment reference), ``binding`` (AP -> env label), ``action_names``,
 ``num_env_actions``, ``action_mask`` (``bool[Q, A]``), ``algorithm`` ("lcnfq", "vq" or
-"fvi"; absent in older files: "lcnfq"), ``architecture`` (the value model's kind --
+"fvi"; absent in older files: "lcnfq"), ``idle_rule`` (only when the choice follows the
+idle rule: ``{"action": the env's idle action}``), ``correction`` (only when the kept
+choice is corrected: :meth:`~ltlsynth.synth.correction.CellCorrection.to_plain`),
+``architecture`` (the value model's kind --
 "qnets", "centroids" or "kernel", see :data:`MODELS` -- its shape and, for nets, the input
 box), ``weights`` (name -> tensor), ``config`` (the algorithm's options),
 ``history`` (one dict per cycle), ``summary``, ``provenance`` (versions of ltlsynth, torch,
@@ -46,6 +49,8 @@ import torch
 from ltlsynth._io import default_mode
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.errors import LtlsynthError, PolicyError
+from ltlsynth.synth.correction import CellCorrection
+from ltlsynth.synth.idle import IdleRule
 from ltlsynth.synth.protocol import ProductLike
 from ltlsynth.synth.qnets import QNets, masked_values
 
@@ -104,10 +109,40 @@ class Policy:
     summary: dict[str, Any] = field(default_factory=dict)
     provenance: dict[str, Any] = field(default_factory=dict)
     algorithm: str = "lcnfq"
+    #: The env's idle action when the choice follows the idle rule
+    #: (:mod:`ltlsynth.synth.idle`, LCNFQ's ``idle_choice``); None: the plain greedy choice.
+    #: A policy with the rule reads the env's labels, so it must be :meth:`bind`-ed to its
+    #: product before it acts.
+    idle_action: int | None = None
+    #: The local correction of the choice (:mod:`ltlsynth.synth.correction`) when the kept
+    #: candidate was the corrected one; None: the nets' own values.
+    correction: CellCorrection | None = None
 
     def __post_init__(self) -> None:
         self.action_mask = np.asarray(self.action_mask, dtype=bool)
         self._mask_t = torch.as_tensor(self.action_mask)
+        self._idle: IdleRule | None = None
+        if self.idle_action is not None and not 0 <= self.idle_action < self.num_env_actions:
+            raise PolicyError(
+                f"the idle action {self.idle_action} is not one of the policy's "
+                f"{self.num_env_actions} environment actions"
+            )
+
+    def bind(self, product: ProductLike) -> Policy:
+        """Attach the product the policy acts in (needed by the idle rule); return ``self``.
+
+        :class:`PolicyError` when the product's env declares another idle action than the
+        one the policy's rule was trained with.
+        """
+        if self.idle_action is not None:
+            declared = product.env.idle_action
+            if declared != self.idle_action:
+                raise PolicyError(
+                    f"the policy's choice rules the idle action {self.idle_action}, but its "
+                    f"environment declares {'none' if declared is None else declared}"
+                )
+            self._idle = IdleRule(product, self.idle_action)
+        return self
 
     @property
     def num_actions(self) -> int:
@@ -135,8 +170,20 @@ class Policy:
         qs = np.asarray(qs, dtype=np.int64)
         out = np.zeros(qs.shape[0], dtype=np.int64)
         live = qs >= 0
-        if live.any():
-            out[live] = np.argmax(self.values(np.asarray(states)[live], qs[live]), axis=1)
+        if not live.any():
+            return out
+        st, ql = np.asarray(states)[live], qs[live]
+        vals = self.values(st, ql)
+        if self.correction is not None:
+            vals = self.correction.apply(torch.as_tensor(vals), st, ql).numpy()
+        if self.idle_action is not None:
+            if self._idle is None:
+                raise PolicyError(
+                    "this policy's choice reads its environment's labels (the idle rule): "
+                    "bind it to its product first (Policy.bind)"
+                )
+            vals = self._idle.apply(torch.as_tensor(vals), st, ql).numpy()
+        out[live] = np.argmax(vals, axis=1)
         return out
 
     def act_one(self, state: np.ndarray, q: int) -> int:
@@ -170,6 +217,8 @@ class Policy:
             "num_env_actions": int(self.num_env_actions),
             "action_mask": torch.as_tensor(self.action_mask.copy()),
             "algorithm": self.algorithm,
+            **({} if self.idle_action is None else {"idle_rule": {"action": self.idle_action}}),
+            **({} if self.correction is None else {"correction": self.correction.to_plain()}),
             "architecture": arch,
             "weights": {k: v.detach().cpu().clone() for k, v in self.nets.state_dict().items()},
             "config": plain(self.config),
@@ -216,6 +265,22 @@ class Policy:
             if mask.shape != shape or automaton.num_states != shape[0]:
                 raise PolicyError(f"{source}: action mask, automaton and nets disagree in shape")
             spec = _get(d, "spec", dict, source)
+            idle_action = None
+            if "idle_rule" in d:
+                rule = _get(d, "idle_rule", dict, source)
+                act = rule.get("action")
+                if isinstance(act, bool) or not isinstance(act, int):
+                    raise PolicyError(f"{source}: the idle rule's action must be an integer")
+                idle_action = int(act)
+            correction = None
+            if "correction" in d:
+                correction = CellCorrection.from_plain(
+                    d["correction"],
+                    state_dim=int(arch["state_dim"]),
+                    num_q=int(arch["num_q"]),
+                    num_env_actions=int(d["num_env_actions"]),
+                    source=source,
+                )
             return cls(
                 nets=nets,
                 automaton=automaton,
@@ -232,6 +297,8 @@ class Policy:
                 summary=dict(d.get("summary", {})),
                 provenance=dict(_get(d, "provenance", dict, source)),
                 algorithm=algorithm,
+                idle_action=idle_action,
+                correction=correction,
             )
         except PolicyError:
             raise
@@ -252,8 +319,14 @@ def policy_from_nets(
     env_ref: str | None = None,
     seed: int = 0,
     algorithm: str = "lcnfq",
+    idle_rule: bool = False,
+    correction: CellCorrection | None = None,
 ) -> Policy:
-    """Wrap a trained value model for ``product`` as a Policy (``algorithm``: who made it)."""
+    """Wrap a trained value model for ``product`` as a Policy (``algorithm``: who made it).
+
+    With ``idle_rule`` (and an env that declares an idle action) the policy chooses by the
+    idle rule (:mod:`ltlsynth.synth.idle`); it comes bound to ``product``.
+    """
     import copy
 
     mask = np.asarray(product.action_mask(np.arange(product.num_q)), dtype=bool)
@@ -275,7 +348,9 @@ def policy_from_nets(
         summary=dict(summary or {}),
         provenance=provenance(seed),
         algorithm=algorithm,
-    )
+        idle_action=env.idle_action if idle_rule else None,
+        correction=correction,
+    ).bind(product)
 
 
 def plain(x: Any) -> Any:
