@@ -161,7 +161,7 @@ def test_a_perfect_screen_is_confirmed_on_more_runs_and_counted() -> None:
     stay = list(Landed.actions).index("stay")
     cfg = LcnfqConfig(**{**FAST.to_dict(), "test_runs": 5, "confirm_runs": 30, "seed": 1})
     tr = Trainer(p, cfg)
-    tr.greedy = lambda nets=None: lambda s, q: np.full(len(q), stay)  # type: ignore[method-assign]
+    tr.greedy = lambda nets=None, correction=None: lambda s, q: np.full(len(q), stay)  # type: ignore[method-assign]
     res = tr._evaluate()
     assert res.success.size == 35 and bool(res.success.all())
     assert res.steps == 35 * cfg.horizon
@@ -356,7 +356,7 @@ def test_confirm_stop_ends_the_confirmation_at_its_first_failed_run() -> None:
             calls[0] += 1  # the screen takes `horizon` calls; the confirmation dashes
             return np.full(len(q), stay if calls[0] <= cfg.horizon else dash)
 
-        tr.greedy = lambda nets=None, c=choose: c  # type: ignore[method-assign]
+        tr.greedy = lambda nets=None, correction=None, c=choose: c  # type: ignore[method-assign]
         outcome[flag] = tr._evaluate()
     full, cut = outcome[False], outcome[True]
     assert full.success.size == 35 and full.success[:5].all() and not full.success[5:].all()

@@ -194,12 +194,12 @@ def fit_correction(
     uniq, row = np.unique(keys, return_inverse=True)
     if uniq.size > MAX_ROWS:
         return None
-    acts = np.asarray(a, dtype=np.int64)[i_idx]
-    sums = np.zeros((uniq.size, num_env_actions))
-    cnt = np.zeros((uniq.size, num_env_actions))
+    flat_rows = row * num_env_actions + np.asarray(a, dtype=np.int64)[i_idx]
+    size = uniq.size * num_env_actions
     wk = w[k_idx, i_idx]
-    np.add.at(sums, (row, acts), wk * np.asarray(residual, dtype=np.float64)[k_idx, i_idx])
-    np.add.at(cnt, (row, acts), wk)
+    res = np.asarray(residual, dtype=np.float64)[k_idx, i_idx]
+    sums = np.bincount(flat_rows, weights=wk * res, minlength=size).reshape(-1, num_env_actions)
+    cnt = np.bincount(flat_rows, weights=wk, minlength=size).reshape(-1, num_env_actions)
     grid.keys = uniq
     with np.errstate(invalid="ignore", divide="ignore"):
         grid.values = np.where(cnt > 0, sums / (cnt + prior), 0.0).astype(np.float32)

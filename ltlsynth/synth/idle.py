@@ -52,9 +52,9 @@ def idle_codes(delta: np.ndarray, marks: np.ndarray, dead: np.ndarray, full: int
     codes = np.full(delta.shape, FITTED, dtype=np.int8)
     loop = delta == np.arange(nq)[:, None]
     ends = (delta < 0) | np.where(delta >= 0, dead[np.clip(delta, 0, None)], False)
-    codes[ends] = WORST
-    codes[loop & (marks == 0)] = WORST
     codes[loop & ((marks & full) == full)] = BEST
+    codes[loop & (marks == 0)] = WORST
+    codes[ends] = WORST  # an edge into the sink or a dead state ends the run, loop or not
     return codes
 
 
@@ -86,19 +86,30 @@ class IdleRule:
         """``vals`` ``[N, A]`` (masked: -inf at invalid actions) with the idle column ruled.
 
         WORST puts the idle action below every valid other action (it stays chosen only
-        where it is the one valid action); BEST puts it above all.
+        where it is the one valid action).  Only the rows where the idle action would win
+        read their letters (the env's labels), so a choice that rarely idles costs little.
         """
-        codes = torch.as_tensor(self.row_codes(states, qs), device=vals.device)
+        if self.use_best:
+            rows = torch.arange(vals.shape[0], device=vals.device)
+        else:
+            rows = torch.nonzero(vals.argmax(dim=-1) == self.idle).flatten()
+        if not rows.numel():
+            return vals
+        pick = rows.cpu().numpy()
+        codes = torch.as_tensor(
+            self.row_codes(np.asarray(states)[pick], np.asarray(qs)[pick]), device=vals.device
+        )
         if not bool((codes != FITTED).any()):
             return vals
         out = vals.clone()
-        col = out[:, self.idle]
+        sub = out[rows]
+        col = sub[:, self.idle]
         valid = torch.isfinite(col)
-        others = torch.cat([out[:, : self.idle], out[:, self.idle + 1 :]], dim=1)
+        others = torch.cat([sub[:, : self.idle], sub[:, self.idle + 1 :]], dim=1)
         has_other = torch.isfinite(others).any(dim=1)
         worst = (codes == WORST) & valid & has_other
         if self.use_best:
             best = (codes == BEST) & valid
             col = torch.where(best, torch.full_like(col, torch.inf), col)
-        out[:, self.idle] = torch.where(worst, torch.full_like(col, -torch.inf), col)
+        out[rows, self.idle] = torch.where(worst, torch.full_like(col, -torch.inf), col)
         return out

@@ -232,7 +232,7 @@ class LcnfqConfig:
     #: action; a loop marking every set: the best), the choice follows the automaton, not the
     #: fitted idle column (:mod:`ltlsynth.synth.idle`).  It changes the choice only (test
     #: runs and the kept policy), not collection or the fit.
-    idle_choice: bool = False
+    idle_choice: bool = True
     #: The local correction of the greedy choice (:mod:`ltlsynth.synth.correction`): the
     #: cell side of its grid in env units; None: off.  When a cycle's plain greedy policy
     #: fails one of its test runs, the corrected choice is judged on the same test runs,
@@ -242,7 +242,7 @@ class LcnfqConfig:
     correct_cell: float | None = None
     #: The correction grid's cell side in longest moves of the env, where the env declares
     #: its move length (a TOML map); None: no correction.
-    correct_cell_moves: float | None = None
+    correct_cell_moves: float | None = 1.0
     #: The correction's prior weight λ: a cell's mean residual is shrunk by ``n / (n + λ)``.
     correct_prior: float = 5.0
     #: Greedy test runs after each cycle, fresh draws every cycle (their env steps are
@@ -270,7 +270,7 @@ class LcnfqConfig:
     #: Stop when the ranking score (the Wilson lower bound of the test success) has not
     #: improved for this many cycles (once it is > 0).
     patience: int = 10
-    #: Apply ``patience`` only once the sample budget (``max_samples``) is spent.
+    #: Count for ``patience`` only the cycles with the sample budget (``max_samples``) spent.
     patience_after_budget: bool = True
     #: Stop once this many cycles' greedy policies succeeded in every test run and every
     #: confirmation run; None: off.
@@ -932,12 +932,14 @@ class Trainer:
         Policies are ranked by the Wilson lower bound of their success (``rec.score``), not
         by the raw rate: 20 of 20 is weaker evidence than 119 of 120.  A cycle counts as
         perfect when every one of its runs, the confirmation runs included, succeeded.
+        With ``patience_after_budget`` only cycles with the sample budget spent count as
+        cycles without improvement.
         """
         if rec.success_rate >= 1.0:
             self.perfect_cycles += 1
         if rec.score > self.best_success:
             self.since_improvement = 0
-        else:
+        elif self._budget_spent():
             self.since_improvement += 1
         if rec.score >= self.best_success:
             self.best_success = rec.score
@@ -945,22 +947,28 @@ class Trainer:
             self.best_nets.load_state_dict(self.nets.state_dict())
             self.best_correction = self.correction
 
+    def _budget_spent(self) -> bool:
+        """Whether the no-improvement rule may count this cycle (``patience_after_budget``)."""
+        cfg = self.config
+        return (
+            not cfg.patience_after_budget
+            or cfg.max_samples is None
+            or len(self.experience) >= cfg.max_samples
+        )
+
     def _apply_stopping_rules(self) -> None:
         """Stop on confirmed success, on no improvement, or at the cycle budget.
 
-        With ``patience_after_budget`` the no-improvement rule waits until the sample budget
-        is spent: a policy that has not been confirmed while experience can still be
-        collected is not given up on (the budget caps the samples of a hard seed; it is
+        With ``patience_after_budget`` the no-improvement rule counts only the cycles after
+        the sample budget is spent: a policy that has not been confirmed while experience can
+        still be collected is not given up on, and a partial success before the budget is
+        spent does not start the count (the budget caps the samples of a hard seed; it is
         the mean over seeds that the paper's figure compares with).
         """
         cfg = self.config
         self.cycle += 1
         done_after = cfg.stop_after_perfect
-        spent = (
-            not cfg.patience_after_budget
-            or cfg.max_samples is None
-            or len(self.experience) >= cfg.max_samples
-        )
+        spent = self._budget_spent()
         if done_after is not None and self.perfect_cycles >= done_after:
             self.stop_reason = f"every test run succeeded in {done_after} cycles"
         elif spent and self.best_success > 0 and self.since_improvement >= cfg.patience:
@@ -998,12 +1006,9 @@ class Trainer:
         with torch.inference_mode():
             st = torch.as_tensor(cf.s, dtype=torch.float32, device=self.device)
             at = torch.as_tensor(cf.a, device=self.device)[:, None]
-            pred = torch.stack(
-                [
-                    self.nets.forward(st, torch.full_like(at[:, 0], int(q))).gather(1, at)[:, 0]
-                    for q in cf.states
-                ]
-            )
+            every = self.nets.to_value(self.nets.forward_all(st))  # [Q, N, A]
+            states = torch.as_tensor(np.asarray(cf.states, dtype=np.int64), device=self.device)
+            pred = every[states].gather(2, at[None].expand(k, -1, -1))[:, :, 0]
         residual = (y - pred).double().cpu().numpy()
         return fit_correction(
             low=self.count_box[0],
