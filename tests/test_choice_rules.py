@@ -16,7 +16,7 @@ from ltlsynth.product import Product, RewardConfig
 from ltlsynth.synth.correction import CellCorrection, fit_correction
 from ltlsynth.synth.idle import BEST, FITTED, WORST, IdleRule, idle_codes
 from ltlsynth.synth.lcnfq import Trainer
-from ltlsynth.synth.policy import Policy, load_policy, policy_from_nets, save_policy
+from ltlsynth.synth.policy import load_policy, policy_from_nets, save_policy
 from tests.test_lcnfq import FAST, Bridge, bridge_product, reach_avoid
 
 
@@ -46,7 +46,9 @@ def test_idle_codes_follow_the_loop_and_its_marks(nq: int, nv: int, sets: int, d
     does not close an accepting cycle alone), or if a move to another state is ruled.
     """
     full = (1 << sets) - 1
-    delta = np.array(data.draw(st.lists(st.integers(-1, nq - 1), min_size=nq * nv, max_size=nq * nv)))
+    delta = np.array(
+        data.draw(st.lists(st.integers(-1, nq - 1), min_size=nq * nv, max_size=nq * nv))
+    )
     delta = delta.reshape(nq, nv)
     marks = np.array(data.draw(st.lists(st.integers(0, full), min_size=nq * nv, max_size=nq * nv)))
     marks = marks.reshape(nq, nv)
@@ -55,9 +57,7 @@ def test_idle_codes_follow_the_loop_and_its_marks(nq: int, nv: int, sets: int, d
     for q in range(nq):
         for v in range(nv):
             d = int(delta[q, v])
-            if d < 0 or dead[d]:
-                want = WORST
-            elif d == q and marks[q, v] == 0:
+            if d < 0 or dead[d] or (d == q and marks[q, v] == 0):
                 want = WORST
             elif d == q and marks[q, v] == full:
                 want = BEST
@@ -142,7 +142,9 @@ def test_idle_choice_never_stalls_on_the_waiting_loop() -> None:
     prior=st.sampled_from([0.0, 1.0, 5.0]),
     seed=st.integers(0, 2**32 - 1),
 )
-def test_the_correction_is_the_shrunk_mean_residual_of_each_cell(n: int, prior: float, seed: int) -> None:
+def test_the_correction_is_the_shrunk_mean_residual_of_each_cell(
+    n: int, prior: float, seed: int
+) -> None:
     """At any state of a cell, ``corr(q, a)`` is ``Σ w·res / (Σ w + λ)`` over that cell's rows
     of ``(q, a)``, and 0 for a pair with no row.  Breaks on a wrong cell index, a row
     counted in the wrong cell or action, or a shrinkage that is not n / (n + λ)."""
@@ -154,8 +156,17 @@ def test_the_correction_is_the_shrunk_mean_residual_of_each_cell(n: int, prior: 
     res = rng.normal(size=(2, n))
     w = (rng.random((2, n)) < 0.8).astype(float)
     corr = fit_correction(
-        low=low, high=high, cell=cell, num_q=3, num_env_actions=3, states=states,
-        s=s, a=a, residual=res, weight=w, prior=prior,
+        low=low,
+        high=high,
+        cell=cell,
+        num_q=3,
+        num_env_actions=3,
+        states=states,
+        s=s,
+        a=a,
+        residual=res,
+        weight=w,
+        prior=prior,
     )
     if not w.any():
         assert corr is None
@@ -179,9 +190,17 @@ def test_the_correction_is_the_shrunk_mean_residual_of_each_cell(n: int, prior: 
 
 def _correction() -> CellCorrection:
     corr = fit_correction(
-        low=np.zeros(2), high=np.array([3.0, 1.0]), cell=1.0, num_q=2, num_env_actions=3,
-        states=np.array([0, 1]), s=np.array([[0.2, 0.1], [2.5, 0.4]]), a=np.array([0, 2]),
-        residual=np.array([[-0.5, 0.25], [0.1, -0.3]]), weight=np.ones((2, 2)), prior=1.0,
+        low=np.zeros(2),
+        high=np.array([3.0, 1.0]),
+        cell=1.0,
+        num_q=2,
+        num_env_actions=3,
+        states=np.array([0, 1]),
+        s=np.array([[0.2, 0.1], [2.5, 0.4]]),
+        a=np.array([0, 2]),
+        residual=np.array([[-0.5, 0.25], [0.1, -0.3]]),
+        weight=np.ones((2, 2)),
+        prior=1.0,
     )
     assert corr is not None
     return corr

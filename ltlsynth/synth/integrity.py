@@ -283,18 +283,17 @@ def validate_policy(d: Mapping[str, Any], source: str, *, check_automaton: bool 
     empty = np.flatnonzero(~mask.numpy().any(axis=1))
     if empty.size:
         raise _fail(source, f"action_mask allows no action in automaton state {int(empty[0])}")
-    nea = d.get("num_env_actions")
-    _int(nea, source, "num_env_actions", 1, na)
+    nea = _int(d.get("num_env_actions"), source, "num_env_actions", 1, na)
     if "idle_rule" in d:
         rule = d["idle_rule"]
         if not isinstance(rule, Mapping) or set(rule) != {"action"}:
             raise _fail(source, "idle_rule must be {'action': the env's idle action}")
-        _int(rule["action"], source, "idle_rule.action", 0, int(nea) - 1)
+        _int(rule["action"], source, "idle_rule.action", 0, nea - 1)
     if "correction" in d:
         from ltlsynth.synth.correction import CellCorrection
 
         CellCorrection.from_plain(
-            d["correction"], state_dim=ns, num_q=nq, num_env_actions=int(nea), source=source
+            d["correction"], state_dim=ns, num_q=nq, num_env_actions=nea, source=source
         )
     names = d.get("action_names", [])
     if not isinstance(names, list) or (names and len(names) != na):

@@ -68,6 +68,7 @@ import torch
 
 from ltlsynth.errors import LtlsynthError
 from ltlsynth.synth import packing
+from ltlsynth.synth.correction import CellCorrection, fit_correction
 from ltlsynth.synth.experience import (
     CounterfactualSet,
     ExperienceSet,
@@ -78,7 +79,6 @@ from ltlsynth.synth.experience import (
     mask_table,
     with_idle_rows,
 )
-from ltlsynth.synth.correction import CellCorrection, fit_correction
 from ltlsynth.synth.idle import IdleRule
 from ltlsynth.synth.protocol import BoundedEnv, EnvLike, ProductLike
 from ltlsynth.synth.qnets import (
