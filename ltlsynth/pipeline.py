@@ -300,6 +300,8 @@ def summary(trainer: Trainer) -> dict[str, Any]:
         "value_s0": None if best is None else best.value_s0,
         "success_rate": None if best is None else best.success_rate,
         "best_cycle": res.best_cycle,
+        # "corrected": the kept candidate chooses by the nets plus their local correction
+        "choice": "plain" if res.correction is None else "corrected",
         # the runs the kept policy's success is over (its test runs, and its confirmation
         # runs when every test run succeeded)
         "test_runs": (best.test_count if best is not None else 0) or trainer.config.test_runs,

@@ -303,3 +303,24 @@ def test_the_trainer_keeps_the_corrected_candidate_only_when_it_wins() -> None:
     assert rivals > 0, "no cycle judged the rival: the test checks nothing"
     kept = tr.history[tr.best_cycle]
     assert (tr.best_correction is not None) == kept.corrected
+
+
+def test_the_summary_and_the_progress_line_say_when_the_choice_is_corrected() -> None:
+    """``--json``'s ``choice`` and the progress line name the corrected choice exactly when
+    the kept candidate (or the cycle's) is the corrected one.  Breaks if a user cannot tell
+    that the policy file's choice is not the nets' own argmax."""
+    from ltlsynth.cli.synth_cmd import _progress_line
+    from ltlsynth.pipeline import summary
+
+    p = bridge_product()
+    tr = Trainer(p, dataclasses.replace(FAST, seed=4, cycles=1))
+    rec = tr.step()
+    assert summary(tr)["choice"] == ("corrected" if rec.corrected else "plain")
+    tr.best_correction = _correction()
+    assert summary(tr)["choice"] == "corrected"
+    tr.best_correction = None
+    assert summary(tr)["choice"] == "plain"
+    on = dataclasses.replace(rec, corrected=True)
+    off = dataclasses.replace(rec, corrected=False)
+    assert _progress_line(on, tr.config).endswith("(corrected choice)")
+    assert "corrected" not in _progress_line(off, tr.config)

@@ -37,6 +37,7 @@ def _progress_line(rec: Any, cfg: Any) -> str:
         f"cycle {rec.cycle + 1:>3}/{cfg.cycles}  samples {rec.samples:>6}  "
         f"env steps {rec.env_steps:>7}  U(s0) {rec.value_s0:8.4f}  "
         f"greedy success {rec.success_rate:6.1%}  {rec.seconds:7.2f} s"
+        + ("  (corrected choice)" if getattr(rec, "corrected", False) else "")
     )
 
 
@@ -244,7 +245,8 @@ def _print_summary(summary: dict[str, Any], as_json: bool) -> None:
     v = summary.get("value_s0")
     s = summary.get("success_rate")
     click.echo(
-        f"best policy (iteration {summary['best_cycle'] + 1}): U(s0) = "
+        f"best policy (iteration {summary['best_cycle'] + 1}"
+        f"{', corrected choice' if summary.get('choice') == 'corrected' else ''}): U(s0) = "
         f"{'n/a' if v is None else format(v, '.4f')}, greedy success "
         f"{'n/a' if s is None else format(s, '.1%')} on {summary['test_runs']} test runs of "
         f"{summary['horizon']} steps"
@@ -271,7 +273,10 @@ PROGRESS_EPILOG = (
     "hit, discounted by the spec's discount), so it lies between 0 and 1/(1-discount) (10 at "
     "0.9) and is not a probability; 'greedy success' is the share of the cycle's fresh test "
     "runs (20, and 100 confirmation runs when all 20 succeed) in which the greedy policy hit "
-    "the accepting frontier and stayed alive. The kept policy is the cycle with the best "
+    "the accepting frontier and stayed alive; when one of the 20 fails, the corrected choice "
+    "(the nets' values plus their mean residual on the experience, per cell) is tried on the "
+    "same runs, and '(corrected choice)' marks a cycle where it did better. The kept "
+    "policy is the cycle with the best "
     "Wilson lower bound of that success, a figure on few runs: the check of "
     "'ltlsynth run' / 'ltlsynth check' (fresh runs, bounds) is the one to trust. See "
     "docs/reading-the-output.md."
