@@ -85,8 +85,7 @@ def test_the_idle_rule_changes_only_the_idle_column(vals: list[float], best: boo
     the other columns never change.  Breaks if the rule touches a move's value or lets a
     WORST idle win."""
     p = idle_product()
-    rule = IdleRule(p, 2)
-    rule.use_best = best
+    rule = IdleRule(p, 2, take_accepting_loops=best)
     v = torch.tensor(vals, dtype=torch.float64).reshape(3, 3)
     s = np.array([[0.0, 0.0], [3.0, 0.0], [3.0, 0.0]])
     q = np.array([0, 1, 0])
@@ -278,17 +277,22 @@ def test_the_trainer_keeps_the_corrected_candidate_only_when_it_wins() -> None:
     corrected choice on the same runs; it becomes the candidate only when it succeeds more
     often, both candidates' env steps are counted, and collection and fit never read it.
     Breaks if a losing rival replaces the plain choice, its steps go uncounted, or the
-    correction leaks into the nets."""
-    p = bridge_product()
-    cfg = dataclasses.replace(FAST, seed=2, correct_cell=1.0, cycles=6, stop_after_perfect=None)
+    correction or the idle rule leaks into the nets."""
+    p = idle_product()
+    cfg = dataclasses.replace(
+        FAST, seed=2, correct_cell=1.0, idle_choice=True, cycles=6, stop_after_perfect=None
+    )
     tr = Trainer(p, cfg)
-    base = Trainer(p, dataclasses.replace(cfg, correct_cell=None))
+    base = Trainer(p, dataclasses.replace(cfg, correct_cell=None))  # the idle rule only
+    bare = Trainer(p, dataclasses.replace(cfg, correct_cell=None, idle_choice=False))
     rivals = 0
     prev_t = prev_b = 0
-    while not (tr.finished or base.finished):
+    while not (tr.finished or base.finished or bare.finished):
         r, b = tr.step(), base.step()
-        for x, y in zip(tr.nets.parameters(), base.nets.parameters(), strict=True):
-            torch.testing.assert_close(x, y, rtol=0, atol=0)
+        bare.step()
+        for other in (base, bare):
+            for x, y in zip(tr.nets.parameters(), other.nets.parameters(), strict=True):
+                torch.testing.assert_close(x, y, rtol=0, atol=0)
         steps_t, steps_b = r.eval_steps - prev_t, b.eval_steps - prev_b
         prev_t, prev_b = r.eval_steps, b.eval_steps
         plain_failed = b.test_count == cfg.test_runs and b.success_rate < 1.0

@@ -61,11 +61,16 @@ def idle_codes(delta: np.ndarray, marks: np.ndarray, dead: np.ndarray, full: int
 class IdleRule:
     """The idle rule for one product: adjusts the idle column of a batch of action values."""
 
-    def __init__(self, product: ProductLike, idle: int) -> None:
+    def __init__(
+        self, product: ProductLike, idle: int, *, take_accepting_loops: bool = False
+    ) -> None:
+        """``take_accepting_loops``: also take the idle action on a loop marking every set
+        (measured and left off: the stay jitter carries runs at a region's rim out of it,
+        ``docs/lcnfq.md``)."""
         if not 0 <= idle < product.num_env_actions:
             raise ValueError(f"idle action {idle} is not an environment action")
         self.idle = int(idle)
-        self.use_best = False
+        self.use_best = take_accepting_loops
         full = (1 << max(product.automaton.num_sets, 1)) - 1
         self.codes = idle_codes(product.delta, product.marks, product.dead, full)
         self._labels = product.env.labels_batch
