@@ -227,11 +227,11 @@ class LcnfqConfig:
     support_max: bool = False
 
     # -- evaluation and stopping -------------------------------------------------------
-    #: The idle rule of the greedy choice: where the env declares an idle action and the
-    #: automaton settles its value (a loop with no marks: never better than the best other
-    #: action; a loop marking every set: the best), the choice follows the automaton, not the
-    #: fitted idle column (:mod:`ltlsynth.synth.idle`).  It changes the choice only (test
-    #: runs and the kept policy), not collection or the fit.
+    #: The idle rule of the greedy choice: where the env declares an idle action and idling
+    #: re-reads a letter that loops with no acceptance mark (or ends the run), idling is
+    #: never better than the best other action, and the choice takes that one, whatever
+    #: the fitted idle column says (:mod:`ltlsynth.synth.idle`).  It changes the choice only
+    #: (test runs and the kept policy), not collection or the fit.
     idle_choice: bool = True
     #: The local correction of the greedy choice (:mod:`ltlsynth.synth.correction`): the
     #: cell side of its grid in env units; None: off.  When a cycle's plain greedy policy
