@@ -26,20 +26,10 @@ from ltlsynth.ltl.formula import Formula, G, Or
 from ltlsynth.ltl.parser import parse
 from ltlsynth.ltl.rewrite import simplify
 from ltlsynth.testing.strategies import formulas
+from tests.storm_util import _compare, _mismatches, random_mdp
+from tests.storm_util import need_storm as _storm
 
 APS = ("a", "b", "c")
-
-try:  # Storm's side of the good-for-MDPs tests (stormpy is a test extra)
-    import stormpy  # noqa: F401
-
-    from tests.test_gfm import _compare, _mismatches, random_mdp
-except ImportError:  # pragma: no cover - without stormpy those tests skip
-    _compare = _mismatches = random_mdp = None  # type: ignore[assignment]
-
-
-def _storm() -> None:
-    if _compare is None:
-        pytest.skip("stormpy is not installed")
 
 
 def _without_widening(f: Formula | str, **options: object) -> Automaton:
