@@ -249,7 +249,8 @@ def synthesise(
             spec_path=str(spec_path),
             env_ref=spec.env_ref,
             seed=cfg.seed,
-            idle_rule=cfg.idle_choice and product.env.idle_action is not None,
+            idle_rule=trainer.idle_rule is not None,
+            stay_margin=None if trainer.idle_rule is None else trainer.idle_rule.stay_margin,
             correction=res.correction,
         )
 

@@ -85,7 +85,7 @@ def test_the_idle_rule_changes_only_the_idle_column(vals: list[float], best: boo
     the other columns never change.  Breaks if the rule touches a move's value or lets a
     WORST idle win."""
     p = idle_product()
-    rule = IdleRule(p, 2, take_accepting_loops=best)
+    rule = IdleRule(p, 2, stay_margin=0.0 if best else None)
     v = torch.tensor(vals, dtype=torch.float64).reshape(3, 3)
     s = np.array([[0.0, 0.0], [3.0, 0.0], [3.0, 0.0]])
     q = np.array([0, 1, 0])

@@ -41,6 +41,11 @@ class LabelledEnv(ABC):
     #: A learner may read the env's transition for it from any state it has seen without
     #: taking it (LCNFQ's idle rows, :func:`ltlsynth.synth.experience.with_idle_rows`).
     idle_action: int | None = None
+    #: The farthest one step of the idle action moves the state (the rover's "stay" disc
+    #: radius); 0 when it keeps the state exactly.  The idle rule keeps a margin from
+    #: every label change that this jitter could not cross within a run
+    #: (:func:`ltlsynth.synth.idle.stay_margin`).
+    idle_jitter: float = 0.0
 
     @property
     def num_actions(self) -> int:

@@ -460,6 +460,7 @@ class MapEnv(LabelledEnv):
         reach = dy.step_length if dy.step == "fixed" else dy.step_max
         idle = len(stays) > 0 and dy.stay_radius <= 0.05 * reach
         self.idle_action = int(stays[0]) if idle else None
+        self.idle_jitter = float(dy.stay_radius) if idle else 0.0
         unit = np.where(norms[:, None] > 0, dirs / np.where(norms > 0, norms, 1)[:, None], 0.0)
         self._unit = np.ascontiguousarray(unit)
         self._hi = np.array([spec.width, spec.height])

@@ -11,12 +11,22 @@ exactly, whatever a fitted net says:
   ``V(s) > 0``.  The rule takes the best other action;
 * **a loop that marks every acceptance set**: every idle step is an accepting-frontier hit,
   so ``Q(s, idle) = r_p / (1 - γ)``, the largest value any action can have.  Idling is
-  optimal, and the rule takes it;
+  optimal, and the rule takes it, with a *stay margin* (below);
 * a letter on which ``q`` has no edge, or an edge into a dead state, ends the run
   (value 0): the rule takes the best other action.
 
 Everywhere else (the letter moves ``q`` elsewhere, or the loop marks only some sets of a
 generalised condition) the idle action keeps its fitted value.
+
+The stay margin.  An idle step moves the state by up to the env's jitter
+(:attr:`ltlsynth.envs.base.LabelledEnv.idle_jitter`, 0.02 km on the Mars maps), and many
+idle steps add up to a random walk: taken at a region's rim, the idle action carries a run
+out of it (traced on Mars Experiment 1: seed 0 fell from 100 % to 92 %, its runs leaving
+target 2 after 40-186 steps).  So the rule takes the idle action on an accepting loop only
+where the letter is the same at every probe point within :func:`stay_margin` of ``s`` (two
+rings of axis and diagonal directions): four standard deviations of the walk's drift over
+the horizon, past which a run of idle steps crosses with probability below 1e-4.  Nearer
+a label change the fitted values choose, as they do without the rule.
 
 Why at the choice and not in the fit: a fitted net extrapolates the idle column where the
 data hold no idle row, and greedy runs then stall on an overvalued "stay" (traced on Mars
@@ -27,12 +37,14 @@ other value too; the rule changes the choice only where the automaton settles th
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import torch
 
 from ltlsynth.synth.protocol import ProductLike
 
-__all__ = ["BEST", "FITTED", "WORST", "IdleRule", "idle_codes"]
+__all__ = ["BEST", "FITTED", "WORST", "IdleRule", "idle_codes", "probe_offsets", "stay_margin"]
 
 #: Codes of :func:`idle_codes`: keep the fitted value, never idle, always idle.
 FITTED, WORST, BEST = 0, -1, 1
@@ -58,63 +70,139 @@ def idle_codes(delta: np.ndarray, marks: np.ndarray, dead: np.ndarray, full: int
     return codes
 
 
+def stay_margin(jitter: float, horizon: int) -> float:
+    """How far from a label change the idle action may be taken on an accepting loop.
+
+    One idle step moves the state to a uniform point of the disc of radius ``jitter``, so
+    each coordinate moves with variance ``jitter² / 4``; after ``horizon`` steps the drift
+    along any line has standard deviation ``jitter·√horizon / 2``, and the margin is four
+    of those.  On Mars (0.02 km, 300 steps) that is 0.69 km, beside targets of 9.56 km.
+    """
+    if not (math.isfinite(jitter) and jitter >= 0):
+        raise ValueError(f"the idle jitter must be a finite number >= 0, got {jitter!r}")
+    if horizon < 0:
+        raise ValueError(f"the horizon must be >= 0, got {horizon}")
+    return 2.0 * float(jitter) * math.sqrt(horizon)
+
+
+def probe_offsets(dim: int, margin: float) -> np.ndarray:
+    """``float[P, dim]``: the points, relative to ``s``, where the stay margin reads labels.
+
+    The axis directions and, up to 4 dimensions, the pairwise diagonals, each at the
+    margin and at half of it (two rings, so a region thinner than the margin that crosses
+    the ring between two directions is still seen from the inner one).
+    """
+    eye = np.eye(dim)
+    dirs = [eye, -eye]
+    if dim <= 4:
+        for i in range(dim):
+            for j in range(i + 1, dim):
+                for si in (1.0, -1.0):
+                    for sj in (1.0, -1.0):
+                        d = np.zeros(dim)
+                        d[i], d[j] = si / math.sqrt(2.0), sj / math.sqrt(2.0)
+                        dirs.append(d[None, :])
+    unit = np.concatenate(dirs, axis=0)
+    return np.concatenate([unit * margin, unit * (margin / 2.0)], axis=0)
+
+
 class IdleRule:
     """The idle rule for one product: adjusts the idle column of a batch of action values."""
 
     def __init__(
-        self, product: ProductLike, idle: int, *, take_accepting_loops: bool = False
+        self, product: ProductLike, idle: int, *, stay_margin: float | None = None
     ) -> None:
-        """``take_accepting_loops``: also take the idle action on a loop marking every set
-        (measured and left off: the stay jitter carries runs at a region's rim out of it,
-        ``docs/lcnfq.md``)."""
+        """``stay_margin``: also take the idle action on a loop marking every set, where the
+        letter is the same at every probe point this close (:func:`stay_margin`); None: the
+        fitted values choose there."""
         if not 0 <= idle < product.num_env_actions:
             raise ValueError(f"idle action {idle} is not an environment action")
+        if stay_margin is not None and not (math.isfinite(stay_margin) and stay_margin >= 0):
+            raise ValueError(f"the stay margin must be a finite number >= 0, got {stay_margin!r}")
         self.idle = int(idle)
-        self.use_best = take_accepting_loops
+        self.stay_margin = None if stay_margin is None else float(stay_margin)
         full = (1 << max(product.automaton.num_sets, 1)) - 1
         self.codes = idle_codes(product.delta, product.marks, product.dead, full)
+        #: The automaton states where some letter's idle loop marks every set.
+        self.best_q = (self.codes == BEST).any(axis=1)
         self._labels = product.env.labels_batch
         self._letters = product.labels_to_valuation
+        self._probes = (
+            None
+            if self.stay_margin is None
+            else probe_offsets(int(product.env.state_dim), self.stay_margin)
+        )
 
     @classmethod
-    def of(cls, product: ProductLike) -> IdleRule | None:
-        """The rule for ``product``'s env, or None when the env declares no idle action."""
-        idle = product.env.idle_action
-        return None if idle is None else cls(product, int(idle))
+    def of(cls, product: ProductLike, horizon: int | None = None) -> IdleRule | None:
+        """The rule for ``product``'s env, or None when the env declares no idle action.
+
+        With ``horizon`` the rule also takes the idle action on accepting loops, at the
+        :func:`stay_margin` of the env's ``idle_jitter`` over that many steps.
+        """
+        env = product.env
+        if env.idle_action is None:
+            return None
+        margin = (
+            None
+            if horizon is None
+            else stay_margin(float(getattr(env, "idle_jitter", 0.0)), int(horizon))
+        )
+        return cls(product, int(env.idle_action), stay_margin=margin)
+
+    def letters(self, states: np.ndarray) -> np.ndarray:
+        """The letter (valuation index) of each state."""
+        return np.asarray(self._letters(self._labels(np.asarray(states))), dtype=np.int64)
 
     def row_codes(self, states: np.ndarray, qs: np.ndarray) -> np.ndarray:
-        """The code of idling at each ``(s, q)`` (``q >= 0``)."""
-        letters = np.asarray(self._letters(self._labels(np.asarray(states))), dtype=np.int64)
-        return self.codes[np.asarray(qs, dtype=np.int64), letters]
+        """The code of idling at each ``(s, q)`` (``q >= 0``), the stay margin applied.
+
+        With a stay margin, a BEST row whose letter changes at one of its probe points is
+        FITTED.  (Without one, :meth:`apply` leaves BEST rows to the fitted values.)
+        """
+        states = np.asarray(states, dtype=np.float64)
+        letters = self.letters(states)
+        codes = self.codes[np.asarray(qs, dtype=np.int64), letters]
+        if self._probes is None:
+            return codes
+        best = np.flatnonzero(codes == BEST)
+        if best.size and self.stay_margin:
+            pts = states[best][:, None, :] + self._probes[None, :, :]
+            near = self.letters(pts.reshape(-1, states.shape[1])).reshape(best.size, -1)
+            moved = (near != letters[best][:, None]).any(axis=1)
+            codes[best[moved]] = FITTED
+        return codes
 
     def apply(self, vals: torch.Tensor, states: np.ndarray, qs: np.ndarray) -> torch.Tensor:
         """``vals`` ``[N, A]`` (masked: -inf at invalid actions) with the idle column ruled.
 
         WORST puts the idle action below every valid other action (it stays chosen only
-        where it is the one valid action).  Only the rows where the idle action would win
-        read their letters (the env's labels), so a choice that rarely idles costs little.
+        where it is the one valid action); BEST puts it above every other.  Only the rows
+        where the idle action would win, and with a stay margin the rows in a state with an
+        accepting idle loop, read their letters (the env's labels), so a choice that rarely
+        idles costs little.
         """
-        if self.use_best:
-            rows = torch.arange(vals.shape[0], device=vals.device)
-        else:
-            rows = torch.nonzero(vals.argmax(dim=-1) == self.idle).flatten()
-        if not rows.numel():
+        qs = np.asarray(qs, dtype=np.int64)
+        wins = (vals.argmax(dim=-1) == self.idle).cpu().numpy()
+        if self._probes is not None:
+            wins = wins | self.best_q[qs]
+        pick = np.flatnonzero(wins)
+        if not pick.size:
             return vals
-        pick = rows.cpu().numpy()
         codes = torch.as_tensor(
-            self.row_codes(np.asarray(states)[pick], np.asarray(qs)[pick]), device=vals.device
+            self.row_codes(np.asarray(states)[pick], qs[pick]), device=vals.device
         )
         if not bool((codes != FITTED).any()):
             return vals
+        rows = torch.as_tensor(pick, device=vals.device)
         out = vals.clone()
         sub = out[rows]
         col = sub[:, self.idle]
         valid = torch.isfinite(col)
         others = torch.cat([sub[:, : self.idle], sub[:, self.idle + 1 :]], dim=1)
         has_other = torch.isfinite(others).any(dim=1)
+        if self._probes is not None:
+            col = torch.where((codes == BEST) & valid, torch.full_like(col, torch.inf), col)
         worst = (codes == WORST) & valid & has_other
-        if self.use_best:
-            best = (codes == BEST) & valid
-            col = torch.where(best, torch.full_like(col, torch.inf), col)
         out[rows, self.idle] = torch.where(worst, torch.full_like(col, -torch.inf), col)
         return out

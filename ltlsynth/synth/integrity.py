@@ -286,9 +286,24 @@ def validate_policy(d: Mapping[str, Any], source: str, *, check_automaton: bool 
     nea = _int(d.get("num_env_actions"), source, "num_env_actions", 1, na)
     if "idle_rule" in d:
         rule = d["idle_rule"]
-        if not isinstance(rule, Mapping) or set(rule) != {"action"}:
-            raise _fail(source, "idle_rule must be {'action': the env's idle action}")
+        if (
+            not isinstance(rule, Mapping)
+            or "action" not in rule
+            or set(rule) - {"action", "stay_margin"}
+        ):
+            raise _fail(
+                source,
+                "idle_rule must be {'action': the env's idle action[, 'stay_margin': km]}",
+            )
         _int(rule["action"], source, "idle_rule.action", 0, nea - 1)
+        if "stay_margin" in rule:
+            m = rule["stay_margin"]
+            if (
+                isinstance(m, bool)
+                or not isinstance(m, (int, float))
+                or not (math.isfinite(m) and m >= 0)
+            ):
+                raise _fail(source, "idle_rule.stay_margin must be a finite number >= 0")
     if "correction" in d:
         from ltlsynth.synth.correction import CellCorrection
 

@@ -233,6 +233,11 @@ class LcnfqConfig:
     #: the fitted idle column says (:mod:`ltlsynth.synth.idle`).  It changes the choice only
     #: (test runs and the kept policy), not collection or the fit.
     idle_choice: bool = True
+    #: With ``idle_choice``: also take the idle action on a loop that marks every
+    #: acceptance set (staying there is optimal by the Bellman equation), except within the
+    #: stay margin of a label change (:func:`ltlsynth.synth.idle.stay_margin`: the idle
+    #: jitter's drift over ``horizon`` steps), where the fitted values choose.
+    idle_stay: bool = True
     #: The local correction of the greedy choice (:mod:`ltlsynth.synth.correction`): the
     #: cell side of its grid in env units; None: off.  When a cycle's plain greedy policy
     #: fails one of its test runs, the corrected choice is judged on the same test runs,
@@ -787,7 +792,9 @@ class Trainer:
         self.dead_t = torch.as_tensor(np.asarray(p.dead, dtype=bool), device=self.device)
         self.order = [int(q) for q in p.backward_order()]
         self.fitter: FitStrategy = FIT_STRATEGIES[cfg.fit]()
-        self.idle_rule = IdleRule.of(p) if cfg.idle_choice else None
+        self.idle_rule = (
+            IdleRule.of(p, cfg.horizon if cfg.idle_stay else None) if cfg.idle_choice else None
+        )
         #: This cycle's candidate correction, and the kept candidate's.
         self.correction: CellCorrection | None = None
         self.best_correction: CellCorrection | None = None

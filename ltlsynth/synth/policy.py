@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import contextlib
 import datetime as _dt
+import math
 import os
 import pickle
 import platform
@@ -114,6 +115,10 @@ class Policy:
     #: A policy with the rule reads the env's labels, so it must be :meth:`bind`-ed to its
     #: product before it acts.
     idle_action: int | None = None
+    #: With the idle rule: its stay margin (:func:`ltlsynth.synth.idle.stay_margin`), within
+    #: which of a label change the choice does not take the idle action on an accepting
+    #: loop; None: the rule leaves accepting loops to the fitted values.
+    idle_stay_margin: float | None = None
     #: The local correction of the choice (:mod:`ltlsynth.synth.correction`) when the kept
     #: candidate was the corrected one; None: the nets' own values.
     correction: CellCorrection | None = None
@@ -126,6 +131,12 @@ class Policy:
             raise PolicyError(
                 f"the idle action {self.idle_action} is not one of the policy's "
                 f"{self.num_env_actions} environment actions"
+            )
+        m = self.idle_stay_margin
+        if m is not None and (self.idle_action is None or not (math.isfinite(m) and m >= 0)):
+            raise PolicyError(
+                f"the idle rule's stay margin must be a finite number >= 0 with an idle "
+                f"action, got {m!r}"
             )
 
     def bind(self, product: ProductLike) -> Policy:
@@ -141,7 +152,7 @@ class Policy:
                     f"the policy's choice rules the idle action {self.idle_action}, but its "
                     f"environment declares {'none' if declared is None else declared}"
                 )
-            self._idle = IdleRule(product, self.idle_action)
+            self._idle = IdleRule(product, self.idle_action, stay_margin=self.idle_stay_margin)
         return self
 
     @property
@@ -193,6 +204,12 @@ class Policy:
     def __call__(self, states: np.ndarray, qs: np.ndarray) -> np.ndarray:
         return self.act(states, qs)
 
+    def _idle_rule_plain(self) -> dict[str, Any]:
+        rule: dict[str, Any] = {"action": self.idle_action}
+        if self.idle_stay_margin is not None:
+            rule["stay_margin"] = float(self.idle_stay_margin)
+        return rule
+
     def to_dict(self) -> dict[str, Any]:
         """The ``policy.pt`` dict (see the module docstring)."""
         if isinstance(self.nets, QNets):
@@ -217,7 +234,7 @@ class Policy:
             "num_env_actions": int(self.num_env_actions),
             "action_mask": torch.as_tensor(self.action_mask.copy()),
             "algorithm": self.algorithm,
-            **({} if self.idle_action is None else {"idle_rule": {"action": self.idle_action}}),
+            **({} if self.idle_action is None else {"idle_rule": self._idle_rule_plain()}),
             **({} if self.correction is None else {"correction": self.correction.to_plain()}),
             "architecture": arch,
             "weights": {k: v.detach().cpu().clone() for k, v in self.nets.state_dict().items()},
@@ -265,13 +282,18 @@ class Policy:
             if mask.shape != shape or automaton.num_states != shape[0]:
                 raise PolicyError(f"{source}: action mask, automaton and nets disagree in shape")
             spec = _get(d, "spec", dict, source)
-            idle_action = None
+            idle_action, stay_margin = None, None
             if "idle_rule" in d:
                 rule = _get(d, "idle_rule", dict, source)
                 act = rule.get("action")
                 if isinstance(act, bool) or not isinstance(act, int):
                     raise PolicyError(f"{source}: the idle rule's action must be an integer")
                 idle_action = int(act)
+                if "stay_margin" in rule:
+                    m = rule["stay_margin"]
+                    if isinstance(m, bool) or not isinstance(m, (int, float)):
+                        raise PolicyError(f"{source}: the idle rule's stay margin must be a number")
+                    stay_margin = float(m)
             correction = None
             if "correction" in d:
                 correction = CellCorrection.from_plain(
@@ -298,6 +320,7 @@ class Policy:
                 provenance=dict(_get(d, "provenance", dict, source)),
                 algorithm=algorithm,
                 idle_action=idle_action,
+                idle_stay_margin=stay_margin,
                 correction=correction,
             )
         except PolicyError:
@@ -321,11 +344,13 @@ def policy_from_nets(
     algorithm: str = "lcnfq",
     idle_rule: bool = False,
     correction: CellCorrection | None = None,
+    stay_margin: float | None = None,
 ) -> Policy:
     """Wrap a trained value model for ``product`` as a Policy (``algorithm``: who made it).
 
     With ``idle_rule`` (and an env that declares an idle action) the policy chooses by the
-    idle rule (:mod:`ltlsynth.synth.idle`); it comes bound to ``product``.
+    idle rule (:mod:`ltlsynth.synth.idle`), with ``stay_margin`` on accepting loops; it comes
+    bound to ``product``.
     """
     import copy
 
@@ -349,6 +374,7 @@ def policy_from_nets(
         provenance=provenance(seed),
         algorithm=algorithm,
         idle_action=env.idle_action if idle_rule else None,
+        idle_stay_margin=stay_margin if idle_rule and env.idle_action is not None else None,
         correction=correction,
     ).bind(product)
 
