@@ -14,7 +14,9 @@ from hypothesis import strategies as st
 from ltlsynth.errors import PolicyError
 from ltlsynth.product import Product, RewardConfig
 from ltlsynth.synth.correction import CellCorrection, fit_correction
-from ltlsynth.synth.idle import BEST, FITTED, WORST, IdleRule, idle_codes
+from ltlsynth.envs.mars import melas
+from ltlsynth.synth.idle import BEST, FITTED, WORST, IdleRule, idle_codes, stay_margin
+from ltlsynth.synth.integrity import validate_policy
 from ltlsynth.synth.lcnfq import Trainer
 from ltlsynth.synth.policy import load_policy, policy_from_nets, save_policy
 from tests.test_lcnfq import FAST, Bridge, bridge_product, reach_avoid
@@ -97,6 +99,82 @@ def test_the_idle_rule_changes_only_the_idle_column(vals: list[float], best: boo
         assert int(out[1].argmax()) == 2
     else:
         torch.testing.assert_close(out[1], v[1])
+
+
+@settings(max_examples=80, deadline=None)
+@given(x=st.floats(3.0, 6.0), margin=st.floats(0.0, 1.0))
+def test_the_stay_margin_takes_the_idle_action_only_clear_of_every_label_change(
+    x: float, margin: float
+) -> None:
+    """On the bridge, idling at ``(x, 0)`` in q1 (on t) loops marked.  With a stay margin
+    it is BEST exactly where ``x - margin >= 3`` (t does not end within the margin) and
+    ``margin < 0.5`` (u does not begin within it), else FITTED.  Breaks if the probes miss a
+    direction, or the margin is ignored (a run at a region's rim idles out of it)."""
+    rule = IdleRule(idle_product(), 2, stay_margin=margin)
+    code = int(rule.row_codes(np.array([[x, 0.0]]), np.array([1]))[0])
+    assert code == (BEST if x - margin >= 3.0 and margin < 0.5 else FITTED)
+    v = torch.tensor([[1.0, 2.0, 0.0]], dtype=torch.float64)  # "dash" valued highest
+    chosen = int(rule.apply(v, np.array([[x, 0.0]]), np.array([1])).argmax())
+    assert chosen == (2 if code == BEST else 1)
+
+
+def test_the_stay_margin_holds_the_rovers_idle_drift_over_the_horizon() -> None:
+    """2000 rovers idle 300 steps at Melas's target 2; the walk of the stay jitter leaves
+    the disc of radius :func:`stay_margin` around its start (checked along both axes and
+    the diagonals, as the probes are) in at most 2 runs (expected: 0.3).  Breaks if the
+    margin is computed from the jitter wrongly (e.g. without the square root's factor)."""
+    env = melas()
+    assert env.idle_action is not None and env.idle_jitter == pytest.approx(0.02)
+    m = stay_margin(env.idle_jitter, 300)
+    assert m == pytest.approx(2 * 0.02 * np.sqrt(300))
+    rng = np.random.default_rng(7)
+    start = np.array([[300.0, 150.0]])
+    s = np.repeat(start, 2000, axis=0)
+    stay = np.full(2000, env.idle_action)
+    dirs = np.array([[1, 0], [0, 1], [1, 1], [1, -1]]) / np.array([[1], [1], [2**0.5], [2**0.5]])
+    far = np.zeros(2000, dtype=bool)
+    for _ in range(300):
+        s = env.step_batch(s, stay, rng)
+        far |= (np.abs((s - start) @ dirs.T) > m).any(axis=1)
+    assert int(far.sum()) <= 2
+    with pytest.raises(ValueError, match="jitter"):
+        stay_margin(float("nan"), 300)
+
+
+def _idle_policy_dict(margin) -> dict:
+    p = idle_product()
+    tr = Trainer(p, dataclasses.replace(FAST, seed=3))
+    d = policy_from_nets(tr.nets, p, idle_rule=True, stay_margin=0.25).to_dict()
+    d["idle_rule"] = dict(d["idle_rule"], stay_margin=margin)
+    return d
+
+
+def test_the_stay_margin_survives_the_policy_file_and_a_bad_one_is_refused(tmp_path) -> None:
+    """The file keeps the margin (the bound policy idles on t clear of it, moves within it);
+    a margin that is negative, not finite, or not a number is refused by the loader and by
+    ``validate_policy``.  Breaks if the margin is dropped on save (the loaded policy would
+    choose differently from the trained one) or a hostile value reaches the rule."""
+    p = idle_product()
+    tr = Trainer(p, dataclasses.replace(FAST, seed=3))
+    with torch.no_grad():
+        tr.nets.b2[1, 2] = -1e3  # the fitted "stay" in q1 is worst
+    pol = policy_from_nets(tr.nets, p, idle_rule=True, stay_margin=0.25)
+    path = tmp_path / "p.pt"
+    save_policy(pol, path)
+    back = load_policy(path).bind(p)
+    assert back.idle_stay_margin == 0.25
+    s, q = np.array([[3.5, 0.0], [3.1, 0.0]]), np.array([1, 1])
+    acts = back.act(s, q)
+    assert acts[0] == 2 and acts[1] != 2
+    np.testing.assert_array_equal(acts, pol.act(s, q))
+    for bad in (-1.0, float("nan"), float("inf"), "far", True):
+        d = _idle_policy_dict(bad)
+        with pytest.raises(PolicyError, match="stay.margin"):
+            validate_policy(d, "x", check_automaton=False)
+        with pytest.raises(PolicyError, match="stay margin"):
+            type(pol).from_dict(d, "x")
+    with pytest.raises(PolicyError, match="stay margin"):
+        dataclasses.replace(pol, idle_action=None)
 
 
 def test_a_policy_with_the_idle_rule_refuses_to_act_unbound_and_survives_its_file(tmp_path) -> None:
