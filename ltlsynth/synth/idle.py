@@ -161,16 +161,20 @@ class IdleRule:
         FITTED.  (Without one, :meth:`apply` leaves BEST rows to the fitted values.)
         """
         states = np.asarray(states, dtype=np.float64)
-        letters = self.letters(states)
-        codes = self.codes[np.asarray(qs, dtype=np.int64), letters]
-        if self._probes is None:
-            return codes
-        best = np.flatnonzero(codes == BEST)
-        if best.size and self.stay_margin:
-            pts = states[best][:, None, :] + self._probes[None, :, :]
-            near = self.letters(pts.reshape(-1, states.shape[1])).reshape(best.size, -1)
-            moved = (near != letters[best][:, None]).any(axis=1)
-            codes[best[moved]] = FITTED
+        qs = np.asarray(qs, dtype=np.int64)
+        if self._probes is None or not self.stay_margin:
+            return self.codes[qs, self.letters(states)]
+        # one labelling call: the states, then the probes of the rows whose automaton state
+        # has an accepting idle loop
+        near_rows = np.flatnonzero(self.best_q[qs])
+        n, k = states.shape[0], self._probes.shape[0]
+        pts = states[near_rows][:, None, :] + self._probes[None, :, :]
+        all_letters = self.letters(np.concatenate([states, pts.reshape(-1, states.shape[1])]))
+        letters = all_letters[:n]
+        codes = self.codes[qs, letters]
+        near = all_letters[n:].reshape(near_rows.size, k)
+        moved = near_rows[(near != letters[near_rows][:, None]).any(axis=1)]
+        codes[moved[codes[moved] == BEST]] = FITTED
         return codes
 
     def apply(self, vals: torch.Tensor, states: np.ndarray, qs: np.ndarray) -> torch.Tensor:

@@ -14,8 +14,10 @@ strings, lists and dicts only, so a policy file from a stranger cannot run code.
 ``env`` (the environment reference), ``binding`` (AP -> env label), ``action_names``,
 ``num_env_actions``, ``action_mask`` (``bool[Q, A]``), ``algorithm`` ("lcnfq", "vq" or
 "fvi"; absent in older files: "lcnfq"), ``idle_rule`` (only when the choice follows the
-idle rule: ``{"action": the env's idle action}``), ``correction`` (only when the kept
-choice is corrected: :meth:`~ltlsynth.synth.correction.CellCorrection.to_plain`),
+idle rule: ``{"action": the env's idle action, "stay_margin": how near a label change it
+does not idle on an accepting loop}``; older files have no margin, and their rule leaves
+accepting loops to the fitted values), ``correction`` (only when the kept choice is
+corrected: :meth:`~ltlsynth.synth.correction.CellCorrection.to_plain`),
 ``architecture`` (the value model's kind --
 "qnets", "centroids" or "kernel", see :data:`MODELS` -- its shape and, for nets, the input
 box), ``weights`` (name -> tensor), ``config`` (the algorithm's options),
