@@ -303,9 +303,11 @@ def summary(trainer: Trainer) -> dict[str, Any]:
         "best_cycle": res.best_cycle,
         # "corrected": the kept candidate chooses by the nets plus their local correction
         "choice": "plain" if res.correction is None else "corrected",
-        # the runs the kept policy's success is over (its test runs, and its confirmation
-        # runs when every test run succeeded)
+        # the runs the kept policy's success is over (its test runs, its confirmation runs
+        # when every test run succeeded, and its exam when every one of those did)
         "test_runs": (best.test_count if best is not None else 0) or trainer.config.test_runs,
+        # of which the exam at the stop (LcnfqConfig.exam_runs): 0 when it took none
+        "exam_runs": 0 if best is None else best.exam_runs,
         "horizon": trainer.config.horizon,
         "stop_reason": res.stop_reason,
         "seed": trainer.config.seed,

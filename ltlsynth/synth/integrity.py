@@ -394,6 +394,24 @@ def validate_checkpoint(d: Mapping[str, Any], source: str) -> None:
             raise _fail(source, f"trainer.{key} must be a finite number >= 0, not {v!r}")
     if not isinstance(tr.get("history"), list) or not isinstance(tr.get("stop_reason"), str):
         raise _fail(source, "trainer.history must be a list and trainer.stop_reason a string")
+    pool = tr.get("pool", [])
+    if not isinstance(pool, list) or len(pool) > 64:
+        raise _fail(source, "trainer.pool must be a list of at most 64 candidates")
+    for i, entry in enumerate(pool):
+        if not isinstance(entry, Mapping) or set(entry) - {"cycle", "nets", "correction"}:
+            raise _fail(source, f"trainer.pool[{i}] must be {{'cycle', 'nets'[, 'correction']}}")
+        _int(entry.get("cycle"), source, f"trainer.pool[{i}].cycle", 0, 10**9)
+        _weights(entry.get("nets"), arch, source, f"trainer.pool[{i}].nets")
+        if "correction" in entry:
+            from ltlsynth.synth.correction import CellCorrection
+
+            CellCorrection.from_plain(
+                entry["correction"],
+                state_dim=int(arch["state_dim"]),
+                num_q=int(arch["num_q"]),
+                num_env_actions=int(pol["num_env_actions"]),
+                source=f"{source} (trainer.pool[{i}].correction)",
+            )
     if not isinstance(tr.get("rng"), Mapping):
         raise _fail(source, "trainer.rng must be a dict (a numpy generator state)")
     ex = tr.get("experience")

@@ -116,12 +116,17 @@ STREAMS: dict[str, int] = {
     "train": 0,
     "test": 1,  # the trainer's greedy test runs after each cycle (fresh each cycle)
     "confirm": 3,  # the confirmation runs of a cycle whose test runs all succeeded
+    "exam": 6,  # the kept candidate's exam when training stops (``exam_runs``)
     "twin": 4,  # the initial weights of the twin nets (``twin``)
     "evaluate": 2,  # pipeline.evaluate's Monte Carlo runs
     "reward_noise": 5,  # the random reward term of counterfactual rows (per cycle)
     "probe": 7,  # start states that scale the inputs of an env without declared bounds
     "fresh": 12345,  # the benchmarks' fresh test runs of a finished policy
 }
+
+
+#: How many of the best cycles' nets the trainer keeps for the exam at the stop.
+EXAM_POOL = 4
 
 
 def stream(seed: int, name: str, *more: int) -> np.random.Generator:
@@ -263,6 +268,14 @@ class LcnfqConfig:
     #: 0-39 it keeps the same policy as the full confirmation, for 3-5 % fewer env steps
     #: (``benchmarks/lcnfq_confirm_stop.py``, ``docs/lcnfq.md``).
     confirm_stop: bool = True
+    #: When training stops, the candidate about to be kept, if every run it was judged on
+    #: succeeded, is judged on this many more fresh runs (stopped at the first that enters
+    #: the sink, with ``confirm_stop``).  If one fails, its evidence counts the failure and
+    #: the next best candidate is examined, up to three times.  Kept by the most evidence
+    #: among several perfect-looking cycles, a candidate is biased towards lucky runs (the
+    #: winner's curse): on Exp 1 seed 87 the kept cycle had passed 120 of 120 and succeeds
+    #: in 97 % of fresh runs (``docs/lcnfq.md``).  None: no exam.
+    exam_runs: int | None = 100
     #: The one-sided normal quantile of the Wilson lower bound that ranks the cycles'
     #: policies by their test evidence (1.645: 95 %).
     confidence_z: float = 1.645
@@ -327,6 +340,7 @@ class LcnfqConfig:
             (self.rprop_lr > 0, "rprop_lr must be > 0"),
             (self.test_runs >= 1, "test_runs must be >= 1"),
             (self.confirm_runs is None or self.confirm_runs >= 1, "confirm_runs must be >= 1"),
+            (self.exam_runs is None or self.exam_runs >= 1, "exam_runs must be >= 1"),
             (self.confidence_z >= 0, "confidence_z must be >= 0"),
             (self.test_horizon is None or self.test_horizon >= 1, "test_horizon must be >= 1"),
             (self.cycles >= 1, "cycles must be >= 1"),
@@ -397,6 +411,10 @@ class CycleRecord:
     score: float = 0.0
     #: Whether the cycle's candidate is the corrected choice (``LcnfqConfig.correct_cell``).
     corrected: bool = False
+    #: Runs of the exam at the stop (``LcnfqConfig.exam_runs``) that this cycle's candidate
+    #: took; they are counted in ``test_count``, ``success_rate`` and ``score``, and their
+    #: env steps in the last cycle's ``eval_steps``.
+    exam_runs: int = 0
 
     def to_dict(self) -> dict[str, float | int]:
         """A plain dict for the training history."""
@@ -739,6 +757,11 @@ class Trainer:
     perfect_cycles: int = 0
     seconds: float = 0.0
     stop_reason: str = ""
+    #: The nets and correction of the :data:`EXAM_POOL` best cycles by score (the later on
+    #: ties), the candidates that the exam at the stop may keep.
+    pool: dict[int, tuple[dict[str, torch.Tensor], CellCorrection | None]] = field(
+        default_factory=dict
+    )
 
     def __post_init__(self) -> None:
         p, cfg = self.product, self.config
@@ -828,7 +851,7 @@ class Trainer:
         rec = self._record(eps, loss, res, time.perf_counter() - t0)
         self._keep_best(rec)
         self._apply_stopping_rules()
-        return rec
+        return self.history[-1]  # the exam at the stop may have added env steps
 
     def _evaluate(self) -> RolloutResult:
         """Judge the greedy policy on fresh test runs, confirming a perfect-looking one.
@@ -953,6 +976,14 @@ class Trainer:
             self.best_cycle = rec.cycle
             self.best_nets.load_state_dict(self.nets.state_dict())
             self.best_correction = self.correction
+        if self.config.exam_runs is not None:
+            self.pool[rec.cycle] = (
+                {k: v.detach().clone() for k, v in self.nets.state_dict().items()},
+                self.correction,
+            )
+            by_cycle = {r.cycle: r for r in self.history}
+            while len(self.pool) > EXAM_POOL:
+                del self.pool[min(self.pool, key=lambda c: (by_cycle[c].score, c))]
 
     def _budget_spent(self) -> bool:
         """Whether the no-improvement rule may count this cycle (``patience_after_budget``)."""
@@ -982,6 +1013,71 @@ class Trainer:
             self.stop_reason = f"no improvement for {cfg.patience} cycles"
         elif self.cycle >= cfg.cycles:
             self.stop_reason = f"cycle budget ({cfg.cycles})"
+        if self.stop_reason:
+            self._exam()
+
+    def _exam(self) -> None:
+        """Judge the candidate about to be kept on ``exam_runs`` more fresh runs.
+
+        Only a candidate that succeeded in every run it was judged on takes the exam: its
+        record counts the exam's runs (``CycleRecord.exam_runs``), and when one fails, the
+        best candidate is chosen again, from the pool, and examined in turn.  At most
+        ``len(pool) - 1`` demotions, so the best cycle by score is always in the pool (a
+        cycle left out of it ranked below every cycle in it, and only examined cycles lose
+        score).  Training stops all the same: an exam changes which candidate is kept, not
+        when training ends.
+        """
+        cfg = self.config
+        if cfg.exam_runs is None or not self.pool:
+            return
+        t0 = time.perf_counter()
+        index = {r.cycle: i for i, r in enumerate(self.history)}
+        exams = len(self.pool) - (1 if len(self.history) > len(self.pool) else 0)
+
+        def best() -> int:
+            return max(self.pool, key=lambda c: (self.history[index[c]].score, c))
+
+        nets = copy.deepcopy(self.best_nets)
+        steps = 0
+        for _ in range(exams):
+            rec = self.history[index[best()]]
+            if rec.success_rate < 1.0 or rec.exam_runs:
+                break
+            state, corr = self.pool[rec.cycle]
+            nets.load_state_dict(state)
+            res = rollout(
+                self.product,
+                self.greedy(nets, corr),
+                cfg.exam_runs,
+                cfg.horizon,
+                stream(cfg.seed, "exam", rec.cycle),
+                stop_at_failure=cfg.confirm_stop,
+            )
+            ok = round(rec.success_rate * rec.test_count) + int(res.success.sum())
+            runs = rec.test_count + int(res.success.size)
+            self.history[index[rec.cycle]] = dataclasses.replace(
+                rec,
+                exam_runs=int(res.success.size),
+                test_count=runs,
+                success_rate=ok / runs,
+                score=wilson_lower(ok, runs, cfg.confidence_z),
+            )
+            steps += res.steps
+            if not bool(res.success.all()):
+                self.perfect_cycles -= 1
+        kept = best()
+        state, corr = self.pool[kept]
+        self.best_cycle, self.best_success = kept, self.history[index[kept]].score
+        self.best_nets.load_state_dict(state)
+        self.best_correction = corr
+        self.seconds += time.perf_counter() - t0
+        last = self.history[-1]
+        self.history[-1] = dataclasses.replace(
+            last,
+            eval_steps=last.eval_steps + steps,
+            env_steps=last.env_steps + steps,
+            seconds=self.seconds,
+        )
 
     # ------------------------------------------------------------------ acting
     def greedy(
@@ -1332,6 +1428,14 @@ class Trainer:
                 if self.best_correction is None
                 else {"best_correction": self.best_correction.to_plain()}
             ),
+            "pool": [
+                {
+                    "cycle": c,
+                    "nets": {k: v.detach().cpu() for k, v in state.items()},
+                    **({} if corr is None else {"correction": corr.to_plain()}),
+                }
+                for c, (state, corr) in self.pool.items()
+            ],
         }
 
     def load_state_dict(self, d: dict[str, Any]) -> None:
@@ -1354,17 +1458,24 @@ class Trainer:
         self.seconds = float(d["seconds"])
         self.stop_reason = str(d["stop_reason"])
         p = self.product
-        self.best_correction = (
-            CellCorrection.from_plain(
-                d["best_correction"],
+
+        def correction(plain: Any) -> CellCorrection:
+            return CellCorrection.from_plain(
+                plain,
                 state_dim=p.env.state_dim,
                 num_q=p.num_q,
                 num_env_actions=p.num_env_actions,
                 source="checkpoint",
             )
-            if "best_correction" in d
-            else None
-        )
+
+        self.best_correction = correction(d["best_correction"]) if "best_correction" in d else None
+        self.pool = {
+            int(e["cycle"]): (
+                {k: v.to(self.device) for k, v in e["nets"].items()},
+                correction(e["correction"]) if "correction" in e else None,
+            )
+            for e in d.get("pool", [])
+        }
 
 
 def _rng_state_to_plain(state: dict[str, Any]) -> dict[str, Any]:
