@@ -11,10 +11,10 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from ltlsynth.envs.mars import melas
 from ltlsynth.errors import PolicyError
 from ltlsynth.product import Product, RewardConfig
 from ltlsynth.synth.correction import CellCorrection, fit_correction
-from ltlsynth.envs.mars import melas
 from ltlsynth.synth.idle import BEST, FITTED, WORST, IdleRule, idle_codes, stay_margin
 from ltlsynth.synth.integrity import validate_policy
 from ltlsynth.synth.lcnfq import Trainer
@@ -169,11 +169,11 @@ def test_the_stay_margin_survives_the_policy_file_and_a_bad_one_is_refused(tmp_p
     np.testing.assert_array_equal(acts, pol.act(s, q))
     for bad in (-1.0, float("nan"), float("inf"), "far", True):
         d = _idle_policy_dict(bad)
-        with pytest.raises(PolicyError, match="stay.margin"):
+        with pytest.raises(PolicyError, match=r"stay.margin"):
             validate_policy(d, "x", check_automaton=False)
-        with pytest.raises(PolicyError, match="stay margin"):
+        with pytest.raises(PolicyError, match=r"stay.margin"):
             type(pol).from_dict(d, "x")
-    with pytest.raises(PolicyError, match="stay margin"):
+    with pytest.raises(PolicyError, match=r"stay.margin"):
         dataclasses.replace(pol, idle_action=None)
 
 

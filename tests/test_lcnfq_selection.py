@@ -395,3 +395,106 @@ def test_floor_fit_pulls_hard_on_worthless_targets_only(q: float, y: float, c: f
         assert got == pytest.approx(rel, abs=1e-12)
     if y == 0.0 and q > 2 * math.e * c:
         assert abs(rel) <= 1.0 < got  # bounded by 1 in the relative fit; not in the floor fit
+
+
+# ---------------------------------------------------------------------- the exam at the stop
+class Slip(Landed):
+    """Landed, but "dash" (action 1) falls off (into u, the sink) with probability 1/2."""
+
+    ref = "tests:slip"
+
+    def step_batch(self, s: np.ndarray, a: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        out = super().step_batch(s, a, rng)
+        out[(a == 1) & (rng.random(len(a)) < 0.5), 1] = 1.0
+        return out
+
+
+def _marked(state: dict[str, torch.Tensor], mark: float) -> dict[str, torch.Tensor]:
+    return {k: (torch.full_like(v, mark) if k == "b2" else v.clone()) for k, v in state.items()}
+
+
+def test_the_exam_catches_a_lucky_candidate_and_keeps_the_next_best() -> None:
+    """Two cycles passed all 120 of their runs; the later (kept on ties) "dashes" and dies in
+    half of its runs.  The exam catches it, counts its failure, and keeps the earlier one
+    after it passes its own exam; the exam's env steps are counted.  Breaks if the kept
+    candidate is not examined, a failed exam does not demote it, or its steps go uncounted."""
+    from ltlsynth.synth.lcnfq import CycleRecord
+    from tests.test_lcnfq import reach_avoid
+
+    p = Product(Slip(), reach_avoid(), reward=RewardConfig())
+    cfg = LcnfqConfig(**{**FAST.to_dict(), "exam_runs": 50, "seed": 1})
+    tr = Trainer(p, cfg)
+    base = tr.nets.state_dict()
+    z = cfg.confidence_z
+
+    def rec(c: int, ok: int, n: int) -> CycleRecord:
+        return CycleRecord(c, 0, 0.0, 0.0, ok / n, 0.0, 0.0, 10, 10, n, wilson_lower(ok, n, z))
+
+    tr.history = [rec(0, 120, 120), rec(1, 120, 120), rec(2, 19, 20)]
+    tr.pool = {c: (_marked(base, float(c)), None) for c in range(3)}
+    tr.perfect_cycles = 2
+    dash, stay = 1, list(Slip.actions).index("stay")
+
+    def greedy(nets=None, correction=None):  # type: ignore[no-untyped-def]
+        bad = float(nets.b2.detach().flatten()[0]) == 1.0
+        return lambda s, q: np.full(len(q), dash if bad else stay)
+
+    tr.greedy = greedy  # type: ignore[method-assign]
+    tr._exam()
+    h = {r.cycle: r for r in tr.history}
+    assert tr.best_cycle == 0 and float(tr.best_nets.b2.detach().flatten()[0]) == 0.0
+    assert 1 <= h[1].exam_runs <= 50 and h[1].success_rate < 1.0
+    assert (h[0].exam_runs, h[0].test_count, h[0].success_rate) == (50, 170, 1.0)
+    assert h[2].exam_runs == 0  # an imperfect candidate is never examined
+    assert tr.perfect_cycles == 1
+    assert h[2].eval_steps >= 10 + 50 * cfg.horizon  # the last record carries the exam steps
+    assert h[2].env_steps == h[2].eval_steps  # both grew by the exam's steps
+
+
+def test_a_stop_examines_the_kept_candidate_and_the_result_counts_it() -> None:
+    """On Landed every action succeeds: the first cycle is perfect, training stops, and the
+    kept candidate takes the exam; its runs are in the record, the result's env steps and the
+    pipeline's summary.  With ``exam_runs=None`` nothing is examined or pooled.  Breaks if the
+    exam is skipped on a stop or its runs are not reported."""
+    from ltlsynth.pipeline import summary
+
+    p = Product(Landed(), bridge_product().automaton, reward=RewardConfig())
+    cfg = LcnfqConfig(**{**FAST.to_dict(), "stop_after_perfect": 1, "exam_runs": 40, "seed": 2})
+    tr = Trainer(p, cfg)
+    res = tr.run()
+    kept = res.history[res.best_cycle]
+    assert kept.exam_runs == 40 and kept.test_count == cfg.test_runs + 100 + 40
+    runs = kept.test_count
+    assert res.env_steps == res.samples + runs * cfg.horizon
+    assert summary(tr)["exam_runs"] == 40 and summary(tr)["test_runs"] == runs
+    off = Trainer(p, cfg.replace(exam_runs=None))
+    res_off = off.run()
+    assert not off.pool and res_off.history[res_off.best_cycle].exam_runs == 0
+    assert res_off.env_steps == res.env_steps - 40 * cfg.horizon
+
+
+def test_the_exam_pool_survives_a_checkpoint_and_a_bad_one_is_refused() -> None:
+    """The pool's nets and cycles come back from ``state_dict``; a pool entry with a foreign
+    key is refused by ``validate_checkpoint``.  Breaks if a resumed run could keep a candidate
+    whose nets were lost, or a hostile checkpoint could smuggle a field in."""
+    from ltlsynth.errors import PolicyError
+    from ltlsynth.synth.integrity import validate_checkpoint
+    from ltlsynth.synth.policy import policy_from_nets
+
+    p = bridge_product()
+    cfg = LcnfqConfig(**{**FAST.to_dict(), "cycles": 3})
+    tr = Trainer(p, cfg)
+    tr.step()
+    tr.step()
+    snap = copy.deepcopy(tr.state_dict())
+    back = Trainer(p, cfg)
+    back.load_state_dict(snap)
+    assert set(back.pool) == set(tr.pool) == {0, 1}
+    for c in tr.pool:
+        for k, v in tr.pool[c][0].items():
+            assert torch.equal(v, back.pool[c][0][k])
+    ckpt = {"trainer": snap, "policy": policy_from_nets(tr.nets, p).to_dict()}
+    validate_checkpoint(ckpt, "x")
+    snap["pool"][0]["code"] = "import os"
+    with pytest.raises(PolicyError, match="pool"):
+        validate_checkpoint(ckpt, "x")
