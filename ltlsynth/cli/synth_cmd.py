@@ -276,8 +276,9 @@ PROGRESS_EPILOG = (
     "the accepting frontier and stayed alive; when one of the 20 fails, the corrected choice "
     "(the nets' values plus their mean residual on the experience, per cell) is tried on the "
     "same runs, and '(corrected choice)' marks a cycle where it did better. The kept "
-    "policy is the cycle with the best "
-    "Wilson lower bound of that success, a figure on few runs: the check of "
+    "policy is the cycle with the best Wilson lower bound of that success; when training "
+    "stops and it succeeded in every run, it is examined on 100 more fresh runs first (the "
+    "next best when one fails). That is a figure on few runs: the check of "
     "'ltlsynth run' / 'ltlsynth check' (fresh runs, bounds) is the one to trust. See "
     "docs/reading-the-output.md."
 )

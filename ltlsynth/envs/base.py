@@ -8,10 +8,12 @@ per-step methods (:meth:`reset`, :meth:`step`, :meth:`labels`) are derived from 
 Optional members, looked up with ``getattr`` by their users (so wrappers that forward
 unknown attributes keep working): ``bounds() -> (lo, hi)``, a box holding every reachable
 state (used for gymnasium observation spaces and plots); ``start_state``, the fixed start
-point or None when the start is a distribution; ``exact_value(formula) -> float | None``,
-the known optimal satisfaction probability from the start (the small tasks of
-:mod:`ltlsynth.envs.tasks`), and ``bounded_value(formula, horizon)``, the same for the
-H-step bounded property.
+point or None when the start is a distribution; ``label_clearance(states)``, ``float[N]``
+or None, a lower bound on each state's distance to the nearest point where its labels may
+change (the idle rule's stay margin reads it, and probes the labels around a state where
+an env has none); ``exact_value(formula) -> float | None``, the known optimal
+satisfaction probability from the start (the small tasks of :mod:`ltlsynth.envs.tasks`),
+and ``bounded_value(formula, horizon)``, the same for the H-step bounded property.
 """
 
 from __future__ import annotations

@@ -494,6 +494,16 @@ class MapEnv(LabelledEnv):
         self._poly_loy = np.array([b[0][1] for b in boxes], dtype=np.float64)[:, None]
         self._poly_hiy = np.array([b[1][1] for b in boxes], dtype=np.float64)[:, None]
         self._other_cols = [(r, c) for r, c in others if not any(r is p for p, _ in polys)]
+        # every polygon edge, for label_clearance: start, direction, squared length ([E, 1])
+        starts = [np.asarray(r.vertices) for r, _ in polys]
+        v = np.concatenate(starts) if starts else np.zeros((0, 2))
+        w = np.concatenate([np.roll(a, -1, axis=0) for a in starts]) if starts else v
+        d = w - v
+        length2 = (d * d).sum(axis=1)
+        self._edges = tuple(
+            col[:, None]
+            for col in (v[:, 0], v[:, 1], d[:, 0], d[:, 1], np.where(length2 > 0, length2, 1.0))
+        )
 
     # ---------------------------------------------------------------- protocol
     @property
@@ -570,6 +580,36 @@ class MapEnv(LabelledEnv):
             outside = (s < 0).any(axis=1) | (s > self._hi).any(axis=1)
             if outside.any():
                 out[outside] = s[outside]
+        return out
+
+    def label_clearance(self, states: np.ndarray) -> np.ndarray | None:
+        """``float[N]``: a lower bound on each state's distance to the nearest point where
+        its labels may change: the boundary of a labelled region and, with a boundary label,
+        the area's edge (:meth:`Region.boundary_distance`); None when a region cannot say.
+
+        The discs and the polygons' edges are measured all at once, the way
+        :meth:`labels_batch` tests them, and the other regions one by one.
+        """
+        s = np.asarray(states, dtype=np.float64).reshape(-1, 2)
+        x, y = s[:, 0], s[:, 1]
+        out = np.full(len(s), np.inf)
+        if self._disc_r2.size:
+            dist = np.hypot(x - self._disc_cx, y - self._disc_cy)
+            np.minimum(out, np.abs(dist - np.sqrt(self._disc_r2)[:, None]).min(axis=0), out=out)
+        if self._polys:
+            ax, ay, dx, dy, length2 = self._edges
+            t = ((x - ax) * dx + (y - ay) * dy) / length2
+            np.clip(t, 0.0, 1.0, out=t)
+            ex, ey = x - (ax + t * dx), y - (ay + t * dy)
+            np.minimum(out, np.sqrt((ex * ex + ey * ey).min(axis=0)), out=out)
+        for region, _ in self._other_cols:
+            d = region.boundary_distance(s)
+            if d is None:
+                return None
+            np.minimum(out, d, out=out)
+        if self._out_col is not None:
+            edge = Box((0.0, 0.0), (float(self._hi[0]), float(self._hi[1])))
+            np.minimum(out, edge.boundary_distance(s), out=out)
         return out
 
     def labels_batch(self, states: np.ndarray) -> np.ndarray:

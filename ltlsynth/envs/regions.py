@@ -78,6 +78,16 @@ class Region(ABC):
     def bounding_box(self) -> tuple[np.ndarray, np.ndarray]:
         """Return ``(lo, hi)``, each of shape ``(dim,)``; infinite for unbounded regions."""
 
+    def boundary_distance(self, points: np.ndarray) -> np.ndarray | None:
+        """``float[N]``: a lower bound on each point's distance to the region's boundary, so
+        every point nearer than it has the same membership; None when the region cannot
+        say (a subclass that does not implement it).
+
+        Exact for discs, boxes and polygons; for a union, an intersection or a complement
+        the nearest boundary among the parts (the combined boundary lies in theirs).
+        """
+        return None
+
     @abstractmethod
     def to_dict(self) -> dict[str, Any]:
         """Return the plain-dict (TOML) form; :func:`region_from_dict` inverts it."""
@@ -156,6 +166,10 @@ class Disc(Region):
         c = np.asarray(self.center)
         return c - self.radius, c + self.radius
 
+    def boundary_distance(self, points: np.ndarray) -> np.ndarray:
+        p = _points(points, self.dim)
+        return np.abs(np.linalg.norm(p - np.asarray(self.center), axis=1) - self.radius)
+
     def area(self) -> float:
         n = self.dim
         return math.pi ** (n / 2) / math.gamma(n / 2 + 1) * self.radius**n
@@ -205,6 +219,15 @@ class Box(Region):
 
     def bounding_box(self) -> tuple[np.ndarray, np.ndarray]:
         return np.asarray(self.lo), np.asarray(self.hi)
+
+    def boundary_distance(self, points: np.ndarray) -> np.ndarray:
+        p = _points(points, self.dim)
+        lo, hi = np.asarray(self.lo), np.asarray(self.hi)
+        # outside: the distance to the box; inside: to its nearest face
+        gap = np.maximum(np.maximum(lo - p, p - hi), 0.0)
+        outside = np.linalg.norm(gap, axis=1)
+        inside = np.minimum(p - lo, hi - p).min(axis=1)
+        return np.where(outside > 0, outside, np.maximum(inside, 0.0))
 
     def area(self) -> float:
         return float(np.prod(np.asarray(self.hi) - np.asarray(self.lo)))
@@ -299,6 +322,23 @@ class Polygon(Region):
     def bounding_box(self) -> tuple[np.ndarray, np.ndarray]:
         return self._lo.copy(), self._hi.copy()  # type: ignore[attr-defined]
 
+    def boundary_distance(self, points: np.ndarray) -> np.ndarray:
+        x, y = _columns(points)
+        v = np.asarray(self.vertices)
+        w = np.roll(v, -1, axis=0)
+        ax, ay = v[:, 0][:, None], v[:, 1][:, None]
+        dx, dy = (w[:, 0] - v[:, 0])[:, None], (w[:, 1] - v[:, 1])[:, None]
+        length2 = dx * dx + dy * dy
+        out = np.empty(len(x))
+        step = max(1, _INSIDE_CHUNK // len(v))
+        for i in range(0, len(x), step):  # [edges, points] in chunks of points
+            px, py = x[i : i + step], y[i : i + step]
+            t = ((px - ax) * dx + (py - ay) * dy) / np.where(length2 > 0, length2, 1.0)
+            t = np.clip(t, 0.0, 1.0)
+            ex, ey = px - (ax + t * dx), py - (ay + t * dy)
+            out[i : i + step] = np.sqrt((ex * ex + ey * ey).min(axis=0))
+        return out
+
     def is_simple(self) -> bool:
         """Return True when no two non-adjacent edges intersect (O(E^2))."""
         v = np.asarray(self.vertices)
@@ -385,6 +425,15 @@ class _Combination(Region):
     def to_dict(self) -> dict[str, Any]:
         return {"shape": self._shape, "parts": [p.to_dict() for p in self.parts]}
 
+    def boundary_distance(self, points: np.ndarray) -> np.ndarray | None:
+        out = None
+        for part in self.parts:
+            d = part.boundary_distance(points)
+            if d is None:
+                return None
+            out = d if out is None else np.minimum(out, d)
+        return out
+
 
 @dataclass(frozen=True)
 class Union(_Combination):
@@ -454,6 +503,9 @@ class Complement(Region):
 
     def to_dict(self) -> dict[str, Any]:
         return {"shape": "complement", "of": self.region.to_dict()}
+
+    def boundary_distance(self, points: np.ndarray) -> np.ndarray | None:
+        return self.region.boundary_distance(points)
 
 
 # ---------------------------------------------------------------------------- dict form

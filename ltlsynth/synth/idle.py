@@ -23,10 +23,13 @@ The stay margin.  An idle step moves the state by up to the env's jitter
 idle steps add up to a random walk: taken at a region's rim, the idle action carries a run
 out of it (traced on Mars Experiment 1: seed 0 fell from 100 % to 92 %, its runs leaving
 target 2 after 40-186 steps).  So the rule takes the idle action on an accepting loop only
-where the letter is the same at every probe point within :func:`stay_margin` of ``s`` (two
-rings of axis and diagonal directions): four standard deviations of the walk's drift over
-the horizon, past which a run of idle steps crosses with probability below 1e-4.  Nearer
-a label change the fitted values choose, as they do without the rule.
+where no label changes within :func:`stay_margin` of ``s``: four standard deviations of the
+walk's drift over the horizon, past which a run of idle steps crosses with probability
+below 1e-4.  An env that knows its geometry says how far each state is from a label change
+(``label_clearance``: a map computes the distance to its regions' boundaries); for any
+other env the rule reads the labels at probe points around ``s`` (two rings of axis and
+diagonal directions, :func:`probe_offsets`).  Nearer a label change the fitted values
+choose, as they do without the rule.
 
 Why at the choice and not in the fit: a fitted net extrapolates the idle column where the
 data hold no idle row, and greedy runs then stall on an overvalued "stay" (traced on Mars
@@ -132,6 +135,8 @@ class IdleRule:
             if self.stay_margin is None
             else probe_offsets(int(product.env.state_dim), self.stay_margin)
         )
+        #: The env's exact clearance from a label change, when it has one (a map does).
+        self._clearance = getattr(product.env, "label_clearance", None)
 
     @classmethod
     def of(cls, product: ProductLike, horizon: int | None = None) -> IdleRule | None:
@@ -164,9 +169,15 @@ class IdleRule:
         qs = np.asarray(qs, dtype=np.int64)
         if self._probes is None or not self.stay_margin:
             return self.codes[qs, self.letters(states)]
+        near_rows = np.flatnonzero(self.best_q[qs])
+        clear = None if self._clearance is None else self._clearance(states[near_rows])
+        if clear is not None:
+            codes = self.codes[qs, self.letters(states)]
+            moved = near_rows[np.asarray(clear) <= self.stay_margin]
+            codes[moved[codes[moved] == BEST]] = FITTED
+            return codes
         # one labelling call: the states, then the probes of the rows whose automaton state
         # has an accepting idle loop
-        near_rows = np.flatnonzero(self.best_q[qs])
         n, k = states.shape[0], self._probes.shape[0]
         pts = states[near_rows][:, None, :] + self._probes[None, :, :]
         all_letters = self.letters(np.concatenate([states, pts.reshape(-1, states.shape[1])]))
@@ -186,27 +197,28 @@ class IdleRule:
         accepting idle loop, read their letters (the env's labels), so a choice that rarely
         idles costs little.
         """
+        # numpy on the small [N, A] table: a handful of array ops, each far cheaper than a
+        # torch op's dispatch (the rule runs at every step of every test run)
         qs = np.asarray(qs, dtype=np.int64)
-        wins = (vals.argmax(dim=-1) == self.idle).cpu().numpy()
+        v = vals.detach().cpu().numpy()
+        wins = v.argmax(axis=1) == self.idle
         if self._probes is not None:
-            wins = wins | self.best_q[qs]
+            wins |= self.best_q[qs]
         pick = np.flatnonzero(wins)
         if not pick.size:
             return vals
-        codes = torch.as_tensor(
-            self.row_codes(np.asarray(states)[pick], qs[pick]), device=vals.device
-        )
-        if not bool((codes != FITTED).any()):
+        codes = self.row_codes(np.asarray(states)[pick], qs[pick])
+        ruled = codes != FITTED
+        if not ruled.any():
             return vals
-        rows = torch.as_tensor(pick, device=vals.device)
-        out = vals.clone()
-        sub = out[rows]
-        col = sub[:, self.idle]
-        valid = torch.isfinite(col)
-        others = torch.cat([sub[:, : self.idle], sub[:, self.idle + 1 :]], dim=1)
-        has_other = torch.isfinite(others).any(dim=1)
+        pick, codes = pick[ruled], codes[ruled]
+        sub = v[pick]
+        col = sub[:, self.idle].copy()
+        valid = np.isfinite(col)
+        has_other = np.isfinite(np.delete(sub, self.idle, axis=1)).any(axis=1)
         if self._probes is not None:
-            col = torch.where((codes == BEST) & valid, torch.full_like(col, torch.inf), col)
-        worst = (codes == WORST) & valid & has_other
-        out[rows, self.idle] = torch.where(worst, torch.full_like(col, -torch.inf), col)
-        return out
+            col[(codes == BEST) & valid] = np.inf
+        col[(codes == WORST) & valid & has_other] = -np.inf
+        out = v.copy()
+        out[pick, self.idle] = col
+        return torch.as_tensor(out, device=vals.device)
