@@ -115,3 +115,18 @@ def test_the_rover_idles_in_target_2_only_clear_of_its_rim() -> None:
     s = c + np.array([[r - 0.8, 0.0], [r - 0.5, 0.0], [0.0, 0.0]])
     codes = rule.row_codes(s, np.full(3, q))
     assert codes.tolist() == [BEST, FITTED, BEST]
+
+
+def test_an_absorbing_maps_edge_is_a_label_change_too() -> None:
+    """With a boundary label, leaving the area changes the labels, so the clearance is at most
+    the distance to the area's edge; without one the edge is no label change.  Breaks if the
+    edge is left out (a rover idling by the edge of an absorbing map would walk out)."""
+    from ltlsynth.envs.maps import Dynamics, MapEnv, MapSpec
+
+    absorb = MapEnv(
+        MapSpec(width=10.0, height=4.0, dynamics=Dynamics(boundary="absorb", boundary_label="out"))
+    )
+    clip = MapEnv(MapSpec(width=10.0, height=4.0))
+    s = np.array([[5.0, 0.5], [9.0, 2.0], [-1.0, 2.0]])
+    np.testing.assert_allclose(absorb.label_clearance(s), [0.5, 1.0, 1.0])
+    assert np.isinf(clip.label_clearance(s)).all()  # no regions, no edge label

@@ -472,6 +472,7 @@ class MapEnv(LabelledEnv):
         ]
         b = spec.dynamics.boundary_label
         self._out_col = cols[b] if b is not None else None
+        self._area = Box((0.0, 0.0), (float(spec.width), float(spec.height)))
         # labels_batch tests every 2-D disc at once: centres, squared radii and, per disc, a
         # row of which label columns it carries; the other regions one at a time
         discs = [(r, c) for r, c in self._region_cols if type(r) is Disc and r.dim == 2]
@@ -608,8 +609,7 @@ class MapEnv(LabelledEnv):
                 return None
             np.minimum(out, d, out=out)
         if self._out_col is not None:
-            edge = Box((0.0, 0.0), (float(self._hi[0]), float(self._hi[1])))
-            np.minimum(out, edge.boundary_distance(s), out=out)
+            np.minimum(out, self._area.boundary_distance(s), out=out)
         return out
 
     def labels_batch(self, states: np.ndarray) -> np.ndarray:
