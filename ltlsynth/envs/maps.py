@@ -56,7 +56,15 @@ import tomli_w
 
 from ltlsynth._io import write_atomic
 from ltlsynth.envs.base import LabelledEnv
-from ltlsynth.envs.regions import Box, Disc, Polygon, Region, region_from_dict
+from ltlsynth.envs.regions import (
+    Box,
+    Disc,
+    Polygon,
+    Region,
+    distance_to_edges,
+    edge_table,
+    region_from_dict,
+)
 from ltlsynth.errors import MapError
 
 __all__ = [
@@ -495,16 +503,9 @@ class MapEnv(LabelledEnv):
         self._poly_loy = np.array([b[0][1] for b in boxes], dtype=np.float64)[:, None]
         self._poly_hiy = np.array([b[1][1] for b in boxes], dtype=np.float64)[:, None]
         self._other_cols = [(r, c) for r, c in others if not any(r is p for p, _ in polys)]
-        # every polygon edge, for label_clearance: start, direction, squared length ([E, 1])
-        starts = [np.asarray(r.vertices) for r, _ in polys]
-        v = np.concatenate(starts) if starts else np.zeros((0, 2))
-        w = np.concatenate([np.roll(a, -1, axis=0) for a in starts]) if starts else v
-        d = w - v
-        length2 = (d * d).sum(axis=1)
-        self._edges = tuple(
-            col[:, None]
-            for col in (v[:, 0], v[:, 1], d[:, 0], d[:, 1], np.where(length2 > 0, length2, 1.0))
-        )
+        # every polygon edge, for label_clearance (regions.edge_table, all polygons stacked)
+        tables = [edge_table(np.asarray(r.vertices)) for r, _ in polys]
+        self._edges = tuple(np.concatenate(cols) for cols in zip(*tables, strict=True))
 
     # ---------------------------------------------------------------- protocol
     @property
@@ -598,11 +599,7 @@ class MapEnv(LabelledEnv):
             dist = np.hypot(x - self._disc_cx, y - self._disc_cy)
             np.minimum(out, np.abs(dist - np.sqrt(self._disc_r2)[:, None]).min(axis=0), out=out)
         if self._polys:
-            ax, ay, dx, dy, length2 = self._edges
-            t = ((x - ax) * dx + (y - ay) * dy) / length2
-            np.clip(t, 0.0, 1.0, out=t)
-            ex, ey = x - (ax + t * dx), y - (ay + t * dy)
-            np.minimum(out, np.sqrt((ex * ex + ey * ey).min(axis=0)), out=out)
+            np.minimum(out, distance_to_edges(x, y, self._edges), out=out)
         for region, _ in self._other_cols:
             d = region.boundary_distance(s)
             if d is None:

@@ -28,6 +28,8 @@ __all__ = [
     "Polygon",
     "Region",
     "Union",
+    "distance_to_edges",
+    "edge_table",
     "region_from_dict",
 ]
 
@@ -38,6 +40,31 @@ SHAPES = ("disc", "box", "polygon", "union", "intersection", "complement")
 _AREA_SAMPLES = 200_000
 #: Polygon._inside works on at most about this many (edge, point) pairs at a time.
 _INSIDE_CHUNK = 1 << 16
+
+
+def edge_table(vertices: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The edges of the closed polygon through ``vertices`` ``[E, 2]``, as ``[E, 1]`` columns:
+    start x, start y, direction x, direction y, squared length (1 for a zero-length edge,
+    whose direction is 0).  Tables of several polygons concatenate column by column."""
+    v = np.asarray(vertices, dtype=np.float64).reshape(-1, 2)
+    d = np.roll(v, -1, axis=0) - v
+    length2 = (d * d).sum(axis=1)
+    cols = (v[:, 0], v[:, 1], d[:, 0], d[:, 1], np.where(length2 > 0, length2, 1.0))
+    return tuple(c[:, None] for c in cols)
+
+
+def distance_to_edges(x: np.ndarray, y: np.ndarray, edges: tuple[np.ndarray, ...]) -> np.ndarray:
+    """``float[N]``: each point's distance to the nearest edge of :func:`edge_table`'s ``edges``
+    (``[edges, points]`` arrays, in chunks of points)."""
+    ax, ay, dx, dy, length2 = edges
+    out = np.empty(len(x))
+    step = max(1, _INSIDE_CHUNK // max(1, len(ax)))
+    for i in range(0, len(x), step):
+        px, py = x[i : i + step], y[i : i + step]
+        t = np.clip(((px - ax) * dx + (py - ay) * dy) / length2, 0.0, 1.0)
+        ex, ey = px - (ax + t * dx), py - (ay + t * dy)
+        out[i : i + step] = np.sqrt((ex * ex + ey * ey).min(axis=0))
+    return out
 
 
 def _columns(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -270,6 +297,7 @@ class Polygon(Region):
         object.__setattr__(self, "_slope", slope)
         object.__setattr__(self, "_lo", v.min(axis=0))
         object.__setattr__(self, "_hi", v.max(axis=0))
+        object.__setattr__(self, "_edge_table", edge_table(v))
 
     @property
     def dim(self) -> int:
@@ -323,21 +351,7 @@ class Polygon(Region):
         return self._lo.copy(), self._hi.copy()  # type: ignore[attr-defined]
 
     def boundary_distance(self, points: np.ndarray) -> np.ndarray:
-        x, y = _columns(points)
-        v = np.asarray(self.vertices)
-        w = np.roll(v, -1, axis=0)
-        ax, ay = v[:, 0][:, None], v[:, 1][:, None]
-        dx, dy = (w[:, 0] - v[:, 0])[:, None], (w[:, 1] - v[:, 1])[:, None]
-        length2 = dx * dx + dy * dy
-        out = np.empty(len(x))
-        step = max(1, _INSIDE_CHUNK // len(v))
-        for i in range(0, len(x), step):  # [edges, points] in chunks of points
-            px, py = x[i : i + step], y[i : i + step]
-            t = ((px - ax) * dx + (py - ay) * dy) / np.where(length2 > 0, length2, 1.0)
-            t = np.clip(t, 0.0, 1.0)
-            ex, ey = px - (ax + t * dx), py - (ay + t * dy)
-            out[i : i + step] = np.sqrt((ex * ex + ey * ey).min(axis=0))
-        return out
+        return distance_to_edges(*_columns(points), self._edge_table)  # type: ignore[attr-defined]
 
     def is_simple(self) -> bool:
         """Return True when no two non-adjacent edges intersect (O(E^2))."""

@@ -130,11 +130,7 @@ class IdleRule:
         self.best_q = (self.codes == BEST).any(axis=1)
         self._labels = product.env.labels_batch
         self._letters = product.labels_to_valuation
-        self._probes = (
-            None
-            if self.stay_margin is None
-            else probe_offsets(int(product.env.state_dim), self.stay_margin)
-        )
+        self._probes = probe_offsets(int(product.env.state_dim), self.stay_margin or 0.0)
         #: The env's exact clearance from a label change, when it has one (a map does).
         self._clearance = getattr(product.env, "label_clearance", None)
 
@@ -162,30 +158,29 @@ class IdleRule:
     def row_codes(self, states: np.ndarray, qs: np.ndarray) -> np.ndarray:
         """The code of idling at each ``(s, q)`` (``q >= 0``), the stay margin applied.
 
-        With a stay margin, a BEST row whose letter changes at one of its probe points is
-        FITTED.  (Without one, :meth:`apply` leaves BEST rows to the fitted values.)
+        With a stay margin, a BEST row with a label change within the margin (by the env's
+        ``label_clearance``, else by the probe points) is FITTED.  (Without one,
+        :meth:`apply` leaves BEST rows to the fitted values.)
         """
         states = np.asarray(states, dtype=np.float64)
         qs = np.asarray(qs, dtype=np.int64)
-        if self._probes is None or not self.stay_margin:
+        if not self.stay_margin:  # no margin (None), or a margin of 0: nothing to measure
             return self.codes[qs, self.letters(states)]
         near_rows = np.flatnonzero(self.best_q[qs])
         clear = None if self._clearance is None else self._clearance(states[near_rows])
         if clear is not None:
-            codes = self.codes[qs, self.letters(states)]
-            moved = near_rows[np.asarray(clear) <= self.stay_margin]
-            codes[moved[codes[moved] == BEST]] = FITTED
-            return codes
-        # one labelling call: the states, then the probes of the rows whose automaton state
-        # has an accepting idle loop
-        n, k = states.shape[0], self._probes.shape[0]
-        pts = states[near_rows][:, None, :] + self._probes[None, :, :]
-        all_letters = self.letters(np.concatenate([states, pts.reshape(-1, states.shape[1])]))
-        letters = all_letters[:n]
+            letters = self.letters(states)
+            changes = near_rows[np.asarray(clear) <= self.stay_margin]
+        else:
+            # one labelling call: the states, then the probes of the rows whose automaton
+            # state has an accepting idle loop
+            n, k = states.shape[0], self._probes.shape[0]
+            pts = states[near_rows][:, None, :] + self._probes[None, :, :]
+            every = self.letters(np.concatenate([states, pts.reshape(-1, states.shape[1])]))
+            letters, near = every[:n], every[n:].reshape(near_rows.size, k)
+            changes = near_rows[(near != letters[near_rows][:, None]).any(axis=1)]
         codes = self.codes[qs, letters]
-        near = all_letters[n:].reshape(near_rows.size, k)
-        moved = near_rows[(near != letters[near_rows][:, None]).any(axis=1)]
-        codes[moved[codes[moved] == BEST]] = FITTED
+        codes[changes[codes[changes] == BEST]] = FITTED
         return codes
 
     def apply(self, vals: torch.Tensor, states: np.ndarray, qs: np.ndarray) -> torch.Tensor:
@@ -202,7 +197,7 @@ class IdleRule:
         qs = np.asarray(qs, dtype=np.int64)
         v = vals.detach().cpu().numpy()
         wins = v.argmax(axis=1) == self.idle
-        if self._probes is not None:
+        if self.stay_margin is not None:
             wins |= self.best_q[qs]
         pick = np.flatnonzero(wins)
         if not pick.size:
@@ -216,7 +211,7 @@ class IdleRule:
         col = sub[:, self.idle].copy()
         valid = np.isfinite(col)
         has_other = np.isfinite(np.delete(sub, self.idle, axis=1)).any(axis=1)
-        if self._probes is not None:
+        if self.stay_margin is not None:
             col[(codes == BEST) & valid] = np.inf
         col[(codes == WORST) & valid & has_other] = -np.inf
         out = v.copy()
