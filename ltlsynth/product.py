@@ -523,6 +523,61 @@ class Product:
             nq[jump_rows] = np.where(target == -2, -1, target)
         return nq, nf, hit, s, t
 
+    def step_word(
+        self,
+        batch: ProductBatch,
+        s_word: np.ndarray,
+        actions: np.ndarray,
+        rng: np.random.Generator,
+    ) -> tuple[StepResult, np.ndarray, np.ndarray]:
+        """:meth:`step` with environment actions, the word of a dead run going on; the labels.
+
+        The checker's step (:mod:`ltlsynth.check.traces`): ``s_word`` holds every run's
+        environment state, which for a dead run has moved on from where the product left
+        it.  Returns ``(result, s_word', labels')``: ``result`` is exactly :meth:`step`'s
+        (the same draws from ``rng``, in the same order, and the same batch, rewards and
+        hits), then each dead run's word state takes its step, also from ``rng``, and
+        ``labels'`` (``bool[N, L]``, the env's labels of ``s_word'``) is computed once for
+        all runs and serves the automaton, the recorded letters and the choice rules.
+        """
+        actions = np.asarray(actions, dtype=np.int64)
+        n = len(batch)
+        if actions.shape != (n,):
+            raise EnvError(f"expected {n} actions, got an array of shape {actions.shape}")
+        if n and (int(actions.min()) < 0 or int(actions.max()) >= self.num_env_actions):
+            raise EnvError("step_word takes environment actions only")
+        alive = batch.alive
+        everyone = bool(alive.all())
+        # what step() draws: the env's step of every run (dead ones are put back) ...
+        s = np.asarray(self.env.step_batch(batch.s, actions, rng), dtype=np.float64)
+        rc = self.reward
+        noise = None
+        if rc.random:  # ... then the reward's random term
+            noise = rng.random(n)
+            noise *= rc.y * rc.m
+        dead = np.flatnonzero(~alive)
+        if everyone:
+            word = s
+            t = batch.t + 1
+        else:
+            # then (the checker's own) the dead runs' words take their step
+            word = s.copy()
+            word[dead] = self.env.step_batch(s_word[dead], actions[dead], rng)
+            s = np.where(alive[:, None], s, batch.s)
+            t = batch.t + alive
+        labels = np.asarray(self.env.labels_batch(word), dtype=bool)
+        # dead runs sit in the sink row, which maps every letter to itself with no marks,
+        # so their letter (here their word's, in step() the discarded successor's) is moot
+        nq, nf, hit = self._advance(batch.q, batch.frontier, self.labels_to_valuation(labels))
+        alive_new = nq >= 0
+        died = alive & ~alive_new
+        reward = np.where(hit, rc.M, 0.0)
+        if noise is not None:
+            reward = reward + noise
+        if not everyone:
+            reward[~alive] = 0.0
+        return StepResult(ProductBatch(s, nq, nf, alive_new, t), reward, hit, died), word, labels
+
     def step_one(
         self, batch: ProductBatch, action: int, rng: np.random.Generator
     ) -> tuple[ProductBatch, float, bool, bool]:

@@ -36,6 +36,7 @@ one are kept for the next request.
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -197,16 +198,28 @@ def concat(parts: list[Traces]) -> Traces:
 
 
 def _letters(env: Any, states: np.ndarray, columns: np.ndarray, dtype: np.dtype[Any]) -> np.ndarray:
-    labels = np.asarray(env.labels_batch(states), dtype=bool)
-    out = np.zeros(states.shape[0], dtype=dtype)
+    return _word_letters(np.asarray(env.labels_batch(states), dtype=bool), columns, dtype)
+
+
+def _word_letters(labels: np.ndarray, columns: np.ndarray, dtype: np.dtype[Any]) -> np.ndarray:
+    """The recorded letters (bit ``i``: label column ``columns[i]``) of ``bool[N, L]`` labels."""
+    out = np.zeros(labels.shape[0], dtype=dtype)
     for i, c in enumerate(columns.tolist()):
         out |= labels[:, c].astype(dtype) << dtype.type(i)
     return out
 
 
+def _takes(act: Callable[..., np.ndarray], name: str) -> bool:
+    """Whether ``act`` takes the keyword ``name`` (as :meth:`Policy.act` takes ``letters``)."""
+    try:
+        return name in inspect.signature(act).parameters
+    except (TypeError, ValueError):
+        return False
+
+
 def simulate_chunk(
     product: Product,
-    act: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    act: Callable[..., np.ndarray],
     n: int,
     horizon: int,
     rng: np.random.Generator,
@@ -222,7 +235,9 @@ def simulate_chunk(
     ``act(states, qs)`` is the policy (:meth:`Policy.act`); ``aps``/``label_columns`` say
     which environment label column each bit of a recorded letter reads (the formula's APs,
     which may be more than the automaton's: translation can simplify an AP away, the
-    finite-trace semantics cannot).
+    finite-trace semantics cannot).  Each step labels every run's state once
+    (:meth:`Product.step_word`): the automaton, the recorded letter and, when ``act`` takes
+    ``letters=`` (the automaton letters of its rows), the policy's choice rules read it.
     """
     if horizon < 0:
         raise SpecError(f"the horizon must be >= 0, not {horizon}")
@@ -238,50 +253,70 @@ def simulate_chunk(
     discount = np.ones(n, dtype=np.float64)
     k = min(keep_states, n)
     states = np.zeros((k, h1, int(env.state_dim)), dtype=np.float64)
+    with_letters = _takes(act, "letters")
+    owner = getattr(act, "__self__", None)
+    make_memo = getattr(owner, "choice_memo", None) if _takes(act, "memo") else None
+    memo = make_memo(n) if callable(make_memo) else None
+    every_run = np.arange(n)
+    has_jumps = product.num_jumps > 0
+
+    def choose(rows: np.ndarray | None) -> np.ndarray:
+        if not with_letters:
+            return act(batch.s, batch.q) if rows is None else act(batch.s[rows], batch.q[rows])
+        if rows is None:
+            if memo is not None:
+                return act(batch.s, batch.q, letters=aut_letters, runs=every_run, memo=memo)
+            return act(batch.s, batch.q, letters=aut_letters)
+        if memo is not None:
+            return act(
+                batch.s[rows], batch.q[rows], letters=aut_letters[rows], runs=rows, memo=memo
+            )
+        return act(batch.s[rows], batch.q[rows], letters=aut_letters[rows])
 
     batch = product.reset(n, rng)
     start, q_start = batch.s.copy(), batch.q.copy()
     s_env = batch.s.copy()
-    letters[:, 0] = _letters(env, s_env, label_columns, dt)
+    labels = np.asarray(env.labels_batch(s_env), dtype=bool)
+    aut_letters = product.labels_to_valuation(labels)
+    letters[:, 0] = _word_letters(labels, label_columns, dt)
     if k:
         states[:, 0] = s_env[:k]
     for t in range(horizon):
-        actions = np.full(n, SINK_ACTION, dtype=np.int64)
-        live = np.flatnonzero(batch.alive)
-        if live.size:
-            actions[live] = act(batch.s[live], batch.q[live])
-        # ε-jumps first: they read no letter, so they happen before the environment moves.
-        for _ in range(product.num_q + 1):
-            jumping = np.flatnonzero(batch.alive & (actions >= n_env))
-            if not jumping.size:
-                break
-            sub = _rows(batch, jumping)
-            res = product.step(sub, actions[jumping], rng)
-            batch = _put(batch, jumping, res.batch)
-            returns[jumping] += discount[jumping] * res.reward
-            discount[jumping] *= gamma
-            jumped_at[jumping] = np.where(jumped_at[jumping] < 0, t, jumped_at[jumping])
-            actions[jumping] = SINK_ACTION
-            still = jumping[res.batch.alive]
-            if still.size:
-                actions[still] = act(batch.s[still], batch.q[still])
+        if bool(batch.alive.all()):
+            actions = np.asarray(choose(None), dtype=np.int64)
         else:
-            raise PolicyError(
-                f"the policy takes more than {product.num_q} ε-jumps in a row (at step {t})"
-            )
+            actions = np.full(n, SINK_ACTION, dtype=np.int64)
+            live = np.flatnonzero(batch.alive)
+            if live.size:
+                actions[live] = choose(live)
+        # ε-jumps first: they read no letter, so they happen before the environment moves.
+        if has_jumps:
+            for _ in range(product.num_q + 1):
+                jumping = np.flatnonzero(batch.alive & (actions >= n_env))
+                if not jumping.size:
+                    break
+                sub = _rows(batch, jumping)
+                res = product.step(sub, actions[jumping], rng)
+                batch = _put(batch, jumping, res.batch)
+                returns[jumping] += discount[jumping] * res.reward
+                discount[jumping] *= gamma
+                jumped_at[jumping] = np.where(jumped_at[jumping] < 0, t, jumped_at[jumping])
+                actions[jumping] = SINK_ACTION
+                still = jumping[res.batch.alive]
+                if still.size:
+                    actions[still] = choose(still)
+            else:
+                raise PolicyError(
+                    f"the policy takes more than {product.num_q} ε-jumps in a row (at step {t})"
+                )
         if bool((actions < 0).any()) or bool((actions >= n_env).any()):
             raise EnvError("the policy chose an action the product does not have")
         qs[:, t] = batch.q  # the state in which letter t + 1 is read (after any jump)
-        was_alive = batch.alive.copy()
-        res = product.step(batch, actions, rng)
+        was_alive = batch.alive
+        res, s_env, labels = product.step_word(batch, s_env, actions, rng)
         batch = res.batch
-        dead = np.flatnonzero(~was_alive)
-        if dead.size:
-            # The product leaves dead runs where they died; the word goes on.
-            s_env[dead] = env.step_batch(s_env[dead], actions[dead], rng)
-        livers = np.flatnonzero(was_alive)
-        s_env[livers] = batch.s[livers]
-        letters[:, t + 1] = _letters(env, s_env, label_columns, dt)
+        aut_letters = product.labels_to_valuation(labels)
+        letters[:, t + 1] = _word_letters(labels, label_columns, dt)
         hits[:, t + 1] = res.hit & was_alive
         returns += discount * np.where(was_alive, res.reward, 0.0)
         discount *= gamma

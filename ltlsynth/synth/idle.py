@@ -41,13 +41,23 @@ other value too; the rule changes the choice only where the automaton settles th
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import torch
 
 from ltlsynth.synth.protocol import ProductLike
 
-__all__ = ["BEST", "FITTED", "WORST", "IdleRule", "idle_codes", "probe_offsets", "stay_margin"]
+__all__ = [
+    "BEST",
+    "FITTED",
+    "WORST",
+    "ClearanceMemo",
+    "IdleRule",
+    "idle_codes",
+    "probe_offsets",
+    "stay_margin",
+]
 
 #: Codes of :func:`idle_codes`: keep the fitted value, never idle, always idle.
 FITTED, WORST, BEST = 0, -1, 1
@@ -109,6 +119,46 @@ def probe_offsets(dim: int, margin: float) -> np.ndarray:
     return np.concatenate([unit * margin, unit * (margin / 2.0)], axis=0)
 
 
+class ClearanceMemo:
+    """Each run's last measured clearance, so that a simulation measures it again only near
+    the margin.
+
+    A map's ``label_clearance`` is a distance to a set of boundaries, so it is 1-Lipschitz:
+    a run whose clearance was ``c`` at ``p`` has at least ``c - |s - p|`` at ``s``.  Where
+    that bound exceeds the margin (by :data:`SLACK` for the floats' rounding), the run is
+    clear, as measuring would say; elsewhere it is measured and remembered.  So the rule's
+    decisions are those of measuring at every step, and a run that idles deep inside a
+    region is measured once.  One memo serves one simulation; runs are its row numbers.
+    """
+
+    #: How much more than the margin the carried bound must be (km on a map; the rounding
+    #: of the distances is some 1e-14 of the coordinates).
+    SLACK = 1e-7
+
+    def __init__(self, n: int, dim: int) -> None:
+        self.lower = np.full(n, -np.inf)
+        self.at = np.zeros((n, dim))
+
+    def near(
+        self, clearance: Any, states: np.ndarray, runs: np.ndarray, margin: float
+    ) -> np.ndarray | None:
+        """``bool[N]``: ``clearance(states) <= margin`` row by row; None when it cannot say."""
+        d = states - self.at[runs]
+        bound = self.lower[runs] - np.sqrt((d * d).sum(axis=1))
+        need = np.flatnonzero(~(bound > margin * (1.0 + 1e-9) + self.SLACK))
+        out = np.zeros(len(runs), dtype=bool)
+        if need.size:
+            got = clearance(states[need])
+            if got is None:
+                return None
+            c = np.asarray(got, dtype=np.float64)
+            out[need] = c <= margin
+            r = runs[need]
+            self.lower[r] = c
+            self.at[r] = states[need]
+        return out
+
+
 class IdleRule:
     """The idle rule for one product: adjusts the idle column of a batch of action values."""
 
@@ -155,22 +205,40 @@ class IdleRule:
         """The letter (valuation index) of each state."""
         return np.asarray(self._letters(self._labels(np.asarray(states))), dtype=np.int64)
 
-    def row_codes(self, states: np.ndarray, qs: np.ndarray) -> np.ndarray:
+    def row_codes(
+        self,
+        states: np.ndarray,
+        qs: np.ndarray,
+        letters: np.ndarray | None = None,
+        runs: np.ndarray | None = None,
+        memo: ClearanceMemo | None = None,
+    ) -> np.ndarray:
         """The code of idling at each ``(s, q)`` (``q >= 0``), the stay margin applied.
 
         With a stay margin, a BEST row with a label change within the margin (by the env's
         ``label_clearance``, else by the probe points) is FITTED.  (Without one,
-        :meth:`apply` leaves BEST rows to the fitted values.)
+        :meth:`apply` leaves BEST rows to the fitted values.)  ``letters``: the states'
+        letters (:meth:`letters`) when the caller has them already; ``memo`` and ``runs``
+        (the rows' run numbers in it): a simulation's :class:`ClearanceMemo`, the same codes.
         """
         states = np.asarray(states, dtype=np.float64)
         qs = np.asarray(qs, dtype=np.int64)
         if not self.stay_margin:  # no margin (None), or a margin of 0: nothing to measure
-            return self.codes[qs, self.letters(states)]
+            return self.codes[qs, self.letters(states) if letters is None else letters]
         near_rows = np.flatnonzero(self.best_q[qs])
-        clear = None if self._clearance is None else self._clearance(states[near_rows])
-        if clear is not None:
-            letters = self.letters(states)
-            changes = near_rows[np.asarray(clear) <= self.stay_margin]
+        close: np.ndarray | None = None
+        if self._clearance is not None:
+            if memo is not None and runs is not None:
+                close = memo.near(
+                    self._clearance, states[near_rows], runs[near_rows], self.stay_margin
+                )
+            else:
+                clear = self._clearance(states[near_rows])
+                close = None if clear is None else np.asarray(clear) <= self.stay_margin
+        if close is not None:
+            if letters is None:
+                letters = self.letters(states)
+            changes = near_rows[close]
         else:
             # one labelling call: the states, then the probes of the rows whose automaton
             # state has an accepting idle loop
@@ -183,14 +251,23 @@ class IdleRule:
         codes[changes[codes[changes] == BEST]] = FITTED
         return codes
 
-    def apply(self, vals: torch.Tensor, states: np.ndarray, qs: np.ndarray) -> torch.Tensor:
+    def apply(
+        self,
+        vals: torch.Tensor,
+        states: np.ndarray,
+        qs: np.ndarray,
+        letters: np.ndarray | None = None,
+        runs: np.ndarray | None = None,
+        memo: ClearanceMemo | None = None,
+    ) -> torch.Tensor:
         """``vals`` ``[N, A]`` (masked: -inf at invalid actions) with the idle column ruled.
 
         WORST puts the idle action below every valid other action (it stays chosen only
         where it is the one valid action); BEST puts it above every other.  Only the rows
         where the idle action would win, and with a stay margin the rows in a state with an
         accepting idle loop, read their letters (the env's labels), so a choice that rarely
-        idles costs little.
+        idles costs little; ``letters`` (every row's, :meth:`letters`) spares even that, and
+        ``memo``/``runs`` carry the clearance between steps (:meth:`row_codes`).
         """
         # numpy on the small [N, A] table: a handful of array ops, each far cheaper than a
         # torch op's dispatch (the rule runs at every step of every test run)
@@ -202,7 +279,9 @@ class IdleRule:
         pick = np.flatnonzero(wins)
         if not pick.size:
             return vals
-        codes = self.row_codes(np.asarray(states)[pick], qs[pick])
+        lt = None if letters is None else np.asarray(letters, dtype=np.int64)[pick]
+        rn = None if runs is None else np.asarray(runs)[pick]
+        codes = self.row_codes(np.asarray(states)[pick], qs[pick], lt, rn, memo)
         ruled = codes != FITTED
         if not ruled.any():
             return vals

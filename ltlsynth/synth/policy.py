@@ -53,7 +53,7 @@ from ltlsynth._io import default_mode
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.errors import LtlsynthError, PolicyError
 from ltlsynth.synth.correction import CellCorrection
-from ltlsynth.synth.idle import IdleRule
+from ltlsynth.synth.idle import ClearanceMemo, IdleRule
 from ltlsynth.synth.protocol import ProductLike
 from ltlsynth.synth.qnets import QNets, masked_values
 
@@ -169,23 +169,42 @@ class Policy:
         if qs.size and (qs.min() < 0 or qs.max() >= num_q):
             raise PolicyError(f"automaton state out of range 0..{num_q - 1}")
         dev = next(iter(self.nets.buffers())).device
-        with torch.no_grad():
+        with torch.inference_mode():
             st = torch.as_tensor(np.asarray(states), dtype=torch.float32, device=dev)
             qt = torch.as_tensor(qs, device=dev)
-            vals = masked_values(self.nets(st, qt), self._mask_t.to(dev)[qt])
+            # QNets: each net on its own rows only, the dense forward's floats bit for bit
+            # (QNets.forward_grouped; tests/test_packing.py)
+            nets = self.nets
+            raw = nets.forward_grouped(st, qt) if isinstance(nets, QNets) else nets(st, qt)
+            vals = masked_values(raw, self._mask_t.to(dev)[qt])
         return vals.cpu().double().numpy()
 
-    def act(self, states: np.ndarray, qs: np.ndarray) -> np.ndarray:
+    def act(
+        self,
+        states: np.ndarray,
+        qs: np.ndarray,
+        letters: np.ndarray | None = None,
+        runs: np.ndarray | None = None,
+        memo: ClearanceMemo | None = None,
+    ) -> np.ndarray:
         """The greedy actions ``int64[N]`` for env states ``[N, n]`` at automaton states ``[N]``.
 
-        Dead runs (``q = -1``) get action 0; the product ignores it.
+        Dead runs (``q = -1``) get action 0; the product ignores it.  ``letters`` (the
+        automaton letter of each row's state, :meth:`Product.labels_to_valuation`), when the
+        caller has them, spares the idle rule its own labelling of the states; ``memo``
+        (:meth:`choice_memo`) and ``runs`` (the rows' run numbers in it) let a simulation
+        carry the idle rule's clearance from step to step.  Neither changes an action.
         """
         qs = np.asarray(qs, dtype=np.int64)
         out = np.zeros(qs.shape[0], dtype=np.int64)
         live = qs >= 0
         if not live.any():
             return out
-        st, ql = np.asarray(states)[live], qs[live]
+        every = bool(live.all())
+        st = np.asarray(states) if every else np.asarray(states)[live]
+        ql = qs if every else qs[live]
+        lt = None if letters is None else (letters if every else np.asarray(letters)[live])
+        rn = None if runs is None else (runs if every else np.asarray(runs)[live])
         vals = self.values(st, ql)
         if self.correction is not None:
             vals = self.correction.apply(torch.as_tensor(vals), st, ql).numpy()
@@ -195,9 +214,20 @@ class Policy:
                     "this policy's choice reads its environment's labels (the idle rule): "
                     "bind it to its product first (Policy.bind)"
                 )
-            vals = self._idle.apply(torch.as_tensor(vals), st, ql).numpy()
+            vals = self._idle.apply(
+                torch.as_tensor(vals), st, ql, letters=lt, runs=rn, memo=memo
+            ).numpy()
+        if every:
+            return np.argmax(vals, axis=1).astype(np.int64, copy=False)
         out[live] = np.argmax(vals, axis=1)
         return out
+
+    def choice_memo(self, n: int) -> ClearanceMemo | None:
+        """A memo for :meth:`act` over ``n`` runs of one simulation (None: nothing to carry)."""
+        idle = self._idle
+        if idle is None or not idle.stay_margin or idle._clearance is None:
+            return None
+        return ClearanceMemo(n, int(idle._probes.shape[1]))
 
     def act_one(self, state: np.ndarray, q: int) -> int:
         """The greedy action in one product state."""
