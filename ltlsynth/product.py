@@ -39,7 +39,7 @@ Conventions (the learner and the checker rely on them):
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -528,7 +528,8 @@ class Product:
         batch: ProductBatch,
         s_word: np.ndarray,
         actions: np.ndarray,
-        rng: np.random.Generator,
+        rng: np.random.Generator | Sequence[np.random.Generator],
+        bounds: Sequence[int] | None = None,
     ) -> tuple[StepResult, np.ndarray, np.ndarray]:
         """:meth:`step` with environment actions, the word of a dead run going on; the labels.
 
@@ -539,6 +540,10 @@ class Product:
         hits), then each dead run's word state takes its step, also from ``rng``, and
         ``labels'`` (``bool[N, L]``, the env's labels of ``s_word'``) is computed once for
         all runs and serves the automaton, the recorded letters and the choice rules.
+
+        With ``bounds`` (``0 = b_0 < b_1 < ... = N``) the runs are independent groups,
+        rows ``b_i .. b_{i+1} - 1`` drawing from ``rng[i]`` exactly what :meth:`step_word`
+        of that group alone would draw; only the labelling and the automaton are shared.
         """
         actions = np.asarray(actions, dtype=np.int64)
         n = len(batch)
@@ -546,23 +551,34 @@ class Product:
             raise EnvError(f"expected {n} actions, got an array of shape {actions.shape}")
         if n and (int(actions.min()) < 0 or int(actions.max()) >= self.num_env_actions):
             raise EnvError("step_word takes environment actions only")
+        if bounds is None:
+            rngs: Sequence[np.random.Generator] = [rng]  # type: ignore[list-item]
+            bounds = (0, n)
+        else:
+            rngs = rng  # type: ignore[assignment]
         alive = batch.alive
         everyone = bool(alive.all())
-        # what step() draws: the env's step of every run (dead ones are put back) ...
-        s = np.asarray(self.env.step_batch(batch.s, actions, rng), dtype=np.float64)
         rc = self.reward
-        noise = None
-        if rc.random:  # ... then the reward's random term
-            noise = rng.random(n)
+        s = np.empty_like(batch.s, dtype=np.float64)
+        word = s if everyone else np.empty_like(s)
+        noise = np.empty(n) if rc.random else None
+        for i, g in enumerate(rngs):
+            lo, hi = int(bounds[i]), int(bounds[i + 1])
+            # what step() draws: the env's step of every run (dead ones are put back) ...
+            s[lo:hi] = self.env.step_batch(batch.s[lo:hi], actions[lo:hi], g)
+            if noise is not None:  # ... then the reward's random term
+                noise[lo:hi] = g.random(hi - lo)
+            if not everyone:
+                # then (the checker's own) the dead runs' words take their step
+                word[lo:hi] = s[lo:hi]
+                dead = lo + np.flatnonzero(~alive[lo:hi])
+                if dead.size:
+                    word[dead] = self.env.step_batch(s_word[dead], actions[dead], g)
+        if noise is not None:
             noise *= rc.y * rc.m
-        dead = np.flatnonzero(~alive)
         if everyone:
-            word = s
             t = batch.t + 1
         else:
-            # then (the checker's own) the dead runs' words take their step
-            word = s.copy()
-            word[dead] = self.env.step_batch(s_word[dead], actions[dead], rng)
             s = np.where(alive[:, None], s, batch.s)
             t = batch.t + alive
         labels = np.asarray(self.env.labels_batch(word), dtype=bool)

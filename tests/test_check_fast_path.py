@@ -212,14 +212,18 @@ def test_the_certificate_of_the_fast_path_is_the_plain_ones(monkeypatch) -> None
     """The certificate (every count, bound, trajectory) of a check is unchanged by the fast
     path; only its time and date differ."""
     pol = _policy("mars_exp2.ltl", 3)
-    fast = check_policy(pol, runs=700, horizon=80).to_dict()
+    fast = check_policy(pol, runs=2600, horizon=60).to_dict()
 
-    def plain(product, act, *args, **kw):
+    def plain(product, act, chunks, horizon, **kw):
         owner = getattr(act, "__self__", None)
-        return reference_chunk(product, _plain_act(owner) if owner else act, *args, **kw)
+        a = _plain_act(owner) if owner else act
+        return [
+            reference_chunk(product, a, n, horizon, g, keep_states=k, first_index=i, **kw)
+            for n, g, k, i in chunks
+        ]
 
-    monkeypatch.setattr(T, "simulate_chunk", plain)
-    slow = check_policy(pol, runs=700, horizon=80).to_dict()
+    monkeypatch.setattr(T, "simulate_chunks", plain)
+    slow = check_policy(pol, runs=2600, horizon=60).to_dict()
     for d in (fast, slow):
         for key in ("created", "seconds"):
             d.pop(key)
@@ -249,3 +253,65 @@ def test_the_clearance_memo_answers_as_measuring_does() -> None:
         got = memo.near(counted, s[pick], runs[pick], 0.69)
         np.testing.assert_array_equal(got, env.label_clearance(s[pick]) <= 0.69)
     assert calls[0] < 0.6 * 60 * 0.7 * n
+
+
+def _jumpy_product() -> Product:
+    from ltlsynth.automata.translate import translate
+    from ltlsynth.envs.tasks import Corridor
+    from ltlsynth.ltl.parser import parse
+    from ltlsynth.product import RewardConfig
+
+    env = Corridor(length=5, slip=0.3, start_cell=2)
+    return Product(env, translate(parse("F G goal"), kind="ldba"), reward=RewardConfig(random=True))
+
+
+def test_chunks_simulated_together_are_the_chunks_one_by_one() -> None:
+    """Several chunks in one simulation (one policy call per step) give each chunk's traces
+    alone: jumps, the reward's noise, dead runs and kept states included.  Breaks if a
+    chunk draws from another's generator or its rows are mixed up when the traces are cut."""
+    p = _jumpy_product()
+    n_env = p.num_env_actions
+    assert p.num_jumps >= 1
+
+    def act(s: np.ndarray, q: np.ndarray) -> np.ndarray:
+        a = (np.floor(s[:, 0] * 3.7).astype(np.int64) % 2).astype(np.int64)
+        can = (p.jump_targets[q, 0] >= 0) & (s[:, 0] >= 3)
+        a[can] = n_env
+        return a
+
+    kw = dict(aps=("goal",), label_columns=p.env.label_index(["goal"]), gamma=0.9)
+    spec = [(5, 3, 0), (16, 0, 5), (9, 20, 21)]
+    together = T.simulate_chunks(
+        p,
+        act,
+        [(n, T.chunk_rng(2, i), keep, first) for i, (n, keep, first) in enumerate(spec)],
+        40,
+        **kw,
+    )
+    for i, (n, keep, first) in enumerate(spec):
+        alone = T.simulate_chunk(
+            p, act, n, 40, T.chunk_rng(2, i), keep_states=keep, first_index=first, **kw
+        )
+        _same(together[i], alone)
+    assert any((tr.jumped_at >= 0).any() for tr in together)
+
+
+def test_mars_chunks_together_match_alone() -> None:
+    """The same for a Mars policy with the idle rule (the memo spans all chunks' runs)."""
+    pol = _policy("mars_exp2.ltl", 3)
+    setup = policy_setup(pol)
+    kw = dict(aps=setup.aps, label_columns=setup.label_columns, gamma=0.9)
+    chunks = [(40, T.chunk_rng(9, c), 2, 40 * c) for c in range(3)]
+    together = T.simulate_chunks(setup.product, pol.act, chunks, 100, **kw)
+    for c in range(3):
+        alone = T.simulate_chunk(
+            setup.product,
+            pol.act,
+            40,
+            100,
+            T.chunk_rng(9, c),
+            keep_states=2,
+            first_index=40 * c,
+            **kw,
+        )
+        _same(together[c], alone)

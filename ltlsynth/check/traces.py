@@ -56,6 +56,7 @@ __all__ = [
     "concat",
     "letter_dtype",
     "simulate_chunk",
+    "simulate_chunks",
 ]
 
 #: The entropy word that separates the checker's stream from training (``seed``) and the
@@ -239,11 +240,45 @@ def simulate_chunk(
     (:meth:`Product.step_word`): the automaton, the recorded letter and, when ``act`` takes
     ``letters=`` (the automaton letters of its rows), the policy's choice rules read it.
     """
+    return simulate_chunks(
+        product,
+        act,
+        [(n, rng, keep_states, first_index)],
+        horizon,
+        aps=aps,
+        label_columns=label_columns,
+        gamma=gamma,
+    )[0]
+
+
+def simulate_chunks(
+    product: Product,
+    act: Callable[..., np.ndarray],
+    chunks: list[tuple[int, np.random.Generator, int, int]],
+    horizon: int,
+    *,
+    aps: tuple[str, ...],
+    label_columns: np.ndarray,
+    gamma: float,
+) -> list[Traces]:
+    """:func:`simulate_chunk` for several chunks at once, each exactly as if alone.
+
+    ``chunks`` holds ``(n, rng, keep_states, first_index)`` per chunk.  Each chunk draws
+    from its own generator what it would draw alone (:meth:`Product.step_word` with
+    bounds); the policy, the labelling and the automaton see all runs together, one call
+    per step, which is where a chunk of 512 runs spends its time.  The policy's actions do
+    not depend on which other rows share a call (each net evaluates each row alike,
+    :meth:`QNets.forward_grouped`), so the traces are those of the chunks one by one.
+    """
     if horizon < 0:
         raise SpecError(f"the horizon must be >= 0, not {horizon}")
     env = product.env
     dt = letter_dtype(len(aps))
     n_env = product.num_env_actions
+    sizes = [int(c[0]) for c in chunks]
+    rngs = [c[1] for c in chunks]
+    bounds = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+    n = int(bounds[-1])
     h1 = horizon + 1
     letters = np.zeros((n, h1), dtype=dt)
     qs = np.zeros((n, h1), dtype=np.int16 if product.num_q < 2**15 else np.int32)
@@ -251,14 +286,19 @@ def simulate_chunk(
     jumped_at = np.full(n, -1, dtype=np.int32)
     returns = np.zeros(n, dtype=np.float64)
     discount = np.ones(n, dtype=np.float64)
-    k = min(keep_states, n)
-    states = np.zeros((k, h1, int(env.state_dim)), dtype=np.float64)
+    kept = [
+        np.arange(lo, lo + min(int(c[2]), size))
+        for lo, size, c in zip(bounds[:-1].tolist(), sizes, chunks, strict=True)
+    ]
+    keep_rows = np.concatenate(kept) if kept else np.zeros(0, dtype=np.int64)
+    states = np.zeros((keep_rows.size, h1, int(env.state_dim)), dtype=np.float64)
     with_letters = _takes(act, "letters")
     owner = getattr(act, "__self__", None)
     make_memo = getattr(owner, "choice_memo", None) if _takes(act, "memo") else None
     memo = make_memo(n) if callable(make_memo) else None
     every_run = np.arange(n)
     has_jumps = product.num_jumps > 0
+    chunk_of = np.repeat(np.arange(len(chunks)), sizes)
 
     def choose(rows: np.ndarray | None) -> np.ndarray:
         if not with_letters:
@@ -273,14 +313,15 @@ def simulate_chunk(
             )
         return act(batch.s[rows], batch.q[rows], letters=aut_letters[rows])
 
-    batch = product.reset(n, rng)
+    parts = [product.reset(size, g) for size, g in zip(sizes, rngs, strict=True)]
+    batch = parts[0] if len(parts) == 1 else _cat(parts)
     start, q_start = batch.s.copy(), batch.q.copy()
     s_env = batch.s.copy()
     labels = np.asarray(env.labels_batch(s_env), dtype=bool)
     aut_letters = product.labels_to_valuation(labels)
     letters[:, 0] = _word_letters(labels, label_columns, dt)
-    if k:
-        states[:, 0] = s_env[:k]
+    if keep_rows.size:
+        states[:, 0] = s_env[keep_rows]
     for t in range(horizon):
         if bool(batch.alive.all()):
             actions = np.asarray(choose(None), dtype=np.int64)
@@ -295,14 +336,16 @@ def simulate_chunk(
                 jumping = np.flatnonzero(batch.alive & (actions >= n_env))
                 if not jumping.size:
                     break
-                sub = _rows(batch, jumping)
-                res = product.step(sub, actions[jumping], rng)
-                batch = _put(batch, jumping, res.batch)
-                returns[jumping] += discount[jumping] * res.reward
-                discount[jumping] *= gamma
-                jumped_at[jumping] = np.where(jumped_at[jumping] < 0, t, jumped_at[jumping])
+                # each chunk's jumps draw from its own generator (the reward's noise)
+                for c in np.unique(chunk_of[jumping]).tolist():
+                    mine = jumping[chunk_of[jumping] == c]
+                    res = product.step(_rows(batch, mine), actions[mine], rngs[c])
+                    batch = _put(batch, mine, res.batch)
+                    returns[mine] += discount[mine] * res.reward
+                    discount[mine] *= gamma
+                    jumped_at[mine] = np.where(jumped_at[mine] < 0, t, jumped_at[mine])
                 actions[jumping] = SINK_ACTION
-                still = jumping[res.batch.alive]
+                still = jumping[batch.alive[jumping]]
                 if still.size:
                     actions[still] = choose(still)
             else:
@@ -313,7 +356,10 @@ def simulate_chunk(
             raise EnvError("the policy chose an action the product does not have")
         qs[:, t] = batch.q  # the state in which letter t + 1 is read (after any jump)
         was_alive = batch.alive
-        res, s_env, labels = product.step_word(batch, s_env, actions, rng)
+        if len(chunks) == 1:
+            res, s_env, labels = product.step_word(batch, s_env, actions, rngs[0])
+        else:
+            res, s_env, labels = product.step_word(batch, s_env, actions, rngs, bounds.tolist())
         batch = res.batch
         aut_letters = product.labels_to_valuation(labels)
         letters[:, t + 1] = _word_letters(labels, label_columns, dt)
@@ -321,29 +367,48 @@ def simulate_chunk(
         returns += discount * np.where(was_alive, res.reward, 0.0)
         discount *= gamma
         qs[:, t + 1] = batch.q
-        if k:
-            states[:, t + 1] = s_env[:k]
+        if keep_rows.size:
+            states[:, t + 1] = s_env[keep_rows]
     qs[:, horizon] = batch.q
     alive = np.asarray(batch.alive, dtype=bool)
     dead_q = qs < 0
     died_at = np.where(dead_q.any(axis=1), dead_q.argmax(axis=1), -1).astype(np.int32)
     any_hit = hits.any(axis=1)
     first_hit = np.where(any_hit, hits.argmax(axis=1), -1).astype(np.int32)
-    return Traces(
-        aps=tuple(aps),
-        horizon=horizon,
-        letters=letters,
-        qs=qs,
-        hits=hits,
-        first_hit=first_hit,
-        died_at=died_at,
-        alive=alive,
-        returns=returns,
-        jumped_at=jumped_at,
-        index=np.arange(first_index, first_index + n, dtype=np.int64),
-        start=start,
-        q_start=q_start,
-        states=states,
+    out: list[Traces] = []
+    k0 = 0
+    for i, (size, chunk) in enumerate(zip(sizes, chunks, strict=True)):
+        lo, hi = int(bounds[i]), int(bounds[i + 1])
+        k = kept[i].size
+        first = int(chunk[3])
+        out.append(
+            Traces(
+                aps=tuple(aps),
+                horizon=horizon,
+                letters=letters[lo:hi],
+                qs=qs[lo:hi],
+                hits=hits[lo:hi],
+                first_hit=first_hit[lo:hi],
+                died_at=died_at[lo:hi],
+                alive=alive[lo:hi],
+                returns=returns[lo:hi],
+                jumped_at=jumped_at[lo:hi],
+                index=np.arange(first, first + size, dtype=np.int64),
+                start=start[lo:hi],
+                q_start=q_start[lo:hi],
+                states=states[k0 : k0 + k],
+            )
+        )
+        k0 += k
+    return out
+
+
+def _cat(parts: list[ProductBatch]) -> ProductBatch:
+    return ProductBatch(
+        *(
+            np.concatenate([getattr(p, f) for p in parts])
+            for f in ("s", "q", "frontier", "alive", "t")
+        )
     )
 
 

@@ -36,7 +36,14 @@ if TYPE_CHECKING:
     from ltlsynth.check.traces import Traces
     from ltlsynth.scale.executor import Executor, Shared
 
-__all__ = ["BatchResult", "BatchTask", "batch_results", "check_batch", "register_setup"]
+__all__ = [
+    "BatchResult",
+    "BatchTask",
+    "batch_results",
+    "check_batch",
+    "check_batches",
+    "register_setup",
+]
 
 
 @dataclass(frozen=True)
@@ -125,43 +132,73 @@ def _one_thread() -> Iterator[None]:
 
 def check_batch(handle: Shared | BatchTask, index: int) -> BatchResult:
     """Simulate and judge batch ``index`` of a check (module docstring): the job function."""
+    return check_batches(handle, index, 1)[0]
+
+
+def check_batches(handle: Shared | BatchTask, first: int, count: int) -> list[BatchResult]:
+    """Batches ``first .. first + count - 1`` of a check, simulated together.
+
+    Each batch draws from its own generator exactly what it would alone
+    (:func:`~ltlsynth.check.traces.simulate_chunks`) and is judged alone, so the results
+    are :func:`check_batch`'s; one policy call per step for all of them is what is saved.
+    """
     from ltlsynth.check.finite import evaluate_finite
-    from ltlsynth.check.traces import chunk_rng, simulate_chunk
+    from ltlsynth.check.traces import chunk_rng, simulate_chunks
     from ltlsynth.scale.executor import resolve
 
     task: BatchTask = resolve(handle)
     setup, checker = _setup(task)
-    first = index * task.chunk
-    keep = max(0, min(task.chunk, task.keep_states - first))
-    sampler_rng = chunk_rng(task.seed, index)
+    chunks = []
+    for index in range(first, first + count):
+        start = index * task.chunk
+        keep = max(0, min(task.chunk, task.keep_states - start))
+        chunks.append((task.chunk, chunk_rng(task.seed, index), keep, start))
+    out: list[BatchResult] = []
     with _one_thread():
-        tr = simulate_chunk(
+        traces = simulate_chunks(
             setup.product,
             setup.policy.act,
-            task.chunk,
+            chunks,
             task.horizon,
-            sampler_rng,
             aps=setup.aps,
             label_columns=setup.label_columns,
             gamma=task.gamma,
-            keep_states=keep,
-            first_index=first,
         )
-        bounded = np.asarray(evaluate_finite(setup.formula, tr.letters, setup.aps), dtype=bool)
-        verdicts = np.asarray(checker.classify(tr.letters), dtype=np.int8)
-        vals = setup.policy.values(tr.start, np.maximum(tr.q_start, 0))
-    predicted = np.where(tr.q_start >= 0, vals.max(axis=1), 0.0)
-    kept = tr.take(keep) if keep else None
-    return BatchResult(
-        index=index,
-        bounded=bounded,
-        verdicts=verdicts,
-        proxy=np.asarray(tr.proxy_success, dtype=bool),
-        first_hit=tr.first_hit,
-        returns=tr.returns,
-        predicted=predicted,
-        kept=kept,
-    )
+        for index, tr, (_, _, keep, _) in zip(
+            range(first, first + count), traces, chunks, strict=True
+        ):
+            bounded = np.asarray(evaluate_finite(setup.formula, tr.letters, setup.aps), bool)
+            verdicts = np.asarray(checker.classify(tr.letters), dtype=np.int8)
+            vals = setup.policy.values(tr.start, np.maximum(tr.q_start, 0))
+            predicted = np.where(tr.q_start >= 0, vals.max(axis=1), 0.0)
+            out.append(
+                BatchResult(
+                    index=index,
+                    bounded=bounded,
+                    verdicts=verdicts,
+                    proxy=np.asarray(tr.proxy_success, dtype=bool),
+                    first_hit=tr.first_hit,
+                    returns=tr.returns,
+                    predicted=predicted,
+                    kept=tr.take(keep) if keep else None,
+                )
+            )
+    return out
+
+
+#: Batches simulated together by one job, by job number: one, one, two, four, then
+#: :data:`GROUP` (a sequential check that stops early computes little ahead).
+GROUP = 8
+
+
+def _groups(n_batches: int) -> Iterator[tuple[int, int]]:
+    first, size = 0, 1
+    for j in itertools.count():
+        if first >= n_batches:
+            return
+        size = min(GROUP, 1 << max(0, j - 1), n_batches - first)
+        yield first, size
+        first += size
 
 
 def batch_results(
@@ -202,14 +239,19 @@ def batch_results(
     handle = executor.share(task)
     n_batches = max(1, math.ceil(most_runs / chunk))
     jobs = (
-        Job(check_batch, (handle, c), key="check batch", inputs={"batch": c, "seed": seed})
-        for c in itertools.islice(itertools.count(), n_batches)
+        Job(
+            check_batches,
+            (handle, c, k),
+            key="check batch",
+            inputs={"batch": c, "batches": k, "seed": seed},
+        )
+        for c, k in _groups(n_batches)
     )
     stream = executor.run(jobs, ordered=True)
     try:
         for out in stream:
             if out.error is not None:
                 raise CheckError(f"{out.job.describe()} failed: {out.error.one_line()}")
-            yield out.value
+            yield from out.value
     finally:
         stream.close()
