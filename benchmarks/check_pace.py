@@ -1,0 +1,158 @@
+"""Print the checker's pace against the product's, and (with --before) against an older checkout.
+
+Usage::
+
+    python benchmarks/check_pace.py --policy P.pt [--policy Q.pt] [--runs 10240] [--workers 2]
+                                    [--before /path/to/reference/checkout] [--million]
+
+For each policy the table gives, measured in the same run:
+
+* ``product``: :mod:`benchmarks.product`'s batched figure (``N = 10^4`` runs, uniformly
+  random actions, the policy's own automaton and environment), the ceiling a simulation of
+  that product could reach;
+* ``sim``: the checker's policy-in-the-loop simulation alone (:func:`ltlsynth.check.traces.
+  simulate_chunks`, one job of eight 512-run chunks on one thread), steps per CPU second;
+* ``check``: ``check_policy`` end to end with ``--runs`` runs on ``--workers`` processes
+  (wall clock), and the time a 10^6-run certificate takes at that pace;
+* with ``--before REF``: the same ``check_policy`` run by the checkout at ``REF`` (in a
+  subprocess, on the same workers), its time, the speed-up,
+  and whether the two certificates are identical (every field but the date, the time and
+  the versions).  ``--million`` runs the 10^6-run certificate itself.
+
+Steps count ``N·H`` environment steps (dead runs included: the word goes on).  On a shared
+machine compare the ratios within one run; CPU seconds are steadier than wall seconds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+_CERT = r"""
+import json, sys, time
+sys.path.insert(0, sys.argv[1])
+from ltlsynth.check.run import check_policy
+from ltlsynth.scale.executor import make_executor
+workers = int(sys.argv[4])
+t0 = time.perf_counter()
+with make_executor(workers if workers > 1 else None) as ex:
+    c = check_policy(sys.argv[2], runs=int(sys.argv[3]), executor=ex)
+wall = time.perf_counter() - t0
+d = c.to_dict()
+for k in ("created", "seconds", "versions"):
+    d.pop(k, None)
+json.dump({"wall": wall, "cert": d}, open(sys.argv[5], "w"), sort_keys=True)
+"""
+
+
+def certificate(root: Path, policy: Path, runs: int, workers: int) -> tuple[float, dict]:
+    """``check_policy`` of the checkout at ``root`` in a fresh process: (wall s, certificate)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "c.json"
+        env = dict(os.environ, PYTHONPATH=str(root))
+        subprocess.run(
+            [
+                sys.executable,
+                "-c",
+                _CERT,
+                str(root),
+                str(policy),
+                str(runs),
+                str(workers),
+                str(out),
+            ],
+            check=True,
+            env=env,
+            cwd=tmp,
+        )
+        got = json.loads(out.read_text())
+    return float(got["wall"]), got["cert"]
+
+
+def sim_rate(policy: Path) -> float:
+    """Steps per CPU second of one eight-chunk job of the checker's simulation."""
+    import torch
+
+    from ltlsynth.check.run import policy_setup
+    from ltlsynth.check.traces import CHUNK, chunk_rng, simulate_chunks
+    from ltlsynth.synth.policy import load_policy
+
+    torch.set_num_threads(1)
+    pol = load_policy(policy)
+    setup = policy_setup(pol)
+    h = setup.spec.options.horizon
+    chunks = [(CHUNK, chunk_rng(0, c), 0, c * CHUNK) for c in range(8)]
+    kw = dict(aps=setup.aps, label_columns=setup.label_columns, gamma=0.9)
+    simulate_chunks(setup.product, pol.act, chunks[:1], 5, **kw)  # warm-up
+    t0 = time.process_time()
+    simulate_chunks(setup.product, pol.act, chunks, h, **kw)
+    return 8 * CHUNK * h / (time.process_time() - t0)
+
+
+def product_rate(policy: Path, n: int = 10_000, steps: int = 200) -> float:
+    """:mod:`benchmarks.product`'s batched figure on the policy's own product."""
+    from product import time_batched  # benchmarks/product.py
+
+    from ltlsynth.check.run import policy_setup
+    from ltlsynth.synth.policy import load_policy
+
+    setup = policy_setup(load_policy(policy))
+    return max(time_batched(setup.product, n, steps, 0) for _ in range(2))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--policy", type=Path, action="append", required=True)
+    ap.add_argument("--runs", type=int, default=10_240)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--before", type=Path, help="a reference checkout to compare with")
+    ap.add_argument("--million", action="store_true", help="also time 10^6 runs")
+    args = ap.parse_args()
+    print(f"cpus: {os.cpu_count()}; runs {args.runs} on {args.workers} workers")
+    head = (
+        f"{'policy':<16} {'H':>4} {'product/s':>10} {'sim/s cpu':>10} {'sim/prod':>9} "
+        f"{'check s':>8} {'check/s':>9} {'10^6 runs':>10}"
+    )
+    if args.before:
+        head += f" {'before s':>9} {'speed-up':>9} {'same cert':>9}"
+    print(head)
+    for pol in args.policy:
+        from ltlsynth.check.run import policy_setup
+        from ltlsynth.synth.policy import load_policy
+
+        h = policy_setup(load_policy(pol)).spec.options.horizon
+        prod = product_rate(pol)
+        sim = sim_rate(pol)
+        wall, cert = certificate(ROOT, pol, args.runs, args.workers)
+        rate = args.runs * h / wall
+        line = (
+            f"{pol.name:<16} {h:>4} {prod:>10.3g} {sim:>10.3g} {sim / prod:>9.3f} "
+            f"{wall:>8.1f} {rate:>9.3g} {1e6 * h / rate / 60:>8.1f}m"
+        )
+        if args.before:
+            wall0, cert0 = certificate(args.before, pol, args.runs, args.workers)
+            line += f" {wall0:>9.1f} {wall0 / wall:>9.2f} {cert0 == cert!s:>9}"
+        print(line, flush=True)
+        if args.million:
+            w6, c6 = certificate(ROOT, pol, 1_000_000, args.workers)
+            print(
+                f"  10^6 runs: {w6:.0f} s wall on {args.workers} workers "
+                f"({1e6 * h / w6:.3g} steps/s), estimate {c6['estimate']:.6f}",
+                flush=True,
+            )
+    print("(product/s: random actions, N = 10^4; sim/s: steps per CPU second, one thread)")
+
+
+if __name__ == "__main__":
+    main()
