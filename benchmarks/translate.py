@@ -8,7 +8,7 @@ includes that emptiness check.
 Usage::
 
     python benchmarks/translate.py --owl PATH/owl-sizes.tsv [--formulas DIR] [--jobs N]
-        [--slowest N]
+        [--slowest N] [--sizes-out SIZES.tsv] [--sizes-check SIZES.tsv]
 
 The TSV has a header line and one formula per line with Owl's state counts per construction;
 we compare our product-ready LDBA (``translate(f, kind="ldba")``) with the columns
@@ -21,7 +21,11 @@ and time per formula, measured in the same run (a size reference: Spot builds a
 nondeterministic TGBA, not an LDBA).  ``--slowest N`` lists the N slowest formulas with the
 CPU time of each stage of the portfolio (:mod:`ltlsynth.automata.profiling`: tableau, af's
 asymmetric construction, subsets, semi-determinisation, products, minimisation, ...), so one
-sees which construction is slow.  Exits 1 if any translation fails.
+sees which construction is slow.  The time ratio is against Spot's deterministic parity
+automata (``spot.translate(f, "deterministic", "parity")``, i.e. ``ltl2tgba -D -P``), CPU
+seconds of both in the same run.  ``--sizes-out`` writes every automaton's states, letter
+edges and jumps to a TSV (keep it outside the repository); ``--sizes-check`` compares a later
+run with it and exits 1 if any automaton grew.  Exits 1 if any translation fails.
 """
 
 from __future__ import annotations
@@ -44,6 +48,18 @@ def _spot(text: str) -> tuple[int | None, float]:
     t0 = time.perf_counter()
     a = spot.translate(spot.formula(text))
     return a.num_states(), time.perf_counter() - t0
+
+
+def _spot_parity(text: str) -> float:
+    """CPU seconds of Spot's deterministic parity automaton (``ltl2tgba -D -P``), the
+    baseline of the time ratio; 0 without Spot."""
+    try:
+        import spot
+    except ImportError:
+        return 0.0
+    c0 = time.process_time()
+    spot.translate(spot.formula(text), "deterministic", "parity")
+    return time.process_time() - c0
 
 
 #: Per formula: text, our states, seconds, error, Spot's states and seconds, stage seconds.
@@ -80,6 +96,12 @@ def _one(args: tuple[str, bool, bool]) -> Result:
         stages["other"] = max(0.0, cpu - sum(stages.values()))
     stages["cpu"] = cpu
     sn, st = _spot(text) if with_spot else (None, 0.0)
+    if with_spot:
+        stages["spot_parity_cpu"] = _spot_parity(text)
+    if n is not None and not err:
+        stages["edges"] = float(len(a.edges))
+        stages["jumps"] = float(sum(len(j) for j in a.jumps_from))
+        stages["states"] = float(a.num_states)
     return text, n, dt, err, sn, st, stages
 
 
@@ -101,11 +123,50 @@ def _families(formulas_dir: Path) -> dict[object, str]:
     return fam
 
 
+#: Entries of a result's stage dict that are not stage times.
+_NOT_STAGES = ("cpu", "spot_parity_cpu", "edges", "jumps", "states")
+
+
+def _sizes(results: list[Result]) -> dict[str, tuple[int, int, int]]:
+    """Per formula: the automaton's states, letter edges and jumps (not Owl's count)."""
+    out = {}
+    for text, n, _, err, _, _, st in results:
+        if n is not None and not err:
+            out[text] = (int(st["states"]), int(st["edges"]), int(st["jumps"]))
+    return out
+
+
+def _write_sizes(path: Path, sizes: dict[str, tuple[int, int, int]]) -> None:
+    lines = ["formula\tstates\tedges\tjumps"]
+    lines += [f"{t}\t{a}\t{b}\t{c}" for t, (a, b, c) in sizes.items()]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def _compare_sizes(path: Path, sizes: dict[str, tuple[int, int, int]]) -> int:
+    """Print how the sizes compare with those recorded in ``path``; the number larger."""
+    with path.open(newline="") as fh:
+        before = {
+            r["formula"]: (int(r["states"]), int(r["edges"]), int(r["jumps"]))
+            for r in csv.DictReader(fh, delimiter="\t")
+        }
+    larger = [(t, before[t], now) for t, now in sizes.items() if t in before and now > before[t]]
+    smaller = sum(1 for t, now in sizes.items() if t in before and now < before[t])
+    same = sum(1 for t, now in sizes.items() if t in before and now == before[t])
+    missing = sum(1 for t in before if t not in sizes)
+    print(
+        f"\nsizes against {path}: {same} the same, {smaller} smaller, {len(larger)} larger "
+        f"(states, then edges, then jumps), {missing} recorded but not translated now"
+    )
+    for t, b, a in larger[:20]:
+        print(f"  larger: {b} -> {a}  {t}")
+    return len(larger)
+
+
 def _print_slowest(results: list[Result], count: int) -> None:
     """The ``count`` slowest formulas: states, total and exclusive seconds per stage."""
     top = sorted(results, key=lambda r: -r[2])[:count]
     labels = sorted(
-        {k for r in top for k in r[6] if k != "cpu"},
+        {k for r in top for k in r[6] if k not in _NOT_STAGES},
         key=lambda k: -sum(r[6].get(k, 0) for r in top),
     )
     print(
@@ -137,6 +198,14 @@ def main(argv: list[str] | None = None) -> int:
         default=0,
         metavar="N",
         help="list the N slowest formulas with the time in each stage of the portfolio",
+    )
+    ap.add_argument(
+        "--sizes-out", type=Path, help="write each automaton's states, edges, jumps (TSV)"
+    )
+    ap.add_argument(
+        "--sizes-check",
+        type=Path,
+        help="compare with a --sizes-out file; exit 1 if any automaton is larger",
     )
     args = ap.parse_args(argv)
 
@@ -231,17 +300,27 @@ def main(argv: list[str] | None = None) -> int:
             f"Spot's time per formula: median {statistics.median(ss) * 1000:.1f} ms, "
             f"max {ss[-1]:.2f} s, sum {sum(ss):.1f} s"
         )
+        par = sum(r[6].get("spot_parity_cpu", 0.0) for r in results)
+        print(
+            f"CPU for the whole table: ours {sum(cs):.1f} s, Spot's deterministic parity "
+            f"automata (ltl2tgba -D -P) {par:.1f} s: ratio {sum(cs) / max(par, 1e-9):.2f}"
+        )
     slow = [(dt, t) for (t, _, dt, _, _, _, _) in results if dt > 1.0]
     for dt, t in sorted(slow, reverse=True)[:10]:
         print(f"  {dt:.2f} s  {t}")
     if args.slowest:
         _print_slowest(results, args.slowest)
+    sizes = _sizes(results)
+    if args.sizes_out:
+        _write_sizes(args.sizes_out, sizes)
+        print(f"\nwrote the sizes of {len(sizes)} automata to {args.sizes_out}")
+    grew = _compare_sizes(args.sizes_check, sizes) if args.sizes_check else 0
     if failures:
         print("\nfailures:")
         for text, err in failures:
             print(f"  {text}: {err}")
         return 1
-    return 0
+    return 1 if grew else 0
 
 
 if __name__ == "__main__":

@@ -38,39 +38,39 @@ def sccs(succ: Sequence[Sequence[int]], roots: Iterable[int] | None = None) -> l
     for root in range(n) if roots is None else roots:
         if index[root] >= 0:
             continue
-        work = [(root, 0)]
         index[root] = low[root] = counter
         counter += 1
         stack.append(root)
         on[root] = True
+        # each frame resumes its node's successor iterator where it left off
+        work = [(root, iter(succ[root]))]
         while work:
-            x, i = work[-1]
-            if i < len(succ[x]):
-                work[-1] = (x, i + 1)
-                y = succ[x][i]
+            x, it = work[-1]
+            for y in it:
                 if index[y] < 0:
                     index[y] = low[y] = counter
                     counter += 1
                     stack.append(y)
                     on[y] = True
-                    work.append((y, 0))
-                elif on[y] and index[y] < low[x]:
+                    work.append((y, iter(succ[y])))
+                    break
+                if on[y] and index[y] < low[x]:
                     low[x] = index[y]
-                continue
-            work.pop()
-            if work:
-                p = work[-1][0]
-                if low[x] < low[p]:
-                    low[p] = low[x]
-            if low[x] == index[x]:
-                comp = []
-                while True:
-                    y = stack.pop()
-                    on[y] = False
-                    comp.append(y)
-                    if y == x:
-                        break
-                out.append(comp)
+            else:
+                work.pop()
+                if work:
+                    p = work[-1][0]
+                    if low[x] < low[p]:
+                        low[p] = low[x]
+                if low[x] == index[x]:
+                    comp = []
+                    while True:
+                        y = stack.pop()
+                        on[y] = False
+                        comp.append(y)
+                        if y == x:
+                            break
+                    out.append(comp)
     return out
 
 

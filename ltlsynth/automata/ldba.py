@@ -599,6 +599,12 @@ def _general(f: Formula, max_states: int, minimise: bool) -> Automaton:
     return semi_determinise(t, what=what, max_states=max_states)
 
 
+#: The LDBAs built so far in the current top-level :func:`ldba_of` call, by (formula,
+#: state budget, minimise, jump sharing on): a conjunct's automaton is asked for again by the
+#: F G merge and by products of the same conjuncts, and every construction is deterministic.
+_BUILT: list[dict[tuple[Any, ...], Automaton]] = []
+
+
 def ldba_of(
     f: Formula, *, max_states: int = DEFAULT_MAX_STATES, minimise: bool = True
 ) -> Automaton:
@@ -606,8 +612,25 @@ def ldba_of(
 
     Every applicable construction is tried, the smallest result wins; the general one runs
     last with a state budget derived from the best result so far, so that a blow-up it would
-    suffer is cut short.
+    suffer is cut short.  Within one call, the automaton of a subformula asked for twice is
+    built once (the same automaton: the constructions are deterministic).
     """
+    key = (f, max_states, minimise, Mn.sharing_on())
+    if _BUILT:
+        memo = _BUILT[-1]
+        got = memo.get(key)
+        if got is None:
+            got = memo[key] = _ldba_of(f, max_states=max_states, minimise=minimise)
+        return got
+    _BUILT.append({})
+    try:
+        return _ldba_of(f, max_states=max_states, minimise=minimise)
+    finally:
+        _BUILT.pop()
+
+
+def _ldba_of(f: Formula, *, max_states: int, minimise: bool) -> Automaton:
+    """The body of :func:`ldba_of`."""
     what = str(f)
     if f is FALSE:
         return empty_ldba(tuple(sorted(f.aps())))

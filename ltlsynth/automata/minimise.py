@@ -575,6 +575,11 @@ def without_shared_jumps() -> Iterator[None]:
         _SHARING.reset(token)
 
 
+def sharing_on() -> bool:
+    """Whether :func:`minimise` shares jumps and widens targets (:func:`without_shared_jumps`)."""
+    return bool(_SHARING.get())
+
+
 def minimise(aut: Automaton) -> Automaton:
     """Trim, strip transient marks, merge bisimilar states and reduce an LDBA by simulation.
 

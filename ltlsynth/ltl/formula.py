@@ -43,7 +43,7 @@ class Formula:
     ``a | b``, ``a >> b`` (implies).
     """
 
-    __slots__ = ("__weakref__", "_hash")
+    __slots__ = ("__weakref__", "_hash", "_text")
     _cache: ClassVar[dict[tuple[Any, ...], Formula]] = {}
     #: Short operator name, e.g. ``"U"`` or ``"ap"``.
     kind: ClassVar[str] = ""
@@ -101,9 +101,16 @@ class Formula:
         return ()
 
     def __str__(self) -> str:
-        from ltlsynth.ltl.printer import to_spot
+        # Printed once per node: the translator names every automaton it builds by its
+        # formula, thousands of times per formula on the larger ones.
+        try:
+            return str(self._text)  # type: ignore[attr-defined]
+        except AttributeError:
+            from ltlsynth.ltl.printer import to_spot
 
-        return to_spot(self)
+            text = to_spot(self)
+            object.__setattr__(self, "_text", text)
+            return text
 
     def __repr__(self) -> str:
         return f"parse({str(self)!r})"
