@@ -45,10 +45,28 @@ def test_markdown_has_every_method_the_paper_and_the_worst_seed() -> None:
     assert "Experiment 1" not in md  # no rows, no section
 
 
+def test_time_and_samples_are_distributions_over_seeds_with_the_cpu_named() -> None:
+    """Median, quartiles and range over the seeds for samples, env steps and CPU and wall
+    time, and the CPU model with its vector extensions: a per-seed figure does not carry
+    to another CPU (docs/lcnfq.md).  Breaks if the quartiles are taken over the wrong
+    rows or the CPU line goes missing."""
+    from ltlsynth.cli.bench_cmd import _cpu_model, _quantiles
+
+    rows = _rows()
+    for r, cpu in zip(rows, [1.0, 3.0] * len(METHODS), strict=True):
+        r["cpu_seconds"] = cpu
+    md = markdown(rows, dict(META, cpu="Some CPU; vector extensions: avx2; torch kernels: AVX2"))
+    assert "| LCNFQ | 2 | 1000 [1000, 1000] (1000–1000) | 5000 [5000, 5000] (5000–5000) " in md
+    assert "| 2.00 [1.50, 2.50] (1.00–3.00) |" in md
+    assert "- CPU: Some CPU; vector extensions: avx2" in md
+    assert _quantiles([1.0, 2.0, 3.0, 10.0], ".1f") == "2.5 [1.8, 4.8] (1.0–10.0)"
+    assert "vector extensions:" in _cpu_model()
+
+
 def test_html_has_tables_and_plots() -> None:
     rows = _rows()
     page = html_report(rows, META, markdown(rows, META))
-    assert page.count("<table>") == 1 and "<svg" in page and "LCNFQ training curves" in page
+    assert page.count("<table>") == 2 and "<svg" in page  # Table 1 and the distributions and "LCNFQ training curves" in page
     # Markdown's bold and code spans are rendered, not shown as raw ** and backticks.
     assert "<b>holds</b>" in page and "<code>" in page
     text = page.split("<svg", 1)[0]

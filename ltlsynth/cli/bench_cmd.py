@@ -93,9 +93,10 @@ def run_job(exp: str, method: str, seed: int, runs: int) -> dict[str, Any]:
     torch.set_num_threads(1)
     algo, overrides = METHODS[method]
     spec = specs_dir() / EXPERIMENTS[exp]
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     out = synthesise(spec, None, algo=algo, seed=seed, **overrides)
     seconds = time.perf_counter() - t0
+    cpu_seconds = time.process_time() - c0
     s = out.summary
     fresh = rollout(out.product, out.policy.act, runs, int(s["horizon"]), stream(seed, "fresh"))
     checker = _checker()
@@ -116,6 +117,7 @@ def run_job(exp: str, method: str, seed: int, runs: int) -> dict[str, Any]:
         "value_s0": float(s["value_s0"] or 0.0),
         "success": float(fresh.success_rate),
         "seconds": seconds,
+        "cpu_seconds": cpu_seconds,
         "iterations": int(s["cycles"]),
         "stop_reason": str(s["stop_reason"]),
         "certified": certified,
@@ -167,6 +169,37 @@ def _table(rows: list[dict[str, Any]], exp: str) -> list[str]:
             f"| {_paper_cell(p[0], '.0f')}, {_paper_cell(p[1], '.4f')}, "
             f"{_paper_cell(None if p[2] is None else 100 * p[2], '.0f')} %, "
             f"{_paper_cell(p[3], '.2f')}, {_paper_cell(p[4], '.0f')} |"
+        )
+    return out
+
+
+def _quantiles(xs: list[float], fmt: str) -> str:
+    """``median [q1, q3] (min–max)`` of ``xs`` (inclusive quartiles)."""
+    if not xs:
+        return "—"
+    if len(xs) == 1:
+        return format(xs[0], fmt)
+    q1, q2, q3 = statistics.quantiles(xs, n=4, method="inclusive")
+    return f"{q2:{fmt}} [{q1:{fmt}}, {q3:{fmt}}] ({min(xs):{fmt}}–{max(xs):{fmt}})"
+
+
+def _distributions(rows: list[dict[str, Any]], exp: str) -> list[str]:
+    """Time and samples over the seeds as distributions, not one figure: a run's path (and
+    so its samples and time) depends on the CPU's float kernels (docs/lcnfq.md, "Time and
+    samples on another machine"), so a single seed's figure does not carry."""
+    out = [
+        "| Algorithm | seeds | experience samples | env steps | CPU time (s) | wall time (s) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for method in METHODS:
+        rs = [r for r in rows if r["exp"] == exp and r["method"] == method]
+        if not rs:
+            continue
+        cpu = [float(r["cpu_seconds"]) for r in rs if "cpu_seconds" in r]
+        out.append(
+            f"| {method} | {len(rs)} | {_quantiles([r['samples'] for r in rs], '.0f')} "
+            f"| {_quantiles([r['env_steps'] for r in rs], '.0f')} "
+            f"| {_quantiles(cpu, '.2f')} | {_quantiles([r['seconds'] for r in rs], '.2f')} |"
         )
     return out
 
@@ -229,9 +262,53 @@ def _machine() -> dict[str, str]:
     return {
         "machine": f"{platform.node()} ({platform.machine()}, {os.cpu_count()} CPUs, "
         f"load average {load} at the end)",
+        "cpu": _cpu_model(),
         "versions": f"ltlsynth {ltlsynth.__version__}, torch {torch.__version__}, numpy "
         f"{np.__version__}, Python {platform.python_version()}",
     }
+
+
+#: The vector extensions the report names (those the float kernels dispatch on).
+VECTOR_FLAGS = (
+    "sse4_2",
+    "avx",
+    "avx2",
+    "fma",
+    "avx512f",
+    "avx512dq",
+    "avx512bw",
+    "avx512vl",
+    "avx512_vnni",
+    "amx_tile",
+    "neon",
+    "asimd",
+    "sve",
+)
+
+
+def _cpu_model() -> str:
+    """The CPU model, its vector extensions and the kernels torch dispatches to."""
+    import torch
+
+    model, flags = platform.processor() or platform.machine(), set()
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as fh:
+            for line in fh:
+                key, _, value = line.partition(":")
+                key = key.strip()
+                if key in ("model name", "Hardware") and model in ("", platform.machine()):
+                    model = value.strip()
+                elif key in ("flags", "Features"):
+                    flags = set(value.split())
+                    break
+    except OSError:
+        pass
+    ext = [f for f in VECTOR_FLAGS if f in flags]
+    try:
+        cap = torch.backends.cpu.get_cpu_capability()
+    except Exception:  # older torch
+        cap = "n/a"
+    return f"{model}; vector extensions: {' '.join(ext) or 'n/a'}; torch kernels: {cap}"
 
 
 def markdown(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
@@ -251,10 +328,19 @@ def markdown(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
         if not any(r["exp"] == exp for r in rows):
             continue
         out += [f"## {title}", "", *_table(rows, exp), "", *_ranking(rows, exp), ""]
+        out += [
+            "Time and samples over the seeds: median [quartiles] (range). On another CPU "
+            "the same seed can take another path (its float kernels differ), so compare "
+            "distributions, not seeds.",
+            "",
+            *_distributions(rows, exp),
+            "",
+        ]
     out += [
         f"- Seeds: {meta['seeds']}; fresh test runs per policy: {meta['runs']}.",
         f"- Machine: {meta['machine']}; workers: {meta['workers']} (one torch thread each); "
         f"wall time {meta['wall']:.0f} s.",
+        f"- CPU: {meta.get('cpu', 'n/a')}.",
         f"- Versions: {meta['versions']}.",
         f"- Command: `{meta['command']}`; date {meta['date']}.",
         "- Certified lower bound: "
@@ -315,7 +401,9 @@ def html_report(rows: list[dict[str, Any]], meta: dict[str, Any], md: str) -> st
         elif line:
             parts.append(f"<p>{_inline(line)}</p>")
     page = "\n".join(parts).replace("</h2>\n<tr>", "</h2>\n<table><tr>")
+    page = page.replace("</p>\n<tr>", "</p>\n<table><tr>")
     page = page.replace("</tr>\n<p>", "</tr></table>\n<p>")
+    page = page.replace("</tr>\n<h2>", "</tr></table>\n<h2>")
     figs = []
     for exp in EXPERIMENTS:
         if not any(r["exp"] == exp for r in rows):

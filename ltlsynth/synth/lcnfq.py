@@ -79,7 +79,7 @@ from ltlsynth.synth.experience import (
     mask_table,
     with_idle_rows,
 )
-from ltlsynth.synth.idle import IdleRule
+from ltlsynth.synth.idle import ClearanceMemo, IdleRule
 from ltlsynth.synth.protocol import BoundedEnv, EnvLike, ProductLike
 from ltlsynth.synth.qnets import (
     ACTIVATIONS,
@@ -460,13 +460,25 @@ def rollout(
     hits = np.zeros(runs, dtype=np.int64)
     died_at = np.full(runs, -1, dtype=np.int64)
     steps = 0
+    # a chooser of make_greedy carries the idle rule's clearance from step to step
+    # (ClearanceMemo: the same choices, fewer distance computations)
+    memo_for = getattr(chooser, "memo_for", None)
+    if memo_for is None:  # a Policy's act
+        memo_for = getattr(getattr(chooser, "__self__", None), "choice_memo", None)
+    memo = memo_for(runs) if callable(memo_for) else None
     for t in range(horizon):
         alive = np.asarray(batch.alive, dtype=bool)
         if not alive.any():
             break
         steps += int(alive.sum())
         actions = np.zeros(runs, dtype=np.int64)
-        actions[alive] = chooser(batch.s[alive], batch.q[alive])
+        if memo is not None:
+            rows = np.flatnonzero(alive)
+            actions[rows] = chooser(  # type: ignore[call-arg]
+                batch.s[rows], batch.q[rows], runs=rows, memo=memo
+            )
+        else:
+            actions[alive] = chooser(batch.s[alive], batch.q[alive])
         res = product.step(batch, actions, rng)
         hits += np.asarray(res.hit, dtype=bool) & alive
         died = alive & ~np.asarray(res.batch.alive, dtype=bool)
@@ -1532,7 +1544,12 @@ def make_greedy(
     dev = torch.device(device)
     mask_t = torch.as_tensor(mask, device=dev)
 
-    def choose(s: np.ndarray, q: np.ndarray) -> np.ndarray:
+    def choose(
+        s: np.ndarray,
+        q: np.ndarray,
+        runs: np.ndarray | None = None,
+        memo: ClearanceMemo | None = None,
+    ) -> np.ndarray:
         # inference_mode and the plain forward: the same values, fewer Python-level steps
         with torch.inference_mode():
             st = torch.as_tensor(s, dtype=torch.float32, device=dev)
@@ -1544,9 +1561,16 @@ def make_greedy(
             if correction is not None:
                 vals = correction.apply(vals, s, np.asarray(q))
             if idle is not None:
-                vals = idle.apply(vals, s, np.asarray(q))
+                vals = idle.apply(vals, s, np.asarray(q), runs=runs, memo=memo)
             return vals.argmax(dim=-1).cpu().numpy()
 
+    def memo_for(n: int) -> ClearanceMemo | None:
+        """A :class:`ClearanceMemo` for ``n`` runs of :func:`rollout` (None: none needed)."""
+        if idle is None or not idle.stay_margin or idle._clearance is None:
+            return None
+        return ClearanceMemo(n, int(idle._probes.shape[1]))
+
+    choose.memo_for = memo_for  # type: ignore[attr-defined]
     return choose
 
 
