@@ -100,3 +100,19 @@ def test_sccs_come_in_tarjans_order(succ: list[list[int]]) -> None:
     """The iterative SCCs are the recursive algorithm's, components and members in the same
     order (minimisation and the constructions number states by it)."""
     assert Gr.sccs(succ) == _tarjan_reference(succ)
+
+
+def test_minimise_remembers_within_one_translation_only(monkeypatch) -> None:
+    """Handing out an earlier minimisation gives the automaton minimising again gives (the
+    same HOA text with remembering off), and nothing is remembered after a translation, so
+    a test that replaces a minimisation step sees its own results."""
+    import contextlib
+
+    from ltlsynth.automata import minimise as Mn
+
+    forms = [r["formula"] for r in SAMPLE if r["acceptance"] == "transition"][:14]
+    remembered = {f: write_hoa(translate(f, kind="ldba", acceptance="state")) for f in forms}
+    assert not Mn._RESULTS
+    monkeypatch.setattr(Mn, "remembering", contextlib.nullcontext)
+    for f in forms:
+        assert write_hoa(translate(f, kind="ldba", acceptance="state")) == remembered[f], f

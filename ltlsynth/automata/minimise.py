@@ -43,9 +43,11 @@ decide acceptance, and which choice lets more states merge depends on the automa
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from contextvars import ContextVar
+from typing import Any
 
 from ltlsynth.automata import guards as Gd
 from ltlsynth.automata.automaton import Automaton, Edge
@@ -580,12 +582,70 @@ def sharing_on() -> bool:
     return bool(_SHARING.get())
 
 
+#: Within :func:`remembering` (one translation), the results of :func:`minimise` by the
+#: automaton's content and the sharing mode: the portfolio minimises the same automaton
+#: many times over (a conjunct's candidate in every product, the same remainder in both
+#: asymmetric forms).  Each entry keeps how many times that call counted in
+#: :data:`shared_jumps_kept`, which a hit counts again.  None: not remembering.
+_RESULTS: list[OrderedDict[tuple[Any, ...], tuple[Automaton, int]]] = []
+#: Entries of a :data:`_RESULTS` table kept (least recently used dropped first).
+RESULTS_KEPT = 512
+
+
+@contextmanager
+def remembering() -> Iterator[None]:
+    """Let :func:`minimise` hand out its earlier result for an automaton met again.
+
+    Scoped (``translate`` opens one per translation), so that nothing carries from one
+    translation to the next, and code that replaces a step of minimisation (a test that
+    plants a bug) sees its own results.
+    """
+    _RESULTS.append(OrderedDict())
+    try:
+        yield
+    finally:
+        _RESULTS.pop()
+
+
 def minimise(aut: Automaton) -> Automaton:
     """Trim, strip transient marks, merge bisimilar states and reduce an LDBA by simulation.
 
     See the module docstring; :func:`reduce_by_simulation` runs on LDBAs only (a partition is
-    given), after which the other steps run once more if it changed anything.
+    given), after which the other steps run once more if it changed anything.  The function
+    is pure (its result depends only on the automaton and :func:`sharing_on`), so the result
+    for an automaton met before within :func:`remembering` is handed out again.
     """
+    if not _RESULTS:
+        return _minimise(aut)
+    memo = _RESULTS[-1]
+    key = (
+        aut.aps,
+        aut.num_states,
+        aut.initial,
+        aut.edges,
+        aut.num_sets,
+        aut.jumps,
+        aut.accepting_part,
+        aut.state_based,
+        aut.state_names,
+        aut.name,
+        sharing_on(),
+    )
+    got = memo.get(key)
+    if got is not None:
+        memo.move_to_end(key)
+        shared_jumps_kept[0] += got[1]
+        return got[0]
+    before = shared_jumps_kept[0]
+    out = _minimise(aut)
+    memo[key] = (out, shared_jumps_kept[0] - before)
+    if len(memo) > RESULTS_KEPT:
+        memo.popitem(last=False)
+    return out
+
+
+def _minimise(aut: Automaton) -> Automaton:
+    """The body of :func:`minimise`."""
     a = trim(aut)
     a = strip_transient(a)
     a = drop_redundant_sets(a)

@@ -96,7 +96,11 @@ def translate(
     if timeout is not None and not timeout > 0:
         raise FormulaError("timeout must be a positive number of seconds")
     what = "the translation of the formula"
-    with _collector_paused(), limits.budget(what=what, max_edges=max_edges, timeout=timeout):
+    with (
+        _collector_paused(),
+        Mn.remembering(),
+        limits.budget(what=what, max_edges=max_edges, timeout=timeout),
+    ):
         aut = _translate(formula, kind, acceptance, generalised, simplify, minimise, max_states)
     if len(aut.edges) > max_edges:
         raise ResourceLimitError(
