@@ -8,8 +8,8 @@ Usage::
 For each policy the table gives, measured in the same run:
 
 * ``product``: :mod:`benchmarks.product`'s batched figure (``N = 10^4`` runs, uniformly
-  random actions, the policy's own automaton and environment), the ceiling a simulation of
-  that product could reach;
+  random actions, the policy's own automaton and environment; steps per CPU second), the
+  ceiling a simulation of that product could reach;
 * ``sim``: the checker's policy-in-the-loop simulation alone (:func:`ltlsynth.check.traces.
   simulate_chunks`, one job of eight 512-run chunks on one thread), steps per CPU second;
 * ``check``: ``check_policy`` end to end with ``--runs`` runs on ``--workers`` processes
@@ -34,9 +34,10 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "benchmarks"))
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 _CERT = r"""
@@ -101,14 +102,26 @@ def sim_rate(policy: Path) -> float:
 
 
 def product_rate(policy: Path, n: int = 10_000, steps: int = 200) -> float:
-    """:mod:`benchmarks.product`'s batched figure on the policy's own product."""
-    from product import time_batched  # benchmarks/product.py
+    """:mod:`benchmarks.product`'s batched figure on the policy's own product, per CPU second.
 
+    ``time_batched`` of ``benchmarks/product.py`` with the CPU clock (the simulation's
+    figure is CPU seconds too, so the ratio holds on a loaded machine).
+    """
     from ltlsynth.check.run import policy_setup
     from ltlsynth.synth.policy import load_policy
 
-    setup = policy_setup(load_policy(policy))
-    return max(time_batched(setup.product, n, steps, 0) for _ in range(2))
+    prod = policy_setup(load_policy(policy)).product
+    best = 0.0
+    for _ in range(2):
+        rng = np.random.default_rng(0)
+        acts = rng.integers(0, prod.num_env_actions, size=(steps, n))
+        b = prod.reset(n, rng)
+        prod.step(b, acts[0], rng)  # warm-up
+        t0 = time.process_time()
+        for i in range(steps):
+            b = prod.step(b, acts[i], rng).batch
+        best = max(best, n * steps / (time.process_time() - t0))
+    return best
 
 
 def main() -> None:

@@ -120,13 +120,16 @@ class StepResult:
     """What one product step returns: the new batch and per-run reward, hit and died flags.
 
     ``hit``: the move's marks met the frontier; ``died``: the run was alive and this move sent
-    it to the rejecting sink.
+    it to the rejecting sink; ``letters``: when every run took an environment action, the
+    letter each run's new state was read as (a dead run's: of the successor it was not
+    moved to), else None.
     """
 
     batch: ProductBatch
     reward: np.ndarray
     hit: np.ndarray
     died: np.ndarray
+    letters: np.ndarray | None = None
 
 
 def frontier_update(
@@ -466,6 +469,7 @@ class Product:
                 s = np.where(alive[:, None], s, batch.s)
                 t = batch.t + alive
         else:
+            letters = None
             nq, nf, hit, s, t = self._step_mixed(batch, actions, actions < n_env, rng)
         alive_new = nq >= 0
         died = alive & ~alive_new
@@ -478,7 +482,7 @@ class Product:
             reward = np.where(hit, rc.M, 0.0)
         if not everyone:
             reward[~alive] = 0.0
-        return StepResult(ProductBatch(s, nq, nf, alive_new, t), reward, hit, died)
+        return StepResult(ProductBatch(s, nq, nf, alive_new, t), reward, hit, died, letters)
 
     def _step_mixed(
         self,

@@ -466,20 +466,27 @@ def rollout(
     if memo_for is None:  # a Policy's act
         memo_for = getattr(getattr(chooser, "__self__", None), "choice_memo", None)
     memo = memo_for(runs) if callable(memo_for) else None
+    # ... and reads the letters the product step computed (None: it labels them itself)
+    letters: np.ndarray | None = None
     for t in range(horizon):
         alive = np.asarray(batch.alive, dtype=bool)
         if not alive.any():
             break
         steps += int(alive.sum())
         actions = np.zeros(runs, dtype=np.int64)
-        if memo is not None:
+        if callable(memo_for):
             rows = np.flatnonzero(alive)
             actions[rows] = chooser(  # type: ignore[call-arg]
-                batch.s[rows], batch.q[rows], runs=rows, memo=memo
+                batch.s[rows],
+                batch.q[rows],
+                runs=rows,
+                memo=memo,
+                letters=None if letters is None else letters[rows],
             )
         else:
             actions[alive] = chooser(batch.s[alive], batch.q[alive])
         res = product.step(batch, actions, rng)
+        letters = res.letters
         hits += np.asarray(res.hit, dtype=bool) & alive
         died = alive & ~np.asarray(res.batch.alive, dtype=bool)
         died_at[died] = t
@@ -1549,6 +1556,7 @@ def make_greedy(
         q: np.ndarray,
         runs: np.ndarray | None = None,
         memo: ClearanceMemo | None = None,
+        letters: np.ndarray | None = None,
     ) -> np.ndarray:
         # inference_mode and the plain forward: the same values, fewer Python-level steps
         with torch.inference_mode():
@@ -1561,7 +1569,7 @@ def make_greedy(
             if correction is not None:
                 vals = correction.apply(vals, s, np.asarray(q))
             if idle is not None:
-                vals = idle.apply(vals, s, np.asarray(q), runs=runs, memo=memo)
+                vals = idle.apply(vals, s, np.asarray(q), letters=letters, runs=runs, memo=memo)
             return vals.argmax(dim=-1).cpu().numpy()
 
     def memo_for(n: int) -> ClearanceMemo | None:
