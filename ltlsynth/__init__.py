@@ -11,6 +11,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
+from ltlsynth import _floats as _floats  # first: pins the float kernels (see there)
 from ltlsynth.automata.automaton import Automaton as Automaton
 from ltlsynth.automata.automaton import Edge as Edge
 from ltlsynth.automata.hoa import read_hoa as read_hoa

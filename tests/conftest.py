@@ -8,6 +8,8 @@ import os
 
 from hypothesis import HealthCheck, settings
 
+import ltlsynth  # noqa: F401  (pins the float kernels before any test computes)
+
 settings.register_profile(
     "ci",
     max_examples=100,

@@ -285,12 +285,12 @@ class PackedFit:
         with torch.no_grad():
             for bi, (w1, _, w2, _) in enumerate(self._weights):
                 b1, b2 = self._bias_views[bi]
-                h = torch.baddbmm(b1, self._x[bi], w1, out=self._h[bi])
+                h = torch.bmm(self._x[bi], w1, out=self._h[bi]).add_(b1)
                 if relu:
                     h.relu_()
                 else:
                     h.tanh_()
-                zs.append(torch.baddbmm(b2, h, w2).requires_grad_(True))
+                zs.append(torch.bmm(h, w2).add_(b2).requires_grad_(True))
         t_flat = self._flat_targets(targets)
         with torch.enable_grad():
             # elementwise up to the per-net sums: once over all batches' rows, end to end
