@@ -125,7 +125,7 @@ def main() -> None:
         stormpy = None
     pol = None
     if args.policy:
-        from ltlsynth.synth.policy import load_policy
+        from ltlsynth.policyfile import load_policy
 
         pol = load_policy(args.policy)
     table = tasks()

@@ -48,8 +48,9 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 from ltlsynth.check import bounds as B  # noqa: E402
 from ltlsynth.check.run import check_policy, policy_setup  # noqa: E402
 from ltlsynth.check.traces import TraceSampler  # noqa: E402
+from ltlsynth.policyfile import load_policy  # noqa: E402
 from ltlsynth.synth.lcnfq import rollout  # noqa: E402
-from ltlsynth.synth.policy import Policy, load_policy  # noqa: E402
+from ltlsynth.synth.policy import Policy  # noqa: E402
 
 
 def train(spec: str, out: Path) -> Path:

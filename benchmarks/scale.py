@@ -9,7 +9,7 @@ specs/mars_exp1.ltl --cycles 2``: the checker's speed depends on the nets' size 
 map, not on how good the policy is).
 
 Table 1 — ``check_policy`` end to end on N runs of H steps, best of ``--repeat`` (3)
-(batches of 512 runs, the job unit of :mod:`ltlsynth.scale.batches`) for each executor,
+(batches of 512 runs, the job unit of :mod:`ltlsynth.check.batches`) for each executor,
 its runs/s, the ratio to the in-process baseline measured in the same run, and whether
 the certificate equals the baseline's (it must).  Pools and Ray are started and warmed up
 (one small check) before the clock starts (so is this process, for the baseline): their
@@ -44,9 +44,9 @@ os.environ["PYTHONPATH"] = os.pathsep.join(
     [str(ROOT), *([os.environ["PYTHONPATH"]] if os.environ.get("PYTHONPATH") else [])]
 )
 
+from ltlsynth.check.batches import BatchTask, check_batch  # noqa: E402
 from ltlsynth.check.run import check_policy  # noqa: E402
 from ltlsynth.scale import InProcess, Job, Pool, RayExecutor  # noqa: E402
-from ltlsynth.scale.batches import BatchTask, check_batch  # noqa: E402
 
 
 def train(spec: str, out: Path) -> Path:
@@ -145,7 +145,7 @@ def main() -> None:
 
     # Table 2: per-job costs.
     from ltlsynth.check.run import policy_setup
-    from ltlsynth.synth.policy import load_policy
+    from ltlsynth.policyfile import load_policy
 
     pol = load_policy(policy)
     setup = policy_setup(pol)

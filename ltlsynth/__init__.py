@@ -13,10 +13,10 @@ from typing import Any
 
 from ltlsynth.automata.automaton import Automaton as Automaton
 from ltlsynth.automata.automaton import Edge as Edge
+from ltlsynth.automata.compare import find_counterexample as find_counterexample
 from ltlsynth.automata.hoa import read_hoa as read_hoa
 from ltlsynth.automata.hoa import write_hoa as write_hoa
 from ltlsynth.automata.language import accepts as accepts
-from ltlsynth.automata.language import find_counterexample as find_counterexample
 from ltlsynth.automata.translate import translate as translate
 from ltlsynth.errors import LtlsynthError as LtlsynthError
 from ltlsynth.errors import ParseError as ParseError
@@ -39,8 +39,8 @@ _LAZY = {
     "Product": "ltlsynth.product",
     "RewardConfig": "ltlsynth.product",
     "Policy": "ltlsynth.synth.policy",
-    "load_policy": "ltlsynth.synth.policy",
-    "save_policy": "ltlsynth.synth.policy",
+    "load_policy": "ltlsynth.policyfile",
+    "save_policy": "ltlsynth.policyfile",
     "LcnfqConfig": "ltlsynth.synth.lcnfq",
 }
 

@@ -198,16 +198,10 @@ def synthesise(
         if resume is not None:
             raise SpecError(f"--resume works with LCNFQ only, not with {algo}")
         return synthesise_baseline(spec_path, output, algo, **overrides)
+    from ltlsynth.policyfile import read_torch_dict, save_policy, write_torch_atomic
     from ltlsynth.spec import load_spec
     from ltlsynth.synth.lcnfq import LcnfqConfig, Trainer
-    from ltlsynth.synth.policy import (
-        CHECKPOINT_FORMAT,
-        FORMAT_VERSION,
-        policy_from_nets,
-        read_torch_dict,
-        save_policy,
-        write_torch_atomic,
-    )
+    from ltlsynth.synth.policy import CHECKPOINT_FORMAT, FORMAT_VERSION, policy_from_nets
 
     spec = load_spec(spec_path)
     product = spec.product()
@@ -216,7 +210,7 @@ def synthesise(
         ck = read_torch_dict(resume)
         if ck.get("format") != CHECKPOINT_FORMAT or ck.get("format_version") != FORMAT_VERSION:
             raise PolicyError(f"{resume}: not an ltlsynth checkpoint")
-        from ltlsynth.synth.integrity import validate_checkpoint
+        from ltlsynth.policyfile.integrity import validate_checkpoint
 
         validate_checkpoint(ck, str(resume))  # every field, before anything uses it
         if ck.get("spec_sha256") != spec.sha256:
@@ -346,8 +340,9 @@ def synthesise_baseline(
     spec_path: str | Path, output: Path | None, algo: str, **overrides: Any
 ) -> SynthOutcome:
     """Run the VQ or FVI baseline on the spec; the same Policy type and file as LCNFQ's."""
+    from ltlsynth.policyfile import save_policy
     from ltlsynth.spec import load_spec
-    from ltlsynth.synth.policy import policy_from_nets, save_policy
+    from ltlsynth.synth.policy import policy_from_nets
 
     if algo not in ALGORITHMS:
         raise SpecError(f"unknown algorithm {algo!r} (expected one of {', '.join(ALGORITHMS)})")

@@ -32,10 +32,20 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ltlsynth.envs.base import LabelledEnv
-from ltlsynth.envs.regions import Box, Complement, Disc, Intersection, Polygon, Region, Union
+from ltlsynth.envs.regions import Region
 from ltlsynth.errors import LtlsynthError, ParseError, SpecError
 from ltlsynth.ltl.formula import Formula
-from ltlsynth.ltl.parser import comment_start
+from ltlsynth.spec_syntax import (
+    ENV_RE,
+    LABEL_RE,
+    NAME_RE,
+    NUMBER_RE,
+    WORD_RE,
+    HeaderLine,
+    RegionParser,
+    region_text,
+    strip_comment,
+)
 
 if TYPE_CHECKING:
     from ltlsynth.automata.automaton import Automaton
@@ -379,10 +389,10 @@ class Spec:
 
     def to_text(self) -> str:
         """Print the spec in the file format; ``parse_spec(spec.to_text()) == spec``."""
-        lines = [f"env {_quote_if_needed(self.env_ref, _ENV_RE)}"]
+        lines = [f"env {_quote_if_needed(self.env_ref, ENV_RE)}"]
         for b in self.bindings:
             if not b.implicit:
-                lines.append(f"ap {_quote_if_needed(b.ap, _NAME_RE)} = {_binding_text(b)}")
+                lines.append(f"ap {_quote_if_needed(b.ap, NAME_RE)} = {_binding_text(b)}")
         for name, value in self.options.non_default().items():
             lines.append(f"option {name} = {_format_value(value)}")
         lines.append("formula")
@@ -393,130 +403,6 @@ class Spec:
 def build_product(spec: Spec, reward: RewardConfig | None = None) -> Product:
     """Load the spec's environment, translate its formula to an LDBA, return the product."""
     return spec.product(reward)
-
-
-# ------------------------------------------------------------------------------ lexing
-_NAME_RE = re.compile(r"[A-Za-z_.][A-Za-z0-9_.]*")
-_LABEL_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_.\-]*")
-_ENV_RE = re.compile(r"[^\s\"#]+")
-_NUMBER_RE = re.compile(
-    r"[-+]?(?:\d[\d_]*\.?[\d_]*|\.\d[\d_]*)(?:[eE][-+]?\d+)?", re.ASCII
-)  # ASCII digits only: Python's float() would read '١٢' as 12
-_WORD_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
-
-
-@dataclass(frozen=True)
-class _Tok:
-    kind: str  # "num", "name", "str", or the punctuation itself
-    value: str
-    column: int  # 1-based
-
-
-def _strip_comment(line: str) -> str:
-    """Blank out a ``#`` comment (outside double quotes), keeping every column in place."""
-    i = comment_start(line)
-    return line[:i] + " " * (len(line) - i)
-
-
-class _Line:
-    """One header line with a cursor; errors name the file, the line and the column."""
-
-    def __init__(self, text: str, raw: str, number: int, source: str) -> None:
-        self.text = text
-        self.raw = raw
-        self.number = number
-        self.source = source
-        self.pos = 0
-
-    def error(self, message: str, column: int | None = None) -> SpecError:
-        col = column if column is not None else self.pos + 1
-        return SpecError(message, source=self.source, line=self.number, column=col)
-
-    def skip_blanks(self) -> None:
-        while self.pos < len(self.text) and self.text[self.pos] in " \t":
-            self.pos += 1
-
-    def at_end(self) -> bool:
-        self.skip_blanks()
-        return self.pos >= len(self.text)
-
-    def column(self) -> int:
-        self.skip_blanks()
-        return self.pos + 1
-
-    def quoted(self) -> str:
-        """Read a double-quoted string at the cursor (a backslash escapes the next char)."""
-        start = self.pos
-        i = start + 1
-        out = []
-        while i < len(self.text):
-            c = self.text[i]
-            if c == "\\" and i + 1 < len(self.text):
-                out.append(self.text[i + 1])
-                i += 2
-                continue
-            if c == '"':
-                self.pos = i + 1
-                return "".join(out)
-            out.append(c)
-            i += 1
-        raise self.error("unterminated string (a '\"' is missing)", start + 1)
-
-    def match(self, pattern: re.Pattern[str]) -> str | None:
-        self.skip_blanks()
-        m = pattern.match(self.text, self.pos)
-        if not m:
-            return None
-        self.pos = m.end()
-        return m.group(0)
-
-    def expect(self, char: str, what: str) -> None:
-        self.skip_blanks()
-        if self.text.startswith(char, self.pos):
-            self.pos += len(char)
-            return
-        found = self.text[self.pos] if self.pos < len(self.text) else "end of line"
-        raise self.error(f"expected {what}, found {found!r}")
-
-    def name(self, pattern: re.Pattern[str], what: str) -> tuple[str, int]:
-        col = self.column()
-        if self.pos < len(self.text) and self.text[self.pos] == '"':
-            value = self.quoted()
-            if not value:
-                raise self.error(f"empty {what}", col)
-            return value, col
-        word = self.match(pattern)
-        if word is None:
-            found = self.text[self.pos] if self.pos < len(self.text) else "end of line"
-            raise self.error(f"expected {what}, found {found!r}", col)
-        return word, col
-
-    def end(self) -> None:
-        if not self.at_end():
-            raise self.error(f"unexpected text {self.text[self.pos :].strip()!r}")
-
-    def tokens(self) -> list[_Tok]:
-        """Tokenise the rest of the line for a binding value."""
-        out: list[_Tok] = []
-        while not self.at_end():
-            col = self.pos + 1
-            c = self.text[self.pos]
-            if c in "(),|&!":
-                out.append(_Tok(c, c, col))
-                self.pos += 1
-            elif c == '"':
-                out.append(_Tok("str", self.quoted(), col))
-            elif (m := _NUMBER_RE.match(self.text, self.pos)) and (
-                c.isdigit() or (c in "-+." and m.end() > self.pos + 1)
-            ):
-                out.append(_Tok("num", m.group(0), col))
-                self.pos = m.end()
-            elif m := _LABEL_RE.match(self.text, self.pos):
-                out.append(_Tok("name", m.group(0), col))
-                self.pos = m.end()
-            else:
-                raise self.error(f"unexpected character {c!r}", col)
-        return out
 
 
 # ------------------------------------------------------------------------------ values
@@ -574,7 +460,7 @@ def _parse_option_value(name: str, text: str) -> Any:
             raise SpecError(f"option {name} must be {info.allowed}, not {word!r}")
         return _check_option_value(name, int(word))
     try:
-        if not re.fullmatch(_NUMBER_RE, word) or "_" in word:
+        if not re.fullmatch(NUMBER_RE, word) or "_" in word:
             raise ValueError(word)
         value = float(word)
     except ValueError:
@@ -596,188 +482,11 @@ def _quote_if_needed(text: str, pattern: re.Pattern[str]) -> str:
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
-# ------------------------------------------------------------------------------ regions
-#: How deeply '!' and parentheses may nest in an inline region.
-MAX_REGION_DEPTH = 100
-
-
-class _RegionParser:
-    """``expr := term ('|' term)*``, ``term := factor ('&' factor)*``,
-    ``factor := '!' factor | '(' expr ')' | shape '(' args ')'``."""
-
-    SHAPES = ("disc", "box", "polygon")
-
-    def __init__(self, toks: list[_Tok], line: _Line) -> None:
-        self.toks = toks
-        self.i = 0
-        self.line = line
-        self.depth = 0  # open '!' and '(' (the parser recurses on them)
-
-    def peek(self) -> _Tok | None:
-        return self.toks[self.i] if self.i < len(self.toks) else None
-
-    def take(self, kind: str, what: str) -> _Tok:
-        t = self.peek()
-        if t is None or t.kind != kind:
-            found = "end of line" if t is None else repr(t.value)
-            col = t.column if t is not None else len(self.line.text.rstrip()) + 1
-            raise self.line.error(f"expected {what}, found {found}", col)
-        self.i += 1
-        return t
-
-    def parse(self) -> Region:
-        r = self.expr()
-        t = self.peek()
-        if t is not None:
-            raise self.line.error(f"unexpected {t.value!r} after the region", t.column)
-        return r
-
-    def expr(self) -> Region:
-        parts = [self.term()]
-        while (t := self.peek()) is not None and t.kind == "|":
-            self.i += 1
-            parts.append(self.term())
-        return parts[0] if len(parts) == 1 else self.build(Union, tuple(parts))
-
-    def term(self) -> Region:
-        parts = [self.factor()]
-        while (t := self.peek()) is not None and t.kind == "&":
-            self.i += 1
-            parts.append(self.factor())
-        return parts[0] if len(parts) == 1 else self.build(Intersection, tuple(parts))
-
-    def factor(self) -> Region:
-        t = self.peek()
-        if t is None:
-            raise self.line.error(
-                "expected a region (disc, box, polygon), found end of line",
-                len(self.line.text.rstrip()) + 1,
-            )
-        if t.kind in "!(":
-            # The parser (and every use of the region) recurses on '!' and '(': bound the
-            # nesting, since a spec may be hostile.
-            self.depth += 1
-            if self.depth > MAX_REGION_DEPTH:
-                raise self.line.error(
-                    f"region nested more than {MAX_REGION_DEPTH} levels deep ('!', '(')",
-                    t.column,
-                )
-            self.i += 1
-            if t.kind == "!":
-                r: Region = Complement(self.factor())
-            else:
-                r = self.expr()
-                self.take(")", "')'")
-            self.depth -= 1
-            return r
-        if t.kind == "name" and t.value in self.SHAPES:
-            self.i += 1
-            return self.shape(t)
-        raise self.line.error(
-            f"expected a region (disc, box, polygon), found {t.value!r}", t.column
-        )
-
-    def number(self) -> float:
-        t = self.take("num", "a number")
-        try:
-            v = float(t.value.replace("_", ""))
-        except ValueError:
-            raise self.line.error(f"bad number {t.value!r}", t.column) from None
-        if not math.isfinite(v):
-            raise self.line.error(f"number {t.value!r} is not finite", t.column)
-        return v
-
-    def args(self, allow_pairs: bool) -> list[float | tuple[float, float]]:
-        self.take("(", "'('")
-        out: list[float | tuple[float, float]] = []
-        t = self.peek()
-        if t is not None and t.kind == ")":
-            self.i += 1
-            return out
-        while True:
-            t = self.peek()
-            if allow_pairs and t is not None and t.kind == "(":
-                self.i += 1
-                x = self.number()
-                self.take(",", "','")
-                y = self.number()
-                self.take(")", "')'")
-                out.append((x, y))
-            else:
-                out.append(self.number())
-            t = self.take(",", "',' or ')'") if self.peek_is(",") else self.take(")", "')'")
-            if t.kind == ")":
-                return out
-
-    def peek_is(self, kind: str) -> bool:
-        t = self.peek()
-        return t is not None and t.kind == kind
-
-    def shape(self, name: _Tok) -> Region:
-        args = self.args(allow_pairs=name.value == "polygon")
-        col = name.column
-        try:
-            if name.value == "disc":
-                nums = [float(a) for a in args if not isinstance(a, tuple)]
-                if len(nums) < 2:
-                    raise ValueError("disc(x, y, r) needs a centre and a radius")
-                return Disc(tuple(nums[:-1]), nums[-1])
-            if name.value == "box":
-                nums = [float(a) for a in args if not isinstance(a, tuple)]
-                if len(nums) < 2 or len(nums) % 2:
-                    raise ValueError(
-                        "box(xmin, ymin, xmax, ymax) needs the lower then the upper corner"
-                    )
-                half = len(nums) // 2
-                return Box(tuple(nums[:half]), tuple(nums[half:]))
-            pairs = [a for a in args if isinstance(a, tuple)]
-            flat = [a for a in args if not isinstance(a, tuple)]
-            if pairs and flat:
-                raise ValueError("polygon vertices: write all as (x, y) or all as x, y, ...")
-            if flat:
-                if len(flat) % 2:
-                    raise ValueError("polygon needs an even count of coordinates")
-                pairs = list(zip(flat[0::2], flat[1::2], strict=True))
-            return Polygon(tuple(pairs))
-        except (ValueError, TypeError, LtlsynthError) as exc:
-            msg = exc.message if isinstance(exc, LtlsynthError) else str(exc)
-            raise self.line.error(f"bad {name.value}: {msg}", col) from None
-
-    def build(self, cls: type, parts: tuple[Region, ...]) -> Region:
-        try:
-            return cls(parts)
-        except (ValueError, TypeError) as exc:
-            raise self.line.error(f"bad region: {exc}", self.toks[0].column) from None
-
-
-def _region_text(r: Region) -> str:
-    if isinstance(r, Disc):
-        return f"disc({', '.join(map(repr, (*r.center, r.radius)))})"
-    if isinstance(r, Box):
-        return f"box({', '.join(map(repr, (*r.lo, *r.hi)))})"
-    if isinstance(r, Polygon):
-        return "polygon(" + ", ".join(f"({x!r}, {y!r})" for x, y in r.vertices) + ")"
-    if isinstance(r, Union):
-        return " | ".join(
-            f"({_region_text(p)})" if isinstance(p, Union) else _region_text(p) for p in r.parts
-        )
-    if isinstance(r, Intersection):
-        return " & ".join(
-            f"({_region_text(p)})" if isinstance(p, Union | Intersection) else _region_text(p)
-            for p in r.parts
-        )
-    if isinstance(r, Complement):
-        inner = _region_text(r.region)
-        simple = isinstance(r.region, Disc | Box | Polygon | Complement)
-        return "!" + (inner if simple else f"({inner})")
-    raise SpecError(f"a {type(r).__name__} region cannot be written inline")
-
-
 def _binding_text(b: Binding) -> str:
     if b.region is not None:
-        return _region_text(b.region)
+        return region_text(b.region)
     assert b.label is not None
-    if _LABEL_RE.fullmatch(b.label) and b.label not in _RegionParser.SHAPES:
+    if LABEL_RE.fullmatch(b.label) and b.label not in RegionParser.SHAPES:
         return b.label
     return '"' + b.label.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
@@ -827,11 +536,11 @@ def parse_spec(
     formula_start: tuple[int, int] | None = None
     for idx, raw in enumerate(raw_lines):
         number = idx + 1
-        line = _Line(_strip_comment(raw), raw, number, source)
+        line = HeaderLine(strip_comment(raw), raw, number, source)
         if line.at_end():
             continue
         kw_col = line.column()
-        word = line.match(_WORD_RE)
+        word = line.match(WORD_RE)
         if word is None or word not in KEYWORDS:
             shown = word if word is not None else line.text[line.pos]
             hint = difflib.get_close_matches(shown, KEYWORDS, n=1)
@@ -857,11 +566,11 @@ def parse_spec(
                     "env needs a reference: a registry name, a .toml map path "
                     "or package.module:factory"
                 )
-            env_ref, _ = line.name(_ENV_RE, "an environment reference")
+            env_ref, _ = line.name(ENV_RE, "an environment reference")
             line.end()
             env_pos = (number, col)
         elif word == "ap":
-            ap, ap_col = line.name(_NAME_RE, "an atomic proposition name")
+            ap, ap_col = line.name(NAME_RE, "an atomic proposition name")
             if ap in explicit:
                 first = ap_name_pos[ap][0]
                 raise line.error(
@@ -874,21 +583,21 @@ def parse_spec(
                 raise line.error(f"'ap {ap} =' needs a label or a region", val_col)
             value_text = line.text[val_col - 1 :].strip()
             if len(toks) == 1 and toks[0].kind in ("name", "str"):
-                if toks[0].kind == "name" and toks[0].value in _RegionParser.SHAPES:
-                    _RegionParser(toks, line).parse()  # raises: a shape needs its arguments
+                if toks[0].kind == "name" and toks[0].value in RegionParser.SHAPES:
+                    RegionParser(toks, line).parse()  # raises: a shape needs its arguments
                 if not toks[0].value:
                     raise line.error("empty label name", val_col)
                 binding = Binding(
                     ap, label=toks[0].value, text=value_text, line=number, column=val_col
                 )
             else:
-                region = _RegionParser(toks, line).parse()
+                region = RegionParser(toks, line).parse()
                 binding = Binding(ap, region=region, text=value_text, line=number, column=val_col)
             explicit[ap] = binding
             ap_name_pos[ap] = (number, ap_col)
         else:  # option
             name_col = line.column()
-            name = line.match(_WORD_RE)
+            name = line.match(WORD_RE)
             if name is None:
                 raise line.error("expected an option name", name_col)
             if name not in OPTIONS:
@@ -929,7 +638,7 @@ def parse_spec(
     body = []
     formula_lines: list[tuple[int, int, str]] = []
     for j in range(f_line - 1, len(raw_lines)):
-        stripped = _strip_comment(raw_lines[j])
+        stripped = strip_comment(raw_lines[j])
         if j == f_line - 1:
             stripped = " " * (f_col - 1) + stripped[f_col - 1 :]
         body.append(stripped)

@@ -156,7 +156,7 @@ def test_assert_equivalent_of_an_automaton_and_itself_passes(a: Automaton, w) ->
 @settings(max_examples=50)
 @given(automata(max_states=3, deterministic=True), automata(max_states=3, deterministic=True))
 def test_assert_equivalent_agrees_with_exact_check(a: Automaton, b: Automaton) -> None:
-    from ltlsynth.automata.language import find_counterexample
+    from ltlsynth.automata.compare import find_counterexample
 
     exact_diff = find_counterexample(a, b) is not None
     try:

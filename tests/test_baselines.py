@@ -15,10 +15,10 @@ from hypothesis import strategies as st
 from ltlsynth.cli import main
 from ltlsynth.errors import LtlsynthError
 from ltlsynth.pipeline import synthesise
+from ltlsynth.policyfile import load_policy
 from ltlsynth.synth.baselines.fvi import FviConfig, KernelQ, _kernel_weights
 from ltlsynth.synth.baselines.vq import CentroidTable, VqConfig, _Quantiser
 from ltlsynth.synth.lcnfq import rollout, stream
-from ltlsynth.synth.policy import load_policy
 
 # the gambler's-ruin corridor: "always right" succeeds with 0.984 (tasks.Corridor)
 SPEC = """\
@@ -164,8 +164,8 @@ def test_tampered_baseline_value_models_are_refused(spec: Path, tmp_path: Path) 
     can refuse it.
     """
     from ltlsynth.errors import PolicyError
-    from ltlsynth.synth.integrity import seal
-    from ltlsynth.synth.policy import read_torch_dict
+    from ltlsynth.policyfile import read_torch_dict
+    from ltlsynth.policyfile.integrity import seal
 
     vq = synthesise(spec, tmp_path / "vq.pt", algo="vq", delta=0.4, episodes=20)
     fvi = synthesise(spec, tmp_path / "fvi.pt", algo="fvi", points=50)

@@ -241,8 +241,8 @@ def test_trained_mars_policy_proxy_matches_rollout(tmp_path: Any) -> None:
     from click.testing import CliRunner
 
     from ltlsynth.cli import main
+    from ltlsynth.policyfile import load_policy
     from ltlsynth.synth.lcnfq import rollout
-    from ltlsynth.synth.policy import load_policy
 
     out = tmp_path / "p.pt"
     r = CliRunner().invoke(main, ["synth", "specs/mars_exp1.ltl", "-o", str(out), "-q"])

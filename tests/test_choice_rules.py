@@ -13,12 +13,13 @@ from hypothesis import strategies as st
 
 from ltlsynth.envs.mars import melas
 from ltlsynth.errors import PolicyError
+from ltlsynth.policyfile import load_policy, save_policy
+from ltlsynth.policyfile.integrity import validate_policy
 from ltlsynth.product import Product, RewardConfig
 from ltlsynth.synth.correction import CellCorrection, fit_correction
 from ltlsynth.synth.idle import BEST, FITTED, WORST, IdleRule, idle_codes, stay_margin
-from ltlsynth.synth.integrity import validate_policy
 from ltlsynth.synth.lcnfq import Trainer
-from ltlsynth.synth.policy import load_policy, policy_from_nets, save_policy
+from ltlsynth.synth.policy import policy_from_nets
 from tests.test_lcnfq import FAST, Bridge, bridge_product, reach_avoid
 
 

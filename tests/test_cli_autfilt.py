@@ -7,8 +7,9 @@ import json
 import pytest
 from click.testing import CliRunner
 
+from ltlsynth.automata.compare import check_language
 from ltlsynth.automata.hoa import read_hoa_many, write_hoa, write_hoa_many
-from ltlsynth.automata.language import accepts, check_language, is_empty
+from ltlsynth.automata.language import accepts, is_empty
 from ltlsynth.automata.translate import translate
 from ltlsynth.cli import main
 from ltlsynth.ltl.parser import parse
@@ -149,7 +150,7 @@ def test_included_in_counterexample_word_is_a_real_witness():
     a = translate("F a & G b")
     res = run("--included-in", "G a", input=write_hoa(a))
     assert res.exit_code == 1
-    from ltlsynth.automata.language import check_inclusion
+    from ltlsynth.automata.compare import check_inclusion
 
     chk = check_inclusion(a, parse("G a"))
     cex = chk.counterexample

@@ -15,7 +15,8 @@ from click.testing import CliRunner
 from ltlsynth.check.certificate import Certificate
 from ltlsynth.cli import main
 from ltlsynth.cli.check_cmd import EXIT_FAIL, EXIT_INCONCLUSIVE
-from ltlsynth.synth.policy import FORMAT, FORMAT_VERSION, save_policy
+from ltlsynth.policyfile import save_policy
+from ltlsynth.synth.policy import FORMAT, FORMAT_VERSION
 from tests.test_check_value import CORRIDOR_SPEC, fixed_policy
 
 REPORT_FILES = {"certificate.json", "report.html", "report.md", "map.svg", "first_hit.svg"}

@@ -52,7 +52,7 @@ def test_the_curves_are_the_policys_history(policy_file: Path) -> None:
     import matplotlib.pyplot as plt
 
     from ltlsynth.plotting import training_figure
-    from ltlsynth.synth.policy import load_policy
+    from ltlsynth.policyfile import load_policy
 
     history = load_policy(policy_file).history
     fig = training_figure(history, gamma=0.9)
@@ -72,8 +72,8 @@ def test_greedy_runs_judge_runs_as_rollout_does(policy_file: Path) -> None:
     # Fails when the drawn outcomes disagree with the trainer's judgement of the same runs.
     from ltlsynth.cli.plot_cmd import _product_of
     from ltlsynth.plotting import greedy_runs
+    from ltlsynth.policyfile import load_policy
     from ltlsynth.synth.lcnfq import rollout
-    from ltlsynth.synth.policy import load_policy
 
     policy = load_policy(policy_file)
     product = _product_of(policy)

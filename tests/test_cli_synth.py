@@ -16,7 +16,7 @@ import torch
 from click.testing import CliRunner
 
 from ltlsynth.cli import main
-from ltlsynth.synth.policy import load_policy, read_torch_dict
+from ltlsynth.policyfile import load_policy, read_torch_dict
 
 SPEC = """\
 # corridor, reach the goal and never fall into the hole

@@ -17,7 +17,9 @@ from hypothesis import strategies as st
 from ltlsynth import crosscheck as cc
 from ltlsynth.automata import guards as G
 from ltlsynth.automata.automaton import Automaton, Edge
-from ltlsynth.automata.language import accepts, find_counterexample, is_empty, product
+from ltlsynth.automata.compare import find_counterexample
+from ltlsynth.automata.language import accepts, is_empty, product
+from ltlsynth.crosscheck.statespace import _lasso_from
 from ltlsynth.errors import ParseError, ToolError
 from ltlsynth.ltl.formula import Formula, Not
 from ltlsynth.ltl.parser import parse
@@ -252,7 +254,7 @@ def test_accepting_states_match_per_state_emptiness(a: Automaton, seed: int) -> 
         ss = Automaton(space.aps, space.num_states, (s,), edges, num_sets=0)
         assert (s in got) == (not is_empty(product(ss, a)))
         if s in got:
-            w = cc._lasso_from(a, space, s)
+            w = _lasso_from(a, space, s)
             assert w is not None and accepts(a, *w)
 
 

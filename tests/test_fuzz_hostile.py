@@ -23,7 +23,7 @@ from hostile_util import REPO, TIME_LIMIT, run_cli, run_python
 
 from ltlsynth import cli
 from ltlsynth.errors import PolicyError
-from ltlsynth.synth.integrity import canonical_digest, seal
+from ltlsynth.policyfile.integrity import canonical_digest, seal
 
 SPECS = sorted((REPO / "ltlsynth" / "data" / "specs").glob("*.ltl"))
 
@@ -237,14 +237,10 @@ def test_hostile_options_are_refused_before_any_work(args: list[str], tmp_path: 
 def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     """A genuine policy file and checkpoint of a one-cycle run on the corridor task."""
     from ltlsynth.pipeline import lcnfq_config
+    from ltlsynth.policyfile import write_torch_atomic
     from ltlsynth.spec import find_spec_file, load_spec
     from ltlsynth.synth.lcnfq import Trainer
-    from ltlsynth.synth.policy import (
-        CHECKPOINT_FORMAT,
-        FORMAT_VERSION,
-        policy_from_nets,
-        write_torch_atomic,
-    )
+    from ltlsynth.synth.policy import CHECKPOINT_FORMAT, FORMAT_VERSION, policy_from_nets
 
     d = tmp_path_factory.mktemp("files")
     spec_path = find_spec_file("corridor_avoid_until")
@@ -299,7 +295,7 @@ def test_every_field_tampering_of_a_policy_is_refused(
     files: dict[str, Path], tmp_path: Path
 ) -> None:
     """Breaks if load_policy accepts NaN weights, a foreign env, a changed spec, ... (resealed)."""
-    from ltlsynth.synth.policy import load_policy
+    from ltlsynth.policyfile import load_policy
 
     base = _load(files["policy"])
     for name, bad in _policy_tamperings(base):
@@ -315,7 +311,7 @@ def test_every_field_tampering_of_a_policy_is_refused(
 
 def test_flipped_bytes_never_load_changed_content(files: dict[str, Path], tmp_path: Path) -> None:
     """Breaks if a file with flipped bytes loads with different weights (4 of 5 did)."""
-    from ltlsynth.synth.policy import load_policy
+    from ltlsynth.policyfile import load_policy
 
     data = files["policy"].read_bytes()
     want = canonical_digest(_load(files["policy"]))
@@ -337,7 +333,7 @@ def test_flipped_bytes_never_load_changed_content(files: dict[str, Path], tmp_pa
 
 def test_truncated_and_text_files_say_what_is_wrong(files: dict[str, Path], tmp_path: Path) -> None:
     """Breaks if a truncated or text file gets only '(OSError)' or '(IndexError)'."""
-    from ltlsynth.synth.policy import load_policy
+    from ltlsynth.policyfile import load_policy
 
     data = files["policy"].read_bytes()
     cases = [data[:n] for n in (0, 3, 100, len(data) // 2, len(data) - 1)] + [b"hello\n"]
@@ -382,7 +378,7 @@ def test_tampered_checkpoints_are_refused_by_resume(files: dict[str, Path], tmp_
 
 def test_a_pickled_object_is_named_in_one_line(tmp_path: Path) -> None:
     """Breaks if the refusal of a pickle prints torch's boilerplate instead of the global."""
-    from ltlsynth.synth.policy import load_policy
+    from ltlsynth.policyfile import load_policy
 
     p = tmp_path / "evil.pt"
     torch.save({"format": "ltlsynth-policy", "x": random.Random(1)}, p)
@@ -395,7 +391,7 @@ def test_a_pickled_object_is_named_in_one_line(tmp_path: Path) -> None:
 @pytest.mark.slow
 def test_flipped_bytes_at_length(files: dict[str, Path], tmp_path: Path) -> None:
     """The long form of the byte-flip family, on both file kinds."""
-    from ltlsynth.synth.policy import read_torch_dict
+    from ltlsynth.policyfile import read_torch_dict
 
     for key in ("policy", "ckpt"):
         data = files[key].read_bytes()

@@ -27,8 +27,8 @@ stormpy = pytest.importorskip("stormpy")
 
 from ltlsynth.automata import guards as Gd  # noqa: E402
 from ltlsynth.automata.automaton import Automaton, Edge  # noqa: E402
+from ltlsynth.automata.compare import check_language  # noqa: E402
 from ltlsynth.automata.hoa import read_hoa, write_hoa  # noqa: E402
-from ltlsynth.automata.language import check_language  # noqa: E402
 from ltlsynth.automata.translate import translate  # noqa: E402
 from ltlsynth.check.mdp import FiniteMDP, max_ec_probability  # noqa: E402
 from ltlsynth.check.prism import export, ltl_to_prism, prism_text  # noqa: E402

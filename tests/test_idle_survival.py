@@ -206,7 +206,8 @@ def test_survival_needs_the_counterfactual_fit() -> None:
 
 
 def test_a_survival_policy_file_round_trips(tmp_path: Path) -> None:
-    from ltlsynth.synth.policy import load_policy, policy_from_nets, save_policy
+    from ltlsynth.policyfile import load_policy, save_policy
+    from ltlsynth.synth.policy import policy_from_nets
 
     p = bridge_product()
     nets = QNets(
@@ -226,7 +227,8 @@ def test_a_policy_file_whose_survival_weights_have_the_wrong_width_is_refused(
     tmp_path: Path,
 ) -> None:
     from ltlsynth.errors import PolicyError
-    from ltlsynth.synth.policy import load_policy, policy_from_nets, save_policy
+    from ltlsynth.policyfile import load_policy, save_policy
+    from ltlsynth.synth.policy import policy_from_nets
 
     p = bridge_product()
     nets = QNets(p.num_q, 2, p.num_actions, 8, generator=torch.Generator().manual_seed(3))

@@ -11,13 +11,11 @@ from hypothesis import strategies as st
 
 from ltlsynth.automata import guards as G
 from ltlsynth.automata.automaton import Automaton, Edge
+from ltlsynth.automata.compare import check_language, equivalent, find_counterexample
 from ltlsynth.automata.language import (
     accepts,
-    check_language,
     complete,
-    equivalent,
     find_accepting_lasso,
-    find_counterexample,
     intersects,
     is_empty,
     isomorphic,

@@ -478,7 +478,7 @@ def test_the_exam_pool_survives_a_checkpoint_and_a_bad_one_is_refused() -> None:
     key is refused by ``validate_checkpoint``.  Breaks if a resumed run could keep a candidate
     whose nets were lost, or a hostile checkpoint could smuggle a field in."""
     from ltlsynth.errors import PolicyError
-    from ltlsynth.synth.integrity import validate_checkpoint
+    from ltlsynth.policyfile.integrity import validate_checkpoint
     from ltlsynth.synth.policy import policy_from_nets
 
     p = bridge_product()

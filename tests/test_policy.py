@@ -12,7 +12,8 @@ import pytest
 import torch
 
 from ltlsynth.errors import PolicyError
-from ltlsynth.synth.integrity import seal
+from ltlsynth.policyfile import load_policy, save_policy
+from ltlsynth.policyfile.integrity import seal
 from ltlsynth.synth.lcnfq import LcnfqConfig, Trainer
 from ltlsynth.synth.policy import (
     FORMAT,
@@ -20,14 +21,12 @@ from ltlsynth.synth.policy import (
     Policy,
     automaton_from_plain,
     automaton_to_plain,
-    load_policy,
     policy_from_nets,
-    save_policy,
 )
 from tests.test_lcnfq import bridge_product, fg_t
 
 #: The spec of the fixture's policy: its text must hash to the recorded SHA-256 and its
-#: formula must translate to the stored automaton (ltlsynth.synth.integrity).
+#: formula must translate to the stored automaton (ltlsynth.policyfile.integrity).
 SPEC_TEXT = "env corridor\nformula F G (t & !u)\n"
 
 

@@ -24,9 +24,9 @@ from ltlsynth.check.run import check_policy
 from ltlsynth.check.traces import CHECK_STREAM, chunk_rng
 from ltlsynth.cli import main
 from ltlsynth.errors import CheckError
+from ltlsynth.policyfile import save_policy
 from ltlsynth.scale import WORKER_DIED, InProcess, Job, Pool, RayExecutor
 from ltlsynth.scale.sweep import Grid, figures, run_sweep, sweep_job
-from ltlsynth.synth.policy import save_policy
 from tests.test_check_value import CORRIDOR_SPEC, fixed_policy
 
 ray = pytest.importorskip("ray")
@@ -260,8 +260,8 @@ def test_a_failing_batch_stops_the_check_and_names_the_batch(pool: Pool) -> None
 
     The workers get a policy dict they must refuse; this process's own setup is fine.
     """
+    from ltlsynth.check.batches import batch_results
     from ltlsynth.check.run import policy_setup
-    from ltlsynth.scale.batches import batch_results
 
     setup = policy_setup(fixed_policy())
     setup.policy.to_dict = lambda: {"format": "not-a-policy"}  # type: ignore[method-assign]

@@ -6,7 +6,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ltlsynth.automata import minimise as Mn
-from ltlsynth.automata.language import accepts, check_language
+from ltlsynth.automata.compare import check_language
+from ltlsynth.automata.language import accepts
 from ltlsynth.automata.translate import translate
 from ltlsynth.testing.strategies import formulas, lasso_words
 

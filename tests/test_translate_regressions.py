@@ -18,7 +18,8 @@ from hypothesis import given, settings
 
 from ltlsynth.automata import minimise as Mn
 from ltlsynth.automata.automaton import Automaton, Edge
-from ltlsynth.automata.language import accepts, check_language, find_accepting_lasso, is_empty
+from ltlsynth.automata.compare import check_language
+from ltlsynth.automata.language import accepts, find_accepting_lasso, is_empty
 from ltlsynth.automata.ldba import semi_determinise
 from ltlsynth.automata.translate import (
     DEBUG_ENV,

@@ -33,8 +33,8 @@ from ltlsynth.check.traces import CHECK_STREAM, CHUNK, Traces
 from ltlsynth.errors import CheckError, PolicyError, SpecError
 
 if TYPE_CHECKING:
+    from ltlsynth.check.batches import BatchResult
     from ltlsynth.product import Product
-    from ltlsynth.scale.batches import BatchResult
     from ltlsynth.scale.executor import Executor
     from ltlsynth.spec import Spec
     from ltlsynth.synth.policy import Policy
@@ -148,7 +148,7 @@ def _versions() -> dict[str, str]:
 class _Record:
     """The per-run outcomes of the batches drawn so far, in run order.
 
-    The runs come from :func:`ltlsynth.scale.batches.batch_results`, batch by batch in
+    The runs come from :func:`ltlsynth.check.batches.batch_results`, batch by batch in
     index order, whichever executor computed them; ``draw(k)`` hands out the next ``k``.
     """
 
@@ -235,15 +235,16 @@ def check_policy(
     a grid abstraction (:mod:`ltlsynth.check.abstraction`).  ``progress(done, total)`` is
     called after every batch (``total`` is None when the method decides as it goes).
     ``executor`` (:mod:`ltlsynth.scale`: in-process, a pool, Ray) computes the batches of
-    runs; the certificate is the same whichever it is (:mod:`ltlsynth.scale.batches`).
+    runs; the certificate is the same whichever it is (:mod:`ltlsynth.check.batches`).
     ``source`` names the file a :class:`Policy` object was loaded from, for the certificate's
     path and SHA-256 (a path given as ``policy`` is hashed as it is read).
     """
     from ltlsynth.automata.automaton import Automaton
     from ltlsynth.check import bounds as B
     from ltlsynth.ltl.printer import to_spot, to_unicode
+    from ltlsynth.policyfile import load_policy
     from ltlsynth.synth.policy import Policy as _Policy
-    from ltlsynth.synth.policy import automaton_to_plain, load_policy
+    from ltlsynth.synth.policy import automaton_to_plain
 
     started = time.perf_counter()
     policy_path, policy_sha = "", ""
@@ -277,7 +278,7 @@ def check_policy(
     if not 0.0 < gamma < 1.0:
         gamma = min(max(o.discount, 1e-9), 1 - 1e-9)
 
-    from ltlsynth.scale.batches import batch_results
+    from ltlsynth.check.batches import batch_results
     from ltlsynth.scale.executor import InProcess
 
     total: int | None = None

@@ -293,6 +293,7 @@ def autfilt(
     Everything is read and checked before anything is written: an error prints one line,
     exits with status 2 and leaves no partial output.
     """
+    from ltlsynth.automata import compare as Cmp
     from ltlsynth.automata import language as La
 
     if fmt in ("svg", "png") and output is None:
@@ -311,7 +312,7 @@ def autfilt(
         if is_empty and not La.is_empty(a):
             continue
         if eq_target is not None:
-            res = La.check_language(a, eq_target)
+            res = Cmp.check_language(a, eq_target)
             if res.counterexample is not None:
                 notes.append(f"{label}: not equivalent: {_describe(res)}")
                 continue
@@ -323,7 +324,7 @@ def autfilt(
                     notes.append(f"{label}: not equivalent (decided by Spot): {why}")
                     continue
         if inc_target is not None:
-            res = La.check_inclusion(a, inc_target)
+            res = Cmp.check_inclusion(a, inc_target)
             if res.counterexample is not None:
                 notes.append(f"{label}: not included: {_describe(res)}")
                 continue

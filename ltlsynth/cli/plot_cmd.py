@@ -71,7 +71,7 @@ def plot(
 
     from ltlsynth import plotting
     from ltlsynth.envs.plot import figure_path, save_figure
-    from ltlsynth.synth.policy import load_policy
+    from ltlsynth.policyfile import load_policy
 
     policy = load_policy(policy_file)
     if output is None:

@@ -182,7 +182,7 @@ EXIT_INTERRUPTED = 130
 
 def _checkpoint_output(resume: str) -> str | None:
     """The policy file name stored in the checkpoint ``resume`` (None when it has none)."""
-    from ltlsynth.synth.policy import read_torch_dict
+    from ltlsynth.policyfile import read_torch_dict
 
     name = read_torch_dict(resume).get("output")
     return name if isinstance(name, str) and name else None

@@ -1,7 +1,7 @@
 """Past one machine: run independent jobs in-process, in a process pool, or on Ray.
 
 :mod:`ltlsynth.scale.executor` is the seam (one job function, three modes, outcomes
-streamed back); :mod:`ltlsynth.scale.batches` splits a check's Monte Carlo runs into
+streamed back); :mod:`ltlsynth.check.batches` splits a check's Monte Carlo runs into
 seeded batches, the job unit of ``ltlsynth check --workers/--ray``; :mod:`ltlsynth.scale.
 sweep` is the grid of syntheses behind ``ltlsynth sweep``.  Ray is the optional extra
 ``ltlsynth[ray]``; nothing here imports it until a Ray executor is asked for.

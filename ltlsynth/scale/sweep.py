@@ -11,7 +11,7 @@ started again re-runs only the jobs without one.  A job that raises leaves
 tries it again.
 
 A job is :func:`sweep_job` in every mode: it trains on one thread (so that no float of the
-policy depends on the mode, see :mod:`ltlsynth.scale.batches`) and returns the policy's
+policy depends on the mode, see :mod:`ltlsynth.check.batches`) and returns the policy's
 plain dict, which the driver writes, so a cluster's workers need the specs (and their
 maps) at the same paths but no shared output folder.
 """
@@ -218,7 +218,7 @@ def sweep_job(inputs: Mapping[str, Any]) -> dict[str, Any]:
     import inspect
 
     from ltlsynth import pipeline
-    from ltlsynth.scale.batches import _one_thread
+    from ltlsynth.check.batches import _one_thread
 
     algo = str(inputs["algo"])
     known = available_algorithms()
@@ -294,7 +294,7 @@ def load_records(out: str | os.PathLike[str]) -> dict[str, dict[str, Any]]:
 
 
 def _write_result(out: Path, key: str, inputs: Mapping[str, Any], o: Outcome) -> dict[str, Any]:
-    from ltlsynth.synth.policy import write_torch_atomic
+    from ltlsynth.policyfile import write_torch_atomic
 
     value = o.value
     pol_rel = f"policies/{key}.policy.pt"

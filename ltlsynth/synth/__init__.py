@@ -12,6 +12,4 @@ from ltlsynth.synth.lcnfq import Trainer as Trainer
 from ltlsynth.synth.lcnfq import rollout as rollout
 from ltlsynth.synth.lcnfq import train as train
 from ltlsynth.synth.policy import Policy as Policy
-from ltlsynth.synth.policy import load_policy as load_policy
-from ltlsynth.synth.policy import save_policy as save_policy
 from ltlsynth.synth.qnets import QNets as QNets

@@ -1,4 +1,4 @@
-"""The synthesised policy and the ``policy.pt`` file format.
+"""The synthesised policy and its ``policy.pt`` dict (files: :mod:`ltlsynth.policyfile`).
 
 A :class:`Policy` is the greedy policy of the LCNFQ nets on the product: in product state
 ``(s, q)`` it takes ``argmax_{a valid at q} B_q(s, a)``, where the actions are the env's
@@ -24,32 +24,24 @@ box), ``weights`` (name -> tensor), ``config`` (the algorithm's options),
 ``history`` (one dict per cycle), ``summary``, ``provenance`` (versions of ltlsynth, torch,
 numpy, python; seed; UTC date).
 
-:func:`load_policy` refuses anything else — a missing, truncated or foreign file, a pickled
-object, a wrong format or version, missing or ill-typed keys — with :class:`PolicyError`; it
-always loads with ``weights_only=True``, so nothing inside the file is executed.
+:func:`~ltlsynth.policyfile.load_policy` refuses anything else — a missing, truncated or
+foreign file, a pickled object, a wrong format or version, missing or ill-typed keys — with
+:class:`PolicyError`; it always loads with ``weights_only=True``, so nothing inside the file
+is executed.
 """
 
 from __future__ import annotations
 
-import contextlib
 import datetime as _dt
 import math
-import os
-import pickle
 import platform
-import re
-import tempfile
-import warnings
-import zipfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 
-from ltlsynth._io import default_mode
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.errors import LtlsynthError, PolicyError
 from ltlsynth.synth.correction import CellCorrection
@@ -64,12 +56,9 @@ __all__ = [
     "Policy",
     "automaton_from_plain",
     "automaton_to_plain",
-    "load_policy",
+    "check_header",
     "plain",
     "policy_from_nets",
-    "read_torch_dict",
-    "save_policy",
-    "write_torch_atomic",
 ]
 
 FORMAT = "ltlsynth-policy"
@@ -249,7 +238,7 @@ class Policy:
     @classmethod
     def from_dict(cls, d: Mapping[str, Any], source: str = "<policy>") -> Policy:
         """Rebuild a policy from its file dict; :class:`PolicyError` if anything is off."""
-        _check_header(d, FORMAT, source)
+        check_header(d, FORMAT, source)
         try:
             arch = _get(d, "architecture", dict, source)
             kind = str(arch.get("kind", "qnets"))
@@ -466,93 +455,7 @@ def provenance(seed: int) -> dict[str, Any]:
     }
 
 
-# ---------------------------------------------------------------------- files
-def write_torch_atomic(obj: dict[str, Any], path: str | os.PathLike[str]) -> None:
-    """``torch.save`` to a temporary file in the same directory, fsync, then rename over ``path``.
-
-    A reader (or a crash) never sees a half-written file at ``path``.
-    """
-    from ltlsynth.synth.integrity import seal
-
-    obj = seal(obj)  # the content digest, verified by read_torch_dict
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    try:
-        os.chmod(tmp, default_mode())  # like any file the user writes, not mkstemp's 0600
-        with os.fdopen(fd, "wb") as fh:
-            torch.save(obj, fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
-
-
-def read_torch_dict(path: str | os.PathLike[str], *, verify: bool = True) -> dict[str, Any]:
-    """Read a torch file safely (``weights_only=True``); refuse anything that is not a dict.
-
-    With ``verify`` the file's integrity digest must match its content
-    (:mod:`ltlsynth.synth.integrity`).
-    """
-    p = Path(path)
-    if not p.is_file():
-        raise PolicyError(f"{p}: no such file")
-    from ltlsynth.synth.integrity import describe_unreadable
-
-    why = describe_unreadable(p)
-    if why is not None:
-        raise PolicyError(f"{p}: not a readable ltlsynth file ({why})")
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            obj = torch.load(p, map_location="cpu", weights_only=True)
-    except (pickle.UnpicklingError, EOFError, zipfile.BadZipFile, RuntimeError, ValueError) as exc:
-        msg = str(exc)
-        m = re.search(r"Unsupported global: GLOBAL (\S+)", msg)
-        why = (
-            f"it holds a pickled object ({m.group(1)})"
-            if m
-            else (msg.strip().splitlines() or [type(exc).__name__])[0][:160]
-        )
-        raise PolicyError(
-            f"{p}: not a readable ltlsynth file (refused to load it: {why})"
-        ) from None
-    except Exception as exc:  # any other unpickling failure: refuse, never run
-        raise PolicyError(f"{p}: not a readable ltlsynth file ({type(exc).__name__})") from None
-    if not isinstance(obj, dict):
-        raise PolicyError(f"{p}: not an ltlsynth file (holds a {type(obj).__name__})")
-    if verify:
-        from ltlsynth.synth.integrity import verify as verify_digest
-
-        fmt = obj.get("format")
-        if fmt in (FORMAT, CHECKPOINT_FORMAT):  # a foreign file: the caller says what it is
-            _check_header(obj, str(fmt), str(p))
-            verify_digest(obj, str(p))
-    return obj
-
-
-def save_policy(policy: Policy, path: str | os.PathLike[str]) -> None:
-    """Write ``policy`` to ``path`` atomically in the ``policy.pt`` format."""
-    write_torch_atomic(policy.to_dict(), path)
-
-
-def load_policy(path: str | os.PathLike[str]) -> Policy:
-    """Load a ``policy.pt`` written by :func:`save_policy`; refuse anything else (PolicyError).
-
-    The file's digest and every field are checked first (:mod:`ltlsynth.synth.integrity`).
-    """
-    from ltlsynth.synth.integrity import validate_policy
-
-    d = read_torch_dict(path)
-    _check_header(d, FORMAT, str(path))
-    validate_policy(d, str(path))
-    return Policy.from_dict(d, source=str(path))
-
-
-def _check_header(d: Mapping[str, Any], fmt: str, source: str) -> None:
+def check_header(d: Mapping[str, Any], fmt: str, source: str) -> None:
     got = d.get("format")
     if got != fmt:
         raise PolicyError(f"{source}: not an {fmt} file (format field: {got!r})")

@@ -4,7 +4,7 @@
 whose message shows the shortest separating lasso word found, so a failing hypothesis test
 reports a readable witness.  The search first enumerates every lasso up to a small total
 length (so short witnesses are exactly the shortest), then falls back on
-:func:`ltlsynth.automata.language.find_counterexample` (exact when the automaton on the
+:func:`ltlsynth.automata.compare.find_counterexample` (exact when the automaton on the
 right of an inclusion is deterministic, a subset-construction search otherwise) and shrinks
 its word greedily while it still separates.
 """
@@ -87,7 +87,8 @@ def _show(w: Lasso, aps: Sequence[str]) -> str:
 
 def assert_equivalent(a: Automaton, b: Automaton, *, samples: int = 200) -> None:
     """Fail unless ``a`` and ``b`` accept the same words (see the module docstring)."""
-    from ltlsynth.automata.language import accepts, find_counterexample
+    from ltlsynth.automata.compare import find_counterexample
+    from ltlsynth.automata.language import accepts
 
     def bad(w: Lasso) -> bool:
         return accepts(a, *w) != accepts(b, *w)
@@ -109,7 +110,8 @@ def assert_equivalent(a: Automaton, b: Automaton, *, samples: int = 200) -> None
 
 def assert_accepts(a: Automaton, formula: Formula, *, samples: int = 200) -> None:
     """Fail unless ``a`` accepts exactly the words on which ``formula`` holds."""
-    from ltlsynth.automata.language import accepts, find_counterexample
+    from ltlsynth.automata.compare import find_counterexample
+    from ltlsynth.automata.language import accepts
     from ltlsynth.ltl.semantics import holds
 
     def bad(w: Lasso) -> bool:

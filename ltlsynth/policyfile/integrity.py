@@ -32,7 +32,11 @@ from typing import Any
 import numpy as np
 import torch
 
+from ltlsynth.envs.registry import list_envs
 from ltlsynth.errors import LtlsynthError, PolicyError
+from ltlsynth.spec import parse_spec
+from ltlsynth.synth.correction import CellCorrection
+from ltlsynth.synth.policy import automaton_from_plain, automaton_to_plain
 
 __all__ = [
     "INTEGRITY_KEY",
@@ -227,8 +231,6 @@ def _weights(nets: Any, arch: Mapping[str, Any], source: str, name: str) -> None
 def _env_ref(ref: Any, source: str) -> None:
     if not isinstance(ref, str) or not ref.strip():
         raise _fail(source, f"env must be a non-empty environment reference, not {ref!r}")
-    from ltlsynth.envs.registry import list_envs
-
     if ref in {e.name for e in list_envs()} or ref.endswith(".toml"):
         return
     module, sep, attr = ref.partition(":")
@@ -238,7 +240,7 @@ def _env_ref(ref: Any, source: str) -> None:
 
 
 def validate_policy(d: Mapping[str, Any], source: str, *, check_automaton: bool = True) -> None:
-    """Check every field of a policy dict that :func:`~ltlsynth.synth.policy.load_policy` reads.
+    """Check every field of a policy dict that :func:`~ltlsynth.policyfile.load_policy` reads.
 
     With ``check_automaton`` the spec's formula is translated again and must give the stored
     automaton (same states, initial states, edges, marks and jumps): a policy whose automaton
@@ -305,8 +307,6 @@ def validate_policy(d: Mapping[str, Any], source: str, *, check_automaton: bool 
             ):
                 raise _fail(source, "idle_rule.stay_margin must be a finite number >= 0")
     if "correction" in d:
-        from ltlsynth.synth.correction import CellCorrection
-
         CellCorrection.from_plain(
             d["correction"], state_dim=ns, num_q=nq, num_env_actions=nea, source=source
         )
@@ -341,8 +341,6 @@ def validate_policy(d: Mapping[str, Any], source: str, *, check_automaton: bool 
 def _check_spec(
     text: str, aut: Mapping[str, Any], binding: Mapping[str, str], source: str, translate: bool
 ) -> None:
-    from ltlsynth.spec import parse_spec
-
     try:
         spec = parse_spec(text, f"{source} (embedded spec)", resolve=False)
     except LtlsynthError as exc:
@@ -351,8 +349,6 @@ def _check_spec(
         raise _fail(source, "the binding does not bind the APs of the spec's formula")
     if not translate:
         return
-    from ltlsynth.synth.policy import automaton_from_plain, automaton_to_plain
-
     try:
         stored = automaton_to_plain(automaton_from_plain(aut))
         fresh = automaton_to_plain(spec.automaton())
@@ -403,8 +399,6 @@ def validate_checkpoint(d: Mapping[str, Any], source: str) -> None:
         _int(entry.get("cycle"), source, f"trainer.pool[{i}].cycle", 0, 10**9)
         _weights(entry.get("nets"), arch, source, f"trainer.pool[{i}].nets")
         if "correction" in entry:
-            from ltlsynth.synth.correction import CellCorrection
-
             CellCorrection.from_plain(
                 entry["correction"],
                 state_dim=int(arch["state_dim"]),
