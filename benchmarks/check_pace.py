@@ -87,7 +87,7 @@ def sim_rate(policy: Path) -> float:
 
     from ltlsynth.check.run import policy_setup
     from ltlsynth.check.traces import CHUNK, chunk_rng, simulate_chunks
-    from ltlsynth.synth.policy import load_policy
+    from ltlsynth.policyfile import load_policy
 
     torch.set_num_threads(1)
     pol = load_policy(policy)
@@ -108,7 +108,7 @@ def product_rate(policy: Path, n: int = 10_000, steps: int = 200) -> float:
     figure is CPU seconds too, so the ratio holds on a loaded machine).
     """
     from ltlsynth.check.run import policy_setup
-    from ltlsynth.synth.policy import load_policy
+    from ltlsynth.policyfile import load_policy
 
     prod = policy_setup(load_policy(policy)).product
     best = 0.0
@@ -142,7 +142,7 @@ def main() -> None:
     print(head)
     for pol in args.policy:
         from ltlsynth.check.run import policy_setup
-        from ltlsynth.synth.policy import load_policy
+        from ltlsynth.policyfile import load_policy
 
         h = policy_setup(load_policy(pol)).spec.options.horizon
         prod = product_rate(pol)

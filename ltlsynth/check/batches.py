@@ -4,8 +4,9 @@ Batch ``c`` is runs ``c·CHUNK .. (c+1)·CHUNK − 1`` of :data:`ltlsynth.check.
 (512) runs, simulated from child ``c`` of ``SeedSequence([seed, CHECK_STREAM])`` — what
 ``SeedSequence(...).spawn`` hands out as its ``c``-th child (:class:`~ltlsynth.check.traces.
 TraceSampler`'s chunks).  The batch size is a constant, not a function of the number of
-workers, and each batch is judged (finite-trace verdict, three-valued verdict, value read)
-by :func:`check_batch` wherever it runs; the caller consumes batches in index order.  So
+workers (a job simulates a few consecutive batches together, :func:`check_batches`, each
+drawing exactly what it would draw alone), and each batch is judged (finite-trace verdict,
+three-valued verdict, value read) wherever it runs; the caller consumes batches in index order.  So
 ``ltlsynth check POLICY --runs N --seed S`` gives the same certificate — every count and
 bound — in one process, in a pool or on Ray with any number of workers, and the
 sequential methods (SPRT, confidence sequence), which read the runs in order and stop on
