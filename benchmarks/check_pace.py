@@ -17,7 +17,9 @@ For each policy the table gives, measured in the same run:
 * with ``--before REF``: the same ``check_policy`` run by the checkout at ``REF`` (in a
   subprocess, on the same workers), its time, the speed-up,
   and whether the two certificates are identical (every field but the date, the time and
-  the versions).  ``--million`` runs the 10^6-run certificate itself.
+  the versions).  ``--million`` runs the 10^6-run certificate itself.  ``--runs 0`` prints
+  the paces only, the 10^6-run column then being the simulation's CPU time on ``--workers``
+  cores (a projection, not a measurement).
 
 Steps count ``N·H`` environment steps (dead runs included: the word goes on).  On a shared
 machine compare the ratios within one run; CPU seconds are steadier than wall seconds.
@@ -147,12 +149,14 @@ def main() -> None:
         h = policy_setup(load_policy(pol)).spec.options.horizon
         prod = product_rate(pol)
         sim = sim_rate(pol)
+        line = f"{pol.name:<16} {h:>4} {prod:>10.3g} {sim:>10.3g} {sim / prod:>9.3f} "
+        if args.runs < 1:  # the simulation's pace only
+            line += f"{'-':>8} {'-':>9} {1e6 * h / (sim * args.workers) / 60:>8.1f}m"
+            print(line, flush=True)
+            continue
         wall, cert = certificate(ROOT, pol, args.runs, args.workers)
         rate = args.runs * h / wall
-        line = (
-            f"{pol.name:<16} {h:>4} {prod:>10.3g} {sim:>10.3g} {sim / prod:>9.3f} "
-            f"{wall:>8.1f} {rate:>9.3g} {1e6 * h / rate / 60:>8.1f}m"
-        )
+        line += f"{wall:>8.1f} {rate:>9.3g} {1e6 * h / rate / 60:>8.1f}m"
         if args.before:
             wall0, cert0 = certificate(args.before, pol, args.runs, args.workers)
             line += f" {wall0:>9.1f} {wall0 / wall:>9.2f} {cert0 == cert!s:>9}"
