@@ -66,7 +66,8 @@ def test_time_and_samples_are_distributions_over_seeds_with_the_cpu_named() -> N
 def test_html_has_tables_and_plots() -> None:
     rows = _rows()
     page = html_report(rows, META, markdown(rows, META))
-    assert page.count("<table>") == 2 and "<svg" in page  # Table 1 and the distributions and "LCNFQ training curves" in page
+    # Table 1 and the distributions of time and samples
+    assert page.count("<table>") == 2 and "<svg" in page and "LCNFQ training curves" in page
     # Markdown's bold and code spans are rendered, not shown as raw ** and backticks.
     assert "<b>holds</b>" in page and "<code>" in page
     text = page.split("<svg", 1)[0]

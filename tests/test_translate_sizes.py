@@ -19,8 +19,8 @@ from hypothesis import strategies as st
 
 from ltlsynth.automata import graphs as Gr
 from ltlsynth.automata import ldba as L
-from ltlsynth.automata.hoa import read_hoa, write_hoa
 from ltlsynth.automata.compare import equivalent
+from ltlsynth.automata.hoa import read_hoa, write_hoa
 from ltlsynth.automata.translate import translate
 
 SAMPLE = json.loads((Path(__file__).parent / "data" / "translate_sample.json").read_text())
