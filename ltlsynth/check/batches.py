@@ -244,7 +244,9 @@ def batch_results(
             check_batches,
             (handle, c, k),
             key="check batch",
-            inputs={"batch": c, "batches": k, "seed": seed},
+            inputs={"batch": c, "seed": seed}
+            if k == 1
+            else {"batch": c, "batches": k, "seed": seed},
         )
         for c, k in _groups(n_batches)
     )
