@@ -40,7 +40,6 @@ import ast
 import os
 import statistics
 import sys
-import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import fields
 from pathlib import Path
@@ -64,16 +63,14 @@ def run_one(
     """
     import torch
 
-    from ltlsynth.pipeline import synthesise
-    from ltlsynth.synth.lcnfq import rollout, stream
+    from ltlsynth.pipeline import train_and_evaluate
 
     torch.set_num_threads(1)
     spec_path = ROOT / "specs" / f"mars_{name}.ltl"
-    t0, c0 = time.perf_counter(), time.process_time()
-    outcome = synthesise(spec_path, None, seed=seed, **(overrides or {}))
-    seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
-    summary, product = outcome.summary, outcome.product
-    out = rollout(product, outcome.policy.act, runs, summary["horizon"], stream(seed, "fresh"))
+    ev = train_and_evaluate(spec_path, seed=seed, fresh_runs=runs, **(overrides or {}))
+    summary, out = ev.outcome.summary, ev.fresh
+    assert out is not None
+    seconds, cpu = ev.seconds, ev.cpu
     return {
         "name": name,
         "seed": seed,

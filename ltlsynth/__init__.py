@@ -1,9 +1,9 @@
 """ltlsynth: LTL-constrained policy synthesis (LCNFQ) and certification.
 
-The public API is re-exported here explicitly.  The LTL and automata names are imported
-eagerly (they are light); the names of the numpy- and torch-backed layers (specs, products,
-environments, synthesis) are resolved on first use, so ``import ltlsynth`` never imports
-torch.
+The public API is re-exported here explicitly.  The LTL names are imported eagerly (they
+need only the standard library); every other name (automata, specs, products, environments,
+synthesis) is resolved on first use, so ``import ltlsynth`` -- which every ``ltlsynth``
+command pays -- imports neither numpy nor torch.
 """
 
 from __future__ import annotations
@@ -11,13 +11,6 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from ltlsynth.automata.automaton import Automaton as Automaton
-from ltlsynth.automata.automaton import Edge as Edge
-from ltlsynth.automata.compare import find_counterexample as find_counterexample
-from ltlsynth.automata.hoa import read_hoa as read_hoa
-from ltlsynth.automata.hoa import write_hoa as write_hoa
-from ltlsynth.automata.language import accepts as accepts
-from ltlsynth.automata.translate import translate as translate
 from ltlsynth.errors import LtlsynthError as LtlsynthError
 from ltlsynth.errors import ParseError as ParseError
 from ltlsynth.ltl.formula import Formula as Formula
@@ -31,6 +24,13 @@ __version__ = "0.1.0"
 
 #: Lazily resolved public names: name -> module.
 _LAZY = {
+    "translate": "ltlsynth.automata.translate",
+    "accepts": "ltlsynth.automata.language",
+    "write_hoa": "ltlsynth.automata.hoa",
+    "read_hoa": "ltlsynth.automata.hoa",
+    "find_counterexample": "ltlsynth.automata.compare",
+    "Edge": "ltlsynth.automata.automaton",
+    "Automaton": "ltlsynth.automata.automaton",
     "LabelledEnv": "ltlsynth.envs.base",
     "load_env": "ltlsynth.envs.registry",
     "Spec": "ltlsynth.spec",
@@ -45,22 +45,15 @@ _LAZY = {
 }
 
 __all__ = [
-    "Automaton",
-    "Edge",
     "Formula",
     "LtlsynthError",
     "ParseError",
     "__version__",
-    "accepts",
     "classify",
-    "find_counterexample",
     "holds",
     "nnf",
     "parse",
-    "read_hoa",
     "simplify",
-    "translate",
-    "write_hoa",
     *_LAZY,
 ]
 

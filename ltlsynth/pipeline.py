@@ -14,23 +14,39 @@ estimate of the greedy policy's H-bounded success with a Clopper-Pearson interva
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
+import numpy as np
+from scipy.stats import binomtest
+
+from ltlsynth.check.certificate import Certificate
+from ltlsynth.check.run import Progress, check_policy
+from ltlsynth.config import ENGINE_BUDGETS
+from ltlsynth.envs.maps import MapEnv
 from ltlsynth.errors import PolicyError, SpecError
-
-if TYPE_CHECKING:
-    from ltlsynth.product import Product
-    from ltlsynth.spec import Spec
-    from ltlsynth.synth.baselines.fvi import FviConfig
-    from ltlsynth.synth.baselines.vq import VqConfig
-    from ltlsynth.synth.lcnfq import CycleRecord, LcnfqConfig, Trainer
-    from ltlsynth.synth.policy import Policy
+from ltlsynth.policyfile import read_torch_dict, save_policy, write_torch_atomic
+from ltlsynth.policyfile.integrity import validate_checkpoint
+from ltlsynth.product import Product
+from ltlsynth.spec import Spec, load_spec
+from ltlsynth.synth.baselines.fvi import FviConfig, train_fvi
+from ltlsynth.synth.baselines.vq import VqConfig, train_vq
+from ltlsynth.synth.lcnfq import (
+    CycleRecord,
+    LcnfqConfig,
+    RolloutResult,
+    Trainer,
+    rollout,
+    stream,
+)
+from ltlsynth.synth.policy import CHECKPOINT_FORMAT, FORMAT_VERSION, Policy, policy_from_nets
 
 __all__ = [
     "ALGORITHMS",
+    "Evaluation",
     "SynthOutcome",
     "count_cell",
     "evaluate",
@@ -40,6 +56,7 @@ __all__ = [
     "summary",
     "synthesise",
     "synthesise_baseline",
+    "train_and_evaluate",
     "vq_config",
 ]
 
@@ -61,15 +78,6 @@ def count_cell(spec: Spec, moves: float | None) -> float | None:
     return moves * longest if longest is not None and longest > 0 else None
 
 
-#: The spec options that, when ``none``, leave the budget to :class:`LcnfqConfig` (option ->
-#: field).
-ENGINE_BUDGETS: dict[str, str] = {
-    "episodes": "episodes",
-    "cycles": "cycles",
-    "samples": "max_samples",
-}
-
-
 def lcnfq_config(spec: Spec, **overrides: Any) -> LcnfqConfig:
     """The LCNFQ configuration of ``spec``: engine defaults < options of the spec < overrides.
 
@@ -78,8 +86,6 @@ def lcnfq_config(spec: Spec, **overrides: Any) -> LcnfqConfig:
     and ``samples`` only where the spec sets them.  ``overrides`` are :class:`LcnfqConfig`
     fields (None: not overridden).
     """
-    from ltlsynth.synth.lcnfq import LcnfqConfig
-
     o = spec.options
     if o.discount >= 1.0:
         raise SpecError(
@@ -115,8 +121,6 @@ FVI_RADIUS_MOVES = 25.0
 
 
 def _longest_move(spec: Spec) -> float | None:
-    from ltlsynth.envs.maps import MapEnv
-
     env = spec.load_env()
     env = getattr(env, "env", env)
     if not isinstance(env, MapEnv):
@@ -135,11 +139,7 @@ def vq_config(spec: Spec, **overrides: Any) -> VqConfig:
     The spec fixes the seed, discount, episode length and test horizon; LCNFQ's sample
     budget is not VQ's (the paper's VQ needs several times more samples).
     """
-    from ltlsynth.synth.baselines.vq import VqConfig
-
     o = spec.options
-    from ltlsynth.synth.lcnfq import LcnfqConfig
-
     kw: dict[str, Any] = {
         "seed": o.seed,
         "gamma": min(o.discount, 0.999999),
@@ -153,8 +153,6 @@ def vq_config(spec: Spec, **overrides: Any) -> VqConfig:
 
 def fvi_config(spec: Spec, **overrides: Any) -> FviConfig:
     """The FVI baseline's configuration of ``spec``: on a map, support within 25 moves of s0."""
-    from ltlsynth.synth.baselines.fvi import FviConfig
-
     o = spec.options
     move = _longest_move(spec)
     kw: dict[str, Any] = {
@@ -177,7 +175,7 @@ class SynthOutcome:
 
 
 def synthesise(
-    spec_path: str | Path,
+    spec_path: Spec | str | Path,
     output: Path | None,
     *,
     resume: str | None = None,
@@ -186,37 +184,32 @@ def synthesise(
     algo: str = "lcnfq",
     **overrides: Any,
 ) -> SynthOutcome:
-    """Train on the spec at ``spec_path``; write ``output`` (and checkpoints) atomically.
+    """Train on a spec (a :class:`Spec` or its file); write ``output`` (and checkpoints).
 
     ``algo``: "lcnfq" (the default), or a Table 1 baseline, "vq" or "fvi"
     (:func:`synthesise_baseline`; ``overrides`` are then its config's fields).  With
     ``checkpoint`` (and an ``output``) LCNFQ writes a snapshot ``OUTPUT.ckpt`` atomically
     after every cycle and removes it at the end; ``resume`` goes on from one, computing
-    exactly what the uninterrupted run would have.  ``output`` None: write nothing.
+    exactly what the uninterrupted run would have.  ``output`` None: write nothing.  A
+    :class:`Spec` is used as it is: its automaton and product are built once, on it, and
+    the outcome's product is that one.
     """
     if algo != "lcnfq":
         if resume is not None:
             raise SpecError(f"--resume works with LCNFQ only, not with {algo}")
         return synthesise_baseline(spec_path, output, algo, **overrides)
-    from ltlsynth.policyfile import read_torch_dict, save_policy, write_torch_atomic
-    from ltlsynth.spec import load_spec
-    from ltlsynth.synth.lcnfq import LcnfqConfig, Trainer
-    from ltlsynth.synth.policy import CHECKPOINT_FORMAT, FORMAT_VERSION, policy_from_nets
-
-    spec = load_spec(spec_path)
+    spec = _spec(spec_path)
     product = spec.product()
     ckpt_path = None if output is None or not checkpoint else Path(str(output) + ".ckpt")
     if resume is not None:
         ck = read_torch_dict(resume)
         if ck.get("format") != CHECKPOINT_FORMAT or ck.get("format_version") != FORMAT_VERSION:
             raise PolicyError(f"{resume}: not an ltlsynth checkpoint")
-        from ltlsynth.policyfile.integrity import validate_checkpoint
-
         validate_checkpoint(ck, str(resume))  # every field, before anything uses it
         if ck.get("spec_sha256") != spec.sha256:
             raise PolicyError(
                 f"{resume}: the checkpoint was made from another spec (SHA-256 differs from "
-                f"{spec_path})"
+                f"{spec.source})"
             )
         try:
             cfg = LcnfqConfig.from_dict(ck["trainer"]["config"])
@@ -240,7 +233,7 @@ def synthesise(
             summary=summ,
             spec_text=spec.text,
             spec_sha256=spec.sha256,
-            spec_path=str(spec_path),
+            spec_path=spec.source,
             env_ref=spec.env_ref,
             seed=cfg.seed,
             idle_rule=trainer.idle_rule is not None,
@@ -273,6 +266,76 @@ def synthesise(
     return SynthOutcome(policy, product, summ)
 
 
+@dataclass
+class Evaluation:
+    """What :func:`train_and_evaluate` returns: the synthesis, then what judged its policy.
+
+    ``certificate`` is the checker's (:func:`ltlsynth.check.run.check_policy`) when asked;
+    ``fresh`` the greedy policy's success on fresh runs (stream "fresh") when asked;
+    ``seconds``/``cpu`` the wall and CPU time of the training alone.
+    """
+
+    outcome: SynthOutcome
+    certificate: Certificate | None
+    fresh: RolloutResult | None
+    seconds: float
+    cpu: float
+
+
+def train_and_evaluate(
+    spec: Spec | str | Path,
+    output: Path | None = None,
+    *,
+    algo: str = "lcnfq",
+    seed: int | None = None,
+    check: bool = False,
+    check_runs: int | None = None,
+    check_seed: int | None = None,
+    fresh_runs: int | None = None,
+    on_cycle: OnCycle | None = None,
+    progress: Progress | None = None,
+    checkpoint: bool = False,
+    **overrides: Any,
+) -> Evaluation:
+    """Train on ``spec``, then evaluate the policy in memory: the one path of run, sweep, bench.
+
+    The spec is parsed once (a :class:`Spec` is used as it is); its automaton is translated
+    and its product built once, and the check runs on that product with the policy object
+    (the policy file, when ``output`` is given, is written once, for the user, and only
+    hashed for the certificate).  ``check``: the statistical checker with ``check_runs``
+    (None: the spec's) and ``check_seed`` (None: the spec's); ``fresh_runs``: that many
+    fresh greedy runs of the training's horizon.  ``overrides`` are the engine's fields
+    (:func:`synthesise`).
+    """
+    spec = _spec(spec)
+    t0, c0 = time.perf_counter(), time.process_time()
+    out = synthesise(
+        spec, output, algo=algo, seed=seed, on_cycle=on_cycle, checkpoint=checkpoint, **overrides
+    )
+    seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
+    cert = None
+    if check:
+        cert = check_policy(
+            out.policy,
+            runs=check_runs,
+            seed=check_seed,
+            spec=spec,
+            product=out.product,
+            source=output,
+            progress=progress,
+        )
+    fresh = None
+    if fresh_runs:
+        horizon = int(out.summary["horizon"])
+        run_seed = int(out.summary["seed"])
+        fresh = rollout(out.product, out.policy.act, fresh_runs, horizon, stream(run_seed, "fresh"))
+    return Evaluation(out, cert, fresh, seconds, cpu)
+
+
+def _spec(spec: Spec | str | Path) -> Spec:
+    return spec if isinstance(spec, Spec) else load_spec(spec)
+
+
 def summary(trainer: Trainer) -> dict[str, Any]:
     """The figures of a training run: samples and env steps side by side, the kept cycle.
 
@@ -280,8 +343,6 @@ def summary(trainer: Trainer) -> dict[str, Any]:
     ``env_steps`` is every environment step the learner took, its greedy test runs
     included (they choose the kept policy and stop the training).
     """
-    import numpy as np
-
     res = trainer.result()
     best = res.best if res.history else None
     visits = np.bincount(trainer.experience.q, minlength=trainer.product.num_q)
@@ -294,7 +355,8 @@ def summary(trainer: Trainer) -> dict[str, Any]:
         "seconds": round(res.seconds, 3),
         "value_s0": None if best is None else best.value_s0,
         "success_rate": None if best is None else best.success_rate,
-        "best_cycle": res.best_cycle,
+        # counted from 1, as the progress lines, the summary text and the plots count cycles
+        "best_cycle": res.best_cycle + 1,
         # "corrected": the kept candidate chooses by the nets plus their local correction
         "choice": "plain" if res.correction is None else "corrected",
         # the runs the kept policy's success is over (its test runs, its confirmation runs
@@ -316,10 +378,6 @@ def evaluate(
     The runs use their own seed stream (:data:`ltlsynth.synth.lcnfq.STREAMS`'s
     ``evaluate``), disjoint from training and testing.
     """
-    from scipy.stats import binomtest
-
-    from ltlsynth.synth.lcnfq import rollout, stream
-
     out = rollout(product, policy.act, runs, horizon, stream(seed, "evaluate"))
     k = int(out.success.sum())
     ci = binomtest(k, runs).proportion_ci(confidence_level=confidence, method="exact")
@@ -337,21 +395,15 @@ def evaluate(
 
 
 def synthesise_baseline(
-    spec_path: str | Path, output: Path | None, algo: str, **overrides: Any
+    spec_path: Spec | str | Path, output: Path | None, algo: str, **overrides: Any
 ) -> SynthOutcome:
     """Run the VQ or FVI baseline on the spec; the same Policy type and file as LCNFQ's."""
-    from ltlsynth.policyfile import save_policy
-    from ltlsynth.spec import load_spec
-    from ltlsynth.synth.policy import policy_from_nets
-
     if algo not in ALGORITHMS:
         raise SpecError(f"unknown algorithm {algo!r} (expected one of {', '.join(ALGORITHMS)})")
-    spec = load_spec(spec_path)
+    spec = _spec(spec_path)
     product = spec.product()
     model: Any
     if algo == "vq":
-        from ltlsynth.synth.baselines.vq import train_vq
-
         vcfg = vq_config(spec, **overrides)
         vres = train_vq(product, vcfg)
         model, cfg_dict, history = vres.model, vcfg.to_dict(), vres.history
@@ -362,7 +414,7 @@ def synthesise_baseline(
             "seconds": round(vres.seconds, 3),
             "value_s0": vres.value_s0,
             "success_rate": vres.success_rate,
-            "best_cycle": vres.episodes - 1,
+            "best_cycle": vres.episodes,
             "test_runs": vcfg.test_runs,
             "horizon": vcfg.horizon,
             "stop_reason": vres.stop_reason,
@@ -371,8 +423,6 @@ def synthesise_baseline(
             "visits": vres.centroids,
         }
     else:
-        from ltlsynth.synth.baselines.fvi import train_fvi
-
         fcfg = fvi_config(spec, **overrides)
         fres = train_fvi(product, fcfg)
         model, cfg_dict, history = fres.model, fcfg.to_dict(), fres.history
@@ -383,7 +433,7 @@ def synthesise_baseline(
             "seconds": round(fres.seconds, 3),
             "value_s0": fres.value_s0,
             "success_rate": fres.success_rate,
-            "best_cycle": fres.iterations - 1,
+            "best_cycle": fres.iterations,
             "test_runs": fcfg.test_runs,
             "horizon": fcfg.test_horizon,
             "stop_reason": fres.stop_reason,
@@ -398,7 +448,7 @@ def synthesise_baseline(
         summary=summ,
         spec_text=spec.text,
         spec_sha256=spec.sha256,
-        spec_path=str(spec_path),
+        spec_path=spec.source,
         env_ref=spec.env_ref,
         seed=int(summ["seed"]),
         algorithm=algo,
@@ -416,10 +466,6 @@ def failure(outcome: SynthOutcome, threshold: float | None) -> str | None:
     without one, when no test run succeeded.  The line names what failed: accepting
     automaton states that exploration never reached, else how the greedy test runs ended.
     """
-    import numpy as np
-
-    from ltlsynth.synth.lcnfq import rollout, stream
-
     summ = outcome.summary
     rate = summ.get("success_rate") or 0.0
     if (rate >= threshold) if threshold is not None else rate > 0:

@@ -16,6 +16,8 @@ from typing import Any
 import numpy as np
 
 from ltlsynth.envs.base import LabelledEnv
+from ltlsynth.envs.plot import env_figure, label_colours, legend_outside
+from ltlsynth.envs.tasks import Corridor
 from ltlsynth.errors import EnvError, PolicyError
 
 __all__ = ["OUTCOMES", "Run", "greedy_runs", "training_figure", "trajectories_figure"]
@@ -154,8 +156,6 @@ def trajectories_figure(env: LabelledEnv, runs: Sequence[Run], *, title: str | N
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
-    from ltlsynth.envs.plot import env_figure, legend_outside
-
     if env.state_dim not in (1, 2):
         raise EnvError(f"cannot draw runs of a {env.state_dim}-D environment (1-D or 2-D only)")
     counts = {k: sum(r.outcome == k for r in runs) for k in OUTCOMES}
@@ -172,9 +172,6 @@ def trajectories_figure(env: LabelledEnv, runs: Sequence[Run], *, title: str | N
         old = ax.get_legend()
         handles = list(old.legend_handles) if old is not None else []
     else:
-        from ltlsynth.envs.plot import label_colours
-        from ltlsynth.envs.tasks import Corridor
-
         fig, ax = plt.subplots(figsize=(8, 4), dpi=110)
         if isinstance(env, Corridor):
             colours = label_colours(env.label_names)

@@ -25,16 +25,23 @@ import math
 import os
 import re
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ltlsynth.automata.guards import MAX_APS
+from ltlsynth.automata.translate import translate
+from ltlsynth.config import OPTIONS, Options, format_value, options_table
+from ltlsynth.data import bundled_spec
 from ltlsynth.envs.base import LabelledEnv
 from ltlsynth.envs.regions import Region
+from ltlsynth.envs.registry import load_env
 from ltlsynth.errors import LtlsynthError, ParseError, SpecError
 from ltlsynth.ltl.formula import Formula
+from ltlsynth.ltl.parser import parse
+from ltlsynth.product import Product, RewardConfig
 from ltlsynth.spec_syntax import (
     ENV_RE,
     LABEL_RE,
@@ -69,108 +76,6 @@ EnvLoader = Callable[[str, "str | None"], LabelledEnv]
 KEYWORDS = ("env", "ap", "option", "formula")
 #: The prefix of the label column a region bound inline gets in :class:`WithRegions`.
 REGION_LABEL_PREFIX = "@"
-
-
-# ------------------------------------------------------------------------------ options
-@dataclass(frozen=True)
-class Options:
-    """The typed options of a spec, with their defaults (see :data:`OPTIONS`)."""
-
-    seed: int = 0
-    discount: float = 0.9
-    episode_length: int = 200
-    episodes: int | None = None
-    cycles: int | None = None
-    samples: int | None = None
-    runs: int = 1_000
-    horizon: int = 200
-    confidence: float = 0.99
-    threshold: float | None = None
-    random_reward: bool = False
-    clipped_double_q: bool = False
-    idle_rows: bool = False
-
-    def non_default(self) -> dict[str, Any]:
-        """The options whose value differs from the default, in declaration order."""
-        base = Options()
-        return {
-            f.name: getattr(self, f.name)
-            for f in fields(self)
-            if getattr(self, f.name) != getattr(base, f.name)
-        }
-
-
-@dataclass(frozen=True)
-class OptionInfo:
-    """One option: its type, the allowed range (in words and as a check) and its meaning."""
-
-    kind: type
-    allowed: str
-    check: Callable[[Any], bool]
-    doc: str
-    optional: bool = False
-
-
-#: Every option a spec may set.
-OPTIONS: dict[str, OptionInfo] = {
-    "seed": OptionInfo(int, "an integer >= 0", lambda v: v >= 0, "seed of every random choice"),
-    "discount": OptionInfo(
-        float, "a number in (0, 1]", lambda v: 0 < v <= 1, "discount factor gamma of LCNFQ"
-    ),
-    "episode_length": OptionInfo(
-        int, "an integer >= 1", lambda v: v >= 1, "steps of one exploration episode"
-    ),
-    "episodes": OptionInfo(
-        int,
-        "an integer >= 1 or none",
-        lambda v: v >= 1,
-        "exploration episodes per LCNFQ cycle (none: the engine's default)",
-        optional=True,
-    ),
-    "cycles": OptionInfo(
-        int,
-        "an integer >= 1 or none",
-        lambda v: v >= 1,
-        "most LCNFQ cycles (none: the engine's default)",
-        optional=True,
-    ),
-    "samples": OptionInfo(
-        int,
-        "an integer >= 1 or none",
-        lambda v: v >= 1,
-        "most experience samples (none: the engine's default, no limit)",
-        optional=True,
-    ),
-    "runs": OptionInfo(int, "an integer >= 1", lambda v: v >= 1, "Monte Carlo runs of a check"),
-    "horizon": OptionInfo(
-        int, "an integer >= 1", lambda v: v >= 1, "steps H of a checked run (H-bounded property)"
-    ),
-    "confidence": OptionInfo(
-        float, "a number in (0, 1)", lambda v: 0 < v < 1, "confidence of the statistical bounds"
-    ),
-    "threshold": OptionInfo(
-        float,
-        "a number in [0, 1] or none",
-        lambda v: 0 <= v <= 1,
-        "probability bound theta for the judgement P >= theta",
-        optional=True,
-    ),
-    "random_reward": OptionInfo(
-        bool, "true or false", lambda v: True, "add LCNFQ's random term y*m*rand to rewards"
-    ),
-    "clipped_double_q": OptionInfo(
-        bool,
-        "true or false",
-        lambda v: True,
-        "LCNFQ bootstraps from the smaller of two independently initialised sets of nets",
-    ),
-    "idle_rows": OptionInfo(
-        bool,
-        "true or false",
-        lambda v: True,
-        "LCNFQ reads the env's idle action (a map's stay) at every state it has seen",
-    ),
-}
 
 
 # ------------------------------------------------------------------------------ bindings
@@ -239,8 +144,6 @@ class WithRegions(LabelledEnv):
 
 # ------------------------------------------------------------------------------ the spec
 def _default_loader(ref: str, base_dir: str | None) -> LabelledEnv:
-    from ltlsynth.envs.registry import load_env
-
     return load_env(ref, base_dir=base_dir)
 
 
@@ -257,7 +160,7 @@ class Spec:
     formula_text: str = field(compare=False)
     env_ref: str = ""
     bindings: tuple[Binding, ...] = ()
-    options: Options = Options()
+    options: Options = field(default_factory=Options)
     source: str = field(default="<spec>", compare=False)
     text: str = field(default="", compare=False, repr=False)
     sha256: str = field(default="", compare=False, repr=False)
@@ -363,16 +266,12 @@ class Spec:
         """The product-ready LDBA of the formula (translated once)."""
         aut = self._cache.get("automaton")
         if aut is None:
-            from ltlsynth.automata.translate import translate
-
             aut = translate(self.formula, kind="ldba")
             self._cache["automaton"] = aut
         return aut
 
     def product(self, reward: RewardConfig | None = None) -> Product:
         """The on-the-fly product of the environment and the formula's LDBA."""
-        from ltlsynth.product import Product, RewardConfig
-
         if reward is None:
             reward = RewardConfig(random=self.options.random_reward)
         return Product(self.load_env(), self.automaton(), self.binding_map(), reward)
@@ -394,7 +293,7 @@ class Spec:
             if not b.implicit:
                 lines.append(f"ap {_quote_if_needed(b.ap, NAME_RE)} = {_binding_text(b)}")
         for name, value in self.options.non_default().items():
-            lines.append(f"option {name} = {_format_value(value)}")
+            lines.append(f"option {name} = {format_value(value)}")
         lines.append("formula")
         lines.append(f"  {self.formula}")
         return "\n".join(lines) + "\n"
@@ -468,14 +367,6 @@ def _parse_option_value(name: str, text: str) -> Any:
     return _check_option_value(name, value)
 
 
-def _format_value(value: Any) -> str:
-    if value is None:
-        return "none"
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    return repr(value)
-
-
 def _quote_if_needed(text: str, pattern: re.Pattern[str]) -> str:
     if pattern.fullmatch(text) and text not in KEYWORDS:
         return text
@@ -521,8 +412,6 @@ def parse_spec(
     ``source`` if that is a path, else the current folder).  ``loader`` replaces the
     registry's :func:`~ltlsynth.envs.registry.load_env` (for tests and embedding).
     """
-    from ltlsynth.ltl.parser import parse
-
     if not isinstance(text, str):
         raise SpecError(f"a spec must be text, not {type(text).__name__}", source=source)
     if base_dir is None and source and not source.startswith("<"):
@@ -659,7 +548,6 @@ def parse_spec(
         ) from None
     # ------------------------------------------------------------------ bindings
     aps = formula.aps()
-    from ltlsynth.automata.guards import MAX_APS
 
     if len(aps) > MAX_APS:  # before anything widens guards to 2^|AP| bits
         raise SpecError(
@@ -721,7 +609,6 @@ def find_spec_file(arg: str | os.PathLike[str]) -> str:
         raise SpecError(f"{text}: not a spec file (a folder or a special file)")
     if "/" in text or os.sep in text or not text:
         raise SpecError(f"{text}: no such spec file")
-    from ltlsynth.data import bundled_spec
 
     res = bundled_spec(text)
     if not isinstance(res, Path):  # a zipped install: the bundled file has no path
@@ -745,31 +632,6 @@ def load_spec(
     return parse_spec(
         text, source=str(p), base_dir=str(p.resolve().parent), resolve=resolve, loader=loader
     )
-
-
-# ------------------------------------------------------------------------ the docs' table
-def options_table() -> str:
-    """Return the Markdown table of the options: name, type and range, default, meaning.
-
-    Generated from :class:`Options` (the defaults) and :data:`OPTIONS` (ranges, meanings),
-    so the table in ``docs/spec-format.md`` cannot drift from the code: a test compares it
-    with this function's output (regenerate it with ``python -m ltlsynth.spec
-    --options-table``).
-    """
-    from ltlsynth.pipeline import ENGINE_BUDGETS
-    from ltlsynth.synth.lcnfq import LcnfqConfig
-
-    defaults = Options()
-    engine = LcnfqConfig()
-    rows = ["| option | type, range | default | meaning |", "|---|---|---|---|"]
-    for name, info in OPTIONS.items():
-        allowed = re.sub(r"^an? ", "", info.allowed).replace(" or none", " or `none`")
-        default = _format_value(getattr(defaults, name))
-        if name in ENGINE_BUDGETS and getattr(defaults, name) is None:
-            value = getattr(engine, ENGINE_BUDGETS[name])
-            default = "none: the engine's " + ("(no limit)" if value is None else f"({value})")
-        rows.append(f"| `{name}` | {allowed} | {default} | {info.doc} |")
-    return "\n".join(rows) + "\n"
 
 
 if __name__ == "__main__":

@@ -29,7 +29,7 @@ def _rows() -> list[dict[str, object]]:
 
 META = {
     "seeds": "0–1 (2)", "runs": 100, "workers": 2, "wall": 3.0, "command": "x",
-    "date": "d", "checker": False, "machine": "m", "versions": "v",
+    "date": "d", "machine": "m", "versions": "v",
 }  # fmt: skip
 
 
@@ -40,7 +40,7 @@ def test_markdown_has_every_method_the_paper_and_the_worst_seed() -> None:
     assert "2680, 0.1094, 98 %, 166.13, 40" in md  # the paper's LCNFQ row, exp2
     assert "5000 ± 0 [1000 ± 0]" in md  # env steps with the experience in brackets
     assert "90 % (seed 1)" in md  # the worst seed is named
-    assert "n/a (checker not landed)" in md
+    assert "n/a (checker not landed)" not in md  # the checker is part of the package
     assert "VQ with Δ = 2 failing: **holds**" in md
     assert "Experiment 1" not in md  # no rows, no section
 

@@ -135,9 +135,12 @@ def test_simplify_then_nnf(rewrite) -> None:  # type: ignore[no-untyped-def]
 
 
 def test_classify(rewrite) -> None:  # type: ignore[no-untyped-def]
+    """Catches --classify's columns losing their names (issue 24, item 8) or their values."""
     result = run("G a", "F a", "G F a", "--classify")
     assert result.exit_code == 0, result.output
     rows = [line.split("\t") for line in result.stdout.splitlines()]
+    assert all(r[1].startswith("class: ") and r[2].startswith("properties: ") for r in rows)
+    rows = [[r[0], r[1].removeprefix("class: "), r[2].removeprefix("properties: ")] for r in rows]
     assert [r[0] for r in rows] == ["G a", "F a", "G F a"]
     for row, text in zip(rows, ["G a", "F a", "G F a"], strict=True):
         c = rewrite.classify(parse(text))

@@ -15,7 +15,7 @@ import pytest
 from click.testing import CliRunner
 
 from ltlsynth.cli import main
-from ltlsynth.scale.sweep import Grid, job_key, load_records, parse_seeds
+from ltlsynth.sweep import Grid, job_key, load_records, parse_seeds
 
 SPEC = """\
 env corridor
@@ -79,20 +79,21 @@ def test_running_a_finished_sweep_again_runs_nothing(spec: Path, tmp_path: Path)
     assert {p.name: p.read_bytes() for p in (out / "jobs").iterdir()} == before
 
 
-def test_an_algorithm_the_pipeline_lacks_fails_its_jobs_only(spec: Path, tmp_path: Path) -> None:
-    """Catches an unknown algorithm crashing the sweep, or its failure hidden or counted as done."""
-    from ltlsynth.scale.sweep import available_algorithms
-
-    missing = [a for a in ("vq", "fvi") if a not in available_algorithms()]
-    if not missing:
-        pytest.skip("this pipeline trains every algorithm")
+def test_an_unknown_algorithm_is_refused_before_any_job_runs(spec: Path, tmp_path: Path) -> None:
+    """Catches an unknown algorithm starting the sweep (and failing later) or crashing it."""
     out = tmp_path / "out"
-    r = _sweep(str(spec), "--seeds", "1", "--algo", f"lcnfq,{missing[0]}", *TINY, "-o", str(out))
-    assert r.exit_code == 1
-    assert f"job failed (spec=corridor, algo={missing[0]}, seed=1" in r.output
-    assert "is not in this ltlsynth's pipeline" in r.output
-    assert len(load_records(out)) == 1  # the lcnfq job finished
-    assert len(list((out / "jobs").glob("*.error.json"))) == 1
+    r = _sweep(str(spec), "--seeds", "1", "--algo", "lcnfq,bogus", *TINY, "-o", str(out))
+    assert r.exit_code == 2
+    assert "--algo 'bogus': expected some of lcnfq, vq, fvi" in r.output
+    assert not out.exists() or not load_records(out)  # nothing ran
+
+
+def test_a_bundled_spec_name_is_a_sweep_spec(tmp_path: Path) -> None:
+    """Catches ``ltlsynth sweep mars_exp2`` (the README's tour line) failing with "no such
+    spec file" although synth and run accept bundled names (issue 24, item 1)."""
+    grid = Grid(specs=("mars_exp2",), seeds=(0,), settings={}, algos=("lcnfq",))
+    (inputs,) = grid.inputs()
+    assert inputs["spec_name"] == "mars_exp2" and Path(inputs["spec"]).is_file()
 
 
 @pytest.mark.parametrize(
@@ -175,7 +176,7 @@ def test_the_job_hands_its_algorithm_to_a_pipeline_that_takes_one(
 ) -> None:
     """Catches --algo vq being trained as LCNFQ by a pipeline that knows vq (issue 11's)."""
     from ltlsynth import pipeline
-    from ltlsynth.scale.sweep import sweep_job
+    from ltlsynth.sweep import sweep_job
 
     real = pipeline.synthesise
     seen = []

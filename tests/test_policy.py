@@ -11,18 +11,12 @@ import numpy as np
 import pytest
 import torch
 
+from ltlsynth.automata.plain import automaton_from_plain, automaton_to_plain
 from ltlsynth.errors import PolicyError
 from ltlsynth.policyfile import load_policy, save_policy
 from ltlsynth.policyfile.integrity import seal
 from ltlsynth.synth.lcnfq import LcnfqConfig, Trainer
-from ltlsynth.synth.policy import (
-    FORMAT,
-    FORMAT_VERSION,
-    Policy,
-    automaton_from_plain,
-    automaton_to_plain,
-    policy_from_nets,
-)
+from ltlsynth.synth.policy import FORMAT, FORMAT_VERSION, Policy, policy_from_nets
 from tests.test_lcnfq import bridge_product, fg_t
 
 #: The spec of the fixture's policy: its text must hash to the recorded SHA-256 and its

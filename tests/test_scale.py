@@ -26,7 +26,7 @@ from ltlsynth.cli import main
 from ltlsynth.errors import CheckError
 from ltlsynth.policyfile import save_policy
 from ltlsynth.scale import WORKER_DIED, InProcess, Job, Pool, RayExecutor
-from ltlsynth.scale.sweep import Grid, figures, run_sweep, sweep_job
+from ltlsynth.sweep import Grid, figures, run_sweep, sweep_job
 from tests.test_check_value import CORRIDOR_SPEC, fixed_policy
 
 ray = pytest.importorskip("ray")

@@ -55,6 +55,7 @@ from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.automata.constructors import and_ as _and
 from ltlsynth.automata.constructors import eventually as _f
 from ltlsynth.automata.constructors import globally as _g
+from ltlsynth.automata.constructors import is_cosafety
 from ltlsynth.automata.constructors import next_ as _x
 from ltlsynth.automata.constructors import or_ as _or
 from ltlsynth.automata.constructors import release as _r
@@ -81,6 +82,7 @@ from ltlsynth.ltl.formula import (
     W,
     X,
 )
+from ltlsynth.ltl.rewrite import nnf, syntactic_implies
 
 __all__ = [
     "AfEngine",
@@ -197,8 +199,6 @@ def _implied(a: Formula, b: Formula) -> bool:
     key = (a, b)
     r = _IMPL.get(key)
     if r is None:
-        from ltlsynth.ltl.rewrite import syntactic_implies
-
         if len(_IMPL) > 1 << 18:
             _IMPL.clear()
         # G x -> G y and G x -> X y follow from G x -> y, since G x = G G x -> X G x.
@@ -614,8 +614,6 @@ _KINDS: dict[Formula, tuple[frozenset[Formula], frozenset[Formula], frozenset[Fo
 
 
 def _is_cosafe(a: Formula) -> bool:
-    from ltlsynth.automata.constructors import is_cosafety
-
     return is_cosafety(a)
 
 
@@ -1002,8 +1000,6 @@ def asymmetric_ldba(
         if r is None:
             nev = never_memo.get(ms)
             if nev is None:
-                from ltlsynth.ltl.rewrite import nnf
-
                 nev = []
                 for m in ms:
                     x = dnf_formula(m)

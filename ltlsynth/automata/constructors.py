@@ -32,6 +32,7 @@ from ltlsynth.ltl.formula import (
     W,
     X,
 )
+from ltlsynth.ltl.rewrite import NnfBuilders, nnf, rebuild
 
 __all__ = [
     "and_",
@@ -255,7 +256,6 @@ def normalise(f: Formula) -> Formula:
     """
     if not isinstance(f, Formula):
         raise FormulaError(f"translate() takes a Formula or a string, not {type(f).__name__}")
-    from ltlsynth.ltl.rewrite import NnfBuilders, nnf, rebuild
 
     ops = NnfBuilders(and_, or_, next_, eventually, globally, _BUILD)
     return rebuild(nnf(f), ops, "translate")

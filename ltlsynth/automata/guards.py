@@ -12,6 +12,9 @@ from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import TYPE_CHECKING, TypeVar
 
 from ltlsynth.errors import FormulaError
+from ltlsynth.ltl import formula as F
+from ltlsynth.ltl.formula import Ap
+from ltlsynth.ltl.printer import to_spot
 
 if TYPE_CHECKING:
     from ltlsynth.ltl.formula import Formula
@@ -196,8 +199,6 @@ def guard_from_formula(formula: Formula, aps: Sequence[str]) -> int:
 
     Temporal operators and APs outside ``aps`` raise :class:`FormulaError`.
     """
-    from ltlsynth.ltl import formula as F
-
     k = len(aps)
     check_ap_count(k)
     index = {p: i for i, p in enumerate(aps)}
@@ -358,8 +359,6 @@ def cube_guard(cube: Cube, k: int) -> int:
 
 def guard_to_formula(guard: int, aps: Sequence[str]) -> Formula:
     """Return a short DNF formula equivalent to ``guard`` (``TRUE``/``FALSE`` for full/empty)."""
-    from ltlsynth.ltl import formula as F
-
     cs = cubes(guard, len(aps))
     if not cs:
         return F.FALSE
@@ -384,8 +383,6 @@ def guard_to_str(guard: int, aps: Sequence[str], syntax: str = "spot") -> str:
         name: Callable[[int], str] = str
         t, f, conj = "t", "f", "&"
     else:
-        from ltlsynth.ltl.formula import Ap
-        from ltlsynth.ltl.printer import to_spot
 
         def name(i: int) -> str:
             return to_spot(Ap(aps[i]))

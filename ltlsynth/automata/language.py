@@ -23,6 +23,7 @@ missing are false).  A mapping ``name -> bool`` is accepted as a letter too.
 
 from __future__ import annotations
 
+import itertools
 import random
 from collections import deque
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -651,8 +652,6 @@ def _difference_jumps(x: Automaton, y: Automaton, max_nodes: int) -> tuple[Word,
     an edge where ``B`` runs empty is marked (then ``B := C``).  ``x``'s sets and that mark
     must all recur.  Raises :class:`_TooLarge` past ``max_nodes`` product states.
     """
-    import itertools
-
     aps = _unified_aps(x, y)
     xl, yl = lift_aps(x, aps), lift_aps(y, aps)
     k = yl.num_sets

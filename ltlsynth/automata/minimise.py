@@ -46,6 +46,7 @@ from __future__ import annotations
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from contextvars import ContextVar
+from typing import TYPE_CHECKING
 
 from ltlsynth.automata import guards as Gd
 from ltlsynth.automata.automaton import Automaton, Edge
@@ -78,6 +79,9 @@ __all__ = [
     "weak_colours",
     "without_shared_jumps",
 ]
+
+if TYPE_CHECKING:
+    pass
 
 
 def _restrict(aut: Automaton, keep: list[bool]) -> Automaton:
@@ -450,7 +454,7 @@ def direct_simulation(aut: Automaton, states: Sequence[int]) -> dict[int, set[in
     :data:`SIMULATION_MAX_CELLS` (pairs, or edges, × letter classes) only the identity is
     returned (a valid, if useless, simulation), to bound the time.
     """
-    import numpy as np
+    import numpy as np  # deferred: `ltlsynth translate` starts without numpy
 
     n = len(states)
     idx = {q: i for i, q in enumerate(states)}

@@ -23,6 +23,8 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any
 
+from ltlsynth.automata.translate import translate
+
 __all__ = ["STAGES", "StageTimes", "profile_translate", "timed_stages"]
 
 #: ``(module, function, stage label)``: the functions timed, with the label they report under.
@@ -104,8 +106,6 @@ def profile_translate(text: str, **options: Any) -> tuple[int, float, dict[str, 
     The stage times are exclusive (see the module docstring); what no listed stage covers
     (parsing, normalisation, the portfolio's own code) is reported as ``other``.
     """
-    from ltlsynth.automata.translate import translate
-
     with timed_stages() as st:
         t0 = time.process_time()
         a = translate(text, kind="ldba", **options)

@@ -69,8 +69,7 @@ states but keeping the representative's marks, which may accept less.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from ltlsynth.automata import guards as Gd
 from ltlsynth.automata.automaton import Automaton, Edge
@@ -98,9 +97,14 @@ DELAYED_MAX_STATES = 300
 #: (pairs of states × letter classes), to bound its time (each fixed-point sweep costs that).
 DELAYED_MAX_CELLS = 400_000
 
+if TYPE_CHECKING:
+    import numpy as np
+
 
 def _tables(aut: Automaton, states: Sequence[int]) -> tuple[np.ndarray, np.ndarray] | None:
     """Successor and mark tables over the letter classes, or ``None`` past the budget."""
+    import numpy as np  # deferred: `ltlsynth translate` starts without numpy
+
     n = len(states)
     idx = {q: i for i, q in enumerate(states)}
     out = aut.out
@@ -132,6 +136,8 @@ def delayed_simulation(aut: Automaton, states: Sequence[int]) -> dict[int, set[i
     See the module docstring for the game and the fixed points.  Past
     :data:`DELAYED_MAX_CELLS` only the identity is returned (a valid, if useless, relation).
     """
+    import numpy as np  # deferred: `ltlsynth translate` starts without numpy
+
     got = _tables(aut, states)
     if got is None:
         return {q: {q} for q in states}

@@ -29,6 +29,7 @@ from ltlsynth import limits
 from ltlsynth.automata import guards as Gd
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.automata.constructors import sort_key as _s
+from ltlsynth.automata.graphs import scc_ids
 from ltlsynth.errors import FormulaError, ResourceLimitError
 from ltlsynth.ltl.formula import (
     FALSE,
@@ -297,8 +298,6 @@ def _compact_marks(
     same edges inside SCCs are merged.  Marks on edges between SCCs are kept as they are
     (minimisation strips them).
     """
-    from ltlsynth.automata.graphs import scc_ids
-
     edges = [Edge(s, g, d) for s, g, d, _ in raw]
     comp = scc_ids(n, [(e.src, e.dst) for e in edges])
     inner = [m for (s, _, d, m) in raw if comp[s] == comp[d]]

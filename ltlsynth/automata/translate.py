@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import gc
+import os
 from collections.abc import Iterator
 from typing import Literal
 
@@ -23,9 +24,12 @@ from ltlsynth.automata import minimise as Mn
 from ltlsynth.automata import transform as T
 from ltlsynth.automata.automaton import Automaton
 from ltlsynth.automata.constructors import is_cosafety, is_safety, normalise
+from ltlsynth.automata.language import find_accepting_lasso, is_empty
 from ltlsynth.automata.tableau import DEFAULT_MAX_STATES, Tableau, tgba_of
 from ltlsynth.errors import FormulaError, ResourceLimitError
 from ltlsynth.ltl.formula import Formula
+from ltlsynth.ltl.parser import parse
+from ltlsynth.ltl.rewrite import simplify as _simplify
 
 __all__ = [
     "DEBUG_ENV",
@@ -49,14 +53,10 @@ AccStyle = Literal["transition", "state"]
 # ===================================================================== entry points
 def _prepare(formula: Formula | str, simplify: bool) -> Formula:
     if isinstance(formula, str):
-        from ltlsynth.ltl.parser import parse
-
         formula = parse(formula)
     if not isinstance(formula, Formula):
         raise FormulaError(f"translate() takes a Formula or a string, not {type(formula).__name__}")
     if simplify:
-        from ltlsynth.ltl.rewrite import simplify as _simplify
-
         formula = _simplify(formula)
     return normalise(formula)
 
@@ -192,8 +192,6 @@ DEBUG_ENV = "LTLSYNTH_DEBUG_CHECKS"
 
 def debug_checks() -> bool:
     """Whether the debug self-checks of :func:`translate` are on (``$LTLSYNTH_DEBUG_CHECKS``)."""
-    import os
-
     return os.environ.get(DEBUG_ENV, "") not in ("", "0")
 
 
@@ -207,8 +205,6 @@ def check_emptiness(f: Formula, aut: Automaton, *, max_states: int = DEFAULT_MAX
     decompositions; it is skipped (not failed) when the tableau exceeds ``max_states``.  An
     unsatisfiable formula with a non-empty automaton is reported too.
     """
-    from ltlsynth.automata.language import find_accepting_lasso, is_empty
-
     ours = is_empty(aut)
     try:
         ref, _, _ = tgba_of(f, max_states=max_states)

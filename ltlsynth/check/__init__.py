@@ -10,11 +10,11 @@ from __future__ import annotations
 
 from typing import Any
 
+from ltlsynth.check.run import check_policy as _check_policy
+
 __all__ = ["check_policy"]
 
 
 def check_policy(*args: Any, **kwargs: Any) -> Any:
     """Check a policy and return its Certificate (:func:`ltlsynth.check.run.check_policy`)."""
-    from ltlsynth.check.run import check_policy as _check_policy
-
     return _check_policy(*args, **kwargs)

@@ -49,7 +49,10 @@ from ltlsynth.check.mdp import (
     policy_probability,
 )
 from ltlsynth.check.mdp import product as build_product
-from ltlsynth.errors import CheckError
+from ltlsynth.check.prism import storm_acceptance, storm_value
+from ltlsynth.errors import CheckError, LtlsynthError
+from ltlsynth.ltl import formula as Fm
+from ltlsynth.ltl.parser import parse
 
 if TYPE_CHECKING:
     from ltlsynth.envs.base import LabelledEnv
@@ -434,9 +437,6 @@ def _sentence(
 
 
 def _formula_of(product: Product, formula: Formula | str | None) -> Formula | None:
-    from ltlsynth.errors import LtlsynthError
-    from ltlsynth.ltl.parser import parse
-
     if formula is not None:
         return parse(formula) if isinstance(formula, str) else formula
     name = product.automaton.name
@@ -450,8 +450,6 @@ def _formula_of(product: Product, formula: Formula | str | None) -> Formula | No
 
 
 def _aps(f: Formula) -> list[str]:
-    from ltlsynth.ltl import formula as Fm
-
     out: list[str] = []
     stack = [f]
     while stack:
@@ -524,8 +522,6 @@ def check_abstraction(
         except ImportError:
             stormpy = None
         if stormpy is not None:
-            from ltlsynth.check.prism import storm_acceptance, storm_value
-
             f = _formula_of(product, formula)
             try:
                 if f is not None:

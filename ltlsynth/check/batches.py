@@ -28,11 +28,18 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import torch
 
+from ltlsynth.check.finite import evaluate_finite
+from ltlsynth.check.setup import policy_setup
+from ltlsynth.check.traces import chunk_rng, simulate_chunk
+from ltlsynth.check.verdicts import VerdictChecker
 from ltlsynth.errors import CheckError
+from ltlsynth.scale.executor import Job, resolve
+from ltlsynth.synth.policy import Policy
 
 if TYPE_CHECKING:
-    from ltlsynth.check.run import CheckSetup
+    from ltlsynth.check.setup import CheckSetup
     from ltlsynth.check.traces import Traces
     from ltlsynth.scale.executor import Executor, Shared
 
@@ -84,8 +91,6 @@ _SETUPS: dict[str, tuple[Any, Any]] = {}
 
 def register_setup(token: str, setup: CheckSetup) -> None:
     """Give this process's ready setup to the batches of check ``token`` (no rebuild)."""
-    from ltlsynth.check.verdicts import VerdictChecker
-
     if token in _SETUPS:
         return
     if len(_SETUPS) >= 4:
@@ -96,9 +101,6 @@ def register_setup(token: str, setup: CheckSetup) -> None:
 def _setup(task: BatchTask) -> tuple[Any, Any]:
     got = _SETUPS.get(task.token)
     if got is None:
-        from ltlsynth.check.run import policy_setup
-        from ltlsynth.synth.policy import Policy
-
         setup = policy_setup(Policy.from_dict(task.policy), trust_env=task.trust_env)
         register_setup(task.token, setup)
         got = _SETUPS[task.token]
@@ -113,8 +115,6 @@ def _one_thread() -> Iterator[None]:
     are small, so one thread costs nothing, and the greedy action (an argmax) never sees a
     different rounding in another mode.
     """
-    import torch
-
     before = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
@@ -125,10 +125,6 @@ def _one_thread() -> Iterator[None]:
 
 def check_batch(handle: Shared | BatchTask, index: int) -> BatchResult:
     """Simulate and judge batch ``index`` of a check (module docstring): the job function."""
-    from ltlsynth.check.finite import evaluate_finite
-    from ltlsynth.check.traces import chunk_rng, simulate_chunk
-    from ltlsynth.scale.executor import resolve
-
     task: BatchTask = resolve(handle)
     setup, checker = _setup(task)
     first = index * task.chunk
@@ -197,7 +193,6 @@ def batch_results(
         keep_states=int(keep_states),
         chunk=int(chunk),
     )
-    from ltlsynth.scale.executor import Job
 
     handle = executor.share(task)
     n_batches = max(1, math.ceil(most_runs / chunk))

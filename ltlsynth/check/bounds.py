@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
+from scipy.optimize import brentq
 from scipy.special import ndtri
 from scipy.stats import beta as _beta
 
@@ -432,8 +433,6 @@ class SPRT:
             top = -math.expm1(e0) if abs(e0) < 700 else -math.copysign(math.inf, e0)
             bot = math.exp(min(e1, 700)) - math.exp(min(e0, 700))
             return top / bot - p
-
-        from scipy.optimize import brentq
 
         if mean < 0:  # p above the balance point: h > 0
             hi = 1.0

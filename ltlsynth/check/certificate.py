@@ -278,10 +278,12 @@ def judgement_rule(threshold: float | None, method: str) -> str:
         f"< θ, INCONCLUSIVE otherwise (more runs, or a θ farther from the estimate, decide)."
     )
     if method == "sprt":
-        rule += (
-            " With Wald's SPRT the judgement is the test's decision (accept: PASS, reject: "
-            "FAIL, none within the budget: INCONCLUSIVE); the interval shown is the "
-            "confidence sequence run alongside."
+        rule = (
+            f"θ = {threshold:g}, by Wald's SPRT: the judgement is the test's decision "
+            "(accept: PASS, reject: FAIL, none within the budget: INCONCLUSIVE). Its error "
+            "probabilities are bounded only outside the indifference region θ ± δ (the SPRT "
+            "row of the table): for a probability inside it either decision may come out. "
+            "The interval shown is the confidence sequence run alongside."
         )
     return rule
 
@@ -301,6 +303,15 @@ def verdict_sentence(c: Certificate) -> str:
             f"probability {conf} — {how}"
         )
     what = f"P(φ within {c.horizon} steps)"
+    sprt = next((r for r in c.bounds if r.method == "sprt"), None)
+    if c.method == "sprt" and sprt is not None and c.threshold is not None:
+        region = f"indifference region [{sprt.lower:g}, {sprt.upper:g}]"
+        err = f"error probability ≤ {1 - c.confidence:g} outside the {region}"
+        if c.judgement == "PASS":
+            return f"{what} ≥ {c.threshold:g}: Wald's SPRT accepts ({err}) — {how}"
+        if c.judgement == "FAIL":
+            return f"{what} < {c.threshold:g}: Wald's SPRT rejects ({err}) — {how}"
+        return f"{what} vs {c.threshold:g}: Wald's SPRT reached no decision ({region}) — {how}"
     if c.judgement == "FAIL" or (c.judgement is None and c.lower == 0.0 and c.upper < 1.0):
         return f"{what} ≤ {c.upper:.4f} with confidence {conf} — {how}"
     if c.judgement == "INCONCLUSIVE":

@@ -33,8 +33,10 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
+from scipy.sparse.linalg import spsolve
 
-from ltlsynth.errors import CheckError
+from ltlsynth.errors import CheckError, LtlsynthError
+from ltlsynth.product import Product
 
 if TYPE_CHECKING:
     from ltlsynth.automata.automaton import Automaton
@@ -498,7 +500,7 @@ def _lp(mdp: FiniteMDP, x: np.ndarray, unknown: np.ndarray, solver: str | None) 
         import cvxpy as cp
     except ImportError:  # pragma: no cover - depends on the installation
         raise CheckError(
-            "the LP needs cvxpy (pip install 'ltlsynth[lp]'); or use method='vi'"
+            "the LP needs cvxpy, a dependency of ltlsynth (pip install cvxpy); or use method='vi'"
         ) from None
     P, owner, _ = _sub_rows(mdp, unknown)
     idx = np.flatnonzero(unknown)
@@ -588,9 +590,6 @@ class _LabelsOnly:
 
 def _compiled(ldba: Automaton | Product, aps: tuple[str, ...]) -> tuple[Product, np.ndarray]:
     """The :class:`Product` tables of ``ldba`` and, per automaton AP, its bit in ``aps``."""
-    from ltlsynth.errors import LtlsynthError
-    from ltlsynth.product import Product
-
     if isinstance(ldba, Product):
         prod = ldba
         names = tuple(prod.env.label_names)
@@ -919,7 +918,6 @@ def policy_probability(pmdp: ProductMDP, choice: np.ndarray) -> np.ndarray:
         t = np.flatnonzero(trans)
         A = sp.identity(len(t), format="csc") - P[t][:, t].tocsc()
         b = np.asarray(P[t][:, np.flatnonzero(acc)].sum(axis=1)).ravel()
-        from scipy.sparse.linalg import spsolve
 
         x[t] = np.clip(np.atleast_1d(spsolve(A, b)), 0.0, 1.0)
     return x

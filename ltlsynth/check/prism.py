@@ -36,9 +36,10 @@ from typing import Literal
 import numpy as np
 
 from ltlsynth._io import write_atomic
-from ltlsynth.check.mdp import FiniteMDP, ProductMDP, reachable_part
+from ltlsynth.check.mdp import FiniteMDP, ProductMDP, _ranges, reachable_part
 from ltlsynth.errors import CheckError
 from ltlsynth.ltl import formula as Fm
+from ltlsynth.ltl.parser import parse
 
 __all__ = [
     "Export",
@@ -221,8 +222,6 @@ def ltl_to_prism(formula: Fm.Formula | str, names: Mapping[str, str]) -> str:
     ``G F a & F b`` as ``G F (a & F b)``), so every operand is bracketed.  ``W``, ``R``,
     ``M``, ``xor`` and ``<->`` are expanded into ``U``, ``G``, ``!``, ``&`` and ``|``.
     """
-    from ltlsynth.ltl.parser import parse
-
     f = parse(formula) if isinstance(formula, str) else formula
 
     def go(g: Fm.Formula) -> str:
@@ -282,7 +281,6 @@ def marks_model(pmdp: ProductMDP, choice: np.ndarray | None = None) -> FiniteMDP
         choice = np.asarray(choice, dtype=np.int64)
         rows = m.row_groups[:-1] + choice
         groups = np.arange(n + 1)
-    from ltlsynth.check.mdp import _ranges
 
     cnt = m.row_ptr[rows + 1] - m.row_ptr[rows]
     ents = _ranges(m.row_ptr[rows], cnt)

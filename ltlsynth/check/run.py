@@ -18,19 +18,34 @@ import os
 import platform
 import time
 from collections.abc import Callable, Iterator
+from dataclasses import asdict, is_dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import torch
 
+import ltlsynth
+from ltlsynth.automata.automaton import Automaton
+from ltlsynth.automata.plain import automaton_to_plain
+from ltlsynth.check import bounds as B
+from ltlsynth.check.batches import batch_results
 from ltlsynth.check.certificate import (
     BoundRow,
     Certificate,
     Trajectory,
     judge,
 )
-from ltlsynth.check.traces import CHECK_STREAM, CHUNK, Traces
-from ltlsynth.errors import CheckError, PolicyError, SpecError
+from ltlsynth.check.setup import CheckSetup, policy_setup
+from ltlsynth.check.traces import CHECK_STREAM, CHUNK, Traces, concat
+from ltlsynth.check.value import calibrate
+from ltlsynth.check.verdicts import VerdictChecker, interval_infinite, interval_infinite_outcomes
+from ltlsynth.errors import CheckError
+from ltlsynth.ltl.formula import F, G, M, U
+from ltlsynth.ltl.printer import to_spot, to_unicode
+from ltlsynth.policyfile import load_policy
+from ltlsynth.scale.executor import InProcess
+from ltlsynth.synth.policy import Policy as _Policy
 
 if TYPE_CHECKING:
     from ltlsynth.check.batches import BatchResult
@@ -56,65 +71,19 @@ ABSTRACTION_STREAM = int.from_bytes(b"abstr", "big")
 Progress = Callable[[int, int | None], None]
 
 
-class CheckSetup:
-    """What a check needs from a policy: the spec, the product, the formula's APs."""
+def portable_path(path: str | os.PathLike[str]) -> str:
+    """A path for a certificate that names no folder of this machine.
 
-    def __init__(self, policy: Policy, spec: Spec, product: Product) -> None:
-        self.policy = policy
-        self.spec = spec
-        self.product = product
-        self.formula = spec.formula
-        self.aps: tuple[str, ...] = tuple(sorted(spec.formula.aps()))
-        binding = spec.binding_map()
-        try:
-            self.label_columns = product.env.label_index([binding[a] for a in self.aps])
-        except KeyError as exc:
-            raise SpecError(f"atomic proposition {exc} is bound to no label") from None
-
-
-def policy_setup(policy: Policy, *, trust_env: bool = False) -> CheckSetup:
-    """Rebuild the spec and the product a policy was trained on, from the policy file alone.
-
-    The policy file is data from a stranger: its spec's environment reference is resolved
-    only when it names a registered environment or a map file; a ``package.module:factory``
-    reference would import code, so the registry refuses it unless its module is trusted
-    (``--trust-env-module``, :func:`ltlsynth.envs.registry.trust_env_module`, or here
-    ``trust_env``, which trusts the module the policy names).
+    Relative to the working folder when the file lies under it, else its name alone (the
+    certificate identifies the file by its SHA-256, not by where it was).
     """
-    from ltlsynth.product import Product, RewardConfig
-    from ltlsynth.spec import parse_spec
-
-    if not policy.spec_text.strip():
-        raise PolicyError("the policy file holds no spec text, so the check cannot rebuild it")
-    source = policy.spec_path or "<spec of the policy>"
-    base = Path(policy.spec_path).resolve().parent if policy.spec_path else Path.cwd()
-    spec = parse_spec(policy.spec_text, source=source, base_dir=str(base), resolve=False)
-    ref = spec.env_ref
-    if trust_env and ":" in ref and not ref.endswith(".toml"):
-        from ltlsynth.envs.registry import trust_env_module
-
-        trust_env_module(ref.partition(":")[0].strip())
-    env = spec.load_env()
-    if int(env.num_actions) != policy.num_env_actions:
-        raise PolicyError(
-            f"the policy has {policy.num_env_actions} environment actions but {ref!r} has "
-            f"{env.num_actions}"
-        )
-    if int(env.state_dim) != policy.nets.state_dim:
-        raise PolicyError(
-            f"the policy's nets read {policy.nets.state_dim}-dimensional states but {ref!r} "
-            f"has {env.state_dim}-dimensional ones"
-        )
-    product = Product(
-        env,
-        policy.automaton,
-        dict(policy.binding),
-        RewardConfig(random=spec.options.random_reward),
-    )
-    if product.num_actions != policy.num_actions:
-        raise PolicyError("the policy's actions do not match its automaton's jumps")
-    policy.bind(product)
-    return CheckSetup(policy, spec, product)
+    p = Path(path)
+    if not p.is_absolute():
+        return p.as_posix()
+    try:
+        return p.resolve().relative_to(Path.cwd().resolve()).as_posix()
+    except ValueError:
+        return p.name
 
 
 def _sha256_file(path: Path) -> str:
@@ -128,20 +97,13 @@ def _sha256_file(path: Path) -> str:
 def _versions() -> dict[str, str]:
     import scipy
 
-    import ltlsynth
-
     out = {
         "ltlsynth": str(ltlsynth.__version__),
         "numpy": np.__version__,
         "scipy": scipy.__version__,
         "python": platform.python_version(),
+        "torch": str(torch.__version__),
     }
-    try:
-        import torch
-
-        out["torch"] = str(torch.__version__)
-    except ImportError:  # pragma: no cover - torch is a dependency
-        pass
     return out
 
 
@@ -155,8 +117,6 @@ class _Record:
     def __init__(
         self, setup: CheckSetup, batches: Iterator[BatchResult], progress: Progress | None
     ):
-        from ltlsynth.check.verdicts import VerdictChecker
-
         self.setup = setup
         self.batches = batches
         self.progress = progress
@@ -202,8 +162,6 @@ class _Record:
 
 
 def _join_kept(a: Traces, b: Traces) -> Traces:
-    from ltlsynth.check.traces import concat
-
     return concat([a, b.take(b.states.shape[0])])
 
 
@@ -225,6 +183,8 @@ def check_policy(
     abstraction_samples: int = 64,
     executor: Executor | None = None,
     source: str | os.PathLike[str] | None = None,
+    spec: Spec | None = None,
+    product: Product | None = None,
 ) -> Certificate:
     """Check ``policy`` (a :class:`Policy` or a policy file) and return its certificate.
 
@@ -237,26 +197,24 @@ def check_policy(
     ``executor`` (:mod:`ltlsynth.scale`: in-process, a pool, Ray) computes the batches of
     runs; the certificate is the same whichever it is (:mod:`ltlsynth.check.batches`).
     ``source`` names the file a :class:`Policy` object was loaded from, for the certificate's
-    path and SHA-256 (a path given as ``policy`` is hashed as it is read).
+    path and SHA-256 (a path given as ``policy`` is hashed as it is read).  ``spec`` and
+    ``product``: the spec and product the :class:`Policy` was just trained on (``ltlsynth
+    run``), used as they are instead of rebuilding them from the policy's spec text.
     """
-    from ltlsynth.automata.automaton import Automaton
-    from ltlsynth.check import bounds as B
-    from ltlsynth.ltl.printer import to_spot, to_unicode
-    from ltlsynth.policyfile import load_policy
-    from ltlsynth.synth.policy import Policy as _Policy
-    from ltlsynth.synth.policy import automaton_to_plain
-
     started = time.perf_counter()
     policy_path, policy_sha = "", ""
     if not isinstance(policy, _Policy):
         p = Path(policy)
         pol = load_policy(p)
-        policy_path, policy_sha = str(policy), _sha256_file(p)
+        policy_path, policy_sha = portable_path(policy), _sha256_file(p)
     else:
         pol = policy
         if source is not None:
-            policy_path, policy_sha = str(source), _sha256_file(Path(source))
-    setup = policy_setup(pol, trust_env=trust_env)
+            policy_path, policy_sha = portable_path(source), _sha256_file(Path(source))
+    if spec is not None and product is not None:
+        setup = CheckSetup(pol.bind(product), spec, product)
+    else:
+        setup = policy_setup(pol, trust_env=trust_env)
     o = setup.spec.options
     if runs is not None and epsilon is not None:
         raise CheckError("give either a number of runs or an epsilon, not both")
@@ -277,9 +235,6 @@ def check_policy(
     gamma = float(pol.config.get("gamma", o.discount))
     if not 0.0 < gamma < 1.0:
         gamma = min(max(o.discount, 1e-9), 1 - 1e-9)
-
-    from ltlsynth.check.batches import batch_results
-    from ltlsynth.scale.executor import InProcess
 
     total: int | None = None
     if method in B.FIXED_METHODS:
@@ -317,7 +272,7 @@ def check_policy(
     k = int(bounded.sum())
     iv = res.interval
 
-    rows = _bound_table(bounded, confidence, threshold, indifference, res)
+    rows = _bound_table(bounded, confidence, threshold, indifference, res, method)
     sat = int((verdicts == 1).sum())
     viol = int((verdicts == -1).sum())
     und = n - sat - viol
@@ -336,8 +291,6 @@ def check_policy(
     first = rec.cat("first_hit", n).astype(np.int64)
     edges = np.unique(np.linspace(1, horizon + 1, HIST_BINS + 1).round().astype(np.int64))
     hit_counts: np.ndarray = np.histogram(first[first >= 1], bins=edges)[0]
-
-    from ltlsynth.check.value import calibrate
 
     rc = setup.product.reward
     reward_max = max(rc.M, 0.0) + (rc.y * rc.m if rc.random else 0.0)
@@ -396,7 +349,7 @@ def check_policy(
         chunk=CHUNK,
         spec_text=pol.spec_text,
         spec_sha256=pol.spec_sha256 or hashlib.sha256(pol.spec_text.encode()).hexdigest(),
-        spec_path=pol.spec_path,
+        spec_path=portable_path(pol.spec_path) if pol.spec_path else "",
         policy_path=policy_path,
         policy_sha256=policy_sha,
         versions=_versions(),
@@ -404,7 +357,6 @@ def check_policy(
         seconds=round(time.perf_counter() - started, 3),
         not_established=(),
     )
-    from dataclasses import replace
 
     notes = rec.checker.notes() + _finite_semantics_notes(setup.formula)
     return replace(cert, not_established=tuple(not_established(cert, notes)))
@@ -414,10 +366,8 @@ def _infinite(
     verdicts: np.ndarray, sat: int, viol: int, confidence: float, method: str
 ) -> tuple[float, float]:
     """Sound bounds on P(φ) from the three-valued verdicts, by the check's own method."""
-    from ltlsynth.check.bounds import FIXED_METHODS
-    from ltlsynth.check.verdicts import interval_infinite, interval_infinite_outcomes
 
-    if method in FIXED_METHODS:
+    if method in B.FIXED_METHODS:
         lo, hi = interval_infinite(sat, viol, int(verdicts.size), confidence, method)
     else:
         lo, hi = interval_infinite_outcomes(verdicts, confidence, "cs")
@@ -425,11 +375,21 @@ def _infinite(
 
 
 def _bound_table(
-    bounded: np.ndarray, confidence: float, threshold: float | None, indifference: float, res: Any
+    bounded: np.ndarray,
+    confidence: float,
+    threshold: float | None,
+    indifference: float,
+    res: Any,
+    method: str = "cp",
 ) -> tuple[BoundRow, ...]:
-    """Every method's figures on the same runs, in the order they were drawn."""
-    from ltlsynth.check import bounds as B
+    """Every method's figures on the same runs, in the order they were drawn.
 
+    The confidence-sequence row is the headline's own interval when the check ran the
+    confidence sequence (``method`` "cs", tuned to its ε), else the plug-in sequence on the
+    same runs, and its note says which.  The SPRT gives a decision, not an interval: its
+    row (only with a threshold) spans the indifference region ``[θ − δ, θ + δ]``, where the
+    test promises nothing, and its note states the decision.
+    """
     n = int(bounded.size)
     k = int(bounded.sum())
     data_stopped = res.stopped in ("width", "decision")
@@ -440,20 +400,26 @@ def _bound_table(
         if data_stopped:
             note = "not valid here: the number of runs was chosen by a sequential rule. " + note
         rows.append(BoundRow(m, B.NAMES[m], iv.lower, iv.upper, n, note))
-    cs = B.interval_from_outcomes(bounded, confidence, "cs")
-    rows.append(BoundRow("cs", B.NAMES["cs"], cs.lower, cs.upper, n, B.DESCRIPTIONS["cs"]))
+    if method == "cs":
+        cs, how = res.interval, "the sequence the check stopped on (tuned to its ε). "
+    else:
+        cs = B.interval_from_outcomes(bounded, confidence, "cs")
+        how = "the plug-in sequence on these runs. "
+    rows.append(BoundRow("cs", B.NAMES["cs"], cs.lower, cs.upper, n, how + B.DESCRIPTIONS["cs"]))
     if threshold is not None and 0.0 < threshold < 1.0:
         try:
             test = B.SPRT(threshold, indifference, 1 - confidence, 1 - confidence)
             test.update_outcomes(bounded)
             decision = test.decision or "no decision"
             at = f" after {test.runs} runs" if test.decision else f" in {n} runs"
-            note = f"decision on p ≥ {threshold:g} ± {indifference:g}: {decision}{at}"
-        except Exception as exc:  # an SPRT that cannot be set up is a note, not a failure
-            note = f"not run: {exc}"
-    else:
-        note = "needs a threshold θ (the SPRT tests p ≥ θ)"
-    rows.append(BoundRow("sprt", B.NAMES["sprt"], cs.lower, cs.upper, n, note))
+            note = (
+                f"a decision, not an interval: on p ≥ {threshold:g}, {decision}{at}; the "
+                f"figures are the indifference region θ ± δ = [{test.p1:g}, {test.p0:g}], "
+                "where the test promises nothing"
+            )
+            rows.append(BoundRow("sprt", B.NAMES["sprt"], test.p1, test.p0, n, note))
+        except CheckError:  # an SPRT that cannot be set up (θ ± δ covers [0, 1]): no row
+            pass
     return tuple(rows)
 
 
@@ -512,7 +478,6 @@ def _abstraction(setup: CheckSetup, cell: float, samples: int, seed: int) -> dic
     to_dict = getattr(res, "to_dict", None)
     if callable(to_dict):
         return dict(to_dict())
-    from dataclasses import asdict, is_dataclass
 
     if is_dataclass(res) and not isinstance(res, type):
         return asdict(res)
@@ -527,7 +492,6 @@ def _finite_semantics_notes(formula: Any) -> list[str]:
     holds on a prefix iff ``a`` holds at its last letter.  For recurrence properties the
     H-bounded figure is therefore about where the run is at step H, not about visits.
     """
-    from ltlsynth.ltl.formula import F, G, M, U
 
     def has_eventuality(f: Any) -> bool:
         return any(isinstance(g, F | U | M) for g in f.subformulas())

@@ -69,7 +69,7 @@ class ValueCalibration:
             f"U^Pol(s0) = {self.estimate:.4f} (γ = {self.gamma:g}), "
             f"{self.confidence:.0%} interval [{self.lower:.4f}, {self.upper:.4f}] "
             f"({self.method}, {self.runs} runs); the nets predict {self.predicted_mean:.4f}, "
-            f"{verdict} the interval (gap {self.gap:+.4f})"
+            f"{verdict} that interval (gap {self.gap:+.4f})"
         )
 
     def to_dict(self) -> dict[str, Any]:

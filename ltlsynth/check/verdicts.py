@@ -45,9 +45,12 @@ from functools import cached_property
 import numpy as np
 
 from ltlsynth.automata.automaton import Automaton, Edge
+from ltlsynth.automata.language import intersects
 from ltlsynth.automata.minimise import accepting_sccs, spread
+from ltlsynth.automata.translate import translate
 from ltlsynth.errors import CheckError, ResourceLimitError
 from ltlsynth.ltl.formula import Formula, Not
+from ltlsynth.ltl.parser import parse
 
 __all__ = [
     "SATISFIED",
@@ -252,11 +255,7 @@ class VerdictChecker:
     def __init__(
         self, formula: Formula | str, aps: Sequence[str], *, max_states: int = 10_000
     ) -> None:
-        from ltlsynth.automata.translate import translate
-
         if isinstance(formula, str):
-            from ltlsynth.ltl.parser import parse
-
             formula = parse(formula)
         if not isinstance(formula, Formula):
             raise CheckError(f"expected a Formula or its text, not {type(formula).__name__}")
@@ -437,8 +436,6 @@ class VerdictChecker:
         Decided as ``closure(L(φ)) ∩ L(¬φ) = ∅`` (Alpern & Schneider 1987; Sistla 1994):
         φ is safety iff its language contains its safety closure.
         """
-        from ltlsynth.automata.language import intersects
-
         return not intersects(_closure_automaton(self.automaton), self.negation)
 
     @property
@@ -449,8 +446,6 @@ class VerdictChecker:
     @cached_property
     def is_guarantee(self) -> bool:
         """Whether every satisfying run has a good prefix (φ is a guarantee/co-safety property)."""
-        from ltlsynth.automata.language import intersects
-
         return not intersects(_closure_automaton(self.negation), self.automaton)
 
     def notes(self) -> list[str]:

@@ -13,7 +13,9 @@ from typing import Any
 
 import click
 
+from ltlsynth import limits
 from ltlsynth.errors import LtlsynthError
+from ltlsynth.trust import reset_trust, trust_env_module
 
 #: command name -> "module:function" (a click.Command), imported on first use.
 COMMANDS: dict[str, str] = {
@@ -37,7 +39,7 @@ class LazyGroup(click.Group):
     """A click group whose subcommands are imported on demand."""
 
     def list_commands(self, ctx: click.Context) -> list[str]:
-        return sorted(name for name in COMMANDS if self._load(name) is not None)
+        return sorted(COMMANDS)
 
     def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
         return self._load(cmd_name)
@@ -48,12 +50,7 @@ class LazyGroup(click.Group):
         if target is None:
             return None
         module_name, attr = target.split(":")
-        try:
-            module = importlib.import_module(module_name)
-        except ModuleNotFoundError as exc:
-            if exc.name == module_name:  # not written yet
-                return None
-            raise
+        module = importlib.import_module(module_name)
         cmd = getattr(module, attr)
         assert isinstance(cmd, click.Command)
         return cmd
@@ -79,17 +76,13 @@ def _reset_process_state() -> None:
     One process may run several commands (tests, notebooks with CliRunner); an option of
     one must not carry over to the next.
     """
-    registry = sys.modules.get("ltlsynth.envs.registry")
-    if registry is not None:
-        registry.reset_trust()
+    reset_trust()
     limits = sys.modules.get("ltlsynth.limits")
     if limits is not None:
         limits.reset_defaults()
 
 
 def _trust(ctx: click.Context, param: click.Parameter, values: tuple[str, ...]) -> None:
-    from ltlsynth.envs.registry import trust_env_module
-
     try:
         for name in values:
             trust_env_module(name)
@@ -117,8 +110,6 @@ def trust_env_option(f: Any) -> Any:
 
 
 def _set_limit(ctx: click.Context, param: click.Parameter, value: Any) -> None:
-    from ltlsynth import limits
-
     if param.name == "limit_max_states":
         limits.set_defaults(max_states=value)
     elif param.name == "limit_max_edges":
@@ -136,7 +127,6 @@ def limit_options(f: Any = None, *, states: bool = True, timeout: bool = True) -
     also those deep inside the pipeline; ``states=False``/``timeout=False`` leave out an
     option a command already has under that name.
     """
-    from ltlsynth import limits
 
     def deco(g: Any) -> Any:
         opts = []

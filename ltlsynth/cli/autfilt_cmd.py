@@ -26,6 +26,21 @@ from typing import TYPE_CHECKING
 
 import click
 
+from ltlsynth import crosscheck as cc
+from ltlsynth.automata import compare as Cmp
+from ltlsynth.automata import language as La
+from ltlsynth.automata import ldba as L
+from ltlsynth.automata import minimise as Mn
+from ltlsynth.automata import transform as T
+from ltlsynth.automata.automaton import Automaton as _Automaton
+from ltlsynth.automata.dot import render, to_dot, write_atomic
+from ltlsynth.automata.hoa import read_hoa_many, write_hoa_many
+from ltlsynth.automata.language import is_empty
+from ltlsynth.automata.ldba import empty_ldba
+from ltlsynth.cli.translate_cmd import automaton_json
+from ltlsynth.errors import AutomatonError, ParseError, ToolError
+from ltlsynth.ltl.parser import parse
+
 if TYPE_CHECKING:
     from ltlsynth.automata.automaton import Automaton
     from ltlsynth.automata.language import LanguageCheck
@@ -52,9 +67,6 @@ _STATS = re.compile(r"%.")
 
 
 def _stats_line(fmt: str, a: Automaton) -> str:
-    from ltlsynth.automata.language import is_empty
-    from ltlsynth.errors import AutomatonError
-
     def one(m: re.Match[str]) -> str:
         code = m.group(0)
         values = {
@@ -81,9 +93,6 @@ def _stats_line(fmt: str, a: Automaton) -> str:
 
 
 def _read_inputs(files: tuple[str, ...]) -> list[Automaton]:
-    from ltlsynth.automata.hoa import read_hoa_many
-    from ltlsynth.errors import ParseError
-
     out: list[Automaton] = []
     for name in files or ("-",):
         if name == "-":
@@ -102,10 +111,6 @@ def _read_inputs(files: tuple[str, ...]) -> list[Automaton]:
 
 def _target(arg: str) -> Automaton | Formula:
     """An existing file is read as HOA (exactly one automaton); anything else as a formula."""
-    from ltlsynth.automata.hoa import read_hoa_many
-    from ltlsynth.errors import ParseError
-    from ltlsynth.ltl.parser import parse
-
     if os.path.isfile(arg):
         autos = _read_inputs((arg,))
         if len(autos) != 1:
@@ -118,10 +123,6 @@ def _target(arg: str) -> Automaton | Formula:
 
 def _to_ldba(a: Automaton) -> Automaton:
     """A product-ready LDBA of ``a``'s language (``a`` itself when it already is one)."""
-    from ltlsynth.automata import ldba as L
-    from ltlsynth.automata import minimise as Mn
-    from ltlsynth.automata import transform as T
-
     if a.accepting_part is not None and a.is_product_ready():
         return a
     if a.is_deterministic():
@@ -137,10 +138,6 @@ def _to_ldba(a: Automaton) -> Automaton:
 def _transform(
     a: Automaton, kind: str | None, acc: str | None, complete: bool, minimise: bool
 ) -> Automaton:
-    from ltlsynth.automata import language as La
-    from ltlsynth.automata import minimise as Mn
-    from ltlsynth.automata import transform as T
-
     if kind == "ldba":
         a = _to_ldba(a)
     elif kind == "tgba":
@@ -159,8 +156,6 @@ def _transform(
         if state_based and not a.state_based:  # keep what --acc state asked for
             a = T.to_state_based(a)
     if a.num_states == 0 and a.accepting_part is not None:
-        from ltlsynth.automata.ldba import empty_ldba
-
         a = empty_ldba(a.aps).with_(state_based=a.state_based, name=a.name)
     return a
 
@@ -171,10 +166,6 @@ def _exact_with_spot(a: Automaton, target: Automaton | Formula, both: bool) -> s
     Returns ``None`` when the languages agree (equal with ``both``, else ``L(a) ⊆ L(target)``),
     a message with a separating lasso when they do not, or ``"unknown"`` without Spot.
     """
-    from ltlsynth import crosscheck as cc
-    from ltlsynth.automata.automaton import Automaton as _Automaton
-    from ltlsynth.errors import ToolError
-
     try:
         if isinstance(target, _Automaton):
             w = cc.spot_difference(a, target)
@@ -201,8 +192,6 @@ def _describe(check: LanguageCheck) -> str:
 
 
 def _picture(a: Automaton, fmt: str) -> bytes:
-    from ltlsynth.automata.dot import render
-
     with tempfile.TemporaryDirectory(prefix="ltlsynth-autfilt-") as tmp:
         path = Path(tmp) / f"automaton.{fmt}"
         render(a, path, fmt)
@@ -215,7 +204,6 @@ def _output(data: bytes, output: str | None) -> None:
         sys.stdout.buffer.write(data)
         sys.stdout.buffer.flush()
         return
-    from ltlsynth.automata.dot import write_atomic
 
     write_atomic(Path(output), data)
 
@@ -293,9 +281,6 @@ def autfilt(
     Everything is read and checked before anything is written: an error prints one line,
     exits with status 2 and leaves no partial output.
     """
-    from ltlsynth.automata import compare as Cmp
-    from ltlsynth.automata import language as La
-
     if fmt in ("svg", "png") and output is None:
         raise click.UsageError(
             f"--format {fmt} writes a picture: give -o FILE (or -o - for stdout)"
@@ -344,16 +329,10 @@ def autfilt(
             raise click.UsageError(f"--format {fmt} draws one automaton, {len(kept)} are left")
         data = _picture(kept[0], fmt) if kept else b""
     elif fmt == "hoa":
-        from ltlsynth.automata.hoa import write_hoa_many
-
         data = write_hoa_many(kept).encode()
     elif fmt == "dot":
-        from ltlsynth.automata.dot import to_dot
-
         data = "".join(to_dot(a) for a in kept).encode()
     else:
-        from ltlsynth.cli.translate_cmd import automaton_json
-
         lines = (json.dumps(automaton_json(a), ensure_ascii=False) + "\n" for a in kept)
         data = "".join(lines).encode()
     for line in notes:

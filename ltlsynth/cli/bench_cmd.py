@@ -31,8 +31,13 @@ from pathlib import Path
 from typing import Any
 
 import click
+import numpy as np
+import torch
 
+import ltlsynth
 from ltlsynth._io import write_atomic
+from ltlsynth.pipeline import train_and_evaluate
+from ltlsynth.progress import ProgressBar
 from ltlsynth.scale.executor import Job, ScaleError
 from ltlsynth.scale.options import executor_from, executor_options
 
@@ -74,34 +79,20 @@ def specs_dir() -> Path:
     return Path(__file__).resolve().parents[2] / "specs"
 
 
-def _checker() -> Any:
-    """``ltlsynth.check.check_policy`` once the checker has landed, else None."""
-    try:
-        from ltlsynth.check import check_policy
-    except ImportError:
-        return None
-    return check_policy
-
-
 def run_job(exp: str, method: str, seed: int, runs: int) -> dict[str, Any]:
     """Train one method on one experiment with one seed; its figures (one process, 1 thread)."""
-    import torch
-
-    from ltlsynth.pipeline import synthesise
-    from ltlsynth.synth.lcnfq import rollout, stream
-
     torch.set_num_threads(1)
     algo, overrides = METHODS[method]
     spec = specs_dir() / EXPERIMENTS[exp]
-    t0 = time.perf_counter()
-    out = synthesise(spec, None, algo=algo, seed=seed, **overrides)
-    seconds = time.perf_counter() - t0
+    # The certified column: the lower Clopper-Pearson bound on P(φ within H) from the
+    # checker (the spec's runs and confidence, the checker's own seed stream).
+    ev = train_and_evaluate(
+        spec, algo=algo, seed=seed, check=True, check_seed=seed, fresh_runs=runs, **overrides
+    )
+    out, fresh, seconds = ev.outcome, ev.fresh, ev.seconds
+    assert fresh is not None and ev.certificate is not None
     s = out.summary
-    fresh = rollout(out.product, out.policy.act, runs, int(s["horizon"]), stream(seed, "fresh"))
-    checker = _checker()
-    # The certified column: the lower Clopper-Pearson bound on P(φ within H) from
-    # `ltlsynth check` (the spec's runs and confidence, the checker's own seed stream).
-    certified = None if checker is None else float(checker(out.policy, seed=seed).lower)
+    certified = float(ev.certificate.lower)
     curve = [
         (int(h.get("env_steps", 0)), float(h.get("success_rate", 0.0)))
         for h in out.policy.history
@@ -163,7 +154,7 @@ def _table(rows: list[dict[str, Any]], exp: str) -> list[str]:
             f"{min(rs, key=lambda r: (r['success'], r['seed']))['seed']}) "
             f"| {_mean_sd([r['seconds'] for r in rs], '.2f')} "
             f"| {_mean_sd([r['iterations'] for r in rs], '.1f')} "
-            f"| {_mean_sd(cert, '.3f') if cert else 'n/a (checker not landed)'} "
+            f"| {_mean_sd(cert, '.3f')} "
             f"| {_paper_cell(p[0], '.0f')}, {_paper_cell(p[1], '.4f')}, "
             f"{_paper_cell(None if p[2] is None else 100 * p[2], '.0f')} %, "
             f"{_paper_cell(p[3], '.2f')}, {_paper_cell(p[4], '.0f')} |"
@@ -217,11 +208,6 @@ def math_nan() -> float:
 
 
 def _machine() -> dict[str, str]:
-    import numpy as np
-    import torch
-
-    import ltlsynth
-
     try:
         load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
     except OSError:
@@ -257,12 +243,7 @@ def markdown(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
         f"wall time {meta['wall']:.0f} s.",
         f"- Versions: {meta['versions']}.",
         f"- Command: `{meta['command']}`; date {meta['date']}.",
-        "- Certified lower bound: "
-        + (
-            "from `ltlsynth.check.check_policy`."
-            if meta["checker"]
-            else "n/a — the checker (`ltlsynth.check.check_policy`) has not landed on main yet."
-        ),
+        "- Certified lower bound: from `ltlsynth.check.check_policy`.",
         "- Training times on a shared machine are inflated by its load; the sample counts "
         "do not depend on it.",
         "",
@@ -362,7 +343,12 @@ def bench() -> None:
 @bench.command()
 @click.option("--seeds", type=click.IntRange(min=1), default=None, help="Seeds (default 20).")
 @click.option("--first-seed", type=click.IntRange(min=0), default=0, show_default=True)
-@click.option("--quick", is_flag=True, help="Two seeds: a check that it all runs (~2 min).")
+@click.option(
+    "--quick",
+    is_flag=True,
+    help="Two seeds of every method: a check that it all runs (several minutes on two "
+    "cores; the progress bar shows the rate and the time left).",
+)
 @click.option("--runs", type=click.IntRange(min=1), default=100, show_default=True)
 @executor_options
 @click.option(
@@ -407,7 +393,6 @@ def table1(
     jobs = _jobs(seed_list, [only] if only else list(EXPERIMENTS), chosen)
     rows: list[dict[str, Any]] = []
     t0 = time.perf_counter()
-    checker = _checker()
     if workers is None and not use_ray and ray_address is None:
         workers = 2  # a process pool of two: this command's default on a 2-core machine
     work = [
@@ -417,7 +402,7 @@ def table1(
     failures: list[str] = []
     with (
         executor_from(workers, use_ray, ray_address) as executor,
-        click.progressbar(length=len(work), label="table1", file=sys.stderr) as bar,
+        ProgressBar("table1", total=len(work), unit="jobs") as bar,
     ):
         for done in executor.run(work):
             if done.ok:
@@ -425,7 +410,7 @@ def table1(
             else:
                 assert done.error is not None
                 failures.append(f"{done.job.describe()}: {done.error.one_line()}")
-            bar.update(1)
+            bar.advance()
     for line in failures:  # reported with their inputs; the other jobs went on
         click.echo(f"ltlsynth: error: job failed: {line}", err=True)
     if not rows:
@@ -438,7 +423,6 @@ def table1(
         "wall": time.perf_counter() - t0,
         "command": "ltlsynth bench table1 " + " ".join(sys.argv[3:] if len(sys.argv) > 3 else []),
         "date": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
-        "checker": checker is not None,
         **_machine(),
     }
     md = markdown(rows, meta)

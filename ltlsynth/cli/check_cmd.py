@@ -21,7 +21,12 @@ from typing import Any
 
 import click
 
+from ltlsynth.check.certificate import Certificate
+from ltlsynth.check.run import check_policy
 from ltlsynth.cli import trust_env_option
+from ltlsynth.errors import CheckError
+from ltlsynth.progress import ProgressBar
+from ltlsynth.report.render import write_report
 from ltlsynth.scale.options import executor_from, executor_options
 
 __all__ = ["EXIT_FAIL", "EXIT_INCONCLUSIVE", "check", "exit_code", "report"]
@@ -35,40 +40,6 @@ _FROM_SPEC = "the spec's"
 def exit_code(judgement: str | None) -> int:
     """The exit status of a judgement (module docstring)."""
     return {"FAIL": EXIT_FAIL, "INCONCLUSIVE": EXIT_INCONCLUSIVE}.get(judgement or "", 0)
-
-
-class _Progress:
-    """A progress bar on stderr (rich), only when stderr is a terminal."""
-
-    def __init__(self, enabled: bool) -> None:
-        self.enabled = enabled and sys.stderr.isatty()
-        self._bar: Any = None
-        self._task: Any = None
-
-    def __enter__(self) -> _Progress:
-        if self.enabled:
-            from rich.console import Console
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
-
-            self._bar = Progress(
-                "checking",
-                BarColumn(),
-                MofNCompleteColumn(),
-                TimeElapsedColumn(),
-                console=Console(stderr=True),
-                transient=True,
-            )
-            self._bar.__enter__()
-            self._task = self._bar.add_task("runs", total=None)
-        return self
-
-    def __call__(self, done: int, total: int | None) -> None:
-        if self._bar is not None:
-            self._bar.update(self._task, completed=done, total=total)
-
-    def __exit__(self, *exc: object) -> None:
-        if self._bar is not None:
-            self._bar.__exit__(None, None, None)
 
 
 def print_certificate(cert: Any, out_dir: Path | None) -> None:
@@ -207,9 +178,6 @@ def check(
 
     Exit status: 0 PASS or no threshold, 3 FAIL, 4 INCONCLUSIVE, 2 bad input.
     """
-    from ltlsynth.check.run import check_policy
-    from ltlsynth.errors import CheckError
-
     if runs is not None and epsilon is not None:
         raise CheckError("--runs and --epsilon are alternatives: give one of them")
     if cell_samples is not None and cell is None:
@@ -217,7 +185,7 @@ def check(
     extra: dict[str, Any] = {} if cell_samples is None else {"abstraction_samples": cell_samples}
     with (
         executor_from(workers, use_ray, ray_address) as executor,
-        _Progress(not quiet and not as_json) as progress,
+        ProgressBar("check", unit="runs", enabled=not quiet and not as_json) as progress,
     ):
         cert = check_policy(
             policy,
@@ -236,8 +204,6 @@ def check(
         )
     out_dir = None
     if output is not None:
-        from ltlsynth.report.render import write_report
-
         out_dir = Path(output)
         write_report(cert, out_dir)
     if as_json:
@@ -259,9 +225,6 @@ def check(
 @click.option("--json", "as_json", is_flag=True, help="Print the certificate's headline as JSON.")
 def report(certificate: str, output: str, as_json: bool) -> None:
     """Render CERTIFICATE (the certificate.json of ltlsynth check) into a report again."""
-    from ltlsynth.check.certificate import Certificate
-    from ltlsynth.report.render import write_report
-
     cert = Certificate.load(certificate)
     write_report(cert, output)
     if as_json:

@@ -11,8 +11,10 @@ import sys
 
 import click
 
+from ltlsynth import crosscheck as cc
 from ltlsynth.cli import limit_options
 from ltlsynth.errors import ToolError
+from ltlsynth.ltl.parser import parse, parse_file
 
 
 @click.command("crosscheck", context_settings={"show_default": True})
@@ -116,9 +118,6 @@ def crosscheck(
     Checks: P_i*N_j empty for all tools i, j; agreement with ltlsynth's semantics on random
     lasso words; ltlcross's cross-comparison and consistency checks on random state spaces.
     """
-    from ltlsynth import crosscheck as cc
-    from ltlsynth.ltl.parser import parse, parse_file
-
     if not tools:
         raise click.UsageError("give at least one --tool")
     if not files and not texts:

@@ -7,6 +7,8 @@ from pathlib import Path
 import click
 
 from ltlsynth.cli import trust_env_option
+from ltlsynth.envs.plot import draw_env, summary
+from ltlsynth.envs.registry import list_envs, load_env
 
 __all__ = ["env"]
 
@@ -28,9 +30,6 @@ def env() -> None:
 @trust_env_option
 def show(ref: str, output: Path | None, title: str | None) -> None:
     """Describe environment REF (a registry name or a MAP.toml file), or draw it with -o."""
-    from ltlsynth.envs.plot import draw_env, summary
-    from ltlsynth.envs.registry import load_env
-
     environment = load_env(ref)
     if output is None:
         click.echo(summary(environment))
@@ -42,8 +41,6 @@ def show(ref: str, output: Path | None, title: str | None) -> None:
 @env.command("list")
 def list_() -> None:
     """List the environments: bundled, and those installed packages declare (entry points)."""
-    from ltlsynth.envs.registry import list_envs
-
     infos = list_envs()
     width = max(len(i.name) for i in infos)
     for info in infos:

@@ -7,14 +7,17 @@ from collections.abc import Callable
 
 import click
 
+from ltlsynth.ltl import printer
 from ltlsynth.ltl.formula import Formula
+from ltlsynth.ltl.parser import iter_lines, parse, read_formula_file
+from ltlsynth.ltl.rewrite import classify as classify_formula
+from ltlsynth.ltl.rewrite import nnf as nnf_formula
+from ltlsynth.ltl.rewrite import simplify as simplify_formula
 
 _PRINTERS = ("spot", "spin", "latex", "unicode", "lbt")
 
 
 def _printer(name: str) -> Callable[[Formula], str]:
-    from ltlsynth.ltl import printer
-
     return {
         "spot": printer.to_spot,
         "spin": printer.to_spin,
@@ -47,7 +50,8 @@ def _printer(name: str) -> Callable[[Formula], str]:
 @click.option(
     "--classify",
     is_flag=True,
-    help="Append the hierarchy class and the syntactic fragments (tab-separated).",
+    help="Append 'class: ' the hierarchy class and 'properties: ' the syntactic fragments "
+    "(tab-separated, each named).",
 )
 def ltl(
     formulas: tuple[str, ...],
@@ -63,8 +67,6 @@ def ltl(
     Every input is parsed before anything is printed, so a syntax error prints nothing but
     the error (file:line:column and a caret) and exits with status 2.
     """
-    from ltlsynth.ltl.parser import iter_lines, parse, read_formula_file
-
     if not formulas and not files:
         raise click.UsageError("give at least one FORMULA or -F FILE")
     parsed: list[Formula] = [parse(text) for text in formulas]
@@ -79,19 +81,13 @@ def ltl(
     lines = []
     for f in parsed:
         if simplify:
-            from ltlsynth.ltl.rewrite import simplify as simplify_formula
-
             f = simplify_formula(f)
         if nnf:
-            from ltlsynth.ltl.rewrite import nnf as nnf_formula
-
             f = nnf_formula(f)
         line = show(f)
         if classify:
-            from ltlsynth.ltl.rewrite import classify as classify_formula
-
             c = classify_formula(f)
-            line = f"{line}\t{c.hierarchy}\t{str(c) or '-'}"
+            line = f"{line}\tclass: {c.hierarchy}\tproperties: {str(c) or '-'}"
         lines.append(line)
     for line in lines:
         click.echo(line)

@@ -6,18 +6,20 @@ from pathlib import Path
 from typing import Any
 
 import click
+import numpy as np
 
-from ltlsynth.errors import PolicyError
+from ltlsynth import plotting
+from ltlsynth.envs.plot import figure_path, save_figure
+from ltlsynth.envs.registry import load_env
+from ltlsynth.errors import LtlsynthError, PolicyError
+from ltlsynth.product import Product
+from ltlsynth.spec import parse_spec
 
 __all__ = ["plot"]
 
 
 def _product_of(policy: Any) -> Any:
     """Rebuild the policy's product: its spec's environment (regions included), its automaton."""
-    from ltlsynth.envs.registry import load_env
-    from ltlsynth.product import Product
-    from ltlsynth.spec import parse_spec
-
     if policy.spec_text:
         base = str(Path(policy.spec_path).resolve().parent) if policy.spec_path else None
         spec = parse_spec(policy.spec_text, source=policy.spec_path or "<policy>", base_dir=base)
@@ -67,10 +69,6 @@ def plot(
 
     See docs/reading-the-output.md for what the curves mean.
     """
-    import numpy as np
-
-    from ltlsynth import plotting
-    from ltlsynth.envs.plot import figure_path, save_figure
     from ltlsynth.policyfile import load_policy
 
     policy = load_policy(policy_file)
@@ -105,9 +103,6 @@ def plot(
 
 def _formula_line(policy: Any) -> str:
     """The spec's formula as one line, else the automaton's name."""
-    from ltlsynth.errors import LtlsynthError
-    from ltlsynth.spec import parse_spec
-
     if policy.spec_text:
         try:
             return str(parse_spec(policy.spec_text, source="<policy>", resolve=False).formula)

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import click
 
+from ltlsynth.data import bundled_spec, spec_names
+from ltlsynth.spec import parse_spec
+
 __all__ = ["specs"]
 
 
@@ -15,9 +18,6 @@ def specs(name: str | None) -> None:
     A bundled spec runs by its name from any folder (``ltlsynth run mars_exp1``); to change
     one, save its text (``ltlsynth specs mars_exp1 > my.ltl``) and run the copy.
     """
-    from ltlsynth.data import bundled_spec, spec_names
-    from ltlsynth.spec import parse_spec
-
     if name is not None:
         click.echo(bundled_spec(name).read_text(encoding="utf-8"), nl=False)
         return

@@ -1,7 +1,7 @@
 """``ltlsynth sweep SPEC...``: a grid of syntheses (and checks) on one machine or on Ray.
 
 The grid is SPEC × ``--seeds`` × ``--algo`` × every combination of the ``--set`` values
-(:mod:`ltlsynth.scale.sweep`); each job trains one policy (and with ``--check`` certifies
+(:mod:`ltlsynth.sweep`); each job trains one policy (and with ``--check`` certifies
 it).  Results go to ``-o DIR``: ``jobs/KEY.json`` per finished job (written atomically;
 a sweep run again skips them, so a killed sweep resumes), ``policies/``, and the table as
 ``table.md``, ``table.csv``, ``table.json`` with a plot ``sweep.png``; the Markdown table
@@ -16,7 +16,17 @@ from typing import Any
 
 import click
 
+from ltlsynth.progress import ProgressBar
 from ltlsynth.scale.options import executor_from, executor_options
+from ltlsynth.sweep import (
+    Grid,
+    SweepError,
+    markdown_table,
+    parse_seeds,
+    parse_settings,
+    run_sweep,
+    write_tables,
+)
 
 __all__ = ["sweep"]
 
@@ -79,16 +89,6 @@ def sweep(
     ray_address: str | None,
 ) -> None:
     """Train (and check) a grid of policies: SPEC... × seeds × algorithms × settings."""
-    from ltlsynth.scale.sweep import (
-        Grid,
-        SweepError,
-        markdown_table,
-        parse_seeds,
-        parse_settings,
-        run_sweep,
-        write_tables,
-    )
-
     if runs is not None and not do_check:
         raise SweepError("--runs is the number of runs of each check: give --check too")
     grid = Grid(
@@ -101,13 +101,16 @@ def sweep(
     )
     n = len(grid.inputs())  # every bad input is reported before anything starts
 
+    bar = ProgressBar("sweep", total=n, unit="jobs", enabled=not quiet)
+
     def progress(done: int, total: int | None, out: Any) -> None:
+        bar.update(done, total)
         if quiet:
             return
         what = "done" if out.ok else f"FAILED: {out.error.one_line()}"
-        click.echo(f"[{done}/{total}] {out.job.describe()} {what} ({out.seconds:.1f} s)", err=True)
+        bar.line(f"[{done}/{total}] {out.job.describe()} {what} ({out.seconds:.1f} s)")
 
-    with executor_from(workers, use_ray, ray_address) as executor:
+    with executor_from(workers, use_ray, ray_address) as executor, bar:
         rep = run_sweep(grid, output, executor, progress=progress)
     write_tables(rep.records, output)
     click.echo(markdown_table(rep.records), nl=False)

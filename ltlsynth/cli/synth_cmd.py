@@ -15,15 +15,24 @@ the spec's runs, horizon, confidence and threshold), then report.
 from __future__ import annotations
 
 import json
+import os
+import shlex
 import sys
+import tempfile
 from pathlib import Path
 from typing import Any
 
 import click
 
 from ltlsynth.cli import limit_options, trust_env_option
+from ltlsynth.cli.check_cmd import exit_code, print_certificate
+from ltlsynth.config import progress_epilog
 from ltlsynth.errors import PolicyError, SpecError
-from ltlsynth.pipeline import ALGORITHMS, SynthOutcome, failure, synthesise
+from ltlsynth.pipeline import ALGORITHMS, Evaluation, SynthOutcome, failure, train_and_evaluate
+from ltlsynth.policyfile import read_torch_dict
+from ltlsynth.progress import ProgressBar
+from ltlsynth.report.render import write_report
+from ltlsynth.spec import Spec, find_spec_file, load_spec
 
 __all__ = ["run", "synth"]
 
@@ -134,14 +143,17 @@ def _run_synth(
     resume: str | None,
     quiet: bool,
     algo: str = "lcnfq",
-) -> SynthOutcome:
-    from ltlsynth.spec import find_spec_file
-
-    spec = find_spec_file(spec)  # a file, or the name of a bundled spec (ltlsynth specs)
+    check: bool = False,
+    runs: int | None = None,
+) -> tuple[Spec, Evaluation]:
+    """Parse SPEC once, train on it and (with ``check``) check the policy in memory."""
+    spec_file = find_spec_file(spec)  # a file, or the name of a bundled spec (ltlsynth specs)
     if output is None and resume is not None:
         output = _checkpoint_output(resume)  # the name the interrupted run was writing
-    out = Path(output) if output else Path(Path(spec).stem + ".policy.pt")
+    out = Path(output) if output else Path(Path(spec_file).stem + ".policy.pt")
     check_writable(out)  # before any work: a bad -o must not cost a training run
+    parsed = load_spec(spec_file)
+    common: dict[str, Any] = {"seed": seed, "check": check, "check_runs": runs, "check_seed": seed}
     if algo != "lcnfq":
         lcnfq_only = {"--cycles": cycles, "--episodes": episodes, "--hidden": hidden}
         lcnfq_only.update({"--epochs": epochs})
@@ -150,29 +162,39 @@ def _run_synth(
             given.append("--samples")
         if given:
             raise SpecError(f"{', '.join(given)}: LCNFQ options, not for --algo {algo}")
-        if algo == "vq":
-            return synthesise(spec, out, algo=algo, seed=seed, max_samples=samples)
-        return synthesise(spec, out, algo=algo, seed=seed)
+        extra = {"max_samples": samples} if algo == "vq" else {}
+        return parsed, train_and_evaluate(parsed, out, algo=algo, **common, **extra)
+
+    bar = ProgressBar("synth", unit="cycles", enabled=not quiet)
 
     def progress(trainer: Any, rec: Any) -> None:
-        click.echo(_progress_line(rec, trainer.config), err=True)
+        bar.update(rec.cycle + 1, trainer.config.cycles)
+        bar.line(_progress_line(rec, trainer.config))
+
+    def check_progress(done: int, total: int | None) -> None:
+        if bar.label != "check":
+            bar.stage("check", "runs", total)
+        bar.update(done, total)
 
     try:
-        return synthesise(
-            spec,
-            out,
-            resume=resume,
-            on_cycle=None if quiet else progress,
-            seed=seed,
-            cycles=cycles,
-            episodes=episodes,
-            max_samples=samples,
-            hidden=hidden,
-            epochs=epochs,
-            device=device,
-        )
+        with bar:
+            return parsed, train_and_evaluate(
+                parsed,
+                out,
+                resume=resume,
+                on_cycle=None if quiet else progress,
+                progress=check_progress,
+                checkpoint=True,
+                cycles=cycles,
+                episodes=episodes,
+                max_samples=samples,
+                hidden=hidden,
+                epochs=epochs,
+                device=device,
+                **common,
+            )
     except KeyboardInterrupt:
-        _interrupted(spec, Path(resume) if resume else Path(str(out) + ".ckpt"))
+        _interrupted(spec_file, Path(resume) if resume else Path(str(out) + ".ckpt"))
         raise  # not reached: _interrupted exits
 
 
@@ -182,16 +204,12 @@ EXIT_INTERRUPTED = 130
 
 def _checkpoint_output(resume: str) -> str | None:
     """The policy file name stored in the checkpoint ``resume`` (None when it has none)."""
-    from ltlsynth.policyfile import read_torch_dict
-
     name = read_torch_dict(resume).get("output")
     return name if isinstance(name, str) and name else None
 
 
 def _interrupted(spec: str, ckpt: Path) -> None:
     """Say where the checkpoint is and the exact command that resumes it; exit 130."""
-    import shlex
-
     cmd = click.get_current_context().info_name or "synth"
     if ckpt.is_file():
         click.echo(
@@ -210,9 +228,6 @@ def check_writable(path: Path) -> None:
     A temporary file is created and removed in the folder (its nearest existing ancestor,
     since the writer creates missing folders), which is what the atomic writer will do.
     """
-    import os
-    import tempfile
-
     if path.is_dir():
         raise PolicyError(f"{path}: is a folder; give a file name with -o")
     folder = path.parent if str(path.parent) else Path(".")
@@ -245,7 +260,7 @@ def _print_summary(summary: dict[str, Any], as_json: bool) -> None:
     v = summary.get("value_s0")
     s = summary.get("success_rate")
     click.echo(
-        f"best policy (iteration {summary['best_cycle'] + 1}"
+        f"best policy (iteration {summary['best_cycle']}"
         f"{', corrected choice' if summary.get('choice') == 'corrected' else ''}): U(s0) = "
         f"{'n/a' if v is None else format(v, '.4f')}, greedy success "
         f"{'n/a' if s is None else format(s, '.1%')} on {summary['test_runs']} test runs of "
@@ -266,22 +281,7 @@ def _judge(outcome: SynthOutcome, threshold: float | None, allow_fail: bool) -> 
 
 
 #: What the progress lines and the summary say (docs/reading-the-output.md), for --help.
-PROGRESS_EPILOG = (
-    "Progress lines (stderr), one per LCNFQ cycle: 'samples' is the experience collected so "
-    "far and 'env steps' all environment interaction, test runs included; 'U(s0)' is the "
-    "nets' estimate of the expected discounted reward from the start (1 per accepting-frontier "
-    "hit, discounted by the spec's discount), so it lies between 0 and 1/(1-discount) (10 at "
-    "0.9) and is not a probability; 'greedy success' is the share of the cycle's fresh test "
-    "runs (20, and 100 confirmation runs when all 20 succeed) in which the greedy policy hit "
-    "the accepting frontier and stayed alive; when one of the 20 fails, the corrected choice "
-    "(the nets' values plus their mean residual on the experience, per cell) is tried on the "
-    "same runs, and '(corrected choice)' marks a cycle where it did better. The kept "
-    "policy is the cycle with the best Wilson lower bound of that success; when training "
-    "stops and it succeeded in every run, it is examined on 100 more fresh runs first (the "
-    "next best when one fails). That is a figure on few runs: the check of "
-    "'ltlsynth run' / 'ltlsynth check' (fresh runs, bounds) is the one to trust. See "
-    "docs/reading-the-output.md."
-)
+PROGRESS_EPILOG = progress_epilog()
 
 
 @click.command(context_settings={"show_default": True}, epilog=PROGRESS_EPILOG)
@@ -293,11 +293,9 @@ def synth(as_json: bool, allow_fail: bool, **kw: Any) -> None:
     misses the spec's threshold, or without one, when no test run succeeded; --allow-fail
     exits 0 then.
     """
-    from ltlsynth.spec import find_spec_file, load_spec
-
-    outcome = _run_synth(**kw)
-    _print_summary(outcome.summary, as_json)
-    _judge(outcome, load_spec(find_spec_file(kw["spec"])).options.threshold, allow_fail)
+    spec, ev = _run_synth(**kw)
+    _print_summary(ev.outcome.summary, as_json)
+    _judge(ev.outcome, spec.options.threshold, allow_fail)
 
 
 @click.command(context_settings={"show_default": True}, epilog=PROGRESS_EPILOG)
@@ -316,22 +314,17 @@ def run(as_json: bool, allow_fail: bool, runs: int | None, **kw: Any) -> None:
     failed (a warning names why; ``--allow-fail`` goes on) or the check FAILs against the
     spec's threshold, 4 when the check is INCONCLUSIVE, 2 for bad input, else 0.
     """
-    from ltlsynth.check.run import check_policy
-    from ltlsynth.cli.check_cmd import exit_code, print_certificate
-    from ltlsynth.report.render import write_report
-    from ltlsynth.spec import find_spec_file, load_spec
-
-    spec_file = find_spec_file(kw["spec"])  # a file, or the name of a bundled spec
-    outcome = _run_synth(**kw)
+    spec, ev = _run_synth(**kw, check=True, runs=runs)
+    outcome, cert = ev.outcome, ev.certificate
+    assert cert is not None
     policy_path = Path(outcome.summary["policy"])
-    cert = check_policy(policy_path, runs=runs, seed=kw["seed"])
-    out_dir = policy_path.parent / (Path(spec_file).stem + ".report")
-    write_report(cert, out_dir)
+    out_dir = policy_path.parent / (Path(find_spec_file(kw["spec"])).stem + ".report")
+    write_report(cert, out_dir, env=outcome.product.env)
     if as_json:
         report = {**outcome.summary, "check": cert.summary(), "report": str(out_dir)}
         click.echo(json.dumps(report, sort_keys=True))
     else:
         _print_summary(outcome.summary, False)
         print_certificate(cert, out_dir)
-    _judge(outcome, load_spec(spec_file).options.threshold, allow_fail)
+    _judge(outcome, spec.options.threshold, allow_fail)
     sys.exit(exit_code(cert.judgement))

@@ -10,7 +10,13 @@ from typing import TYPE_CHECKING, Any
 
 import click
 
+from ltlsynth.automata import guards as G
+from ltlsynth.automata.dot import picture, to_dot, write_atomic
+from ltlsynth.automata.hoa import write_hoa_many
+from ltlsynth.automata.translate import translate as translate_formula
 from ltlsynth.cli import limit_options
+from ltlsynth.errors import ParseError
+from ltlsynth.ltl.parser import iter_lines, parse, read_formula_file
 
 if TYPE_CHECKING:
     from ltlsynth.automata.automaton import Automaton
@@ -22,8 +28,6 @@ _STATS_HEADER = "states\tedges\tjumps\tsets\tdeterministic\tlimit_deterministic\
 
 def automaton_json(a: Automaton, formula: Formula | None = None) -> dict[str, Any]:
     """A JSON-ready description of ``a``: states, edges (guards in Spot syntax), marks, jumps."""
-    from ltlsynth.automata import guards as G
-
     return {
         "formula": None if formula is None else str(formula),
         "name": a.name,
@@ -119,9 +123,6 @@ def translate(
     file:line:column, or a formula past --max-states) prints one line, exits with status 2,
     and leaves no partial output file.
     """
-    from ltlsynth.automata.translate import translate as translate_formula
-    from ltlsynth.ltl.parser import iter_lines, parse, read_formula_file
-
     if (formula is None) == (file_ is None):
         raise click.UsageError("give either a FORMULA or -F FILE (exactly one)")
     if fmt in ("svg", "png") and output is None:
@@ -137,8 +138,6 @@ def translate(
         else:
             text, source = read_formula_file(file_), file_
         if text.lstrip().startswith("HOA:"):
-            from ltlsynth.errors import ParseError
-
             hint = "ltlsynth autfilt" + ("" if file_ == "-" else f" {file_}")
             raise ParseError(
                 f"this is an automaton in HOA format, not a formula file: use '{hint}'",
@@ -166,8 +165,6 @@ def translate(
 
     to_stdout = output is None or output == "-"
     if fmt in ("svg", "png"):
-        from ltlsynth.automata.dot import picture
-
         f, aut, _ = results[0]
         data = picture(
             aut,
@@ -183,7 +180,6 @@ def translate(
         stream.write(data)
         stream.flush()
         return
-    from ltlsynth.automata.dot import write_atomic
 
     assert output is not None
     write_atomic(Path(output), data)
@@ -194,12 +190,8 @@ def _text(
     results: list[tuple[Formula, Automaton, float]], fmt: str, many: bool, simplified: bool = True
 ) -> str:
     if fmt == "hoa":
-        from ltlsynth.automata.hoa import write_hoa_many
-
         return write_hoa_many(a for _, a, _ in results)
     if fmt == "dot":
-        from ltlsynth.automata.dot import to_dot
-
         how = "simplified" if simplified else "as translated"
         return "".join(
             to_dot(a, formula=str(f), translated=a.name, translated_as=how) for f, a, _ in results

@@ -30,6 +30,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ltlsynth.automata.automaton import Automaton
+from ltlsynth.automata.compare import find_counterexample
+from ltlsynth.automata.language import product
 from ltlsynth.crosscheck.grind import grind
 from ltlsynth.crosscheck.statespace import (
     _kripke_product,
@@ -52,6 +54,7 @@ from ltlsynth.ltl.formula import (
     Formula,
     Not,
 )
+from ltlsynth.ltl.semantics import holds
 
 
 # ===================================================================== checking
@@ -115,8 +118,6 @@ class CrosscheckResult:
 
 
 def _holds(f: Formula, word: Lasso) -> bool:
-    from ltlsynth.ltl.semantics import holds
-
     return bool(holds(f, list(word[0]), list(word[1])))
 
 
@@ -184,7 +185,6 @@ def check_formula(
                 row_of[key].failures += 1
 
     # 1. intersection checks
-    from ltlsynth.automata.language import product
 
     for i in names:
         for j in names:
@@ -240,8 +240,6 @@ def check_formula(
     # 2b. pairwise language comparison (ltlcross's complement checks): exact when one side
     # is deterministic, else a subset-construction search; words are verified with holds.
     if compare:
-        from ltlsynth.automata.compare import find_counterexample
-
         for pol in ("P", "N"):
             present = [t for t in names if (pol, t) in auts]
             for x, i in enumerate(present):

@@ -5,11 +5,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ltlsynth.automata.automaton import Automaton
+from ltlsynth.automata.hoa import read_hoa, write_hoa
 from ltlsynth.crosscheck.words import Lasso, Letter
 from ltlsynth.errors import ToolError
 from ltlsynth.ltl.formula import (
     Formula,
 )
+from ltlsynth.ltl.printer import to_spot
 
 #: The built-in Spot tool's kinds and the options of ``spot.translate`` they stand for.
 SPOT_KINDS: dict[str, tuple[str, ...]] = {"tgba": ("TGBA", "small"), "ba": ("BA", "small")}
@@ -27,9 +29,6 @@ def _import_spot() -> object:
 
 def spot_translate(f: Formula, kind: str = "tgba") -> Automaton:
     """Translate ``f`` with Spot (``kind`` in :data:`SPOT_KINDS`) and read it back from HOA."""
-    from ltlsynth.automata.hoa import read_hoa
-    from ltlsynth.ltl.printer import to_spot
-
     spot = _import_spot()
     a = spot.translate(spot.formula(to_spot(f)), *SPOT_KINDS[kind])  # type: ignore[attr-defined]
     return read_hoa(a.to_str("hoa"), source="spot")
@@ -54,7 +53,7 @@ class SpotComparison:
 
 def _spot_word(word: object, aut: object, spot: object) -> Lasso:
     """A Spot ``twa_word`` as a lasso of letters (each letter a full valuation of the APs)."""
-    import buddy  # ships with Spot's bindings
+    import buddy  # Spot's BDD library, with the optional spot bindings
 
     aps = buddy.bddtrue
     for ap in aut.ap():  # type: ignore[attr-defined]
@@ -79,9 +78,6 @@ def compare_with_spot(a: Automaton, f: Formula) -> SpotComparison:
     NCSB) when Spot finds it semi-deterministic — every product-ready LDBA is — and
     ``spot.complement`` (determinisation) otherwise.  Raises :class:`ToolError` without Spot.
     """
-    from ltlsynth.automata.hoa import write_hoa
-    from ltlsynth.ltl.printer import to_spot
-
     spot = _import_spot()
     sa = spot.automaton(write_hoa(a))  # type: ignore[attr-defined]
     sf = spot.formula(to_spot(f))  # type: ignore[attr-defined]
@@ -106,8 +102,6 @@ def spot_difference(x: Automaton, y: Automaton) -> Lasso | None:
     Both automata cross over as HOA; the complement is as in :func:`compare_with_spot`.
     Raises :class:`ToolError` without Spot.
     """
-    from ltlsynth.automata.hoa import write_hoa
-
     spot = _import_spot()
     sx = spot.automaton(write_hoa(x))  # type: ignore[attr-defined]
     sy = spot.automaton(write_hoa(y))  # type: ignore[attr-defined]

@@ -9,7 +9,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ltlsynth.automata import guards as G
-from ltlsynth.automata.automaton import Automaton
+from ltlsynth.automata.automaton import Automaton, Edge
+from ltlsynth.automata.language import product
 from ltlsynth.crosscheck.words import Lasso, Letter, _can_accept, _Graph, shortest_accepting_lasso
 
 
@@ -118,8 +119,6 @@ def _path_lasso(space: StateSpace, s: int) -> Lasso:
 def _lasso_from(a: Automaton, space: StateSpace, s: int) -> Lasso | None:
     """A word spelt by a path of ``space`` from ``s`` and accepted by ``a``."""
     # The space as an automaton started in s: its product's accepted lassos are such words.
-    from ltlsynth.automata.automaton import Edge
-    from ltlsynth.automata.language import product
 
     lifted_aps = tuple(dict.fromkeys(space.aps + a.aps))
     ss_aut_edges = []

@@ -18,9 +18,14 @@ from collections.abc import Callable
 from contextlib import suppress
 from dataclasses import dataclass, field
 
+from ltlsynth.automata import hoa
 from ltlsynth.automata.automaton import Automaton
+from ltlsynth.automata.lbt import looks_like_lbtt, read_lbtt
+from ltlsynth.automata.neverclaim import looks_like_never_claim, read_never_claim
+from ltlsynth.automata.translate import translate
 from ltlsynth.crosscheck.spot import SPOT_KINDS, _import_spot, spot_translate
 from ltlsynth.errors import LtlsynthError, ParseError, ToolError
+from ltlsynth.ltl import printer
 from ltlsynth.ltl.formula import (
     FALSE,
     TRUE,
@@ -51,13 +56,8 @@ def read_automaton(text: str, source: str = "<output>") -> Automaton:
     The format is recognised from the first token: ``HOA:``, ``never``, or LBTT's two-number
     header.  Raises :class:`ParseError` for anything else.
     """
-    from ltlsynth.automata.lbt import looks_like_lbtt, read_lbtt
-    from ltlsynth.automata.neverclaim import looks_like_never_claim, read_never_claim
-
     body = text.lstrip()
     if body.startswith("HOA:"):
-        from ltlsynth.automata import hoa
-
         return hoa.read_hoa(text, source=source)
     if looks_like_never_claim(body):
         return read_never_claim(text, source)
@@ -202,7 +202,10 @@ class Tool:
         if not command:
             raise ToolError(f"tool {spec!r} has no command")
         if command.startswith("ltlsynth:"):
-            return Tool.builtin(command.split(":", 1)[1], name or command)
+            return Tool.builtin(command.split(":", 1)[1], name=name or command)
+        own = _own_translate(command)
+        if own is not None:  # ``ltlsynth translate %f``: the same translation, in-process
+            return Tool.builtin(*own, name=name or spec)
         if command == "spot" or command.startswith("spot:"):
             kind = command.split(":", 1)[1] if ":" in command else "tgba"
             return Tool.spot(kind, name or command)
@@ -212,17 +215,16 @@ class Tool:
         return Tool(name or spec, command)
 
     @staticmethod
-    def builtin(kind: str, name: str | None = None) -> Tool:
+    def builtin(kind: str, acceptance: str = "transition", name: str | None = None) -> Tool:
         """ltlsynth's own translation of ``kind`` (``ldba``, ``tgba``, ``nba``), in-process."""
         if kind not in ("ldba", "tgba", "nba"):
             raise ToolError(f"unknown built-in tool ltlsynth:{kind} (use ldba, tgba or nba)")
 
         def run(f: Formula) -> Automaton:
-            from ltlsynth.automata.translate import translate
+            return translate(f, kind=kind, acceptance=acceptance)  # type: ignore[arg-type]
 
-            return translate(f, kind=kind)  # type: ignore[arg-type]
-
-        return Tool(name or f"ltlsynth:{kind}", f"ltlsynth:{kind}", run)
+        suffix = "" if acceptance == "transition" else f" --acc {acceptance}"
+        return Tool(name or f"ltlsynth:{kind}", f"ltlsynth:{kind}{suffix}", run)
 
     @staticmethod
     def spot(kind: str = "tgba", name: str | None = None) -> Tool:
@@ -248,6 +250,39 @@ class Tool:
         return Tool(name, "", function)
 
 
+#: ``ltlsynth translate`` options a tool command may carry and still run in-process.
+_OWN_OPTIONS = {"--type": ("ldba", "tgba", "nba"), "--acc": ("transition", "state")}
+
+
+def _own_translate(command: str) -> tuple[str, str] | None:
+    """``(kind, acceptance)`` when ``command`` is ``ltlsynth translate %f [--type K]
+    [--acc A] [--format hoa] [>%O]``, which prints the automaton that ``translate`` returns
+    (HOA round-trips it exactly), so it runs in-process instead of as a process per formula
+    (ltlcross users call translators thousands of times); else None."""
+    try:
+        words = shlex.split(command)
+    except ValueError:
+        return None
+    if words[:2] != ["ltlsynth", "translate"] or "%f" not in words[2:]:
+        return None
+    rest = [w for w in words[2:] if w not in ("%f", ">%O")]
+    got = {"--type": "ldba", "--acc": "transition", "--format": "hoa"}
+    while rest:
+        opt, *val = rest[0].split("=", 1)
+        if opt not in got:
+            return None
+        if val:
+            value, rest = val[0], rest[1:]
+        elif len(rest) >= 2:
+            value, rest = rest[1], rest[2:]
+        else:
+            return None
+        got[opt] = value
+    if got["--format"] != "hoa" or any(got[o] not in v for o, v in _OWN_OPTIONS.items()):
+        return None
+    return got["--type"], got["--acc"]
+
+
 def expand_command(command: str, f: Formula, tmpdir: str) -> tuple[str, str | None, dict]:
     """Expand ltlcross's ``%`` sequences; return (shell command, output path or None, renaming).
 
@@ -257,8 +292,6 @@ def expand_command(command: str, f: Formula, tmpdir: str) -> tuple[str, str | No
     (:func:`remove_operators`).  LBT syntax needs atoms ``p0, p1, ...``: for ``%l``/``%L``
     other names are renamed and the returned mapping (tool name -> ours) undoes it.
     """
-    from ltlsynth.ltl import printer
-
     out_path: str | None = None
     back: dict[str, str] = {}
     counter = [0]

@@ -10,6 +10,7 @@ import numpy as np
 from ltlsynth.automata import guards as G
 from ltlsynth.automata.automaton import Automaton
 from ltlsynth.automata.graphs import sccs, spread
+from ltlsynth.automata.language import accepts
 
 Letter = frozenset[str]
 #: A lasso word ``prefix · loop^ω`` as two tuples of letters (sets of true AP names).
@@ -253,8 +254,6 @@ def witness_lassos(a: Automaton, limit: int = 200) -> list[Lasso]:
 
 
 def _accepts(a: Automaton, word: Lasso) -> bool:
-    from ltlsynth.automata.language import accepts
-
     return accepts(a, list(word[0]), list(word[1]))
 
 

@@ -13,7 +13,9 @@ import numpy as np
 
 from ltlsynth._io import atomic_target
 from ltlsynth.envs.base import LabelledEnv
+from ltlsynth.envs.maps import MapEnv
 from ltlsynth.envs.regions import Box, Complement, Disc, Intersection, Polygon, Region, Union
+from ltlsynth.envs.tasks import Corridor, Room
 from ltlsynth.errors import EnvError
 
 __all__ = [
@@ -51,9 +53,6 @@ def label_colours(labels: tuple[str, ...]) -> dict[str, str]:
 
 def summary(env: LabelledEnv) -> str:
     """Return a short text description: area, regions, labels, actions, start."""
-    from ltlsynth.envs.maps import MapEnv
-    from ltlsynth.envs.tasks import Corridor, Room
-
     lines = [f"environment: {env.ref or type(env).__name__}"]
     if isinstance(env, MapEnv):
         sp = env.spec
@@ -210,9 +209,6 @@ def _draw_into(
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
-    from ltlsynth.envs.maps import MapEnv
-    from ltlsynth.envs.tasks import Corridor, Room
-
     handles: list[Any] = []
     window = None
     if isinstance(env, MapEnv):
@@ -333,8 +329,6 @@ def _label_regions(fig: Any, ax: Any, env: Any, colours: dict[str, str], window:
     above, below, right or left of it, the first of these whose box is free and within
     the axes.  Regions shown in the mission-area inset are named there instead.
     """
-    from ltlsynth.envs.maps import MapEnv
-
     if not isinstance(env, MapEnv):
         return
     sp = env.spec

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import importlib
 import os
-import re
 import sys
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -31,7 +30,12 @@ from importlib import metadata
 from pathlib import Path
 
 from ltlsynth.envs.base import LabelledEnv
+from ltlsynth.envs.maps import load_map
 from ltlsynth.errors import EnvError, LtlsynthError
+from ltlsynth.trust import MODULE_RE, TRUSTED
+from ltlsynth.trust import reset_trust as reset_trust
+from ltlsynth.trust import trust_env_module as trust_env_module
+from ltlsynth.trust import trusted_env_modules as trusted_env_modules
 
 __all__ = [
     "ENTRY_POINT_GROUP",
@@ -94,8 +98,8 @@ _BUNDLED: tuple[EnvInfo, ...] = (
 )
 
 _REGISTRY: dict[str, EnvInfo] = {e.name: e for e in _BUNDLED}
-_TRUSTED: set[str] = set()
-_MODULE_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)*")
+_TRUSTED = TRUSTED  # the process-wide set of ltlsynth.trust
+_MODULE_RE = MODULE_RE
 _ATTR_RE = _MODULE_RE
 
 
@@ -108,28 +112,6 @@ def register(name: str, factory: Factory | str, description: str = "") -> None:
     if isinstance(factory, str):
         _split_ref(factory, factory)
     _REGISTRY[name] = EnvInfo(name, description, factory, origin="registered")
-
-
-def trust_env_module(name: str) -> None:
-    """Allow ``load_env`` to import ``module:factory`` references of module ``name``.
-
-    ``name`` is a module (``my_pkg.envs``) or a whole reference (``my_pkg.envs:make``, which
-    trusts its module).  This is what ``--trust-env-module`` calls.
-    """
-    module = name.partition(":")[0].strip()
-    if not _MODULE_RE.fullmatch(module):
-        raise EnvError(f"--trust-env-module {name!r}: not a module name (expected pkg.module)")
-    _TRUSTED.add(module)
-
-
-def reset_trust() -> None:
-    """Forget every module trusted so far (the command line calls this after a command)."""
-    _TRUSTED.clear()
-
-
-def trusted_env_modules() -> frozenset[str]:
-    """Return the modules trusted so far in this process."""
-    return frozenset(_TRUSTED)
 
 
 def _entry_points() -> dict[str, EnvInfo]:
@@ -186,8 +168,6 @@ def load_env(
         env.ref = ref
         return env
     if ref.endswith(".toml"):
-        from ltlsynth.envs.maps import load_map
-
         path = Path(ref)
         if not path.is_absolute() and base_dir is not None:
             path = Path(base_dir) / path

@@ -22,7 +22,11 @@ import numpy as np
 from ltlsynth.envs.base import LabelledEnv
 from ltlsynth.envs.maps import Dynamics, MapEnv, MapSpec, NamedRegion
 from ltlsynth.envs.regions import Box
+from ltlsynth.envs.registry import load_env
 from ltlsynth.errors import EnvError
+from ltlsynth.ltl.formula import Formula
+from ltlsynth.ltl.parser import parse
+from ltlsynth.ltl.rewrite import simplify
 
 __all__ = [
     "REACH_AVOID",
@@ -52,10 +56,6 @@ def formula_key(formula: object) -> str:
     keys mean equivalent formulas (simplification preserves the language), so a table entry
     never answers for a formula with another optimum.  ParseError for text that is not LTL.
     """
-    from ltlsynth.ltl.formula import Formula
-    from ltlsynth.ltl.parser import parse
-    from ltlsynth.ltl.rewrite import simplify
-
     f = formula if isinstance(formula, Formula) else parse(str(formula), source="<formula>")
     return str(simplify(f))
 
@@ -451,8 +451,6 @@ def optimal_probability(env: LabelledEnv | str, formula: object) -> float:
     default parameters).  EnvError when the optimum is not known.
     """
     if isinstance(env, str):
-        from ltlsynth.envs.registry import load_env
-
         env = load_env(env)
     hook = getattr(env, "exact_value", None)
     value = hook(formula) if callable(hook) else None

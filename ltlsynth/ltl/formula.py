@@ -9,7 +9,7 @@ holds exactly.  Language-preserving rewriting lives in :mod:`ltlsynth.ltl.rewrit
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any, ClassVar
 
 __all__ = [
@@ -34,6 +34,12 @@ __all__ = [
     "X",
     "Xor",
 ]
+
+
+#: How ``str(f)`` prints a formula: Spot's syntax, :func:`ltlsynth.ltl.printer.to_spot`, which
+#: installs itself here when :mod:`ltlsynth.ltl` is imported (the printer is built on these
+#: classes, so this module cannot import it).
+_TEXT: list[Callable[[Formula], str]] = [lambda f: type(f).__name__]
 
 
 class Formula:
@@ -101,9 +107,7 @@ class Formula:
         return ()
 
     def __str__(self) -> str:
-        from ltlsynth.ltl.printer import to_spot
-
-        return to_spot(self)
+        return _TEXT[0](self)
 
     def __repr__(self) -> str:
         return f"parse({str(self)!r})"

@@ -17,6 +17,7 @@ import re
 from collections.abc import Callable
 
 from ltlsynth.errors import FormulaError
+from ltlsynth.ltl import formula as formula_module
 from ltlsynth.ltl.formula import (
     And,
     Ap,
@@ -154,6 +155,8 @@ def to_spot(f: Formula) -> str:
     """Return ``f`` in Spot syntax with minimal parentheses; ``parse`` reads it back exactly."""
     return _infix(f, ops=_SPOT_OPS, unary=_SPOT_UNARY, const=("true", "false"), ap=quote_ap)
 
+
+formula_module._TEXT[0] = to_spot  # str(f) prints Spot syntax
 
 _UNICODE_OPS = {
     "->": "→",

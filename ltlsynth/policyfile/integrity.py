@@ -32,11 +32,11 @@ from typing import Any
 import numpy as np
 import torch
 
+from ltlsynth.automata.plain import automaton_from_plain, automaton_to_plain
 from ltlsynth.envs.registry import list_envs
 from ltlsynth.errors import LtlsynthError, PolicyError
 from ltlsynth.spec import parse_spec
 from ltlsynth.synth.correction import CellCorrection
-from ltlsynth.synth.policy import automaton_from_plain, automaton_to_plain
 
 __all__ = [
     "INTEGRITY_KEY",
@@ -345,7 +345,12 @@ def _check_spec(
         spec = parse_spec(text, f"{source} (embedded spec)", resolve=False)
     except LtlsynthError as exc:
         raise _fail(source, f"the embedded spec does not parse: {exc.one_line()}") from None
-    if set(binding) != {b.ap for b in spec.bindings}:
+    # The product binds the automaton's APs: those of the spec's formula that survive its
+    # simplification (``F t & (u | !u)`` binds t only).
+    aut_aps = aut.get("aps")
+    kept = set(aut_aps) if isinstance(aut_aps, list) else set()
+    spec_binding = {b.ap: b.env_label for b in spec.bindings if b.ap in kept}
+    if dict(binding) != spec_binding:
         raise _fail(source, "the binding does not bind the APs of the spec's formula")
     if not translate:
         return

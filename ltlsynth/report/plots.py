@@ -16,8 +16,13 @@ from typing import Any
 
 import numpy as np
 
+from ltlsynth.automata.dot import to_dot
+from ltlsynth.automata.plain import automaton_from_plain
 from ltlsynth.check.certificate import Certificate
+from ltlsynth.envs.maps import MapEnv
+from ltlsynth.envs.plot import _patches, label_colours
 from ltlsynth.errors import LtlsynthError
+from ltlsynth.spec import parse_spec
 
 __all__ = ["Picture", "automaton_svg", "first_hit_svg", "map_svg", "pictures", "training_svg"]
 
@@ -115,16 +120,18 @@ def first_hit_svg(cert: Certificate) -> Picture:
 
 def _safe_env(cert: Certificate) -> Any:
     """The certificate's environment, if it can be loaded without importing code."""
-    from ltlsynth.spec import parse_spec
-
     spec = parse_spec(cert.spec_text, source=cert.spec_path or "<spec>", resolve=False)
     if ":" in spec.env_ref and not spec.env_ref.endswith(".toml"):
         raise LtlsynthError(f"environment {spec.env_ref!r} is Python code; not loaded")
     return spec.load_env()
 
 
-def map_svg(cert: Certificate) -> Picture:
-    """The environment with the sample trajectories, coloured by their bounded verdict."""
+def map_svg(cert: Certificate, env: Any = None) -> Picture:
+    """The environment with the sample trajectories, coloured by their bounded verdict.
+
+    ``env``: the certificate's environment when the caller has it (``ltlsynth run``);
+    else it is rebuilt from the certificate's spec text.
+    """
     cap = (
         f"{len(cert.trajectories)} sample runs: green where φ held within {cert.horizon} steps, "
         "red where it did not; solid = satisfied, dashed = undetermined, dotted = violated "
@@ -133,21 +140,17 @@ def map_svg(cert: Certificate) -> Picture:
     if not cert.trajectories:
         return Picture("map", cap, None, "no sample trajectories in the certificate")
     dim = len(cert.trajectories[0].points[0]) if cert.trajectories[0].points else 0
-    env: Any = None
     why = ""
-    try:
-        env = _safe_env(cert)
-    except (LtlsynthError, OSError) as exc:
-        why = str(exc)
+    if env is None:
+        try:
+            env = _safe_env(cert)
+        except (LtlsynthError, OSError) as exc:
+            why = str(exc)
     fig, ax = _figure(7.5, 5.5)
     from matplotlib.lines import Line2D
 
-    from ltlsynth.envs.maps import MapEnv
-
     base = getattr(env, "env", env)
     if dim == 2 and isinstance(base, MapEnv):
-        from ltlsynth.envs.plot import _patches, label_colours
-
         sp = base.spec
         colours = label_colours(base.label_names)
         extent = (0.0, sp.width, 0.0, sp.height)
@@ -208,9 +211,6 @@ def automaton_svg(cert: Certificate) -> Picture:
     try:
         import graphviz
 
-        from ltlsynth.automata.dot import to_dot
-        from ltlsynth.synth.policy import automaton_from_plain
-
         aut = automaton_from_plain(cert.automaton)
         data = graphviz.Source(to_dot(aut)).pipe(format="svg")
     except ImportError:
@@ -225,9 +225,9 @@ def automaton_svg(cert: Certificate) -> Picture:
     return Picture("automaton", cap, data.decode("utf-8", "replace"))
 
 
-def pictures(cert: Certificate) -> list[Picture]:
-    """Every picture of the report, in the report's order."""
-    return [automaton_svg(cert), map_svg(cert), training_svg(cert), first_hit_svg(cert)]
+def pictures(cert: Certificate, env: Any = None) -> list[Picture]:
+    """Every picture of the report, in the report's order (``env``: see :func:`map_svg`)."""
+    return [automaton_svg(cert), map_svg(cert, env), training_svg(cert), first_hit_svg(cert)]
 
 
 _SCRIPT = re.compile(r"<script\b.*?</script\s*>", re.IGNORECASE | re.DOTALL)

@@ -17,6 +17,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from ltlsynth._io import default_mode
 from ltlsynth.check.certificate import Certificate
 from ltlsynth.errors import LtlsynthError
 from ltlsynth.report.plots import Picture, inline, pictures
@@ -101,8 +102,14 @@ def render_markdown(cert: Certificate, pics: list[Picture] | None = None) -> str
     return str(_env().get_template("report.md.j2").render(**context(cert, pics)))
 
 
-def write_report(cert: Certificate, folder: str | os.PathLike[str]) -> list[Path]:
-    """Write certificate.json, report.html, report.md and the SVG pictures into ``folder``."""
+def write_report(
+    cert: Certificate, folder: str | os.PathLike[str], env: Any = None
+) -> list[Path]:
+    """Write certificate.json, report.html, report.md and the SVG pictures into ``folder``.
+
+    ``env``: the certificate's environment when the caller has it loaded (else the map
+    picture rebuilds it from the certificate's spec text).
+    """
     out = Path(folder)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -110,7 +117,7 @@ def write_report(cert: Certificate, folder: str | os.PathLike[str]) -> list[Path
         raise LtlsynthError(f"cannot create {out}: {exc.strerror}") from None
     if not out.is_dir():
         raise LtlsynthError(f"{out} is not a folder")
-    pics = pictures(cert)
+    pics = pictures(cert, env)
     files: dict[str, str] = {
         "certificate.json": cert.to_json(),
         "report.html": render_html(cert, pics),
@@ -125,8 +132,6 @@ def write_report(cert: Certificate, folder: str | os.PathLike[str]) -> list[Path
         raise LtlsynthError(f"cannot write into {out}: {exc.strerror}") from None
     written: list[Path] = []
     try:
-        from ltlsynth._io import default_mode
-
         for name, text in files.items():
             path = tmp / name
             path.write_text(text, encoding="utf-8")

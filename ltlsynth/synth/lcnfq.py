@@ -66,6 +66,7 @@ from typing import Any, Protocol
 import numpy as np
 import torch
 
+from ltlsynth import config as C
 from ltlsynth.errors import LtlsynthError
 from ltlsynth.synth import packing
 from ltlsynth.synth.correction import CellCorrection, fit_correction
@@ -150,7 +151,7 @@ class LcnfqConfig:
 
     # -- the nets B_q (ltlsynth.synth.qnets) -------------------------------------------
     #: Hidden units of each one-hidden-layer net B_q.
-    hidden: int = 64
+    hidden: int = C.HIDDEN
     #: Hidden activation, "tanh" or "relu".
     activation: str = "tanh"
     #: How the nets represent values: "identity" (the paper's) or "log", fitting
@@ -179,13 +180,13 @@ class LcnfqConfig:
 
     # -- the objective ------------------------------------------------------------------
     #: Discount gamma (a spec's ``discount``).
-    gamma: float = 0.95
+    gamma: float = C.DISCOUNT
 
     # -- collection (Section 3: the experience set E) -----------------------------------
     #: Exploration episodes per cycle.
-    episodes: int = 4
+    episodes: int = C.EPISODES
     #: Steps of one exploration episode (a spec's ``episode_length``).
-    episode_length: int = 100
+    episode_length: int = C.EPISODE_LENGTH
     #: Exploration rate: linear decay from ``epsilon_start`` to ``epsilon_end`` over the first
     #: ``epsilon_decay`` cycles.
     epsilon_start: float = 1.0
@@ -257,11 +258,11 @@ class LcnfqConfig:
     correct_prior: float = 5.0
     #: Greedy test runs after each cycle, fresh draws every cycle (their env steps are
     #: counted in ``env_steps``).
-    test_runs: int = 20
+    test_runs: int = C.TEST_RUNS
     #: When every test run of a cycle succeeded, this many more fresh runs confirm it (a
     #: sequential test: the extra runs are spent only on policies that look perfect); None:
     #: no confirmation.
-    confirm_runs: int | None = 100
+    confirm_runs: int | None = C.CONFIRM_RUNS
     #: Stop the confirmation runs at the first one that enters the rejecting sink (the
     #: candidate is then not perfect); the cycle's evidence is the test runs plus the runs
     #: that failed at that step (:func:`rollout`'s ``stop_at_failure``).  On every Mars seed
@@ -275,14 +276,14 @@ class LcnfqConfig:
     #: among several perfect-looking cycles, a candidate is biased towards lucky runs (the
     #: winner's curse): on Exp 1 seed 87 the kept cycle had passed 120 of 120 and succeeds
     #: in 97 % of fresh runs (``docs/lcnfq.md``).  None: no exam.
-    exam_runs: int | None = 100
+    exam_runs: int | None = C.EXAM_RUNS
     #: The one-sided normal quantile of the Wilson lower bound that ranks the cycles'
     #: policies by their test evidence (1.645: 95 %).
     confidence_z: float = 1.645
     #: Steps H of a test run (a spec's ``horizon``); None: the episode length.
-    test_horizon: int | None = None
+    test_horizon: int | None = C.HORIZON
     #: Most cycles (a spec's ``cycles``).
-    cycles: int = 40
+    cycles: int = C.CYCLES
     #: Most experience samples (a spec's ``samples``); None: no limit.
     max_samples: int | None = None
     #: Stop when the ranking score (the Wilson lower bound of the test success) has not
@@ -295,7 +296,7 @@ class LcnfqConfig:
     stop_after_perfect: int | None = 3
 
     # -- execution ---------------------------------------------------------------------
-    seed: int = 0
+    seed: int = C.SEED
     #: "cpu" or "cuda[:i]".
     device: str = "cpu"
     #: Torch intra-op threads during a cycle (fixed, so float reductions are reproducible).

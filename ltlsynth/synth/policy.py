@@ -32,6 +32,7 @@ is executed.
 
 from __future__ import annotations
 
+import copy
 import datetime as _dt
 import math
 import platform
@@ -42,8 +43,12 @@ from typing import Any
 import numpy as np
 import torch
 
-from ltlsynth.automata.automaton import Automaton, Edge
+import ltlsynth
+from ltlsynth.automata.automaton import Automaton
+from ltlsynth.automata.hoa import write_hoa
+from ltlsynth.automata.plain import automaton_from_plain, automaton_to_plain
 from ltlsynth.errors import LtlsynthError, PolicyError
+from ltlsynth.synth.baselines.vq import CentroidTable
 from ltlsynth.synth.correction import CellCorrection
 from ltlsynth.synth.idle import IdleRule
 from ltlsynth.synth.protocol import ProductLike
@@ -68,7 +73,6 @@ FORMAT_VERSION = 1
 
 def _models() -> dict[str, Any]:
     from ltlsynth.synth.baselines.fvi import KernelQ
-    from ltlsynth.synth.baselines.vq import CentroidTable
 
     return {"centroids": CentroidTable, "kernel": KernelQ}
 
@@ -343,8 +347,6 @@ def policy_from_nets(
     idle rule (:mod:`ltlsynth.synth.idle`), with ``stay_margin`` on accepting loops; it comes
     bound to ``product``.
     """
-    import copy
-
     mask = np.asarray(product.action_mask(np.arange(product.num_q)), dtype=bool)
     env = product.env
     jumps = [f"jump{i}" for i in range(product.num_actions - product.num_env_actions)]
@@ -392,49 +394,7 @@ def plain(x: Any) -> Any:
     return str(x)
 
 
-# ---------------------------------------------------------------------- automaton as plain data
-def automaton_to_plain(a: Automaton) -> dict[str, Any]:
-    """The automaton as lists/strings/ints (guards as hex strings: they can exceed 64 bits)."""
-    return {
-        "aps": list(a.aps),
-        "num_states": a.num_states,
-        "initial": list(a.initial),
-        "edges": [[e.src, format(e.guard, "x"), e.dst, sorted(e.marks)] for e in a.edges],
-        "num_sets": a.num_sets,
-        "jumps": [list(j) for j in a.jumps],
-        "accepting_part": None if a.accepting_part is None else sorted(a.accepting_part),
-        "state_based": a.state_based,
-        "state_names": None if a.state_names is None else list(a.state_names),
-        "name": a.name,
-    }
-
-
-def automaton_from_plain(d: Mapping[str, Any]) -> Automaton:
-    """Inverse of :func:`automaton_to_plain`."""
-    acc = d.get("accepting_part")
-    names = d.get("state_names")
-    return Automaton(
-        aps=tuple(str(x) for x in d["aps"]),
-        num_states=int(d["num_states"]),
-        initial=tuple(int(x) for x in d["initial"]),
-        edges=tuple(
-            Edge(int(s), int(str(g), 16), int(t), frozenset(int(m) for m in mk))
-            for s, g, t, mk in d["edges"]
-        ),
-        num_sets=int(d["num_sets"]),
-        jumps=tuple((int(s), int(t)) for s, t in d["jumps"]),
-        accepting_part=None if acc is None else frozenset(int(x) for x in acc),
-        state_based=bool(d.get("state_based", False)),
-        state_names=None if names is None else tuple(str(x) for x in names),
-        name=str(d.get("name", "")),
-    )
-
-
 def _hoa_text(a: Automaton) -> str:
-    try:
-        from ltlsynth.automata.hoa import write_hoa
-    except ImportError:  # the HOA writer is optional for the file; the plain form is exact
-        return ""
     try:
         return str(write_hoa(a))
     except LtlsynthError:
@@ -443,8 +403,6 @@ def _hoa_text(a: Automaton) -> str:
 
 def provenance(seed: int) -> dict[str, Any]:
     """Versions of ltlsynth, torch, numpy and python, the seed and the UTC date."""
-    import ltlsynth
-
     return {
         "ltlsynth": ltlsynth.__version__,
         "torch": str(torch.__version__),

@@ -34,6 +34,8 @@ import numpy as np
 import torch
 from torch import nn
 
+from ltlsynth import config as C
+
 __all__ = ["ACTIVATIONS", "VALUE_MAPS", "QNets", "masked_argmax", "masked_max", "masked_values"]
 
 ACTIVATIONS = ("tanh", "relu")
@@ -57,7 +59,7 @@ class QNets(nn.Module):
         num_q: int,
         state_dim: int,
         num_actions: int,
-        hidden: int = 32,
+        hidden: int = C.HIDDEN,
         *,
         activation: str = "tanh",
         low: np.ndarray | None = None,

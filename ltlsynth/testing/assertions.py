@@ -16,7 +16,11 @@ from collections.abc import Callable, Sequence
 
 from ltlsynth.automata import guards as G
 from ltlsynth.automata.automaton import Automaton
+from ltlsynth.automata.compare import find_counterexample
+from ltlsynth.automata.language import accepts
+from ltlsynth.crosscheck import format_word
 from ltlsynth.ltl.formula import Formula
+from ltlsynth.ltl.semantics import holds
 
 __all__ = ["assert_accepts", "assert_equivalent", "minimal_separating_lasso"]
 
@@ -80,15 +84,11 @@ def minimal_separating_lasso(
 
 
 def _show(w: Lasso, aps: Sequence[str]) -> str:
-    from ltlsynth.crosscheck import format_word
-
     return format_word(w, aps)
 
 
 def assert_equivalent(a: Automaton, b: Automaton, *, samples: int = 200) -> None:
     """Fail unless ``a`` and ``b`` accept the same words (see the module docstring)."""
-    from ltlsynth.automata.compare import find_counterexample
-    from ltlsynth.automata.language import accepts
 
     def bad(w: Lasso) -> bool:
         return accepts(a, *w) != accepts(b, *w)
@@ -110,9 +110,6 @@ def assert_equivalent(a: Automaton, b: Automaton, *, samples: int = 200) -> None
 
 def assert_accepts(a: Automaton, formula: Formula, *, samples: int = 200) -> None:
     """Fail unless ``a`` accepts exactly the words on which ``formula`` holds."""
-    from ltlsynth.automata.compare import find_counterexample
-    from ltlsynth.automata.language import accepts
-    from ltlsynth.ltl.semantics import holds
 
     def bad(w: Lasso) -> bool:
         return accepts(a, *w) != holds(formula, *w)

@@ -33,6 +33,9 @@ from ltlsynth.ltl.formula import (
     X,
     Xor,
 )
+from ltlsynth.ltl.printer import to_spot
+from ltlsynth.testing.automata_strategies import automata as automata
+from ltlsynth.testing.automata_strategies import ldbas as ldbas
 
 __all__ = [
     "ALL_OPERATORS",
@@ -184,9 +187,4 @@ def spot_strings(
     aps: Sequence[str] = ("a", "b", "c"), max_depth: int = 4
 ) -> st.SearchStrategy[str]:
     """Return a strategy for formula texts in Spot syntax (printed by :func:`to_spot`)."""
-    from ltlsynth.ltl.printer import to_spot
-
     return formulas(aps, max_depth).map(to_spot)
-
-
-from ltlsynth.testing.automata_strategies import automata as automata, ldbas as ldbas  # noqa: E402, I001

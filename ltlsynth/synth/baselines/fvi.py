@@ -32,10 +32,11 @@ import torch
 from scipy.spatial import cKDTree
 from torch import nn
 
+from ltlsynth import config as C
 from ltlsynth.errors import LtlsynthError
 from ltlsynth.synth.experience import mask_table
 from ltlsynth.synth.lcnfq import rollout, stream
-from ltlsynth.synth.protocol import ProductLike
+from ltlsynth.synth.protocol import BoundedEnv, ProductLike
 from ltlsynth.synth.qnets import masked_argmax, masked_max
 
 __all__ = ["FviConfig", "FviResult", "KernelQ", "train_fvi"]
@@ -56,13 +57,13 @@ class FviConfig:
     neighbours: int = 8
     #: Kernel bandwidth in units of the support spacing.
     bandwidth: float = 1.0
-    gamma: float = 0.9
+    gamma: float = C.DISCOUNT
     #: Most value iterations (the paper's "iterations": 80) and the sup-norm stopping change.
     iterations: int = 80
     tol: float = 1e-4
-    test_runs: int = 20
-    test_horizon: int = 100
-    seed: int = 0
+    test_runs: int = C.TEST_RUNS
+    test_horizon: int = C.HORIZON
+    seed: int = C.SEED
 
     def __post_init__(self) -> None:
         checks = [
@@ -294,8 +295,6 @@ def _np_weights(tree: cKDTree, s: np.ndarray, k: int, h: float) -> tuple[np.ndar
 
 def _support_box(p: ProductLike, cfg: FviConfig) -> tuple[np.ndarray, np.ndarray]:
     """The box the support points are drawn in: around the start states, within the bounds."""
-    from ltlsynth.synth.protocol import BoundedEnv
-
     env = p.env
     bounds = env.bounds() if isinstance(env, BoundedEnv) else None
     if cfg.radius is None:

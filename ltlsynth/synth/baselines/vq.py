@@ -30,6 +30,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from ltlsynth import config as C
 from ltlsynth.errors import LtlsynthError
 from ltlsynth.synth.experience import (
     VisitCounts,
@@ -51,7 +52,7 @@ class VqConfig:
     #: Δ: a state farther than this from every centroid of its automaton state becomes one.
     delta: float = 1.2
     #: Discount (a spec's ``discount``).
-    gamma: float = 0.9
+    gamma: float = C.DISCOUNT
     #: Q-learning step size.
     alpha: float = 0.5
     #: Exploration: linear decay from ``epsilon_start`` to ``epsilon_end`` over
@@ -68,7 +69,7 @@ class VqConfig:
     explore_counts: float | None = None
     explore_uniform: float = 0.5
     #: Steps of one episode (a spec's ``episode_length``).
-    episode_length: int = 100
+    episode_length: int = C.EPISODE_LENGTH
     #: Most episodes (the paper's "iterations").
     episodes: int = 4000
     #: Most experience samples (env steps of the episodes); None: no limit.  The default is
@@ -77,12 +78,12 @@ class VqConfig:
     max_samples: int | None = 60_000
     #: Greedy test runs every ``eval_every`` episodes (counted as env steps).
     eval_every: int = 50
-    test_runs: int = 20
-    test_horizon: int | None = None
+    test_runs: int = C.TEST_RUNS
+    test_horizon: int | None = C.HORIZON
     stop_after_perfect: int = 3
     #: The most centroids per automaton state (a guard against a Δ far too small).
     max_centroids: int = 50_000
-    seed: int = 0
+    seed: int = C.SEED
 
     def __post_init__(self) -> None:
         checks = [

@@ -21,18 +21,24 @@ from __future__ import annotations
 import csv
 import datetime as _dt
 import hashlib
+import importlib
 import io
 import itertools
 import json
 import os
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
 from typing import Any
 
+from ltlsynth import pipeline
 from ltlsynth._io import atomic_target, write_atomic
-from ltlsynth.errors import LtlsynthError, SpecError
+from ltlsynth.check.batches import _one_thread
+from ltlsynth.errors import LtlsynthError
+from ltlsynth.policyfile import write_torch_atomic
 from ltlsynth.scale.executor import Executor, Job, Outcome
+from ltlsynth.spec import find_spec_file
+from ltlsynth.synth.policy import plain
 
 __all__ = [
     "ALGORITHMS",
@@ -104,9 +110,6 @@ def _value(text: str) -> Any:
 
 def _setting_names() -> set[str]:
     """The fields of every learner configuration this installation has."""
-    import importlib
-    from dataclasses import fields, is_dataclass
-
     names: set[str] = set()
     for mod, cls in (
         ("ltlsynth.synth.lcnfq", "LcnfqConfig"),
@@ -166,9 +169,7 @@ class Grid:
         """The inputs of every job, in grid order (specs, algorithms, settings, seeds)."""
         specs = []
         for s in self.specs:
-            p = Path(s)
-            if not p.is_file():
-                raise SpecError(f"{s}: no such spec file")
+            p = Path(find_spec_file(s))  # a file, or the name of a bundled spec
             specs.append((str(p.resolve()), p.stem, hashlib.sha256(p.read_bytes()).hexdigest()))
         for a in self.algos:
             if a not in ALGORITHMS:
@@ -206,46 +207,26 @@ def job_key(inputs: Mapping[str, Any]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
-def available_algorithms() -> tuple[str, ...]:
-    """The algorithms the installed :mod:`ltlsynth.pipeline` can train."""
-    from ltlsynth import pipeline
-
-    return tuple(getattr(pipeline, "ALGORITHMS", ("lcnfq",)))
-
-
 def sweep_job(inputs: Mapping[str, Any]) -> dict[str, Any]:
     """Train (and check) one grid point; the job function of every mode (module docstring)."""
-    import inspect
-
-    from ltlsynth import pipeline
-    from ltlsynth.check.batches import _one_thread
 
     algo = str(inputs["algo"])
-    known = available_algorithms()
-    if algo not in known:
+    if algo not in pipeline.ALGORITHMS:
         raise SweepError(
-            f"algorithm {algo!r} is not in this ltlsynth's pipeline (ltlsynth.pipeline "
-            f"trains: {', '.join(known)})"
+            f"unknown algorithm {algo!r} (expected one of {', '.join(pipeline.ALGORITHMS)})"
         )
-    overrides = dict(inputs["set"])
-    params = inspect.signature(pipeline.synthesise).parameters
-    for name in ("algo", "algorithm"):  # issue 11's pipeline takes ``algo=``
-        if name in params:
-            overrides[name] = algo
-            break
-    else:
-        if algo != "lcnfq":
-            raise SweepError(f"ltlsynth.pipeline.synthesise cannot be told to train {algo!r}")
+    overrides = {**dict(inputs["set"]), "algo": algo}
     with _one_thread():
-        out = pipeline.synthesise(
-            inputs["spec"], None, checkpoint=False, seed=int(inputs["seed"]), **overrides
+        ev = pipeline.train_and_evaluate(
+            inputs["spec"],
+            seed=int(inputs["seed"]),
+            check=bool(inputs.get("check")),
+            check_runs=inputs.get("runs"),
+            check_seed=int(inputs["seed"]),
+            **overrides,
         )
-        check = None
-        if inputs.get("check"):
-            from ltlsynth.check.run import check_policy
-
-            cert = check_policy(out.policy, runs=inputs.get("runs"), seed=int(inputs["seed"]))
-            check = cert.summary()
+    out = ev.outcome
+    check = None if ev.certificate is None else ev.certificate.summary()
     return {
         "summary": out.summary,
         "check": check,
@@ -255,8 +236,6 @@ def sweep_job(inputs: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _plain(x: Any) -> Any:
-    from ltlsynth.synth.policy import plain
-
     return plain(x)
 
 
@@ -294,8 +273,6 @@ def load_records(out: str | os.PathLike[str]) -> dict[str, dict[str, Any]]:
 
 
 def _write_result(out: Path, key: str, inputs: Mapping[str, Any], o: Outcome) -> dict[str, Any]:
-    from ltlsynth.policyfile import write_torch_atomic
-
     value = o.value
     pol_rel = f"policies/{key}.policy.pt"
     write_torch_atomic(value["policy"], out / pol_rel)

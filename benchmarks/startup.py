@@ -1,0 +1,72 @@
+"""How long an ``ltlsynth`` command takes before and while it does a small job.
+
+Prints the wall time (best and median of ``--repeat`` runs, hyperfine-style: one warm-up run
+first) of ``python -c pass`` — the baseline, measured in the same run — and of
+``ltlsynth translate 'a U b'`` and ``ltlsynth ltl 'a U b'``, with each command's ratio to
+the baseline and its time above it.  Issue 25's aim: both commands under 0.15 s wall.
+
+    python benchmarks/startup.py [--repeat 20]
+
+With ``--importtime`` it also prints the ten slowest imports of ``ltlsynth translate``
+(``python -X importtime``, cumulative microseconds).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import time
+
+
+def _command() -> list[str]:
+    exe = shutil.which("ltlsynth", path=os.path.dirname(sys.executable)) or shutil.which("ltlsynth")
+    return [exe] if exe else [sys.executable, "-m", "ltlsynth"]
+
+
+def _time(argv: list[str], repeat: int) -> list[float]:
+    subprocess.run(argv, check=True, stdout=subprocess.DEVNULL)  # warm-up (disk cache)
+    out = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        subprocess.run(argv, check=True, stdout=subprocess.DEVNULL)
+        out.append(time.perf_counter() - t0)
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=20)
+    ap.add_argument("--importtime", action="store_true")
+    args = ap.parse_args()
+    cmd = _command()
+    rows = [
+        ("python -c pass (baseline)", [sys.executable, "-c", "pass"]),
+        ("ltlsynth translate 'a U b'", [*cmd, "translate", "a U b"]),
+        ("ltlsynth ltl 'a U b'", [*cmd, "ltl", "a U b"]),
+    ]
+    print("| command | best (s) | median (s) | × baseline (median) | above baseline (s) |")
+    print("|---|---|---|---|---|")
+    base = None
+    for name, argv in rows:
+        ts = _time(argv, args.repeat)
+        best, med = min(ts), statistics.median(ts)
+        base = med if base is None else base
+        print(f"| {name} | {best:.3f} | {med:.3f} | {med / base:.1f} | {med - base:.3f} |")
+    if args.importtime:
+        env = {**os.environ, "PYTHONPROFILEIMPORTTIME": "1"}
+        r = subprocess.run(
+            [*cmd, "translate", "a U b"], env=env, capture_output=True, text=True, check=True
+        )
+        lines = [ln for ln in r.stderr.splitlines() if ln.startswith("import time:")][1:]
+        cum = sorted(lines, key=lambda ln: int(ln.split("|")[1]), reverse=True)[:10]
+        print("\nslowest imports of ltlsynth translate (cumulative µs):")
+        for ln in cum:
+            print("  " + ln.split(":", 1)[1].strip())
+
+
+if __name__ == "__main__":
+    main()
