@@ -116,7 +116,7 @@ def training_figure(
         ax_v.plot(cycles, value, marker="o", ms=3, color="#9467bd", label="U(s0)")
         if gamma is not None and 0 < gamma < 1:
             ax_v.axhline(1 / (1 - gamma), color="0.5", ls="--", lw=1, label="M / (1 − γ)")
-            ax_v.legend(fontsize=7, loc="lower right")
+            ax_v.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
         ax_v.set_ylabel("U(s0) (discounted reward)")
         ax_n.bar(cycles, new, color="#8c564b", width=0.8)
         ax_n.set_ylabel("new samples")
@@ -163,12 +163,16 @@ def trajectories_figure(env: LabelledEnv, runs: Sequence[Run], *, title: str | N
     if env.state_dim == 2:
         fig = env_figure(env, title=title)
         ax = fig.axes[0]
-        for r in runs:
-            colour = OUTCOMES[r.outcome][0]
-            xs, ys = r.states[:, 0], r.states[:, 1]
-            ax.plot(xs, ys, color=colour, lw=0.9, alpha=0.8, zorder=5, gid=f"run-{r.outcome}")
-            ax.plot(xs[:1], ys[:1], "o", color=colour, ms=3, zorder=6)
-            ax.plot(xs[-1:], ys[-1:], "x", color=colour, ms=5, zorder=6)
+        # every map view: the whole map and, where the figure has one, its mission-area
+        # inset (the runs are a few pixels on the whole map of a large one)
+        views = [ax, *(a for a in ax.child_axes if a.get_label() == "mission-area")]
+        for view in views:
+            for r in runs:
+                colour = OUTCOMES[r.outcome][0]
+                xs, ys = r.states[:, 0], r.states[:, 1]
+                view.plot(xs, ys, color=colour, lw=0.9, alpha=0.8, zorder=5, gid=f"run-{r.outcome}")
+                view.plot(xs[:1], ys[:1], "o", color=colour, ms=3, zorder=6)
+                view.plot(xs[-1:], ys[-1:], "x", color=colour, ms=5, zorder=6)
         old = ax.get_legend()
         handles = list(old.legend_handles) if old is not None else []
     else:

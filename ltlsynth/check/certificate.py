@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from ltlsynth._io import write_atomic
+from ltlsynth.check.bounds import METHODS
 from ltlsynth.errors import CheckError
 
 __all__ = [
@@ -413,8 +414,6 @@ class _Validator:
         return x
 
     def check(self, name: str, x: Any, kind: str) -> Any:
-        from ltlsynth.check.bounds import METHODS
-
         opt = kind.startswith("opt_")
         if opt:
             if x is None:

@@ -23,12 +23,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import scipy
 import torch
 
 import ltlsynth
 from ltlsynth.automata.automaton import Automaton
 from ltlsynth.automata.plain import automaton_to_plain
 from ltlsynth.check import bounds as B
+from ltlsynth.check.abstraction import check_abstraction
 from ltlsynth.check.batches import batch_results
 from ltlsynth.check.certificate import (
     BoundRow,
@@ -95,8 +97,6 @@ def _sha256_file(path: Path) -> str:
 
 
 def _versions() -> dict[str, str]:
-    import scipy
-
     out = {
         "ltlsynth": str(ltlsynth.__version__),
         "numpy": np.__version__,
@@ -463,8 +463,6 @@ def _history(history: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def _abstraction(setup: CheckSetup, cell: float, samples: int, seed: int) -> dict[str, Any]:
-    from ltlsynth.check.abstraction import check_abstraction
-
     rng = np.random.default_rng(np.random.SeedSequence([seed, ABSTRACTION_STREAM]))
     res = check_abstraction(
         setup.product,

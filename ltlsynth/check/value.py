@@ -28,6 +28,7 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
+from scipy import stats
 
 __all__ = ["ValueCalibration", "calibrate", "empirical_bernstein"]
 
@@ -97,8 +98,6 @@ def empirical_bernstein(
 
 
 def _t_interval(x: np.ndarray, confidence: float) -> tuple[float, float]:
-    from scipy import stats
-
     n = int(x.size)
     if n < 2:
         return -math.inf, math.inf

@@ -48,6 +48,7 @@ from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.automata.language import intersects
 from ltlsynth.automata.minimise import accepting_sccs, spread
 from ltlsynth.automata.translate import translate
+from ltlsynth.check.bounds import interval, interval_from_outcomes
 from ltlsynth.errors import CheckError, ResourceLimitError
 from ltlsynth.ltl.formula import Formula, Not
 from ltlsynth.ltl.parser import parse
@@ -489,8 +490,6 @@ def interval_infinite(
     jointly with probability at least ``1 − δ``.  Only the fixed-size methods apply; for the
     sequential ones use :func:`interval_infinite_outcomes`.
     """
-    from ltlsynth.check.bounds import interval
-
     s = _count(satisfied, "satisfied")
     b = _count(violated, "violated")
     n = _count(runs, "runs")
@@ -511,8 +510,6 @@ def interval_infinite_outcomes(
     ``verdict ≠ VIOLATED``; each end is one-sided at ``1 − δ/2`` (the sequence's two
     gamblers each spend ``δ/2``), so both hold jointly with ``1 − δ`` at every run count.
     """
-    from ltlsynth.check.bounds import interval_from_outcomes
-
     v = np.asarray(verdicts)
     if v.ndim != 1 or (v.size and not np.isin(v, (-1, 0, 1)).all()):
         raise CheckError("verdicts must be a 1-d array of -1, 0 and 1")

@@ -421,6 +421,7 @@ def _inset(ax: Any, env: Any, colours: dict[str, str], lo: np.ndarray, hi: np.nd
     iw = 0.45
     ih = iw * (h / w) * (frame.width / frame.height)
     sub = ax.inset_axes([1.04, 0.06, iw, ih])
+    sub.set_label("mission-area")  # found by name to draw runs on it (ltlsynth.plotting)
     sub.set_gid("mission-area")
     for r in env.spec.regions:
         rlo, rhi = r.region.bounding_box()

@@ -200,12 +200,25 @@ def map_svg(cert: Certificate, env: Any = None) -> Picture:
     return Picture("map", cap, _svg(fig))
 
 
+def automaton_caption(plain: Any) -> str:
+    """The automaton picture's caption: it names only the parts the drawn automaton has."""
+    head = "The limit-deterministic Büchi automaton of φ that the policy was trained on"
+    if not isinstance(plain, dict):
+        return head + "."
+    parts = []
+    acc = plain.get("accepting_part")
+    if plain.get("jumps"):
+        parts.append("its initial and accepting parts in two boxes, ε-jumps dashed")
+    elif acc is not None and len(acc) < int(plain.get("num_states", 0)):
+        parts.append("its initial and accepting parts in two boxes")
+    if int(plain.get("num_sets", 0)):
+        parts.append("accepting marks as coloured numbers")
+    return head + (f" ({'; '.join(parts)})." if parts else ".")
+
+
 def automaton_svg(cert: Certificate) -> Picture:
     """The LDBA the policy runs on, drawn by Graphviz (missing Graphviz is said, not fatal)."""
-    cap = (
-        "The limit-deterministic Büchi automaton of φ that the policy was trained on "
-        "(ε-jumps dashed, accepting marks as coloured numbers)."
-    )
+    cap = automaton_caption(cert.automaton)
     if cert.automaton is None:
         return Picture("automaton", cap, None, "the certificate holds no automaton")
     try:

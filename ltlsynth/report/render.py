@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from ltlsynth._io import default_mode
+from ltlsynth.check.bounds import DESCRIPTIONS
 from ltlsynth.check.certificate import Certificate
 from ltlsynth.errors import LtlsynthError
 from ltlsynth.report.plots import Picture, inline, pictures
@@ -66,8 +67,6 @@ def _fmt(x: Any, digits: int = 4) -> str:
 
 def context(cert: Certificate, pics: list[Picture]) -> dict[str, Any]:
     """The template variables."""
-    from ltlsynth.check.bounds import DESCRIPTIONS
-
     by_name = {p.name: p for p in pics}
     abstraction = dict(cert.abstraction) if cert.abstraction else None
     abs_rows: list[tuple[str, str]] = []
@@ -102,9 +101,7 @@ def render_markdown(cert: Certificate, pics: list[Picture] | None = None) -> str
     return str(_env().get_template("report.md.j2").render(**context(cert, pics)))
 
 
-def write_report(
-    cert: Certificate, folder: str | os.PathLike[str], env: Any = None
-) -> list[Path]:
+def write_report(cert: Certificate, folder: str | os.PathLike[str], env: Any = None) -> list[Path]:
     """Write certificate.json, report.html, report.md and the SVG pictures into ``folder``.
 
     ``env``: the certificate's environment when the caller has it loaded (else the map
