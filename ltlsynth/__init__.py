@@ -11,6 +11,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
+from ltlsynth import _floats as _floats  # first: pins the float kernels (see there)
 from ltlsynth.errors import LtlsynthError as LtlsynthError
 from ltlsynth.errors import ParseError as ParseError
 from ltlsynth.ltl.formula import Formula as Formula
