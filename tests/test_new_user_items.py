@@ -166,3 +166,11 @@ def test_the_sprt_sentence_states_its_decision_and_indifference_region():
             assert f"≥ {theta:g}" in cert.sentence
     plain = check_policy(pol, runs=100)
     assert not [r for r in plain.bounds if r.method == "sprt"]  # no θ: no SPRT row
+
+
+def test_report_md_has_the_value_rows_of_the_html():
+    """Item 8: report.md lacked rows the HTML report has (the learner's U(s0))."""
+    cert = check_policy(fixed_policy(), runs=100)
+    cert = replace(cert, value={**cert.value, "trained_value": 0.5})
+    assert "learner's U(s0) at the kept cycle" in render_html(cert)
+    assert "| learner's U(s0) at the kept cycle | 0.5000 |" in render_markdown(cert)
