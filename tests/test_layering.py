@@ -31,6 +31,7 @@ LAYERS: list[tuple[str, ...]] = [
         "ltlsynth.config",
         "ltlsynth.data",
         "ltlsynth.trust",
+        "ltlsynth._floats",
     ),
     ("ltlsynth.progress",),
     ("ltlsynth.ltl",),

@@ -41,6 +41,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
+from ltlsynth.check import prism  # by module: tests stand in for Storm there
 from ltlsynth.check.mdp import (
     FiniteMDP,
     ProductMDP,
@@ -49,7 +50,6 @@ from ltlsynth.check.mdp import (
     policy_probability,
 )
 from ltlsynth.check.mdp import product as build_product
-from ltlsynth.check.prism import storm_acceptance, storm_value
 from ltlsynth.errors import CheckError, LtlsynthError
 from ltlsynth.ltl import formula as Fm
 from ltlsynth.ltl.parser import parse
@@ -525,10 +525,12 @@ def check_abstraction(
             f = _formula_of(product, formula)
             try:
                 if f is not None:
-                    storm_opt = storm_value(ab.mdp, f, binding=product.binding, stormpy=stormpy)
+                    storm_opt = prism.storm_value(
+                        ab.mdp, f, binding=product.binding, stormpy=stormpy
+                    )
                 else:
-                    storm_opt = storm_acceptance(pm, stormpy=stormpy)
-                storm_pol = storm_acceptance(pm, choice, stormpy=stormpy)
+                    storm_opt = prism.storm_acceptance(pm, stormpy=stormpy)
+                storm_pol = prism.storm_acceptance(pm, choice, stormpy=stormpy)
             except CheckError as exc:  # a failed cross-check is reported, not fatal
                 storm_opt = storm_pol = None
                 storm_error = exc.one_line()
