@@ -47,7 +47,7 @@ from collections import OrderedDict
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from contextvars import ContextVar
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ltlsynth.automata import guards as Gd
 from ltlsynth.automata.automaton import Automaton, Edge
@@ -80,6 +80,9 @@ __all__ = [
     "weak_colours",
     "without_shared_jumps",
 ]
+
+if TYPE_CHECKING:
+    pass
 
 
 def _restrict(aut: Automaton, keep: list[bool]) -> Automaton:
@@ -452,7 +455,7 @@ def direct_simulation(aut: Automaton, states: Sequence[int]) -> dict[int, set[in
     :data:`SIMULATION_MAX_CELLS` (pairs, or edges, × letter classes) only the identity is
     returned (a valid, if useless, simulation), to bound the time.
     """
-    import numpy as np
+    import numpy as np  # deferred: `ltlsynth translate` starts without numpy
 
     n = len(states)
     idx = {q: i for i, q in enumerate(states)}

@@ -29,11 +29,18 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import torch
 
+from ltlsynth.check.finite import evaluate_finite
+from ltlsynth.check.setup import policy_setup
+from ltlsynth.check.traces import chunk_rng, simulate_chunks
+from ltlsynth.check.verdicts import VerdictChecker
 from ltlsynth.errors import CheckError
+from ltlsynth.scale.executor import Job, resolve
+from ltlsynth.synth.policy import Policy
 
 if TYPE_CHECKING:
-    from ltlsynth.check.run import CheckSetup
+    from ltlsynth.check.setup import CheckSetup
     from ltlsynth.check.traces import Traces
     from ltlsynth.scale.executor import Executor, Shared
 
@@ -92,8 +99,6 @@ _SETUPS: dict[str, tuple[Any, Any]] = {}
 
 def register_setup(token: str, setup: CheckSetup) -> None:
     """Give this process's ready setup to the batches of check ``token`` (no rebuild)."""
-    from ltlsynth.check.verdicts import VerdictChecker
-
     if token in _SETUPS:
         return
     if len(_SETUPS) >= 4:
@@ -104,9 +109,6 @@ def register_setup(token: str, setup: CheckSetup) -> None:
 def _setup(task: BatchTask) -> tuple[Any, Any]:
     got = _SETUPS.get(task.token)
     if got is None:
-        from ltlsynth.check.run import policy_setup
-        from ltlsynth.synth.policy import Policy
-
         setup = policy_setup(Policy.from_dict(task.policy), trust_env=task.trust_env)
         register_setup(task.token, setup)
         got = _SETUPS[task.token]
@@ -121,8 +123,6 @@ def _one_thread() -> Iterator[None]:
     are small, so one thread costs nothing, and the greedy action (an argmax) never sees a
     different rounding in another mode.
     """
-    import torch
-
     before = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
@@ -143,10 +143,6 @@ def check_batches(handle: Shared | BatchTask, first: int, count: int) -> list[Ba
     (:func:`~ltlsynth.check.traces.simulate_chunks`) and is judged alone, so the results
     are :func:`check_batch`'s; one policy call per step for all of them is what is saved.
     """
-    from ltlsynth.check.finite import evaluate_finite
-    from ltlsynth.check.traces import chunk_rng, simulate_chunks
-    from ltlsynth.scale.executor import resolve
-
     task: BatchTask = resolve(handle)
     setup, checker = _setup(task)
     chunks = []
@@ -235,7 +231,6 @@ def batch_results(
         keep_states=int(keep_states),
         chunk=int(chunk),
     )
-    from ltlsynth.scale.executor import Job
 
     handle = executor.share(task)
     n_batches = max(1, math.ceil(most_runs / chunk))

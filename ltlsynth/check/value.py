@@ -28,6 +28,7 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
+from scipy import stats
 
 __all__ = ["ValueCalibration", "calibrate", "empirical_bernstein"]
 
@@ -69,7 +70,7 @@ class ValueCalibration:
             f"U^Pol(s0) = {self.estimate:.4f} (γ = {self.gamma:g}), "
             f"{self.confidence:.0%} interval [{self.lower:.4f}, {self.upper:.4f}] "
             f"({self.method}, {self.runs} runs); the nets predict {self.predicted_mean:.4f}, "
-            f"{verdict} the interval (gap {self.gap:+.4f})"
+            f"{verdict} that interval (gap {self.gap:+.4f})"
         )
 
     def to_dict(self) -> dict[str, Any]:
@@ -97,8 +98,6 @@ def empirical_bernstein(
 
 
 def _t_interval(x: np.ndarray, confidence: float) -> tuple[float, float]:
-    from scipy import stats
-
     n = int(x.size)
     if n < 2:
         return -math.inf, math.inf

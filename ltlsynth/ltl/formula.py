@@ -9,7 +9,7 @@ holds exactly.  Language-preserving rewriting lives in :mod:`ltlsynth.ltl.rewrit
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any, ClassVar
 
 __all__ = [
@@ -34,6 +34,16 @@ __all__ = [
     "X",
     "Xor",
 ]
+
+
+#: How ``str(f)`` prints a formula: Spot's syntax, :func:`ltlsynth.ltl.printer.to_spot`, which
+#: installs itself here when :mod:`ltlsynth.ltl` is imported (the printer is built on these
+#: classes, so this module cannot import it).
+def _class_name(f: Formula) -> str:
+    return type(f).__name__
+
+
+_TEXT: list[Callable[[Formula], str]] = [_class_name]
 
 
 class Formula:
@@ -106,10 +116,9 @@ class Formula:
         try:
             return str(self._text)  # type: ignore[attr-defined]
         except AttributeError:
-            from ltlsynth.ltl.printer import to_spot
-
-            text = to_spot(self)
-            object.__setattr__(self, "_text", text)
+            text = _TEXT[0](self)
+            if _TEXT[0] is not _class_name:  # cache Spot's syntax only, never the stand-in
+                object.__setattr__(self, "_text", text)
             return text
 
     def __repr__(self) -> str:
