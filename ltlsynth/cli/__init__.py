@@ -7,7 +7,9 @@ one line on stderr and exit code 2 (``--debug`` re-raises it with its traceback)
 
 from __future__ import annotations
 
+import contextlib
 import importlib
+import signal
 import sys
 from typing import Any
 
@@ -175,6 +177,25 @@ def limit_options(f: Any = None, *, states: bool = True, timeout: bool = True) -
     return deco if f is None else deco(f)
 
 
+def _exit_on_sigterm() -> None:
+    """Turn SIGTERM (``timeout``, ``kill``) into ``SystemExit(143)`` in the main thread.
+
+    Python's default for SIGTERM ends the process at once: no ``finally`` runs, a process
+    pool's workers are orphaned, and multiprocessing's resource tracker reports leaked
+    semaphores.  As an exception it unwinds like Ctrl-C, so the executors stop their
+    workers (:meth:`ltlsynth.scale.executor.Executor.__exit__`) and atomic writes leave no
+    partial file.
+    """
+    if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
+        # ValueError: not the main thread (an embedding program's worker thread)
+        with contextlib.suppress(ValueError):
+            signal.signal(signal.SIGTERM, _sigterm)
+
+
+def _sigterm(signum: int, frame: object) -> None:
+    raise SystemExit(128 + signum)
+
+
 def fail(exc: LtlsynthError) -> None:
     """Print ``exc`` as one line on stderr (with a caret line for parse errors) and exit 2."""
     click.echo(f"ltlsynth: error: {exc.one_line()}", err=True)
@@ -192,3 +213,4 @@ def main(ctx: click.Context, debug: bool) -> None:
     """Synthesise and certify policies whose traces satisfy an LTL property."""
     ctx.ensure_object(dict)
     ctx.obj["debug"] = debug
+    _exit_on_sigterm()

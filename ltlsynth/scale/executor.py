@@ -211,7 +211,14 @@ class Executor:
     def __enter__(self) -> Executor:
         return self
 
-    def __exit__(self, *exc: object) -> None:
+    def __exit__(self, exc_type: type[BaseException] | None, *exc: object) -> None:
+        if exc_type is not None and not issubclass(exc_type, Exception):
+            self.abort()  # Ctrl-C, SIGTERM (SystemExit): stop the workers, do not wait
+        else:
+            self.close()
+
+    def abort(self) -> None:
+        """Stop at once: cancel what has not started and stop running work (default: close)."""
         self.close()
 
     # -- the loop
@@ -380,6 +387,26 @@ class Pool(Executor):
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
+
+    def abort(self) -> None:
+        """Cancel the queued jobs, terminate the workers and reap them (no job is waited for).
+
+        ``shutdown(wait=True)`` would wait for every running job (a whole training), and
+        ``wait=False`` leaves the workers running past the driver's exit; terminating them
+        and joining the pool's management thread lets multiprocessing release its
+        semaphores, so an interrupted sweep leaves neither processes nor warnings.
+        """
+        pool, self._pool = self._pool, None
+        if pool is None:
+            return
+        procs = list(getattr(pool, "_processes", {}).values())  # the pool's own handles
+        pool.shutdown(wait=False, cancel_futures=True)
+        for p in procs:
+            if p.is_alive():
+                p.terminate()
+        for p in procs:
+            p.join(timeout=5)
+        pool.shutdown(wait=True)
 
 
 class RayExecutor(Executor):
