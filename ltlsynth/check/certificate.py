@@ -56,6 +56,7 @@ LIMITS: dict[str, int] = {
     "list": 10_000,  # items of a list (histogram bins, history, rows)
     "trajectories": 200,
     "points": 20_000,  # points of one trajectory
+    "all_points": 100_000,  # points of all trajectories together (the map picture)
     "depth": 12,  # nesting of free-form dicts (versions, abstraction)
 }
 
@@ -145,6 +146,10 @@ class Certificate:
     seconds: float
     schema_version: int = SCHEMA_VERSION
     not_established: tuple[str, ...] = field(default=())
+    #: The run-by-run outcomes and the sequential rule's parameters, from which a reader
+    #: recomputes every figure (:mod:`ltlsynth.check.certificate_verify`); None past
+    #: ``REPLAY_MAX_RUNS`` runs.
+    replay: Mapping[str, Any] | None = None
 
     # ------------------------------------------------------------------ derived text
     @property
@@ -186,7 +191,9 @@ class Certificate:
             out[f.name] = _plain(getattr(self, f.name))
         out["sentence"] = self.sentence
         out["rule"] = self.rule
-        return out
+        from ltlsynth.check.certificate_verify import seal
+
+        return seal(_finite(out))
 
     def to_json(self, indent: int | None = 1) -> str:
         """The certificate as JSON text (NaN and infinities are written as null)."""
@@ -241,6 +248,20 @@ class Certificate:
                 f"{source}: certificate schema version {ver!r} is not supported (this ltlsynth "
                 f"reads version {SCHEMA_VERSION})"
             )
+        trajs = d.get("trajectories")
+        if isinstance(trajs, list) and len(trajs) <= LIMITS["trajectories"]:
+            total = sum(
+                len(t["points"])
+                for t in trajs
+                if isinstance(t, dict) and isinstance(t.get("points"), list)
+            )
+            if total > LIMITS["all_points"]:
+                raise v.fail(
+                    f"its trajectories hold {total} points, more than {LIMITS['all_points']}"
+                )
+        from ltlsynth.check.certificate_verify import verify_digest
+
+        verify_digest(d, source)
         kw: dict[str, Any] = {}
         for name, kind in _SCHEMA.items():
             if name not in d:
@@ -252,9 +273,12 @@ class Certificate:
             for i, t in enumerate(v.items("trajectories", d, LIMITS["trajectories"]))
         )
         kw["schema_version"] = SCHEMA_VERSION
+        kw["replay"] = v.check("replay", d.get("replay"), "opt_dict")
         cert = cls(**kw)
         v.consistent(cert)
-        return cert
+        from ltlsynth.check.certificate_verify import verify_figures
+
+        return verify_figures(cert, d, source)
 
 
 # ---------------------------------------------------------------------- the judgement
@@ -369,7 +393,7 @@ _SCHEMA: dict[str, str] = {
     "abstraction": "opt_dict",
     "history": "dicts",
     "automaton": "opt_dict",
-    "seed": "count",
+    "seed": "seed",
     "seed_stream": "text",
     "chunk": "count",
     "spec_text": "text",
@@ -420,6 +444,10 @@ class _Validator:
         if kind == "count":
             if isinstance(x, bool) or not isinstance(x, int) or x < 0 or x > 1 << 62:
                 raise self.fail(f"{name!r} must be a non-negative integer")
+            return x
+        if kind == "seed":
+            if isinstance(x, bool) or not isinstance(x, int) or not 0 <= x < 1 << 63:
+                raise self.fail(f"{name!r} must be an integer in 0..2^63-1")
             return x
         if kind == "real":
             if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):

@@ -241,6 +241,7 @@ def check_policy(
     """
     from ltlsynth.automata.automaton import Automaton
     from ltlsynth.check import bounds as B
+    from ltlsynth.check.certificate_verify import make_replay
     from ltlsynth.ltl.printer import to_spot, to_unicode
     from ltlsynth.synth.policy import Policy as _Policy
     from ltlsynth.synth.policy import automaton_to_plain, load_policy
@@ -402,6 +403,15 @@ def check_policy(
         created=_dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         seconds=round(time.perf_counter() - started, 3),
         not_established=(),
+        replay=make_replay(
+            bounded,
+            verdicts,
+            rec.cat("proxy", n).astype(bool),
+            runs_asked=runs,
+            batch=CHUNK if method in B.FIXED_METHODS else SEQUENTIAL_BATCH,
+            max_runs=max_runs,
+            indifference=indifference,
+        ),
     )
     from dataclasses import replace
 

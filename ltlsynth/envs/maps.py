@@ -74,6 +74,7 @@ __all__ = [
     "NamedRegion",
     "dump_map",
     "load_map",
+    "map_env_from_text",
     "map_from_dict",
     "map_to_dict",
 ]
@@ -400,9 +401,21 @@ def load_map(path: str | os.PathLike[str], *, ref: str | None = None) -> MapEnv:
     p = Path(path)
     src = str(path)
     try:
+        if p.stat().st_size > 4 * MAX_MAP_CHARS:
+            raise MapError(f"map file is larger than {4 * MAX_MAP_CHARS} bytes", source=src)
         text = p.read_text(encoding="utf-8")
     except OSError as exc:
         raise MapError(f"cannot read map: {exc.strerror or exc}", source=src) from None
+    except UnicodeDecodeError as exc:
+        raise MapError(f"map file is not UTF-8 text (byte {exc.start})", source=src) from None
+    return map_env_from_text(text, source=src, ref=ref, name=p.stem)
+
+
+def map_env_from_text(
+    text: str, *, source: str = "<map>", ref: str | None = None, name: str = ""
+) -> MapEnv:
+    """Parse the text of a TOML map (a map file's, or the copy a policy file carries)."""
+    src = source
     if len(text) > MAX_MAP_CHARS:
         raise MapError(
             f"map file is {len(text)} characters long, more than the {MAX_MAP_CHARS} supported",
@@ -430,8 +443,8 @@ def load_map(path: str | os.PathLike[str], *, ref: str | None = None) -> MapEnv:
             if idx.isdigit():
                 line = _region_line(text, int(idx))
         raise MapError(exc.message, source=src, line=line) from None
-    if not spec.name:
-        spec = replace(spec, name=p.stem)
+    if not spec.name and name:
+        spec = replace(spec, name=name)
     return MapEnv(spec, ref=ref if ref is not None else src)
 
 

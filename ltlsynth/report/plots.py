@@ -24,6 +24,9 @@ __all__ = ["Picture", "automaton_svg", "first_hit_svg", "map_svg", "pictures", "
 #: Verdict colours: bounded φ held (green) or not (red); line styles by the infinite verdict.
 HELD, FAILED = "#1a9850", "#d73027"
 STYLES = {1: "-", 0: "--", -1: ":"}
+#: Larger automata are not drawn (Graphviz's layout time grows fast with the size).
+MAX_DRAWN_STATES = 300
+MAX_DRAWN_EDGES = 3_000
 
 
 @dataclass(frozen=True)
@@ -114,13 +117,29 @@ def first_hit_svg(cert: Certificate) -> Picture:
 
 
 def _safe_env(cert: Certificate) -> Any:
-    """The certificate's environment, if it can be loaded without importing code."""
+    """The certificate's environment, if it can be had without importing code or opening files.
+
+    A map environment is drawn from the map the certificate carries (``env_map``, the map
+    the check simulated); a path in the certificate is never opened.
+    """
     from ltlsynth.spec import parse_spec
 
-    spec = parse_spec(cert.spec_text, source=cert.spec_path or "<spec>", resolve=False)
-    if ":" in spec.env_ref and not spec.env_ref.endswith(".toml"):
-        raise LtlsynthError(f"environment {spec.env_ref!r} is Python code; not loaded")
-    return spec.load_env()
+    spec = parse_spec(cert.spec_text, source="<spec of the certificate>", resolve=False)
+    ref = spec.env_ref
+    if ref.endswith(".toml"):
+        stored = getattr(cert, "env_map", None)
+        if not stored or not isinstance(stored.get("text"), str):
+            raise LtlsynthError("the certificate does not carry its map")
+        from ltlsynth.envs.maps import map_env_from_text
+
+        return map_env_from_text(stored["text"], ref=ref)
+    if ":" in ref:
+        raise LtlsynthError(f"environment {ref!r} is Python code; not loaded")
+    from ltlsynth.envs.registry import list_envs, load_env
+
+    if ref not in {e.name for e in list_envs()}:
+        raise LtlsynthError(f"environment {ref!r} is not a registered environment")
+    return load_env(ref)
 
 
 def map_svg(cert: Certificate) -> Picture:
@@ -205,6 +224,18 @@ def automaton_svg(cert: Certificate) -> Picture:
     )
     if cert.automaton is None:
         return Picture("automaton", cap, None, "the certificate holds no automaton")
+    edges = cert.automaton.get("edges")
+    states = cert.automaton.get("num_states")
+    if not isinstance(states, int) or states > MAX_DRAWN_STATES or (
+        isinstance(edges, list) and len(edges) > MAX_DRAWN_EDGES
+    ):
+        return Picture(
+            "automaton",
+            cap,
+            None,
+            f"the automaton is too large to draw (more than {MAX_DRAWN_STATES} states or "
+            f"{MAX_DRAWN_EDGES} edges)",
+        )
     try:
         import graphviz
 

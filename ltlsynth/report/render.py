@@ -12,6 +12,7 @@ the folder as it was.
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import tempfile
 from pathlib import Path
@@ -21,7 +22,15 @@ from ltlsynth.check.certificate import Certificate
 from ltlsynth.errors import LtlsynthError
 from ltlsynth.report.plots import Picture, inline, pictures
 
-__all__ = ["SECTIONS", "context", "render_html", "render_markdown", "write_report"]
+__all__ = [
+    "SECTIONS",
+    "context",
+    "md_code",
+    "md_escape",
+    "render_html",
+    "render_markdown",
+    "write_report",
+]
 
 #: The sections of a report, by their HTML id, in order (tests look for each one).
 SECTIONS: tuple[tuple[str, str], ...] = (
@@ -42,7 +51,7 @@ SECTIONS: tuple[tuple[str, str], ...] = (
 )
 
 
-def _env() -> Any:
+def _env(markdown: bool = False) -> Any:
     import jinja2
 
     return jinja2.Environment(
@@ -52,7 +61,60 @@ def _env() -> Any:
         trim_blocks=True,
         lstrip_blocks=True,
         keep_trailing_newline=True,
+        # every {{ }} of the Markdown template is escaped unless md_code/md_pic made it
+        finalize=_md_finalize if markdown else None,
     )
+
+
+#: ASCII punctuation that can start Markdown syntax or raw HTML (CommonMark 0.31 §2.4: any
+#: of it may be backslash-escaped).  Left alone: ``.``, ``-``, ``+``, ``(``, ``)``, ``:``,
+#: ``,``, ``=``, ``/`` and ``'"`` — they form nothing in the middle of a line.
+_MD_SPECIAL = frozenset("\\`*_[]<>&|#!~{}^$")
+
+
+def md_escape(x: Any) -> str:
+    """Return ``x`` as Markdown text that renders as itself: no emphasis, link or raw HTML.
+
+    Every character of :data:`_MD_SPECIAL` gets a backslash; line breaks (which could start
+    a new block, or end a table row) become spaces.
+    """
+    text = " ".join(str(x).splitlines()) if x is not None else ""
+    return "".join("\\" + ch if ch in _MD_SPECIAL else ch for ch in text)
+
+
+def md_code(x: Any, table: bool = False) -> Any:
+    """``x`` as a Markdown code span whose fence no backtick run inside can close.
+
+    In a table cell a ``|`` is escaped as GFM's tables require (also inside code spans).
+    """
+    from markupsafe import Markup
+
+    text = " ".join(str(x).splitlines())
+    longest = max((len(r) for r in re.findall(r"`+", text)), default=0)
+    fence = "`" * (longest + 1)
+    if text.startswith(("`", " ")) or text.endswith(("`", " ")):
+        text = f" {text} "
+    if table:
+        text = text.replace("|", "\\|")
+    return Markup(f"{fence}{text}{fence}")
+
+
+def md_pic(p: Picture) -> Any:
+    """A picture's Markdown: the image and its caption, or why it is missing (escaped)."""
+    from markupsafe import Markup
+
+    if p.svg:
+        cap = md_escape(p.caption)
+        return Markup(f"![{cap}]({p.name}.svg)\n\n*{cap}*\n")
+    return Markup(f"*Picture not available: {md_escape(p.missing)}*\n")
+
+
+def _md_finalize(x: Any) -> Any:
+    from markupsafe import Markup
+
+    if isinstance(x, Markup):
+        return str(x)
+    return md_escape(x)
 
 
 def _fmt(x: Any, digits: int = 4) -> str:
@@ -98,7 +160,8 @@ def render_html(cert: Certificate, pics: list[Picture] | None = None) -> str:
 def render_markdown(cert: Certificate, pics: list[Picture] | None = None) -> str:
     """The Markdown report; its pictures are ``NAME.svg`` files beside it."""
     pics = pictures(cert) if pics is None else pics
-    return str(_env().get_template("report.md.j2").render(**context(cert, pics)))
+    tpl = _env(markdown=True).get_template("report.md.j2")
+    return str(tpl.render(**context(cert, pics), md_code=md_code, md_pic=md_pic))
 
 
 def write_report(cert: Certificate, folder: str | os.PathLike[str]) -> list[Path]:
