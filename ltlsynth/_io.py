@@ -52,3 +52,38 @@ def write_atomic(path: str | os.PathLike[str], data: str | bytes) -> None:
         fh.write(raw)
         fh.flush()
         os.fsync(fh.fileno())
+
+
+def check_writable(path: str | os.PathLike[str], what: str = "the output") -> None:
+    """Refuse (LtlsynthError) a file path that cannot be written, before any work is done.
+
+    A temporary file is created and removed in the path's folder (or its nearest existing
+    ancestor, since the writers create missing folders), which is what the atomic writer
+    will do; a path that is a folder is refused.
+    """
+    from ltlsynth.errors import LtlsynthError
+
+    p = Path(path)
+    if p.is_dir():
+        raise LtlsynthError(f"{p}: is a folder; {what} must be a file name")
+    folder = p.parent if str(p.parent) else Path(".")
+    probe_folder(folder, p)
+
+
+def probe_folder(folder: Path, named: Path | None = None) -> None:
+    """Refuse (LtlsynthError) a folder nobody can write into (its nearest existing ancestor)."""
+    from ltlsynth.errors import LtlsynthError
+
+    named = folder if named is None else named
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    if not folder.is_dir():
+        raise LtlsynthError(f"{named}: {folder} is not a folder")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".ltlsynth-probe-", dir=folder)
+        os.close(fd)
+        os.unlink(tmp)
+    except OSError as exc:
+        raise LtlsynthError(
+            f"{named}: cannot write there ({exc.strerror or type(exc).__name__})"
+        ) from None

@@ -63,6 +63,11 @@ __all__ = ["read_hoa", "read_hoa_many", "write_hoa", "write_hoa_many"]
 #: nesting of a label (the label parser recurses), the bits all guards may hold, and the
 #: work of restoring the jumps.
 MAX_HOA_STATES = 100_000
+#: A HOA text (a file, or one tool's output) is at most this many characters: the reader
+#: tokenises the whole text first, at roughly a few microseconds per token.
+MAX_HOA_CHARS = 4_000_000
+#: Edges of one automaton.
+MAX_HOA_EDGES = 500_000
 MAX_LABEL_DEPTH = 100
 MAX_GUARD_BITS = 1 << 31
 #: Entries of all jump closures that restoring an LDBA's jumps may visit.
@@ -397,6 +402,8 @@ class _Parser:
                     edge_marks_seen = edge_marks_seen or bool(marks)
                 max_ref = max(max_ref, dst)
                 edges.append((q, guard, dst, marks, True))
+                if len(edges) > MAX_HOA_EDGES:
+                    raise self.fail(dtok, f"more than {MAX_HOA_EDGES} edges are not supported")
                 if len(edges) << len(aps) > MAX_GUARD_BITS:  # each guard holds 2^|AP| bits
                     raise self.fail(
                         dtok,
@@ -712,6 +719,11 @@ def _unquote(s: str) -> str:
 # ===================================================================== public readers
 def read_hoa_many(text: str, source: str = "<hoa>") -> list[Automaton]:
     """Read a stream of HOA v1 automata; those ending in ``--ABORT--`` are skipped."""
+    if len(text) > MAX_HOA_CHARS:
+        raise ParseError(
+            f"HOA text of {len(text)} characters, more than the {MAX_HOA_CHARS} supported",
+            source=source,
+        )
     lx = _Lexer(text, source)
     toks = lx.tokens()
     out: list[Automaton] = []

@@ -69,6 +69,11 @@ class LtlsynthGroup(LazyGroup):
             if ctx.obj and ctx.obj.get("debug"):
                 raise
             fail(exc)
+        except click.UsageError as exc:  # a bad option: one line too, with where to look
+            where = exc.ctx.command_path if exc.ctx is not None else "ltlsynth"
+            message = " ".join(exc.format_message().split())
+            click.echo(f"ltlsynth: error: {where}: {message} (see --help)", err=True)
+            sys.exit(2)
         finally:
             _reset_process_state()
 

@@ -81,15 +81,20 @@ def _stats_line(fmt: str, a: Automaton) -> str:
 
 
 def _read_inputs(files: tuple[str, ...]) -> list[Automaton]:
-    from ltlsynth.automata.hoa import read_hoa_many
+    from ltlsynth.automata.hoa import MAX_HOA_CHARS, read_hoa_many
     from ltlsynth.errors import ParseError
 
     out: list[Automaton] = []
     for name in files or ("-",):
         if name == "-":
-            text, source = sys.stdin.read(), "<stdin>"
+            text, source = sys.stdin.read(MAX_HOA_CHARS + 1), "<stdin>"
         else:
             try:
+                if Path(name).stat().st_size > 4 * MAX_HOA_CHARS:  # refused unread
+                    raise ParseError(
+                        f"file larger than the {MAX_HOA_CHARS} characters a HOA text may have",
+                        source=name,
+                    )
                 text = Path(name).read_text(encoding="utf-8")
             except OSError as exc:
                 raise ParseError(f"cannot read file: {exc.strerror or exc}", source=name) from None

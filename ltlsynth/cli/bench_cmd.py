@@ -57,6 +57,9 @@ PAPER: dict[str, dict[str, tuple[float | None, ...]]] = {
     },
 }
 
+#: The most seeds of one table (each seed is a job per experiment and method).
+MAX_SEEDS = 10_000
+
 #: The methods: name -> (algorithm, overrides).
 METHODS: dict[str, tuple[str, dict[str, Any]]] = {
     "LCNFQ": ("lcnfq", {}),
@@ -360,10 +363,15 @@ def bench() -> None:
 
 
 @bench.command()
-@click.option("--seeds", type=click.IntRange(min=1), default=None, help="Seeds (default 20).")
-@click.option("--first-seed", type=click.IntRange(min=0), default=0, show_default=True)
+@click.option(
+    "--seeds",
+    type=click.IntRange(min=1, max=MAX_SEEDS),
+    default=None,
+    help=f"Seeds (default 20, at most {MAX_SEEDS}).",
+)
+@click.option("--first-seed", type=click.IntRange(min=0, max=2**62), default=0, show_default=True)
 @click.option("--quick", is_flag=True, help="Two seeds: a check that it all runs (~2 min).")
-@click.option("--runs", type=click.IntRange(min=1), default=100, show_default=True)
+@click.option("--runs", type=click.IntRange(min=1, max=10**6), default=100, show_default=True)
 @executor_options
 @click.option(
     "-o",
@@ -404,6 +412,13 @@ def table1(
     unknown = [m for m in chosen if m not in METHODS]
     if unknown:
         raise click.BadParameter(f"unknown method(s) {unknown}; choose from {list(METHODS)}")
+    if not chosen:
+        raise click.BadParameter(f"no method given; choose from {list(METHODS)}")
+    from ltlsynth._io import check_writable
+
+    out = Path(output)  # every output is checked before the first job
+    for path in (out, out.with_suffix(".html"), *([Path(json_out)] if json_out else [])):
+        check_writable(path)
     jobs = _jobs(seed_list, [only] if only else list(EXPERIMENTS), chosen)
     rows: list[dict[str, Any]] = []
     t0 = time.perf_counter()
@@ -442,7 +457,6 @@ def table1(
         **_machine(),
     }
     md = markdown(rows, meta)
-    out = Path(output)
     out.parent.mkdir(parents=True, exist_ok=True)
     write_atomic(out, md)
     write_atomic(out.with_suffix(".html"), html_report(rows, meta, md))

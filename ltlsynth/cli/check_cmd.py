@@ -103,10 +103,10 @@ def print_certificate(cert: Any, out_dir: Path | None) -> None:
 @click.argument("policy", type=click.Path(dir_okay=False))
 @click.option(
     "--runs",
-    type=click.IntRange(min=1),
+    type=click.IntRange(min=1, max=10**9),
     default=None,
     show_default=_FROM_SPEC,
-    help="Monte Carlo runs (a fixed number; excludes --epsilon).",
+    help="Monte Carlo runs (a fixed number, at most 10^9; excludes --epsilon).",
 )
 @click.option(
     "--epsilon",
@@ -146,7 +146,7 @@ def print_certificate(cert: Any, out_dir: Path | None) -> None:
 )
 @click.option(
     "--seed",
-    type=click.IntRange(min=0),
+    type=click.IntRange(min=0, max=2**63 - 1),
     default=None,
     show_default=_FROM_SPEC,
     help="Seed of the checker's own stream.",
@@ -180,6 +180,9 @@ def print_certificate(cert: Any, out_dir: Path | None) -> None:
     default=None,
     help="Write certificate.json, report.html, report.md and pictures into this folder.",
 )
+@click.option(
+    "--force", is_flag=True, help="Replace a report already in the -o folder."
+)
 @click.option("--json", "as_json", is_flag=True, help="Print the certificate as JSON on stdout.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 @executor_options
@@ -197,6 +200,7 @@ def check(
     cell_samples: int | None,
     indifference: float,
     output: str | None,
+    force: bool,
     as_json: bool,
     quiet: bool,
     workers: int | None,
@@ -215,6 +219,10 @@ def check(
     if cell_samples is not None and cell is None:
         raise CheckError("--abstraction-samples needs --abstraction (the cell side)")
     extra: dict[str, Any] = {} if cell_samples is None else {"abstraction_samples": cell_samples}
+    if output is not None:  # before any work: a bad -o must not cost the simulation
+        from ltlsynth.report.render import check_report_folder
+
+        check_report_folder(output, force=force)
     with (
         executor_from(workers, use_ray, ray_address) as executor,
         _Progress(not quiet and not as_json) as progress,
@@ -256,12 +264,18 @@ def check(
     required=True,
     help="Folder for report.html, report.md, the pictures and a copy of the certificate.",
 )
+@click.option("--force", is_flag=True, help="Replace a report already in the -o folder.")
 @click.option("--json", "as_json", is_flag=True, help="Print the certificate's headline as JSON.")
-def report(certificate: str, output: str, as_json: bool) -> None:
-    """Render CERTIFICATE (the certificate.json of ltlsynth check) into a report again."""
-    from ltlsynth.check.certificate import Certificate
-    from ltlsynth.report.render import write_report
+def report(certificate: str, output: str, force: bool, as_json: bool) -> None:
+    """Render CERTIFICATE (the certificate.json of ltlsynth check) into a report again.
 
+    The certificate is verified first: its digest, and every figure it shows recomputed from
+    its counts (docs/checking.md, "Trusting a certificate").
+    """
+    from ltlsynth.check.certificate import Certificate
+    from ltlsynth.report.render import check_report_folder, write_report
+
+    check_report_folder(output, force=force)
     cert = Certificate.load(certificate)
     write_report(cert, output)
     if as_json:

@@ -100,6 +100,13 @@ def sweep(
         runs=runs,
     )
     n = len(grid.inputs())  # every bad input is reported before anything starts
+    from pathlib import Path
+
+    from ltlsynth._io import probe_folder
+
+    if Path(output).exists() and not Path(output).is_dir():
+        raise SweepError(f"{output}: not a folder (-o names the folder of the results)")
+    probe_folder(Path(output))
 
     def progress(done: int, total: int | None, out: Any) -> None:
         if quiet:

@@ -23,7 +23,9 @@ from ltlsynth.errors import LtlsynthError
 from ltlsynth.report.plots import Picture, inline, pictures
 
 __all__ = [
+    "REPORT_FILES",
     "SECTIONS",
+    "check_report_folder",
     "context",
     "md_code",
     "md_escape",
@@ -162,6 +164,30 @@ def render_markdown(cert: Certificate, pics: list[Picture] | None = None) -> str
     pics = pictures(cert) if pics is None else pics
     tpl = _env(markdown=True).get_template("report.md.j2")
     return str(tpl.render(**context(cert, pics), md_code=md_code, md_pic=md_pic))
+
+
+#: The files a report folder holds besides its pictures.
+REPORT_FILES = ("certificate.json", "report.html", "report.md")
+
+
+def check_report_folder(folder: str | os.PathLike[str], *, force: bool = False) -> Path:
+    """Refuse a report folder before any work: not a folder, not writable, or (unless
+    ``force``) already holding a report, which would be replaced.
+    """
+    from ltlsynth._io import probe_folder
+
+    out = Path(folder)
+    if out.exists() and not out.is_dir():
+        raise LtlsynthError(f"{out}: not a folder (-o names the folder of the report)")
+    probe_folder(out)
+    if not force:
+        held = [name for name in REPORT_FILES if (out / name).exists()]
+        if held:
+            raise LtlsynthError(
+                f"{out} already holds {held[0]}; give --force to replace that report, or "
+                "another folder"
+            )
+    return out
 
 
 def write_report(cert: Certificate, folder: str | os.PathLike[str]) -> list[Path]:

@@ -476,6 +476,14 @@ class RayExecutor(Executor):
         self._started = False
 
 
+def worker_cap() -> int:
+    """The most local workers allowed: the CPUs this process may run on."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
 def make_executor(
     workers: int | None = None,
     *,
@@ -490,6 +498,11 @@ def make_executor(
     """
     if workers is not None and workers < 1:
         raise ScaleError(f"--workers must be at least 1, not {workers}")
+    if workers is not None and address is None and workers > worker_cap():
+        raise ScaleError(
+            f"--workers {workers}: more than the {worker_cap()} CPUs this process may use "
+            "(a worker per CPU is the most that helps; a Ray cluster has its own)"
+        )
     if ray or address is not None:
         return RayExecutor(workers, address=address, max_retries=max_retries)
     if workers is not None and workers > 1:

@@ -24,7 +24,9 @@ import hashlib
 import io
 import itertools
 import json
+import math
 import os
+import re
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -64,27 +66,49 @@ class SweepError(LtlsynthError):
     """A bad sweep (grid, settings, output folder) or an algorithm the pipeline lacks."""
 
 
+#: The largest seed (the specs' bound: torch and numpy take seeds below 2^63).
+MAX_SEED = 2**63 - 1
+_DIGITS = re.compile(r"[0-9]{1,19}")
+
+
+def _seed(part: str, text: str) -> int:
+    part = part.strip()
+    if not _DIGITS.fullmatch(part):  # ASCII digits only: '١٢' is not 12
+        raise SweepError(
+            f"--seeds {text!r}: {part!r} is not a seed (ASCII digits 0-9, at most {MAX_SEED})"
+        )
+    value = int(part)
+    if value > MAX_SEED:
+        raise SweepError(f"--seeds {text!r}: {part} is larger than {MAX_SEED}")
+    return value
+
+
 def parse_seeds(text: str) -> tuple[int, ...]:
-    """``A..B`` (inclusive), ``A`` or ``A,B,C`` as seeds (each ``>= 0``)."""
+    """``A..B`` (inclusive), ``A`` or ``A,B,C`` as seeds (each in ``0..2^63-1``).
+
+    The number of seeds is checked before any list is built: at most :data:`MAX_JOBS`.
+    """
     out: list[int] = []
-    try:
-        for part in text.split(","):
-            part = part.strip()
-            if ".." in part:
-                lo_s, hi_s = part.split("..", 1)
-                lo, hi = int(lo_s), int(hi_s)
-                if hi < lo:
-                    raise SweepError(f"--seeds {text!r}: {hi} is below {lo}")
-                out.extend(range(lo, hi + 1))
-            else:
-                out.append(int(part))
-    except ValueError:
-        raise SweepError(f"--seeds {text!r}: expected A..B, A or A,B,C of integers") from None
-    if any(s < 0 for s in out):
-        raise SweepError(f"--seeds {text!r}: seeds must be >= 0")
-    if len(out) > MAX_JOBS:
-        raise SweepError(f"--seeds {text!r}: more than {MAX_JOBS} seeds")
+    if len(text) > 100_000:
+        raise SweepError("--seeds: the list is longer than 100000 characters")
+    for part in text.split(","):
+        if ".." in part:
+            lo_s, hi_s = part.split("..", 1)
+            lo, hi = _seed(lo_s, text), _seed(hi_s, text)
+            if hi < lo:
+                raise SweepError(f"--seeds {text!r}: {hi} is below {lo}")
+            if hi - lo + 1 + len(out) > MAX_JOBS:
+                raise SweepError(f"--seeds {text!r}: more than {MAX_JOBS} seeds")
+            out.extend(range(lo, hi + 1))
+        else:
+            out.append(_seed(part, text))
+        if len(out) > MAX_JOBS:
+            raise SweepError(f"--seeds {text!r}: more than {MAX_JOBS} seeds")
     return tuple(dict.fromkeys(out))
+
+
+#: Integer settings beyond this magnitude are refused (no learner setting needs more).
+MAX_SETTING_INT = 10**9
 
 
 def _value(text: str) -> Any:
@@ -94,12 +118,48 @@ def _value(text: str) -> Any:
         return low == "true"
     if low == "none":
         return None
-    for conv in (int, float):
-        try:
-            return conv(t)
-        except ValueError:
-            pass
+    if re.fullmatch(r"[+-]?[0-9]+", t):
+        v = int(t)
+        if abs(v) > MAX_SETTING_INT:
+            raise SweepError(f"--set value {t!r}: an integer of at most {MAX_SETTING_INT}")
+        return v
+    if re.fullmatch(r"[+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?", t):
+        f = float(t)
+        if not math.isfinite(f):
+            raise SweepError(f"--set value {t!r}: not a finite number")
+        return f
+    if low in ("nan", "inf", "+inf", "-inf", "infinity", "+infinity", "-infinity"):
+        raise SweepError(f"--set value {t!r}: not a finite number")
+    if not t.isascii() or not t.isprintable() or len(t) > 200:
+        raise SweepError(f"--set value {t!r}: a setting is a number, true/false, none or a name")
     return t
+
+
+def _check_setting(key: str, value: Any) -> None:
+    """Refuse a value that every learner configuration with the field ``key`` rejects."""
+    import importlib
+    from dataclasses import fields, is_dataclass
+
+    reasons: list[str] = []
+    for mod, cls in (
+        ("ltlsynth.synth.lcnfq", "LcnfqConfig"),
+        ("ltlsynth.synth.baselines.vq", "VqConfig"),
+        ("ltlsynth.synth.baselines.fvi", "FviConfig"),
+    ):
+        try:
+            c = getattr(importlib.import_module(mod), cls)
+        except (ImportError, AttributeError):
+            continue
+        if not is_dataclass(c) or key not in {f.name for f in fields(c)}:
+            continue
+        try:
+            c(**{key: value})
+        except Exception as exc:  # each config says why in its own words
+            reasons.append(" ".join(str(exc).split())[:200] or type(exc).__name__)
+        else:
+            return
+    if reasons:
+        raise SweepError(f"--set {key}={value!r}: {reasons[0]}")
 
 
 def _setting_names() -> set[str]:
@@ -147,6 +207,10 @@ def parse_settings(items: Sequence[str]) -> dict[str, tuple[Any, ...]]:
         values = tuple(_value(v) for v in vals.split(",") if v.strip())
         if not values:
             raise SweepError(f"--set {key}=: no values")
+        if len(values) > MAX_JOBS:
+            raise SweepError(f"--set {key}: more than {MAX_JOBS} values")
+        for value in values:
+            _check_setting(key, value)
         out[key] = tuple(dict.fromkeys(values))
     return out
 
