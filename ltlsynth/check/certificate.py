@@ -150,6 +150,9 @@ class Certificate:
     #: recomputes every figure (:mod:`ltlsynth.check.certificate_verify`); None past
     #: ``REPLAY_MAX_RUNS`` runs.
     replay: Mapping[str, Any] | None = None
+    #: The map simulated, when the environment is a ``.toml`` map: ``{"text", "sha256"}``
+    #: (the policy's own copy); the report draws it, and never opens a path.
+    env_map: Mapping[str, Any] | None = None
 
     # ------------------------------------------------------------------ derived text
     @property
@@ -274,6 +277,7 @@ class Certificate:
         )
         kw["schema_version"] = SCHEMA_VERSION
         kw["replay"] = v.check("replay", d.get("replay"), "opt_dict")
+        kw["env_map"] = v.check("env_map", d.get("env_map"), "opt_dict")
         cert = cls(**kw)
         v.consistent(cert)
         from ltlsynth.check.certificate_verify import verify_figures

@@ -87,8 +87,10 @@ def policy_setup(policy: Policy, *, trust_env: bool = False) -> CheckSetup:
     if not policy.spec_text.strip():
         raise PolicyError("the policy file holds no spec text, so the check cannot rebuild it")
     source = policy.spec_path or "<spec of the policy>"
-    base = Path(policy.spec_path).resolve().parent if policy.spec_path else Path.cwd()
-    spec = parse_spec(policy.spec_text, source=source, base_dir=str(base), resolve=False)
+    # No file is looked up for the policy: a map environment is the map the policy carries.
+    spec = parse_spec(
+        policy.spec_text, source=source, base_dir=None, resolve=False, loader=_policy_loader(policy)
+    )
     ref = spec.env_ref
     if trust_env and ":" in ref and not ref.endswith(".toml"):
         from ltlsynth.envs.registry import trust_env_module
@@ -115,6 +117,55 @@ def policy_setup(policy: Policy, *, trust_env: bool = False) -> CheckSetup:
         raise PolicyError("the policy's actions do not match its automaton's jumps")
     policy.bind(product)
     return CheckSetup(policy, spec, product)
+
+
+def _policy_loader(policy: Policy) -> Any:
+    """The environment loader of a policy's spec: a ``.toml`` map is the policy's own copy."""
+
+    def load(ref: str, base_dir: str | None) -> Any:
+        if not ref.strip().endswith(".toml"):
+            from ltlsynth.envs.registry import load_env
+
+            return load_env(ref, base_dir=None)
+        if policy.env_map is None:
+            raise PolicyError(
+                f"env {ref!r} is a map file but the policy does not carry the map: synthesise "
+                "it again"
+            )
+        from ltlsynth.envs.maps import map_env_from_text
+
+        env = map_env_from_text(
+            policy.env_map["text"], source=f"{ref} (inside the policy)", ref=ref
+        )
+        env.source_text = policy.env_map["text"]
+        return env
+
+    return load
+
+
+def map_on_disk_differs(policy: Policy) -> str | None:
+    """Say so when the map file the policy was trained on now differs from its stored copy.
+
+    Only the absolute path recorded at training is looked at (never the current folder);
+    the check simulates the stored map either way.
+    """
+    stored = policy.env_map
+    if not stored or not stored.get("path"):
+        return None
+    p = Path(stored["path"])
+    try:
+        if not p.is_file() or p.stat().st_size > 64 << 20:
+            return None
+        sha = hashlib.sha256(p.read_text(encoding="utf-8").encode("utf-8")).hexdigest()
+    except (OSError, UnicodeDecodeError):
+        return None
+    if sha == stored.get("sha256"):
+        return None
+    return (
+        f"The map file {str(p)!r} now differs from the map inside the policy (SHA-256 "
+        f"{sha[:12]}… on disk, {str(stored.get('sha256'))[:12]}… in the policy); the check "
+        "simulated the policy's own map."
+    )
 
 
 def _sha256_file(path: Path) -> str:
@@ -225,6 +276,7 @@ def check_policy(
     abstraction_samples: int = 64,
     executor: Executor | None = None,
     source: str | os.PathLike[str] | None = None,
+    on_warning: Callable[[str], None] | None = None,
 ) -> Certificate:
     """Check ``policy`` (a :class:`Policy` or a policy file) and return its certificate.
 
@@ -237,7 +289,9 @@ def check_policy(
     ``executor`` (:mod:`ltlsynth.scale`: in-process, a pool, Ray) computes the batches of
     runs; the certificate is the same whichever it is (:mod:`ltlsynth.scale.batches`).
     ``source`` names the file a :class:`Policy` object was loaded from, for the certificate's
-    path and SHA-256 (a path given as ``policy`` is hashed as it is read).
+    path and SHA-256 (a path given as ``policy`` is hashed as it is read).  ``on_warning``
+    hears what the certificate notes but the caller should see at once (a map file on disk
+    that differs from the one inside the policy).
     """
     from ltlsynth.automata.automaton import Automaton
     from ltlsynth.check import bounds as B
@@ -403,6 +457,7 @@ def check_policy(
         created=_dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         seconds=round(time.perf_counter() - started, 3),
         not_established=(),
+        env_map=(None if pol.env_map is None else {k: pol.env_map[k] for k in ("text", "sha256")}),
         replay=make_replay(
             bounded,
             verdicts,
@@ -416,6 +471,11 @@ def check_policy(
     from dataclasses import replace
 
     notes = rec.checker.notes() + _finite_semantics_notes(setup.formula)
+    differs = map_on_disk_differs(pol)
+    if differs is not None:
+        notes.append(differs)
+        if on_warning is not None:
+            on_warning(differs)
     return replace(cert, not_established=tuple(not_established(cert, notes)))
 
 

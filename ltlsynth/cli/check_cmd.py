@@ -240,6 +240,7 @@ def check(
             progress=progress,
             indifference=indifference,
             executor=executor,
+            on_warning=lambda m: click.echo(f"ltlsynth: warning: {m}", err=True),
             **extra,
         )
     out_dir = None

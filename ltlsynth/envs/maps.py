@@ -408,7 +408,9 @@ def load_map(path: str | os.PathLike[str], *, ref: str | None = None) -> MapEnv:
         raise MapError(f"cannot read map: {exc.strerror or exc}", source=src) from None
     except UnicodeDecodeError as exc:
         raise MapError(f"map file is not UTF-8 text (byte {exc.start})", source=src) from None
-    return map_env_from_text(text, source=src, ref=ref, name=p.stem)
+    env = map_env_from_text(text, source=src, ref=ref, name=p.stem)
+    env.source_path = str(p.resolve())
+    return env
 
 
 def map_env_from_text(
@@ -445,7 +447,9 @@ def map_env_from_text(
         raise MapError(exc.message, source=src, line=line) from None
     if not spec.name and name:
         spec = replace(spec, name=name)
-    return MapEnv(spec, ref=ref if ref is not None else src)
+    env = MapEnv(spec, ref=ref if ref is not None else src)
+    env.source_text = text
+    return env
 
 
 def dump_map(env_or_spec: MapEnv | MapSpec, path: str | os.PathLike[str]) -> None:
@@ -465,6 +469,11 @@ class MapEnv(LabelledEnv):
     """
 
     state_dim = 2
+
+    #: The TOML text the map was read from ("" for a map built in Python) and the file's
+    #: absolute path; a policy trained on the map carries the text (``env_map``).
+    source_text: str = ""
+    source_path: str = ""
 
     def __init__(self, spec: MapSpec, *, ref: str = "") -> None:
         self.spec = spec

@@ -22,7 +22,9 @@ crashing later:
 from __future__ import annotations
 
 import hashlib
+import itertools
 import math
+import re
 import struct
 import zipfile
 from collections.abc import Mapping
@@ -143,13 +145,98 @@ def describe_unreadable(path: Path) -> str | None:
         return "not a torch zip archive: a text file, or damaged at the start"
     try:
         with zipfile.ZipFile(path) as z:
-            bad = z.testzip()
+            why = archive_layout_problem(z, path)
+            if why is not None:
+                return why
+            bad = z.testzip()  # reads only the stored bytes: the layout check bounds them
     except (zipfile.BadZipFile, OSError, EOFError, ValueError) as exc:
         return f"a truncated or damaged zip archive ({' '.join(str(exc).split())[:80]})"
     except Exception as exc:
         return f"a damaged zip archive ({type(exc).__name__})"
     if bad is not None:
         return f"damaged: the CRC check of {bad!r} fails"
+    return None
+
+
+#: Limits on the entries of a policy or checkpoint archive (``torch.save``'s zip layout).
+ARCHIVE_LIMITS: dict[str, int] = {
+    "entries": 100_000,  # tensors (data/N) and the fixed entries
+    "pickle_bytes": 64 << 20,  # data.pkl: the structure, strings and numbers
+    "entry_bytes": 1 << 30,  # one tensor's storage
+    "small_bytes": 4096,  # version, byteorder, serialization_id, ...
+}
+#: The fixed entries besides data.pkl and data/N (some torch versions leave some out).
+_ARCHIVE_FIXED = frozenset(
+    {"version", "byteorder", ".format_version", ".storage_alignment", ".data/serialization_id"}
+)
+_ENTRY_NAME = re.compile(r"data/(0|[1-9][0-9]{0,8})")
+_LOCAL_HEADER = struct.Struct("<4sHHHHHIIIHH")
+
+
+def archive_layout_problem(z: zipfile.ZipFile, path: Path) -> str | None:
+    """Say why ``z`` is not an archive ``torch.save`` wrote, from its directory alone.
+
+    Read before any entry is decompressed or unpickled: exactly the expected entries
+    (``PREFIX/data.pkl``, ``PREFIX/data/0`` … ``data/N-1``, and the fixed ones), each
+    stored uncompressed (as torch writes them, so that no entry inflates past its size),
+    with a declared size within :data:`ARCHIVE_LIMITS` that equals its stored size, and
+    the entries' bytes lying one after another inside the file without overlap (a zip
+    bomb's many directory entries pointing at one huge entry are refused).
+    """
+    infos = z.infolist()
+    if not infos:
+        return "an empty zip archive"
+    if len(infos) > ARCHIVE_LIMITS["entries"]:
+        return f"more than {ARCHIVE_LIMITS['entries']} archive entries"
+    prefix = infos[0].filename.split("/", 1)[0]
+    names: set[str] = set()
+    data_keys: list[int] = []
+    for info in infos:
+        head, sep, rest = info.filename.partition("/")
+        if head != prefix or not sep or not rest:
+            return f"an unexpected archive entry {info.filename[:80]!r}"
+        if rest in names:
+            return f"the archive entry {info.filename[:80]!r} appears twice"
+        names.add(rest)
+        if rest == "data.pkl":
+            limit = ARCHIVE_LIMITS["pickle_bytes"]
+        elif _ENTRY_NAME.fullmatch(rest):
+            limit = ARCHIVE_LIMITS["entry_bytes"]
+            data_keys.append(int(rest[5:]))
+        elif rest in _ARCHIVE_FIXED:
+            limit = ARCHIVE_LIMITS["small_bytes"]
+        else:
+            return f"an unexpected archive entry {info.filename[:80]!r}"
+        if info.compress_type != zipfile.ZIP_STORED:
+            return f"the archive entry {info.filename[:80]!r} is compressed (torch stores them)"
+        if info.file_size != info.compress_size:
+            return f"the archive entry {info.filename[:80]!r} declares two sizes"
+        if info.file_size > limit:
+            return f"the archive entry {info.filename[:80]!r} is larger than {limit} bytes"
+    if "data.pkl" not in names:
+        return "no data.pkl in the archive"
+    if sorted(data_keys) != list(range(len(data_keys))):
+        return "the archive's tensor entries are not numbered 0, 1, 2, ..."
+    size = path.stat().st_size
+    spans: list[tuple[int, int, str]] = []
+    with path.open("rb") as fh:
+        for info in infos:
+            fh.seek(info.header_offset)
+            raw = fh.read(_LOCAL_HEADER.size)
+            if len(raw) != _LOCAL_HEADER.size or raw[:4] != b"PK\x03\x04":
+                return f"the archive entry {info.filename[:80]!r} has no local header"
+            name_len, extra_len = _LOCAL_HEADER.unpack(raw)[-2:]
+            start = info.header_offset
+            end = start + _LOCAL_HEADER.size + name_len + extra_len + info.compress_size
+            if info.flag_bits & 0x08:  # a data descriptor follows: at least 12 bytes
+                end += 12
+            spans.append((start, end, info.filename))
+    spans.sort()
+    for (_, end, name), (start, _, _) in itertools.pairwise(spans):
+        if end > start:
+            return f"the archive entry {name[:80]!r} overlaps the next one"
+    if spans[-1][1] > size:
+        return f"the archive entry {spans[-1][2][:80]!r} runs past the end of the file"
     return None
 
 
@@ -237,6 +324,35 @@ def _env_ref(ref: Any, source: str) -> None:
     raise _fail(source, f"env {ref!r} is not a known environment (see 'ltlsynth env list')")
 
 
+def _env_map(d: Mapping[str, Any], source: str) -> None:
+    """A map environment's policy carries the map: text, its SHA-256, the path it came from."""
+    ref = d.get("env")
+    stored = d.get("env_map")
+    if stored is None:
+        if isinstance(ref, str) and ref.endswith(".toml"):
+            raise _fail(
+                source,
+                f"env {ref!r} is a map file but the policy does not carry the map (written by "
+                "an older ltlsynth): synthesise it again",
+            )
+        return
+    from ltlsynth.envs.maps import MAX_MAP_CHARS
+
+    if (
+        not isinstance(stored, Mapping)
+        or set(stored) != {"text", "sha256", "path"}
+        or not all(isinstance(v, str) for v in stored.values())
+    ):
+        raise _fail(source, "env_map must be {'text', 'sha256', 'path'} of strings")
+    if len(stored["text"]) > MAX_MAP_CHARS or len(stored["path"]) > 4096:
+        raise _fail(source, "env_map's text or path is too long")
+    if (
+        hashlib.sha256(stored["text"].encode("utf-8", "surrogatepass")).hexdigest()
+        != stored["sha256"]
+    ):
+        raise _fail(source, "the stored map does not hash to its recorded SHA-256")
+
+
 def validate_policy(d: Mapping[str, Any], source: str, *, check_automaton: bool = True) -> None:
     """Check every field of a policy dict that :func:`~ltlsynth.synth.policy.load_policy` reads.
 
@@ -314,6 +430,7 @@ def validate_policy(d: Mapping[str, Any], source: str, *, check_automaton: bool 
     if not isinstance(names, list) or (names and len(names) != na):
         raise _fail(source, f"action_names must list the {na} actions")
     _env_ref(d.get("env"), source)
+    _env_map(d, source)
     binding = d.get("binding")
     if not isinstance(binding, Mapping) or not all(
         isinstance(k, str) and isinstance(v, str) for k, v in binding.items()

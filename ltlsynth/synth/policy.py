@@ -22,7 +22,9 @@ corrected: :meth:`~ltlsynth.synth.correction.CellCorrection.to_plain`),
 "qnets", "centroids" or "kernel", see :data:`MODELS` -- its shape and, for nets, the input
 box), ``weights`` (name -> tensor), ``config`` (the algorithm's options),
 ``history`` (one dict per cycle), ``summary``, ``provenance`` (versions of ltlsynth, torch,
-numpy, python; seed; UTC date).
+numpy, python; seed; UTC date), ``env_map`` (only for an environment read from a ``.toml``
+map: ``{"text": the map file's text, "sha256": its SHA-256, "path": the file's absolute
+path when it was read}``; the check simulates this map, never a file found on disk).
 
 :func:`load_policy` refuses anything else — a missing, truncated or foreign file, a pickled
 object, a wrong format or version, missing or ill-typed keys — with :class:`PolicyError`; it
@@ -65,6 +67,7 @@ __all__ = [
     "automaton_from_plain",
     "automaton_to_plain",
     "load_policy",
+    "map_record",
     "plain",
     "policy_from_nets",
     "read_torch_dict",
@@ -124,6 +127,9 @@ class Policy:
     #: The local correction of the choice (:mod:`ltlsynth.synth.correction`) when the kept
     #: candidate was the corrected one; None: the nets' own values.
     correction: CellCorrection | None = None
+    #: The map the policy was trained on, when its environment is a ``.toml`` map:
+    #: ``{"text", "sha256", "path"}`` (see the module docstring); None otherwise.
+    env_map: Mapping[str, str] | None = None
 
     def __post_init__(self) -> None:
         self.action_mask = np.asarray(self.action_mask, dtype=bool)
@@ -238,6 +244,7 @@ class Policy:
             "algorithm": self.algorithm,
             **({} if self.idle_action is None else {"idle_rule": self._idle_rule_plain()}),
             **({} if self.correction is None else {"correction": self.correction.to_plain()}),
+            **({} if self.env_map is None else {"env_map": dict(self.env_map)}),
             "architecture": arch,
             "weights": {k: v.detach().cpu().clone() for k, v in self.nets.state_dict().items()},
             "config": plain(self.config),
@@ -324,6 +331,11 @@ class Policy:
                 idle_action=idle_action,
                 idle_stay_margin=stay_margin,
                 correction=correction,
+                env_map=(
+                    {str(k): str(v) for k, v in _get(d, "env_map", dict, source).items()}
+                    if "env_map" in d
+                    else None
+                ),
             )
         except PolicyError:
             raise
@@ -378,6 +390,7 @@ def policy_from_nets(
         idle_action=env.idle_action if idle_rule else None,
         idle_stay_margin=stay_margin if idle_rule and env.idle_action is not None else None,
         correction=correction,
+        env_map=map_record(env),
     ).bind(product)
 
 
@@ -439,6 +452,23 @@ def automaton_from_plain(d: Mapping[str, Any]) -> Automaton:
         state_names=None if names is None else tuple(str(x) for x in names),
         name=str(d.get("name", "")),
     )
+
+
+def map_record(env: Any) -> dict[str, str] | None:
+    """The ``env_map`` of an environment read from a map file (through any wrappers)."""
+    import hashlib
+
+    seen = 0
+    while env is not None and seen < 16:
+        text = getattr(env, "source_text", "")
+        if isinstance(text, str) and text:
+            return {
+                "text": text,
+                "sha256": hashlib.sha256(text.encode("utf-8")).hexdigest(),
+                "path": str(getattr(env, "source_path", "")),
+            }
+        env, seen = getattr(env, "env", None), seen + 1
+    return None
 
 
 def _hoa_text(a: Automaton) -> str:
