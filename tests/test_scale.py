@@ -126,6 +126,7 @@ def _cert(c: Any) -> dict[str, Any]:
     d = json.loads(c.to_json())
     d.pop("created")
     d.pop("seconds")
+    d.pop("content_sha256")  # the digest covers the date and the time too
     return d
 
 

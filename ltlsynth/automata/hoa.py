@@ -65,9 +65,9 @@ __all__ = ["read_hoa", "read_hoa_many", "write_hoa", "write_hoa_many"]
 MAX_HOA_STATES = 100_000
 #: A HOA text (a file, or one tool's output) is at most this many characters: the reader
 #: tokenises the whole text first, at roughly a few microseconds per token.
-MAX_HOA_CHARS = 4_000_000
+MAX_HOA_CHARS = 2_000_000
 #: Edges of one automaton.
-MAX_HOA_EDGES = 500_000
+MAX_HOA_EDGES = 200_000
 MAX_LABEL_DEPTH = 100
 MAX_GUARD_BITS = 1 << 31
 #: Entries of all jump closures that restoring an LDBA's jumps may visit.

@@ -57,6 +57,9 @@ LIMITS: dict[str, int] = {
     "trajectories": 200,
     "points": 20_000,  # points of one trajectory
     "all_points": 100_000,  # points of all trajectories together (the map picture)
+    # counted in the text before it is parsed, so that parsing stays within seconds
+    "commas": 2_000_000,  # values in all lists and objects
+    "containers": 500_000,  # lists and objects
     "depth": 12,  # nesting of free-form dicts (versions, abstraction)
 }
 
@@ -218,6 +221,15 @@ class Certificate:
                 raise CheckError(f"{source}: not a certificate (not UTF-8 text)") from None
         if len(text) > LIMITS["file_bytes"]:
             raise CheckError(f"{source}: certificate larger than {LIMITS['file_bytes']} bytes")
+        for what, count in (
+            ("commas", text.count(",")),
+            ("containers", text.count("[") + text.count("{")),
+        ):
+            if count > LIMITS[what]:
+                raise CheckError(
+                    f"{source}: certificate refused unread: more than {LIMITS[what]} "
+                    f"{'values' if what == 'commas' else 'lists and objects'} in the file"
+                )
         try:
             data = json.loads(text, parse_constant=_no_constant)
         except (json.JSONDecodeError, RecursionError, ValueError) as exc:
@@ -262,9 +274,6 @@ class Certificate:
                 raise v.fail(
                     f"its trajectories hold {total} points, more than {LIMITS['all_points']}"
                 )
-        from ltlsynth.check.certificate_verify import verify_digest
-
-        verify_digest(d, source)
         kw: dict[str, Any] = {}
         for name, kind in _SCHEMA.items():
             if name not in d:
@@ -279,8 +288,10 @@ class Certificate:
         kw["replay"] = v.check("replay", d.get("replay"), "opt_dict")
         kw["env_map"] = v.check("env_map", d.get("env_map"), "opt_dict")
         cert = cls(**kw)
+        from ltlsynth.check.certificate_verify import verify_digest, verify_figures
+
+        verify_digest(d, source)
         v.consistent(cert)
-        from ltlsynth.check.certificate_verify import verify_figures
 
         return verify_figures(cert, d, source)
 

@@ -27,6 +27,8 @@ STYLES = {1: "-", 0: "--", -1: ":"}
 #: Larger automata are not drawn (Graphviz's layout time grows fast with the size).
 MAX_DRAWN_STATES = 300
 MAX_DRAWN_EDGES = 3_000
+#: Points drawn of one sample trajectory (longer ones are thinned evenly).
+MAX_DRAWN_POINTS = 1_500
 
 
 @dataclass(frozen=True)
@@ -191,6 +193,8 @@ def map_svg(cert: Certificate) -> Picture:
         handles = []
     for t in cert.trajectories:
         p = np.asarray(t.points, dtype=float)
+        if p.shape[0] > MAX_DRAWN_POINTS:  # thinned evenly: the picture cannot show more
+            p = p[np.linspace(0, p.shape[0] - 1, MAX_DRAWN_POINTS).round().astype(int)]
         colour = HELD if t.bounded else FAILED
         style = STYLES.get(t.verdict, "-")
         if dim >= 2:

@@ -75,7 +75,8 @@ def _seed(part: str, text: str) -> int:
     part = part.strip()
     if not _DIGITS.fullmatch(part):  # ASCII digits only: '١٢' is not 12
         raise SweepError(
-            f"--seeds {text!r}: {part!r} is not a seed (ASCII digits 0-9, at most {MAX_SEED})"
+            f"--seeds {text!r}: expected A..B, A or A,B,C of integers in 0..{MAX_SEED} "
+            f"written in ASCII digits, not {part[:40]!r}"
         )
     value = int(part)
     if value > MAX_SEED:

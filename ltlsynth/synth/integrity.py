@@ -162,7 +162,8 @@ def describe_unreadable(path: Path) -> str | None:
 ARCHIVE_LIMITS: dict[str, int] = {
     "entries": 100_000,  # tensors (data/N) and the fixed entries
     "pickle_bytes": 64 << 20,  # data.pkl: the structure, strings and numbers
-    "entry_bytes": 1 << 30,  # one tensor's storage
+    "entry_bytes": 256 << 20,  # one tensor's storage
+    "total_bytes": 1 << 30,  # all entries together
     "small_bytes": 4096,  # version, byteorder, serialization_id, ...
 }
 #: The fixed entries besides data.pkl and data/N (some torch versions leave some out).
@@ -213,6 +214,8 @@ def archive_layout_problem(z: zipfile.ZipFile, path: Path) -> str | None:
             return f"the archive entry {info.filename[:80]!r} declares two sizes"
         if info.file_size > limit:
             return f"the archive entry {info.filename[:80]!r} is larger than {limit} bytes"
+    if sum(info.file_size for info in infos) > ARCHIVE_LIMITS["total_bytes"]:
+        return f"the archive's entries hold more than {ARCHIVE_LIMITS['total_bytes']} bytes"
     if "data.pkl" not in names:
         return "no data.pkl in the archive"
     if sorted(data_keys) != list(range(len(data_keys))):
@@ -237,6 +240,39 @@ def archive_layout_problem(z: zipfile.ZipFile, path: Path) -> str | None:
             return f"the archive entry {name[:80]!r} overlaps the next one"
     if spans[-1][1] > size:
         return f"the archive entry {spans[-1][2][:80]!r} runs past the end of the file"
+    return None
+
+
+def unreferenced_storage(obj: Any, path: Path) -> str | None:
+    """Say so when the archive holds tensor entries that the loaded content does not use.
+
+    ``torch.load`` reads only the storages its pickle names, so an extra ``data/N`` entry
+    would otherwise ride along unseen; here the loaded tensors' distinct storages must be
+    exactly the archive's tensor entries, in number and in bytes.
+    """
+    seen: dict[int, int] = {}
+    stack, steps = [obj], 0
+    while stack:
+        x = stack.pop()
+        steps += 1
+        if steps > 10_000_000:
+            return "the content is too large to account for"
+        if isinstance(x, torch.Tensor):
+            st = x.untyped_storage()
+            seen[st.data_ptr() if st.nbytes() else -len(seen) - 1] = st.nbytes()
+        elif isinstance(x, Mapping):
+            stack.extend(x.values())
+        elif isinstance(x, list | tuple):
+            stack.extend(x)
+    with zipfile.ZipFile(path) as z:
+        sizes = [
+            i.file_size for i in z.infolist() if _ENTRY_NAME.fullmatch(i.filename.partition("/")[2])
+        ]
+    if len(sizes) != len(seen) or sum(sizes) != sum(seen.values()):
+        return (
+            f"the archive holds {len(sizes)} tensor entries ({sum(sizes)} bytes) but its "
+            f"content uses {len(seen)} ({sum(seen.values())} bytes)"
+        )
     return None
 
 

@@ -554,6 +554,11 @@ def read_torch_dict(path: str | os.PathLike[str], *, verify: bool = True) -> dic
         raise PolicyError(f"{p}: not a readable ltlsynth file ({type(exc).__name__})") from None
     if not isinstance(obj, dict):
         raise PolicyError(f"{p}: not an ltlsynth file (holds a {type(obj).__name__})")
+    from ltlsynth.synth.integrity import unreferenced_storage
+
+    why = unreferenced_storage(obj, p)
+    if why is not None:
+        raise PolicyError(f"{p}: not a readable ltlsynth file ({why})")
     if verify:
         from ltlsynth.synth.integrity import verify as verify_digest
 
