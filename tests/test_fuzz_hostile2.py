@@ -14,9 +14,7 @@ import copy
 import html
 import json
 import math
-import os
 import struct
-import subprocess
 import sys
 import zipfile
 from pathlib import Path
@@ -219,12 +217,95 @@ def test_mutated_figures_are_refused_or_equal_their_recomputation(
     or leaves a certificate whose shown figures are exactly those recomputed here.
     """
     d = _mutate(certs[kind], data)
+    careful = data.draw(st.booleans())  # a careful forger also rewrites the sentences
     try:
-        c = Certificate.from_json(_resealed(d))
+        c = Certificate.from_json(_careful_forger(d) if careful else _resealed(d))
     except CheckError as exc:
         assert "\n" not in exc.one_line()
         return
     _assert_shows_recomputed(c)
+
+
+def _nudge(x: Any) -> Any:
+    """A plausible other value of the same kind."""
+    if isinstance(x, bool):
+        return not x
+    if isinstance(x, int):
+        return x + 1 if x < 300 else x - 1
+    if isinstance(x, float):
+        return x - 0.001 if x >= 0.5 else x + 0.001
+    if x in ("PASS", "FAIL", "INCONCLUSIVE"):
+        return {"PASS": "INCONCLUSIVE", "FAIL": "INCONCLUSIVE", "INCONCLUSIVE": "PASS"}[x]
+    if x in B.METHODS:
+        return "wilson" if x != "wilson" else "cp"
+    if x in ("accept", "reject"):
+        return "reject" if x == "accept" else "accept"
+    if x is None:
+        return 0.5
+    if isinstance(x, str):
+        return x.replace("0", "9", 1) if "0" in x else x + " "
+    if isinstance(x, list):
+        return [_nudge(x[0]), *x[1:]] if x else [1]
+    raise AssertionError(x)
+
+
+_SHOWN = (
+    "runs", "horizon", "bounded_satisfied", "estimate", "lower", "upper", "confidence",
+    "method", "method_name", "stopped", "epsilon", "satisfied", "violated", "undetermined",
+    "infinite_lower", "infinite_upper", "threshold", "judgement", "sprt_decision",
+    "proxy_successes", "first_hit_bins",
+)  # fmt: skip
+
+
+def _careful_forger(d: dict[str, Any]) -> str:
+    """Rewrite the derived sentence and rule to match the edited figures, then reseal."""
+    from types import SimpleNamespace
+
+    from ltlsynth.check.certificate import judgement_rule
+
+    try:
+        d["sentence"] = verdict_sentence(SimpleNamespace(**d))  # type: ignore[arg-type]
+        d["rule"] = judgement_rule(d["threshold"], d["method"])
+    except (TypeError, ValueError, AttributeError, KeyError):
+        pass
+    return _resealed(d)
+
+
+@pytest.mark.parametrize("kind", ["cp", "cs", "sprt", "bayes"])
+def test_each_shown_figure_edited_alone_is_refused(
+    certs: dict[str, dict[str, Any]], kind: str
+) -> None:
+    """Breaks if any one figure the report shows can be edited (digest, sentence and rule
+    rewritten to match) without the file being refused: each is recomputed on its own."""
+    base = certs[kind]
+    edits: list[tuple[str, dict[str, Any]]] = []
+    for key in _SHOWN:
+        if key == "epsilon" and kind == "cs":
+            continue  # another ±ε that stops the replayed sequence at the same run is true
+        d = copy.deepcopy(base)
+        d[key] = _nudge(d[key])
+        if key in ("satisfied", "violated"):  # keep the three counts adding up
+            d["undetermined"] = d["undetermined"] - 1 if d["undetermined"] else 0
+        edits.append((key, d))
+    for i, row in enumerate(base["bounds"]):
+        for key in ("lower", "upper", "runs", "note", "name"):
+            d = copy.deepcopy(base)
+            d["bounds"][i][key] = _nudge(row[key])
+            edits.append((f"bounds[{i}].{key}", d))
+    for i in range(min(3, len(base["trajectories"]))):
+        for key in ("bounded", "verdict"):
+            d = copy.deepcopy(base)
+            t = d["trajectories"][i]
+            t[key] = (not t["bounded"]) if key == "bounded" else (1 if t["verdict"] < 1 else 0)
+            edits.append((f"trajectories[{i}].{key}", d))
+    accepted = []
+    for what, d in edits:
+        try:
+            Certificate.from_json(_careful_forger(d))
+        except CheckError:
+            continue
+        accepted.append(what)
+    assert accepted == [], accepted
 
 
 def test_a_forged_certificate_that_changes_every_figure_consistently_is_refused(
@@ -379,20 +460,17 @@ def map_policy(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return d / "p.pt"
 
 
-def _check_json(policy: Path, cwd: Path) -> dict[str, Any]:
-    r = subprocess.run(
-        [sys.executable, "-m", "ltlsynth", "check", str(policy), "--json", "-q"],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-        env=dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1])),
-        timeout=120,
-    )
-    assert r.returncode in (0, 3, 4), r.stderr
+def _check_json(policy: Path, cwd: Path, monkeypatch: Any) -> dict[str, Any]:
+    """`ltlsynth check POLICY --json` run from the folder ``cwd``."""
+    monkeypatch.chdir(cwd)
+    r = CliRunner().invoke(cli.main, ["check", str(policy), "--json", "-q"])
+    assert r.exit_code in (0, 3, 4), r.output
     return {"cert": json.loads(r.stdout), "stderr": r.stderr}
 
 
-def test_a_map_policy_checks_the_map_it_carries(map_policy: Path, tmp_path: Path) -> None:
+def test_a_map_policy_checks_the_map_it_carries(
+    map_policy: Path, tmp_path: Path, monkeypatch: Any
+) -> None:
     """Breaks if editing the map file, or a same-named map in the current folder, changes
     the check of a policy (issue 26, item 2): the policy's own map is simulated, and a
     differing file is reported."""
@@ -400,13 +478,13 @@ def test_a_map_policy_checks_the_map_it_carries(map_policy: Path, tmp_path: Path
 
     pol = load_policy(map_policy)
     assert pol.env_map is not None and pol.env_map["text"] == MAP
-    before = _check_json(map_policy, tmp_path)
+    before = _check_json(map_policy, tmp_path, monkeypatch)
     assert before["cert"]["env_map"]["sha256"] == pol.env_map["sha256"]
     goal_at_start = MAP.replace("center = [9.0, 9.0]", "center = [1.0, 1.0]")
     (map_policy.parent / "evil.toml").write_text(goal_at_start)
     (tmp_path / "evil.toml").write_text(goal_at_start)
     try:
-        after = _check_json(map_policy, tmp_path)
+        after = _check_json(map_policy, tmp_path, monkeypatch)
     finally:
         (map_policy.parent / "evil.toml").write_text(MAP)
     for key in ("bounded_satisfied", "lower", "upper", "judgement"):
@@ -435,24 +513,42 @@ def test_a_map_policy_without_its_map_or_with_an_edited_map_is_refused(
             load_policy(path)
 
 
+_OPENED: list[str] = []
+_WATCH: set[str] = set()
+
+
+def _audit(event: str, args: tuple[Any, ...]) -> None:
+    if event == "open" and _WATCH and args and str(args[0]) in _WATCH:
+        _OPENED.append(str(args[0]))
+        raise PermissionError(f"test: {args[0]} must not be opened")
+
+
+sys.addaudithook(_audit)
+
+
 def test_report_never_opens_a_path_named_in_a_certificate(
     certs: dict[str, dict[str, Any]], tmp_path: Path
 ) -> None:
     """Breaks if `report` opens the map a certificate's spec text names (issue 26, item 8).
 
-    The path is a FIFO: opening it would block, and the child would time out.
+    An audit hook watches every open() of the process for that path (and refuses it).
     """
     import hashlib
 
-    fifo = tmp_path / "map.toml"
-    os.mkfifo(fifo)
+    target = tmp_path / "map.toml"
+    target.write_text(MAP)
     d = copy.deepcopy(certs["cp"])
-    text = d["spec_text"].replace("env corridor", f'env "{fifo}"')
-    d.update(spec_text=text, env=str(fifo), spec_sha256=hashlib.sha256(text.encode()).hexdigest())
+    text = d["spec_text"].replace("env corridor", f'env "{target}"')
+    d.update(spec_text=text, env=str(target), spec_sha256=hashlib.sha256(text.encode()).hexdigest())
     cert = tmp_path / "c.json"
     cert.write_text(_resealed(d))
-    o = run_cli(["report", str(cert), "-o", str(tmp_path / "r")], tmp_path)
-    assert o.returncode == 0, o.explain()
+    _WATCH.add(str(target))
+    try:
+        r = CliRunner().invoke(cli.main, ["report", str(cert), "-o", str(tmp_path / "r")])
+    finally:
+        _WATCH.clear()
+    assert r.exit_code == 0, r.output
+    assert _OPENED == []
     assert (tmp_path / "r" / "report.md").exists()
 
 
@@ -565,7 +661,7 @@ def test_zip_bombs_are_refused_from_the_directory(plain_policy: Path, tmp_path: 
     assert timed.returncode == 0, timed.stderr[-800:]
     for what, line in zip(bombs, timed.stdout.strip().splitlines(), strict=True):
         seconds, message = line.split(" ", 1)
-        assert float(seconds) < 2.0, (what, seconds)  # in a child under the 2 GB limit
+        assert float(seconds) < 2.0, (what, seconds)  # CPU s, in a child under the 2 GB limit
         assert "not a readable ltlsynth file" in message, (what, message)
     o = run_cli(["check", str(bombs["duplicate entries"]), "--runs", "10", "-q"], tmp_path)
     assert o.refused_cleanly(), o.explain()
@@ -577,13 +673,13 @@ from ltlsynth.errors import PolicyError
 from ltlsynth.synth.policy import load_policy
 def timed(paths):
     for p in paths:
-        t = time.monotonic()
+        t = time.process_time()
         try:
             load_policy(p)
             message = "LOADED"
         except PolicyError as exc:
             message = exc.one_line()
-        print(f"{time.monotonic() - t:.3f} {message}")
+        print(f"{time.process_time() - t:.3f} {message}")
 timed("""
 
 
@@ -614,36 +710,60 @@ def _spec() -> str:
     return find_spec_file("corridor_avoid_until")
 
 
-@pytest.mark.parametrize(
-    "args",
-    [
-        ["sweep", "SPEC", "--seeds", "0..1000000000"],
-        ["sweep", "SPEC", "--seeds", "0..99999999999999999999"],
-        ["sweep", "SPEC", "--set", "hidden=nan"],
-        ["sweep", "SPEC", "--set", "hidden=1e999"],
-        ["sweep", "SPEC", "--set", "gamma=nan"],
-        ["sweep", "SPEC", "--set", "hidden=-1"],
-        ["sweep", "SPEC", "--seeds", "١٢"],
-        ["sweep", "SPEC", "-o", "/proc/x"],
-        ["bench", "table1", "--seeds", "1000000000000"],
-        ["bench", "table1", "-o", "/proc/x.md"],
-        ["bench", "table1", "--json", "/proc/x.json"],
-        ["bench", "table1", "--methods", ","],
-        ["check", "POLICY", "--seed", "99999999999999999999999", "-o", "d"],
-        ["check", "POLICY", "--runs", "1000000000000"],
-        ["check", "POLICY", "--workers", "1000"],
-        ["check", "POLICY", "-o", "/proc/x"],
-        ["check", "POLICY", "--json", "-o", "/proc/x.json"],
-    ],
-    ids=lambda a: " ".join(a)[:48],
-)
-def test_the_issues_reproducers_exit_2_in_one_line(
-    args: list[str], cp_policy_file: Path, tmp_path: Path
-) -> None:
-    """Breaks if a reproducer of issue 26 items 5-8 gives a traceback, exit 1, or starts work."""
-    args = [{"SPEC": _spec(), "POLICY": str(cp_policy_file)}.get(a, a) for a in args]
-    o = run_cli(args, tmp_path)
-    assert o.refused_cleanly(), o.explain()
+REPRODUCERS = [
+    ["sweep", "SPEC", "--seeds", "0..1000000000"],
+    ["sweep", "SPEC", "--seeds", "0..99999999999999999999"],
+    ["sweep", "SPEC", "--set", "hidden=nan"],
+    ["sweep", "SPEC", "--set", "hidden=1e999"],
+    ["sweep", "SPEC", "--set", "gamma=nan"],
+    ["sweep", "SPEC", "--set", "hidden=-1"],
+    ["sweep", "SPEC", "--seeds", "١٢"],
+    ["sweep", "SPEC", "-o", "/proc/x"],
+    ["bench", "table1", "--seeds", "1000000000000"],
+    ["bench", "table1", "-o", "/proc/x.md"],
+    ["bench", "table1", "--json", "/proc/x.json"],
+    ["bench", "table1", "--methods", ","],
+    ["check", "POLICY", "--seed", "99999999999999999999999", "-o", "d"],
+    ["check", "POLICY", "--runs", "1000000000000"],
+    ["check", "POLICY", "--workers", "1000"],
+    ["check", "POLICY", "-o", "/proc/x"],
+    ["check", "POLICY", "--json", "-o", "/proc/x.json"],
+]
+
+_REPRODUCE = """
+import json, os, sys, time
+from click.testing import CliRunner
+from ltlsynth import cli
+os.chdir(sys.argv[1])
+out = []
+for args in json.loads(sys.argv[2]):
+    t = time.process_time()
+    r = CliRunner().invoke(cli.main, args)
+    out.append({"args": args, "code": r.exit_code, "stderr": r.stderr,
+                "exception": type(r.exception).__name__ if r.exception else None,
+                "seconds": time.process_time() - t})
+print(json.dumps(out))
+"""
+
+
+def test_the_issues_reproducers_exit_2_in_one_line(cp_policy_file: Path, tmp_path: Path) -> None:
+    """Breaks if a reproducer of issue 26 items 5-8 gives a traceback, exit 1, or starts work.
+
+    All run in one child under the 2 GB limit (one interpreter start for the lot); each must
+    exit 2 with exactly one line on stderr within the time limit.
+    """
+    subst = {"SPEC": _spec(), "POLICY": str(cp_policy_file)}
+    cases = [[subst.get(a, a) for a in args] for args in REPRODUCERS]
+    code = _REPRODUCE.replace("sys.argv[1]", repr(str(tmp_path)))
+    code = code.replace("sys.argv[2]", repr(json.dumps(cases)))
+    r = run_python(code, time_limit=300)
+    assert r.returncode == 0, r.stderr[-1500:]
+    for res in json.loads(r.stdout.strip().splitlines()[-1]):
+        lines = res["stderr"].strip().splitlines()
+        what = (res["args"], res["code"], res["exception"], res["stderr"][-300:])
+        assert res["code"] == 2 and res["exception"] == "SystemExit", what
+        assert len(lines) == 1 and lines[0].startswith("ltlsynth: error: "), what
+        assert res["seconds"] < TIME_LIMIT, what
     assert not (tmp_path / "d").exists() and not (tmp_path / "sweep").exists()
 
 
@@ -696,10 +816,13 @@ def test_a_certificate_at_the_points_limit_is_refused_or_rendered_quickly(
     per = 100_000 // len(trajs)
     for t in trajs:
         t["points"] = [[0.5 + (i % 97) * 0.1] for i in range(per)]
-    cert = tmp_path / "at-limit.json"
-    cert.write_text(_resealed(d))
-    o = run_cli(["report", str(cert), "-o", str(tmp_path / "r")], tmp_path)
-    assert o.returncode == 0 and o.seconds < TIME_LIMIT + STARTUP, o.explain()
+    import time
+
+    from ltlsynth.report.render import write_report
+
+    start = time.process_time()  # CPU time: a loaded machine does not fail it
+    write_report(Certificate.from_json(_resealed(d)), tmp_path / "r")
+    assert time.process_time() - start < TIME_LIMIT
     trajs[0]["points"] += [[1.0]] * (100_000 - per * len(trajs) + 1)  # one past the bound
     with pytest.raises(CheckError, match="points"):
         Certificate.from_json(_resealed(d))

@@ -239,6 +239,8 @@ def recompute(cert: Certificate, source: str = "<certificate>") -> dict[str, Any
         lower, upper = iv.lower, iv.upper
     else:
         assert replay is not None
+        if method == "sprt" and cert.epsilon is not None:
+            raise _bad(source, "an SPRT check states an epsilon it does not use")
         bounded = seq["bounded"]
         pos = [0]
 

@@ -180,9 +180,7 @@ def print_certificate(cert: Any, out_dir: Path | None) -> None:
     default=None,
     help="Write certificate.json, report.html, report.md and pictures into this folder.",
 )
-@click.option(
-    "--force", is_flag=True, help="Replace a report already in the -o folder."
-)
+@click.option("--force", is_flag=True, help="Replace a report already in the -o folder.")
 @click.option("--json", "as_json", is_flag=True, help="Print the certificate as JSON on stdout.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 @executor_options
@@ -216,6 +214,8 @@ def check(
 
     if runs is not None and epsilon is not None:
         raise CheckError("--runs and --epsilon are alternatives: give one of them")
+    if method == "sprt" and epsilon is not None:
+        raise CheckError("--epsilon has no meaning for the SPRT (it stops when it decides)")
     if cell_samples is not None and cell is None:
         raise CheckError("--abstraction-samples needs --abstraction (the cell side)")
     extra: dict[str, Any] = {} if cell_samples is None else {"abstraction_samples": cell_samples}

@@ -230,8 +230,10 @@ def automaton_svg(cert: Certificate) -> Picture:
         return Picture("automaton", cap, None, "the certificate holds no automaton")
     edges = cert.automaton.get("edges")
     states = cert.automaton.get("num_states")
-    if not isinstance(states, int) or states > MAX_DRAWN_STATES or (
-        isinstance(edges, list) and len(edges) > MAX_DRAWN_EDGES
+    if (
+        not isinstance(states, int)
+        or states > MAX_DRAWN_STATES
+        or (isinstance(edges, list) and len(edges) > MAX_DRAWN_EDGES)
     ):
         return Picture(
             "automaton",

@@ -190,11 +190,15 @@ def parse_settings(items: Sequence[str]) -> dict[str, tuple[Any, ...]]:
     config where the installed pipeline has them (checked here, before any job runs; a
     field the job's algorithm lacks fails that job); a key given twice is an error.
     """
+    for item in items:  # the values first: their checks need no learner (nor torch)
+        if "=" not in item:
+            raise SweepError(f"--set {item!r}: expected key=v1,v2,...")
+        for v in item.partition("=")[2].split(","):
+            if v.strip():
+                _value(v)
     known = _setting_names()
     out: dict[str, tuple[Any, ...]] = {}
     for item in items:
-        if "=" not in item:
-            raise SweepError(f"--set {item!r}: expected key=v1,v2,...")
         key, _, vals = item.partition("=")
         key = key.strip()
         if key == "seed":
