@@ -474,7 +474,7 @@ def test_a_map_policy_checks_the_map_it_carries(
     """Breaks if editing the map file, or a same-named map in the current folder, changes
     the check of a policy (issue 26, item 2): the policy's own map is simulated, and a
     differing file is reported."""
-    from ltlsynth.synth.policy import load_policy
+    from ltlsynth.policyfile import load_policy
 
     pol = load_policy(map_policy)
     assert pol.env_map is not None and pol.env_map["text"] == MAP
@@ -499,8 +499,8 @@ def test_a_map_policy_without_its_map_or_with_an_edited_map_is_refused(
     """Breaks if a map policy loads without the map it was trained on, or with another."""
     import torch
 
-    from ltlsynth.synth.integrity import seal as seal_policy
-    from ltlsynth.synth.policy import load_policy, write_torch_atomic
+    from ltlsynth.policyfile import load_policy, write_torch_atomic
+    from ltlsynth.policyfile.integrity import seal as seal_policy
 
     d = torch.load(map_policy, weights_only=True)
     d.pop("integrity")
@@ -643,7 +643,7 @@ def _bombs(policy: Path, tmp: Path) -> dict[str, Path]:
 
 @pytest.fixture(scope="module")
 def plain_policy(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    from ltlsynth.synth.policy import save_policy
+    from ltlsynth.policyfile import save_policy
 
     p = tmp_path_factory.mktemp("pol") / "p.pt"
     save_policy(fixed_policy(), p)
@@ -653,7 +653,7 @@ def plain_policy(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_zip_bombs_are_refused_from_the_directory(plain_policy: Path, tmp_path: Path) -> None:
     """Breaks if a policy archive with extra, duplicate, huge or compressed entries is read
     (issue 26, item 4): each is refused in one line, in well under 10 s and 2 GB."""
-    from ltlsynth.synth.policy import load_policy
+    from ltlsynth.policyfile import load_policy
 
     load_policy(plain_policy)  # the genuine file loads
     bombs = _bombs(plain_policy, tmp_path)
@@ -670,7 +670,7 @@ def test_zip_bombs_are_refused_from_the_directory(plain_policy: Path, tmp_path: 
 _TIMED_LOAD = """
 import time
 from ltlsynth.errors import PolicyError
-from ltlsynth.synth.policy import load_policy
+from ltlsynth.policyfile import load_policy
 def timed(paths):
     for p in paths:
         t = time.process_time()
@@ -685,7 +685,7 @@ timed("""
 
 def test_an_unreferenced_tensor_entry_is_refused(plain_policy: Path, tmp_path: Path) -> None:
     """Breaks if an archive entry torch.load never reads rides along in a loaded policy."""
-    from ltlsynth.synth.policy import load_policy
+    from ltlsynth.policyfile import load_policy
 
     path = tmp_path / "extra-tensor.pt"
     with zipfile.ZipFile(plain_policy) as src, zipfile.ZipFile(path, "w") as dst:
