@@ -663,8 +663,9 @@ def test_zip_bombs_are_refused_from_the_directory(plain_policy: Path, tmp_path: 
         seconds, message = line.split(" ", 1)
         assert float(seconds) < 2.0, (what, seconds)  # CPU s, in a child under the 2 GB limit
         assert "not a readable ltlsynth file" in message, (what, message)
-    o = run_cli(["check", str(bombs["duplicate entries"]), "--runs", "10", "-q"], tmp_path)
-    assert o.refused_cleanly(), o.explain()
+    r = CliRunner().invoke(cli.main, ["check", str(bombs["duplicate entries"]), "-q"])
+    lines = r.stderr.strip().splitlines()
+    assert r.exit_code == 2 and len(lines) == 1 and "overlaps" in lines[0], r.output
 
 
 _TIMED_LOAD = """

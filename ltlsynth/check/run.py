@@ -89,7 +89,11 @@ def policy_setup(policy: Policy, *, trust_env: bool = False) -> CheckSetup:
     source = policy.spec_path or "<spec of the policy>"
     # No file is looked up for the policy: a map environment is the map the policy carries.
     spec = parse_spec(
-        policy.spec_text, source=source, base_dir=None, resolve=False, loader=_policy_loader(policy)
+        policy.spec_text,
+        source=source,
+        base_dir=None,
+        resolve=False,
+        loader=policy_env_loader(policy),
     )
     ref = spec.env_ref
     if trust_env and ":" in ref and not ref.endswith(".toml"):
@@ -119,7 +123,7 @@ def policy_setup(policy: Policy, *, trust_env: bool = False) -> CheckSetup:
     return CheckSetup(policy, spec, product)
 
 
-def _policy_loader(policy: Policy) -> Any:
+def policy_env_loader(policy: Policy) -> Any:
     """The environment loader of a policy's spec: a ``.toml`` map is the policy's own copy."""
 
     def load(ref: str, base_dir: str | None) -> Any:

@@ -14,16 +14,17 @@ __all__ = ["plot"]
 
 def _product_of(policy: Any) -> Any:
     """Rebuild the policy's product: its spec's environment (regions included), its automaton."""
-    from ltlsynth.envs.registry import load_env
+    from ltlsynth.check.run import policy_env_loader
     from ltlsynth.product import Product
     from ltlsynth.spec import parse_spec
 
+    # the policy's own map, never a file looked up on disk (docs/security.md)
+    loader = policy_env_loader(policy)
     if policy.spec_text:
-        base = str(Path(policy.spec_path).resolve().parent) if policy.spec_path else None
-        spec = parse_spec(policy.spec_text, source=policy.spec_path or "<policy>", base_dir=base)
+        spec = parse_spec(policy.spec_text, source=policy.spec_path or "<policy>", loader=loader)
         env = spec.load_env()
     elif policy.env_ref:
-        env = load_env(policy.env_ref)
+        env = loader(policy.env_ref, None)
     else:
         raise PolicyError("the policy names no environment to draw its runs in")
     product = Product(env, policy.automaton, policy.binding)
