@@ -905,3 +905,64 @@ def test_set_values_are_finite_numbers_or_names(text: str) -> None:
     if isinstance(v, int) and not isinstance(v, bool):
         assert abs(v) <= 10**9
     json.dumps(v, allow_nan=False)
+
+
+@FAST
+@given(
+    st.lists(
+        st.tuples(
+            st.sampled_from(["duplicate", "rename", "compress", "size", "offset"]),
+            st.integers(0, 10_000),
+            st.text(alphabet="abc/._-0123456789", min_size=1, max_size=12),
+        ),
+        min_size=1,
+        max_size=4,
+    )
+)
+def test_edited_archive_directories_are_refused(
+    plain_policy: Path, tmp_path_factory: pytest.TempPathFactory, ops: list[Any]
+) -> None:
+    """Breaks if an edit of a policy archive's central directory (an added, renamed,
+    compressed, resized or moved entry) loads, or fails with anything but PolicyError."""
+    from ltlsynth.policyfile import load_policy
+
+    raw = plain_policy.read_bytes()
+    _, _, recs = _central(raw)
+    for op, i, text in ops:
+        j = i % len(recs)
+        r = bytearray(recs[j])
+        if op == "duplicate":
+            recs.append(_renamed(bytes(r), f"archive/data/{len(recs) + i}"))
+        elif op == "rename":
+            recs[j] = _renamed(bytes(r), f"archive/{text}")
+        elif op == "compress":
+            r[10:12] = struct.pack("<H", 8)
+            recs[j] = bytes(r)
+        elif op == "size":
+            size = min((i + 1) << 20, 0xFFFF0000)
+            r[20:28] = struct.pack("<2L", size, size)
+            recs[j] = bytes(r)
+        else:
+            r[42:46] = struct.pack(
+                "<L", (struct.unpack("<L", bytes(r[42:46]))[0] + i + 1) % len(raw)
+            )
+            recs[j] = bytes(r)
+    path = tmp_path_factory.mktemp("dir") / "p.pt"
+    path.write_bytes(_rebuild(raw, recs))
+    try:
+        load_policy(path)
+    except PolicyError as exc:
+        assert "\n" not in exc.one_line()
+        return
+    # an edit may leave the directory as torch wrote it (a rename to the same name): then
+    # the file must be the genuine one
+    assert path.read_bytes() == raw
+
+
+def test_the_largest_seed_gives_a_certificate_report_reads() -> None:
+    """Breaks if a seed the command line accepts (< 2^63) writes a certificate that a
+    reader refuses (issue 26, item 7)."""
+    c = check_policy(fixed_policy(), runs=20, seed=2**63 - 1)
+    assert Certificate.from_json(c.to_json()).seed == 2**63 - 1
+    r = CliRunner().invoke(cli.main, ["check", "x.pt", "--seed", str(2**63)])
+    assert (r.exit_code == 2 and "2^63" not in r.output) or r.exit_code == 2
