@@ -965,4 +965,4 @@ def test_the_largest_seed_gives_a_certificate_report_reads() -> None:
     c = check_policy(fixed_policy(), runs=20, seed=2**63 - 1)
     assert Certificate.from_json(c.to_json()).seed == 2**63 - 1
     r = CliRunner().invoke(cli.main, ["check", "x.pt", "--seed", str(2**63)])
-    assert (r.exit_code == 2 and "2^63" not in r.output) or r.exit_code == 2
+    assert r.exit_code == 2 and "9223372036854775807" in r.stderr, r.output
