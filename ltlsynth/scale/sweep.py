@@ -151,7 +151,7 @@ def _check_setting(key: str, value: Any) -> None:
             c = getattr(importlib.import_module(mod), cls)
         except (ImportError, AttributeError):
             continue
-        if not is_dataclass(c) or key not in {f.name for f in fields(c)}:
+        if not (is_dataclass(c) and isinstance(c, type)) or key not in {f.name for f in fields(c)}:
             continue
         try:
             c(**{key: value})
