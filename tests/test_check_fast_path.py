@@ -225,7 +225,7 @@ def test_the_certificate_of_the_fast_path_is_the_plain_ones(monkeypatch) -> None
     monkeypatch.setattr(T, "simulate_chunks", plain)
     slow = check_policy(pol, runs=2600, horizon=60).to_dict()
     for d in (fast, slow):
-        for key in ("created", "seconds"):
+        for key in ("created", "seconds", "content_sha256"):  # the digest covers the time
             d.pop(key)
     assert fast == slow
     assert 0 < fast["bounded_satisfied"] < fast["runs"] or fast["violated"] > 0
