@@ -57,6 +57,10 @@ LIMITS: dict[str, int] = {
     "list": 10_000,  # items of a list (histogram bins, history, rows)
     "trajectories": 200,
     "points": 20_000,  # points of one trajectory
+    "all_points": 100_000,  # points of all trajectories together (the map picture)
+    # counted in the text before it is parsed, so that parsing stays within seconds
+    "commas": 2_000_000,  # values in all lists and objects
+    "containers": 500_000,  # lists and objects
     "depth": 12,  # nesting of free-form dicts (versions, abstraction)
 }
 
@@ -146,6 +150,13 @@ class Certificate:
     seconds: float
     schema_version: int = SCHEMA_VERSION
     not_established: tuple[str, ...] = field(default=())
+    #: The run-by-run outcomes and the sequential rule's parameters, from which a reader
+    #: recomputes every figure (:mod:`ltlsynth.check.certificate_verify`); None past
+    #: ``REPLAY_MAX_RUNS`` runs.
+    replay: Mapping[str, Any] | None = None
+    #: The map simulated, when the environment is a ``.toml`` map: ``{"text", "sha256"}``
+    #: (the policy's own copy); the report draws it, and never opens a path.
+    env_map: Mapping[str, Any] | None = None
 
     # ------------------------------------------------------------------ derived text
     @property
@@ -187,7 +198,7 @@ class Certificate:
             out[f.name] = _plain(getattr(self, f.name))
         out["sentence"] = self.sentence
         out["rule"] = self.rule
-        return out
+        return _hook("seal")(_finite(out))
 
     def to_json(self, indent: int | None = 1) -> str:
         """The certificate as JSON text (NaN and infinities are written as null)."""
@@ -209,6 +220,15 @@ class Certificate:
                 raise CheckError(f"{source}: not a certificate (not UTF-8 text)") from None
         if len(text) > LIMITS["file_bytes"]:
             raise CheckError(f"{source}: certificate larger than {LIMITS['file_bytes']} bytes")
+        for what, count in (
+            ("commas", text.count(",")),
+            ("containers", text.count("[") + text.count("{")),
+        ):
+            if count > LIMITS[what]:
+                raise CheckError(
+                    f"{source}: certificate refused unread: more than {LIMITS[what]} "
+                    f"{'values' if what == 'commas' else 'lists and objects'} in the file"
+                )
         try:
             data = json.loads(text, parse_constant=_no_constant)
         except (json.JSONDecodeError, RecursionError, ValueError) as exc:
@@ -242,6 +262,17 @@ class Certificate:
                 f"{source}: certificate schema version {ver!r} is not supported (this ltlsynth "
                 f"reads version {SCHEMA_VERSION})"
             )
+        trajs = d.get("trajectories")
+        if isinstance(trajs, list) and len(trajs) <= LIMITS["trajectories"]:
+            total = sum(
+                len(t["points"])
+                for t in trajs
+                if isinstance(t, dict) and isinstance(t.get("points"), list)
+            )
+            if total > LIMITS["all_points"]:
+                raise v.fail(
+                    f"its trajectories hold {total} points, more than {LIMITS['all_points']}"
+                )
         kw: dict[str, Any] = {}
         for name, kind in _SCHEMA.items():
             if name not in d:
@@ -253,9 +284,26 @@ class Certificate:
             for i, t in enumerate(v.items("trajectories", d, LIMITS["trajectories"]))
         )
         kw["schema_version"] = SCHEMA_VERSION
+        kw["replay"] = v.check("replay", d.get("replay"), "opt_dict")
+        kw["env_map"] = v.check("env_map", d.get("env_map"), "opt_dict")
         cert = cls(**kw)
+        _hook("verify_digest")(d, source)
         v.consistent(cert)
-        return cert
+
+        return _hook("verify_figures")(cert, d, source)
+
+
+#: The digest and the recomputation of the figures, installed by
+#: :mod:`ltlsynth.check.certificate_verify` (which reads this module's types, so this module
+#: cannot import it; importing :mod:`ltlsynth.check` installs it).
+HOOKS: dict[str, Any] = {}
+
+
+def _hook(name: str) -> Any:
+    try:
+        return HOOKS[name]
+    except KeyError:  # pragma: no cover - ltlsynth/check/__init__.py imports the verifier
+        raise CheckError("the certificate verifier is not installed") from None
 
 
 # ---------------------------------------------------------------------- the judgement
@@ -381,7 +429,7 @@ _SCHEMA: dict[str, str] = {
     "abstraction": "opt_dict",
     "history": "dicts",
     "automaton": "opt_dict",
-    "seed": "count",
+    "seed": "seed",
     "seed_stream": "text",
     "chunk": "count",
     "spec_text": "text",
@@ -430,6 +478,10 @@ class _Validator:
         if kind == "count":
             if isinstance(x, bool) or not isinstance(x, int) or x < 0 or x > 1 << 62:
                 raise self.fail(f"{name!r} must be a non-negative integer")
+            return x
+        if kind == "seed":
+            if isinstance(x, bool) or not isinstance(x, int) or not 0 <= x < 1 << 63:
+                raise self.fail(f"{name!r} must be an integer in 0..2^63-1")
             return x
         if kind == "real":
             if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):

@@ -33,12 +33,12 @@ from ltlsynth.check import bounds as B
 from ltlsynth.check.abstraction import check_abstraction
 from ltlsynth.check.batches import batch_results
 from ltlsynth.check.certificate import (
-    BoundRow,
     Certificate,
     Trajectory,
     judge,
 )
-from ltlsynth.check.setup import CheckSetup, policy_setup
+from ltlsynth.check.certificate_verify import HIST_BINS, _bound_table, make_replay
+from ltlsynth.check.setup import CheckSetup, map_on_disk_differs, policy_setup
 from ltlsynth.check.traces import CHECK_STREAM, CHUNK, Traces, concat
 from ltlsynth.check.value import calibrate
 from ltlsynth.check.verdicts import VerdictChecker, interval_infinite, interval_infinite_outcomes
@@ -65,8 +65,6 @@ MAX_POINTS = 1_500
 #: Runs per look of the sequential methods (the SPRT and the confidence sequence may stop
 #: after any multiple of it; the sampler still simulates whole chunks).
 SEQUENTIAL_BATCH = 64
-#: Bins of the first-hit-time histogram.
-HIST_BINS = 30
 #: The abstraction's sampling stream (ASCII "abstr"), disjoint from the runs' stream.
 ABSTRACTION_STREAM = int.from_bytes(b"abstr", "big")
 
@@ -185,6 +183,7 @@ def check_policy(
     source: str | os.PathLike[str] | None = None,
     spec: Spec | None = None,
     product: Product | None = None,
+    on_warning: Callable[[str], None] | None = None,
 ) -> Certificate:
     """Check ``policy`` (a :class:`Policy` or a policy file) and return its certificate.
 
@@ -200,6 +199,8 @@ def check_policy(
     path and SHA-256 (a path given as ``policy`` is hashed as it is read).  ``spec`` and
     ``product``: the spec and product the :class:`Policy` was just trained on (``ltlsynth
     run``), used as they are instead of rebuilding them from the policy's spec text.
+    ``on_warning`` hears what the certificate notes but the caller should see at once (a map
+    file on disk that differs from the one inside the policy).
     """
     started = time.perf_counter()
     policy_path, policy_sha = "", ""
@@ -356,9 +357,24 @@ def check_policy(
         created=_dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         seconds=round(time.perf_counter() - started, 3),
         not_established=(),
+        env_map=(None if pol.env_map is None else {k: pol.env_map[k] for k in ("text", "sha256")}),
+        replay=make_replay(
+            bounded,
+            verdicts,
+            rec.cat("proxy", n).astype(bool),
+            runs_asked=runs,
+            batch=CHUNK if method in B.FIXED_METHODS else SEQUENTIAL_BATCH,
+            max_runs=max_runs,
+            indifference=indifference,
+        ),
     )
 
     notes = rec.checker.notes() + _finite_semantics_notes(setup.formula)
+    differs = map_on_disk_differs(pol)
+    if differs is not None:
+        notes.append(differs)
+        if on_warning is not None:
+            on_warning(differs)
     return replace(cert, not_established=tuple(not_established(cert, notes)))
 
 
@@ -372,55 +388,6 @@ def _infinite(
     else:
         lo, hi = interval_infinite_outcomes(verdicts, confidence, "cs")
     return float(lo), float(hi)
-
-
-def _bound_table(
-    bounded: np.ndarray,
-    confidence: float,
-    threshold: float | None,
-    indifference: float,
-    res: Any,
-    method: str = "cp",
-) -> tuple[BoundRow, ...]:
-    """Every method's figures on the same runs, in the order they were drawn.
-
-    The confidence-sequence row is the headline's own interval when the check ran the
-    confidence sequence (``method`` "cs", tuned to its ε), else the plug-in sequence on the
-    same runs, and its note says which.  The SPRT gives a decision, not an interval: its
-    row (only with a threshold) spans the indifference region ``[θ − δ, θ + δ]``, where the
-    test promises nothing, and its note states the decision.
-    """
-    n = int(bounded.size)
-    k = int(bounded.sum())
-    data_stopped = res.stopped in ("width", "decision")
-    rows: list[BoundRow] = []
-    for m in B.FIXED_METHODS:
-        iv = B.interval(k, n, confidence, m)
-        note = B.DESCRIPTIONS[m]
-        if data_stopped:
-            note = "not valid here: the number of runs was chosen by a sequential rule. " + note
-        rows.append(BoundRow(m, B.NAMES[m], iv.lower, iv.upper, n, note))
-    if method == "cs":
-        cs, how = res.interval, "the sequence the check stopped on (tuned to its ε). "
-    else:
-        cs = B.interval_from_outcomes(bounded, confidence, "cs")
-        how = "the plug-in sequence on these runs. "
-    rows.append(BoundRow("cs", B.NAMES["cs"], cs.lower, cs.upper, n, how + B.DESCRIPTIONS["cs"]))
-    if threshold is not None and 0.0 < threshold < 1.0:
-        try:
-            test = B.SPRT(threshold, indifference, 1 - confidence, 1 - confidence)
-            test.update_outcomes(bounded)
-            decision = test.decision or "no decision"
-            at = f" after {test.runs} runs" if test.decision else f" in {n} runs"
-            note = (
-                f"a decision, not an interval: on p ≥ {threshold:g}, {decision}{at}; the "
-                f"figures are the indifference region θ ± δ = [{test.p1:g}, {test.p0:g}], "
-                "where the test promises nothing"
-            )
-            rows.append(BoundRow("sprt", B.NAMES["sprt"], test.p1, test.p0, n, note))
-        except CheckError:  # an SPRT that cannot be set up (θ ± δ covers [0, 1]): no row
-            pass
-    return tuple(rows)
 
 
 def _trajectories(

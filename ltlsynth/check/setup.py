@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
+import hashlib
 from pathlib import Path
+from typing import Any
 
-from ltlsynth.envs.registry import trust_env_module
+from ltlsynth.envs.maps import map_env_from_text
+from ltlsynth.envs.registry import load_env, trust_env_module
 from ltlsynth.errors import PolicyError, SpecError
 from ltlsynth.product import Product, RewardConfig
 from ltlsynth.spec import Spec, parse_spec
 from ltlsynth.synth.policy import Policy
 
-__all__ = ["CheckSetup", "policy_setup"]
+__all__ = ["CheckSetup", "map_on_disk_differs", "policy_env_loader", "policy_setup"]
 
 
 class CheckSetup:
@@ -41,8 +44,14 @@ def policy_setup(policy: Policy, *, trust_env: bool = False) -> CheckSetup:
     if not policy.spec_text.strip():
         raise PolicyError("the policy file holds no spec text, so the check cannot rebuild it")
     source = policy.spec_path or "<spec of the policy>"
-    base = Path(policy.spec_path).resolve().parent if policy.spec_path else Path.cwd()
-    spec = parse_spec(policy.spec_text, source=source, base_dir=str(base), resolve=False)
+    # No file is looked up for the policy: a map environment is the map the policy carries.
+    spec = parse_spec(
+        policy.spec_text,
+        source=source,
+        base_dir=None,
+        resolve=False,
+        loader=policy_env_loader(policy),
+    )
     ref = spec.env_ref
     if trust_env and ":" in ref and not ref.endswith(".toml"):
         trust_env_module(ref.partition(":")[0].strip())
@@ -67,3 +76,48 @@ def policy_setup(policy: Policy, *, trust_env: bool = False) -> CheckSetup:
         raise PolicyError("the policy's actions do not match its automaton's jumps")
     policy.bind(product)
     return CheckSetup(policy, spec, product)
+
+
+def policy_env_loader(policy: Policy) -> Any:
+    """The environment loader of a policy's spec: a ``.toml`` map is the policy's own copy."""
+
+    def load(ref: str, base_dir: str | None) -> Any:
+        if not ref.strip().endswith(".toml"):
+            return load_env(ref, base_dir=None)
+        if policy.env_map is None:
+            raise PolicyError(
+                f"env {ref!r} is a map file but the policy does not carry the map: synthesise "
+                "it again"
+            )
+        env = map_env_from_text(
+            policy.env_map["text"], source=f"{ref} (inside the policy)", ref=ref
+        )
+        env.source_text = policy.env_map["text"]
+        return env
+
+    return load
+
+
+def map_on_disk_differs(policy: Policy) -> str | None:
+    """Say so when the map file the policy was trained on now differs from its stored copy.
+
+    Only the absolute path recorded at training is looked at (never the current folder);
+    the check simulates the stored map either way.
+    """
+    stored = policy.env_map
+    if not stored or not stored.get("path"):
+        return None
+    p = Path(stored["path"])
+    try:
+        if not p.is_file() or p.stat().st_size > 64 << 20:
+            return None
+        sha = hashlib.sha256(p.read_text(encoding="utf-8").encode("utf-8")).hexdigest()
+    except (OSError, UnicodeDecodeError):
+        return None
+    if sha == stored.get("sha256"):
+        return None
+    return (
+        f"The map file {str(p)!r} now differs from the map inside the policy (SHA-256 "
+        f"{sha[:12]}… on disk, {str(stored.get('sha256'))[:12]}… in the policy); the check "
+        "simulated the policy's own map."
+    )

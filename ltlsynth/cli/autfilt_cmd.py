@@ -34,7 +34,7 @@ from ltlsynth.automata import minimise as Mn
 from ltlsynth.automata import transform as T
 from ltlsynth.automata.automaton import Automaton as _Automaton
 from ltlsynth.automata.dot import render, to_dot, write_atomic
-from ltlsynth.automata.hoa import read_hoa_many, write_hoa_many
+from ltlsynth.automata.hoa import MAX_HOA_CHARS, read_hoa_many, write_hoa_many
 from ltlsynth.automata.language import is_empty
 from ltlsynth.automata.ldba import empty_ldba
 from ltlsynth.cli.translate_cmd import automaton_json
@@ -96,9 +96,14 @@ def _read_inputs(files: tuple[str, ...]) -> list[Automaton]:
     out: list[Automaton] = []
     for name in files or ("-",):
         if name == "-":
-            text, source = sys.stdin.read(), "<stdin>"
+            text, source = sys.stdin.read(MAX_HOA_CHARS + 1), "<stdin>"
         else:
             try:
+                if Path(name).stat().st_size > 4 * MAX_HOA_CHARS:  # refused unread
+                    raise ParseError(
+                        f"file larger than the {MAX_HOA_CHARS} characters a HOA text may have",
+                        source=name,
+                    )
                 text = Path(name).read_text(encoding="utf-8")
             except OSError as exc:
                 raise ParseError(f"cannot read file: {exc.strerror or exc}", source=name) from None

@@ -26,7 +26,7 @@ from ltlsynth.check.run import check_policy
 from ltlsynth.cli import trust_env_option
 from ltlsynth.errors import CheckError
 from ltlsynth.progress import ProgressBar
-from ltlsynth.report.render import write_report
+from ltlsynth.report.render import check_report_folder, write_report
 from ltlsynth.scale.options import executor_from, executor_options
 
 __all__ = ["EXIT_FAIL", "EXIT_INCONCLUSIVE", "check", "exit_code", "report"]
@@ -74,10 +74,10 @@ def print_certificate(cert: Any, out_dir: Path | None) -> None:
 @click.argument("policy", type=click.Path(dir_okay=False))
 @click.option(
     "--runs",
-    type=click.IntRange(min=1),
+    type=click.IntRange(min=1, max=10**9),
     default=None,
     show_default=_FROM_SPEC,
-    help="Monte Carlo runs (a fixed number; excludes --epsilon).",
+    help="Monte Carlo runs (a fixed number, at most 10^9; excludes --epsilon).",
 )
 @click.option(
     "--epsilon",
@@ -117,7 +117,7 @@ def print_certificate(cert: Any, out_dir: Path | None) -> None:
 )
 @click.option(
     "--seed",
-    type=click.IntRange(min=0),
+    type=click.IntRange(min=0, max=2**63 - 1),
     default=None,
     show_default=_FROM_SPEC,
     help="Seed of the checker's own stream.",
@@ -151,6 +151,7 @@ def print_certificate(cert: Any, out_dir: Path | None) -> None:
     default=None,
     help="Write certificate.json, report.html, report.md and pictures into this folder.",
 )
+@click.option("--force", is_flag=True, help="Replace a report already in the -o folder.")
 @click.option("--json", "as_json", is_flag=True, help="Print the certificate as JSON on stdout.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 @executor_options
@@ -168,6 +169,7 @@ def check(
     cell_samples: int | None,
     indifference: float,
     output: str | None,
+    force: bool,
     as_json: bool,
     quiet: bool,
     workers: int | None,
@@ -180,9 +182,13 @@ def check(
     """
     if runs is not None and epsilon is not None:
         raise CheckError("--runs and --epsilon are alternatives: give one of them")
+    if method == "sprt" and epsilon is not None:
+        raise CheckError("--epsilon has no meaning for the SPRT (it stops when it decides)")
     if cell_samples is not None and cell is None:
         raise CheckError("--abstraction-samples needs --abstraction (the cell side)")
     extra: dict[str, Any] = {} if cell_samples is None else {"abstraction_samples": cell_samples}
+    if output is not None:  # before any work: a bad -o must not cost the simulation
+        check_report_folder(output, force=force)
     with (
         executor_from(workers, use_ray, ray_address) as executor,
         ProgressBar("check", unit="runs", enabled=not quiet and not as_json) as progress,
@@ -200,6 +206,7 @@ def check(
             progress=progress,
             indifference=indifference,
             executor=executor,
+            on_warning=lambda m: click.echo(f"ltlsynth: warning: {m}", err=True),
             **extra,
         )
     out_dir = None
@@ -222,9 +229,15 @@ def check(
     required=True,
     help="Folder for report.html, report.md, the pictures and a copy of the certificate.",
 )
+@click.option("--force", is_flag=True, help="Replace a report already in the -o folder.")
 @click.option("--json", "as_json", is_flag=True, help="Print the certificate's headline as JSON.")
-def report(certificate: str, output: str, as_json: bool) -> None:
-    """Render CERTIFICATE (the certificate.json of ltlsynth check) into a report again."""
+def report(certificate: str, output: str, force: bool, as_json: bool) -> None:
+    """Render CERTIFICATE (the certificate.json of ltlsynth check) into a report again.
+
+    The certificate is verified first: its digest, and every figure it shows recomputed from
+    its counts (docs/checking.md, "Trusting a certificate").
+    """
+    check_report_folder(output, force=force)
     cert = Certificate.load(certificate)
     write_report(cert, output)
     if as_json:

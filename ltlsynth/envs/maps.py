@@ -74,6 +74,7 @@ __all__ = [
     "NamedRegion",
     "dump_map",
     "load_map",
+    "map_env_from_text",
     "map_from_dict",
     "map_to_dict",
 ]
@@ -400,9 +401,23 @@ def load_map(path: str | os.PathLike[str], *, ref: str | None = None) -> MapEnv:
     p = Path(path)
     src = str(path)
     try:
+        if p.stat().st_size > 4 * MAX_MAP_CHARS:
+            raise MapError(f"map file is larger than {4 * MAX_MAP_CHARS} bytes", source=src)
         text = p.read_text(encoding="utf-8")
     except OSError as exc:
         raise MapError(f"cannot read map: {exc.strerror or exc}", source=src) from None
+    except UnicodeDecodeError as exc:
+        raise MapError(f"map file is not UTF-8 text (byte {exc.start})", source=src) from None
+    env = map_env_from_text(text, source=src, ref=ref, name=p.stem)
+    env.source_path = str(p.resolve())
+    return env
+
+
+def map_env_from_text(
+    text: str, *, source: str = "<map>", ref: str | None = None, name: str = ""
+) -> MapEnv:
+    """Parse the text of a TOML map (a map file's, or the copy a policy file carries)."""
+    src = source
     if len(text) > MAX_MAP_CHARS:
         raise MapError(
             f"map file is {len(text)} characters long, more than the {MAX_MAP_CHARS} supported",
@@ -430,9 +445,11 @@ def load_map(path: str | os.PathLike[str], *, ref: str | None = None) -> MapEnv:
             if idx.isdigit():
                 line = _region_line(text, int(idx))
         raise MapError(exc.message, source=src, line=line) from None
-    if not spec.name:
-        spec = replace(spec, name=p.stem)
-    return MapEnv(spec, ref=ref if ref is not None else src)
+    if not spec.name and name:
+        spec = replace(spec, name=name)
+    env = MapEnv(spec, ref=ref if ref is not None else src)
+    env.source_text = text
+    return env
 
 
 def dump_map(env_or_spec: MapEnv | MapSpec, path: str | os.PathLike[str]) -> None:
@@ -452,6 +469,11 @@ class MapEnv(LabelledEnv):
     """
 
     state_dim = 2
+
+    #: The TOML text the map was read from ("" for a map built in Python) and the file's
+    #: absolute path; a policy trained on the map carries the text (``env_map``).
+    source_text: str = ""
+    source_path: str = ""
 
     def __init__(self, spec: MapSpec, *, ref: str = "") -> None:
         self.spec = spec

@@ -23,7 +23,12 @@ import torch
 
 from ltlsynth._io import default_mode
 from ltlsynth.errors import PolicyError
-from ltlsynth.policyfile.integrity import describe_unreadable, seal, validate_policy
+from ltlsynth.policyfile.integrity import (
+    describe_unreadable,
+    seal,
+    unreferenced_storage,
+    validate_policy,
+)
 from ltlsynth.policyfile.integrity import verify as verify_digest
 from ltlsynth.synth.policy import CHECKPOINT_FORMAT, FORMAT, Policy, check_header
 
@@ -83,6 +88,9 @@ def read_torch_dict(path: str | os.PathLike[str], *, verify: bool = True) -> dic
         raise PolicyError(f"{p}: not a readable ltlsynth file ({type(exc).__name__})") from None
     if not isinstance(obj, dict):
         raise PolicyError(f"{p}: not an ltlsynth file (holds a {type(obj).__name__})")
+    why = unreferenced_storage(obj, p)
+    if why is not None:
+        raise PolicyError(f"{p}: not a readable ltlsynth file ({why})")
     if verify:
         fmt = obj.get("format")
         if fmt in (FORMAT, CHECKPOINT_FORMAT):  # a foreign file: the caller says what it is

@@ -19,8 +19,9 @@ import numpy as np
 from ltlsynth.automata.dot import to_dot
 from ltlsynth.automata.plain import automaton_from_plain
 from ltlsynth.check.certificate import Certificate
-from ltlsynth.envs.maps import MapEnv
+from ltlsynth.envs.maps import MapEnv, map_env_from_text
 from ltlsynth.envs.plot import _patches, label_colours
+from ltlsynth.envs.registry import list_envs, load_env
 from ltlsynth.errors import LtlsynthError
 from ltlsynth.spec import parse_spec
 
@@ -29,6 +30,11 @@ __all__ = ["Picture", "automaton_svg", "first_hit_svg", "map_svg", "pictures", "
 #: Verdict colours: bounded φ held (green) or not (red); line styles by the infinite verdict.
 HELD, FAILED = "#1a9850", "#d73027"
 STYLES = {1: "-", 0: "--", -1: ":"}
+#: Larger automata are not drawn (Graphviz's layout time grows fast with the size).
+MAX_DRAWN_STATES = 300
+MAX_DRAWN_EDGES = 3_000
+#: Points drawn of one sample trajectory (longer ones are thinned evenly).
+MAX_DRAWN_POINTS = 1_500
 
 
 @dataclass(frozen=True)
@@ -119,11 +125,23 @@ def first_hit_svg(cert: Certificate) -> Picture:
 
 
 def _safe_env(cert: Certificate) -> Any:
-    """The certificate's environment, if it can be loaded without importing code."""
-    spec = parse_spec(cert.spec_text, source=cert.spec_path or "<spec>", resolve=False)
-    if ":" in spec.env_ref and not spec.env_ref.endswith(".toml"):
-        raise LtlsynthError(f"environment {spec.env_ref!r} is Python code; not loaded")
-    return spec.load_env()
+    """The certificate's environment, if it can be had without importing code or opening files.
+
+    A map environment is drawn from the map the certificate carries (``env_map``, the map
+    the check simulated); a path in the certificate is never opened.
+    """
+    spec = parse_spec(cert.spec_text, source="<spec of the certificate>", resolve=False)
+    ref = spec.env_ref
+    if ref.endswith(".toml"):
+        stored = getattr(cert, "env_map", None)
+        if not stored or not isinstance(stored.get("text"), str):
+            raise LtlsynthError("the certificate does not carry its map")
+        return map_env_from_text(stored["text"], ref=ref)
+    if ":" in ref:
+        raise LtlsynthError(f"environment {ref!r} is Python code; not loaded")
+    if ref not in {e.name for e in list_envs()}:
+        raise LtlsynthError(f"environment {ref!r} is not a registered environment")
+    return load_env(ref)
 
 
 def map_svg(cert: Certificate, env: Any = None) -> Picture:
@@ -175,6 +193,8 @@ def map_svg(cert: Certificate, env: Any = None) -> Picture:
         handles = []
     for t in cert.trajectories:
         p = np.asarray(t.points, dtype=float)
+        if p.shape[0] > MAX_DRAWN_POINTS:  # thinned evenly: the picture cannot show more
+            p = p[np.linspace(0, p.shape[0] - 1, MAX_DRAWN_POINTS).round().astype(int)]
         colour = HELD if t.bounded else FAILED
         style = STYLES.get(t.verdict, "-")
         if dim >= 2:
@@ -221,6 +241,20 @@ def automaton_svg(cert: Certificate) -> Picture:
     cap = automaton_caption(cert.automaton)
     if cert.automaton is None:
         return Picture("automaton", cap, None, "the certificate holds no automaton")
+    edges = cert.automaton.get("edges")
+    states = cert.automaton.get("num_states")
+    if (
+        not isinstance(states, int)
+        or states > MAX_DRAWN_STATES
+        or (isinstance(edges, list) and len(edges) > MAX_DRAWN_EDGES)
+    ):
+        return Picture(
+            "automaton",
+            cap,
+            None,
+            f"the automaton is too large to draw (more than {MAX_DRAWN_STATES} states or "
+            f"{MAX_DRAWN_EDGES} edges)",
+        )
     try:
         import graphviz
 
