@@ -13,6 +13,8 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from ltlsynth.errors import LtlsynthError
+
 __all__ = ["atomic_target", "default_mode", "write_atomic"]
 
 
@@ -61,8 +63,6 @@ def check_writable(path: str | os.PathLike[str], what: str = "the output") -> No
     ancestor, since the writers create missing folders), which is what the atomic writer
     will do; a path that is a folder is refused.
     """
-    from ltlsynth.errors import LtlsynthError
-
     p = Path(path)
     if p.is_dir():
         raise LtlsynthError(f"{p}: is a folder; {what} must be a file name")
@@ -72,8 +72,6 @@ def check_writable(path: str | os.PathLike[str], what: str = "the output") -> No
 
 def probe_folder(folder: Path, named: Path | None = None) -> None:
     """Refuse (LtlsynthError) a folder nobody can write into (its nearest existing ancestor)."""
-    from ltlsynth.errors import LtlsynthError
-
     named = folder if named is None else named
     while not folder.exists() and folder != folder.parent:
         folder = folder.parent

@@ -144,9 +144,6 @@ def _value(text: str) -> Any:
 
 def _check_setting(key: str, value: Any) -> None:
     """Refuse a value that every learner configuration with the field ``key`` rejects."""
-    import importlib
-    from dataclasses import fields, is_dataclass
-
     reasons: list[str] = []
     for mod, cls in (
         ("ltlsynth.synth.lcnfq", "LcnfqConfig"),

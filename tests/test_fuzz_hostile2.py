@@ -873,7 +873,7 @@ def test_the_hoa_reader_bounds_edges_before_the_text_limit(monkeypatch: Any) -> 
 def test_seed_lists_are_bounded_ascii_and_in_range(text: str) -> None:
     """Breaks if --seeds accepts non-ASCII digits, a seed past 2^63-1 or too many seeds, or
     raises anything but SweepError (MemoryError, OverflowError)."""
-    from ltlsynth.scale.sweep import MAX_JOBS, MAX_SEED, SweepError, parse_seeds
+    from ltlsynth.sweep import MAX_JOBS, MAX_SEED, SweepError, parse_seeds
 
     try:
         seeds = parse_seeds(text)
@@ -894,7 +894,7 @@ def test_seed_lists_are_bounded_ascii_and_in_range(text: str) -> None:
 )
 def test_set_values_are_finite_numbers_or_names(text: str) -> None:
     """Breaks if a --set value can be NaN, infinite, huge or odd text (JSON ValueError)."""
-    from ltlsynth.scale.sweep import SweepError, _value
+    from ltlsynth.sweep import SweepError, _value
 
     try:
         v = _value(text)

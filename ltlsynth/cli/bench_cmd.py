@@ -35,7 +35,7 @@ import numpy as np
 import torch
 
 import ltlsynth
-from ltlsynth._io import write_atomic
+from ltlsynth._io import check_writable, write_atomic
 from ltlsynth.pipeline import train_and_evaluate
 from ltlsynth.progress import ProgressBar
 from ltlsynth.scale.executor import Job, ScaleError
@@ -276,8 +276,6 @@ VECTOR_FLAGS = (
 
 def _cpu_model() -> str:
     """The CPU model, its vector extensions and the kernels torch dispatches to."""
-    import torch
-
     model, flags = platform.processor() or platform.machine(), set()
     try:
         with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as fh:
@@ -487,8 +485,6 @@ def table1(
         raise click.BadParameter(f"unknown method(s) {unknown}; choose from {list(METHODS)}")
     if not chosen:
         raise click.BadParameter(f"no method given; choose from {list(METHODS)}")
-    from ltlsynth._io import check_writable
-
     out = Path(output)  # every output is checked before the first job
     for path in (out, out.with_suffix(".html"), *([Path(json_out)] if json_out else [])):
         check_writable(path)

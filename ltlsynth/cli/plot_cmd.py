@@ -12,6 +12,7 @@ from ltlsynth import plotting
 from ltlsynth.check.run import policy_env_loader
 from ltlsynth.envs.plot import figure_path, save_figure
 from ltlsynth.errors import LtlsynthError, PolicyError
+from ltlsynth.policyfile import load_policy
 from ltlsynth.product import Product
 from ltlsynth.spec import parse_spec
 
@@ -70,8 +71,6 @@ def plot(
 
     See docs/reading-the-output.md for what the curves mean.
     """
-    from ltlsynth.policyfile import load_policy
-
     policy = load_policy(policy_file)
     if output is None:
         stem = policy_file.name.removesuffix(".pt").removesuffix(".policy")

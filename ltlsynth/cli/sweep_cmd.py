@@ -12,10 +12,12 @@ its inputs; run the sweep again to retry them), 2 bad input.
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 from typing import Any
 
 import click
 
+from ltlsynth._io import probe_folder
 from ltlsynth.progress import ProgressBar
 from ltlsynth.scale.options import executor_from, executor_options
 from ltlsynth.sweep import (
@@ -100,10 +102,6 @@ def sweep(
         runs=runs,
     )
     n = len(grid.inputs())  # every bad input is reported before anything starts
-    from pathlib import Path
-
-    from ltlsynth._io import probe_folder
-
     if Path(output).exists() and not Path(output).is_dir():
         raise SweepError(f"{output}: not a folder (-o names the folder of the results)")
     probe_folder(Path(output))

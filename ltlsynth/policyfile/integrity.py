@@ -35,6 +35,7 @@ import numpy as np
 import torch
 
 from ltlsynth.automata.plain import automaton_from_plain, automaton_to_plain
+from ltlsynth.envs.maps import MAX_MAP_CHARS
 from ltlsynth.envs.registry import list_envs
 from ltlsynth.errors import LtlsynthError, PolicyError
 from ltlsynth.spec import parse_spec
@@ -374,8 +375,6 @@ def _env_map(d: Mapping[str, Any], source: str) -> None:
                 "an older ltlsynth): synthesise it again",
             )
         return
-    from ltlsynth.envs.maps import MAX_MAP_CHARS
-
     if (
         not isinstance(stored, Mapping)
         or set(stored) != {"text", "sha256", "path"}

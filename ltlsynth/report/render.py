@@ -18,7 +18,9 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from ltlsynth._io import default_mode
+from markupsafe import Markup
+
+from ltlsynth._io import default_mode, probe_folder
 from ltlsynth.check.bounds import DESCRIPTIONS
 from ltlsynth.check.certificate import Certificate
 from ltlsynth.errors import LtlsynthError
@@ -91,8 +93,6 @@ def md_code(x: Any, table: bool = False) -> Any:
 
     In a table cell a ``|`` is escaped as GFM's tables require (also inside code spans).
     """
-    from markupsafe import Markup
-
     text = " ".join(str(x).splitlines())
     longest = max((len(r) for r in re.findall(r"`+", text)), default=0)
     fence = "`" * (longest + 1)
@@ -105,8 +105,6 @@ def md_code(x: Any, table: bool = False) -> Any:
 
 def md_pic(p: Picture) -> Any:
     """A picture's Markdown: the image and its caption, or why it is missing (escaped)."""
-    from markupsafe import Markup
-
     if p.svg:
         cap = md_escape(p.caption)
         return Markup(f"![{cap}]({p.name}.svg)\n\n*{cap}*\n")
@@ -114,8 +112,6 @@ def md_pic(p: Picture) -> Any:
 
 
 def _md_finalize(x: Any) -> Any:
-    from markupsafe import Markup
-
     if isinstance(x, Markup):
         return str(x)
     return md_escape(x)
@@ -174,8 +170,6 @@ def check_report_folder(folder: str | os.PathLike[str], *, force: bool = False) 
     """Refuse a report folder before any work: not a folder, not writable, or (unless
     ``force``) already holding a report, which would be replaced.
     """
-    from ltlsynth._io import probe_folder
-
     out = Path(folder)
     if out.exists() and not out.is_dir():
         raise LtlsynthError(f"{out}: not a folder (-o names the folder of the report)")
