@@ -40,13 +40,17 @@ __all__ = [
     "BoundRow",
     "Certificate",
     "Trajectory",
+    "choose_headline",
     "judge",
     "judgement_rule",
+    "reading_sentence",
     "verdict_sentence",
 ]
 
 SCHEMA = "ltlsynth-certificate"
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+#: The versions :meth:`Certificate.from_dict` reads (fields added later have defaults).
+READ_VERSIONS = (1, 2)
 JUDGEMENTS = ("PASS", "FAIL", "INCONCLUSIVE")
 
 #: Bounds on what a certificate file may hold (bytes, items, points).
@@ -145,6 +149,13 @@ class Certificate:
     seconds: float
     schema_version: int = SCHEMA_VERSION
     not_established: tuple[str, ...] = field(default=())
+    # a reading for formulas whose H-bounded figure is constant (ltlsynth.check.readings)
+    bounded_constant: bool = False
+    reading: str | None = None
+    reading_note: str | None = None
+    reading_satisfied: int | None = None
+    reading_lower: float | None = None
+    reading_upper: float | None = None
 
     # ------------------------------------------------------------------ derived text
     @property
@@ -175,6 +186,11 @@ class Certificate:
             "infinite_upper",
             "threshold",
             "judgement",
+            "bounded_constant",
+            "reading",
+            "reading_satisfied",
+            "reading_lower",
+            "reading_upper",
         )
         return {k: getattr(self, k) for k in keys}
 
@@ -236,7 +252,7 @@ class Certificate:
         if d.get("schema") != SCHEMA:
             raise CheckError(f"{source}: not an ltlsynth certificate (schema {d.get('schema')!r})")
         ver = d.get("schema_version")
-        if ver != SCHEMA_VERSION:
+        if ver not in READ_VERSIONS or isinstance(ver, bool):
             raise CheckError(
                 f"{source}: certificate schema version {ver!r} is not supported (this ltlsynth "
                 f"reads version {SCHEMA_VERSION})"
@@ -246,6 +262,8 @@ class Certificate:
             if name not in d:
                 raise CheckError(f"{source}: malformed certificate (no {name!r})")
             kw[name] = v.check(name, d[name], kind)
+        for name, (kind, default) in _OPTIONAL.items():
+            kw[name] = v.check(name, d[name], kind) if name in d else default
         kw["bounds"] = tuple(v.bound_row(i, r) for i, r in enumerate(v.items("bounds", d)))
         kw["trajectories"] = tuple(
             v.trajectory(i, t)
@@ -286,6 +304,37 @@ def judgement_rule(threshold: float | None, method: str) -> str:
     return rule
 
 
+def choose_headline(cert: Certificate) -> tuple[str, float, float]:
+    """The figure that leads the certificate: ``(headline, lower, upper)``.
+
+    ``"sound"`` when there is a sound bound on P(φ) (``sound_lower``); else ``"reading"``
+    when the H-bounded figure is constant by construction (``bounded_constant``) and a
+    reading was computed; else ``"bounded"``, the H-bounded figure.
+    """
+    sound = getattr(cert, "sound_lower", None)
+    if sound is not None:
+        upper = getattr(cert, "sound_upper", None)
+        return "sound", float(sound), float(1.0 if upper is None else upper)
+    if cert.bounded_constant and cert.reading is not None and cert.reading_lower is not None:
+        return "reading", float(cert.reading_lower), float(cert.reading_upper or 1.0)
+    return "bounded", float(cert.lower), float(cert.upper)
+
+
+def reading_sentence(c: Certificate) -> str:
+    """E.g. 'P(accepting-rounds>=2 within 400 steps) ≥ 0.99 with confidence 0.99 — ...'."""
+    lo = 0.0 if c.reading_lower is None else c.reading_lower
+    hi = 1.0 if c.reading_upper is None else c.reading_upper
+    fixed = c.method in ("cp", "wilson", "hoeffding", "bayes")
+    how = f"{c.method_name if fixed else 'betting confidence sequence'}, {c.runs} runs"
+    what = f"P({c.reading} within {c.horizon} steps)"
+    conf = f"{c.confidence:g}"
+    if c.judgement == "FAIL" or (c.judgement is None and lo == 0.0 and hi < 1.0):
+        return f"{what} ≤ {hi:.4f} with confidence {conf} — {how}"
+    if c.judgement == "INCONCLUSIVE":
+        return f"{what} ∈ [{lo:.4f}, {hi:.4f}] with confidence {conf} — {how}"
+    return f"{what} ≥ {lo:.4f} with confidence {conf} — {how}"
+
+
 def verdict_sentence(c: Certificate) -> str:
     """E.g. 'P(φ within 300 steps) ≥ 0.97 with confidence 0.99 — Clopper–Pearson, 5000 runs'.
 
@@ -293,6 +342,8 @@ def verdict_sentence(c: Certificate) -> str:
     without a threshold), the upper bound for FAIL (and without a threshold when the lower
     bound is 0, where "≥ 0" would say nothing), both for INCONCLUSIVE.
     """
+    if choose_headline(c)[0] == "reading":
+        return reading_sentence(c)
     how = f"{c.method_name}, {c.runs} runs"
     conf = f"{c.confidence:g}"
     if c.method == "bayes":
@@ -381,6 +432,17 @@ _SCHEMA: dict[str, str] = {
     "created": "text",
     "seconds": "real",
     "not_established": "texts",
+}
+
+
+# Fields added in schema version 2, with the defaults an older certificate gets.
+_OPTIONAL: dict[str, tuple[str, Any]] = {
+    "bounded_constant": ("bool", False),
+    "reading": ("opt_text", None),
+    "reading_note": ("opt_text", None),
+    "reading_satisfied": ("opt_count", None),
+    "reading_lower": ("opt_prob", None),
+    "reading_upper": ("opt_prob", None),
 }
 
 
@@ -536,5 +598,10 @@ class _Validator:
             raise self.fail("the verdict counts do not add up to the runs")
         if not (c.lower <= c.upper and c.infinite_lower <= c.infinite_upper):
             raise self.fail("a lower bound exceeds its upper bound")
+        if c.reading_satisfied is not None and c.reading_satisfied > c.runs:
+            raise self.fail("more runs satisfy the reading than were run")
+        rl, ru = c.reading_lower, c.reading_upper
+        if (rl is None) != (ru is None) or (rl is not None and ru is not None and rl > ru):
+            raise self.fail("the reading's bounds are incomplete or crossed")
         if len(c.first_hit_counts) + 1 != len(c.first_hit_bins) and c.first_hit_counts:
             raise self.fail("the first-hit histogram's bins and counts do not match")

@@ -168,6 +168,7 @@ class _Record:
         self.first_hit: list[np.ndarray] = []
         self.returns: list[np.ndarray] = []
         self.predicted: list[np.ndarray] = []
+        self.rounds: list[np.ndarray] = []
         self.kept: Traces | None = None
         self.drawn = 0
         self._batch: BatchResult | None = None
@@ -189,6 +190,8 @@ class _Record:
             self.first_hit.append(b.first_hit[lo:hi])
             self.returns.append(b.returns[lo:hi])
             self.predicted.append(b.predicted[lo:hi])
+            rounds = b.rounds if b.rounds is not None else np.full(b.size, -1, dtype=np.int64)
+            self.rounds.append(rounds[lo:hi])
             parts.append(b.bounded[lo:hi])
             self._pos, need = hi, need - (hi - lo)
         self.drawn += k
@@ -277,6 +280,11 @@ def check_policy(
     if not 0.0 < gamma < 1.0:
         gamma = min(max(o.discount, 1e-9), 1 - 1e-9)
 
+    from ltlsynth.check.readings import bounded_constant, env_letters
+
+    letters, letters_how = env_letters(setup.product.env, setup.label_columns)
+    constancy = bounded_constant(setup.formula, setup.aps, letters, how=letters_how)
+
     from ltlsynth.scale.batches import batch_results
     from ltlsynth.scale.executor import InProcess
 
@@ -323,7 +331,11 @@ def check_policy(
     inf_lo, inf_hi = _infinite(verdicts, sat, viol, confidence, method)
     no_good = rec.checker.can_be_satisfied_finitely is False
 
-    if method == "sprt":
+    reading = _reading(constancy, rec.cat("rounds", n), confidence, method, horizon)
+    if reading["reading"] is not None:
+        # the H-bounded figure is constant by construction: judge the reading instead
+        judgement = judge(reading["reading_lower"], reading["reading_upper"], threshold)
+    elif method == "sprt":
         judgement = (
             None
             if threshold is None
@@ -402,11 +414,52 @@ def check_policy(
         created=_dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         seconds=round(time.perf_counter() - started, 3),
         not_established=(),
+        bounded_constant=constancy.constant,
+        **reading,
     )
     from dataclasses import replace
 
     notes = rec.checker.notes() + _finite_semantics_notes(setup.formula)
+    if constancy.constant:
+        always = "true" if constancy.value else "false"
+        notes.append(
+            f"The H-bounded reading of φ is {always} on every word the environment can produce "
+            f"(its letters {constancy.how}), whatever the policy does, so it is not the "
+            f"headline: the figure shown first is the reading {reading['reading']}."
+        )
     return replace(cert, not_established=tuple(not_established(cert, notes)))
+
+
+def _reading(
+    constancy: Any, rounds: np.ndarray, confidence: float, method: str, horizon: int
+) -> dict[str, Any]:
+    """The certificate's reading fields: the accepting-rounds reading where the H-bounded
+    figure is constant by construction (:mod:`ltlsynth.check.readings`), else empty."""
+    from ltlsynth.check import bounds as B
+    from ltlsynth.check.readings import READING_ROUNDS, reading_name, reading_note
+
+    none: dict[str, Any] = {
+        "reading": None,
+        "reading_note": None,
+        "reading_satisfied": None,
+        "reading_lower": None,
+        "reading_upper": None,
+    }
+    n = int(rounds.size)
+    if not constancy.constant or n == 0:
+        return none
+    ok = np.asarray(rounds, dtype=np.int64) >= READING_ROUNDS
+    if method in B.FIXED_METHODS:
+        iv = B.interval(int(ok.sum()), n, confidence, method)
+    else:  # the runs were counted by a sequential rule: a bound valid at any stopping time
+        iv = B.interval_from_outcomes(ok, confidence, "cs")
+    return {
+        "reading": reading_name(READING_ROUNDS),
+        "reading_note": reading_note(horizon, READING_ROUNDS),
+        "reading_satisfied": int(ok.sum()),
+        "reading_lower": float(iv.lower),
+        "reading_upper": float(iv.upper),
+    }
 
 
 def _infinite(

@@ -74,10 +74,20 @@ class _Progress:
 def print_certificate(cert: Any, out_dir: Path | None) -> None:
     """The human summary of a certificate on stdout."""
     click.echo(cert.sentence)
+    if cert.reading is not None:
+        click.echo(
+            f"reading {cert.reading}: {cert.reading_satisfied}/{cert.runs} runs "
+            f"[{cert.reading_lower:.4f}, {cert.reading_upper:.4f}]. {cert.reading_note}"
+        )
     click.echo(
         f"H-bounded: {cert.bounded_satisfied}/{cert.runs} runs satisfy φ within "
         f"{cert.horizon} steps (estimate {cert.estimate:.4f}, {cert.confidence:g} "
         f"{cert.method_name} [{cert.lower:.4f}, {cert.upper:.4f}], stopped by {cert.stopped})"
+        + (
+            "  (the same on every word the map allows: not the headline)"
+            if cert.bounded_constant
+            else ""
+        )
     )
     click.echo(
         f"infinite-trace: {cert.satisfied} satisfied, {cert.violated} violated, "

@@ -61,6 +61,8 @@ class BatchResult:
     undetermined), ``proxy`` (the learner's success), ``first_hit``, ``returns``,
     ``predicted`` (the nets' ``max_a U(s0, q0, a)``, 0 where the automaton died on
     ``L(s0)``), and ``kept``: the traces with states of the runs kept for pictures.
+    ``rounds``: the accepting-frontier rounds each run completed within H
+    (:func:`ltlsynth.check.readings.accepting_rounds`), -1 for a run dead at H.
     """
 
     index: int
@@ -71,6 +73,7 @@ class BatchResult:
     returns: np.ndarray
     predicted: np.ndarray
     kept: Traces | None
+    rounds: np.ndarray | None = None
 
     @property
     def size(self) -> int:
@@ -126,6 +129,7 @@ def _one_thread() -> Iterator[None]:
 def check_batch(handle: Shared | BatchTask, index: int) -> BatchResult:
     """Simulate and judge batch ``index`` of a check (module docstring): the job function."""
     from ltlsynth.check.finite import evaluate_finite
+    from ltlsynth.check.readings import accepting_rounds
     from ltlsynth.check.traces import chunk_rng, simulate_chunk
     from ltlsynth.scale.executor import resolve
 
@@ -150,6 +154,8 @@ def check_batch(handle: Shared | BatchTask, index: int) -> BatchResult:
         bounded = np.asarray(evaluate_finite(setup.formula, tr.letters, setup.aps), dtype=bool)
         verdicts = np.asarray(checker.classify(tr.letters), dtype=np.int8)
         vals = setup.policy.values(tr.start, np.maximum(tr.q_start, 0))
+        rounds = accepting_rounds(setup.product, tr.letters, tr.qs, setup.aps)
+        rounds[~np.asarray(tr.alive, dtype=bool)] = -1
     predicted = np.where(tr.q_start >= 0, vals.max(axis=1), 0.0)
     kept = tr.take(keep) if keep else None
     return BatchResult(
@@ -161,6 +167,7 @@ def check_batch(handle: Shared | BatchTask, index: int) -> BatchResult:
         returns=tr.returns,
         predicted=predicted,
         kept=kept,
+        rounds=rounds,
     )
 
 

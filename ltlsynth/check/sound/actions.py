@@ -732,11 +732,15 @@ def possible_letters(product: Any, lo: np.ndarray, hi: np.ndarray) -> np.ndarray
 
 
 def labels_by_clearance(env: Any, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(must, may)`` for an env without ``box_labels``: the centre's labels where the
-    env's ``label_clearance`` (no nearer point has other labels) exceeds the box's
-    half-diagonal, else every label may and none must hold."""
+    """``(must, may)`` for an env without ``box_labels``: for a map, the centre's labels
+    where its ``label_clearance`` (no nearer point has other labels) exceeds the box's
+    half-diagonal; else (and for any other env) every label may and none must hold."""
+    from ltlsynth.envs.maps import MapEnv
+
     m, nl = lo.shape[0], len(env.label_names)
-    clearance = getattr(env, "label_clearance", None)
+    # only a map's own clearance speaks for every label column (a wrapper that adds label
+    # columns, as a spec's inline regions do, hands on the map's clearance without them)
+    clearance = getattr(env, "label_clearance", None) if type(env) is MapEnv else None
     centre = (lo + hi) / 2.0
     c = None if clearance is None or not m else clearance(centre)
     if c is None:
