@@ -11,8 +11,6 @@ the reading, and no bundled spec gets a headline that is constant by constructio
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -212,28 +210,75 @@ formula
 """
 
 
-def test_the_patrol_certificate_leads_with_the_reading(tmp_path: Path) -> None:
-    """A short training on ``G F a & G F b & G !h``: the bounded figure is 0 by
-    construction, so the certificate says so and leads with the reading (its sentence,
-    its figures from the runs' rounds, the judgement on it).  Breaks if the constant
-    figure leads again."""
-    from ltlsynth.check.certificate import Certificate, choose_headline
+@pytest.fixture(scope="module")
+def patrol_cert(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
+    """A certificate of a short training on the patrol spec (two cycles)."""
     from ltlsynth.check.run import check_policy
     from ltlsynth.pipeline import synthesise
 
-    spec = tmp_path / "patrol.ltl"
+    spec = tmp_path_factory.mktemp("patrol") / "patrol.ltl"
     spec.write_text(PATROL_FAST)
     policy = synthesise(str(spec), None).policy
-    cert = check_policy(policy, threshold=0.5)
+    return check_policy(policy, threshold=0.5)
+
+
+def test_the_patrol_certificate_leads_with_the_reading(patrol_cert, capsys) -> None:  # type: ignore[no-untyped-def]
+    """A short training on ``G F a & G F b & G !h``: the bounded figure is 0 by
+    construction, so the certificate says so and leads with the reading (its sentence,
+    its figures from the runs' rounds, the judgement on it, the CLI's first lines).
+    Breaks if the constant figure leads again."""
+    from ltlsynth.check.certificate import Certificate, choose_headline, judge
+    from ltlsynth.cli.check_cmd import print_certificate
+
+    cert = patrol_cert
     assert cert.bounded_constant and cert.bounded_satisfied == 0
     assert cert.reading == f"accepting-rounds>={READING_ROUNDS}"
     assert choose_headline(cert)[0] == "reading"
     assert cert.sentence.startswith(f"P({cert.reading} within 60 steps)")
     assert cert.reading_satisfied is not None and cert.reading_lower is not None
+    assert cert.reading_upper is not None
     assert cert.reading_lower <= cert.reading_satisfied / cert.runs <= cert.reading_upper
+    assert cert.judgement == judge(cert.reading_lower, cert.reading_upper, 0.5)
     back = Certificate.from_json(cert.to_json())
     assert back.reading == cert.reading and back.bounded_constant
     assert any("not the headline" in n for n in cert.not_established)
+    print_certificate(cert, None)
+    first, second = capsys.readouterr().out.splitlines()[:2]
+    assert first == cert.sentence and second.startswith(f"reading {cert.reading}:")
+
+
+def test_the_reports_show_the_reading_and_say_the_bounded_figure_is_constant(patrol_cert) -> None:  # type: ignore[no-untyped-def]
+    """Both reports carry the reading's section (name, sentence, counts) before the
+    H-bounded one, which says it is not the headline."""
+    from ltlsynth.report.render import render_html, render_markdown
+
+    cert = patrol_cert
+    for text in (render_html(cert), render_markdown(cert)):
+        assert "The reading shown first: accepting-rounds&gt;=2" in text or (
+            "The reading shown first: accepting-rounds>=2" in text
+        )
+        assert text.index("The reading shown first") < text.index("so it is not the headline")
+        assert "so it is not the headline" in text
+
+
+def test_a_certificate_with_a_foreign_reading_or_note_is_refused(patrol_cert) -> None:  # type: ignore[no-untyped-def]
+    """The reading's name and note reach the reports, so a certificate file may carry only
+    the ones ltlsynth writes; and a version-1 certificate (no reading fields) still loads.
+    Breaks if text from a stranger's certificate could reach a report."""
+    import json
+
+    from ltlsynth.check.certificate import Certificate
+    from ltlsynth.errors import CheckError
+
+    d = json.loads(patrol_cert.to_json())
+    for key, bad in (("reading", "<script>x</script>"), ("reading_note", "[click](http://x)")):
+        e = dict(d, **{key: bad})
+        with pytest.raises(CheckError):
+            Certificate.from_dict(e)
+    old = {k: v for k, v in d.items() if not k.startswith("reading") and k != "bounded_constant"}
+    old["schema_version"] = 1
+    c = Certificate.from_dict(old)
+    assert c.reading is None and not c.bounded_constant
 
 
 def test_every_bundled_spec_has_a_headline_that_is_not_constant_by_construction() -> None:

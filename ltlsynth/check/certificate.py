@@ -598,6 +598,16 @@ class _Validator:
             raise self.fail("the verdict counts do not add up to the runs")
         if not (c.lower <= c.upper and c.infinite_lower <= c.infinite_upper):
             raise self.fail("a lower bound exceeds its upper bound")
+        if c.reading is not None or c.reading_note is not None:
+            # the reading's name and sentence reach the reports: only what ltlsynth writes
+            from ltlsynth.check.readings import reading_name, reading_note
+
+            k = (c.reading or "").partition(">=")[2]
+            ok = k.isascii() and k.isdigit() and len(k) <= 6
+            if not (ok and c.reading == reading_name(int(k))):
+                raise self.fail(f"unknown reading {c.reading!r}")
+            if c.reading_note != reading_note(c.horizon, int(k)):
+                raise self.fail("the reading's note is not the one ltlsynth writes for it")
         if c.reading_satisfied is not None and c.reading_satisfied > c.runs:
             raise self.fail("more runs satisfy the reading than were run")
         rl, ru = c.reading_lower, c.reading_upper

@@ -169,6 +169,9 @@ class _Record:
         self.returns: list[np.ndarray] = []
         self.predicted: list[np.ndarray] = []
         self.rounds: list[np.ndarray] = []
+        #: With a k, ``draw`` hands out the reading's outcomes (rounds >= k), not the
+        #: H-bounded ones: for a formula whose bounded figure is constant.
+        self.reading_rounds: int | None = None
         self.kept: Traces | None = None
         self.drawn = 0
         self._batch: BatchResult | None = None
@@ -192,7 +195,10 @@ class _Record:
             self.predicted.append(b.predicted[lo:hi])
             rounds = b.rounds if b.rounds is not None else np.full(b.size, -1, dtype=np.int64)
             self.rounds.append(rounds[lo:hi])
-            parts.append(b.bounded[lo:hi])
+            if self.reading_rounds is None:
+                parts.append(b.bounded[lo:hi])
+            else:  # the stopping rule follows the reading (ltlsynth.check.readings)
+                parts.append(rounds[lo:hi] >= self.reading_rounds)
             self._pos, need = hi, need - (hi - lo)
         self.drawn += k
         if self.progress is not None:
@@ -306,6 +312,10 @@ def check_policy(
     )
     rec = _Record(setup, batches, progress)
     rec.total = total
+    if constancy.constant:
+        from ltlsynth.check.readings import READING_ROUNDS
+
+        rec.reading_rounds = READING_ROUNDS
     res = B.sequential(
         rec.draw,
         method=method,
@@ -323,6 +333,12 @@ def check_policy(
     verdicts = rec.cat("verdicts", n).astype(np.int8)
     k = int(bounded.sum())
     iv = res.interval
+    if rec.reading_rounds is not None:  # res is the reading's; the bounded figure's own
+        iv = (
+            B.interval(k, n, confidence, method)
+            if method in B.FIXED_METHODS
+            else B.interval_from_outcomes(bounded, confidence, "cs")
+        )
 
     rows = _bound_table(bounded, confidence, threshold, indifference, res)
     sat = int((verdicts == 1).sum())
@@ -332,10 +348,10 @@ def check_policy(
     no_good = rec.checker.can_be_satisfied_finitely is False
 
     reading = _reading(constancy, rec.cat("rounds", n), confidence, method, horizon)
-    if reading["reading"] is not None:
+    if reading["reading"] is not None and method != "sprt":
         # the H-bounded figure is constant by construction: judge the reading instead
         judgement = judge(reading["reading_lower"], reading["reading_upper"], threshold)
-    elif method == "sprt":
+    elif method == "sprt":  # the test ran on the reading's outcomes where there is one
         judgement = (
             None
             if threshold is None
