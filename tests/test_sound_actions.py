@@ -510,3 +510,25 @@ def test_an_unknown_value_model_gets_every_valid_action_and_a_reason() -> None:
     lo = np.zeros((3, 2))
     res = possible_actions(odd, product, lo, lo + 1, np.zeros(3, dtype=int))
     assert res.reason and res.mask.all(axis=1).all() == odd.action_mask[0].all()
+
+
+def test_letters_of_a_region_bound_inline_are_possible_where_it_lies() -> None:
+    """A spec's inline region adds a label column the map's ``box_labels`` knows nothing
+    of; every letter read at a point of a box, that column included, is possible.  Breaks
+    if the added column is read from the wrapped env (or never holds)."""
+    from ltlsynth.automata.translate import translate
+    from ltlsynth.envs.regions import Disc
+    from ltlsynth.spec import WithRegions
+
+    world = BoxWorld(((Box((1.0, 1.0), (4.0, 4.0)),), (), ()))
+    env = WithRegions(world, {"@d": Disc((5.0, 5.0), 1.5)})
+    product = Product(env, translate("F (a & F d)", kind="ldba"), {"d": "@d"})
+    rng = np.random.default_rng(3)
+    lo = rng.uniform(0, SIDE - 1, size=(300, 2))
+    hi = lo + rng.uniform(0, 1, size=(300, 1))
+    pl = possible_letters(product, lo, hi)
+    pts = sample_points(lo, hi, 20, rng)
+    flat = env.labels_batch(pts.reshape(-1, 2))
+    letters = product.labels_to_valuation(flat).reshape(pts.shape[:2])
+    assert np.take_along_axis(pl, letters, axis=1).all()
+    assert flat[:, 3].any()  # the inline disc is met

@@ -268,6 +268,12 @@ def _order(
     return dl, tie, vmag
 
 
+def _dot_err(n: int) -> float:
+    """The relative error allowed for a float32 sum of ``n`` products (``n·u`` with
+    ``u = 2^-24``, twice over, and never below :data:`_U32`)."""
+    return max(_U32, 4.0 * n * 2.0**-24)
+
+
 def _relax(act: str, lw: np.ndarray, up: np.ndarray) -> tuple[np.ndarray, ...]:
     """Linear bounds ``αl·x + βl <= σ(x) <= αu·x + βu`` on ``[lw, up]`` (elementwise)."""
     if act == "relu":
@@ -312,7 +318,9 @@ class _Layer:
         xc, xr = (self.xl + self.xu) / 2.0, (self.xu - self.xl) / 2.0
         aw = np.abs(self.w1)
         xmax = np.maximum(np.abs(self.xl), np.abs(self.xu))
-        self.e_pre = _U32 * (xmax @ aw + np.abs(self.b1)) + 1e-300
+        self.u_pre = _dot_err(self.w1.shape[0] + 1)
+        self.u_out = _dot_err(self.w1.shape[1] + 1)
+        self.e_pre = self.u_pre * (xmax @ aw + np.abs(self.b1)) + 1e-300
         hc, hr = xc @ self.w1 + self.b1, xr @ aw
         self.l, self.u = hc - hr - self.e_pre, hc + hr + self.e_pre
         self.al, self.bl, self.au, self.bu = _relax(nets.activation, self.l, self.u)
@@ -339,7 +347,7 @@ class _Layer:
 
     def out_err(self, w2: np.ndarray, b2: np.ndarray) -> np.ndarray:
         """``[M, O]``: the float32 rounding allowed for each output."""
-        return _U32 * (self.hmax @ np.abs(w2) + np.abs(b2)[None]) + 1e-300
+        return self.u_out * (self.hmax @ np.abs(w2) + np.abs(b2)[None]) + 1e-300
 
     def outputs(self, w2: np.ndarray, b2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``[M, O]`` lower and upper bounds of each computed output."""
@@ -709,12 +717,8 @@ def possible_letters(product: Any, lo: np.ndarray, hi: np.ndarray) -> np.ndarray
     nv = int(product.num_letters)
     if nv > MAX_LETTERS:
         return np.ones((m, nv), dtype=bool)
-    if hasattr(env, "box_labels"):
-        must, may = env.box_labels(lo, hi)
-    else:
-        must, may = labels_by_clearance(env, lo, hi)
+    must, may = _box_labels(env, lo, hi)
     nl = len(env.label_names)
-    must, may = np.asarray(must, dtype=bool), np.asarray(may, dtype=bool)
     if must.shape != (m, nl) or may.shape != (m, nl):
         raise CheckError(f"box_labels must return two bool[{m}, {nl}] arrays")
     may = may | must
@@ -729,6 +733,27 @@ def possible_letters(product: Any, lo: np.ndarray, hi: np.ndarray) -> np.ndarray
                 ok &= (bit == ((v >> j) & 1).astype(bool))[None, :]
     ok[~ok.any(axis=1)] = True  # never: an env whose must/may contradict; stay sound
     return ok
+
+
+def _box_labels(env: Any, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(must, may)`` from the env's ``box_labels``; for a wrapper that adds label columns
+    (a spec's inline regions: ``env.env`` and ``env.regions``) the wrapped env's, then
+    the added regions by their bounding boxes (may where the box meets one, never must)."""
+    inner = getattr(env, "__dict__", {}).get("env")
+    extra = getattr(env, "__dict__", {}).get("regions")
+    if inner is not None and isinstance(extra, dict) and extra:
+        must, may = _box_labels(inner, lo, hi)
+        add = np.zeros((len(lo), len(extra)), dtype=bool)
+        for j, region in enumerate(extra.values()):
+            rlo, rhi = (np.asarray(x, dtype=np.float64) for x in region.bounding_box())
+            add[:, j] = ((lo <= rhi) & (hi >= rlo)).all(axis=1)
+        none = np.zeros_like(add)
+        return np.concatenate([must, none], axis=1), np.concatenate([may, add], axis=1)
+    if hasattr(env, "box_labels"):
+        must, may = env.box_labels(lo, hi)
+    else:
+        must, may = labels_by_clearance(env, lo, hi)
+    return np.asarray(must, dtype=bool), np.asarray(may, dtype=bool)
 
 
 def labels_by_clearance(env: Any, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
