@@ -41,7 +41,7 @@ def main() -> None:
 
     from ltlsynth.check.run import policy_setup
     from ltlsynth.check.sound.actions import possible_actions
-    from ltlsynth.synth.policy import load_policy
+    from ltlsynth.policyfile import load_policy
 
     policy = load_policy(args.policy)
     setup = policy_setup(policy)
