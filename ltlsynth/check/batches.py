@@ -32,6 +32,7 @@ import numpy as np
 import torch
 
 from ltlsynth.check.finite import evaluate_finite
+from ltlsynth.check.readings import accepting_rounds
 from ltlsynth.check.setup import policy_setup
 from ltlsynth.check.traces import chunk_rng, simulate_chunks
 from ltlsynth.check.verdicts import VerdictChecker
@@ -76,6 +77,8 @@ class BatchResult:
     undetermined), ``proxy`` (the learner's success), ``first_hit``, ``returns``,
     ``predicted`` (the nets' ``max_a U(s0, q0, a)``, 0 where the automaton died on
     ``L(s0)``), and ``kept``: the traces with states of the runs kept for pictures.
+    ``rounds``: the accepting-frontier rounds each run completed within H
+    (:func:`ltlsynth.check.readings.accepting_rounds`), -1 for a run dead at H.
     """
 
     index: int
@@ -86,6 +89,7 @@ class BatchResult:
     returns: np.ndarray
     predicted: np.ndarray
     kept: Traces | None
+    rounds: np.ndarray | None = None
 
     @property
     def size(self) -> int:
@@ -168,6 +172,8 @@ def check_batches(handle: Shared | BatchTask, first: int, count: int) -> list[Ba
             verdicts = np.asarray(checker.classify(tr.letters), dtype=np.int8)
             vals = setup.policy.values(tr.start, np.maximum(tr.q_start, 0))
             predicted = np.where(tr.q_start >= 0, vals.max(axis=1), 0.0)
+            rounds = accepting_rounds(setup.product, tr.letters, tr.qs, setup.aps)
+            rounds[~np.asarray(tr.alive, dtype=bool)] = -1
             out.append(
                 BatchResult(
                     index=index,
@@ -178,6 +184,7 @@ def check_batches(handle: Shared | BatchTask, first: int, count: int) -> list[Ba
                     returns=tr.returns,
                     predicted=predicted,
                     kept=tr.take(keep) if keep else None,
+                    rounds=rounds,
                 )
             )
     return out

@@ -38,6 +38,7 @@ from ltlsynth.check.certificate import (
     judge,
 )
 from ltlsynth.check.certificate_verify import HIST_BINS, _bound_table, make_replay
+from ltlsynth.check.readings import bounded_constant, env_letters
 from ltlsynth.check.setup import CheckSetup, map_on_disk_differs, policy_setup
 from ltlsynth.check.traces import CHECK_STREAM, CHUNK, Traces, concat
 from ltlsynth.check.value import calibrate
@@ -126,6 +127,10 @@ class _Record:
         self.first_hit: list[np.ndarray] = []
         self.returns: list[np.ndarray] = []
         self.predicted: list[np.ndarray] = []
+        self.rounds: list[np.ndarray] = []
+        #: With a k, ``draw`` hands out the reading's outcomes (rounds >= k), not the
+        #: H-bounded ones: for a formula whose bounded figure is constant.
+        self.reading_rounds: int | None = None
         self.kept: Traces | None = None
         self.drawn = 0
         self._batch: BatchResult | None = None
@@ -147,7 +152,12 @@ class _Record:
             self.first_hit.append(b.first_hit[lo:hi])
             self.returns.append(b.returns[lo:hi])
             self.predicted.append(b.predicted[lo:hi])
-            parts.append(b.bounded[lo:hi])
+            rounds = b.rounds if b.rounds is not None else np.full(b.size, -1, dtype=np.int64)
+            self.rounds.append(rounds[lo:hi])
+            if self.reading_rounds is None:
+                parts.append(b.bounded[lo:hi])
+            else:  # the stopping rule follows the reading (ltlsynth.check.readings)
+                parts.append(rounds[lo:hi] >= self.reading_rounds)
             self._pos, need = hi, need - (hi - lo)
         self.drawn += k
         if self.progress is not None:
@@ -237,6 +247,9 @@ def check_policy(
     if not 0.0 < gamma < 1.0:
         gamma = min(max(o.discount, 1e-9), 1 - 1e-9)
 
+    letters, letters_how = env_letters(setup.product.env, setup.label_columns)
+    constancy = bounded_constant(setup.formula, setup.aps, letters, how=letters_how)
+
     total: int | None = None
     if method in B.FIXED_METHODS:
         total = runs if runs is not None else B.hoeffding_runs(epsilon or 1.0, confidence)
@@ -255,6 +268,10 @@ def check_policy(
     )
     rec = _Record(setup, batches, progress)
     rec.total = total
+    if constancy.constant:
+        from ltlsynth.check.readings import READING_ROUNDS
+
+        rec.reading_rounds = READING_ROUNDS
     res = B.sequential(
         rec.draw,
         method=method,
@@ -272,6 +289,12 @@ def check_policy(
     verdicts = rec.cat("verdicts", n).astype(np.int8)
     k = int(bounded.sum())
     iv = res.interval
+    if rec.reading_rounds is not None:  # res is the reading's; the bounded figure's own
+        iv = (
+            B.interval(k, n, confidence, method)
+            if method in B.FIXED_METHODS
+            else B.interval_from_outcomes(bounded, confidence, "cs")
+        )
 
     rows = _bound_table(bounded, confidence, threshold, indifference, res, method)
     sat = int((verdicts == 1).sum())
@@ -280,7 +303,11 @@ def check_policy(
     inf_lo, inf_hi = _infinite(verdicts, sat, viol, confidence, method)
     no_good = rec.checker.can_be_satisfied_finitely is False
 
-    if method == "sprt":
+    reading = _reading(constancy, rec.cat("rounds", n), confidence, method, horizon)
+    if reading["reading"] is not None and method != "sprt":
+        # the H-bounded figure is constant by construction: judge the reading instead
+        judgement = judge(reading["reading_lower"], reading["reading_upper"], threshold)
+    elif method == "sprt":  # the test ran on the reading's outcomes where there is one
         judgement = (
             None
             if threshold is None
@@ -367,6 +394,8 @@ def check_policy(
             max_runs=max_runs,
             indifference=indifference,
         ),
+        bounded_constant=constancy.constant,
+        **reading,
     )
 
     notes = rec.checker.notes() + _finite_semantics_notes(setup.formula)
@@ -375,7 +404,46 @@ def check_policy(
         notes.append(differs)
         if on_warning is not None:
             on_warning(differs)
+    if constancy.constant:
+        always = "true" if constancy.value else "false"
+        notes.append(
+            f"The H-bounded reading of φ is {always} on every word the environment can produce "
+            f"(its letters {constancy.how}), whatever the policy does, so it is not the "
+            f"headline: the figure shown first is the reading {reading['reading']}."
+        )
     return replace(cert, not_established=tuple(not_established(cert, notes)))
+
+
+def _reading(
+    constancy: Any, rounds: np.ndarray, confidence: float, method: str, horizon: int
+) -> dict[str, Any]:
+    """The certificate's reading fields: the accepting-rounds reading where the H-bounded
+    figure is constant by construction (:mod:`ltlsynth.check.readings`), else empty."""
+    from ltlsynth.check import bounds as B
+    from ltlsynth.check.readings import READING_ROUNDS, reading_name, reading_note
+
+    none: dict[str, Any] = {
+        "reading": None,
+        "reading_note": None,
+        "reading_satisfied": None,
+        "reading_lower": None,
+        "reading_upper": None,
+    }
+    n = int(rounds.size)
+    if not constancy.constant or n == 0:
+        return none
+    ok = np.asarray(rounds, dtype=np.int64) >= READING_ROUNDS
+    if method in B.FIXED_METHODS:
+        iv = B.interval(int(ok.sum()), n, confidence, method)
+    else:  # the runs were counted by a sequential rule: a bound valid at any stopping time
+        iv = B.interval_from_outcomes(ok, confidence, "cs")
+    return {
+        "reading": reading_name(READING_ROUNDS),
+        "reading_note": reading_note(horizon, READING_ROUNDS),
+        "reading_satisfied": int(ok.sum()),
+        "reading_lower": float(iv.lower),
+        "reading_upper": float(iv.upper),
+    }
 
 
 def _infinite(
