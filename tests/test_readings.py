@@ -11,6 +11,8 @@ the reading, and no bundled spec gets a headline that is constant by constructio
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -253,7 +255,9 @@ def test_the_reports_show_the_reading_and_say_the_bounded_figure_is_constant(pat
     from ltlsynth.report.render import render_html, render_markdown
 
     cert = patrol_cert
-    for text in (render_html(cert), render_markdown(cert)):
+    # the Markdown escapes every piece of text (backslash escapes): read it as its renderer does
+    md = re.sub(r"\\([!-/:-@\[-`{-~])", r"\1", render_markdown(cert))
+    for text in (render_html(cert), md):
         assert "The reading shown first: accepting-rounds&gt;=2" in text or (
             "The reading shown first: accepting-rounds>=2" in text
         )
@@ -271,13 +275,30 @@ def test_a_certificate_with_a_foreign_reading_or_note_is_refused(patrol_cert) ->
     from ltlsynth.errors import CheckError
 
     d = json.loads(patrol_cert.to_json())
+    from ltlsynth.check.certificate import judgement_rule, verdict_sentence
+    from ltlsynth.check.certificate_verify import seal
+
+    def verdict_sentence_of(x: dict) -> str:  # type: ignore[type-arg]
+        return verdict_sentence(_bare(x))
+
+    def judgement_rule_of(x: dict) -> str:  # type: ignore[type-arg]
+        return judgement_rule(x["threshold"], x["method"])
+
+    def _bare(x: dict) -> object:  # type: ignore[type-arg]
+        import dataclasses
+
+        c = Certificate.from_dict(d)
+        return dataclasses.replace(c, bounded_constant=False, reading=None)
+
     for key, bad in (("reading", "<script>x</script>"), ("reading_note", "[click](http://x)")):
-        e = dict(d, **{key: bad})
-        with pytest.raises(CheckError):
+        e = seal(dict(d, **{key: bad}))  # a forger who also rewrites the digest
+        with pytest.raises(CheckError, match="reading"):
             Certificate.from_dict(e)
     old = {k: v for k, v in d.items() if not k.startswith("reading") and k != "bounded_constant"}
     old["schema_version"] = 1
-    c = Certificate.from_dict(old)
+    # without the reading its sentence and rule are the bounded figure's, as version 1 wrote
+    old["sentence"], old["rule"] = verdict_sentence_of(old), judgement_rule_of(old)
+    c = Certificate.from_dict(seal(old))
     assert c.reading is None and not c.bounded_constant
 
 

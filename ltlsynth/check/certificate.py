@@ -31,6 +31,7 @@ from typing import Any
 
 from ltlsynth._io import write_atomic
 from ltlsynth.check.bounds import METHODS
+from ltlsynth.check.readings import reading_name, reading_note
 from ltlsynth.errors import CheckError
 
 __all__ = [
@@ -662,8 +663,6 @@ class _Validator:
             raise self.fail("a lower bound exceeds its upper bound")
         if c.reading is not None or c.reading_note is not None:
             # the reading's name and sentence reach the reports: only what ltlsynth writes
-            from ltlsynth.check.readings import reading_name, reading_note
-
             k = (c.reading or "").partition(">=")[2]
             ok = k.isascii() and k.isdigit() and len(k) <= 6
             if not (ok and c.reading == reading_name(int(k))):

@@ -46,6 +46,7 @@ from typing import Any
 
 import numpy as np
 
+from ltlsynth.envs.maps import MapEnv
 from ltlsynth.errors import CheckError
 from ltlsynth.ltl.formula import (
     And,
@@ -65,6 +66,7 @@ from ltlsynth.ltl.formula import (
     X,
     Xor,
 )
+from ltlsynth.product import frontier_update
 
 __all__ = [
     "LETTER_BOXES",
@@ -389,8 +391,6 @@ def _cover(may_fn: Any, lo: np.ndarray, hi: np.ndarray, cols: Sequence[int]) -> 
 def _map_of(env: Any) -> tuple[Any, dict[str, Any]]:
     """The map env behind ``env`` (itself, or the map a spec's inline regions extend) and
     the inline regions by label name; ``(None, {})`` for any other env."""
-    from ltlsynth.envs.maps import MapEnv
-
     if type(env) is MapEnv:
         return env, {}
     inner, extra = (
@@ -460,8 +460,6 @@ def accepting_rounds(
     last one (from the first step on) have carried every acceptance set.  A move into the
     rejecting sink carries nothing, and a dead run completes no more rounds.
     """
-    from ltlsynth.product import frontier_update
-
     letters = np.asarray(letters, dtype=np.int64)
     qs = np.asarray(qs, dtype=np.int64)
     pos = {a: i for i, a in enumerate(aps)}

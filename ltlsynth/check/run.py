@@ -38,7 +38,13 @@ from ltlsynth.check.certificate import (
     judge,
 )
 from ltlsynth.check.certificate_verify import HIST_BINS, _bound_table, make_replay
-from ltlsynth.check.readings import bounded_constant, env_letters
+from ltlsynth.check.readings import (
+    READING_ROUNDS,
+    bounded_constant,
+    env_letters,
+    reading_name,
+    reading_note,
+)
 from ltlsynth.check.setup import CheckSetup, map_on_disk_differs, policy_setup
 from ltlsynth.check.traces import CHECK_STREAM, CHUNK, Traces, concat
 from ltlsynth.check.value import calibrate
@@ -269,8 +275,6 @@ def check_policy(
     rec = _Record(setup, batches, progress)
     rec.total = total
     if constancy.constant:
-        from ltlsynth.check.readings import READING_ROUNDS
-
         rec.reading_rounds = READING_ROUNDS
     res = B.sequential(
         rec.draw,
@@ -419,9 +423,6 @@ def _reading(
 ) -> dict[str, Any]:
     """The certificate's reading fields: the accepting-rounds reading where the H-bounded
     figure is constant by construction (:mod:`ltlsynth.check.readings`), else empty."""
-    from ltlsynth.check import bounds as B
-    from ltlsynth.check.readings import READING_ROUNDS, reading_name, reading_note
-
     none: dict[str, Any] = {
         "reading": None,
         "reading_note": None,

@@ -72,8 +72,12 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from scipy.spatial import cKDTree
 
+from ltlsynth.envs.maps import MapEnv
 from ltlsynth.errors import CheckError
+from ltlsynth.synth.baselines.fvi import KernelQ
+from ltlsynth.synth.baselines.vq import CentroidTable
 from ltlsynth.synth.idle import BEST, FITTED, WORST, idle_codes, probe_offsets
 from ltlsynth.synth.policy import Policy
 from ltlsynth.synth.qnets import QNets
@@ -238,9 +242,6 @@ def _order(
     """``(dl, tie, vmag)``: ``dl[m, b, a]`` a lower bound on ``Q_b - Q_a`` as the policy
     computes it anywhere in box m, ``tie[m, b, a]`` where both are the same float
     everywhere, ``vmag[m]`` a bound on ``|Q|``; or a string saying why there is none."""
-    from ltlsynth.synth.baselines.fvi import KernelQ
-    from ltlsynth.synth.baselines.vq import CentroidTable
-
     m = len(qs)
     dl = np.full((m, num_actions, num_actions), -np.inf)
     tie = np.zeros((m, num_actions, num_actions), dtype=bool)
@@ -439,8 +440,6 @@ def _near(
     """Pairs ``(box, point)``, sorted by box, where the point can be among the ``k``
     nearest of ``points`` to some state of the box, with distances computed within a
     relative error ``rel`` of the squared magnitudes."""
-    from scipy.spatial import cKDTree
-
     centre = (lo + hi) / 2.0
     hd = np.linalg.norm(hi - lo, axis=1) / 2.0
     k = min(k, points.shape[0])
@@ -760,8 +759,6 @@ def labels_by_clearance(env: Any, lo: np.ndarray, hi: np.ndarray) -> tuple[np.nd
     """``(must, may)`` for an env without ``box_labels``: for a map, the centre's labels
     where its ``label_clearance`` (no nearer point has other labels) exceeds the box's
     half-diagonal; else (and for any other env) every label may and none must hold."""
-    from ltlsynth.envs.maps import MapEnv
-
     m, nl = lo.shape[0], len(env.label_names)
     # only a map's own clearance speaks for every label column (a wrapper that adds label
     # columns, as a spec's inline regions do, hands on the map's clearance without them)
