@@ -14,16 +14,20 @@ change (the idle rule's stay margin reads it, and probes the labels around a sta
 an env has none); ``exact_value(formula) -> float | None``, the known optimal
 satisfaction probability from the start (the small tasks of :mod:`ltlsynth.envs.tasks`),
 and ``bounded_value(formula, horizon)``, the same for the H-step bounded property.
+
+An env whose kernel and labels can be bounded over boxes also implements
+:class:`IntervalEnv` (the sound certificate's interval abstraction reads it).
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["LabelledEnv"]
+__all__ = ["IntervalEnv", "LabelledEnv"]
 
 
 class LabelledEnv(ABC):
@@ -90,3 +94,64 @@ class LabelledEnv(ABC):
         """Column indices of ``names`` in :attr:`label_names` (KeyError on an unknown name)."""
         index = {n: i for i, n in enumerate(self.label_names)}
         return np.array([index[n] for n in names], dtype=np.int64)
+
+
+@runtime_checkable
+class IntervalEnv(Protocol):
+    """Sound bounds of an env's kernel and labels over boxes (no sampling anywhere).
+
+    Boxes are ``float64`` arrays ``lo``, ``hi`` of shape ``[M, d]``, **closed**:
+    ``{x : lo <= x <= hi}``.  Every bound is about the env's own ``step_batch`` and
+    ``labels_batch`` in exact arithmetic.  An env that cannot bound its dynamics soundly
+    raises :class:`ltlsynth.errors.EnvError` naming the reason.
+    """
+
+    label_names: tuple[str, ...]
+
+    def successor_box(
+        self, lo: np.ndarray, hi: np.ndarray, action: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Return ``(lo', hi')``, ``[M, d]`` each: box m' holds every successor ``s'`` of every
+        ``s`` in box m under ``action``, except for a tail (Gaussian noise) of probability at
+        most the one ``interval_kernel`` counts in ``rest``."""
+        ...
+
+    def interval_kernel(
+        self,
+        lo: np.ndarray,
+        hi: np.ndarray,
+        action: int,
+        ptr: np.ndarray,
+        cell_lo: np.ndarray,
+        cell_hi: np.ndarray,
+        *,
+        half_open: bool = False,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Bound the transition probabilities from each source box to its candidate cells.
+
+        Source box m's candidate cells are entries ``ptr[m]:ptr[m+1]`` of ``cell_lo`` /
+        ``cell_hi`` (``[E, d]``, closed boxes with disjoint interiors).  Returns
+        ``(low[E], up[E], rest_low[M], rest_up[M])`` such that for every ``s`` in box m::
+
+            low[e]  <= P(s' in interior(cell e) | s, a)
+            up[e]   >= P(s' in cell e | s, a)
+            rest_low[m] <= P(s' outside every candidate cell of m)
+            rest_up[m]  >= P(s' outside the interiors of every candidate cell of m)
+
+        and ``0 <= low <= up <= 1``.  With ``half_open=True`` every box (source and cell)
+        means instead, per coordinate i, the interval ``[lo_i, hi_i)``, closed at ``hi_i``
+        where ``hi_i`` is the env's upper edge in that coordinate or ``lo_i == hi_i``, and
+        open at ``lo_i`` where ``lo_i`` is that edge and ``hi_i > lo_i``; then a grid whose
+        lines include the edges partitions space exactly, and ``low[e] <= P(s' in cell e)
+        <= up[e]`` and ``rest_low <= P(s' in no cell) <= rest_up`` hold for every ``s`` of
+        the half-open source box.  Without it, a move that keeps a coordinate fixed has
+        ``low = 0`` whenever the source box touches the cell's edge, since a source point
+        on the edge moves along it.
+        """
+        ...
+
+    def box_labels(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return ``(must, may)``, ``bool[M, L]`` over :attr:`label_names`: ``must[m, l]``
+        implies label l holds at every point of box m; ``not may[m, l]`` implies it holds
+        at no point of box m (so ``must`` implies ``may``)."""
+        ...

@@ -55,6 +55,7 @@ import numpy as np
 import tomli_w
 
 from ltlsynth._io import write_atomic
+from ltlsynth.envs import kernels
 from ltlsynth.envs.base import LabelledEnv
 from ltlsynth.envs.regions import (
     Box,
@@ -506,6 +507,19 @@ class MapEnv(LabelledEnv):
         # every polygon edge, for label_clearance (regions.edge_table, all polygons stacked)
         tables = [edge_table(np.asarray(r.vertices)) for r, _ in polys]
         self._edges = tuple(np.concatenate(cols) for cols in zip(*tables, strict=True))
+        self._kernel = kernels.KernelModel(
+            area=self._hi.copy(),
+            unit=self._unit,
+            is_stay=self._is_stay,
+            step=dy.step,
+            step_max=dy.step_max,
+            step_length=dy.step_length,
+            step_sigma=dy.step_sigma,
+            noise=dy.noise,
+            noise_sigma=dy.noise_sigma,
+            stay_radius=dy.stay_radius,
+            boundary=dy.boundary,
+        )
 
     # ---------------------------------------------------------------- protocol
     @property
@@ -644,6 +658,41 @@ class MapEnv(LabelledEnv):
             w, h = self.spec.width, self.spec.height
             out[self._out_col] |= (x < 0) | (x > w) | (y < 0) | (y > h)
         return out.T
+
+    # ---------------------------------------------------- sound bounds over boxes
+    def successor_box(
+        self, lo: np.ndarray, hi: np.ndarray, action: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """See :meth:`ltlsynth.envs.base.IntervalEnv.successor_box` (:mod:`.kernels`)."""
+        return kernels.successor_box(self._kernel, lo, hi, action)
+
+    def interval_kernel(
+        self,
+        lo: np.ndarray,
+        hi: np.ndarray,
+        action: int,
+        ptr: np.ndarray,
+        cell_lo: np.ndarray,
+        cell_hi: np.ndarray,
+        *,
+        half_open: bool = False,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """See :meth:`ltlsynth.envs.base.IntervalEnv.interval_kernel` (:mod:`.kernels`).
+
+        Exact for axis-aligned moves without noise and a uniform step, and for the stay disc
+        (clip or absorb); sound and looser otherwise (``docs/sound-kernels.md``).  With clip
+        or reflect the bounds hold for the source points inside the area (no other state is
+        ever reached); a box wholly outside it gets the vacuous ``[0, 1]``.
+        """
+        return kernels.interval_kernel(
+            self._kernel, lo, hi, action, ptr, cell_lo, cell_hi, half_open=half_open
+        )
+
+    def box_labels(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """See :meth:`ltlsynth.envs.base.IntervalEnv.box_labels`: each region's
+        :meth:`Region.box_membership`, and with absorb the boundary label for the points
+        outside the area."""
+        return kernels.box_labels(self, lo, hi)
 
     def __repr__(self) -> str:
         return (

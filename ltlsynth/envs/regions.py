@@ -5,6 +5,11 @@ A region is a closed (disc, box) or even-odd/nonzero (polygon) subset of R^n; co
 numpy-vectorised; a polygon first tests its bounding box so that the crossing test runs only
 on the points that can be inside.  Every region converts to and from a plain dict (the TOML
 form of :mod:`ltlsynth.envs.maps`).
+
+``box_membership(lo[M, n], hi[M, n]) -> int8[M]`` is three-valued over closed boxes:
+:data:`INSIDE` (every point of the box is in the region), :data:`OUTSIDE` (no point is) or
+:data:`MIXED` (either, or not decided); exact for discs and boxes, conservative for polygons,
+Kleene logic (max, min, negation) for the combinators.
 """
 
 from __future__ import annotations
@@ -20,6 +25,9 @@ import numpy as np
 from ltlsynth.errors import MapError
 
 __all__ = [
+    "INSIDE",
+    "MIXED",
+    "OUTSIDE",
     "SHAPES",
     "Box",
     "Complement",
@@ -38,6 +46,12 @@ SHAPES = ("disc", "box", "polygon", "union", "intersection", "complement")
 
 #: Samples used for the Monte Carlo estimate of a composite region's area.
 _AREA_SAMPLES = 200_000
+#: Three-valued box membership (Kleene: a union is the max, an intersection the min, a
+#: complement the negation).
+INSIDE, MIXED, OUTSIDE = 1, 0, -1
+#: Relative margin of the box tests: a box within this distance of a region's boundary is
+#: MIXED, so the float membership tests of ``contains`` cannot disagree with a decided box.
+_BOX_EPS = 1e-9
 #: Polygon._inside works on at most about this many (edge, point) pairs at a time.
 _INSIDE_CHUNK = 1 << 16
 
@@ -65,6 +79,22 @@ def distance_to_edges(x: np.ndarray, y: np.ndarray, edges: tuple[np.ndarray, ...
         ex, ey = px - (ax + t * dx), py - (ay + t * dy)
         out[i : i + step] = np.sqrt((ex * ex + ey * ey).min(axis=0))
     return out
+
+
+def _boxes(lo: np.ndarray, hi: np.ndarray, dim: int) -> tuple[np.ndarray, np.ndarray]:
+    a = np.asarray(lo, dtype=np.float64)
+    b = np.asarray(hi, dtype=np.float64)
+    a = a.reshape(-1, dim) if a.ndim == 1 else a
+    b = b.reshape(-1, dim) if b.ndim == 1 else b
+    if a.shape != b.shape or a.ndim != 2 or a.shape[1] != dim:
+        raise ValueError(f"expected boxes of shape (M, {dim}), got {a.shape} and {b.shape}")
+    return a, b
+
+
+def _eps(a: np.ndarray, b: np.ndarray, scale: float) -> np.ndarray:
+    """``float[M]``: the absolute margin of a box test at boxes and a region of this size."""
+    big = np.maximum(np.abs(a).max(axis=1), np.abs(b).max(axis=1))
+    return _BOX_EPS * (1.0 + big + scale)
 
 
 def _columns(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -114,6 +144,17 @@ class Region(ABC):
         the nearest boundary among the parts (the combined boundary lies in theirs).
         """
         return None
+
+    def box_membership(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """Classify the closed boxes ``[lo[m], hi[m]]`` (``[M, dim]`` each) as ``int8[M]``.
+
+        :data:`INSIDE`: every point of box m is in the region (``contains`` is True there);
+        :data:`OUTSIDE`: no point is; :data:`MIXED`: some may be and some not.  A decided
+        answer is a guarantee; MIXED may also mean "not decided" (this default says it for
+        every box, which is sound for any region).
+        """
+        a, _ = _boxes(lo, hi, self.dim)
+        return np.full(len(a), MIXED, dtype=np.int8)
 
     @abstractmethod
     def to_dict(self) -> dict[str, Any]:
@@ -197,6 +238,19 @@ class Disc(Region):
         p = _points(points, self.dim)
         return np.abs(np.linalg.norm(p - np.asarray(self.center), axis=1) - self.radius)
 
+    def box_membership(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """Exact: the nearest point of the box against the radius (OUTSIDE) and its farthest
+        corner (INSIDE), up to the float margin."""
+        a, b = _boxes(lo, hi, self.dim)
+        c = np.asarray(self.center)
+        near = np.linalg.norm(np.clip(c, a, b) - c, axis=1)
+        far = np.linalg.norm(np.maximum(np.abs(a - c), np.abs(b - c)), axis=1)
+        eps = _eps(a, b, float(np.abs(c).max()) + self.radius)
+        out = np.full(len(a), MIXED, dtype=np.int8)
+        out[far <= self.radius - eps] = INSIDE
+        out[near > self.radius + eps] = OUTSIDE
+        return out
+
     def area(self) -> float:
         n = self.dim
         return math.pi ** (n / 2) / math.gamma(n / 2 + 1) * self.radius**n
@@ -255,6 +309,17 @@ class Box(Region):
         outside = np.linalg.norm(gap, axis=1)
         inside = np.minimum(p - lo, hi - p).min(axis=1)
         return np.where(outside > 0, outside, np.maximum(inside, 0.0))
+
+    def box_membership(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """Exact (both closed): containment is INSIDE, disjointness OUTSIDE; a box that only
+        touches a face is MIXED, as is one within the float margin of a face."""
+        a, b = _boxes(lo, hi, self.dim)
+        rlo, rhi = np.asarray(self.lo), np.asarray(self.hi)
+        e = _eps(a, b, float(max(np.abs(rlo).max(), np.abs(rhi).max())))[:, None]
+        out = np.full(len(a), MIXED, dtype=np.int8)
+        out[np.all((a >= rlo + e) & (b <= rhi - e), axis=1)] = INSIDE
+        out[np.any((b < rlo - e) | (a > rhi + e), axis=1)] = OUTSIDE
+        return out
 
     def area(self) -> float:
         return float(np.prod(np.asarray(self.hi) - np.asarray(self.lo)))
@@ -353,6 +418,50 @@ class Polygon(Region):
     def boundary_distance(self, points: np.ndarray) -> np.ndarray:
         return distance_to_edges(*_columns(points), self._edge_table)  # type: ignore[attr-defined]
 
+    def box_membership(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """Conservative: a box that no edge meets (separating-axis test against each edge,
+        with the float margin) lies in one face of the edge arrangement, where membership is
+        constant, so the crossing test at its centre decides it; a box that an edge meets is
+        MIXED.  Boxes away from the bounding box are OUTSIDE without further work."""
+        a, b = _boxes(lo, hi, 2)
+        out = np.full(len(a), OUTSIDE, dtype=np.int8)
+        plo: np.ndarray = self._lo  # type: ignore[attr-defined]
+        phi: np.ndarray = self._hi  # type: ignore[attr-defined]
+        eps = _eps(a, b, float(max(np.abs(plo).max(), np.abs(phi).max())))
+        near = np.all((b >= plo - eps[:, None]) & (a <= phi + eps[:, None]), axis=1)
+        idx = np.flatnonzero(near)
+        if not len(idx):
+            return out
+        ax, ay, dx, dy, _ = self._edge_table  # type: ignore[attr-defined]
+        bx = ax + dx
+        by = ay + dy
+        hit = np.zeros(len(idx), dtype=bool)
+        step = max(1, _INSIDE_CHUNK // max(1, len(ax)))
+        for i in range(0, len(idx), step):
+            j = idx[i : i + step]
+            x0, y0, x1, y1 = a[j, 0], a[j, 1], b[j, 0], b[j, 1]
+            e = eps[j]
+            x0, y0, x1, y1 = x0 - e, y0 - e, x1 + e, y1 + e
+            # the edge's bounding box meets the box ...
+            meet = (np.minimum(ax, bx) <= x1) & (np.maximum(ax, bx) >= x0)
+            meet &= (np.minimum(ay, by) <= y1) & (np.maximum(ay, by) >= y0)
+            # ... and the box's corners are not all strictly on one side of the edge's line
+            side = [
+                dx * (cy - ay) - dy * (cx - ax)
+                for cx, cy in ((x0, y0), (x1, y0), (x0, y1), (x1, y1))
+            ]
+            smin = np.minimum(np.minimum(side[0], side[1]), np.minimum(side[2], side[3]))
+            smax = np.maximum(np.maximum(side[0], side[1]), np.maximum(side[2], side[3]))
+            meet &= (smin <= 0) & (smax >= 0)
+            hit[i : i + step] = meet.any(axis=0)
+        free = idx[~hit]
+        if len(free):
+            cx = 0.5 * (a[free, 0] + b[free, 0])
+            cy = 0.5 * (a[free, 1] + b[free, 1])
+            out[free] = np.where(self._inside(cx, cy), INSIDE, OUTSIDE)
+        out[idx[hit]] = MIXED
+        return out
+
     def is_simple(self) -> bool:
         """Return True when no two non-adjacent edges intersect (O(E^2))."""
         v = np.asarray(self.vertices)
@@ -439,6 +548,15 @@ class _Combination(Region):
     def to_dict(self) -> dict[str, Any]:
         return {"shape": self._shape, "parts": [p.to_dict() for p in self.parts]}
 
+    def box_membership(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """Kleene logic over the parts: the max for a union, the min for an intersection
+        (sound, not exact: parts that together cover a box leave it MIXED)."""
+        out = self.parts[0].box_membership(lo, hi)
+        for part in self.parts[1:]:
+            other = part.box_membership(lo, hi)
+            out = np.maximum(out, other) if self._shape == "union" else np.minimum(out, other)
+        return out
+
     def boundary_distance(self, points: np.ndarray) -> np.ndarray | None:
         out = None
         for part in self.parts:
@@ -517,6 +635,10 @@ class Complement(Region):
 
     def to_dict(self) -> dict[str, Any]:
         return {"shape": "complement", "of": self.region.to_dict()}
+
+    def box_membership(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """The negation of the region's (INSIDE and OUTSIDE swap; MIXED stays)."""
+        return -self.region.box_membership(lo, hi)
 
     def boundary_distance(self, points: np.ndarray) -> np.ndarray | None:
         return self.region.boundary_distance(points)
