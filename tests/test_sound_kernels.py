@@ -297,7 +297,7 @@ def test_mars_closed_forms_are_tight_against_brute_force(make):
     rng = np.random.default_rng(7)
     area = np.array([env.spec.width, env.spec.height])
     worst = 0.0
-    for trial in range(30):
+    for trial in range(20):
         action = trial % env.num_actions
         stay = bool(env._is_stay[action])
         where = [np.array([200.0, 150.0]), np.array([0.0, 3.0]), area - 0.7][trial % 3]

@@ -237,7 +237,7 @@ def _segment_prob(
         sc = _scale(r, np.where(u == 0, 1.0, u))
         zero = u == 0
         parts.append(tuple(np.where(zero, f, v) for f, v in zip(free, sc, strict=True)))  # type: ignore[arg-type]
-    return _step_prob(m, _intersect(parts[0], parts[1]))  # type: ignore[arg-type]
+    return _step_prob(m, _intersect(parts[0], parts[1]))
 
 
 def _widen(r: Iv, e: float) -> Iv:
