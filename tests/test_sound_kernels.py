@@ -233,6 +233,11 @@ def test_bounds_hold_for_the_sampler_on_random_maps(case):
     rng = np.random.default_rng(seed)
     absorb = env.spec.dynamics.boundary == "absorb"
     lo, hi = _source_boxes(env, rng, outside=absorb)
+    u = np.abs(env._unit[action])
+    if np.any((u > 0) & (u < 1e-9)):  # float rounding decides such moves: refused
+        with pytest.raises(EnvError, match="not bounded soundly"):
+            env.interval_kernel(lo, hi, action, np.array([0, 0, 0]), lo[:0], hi[:0])
+        return
     ptr, cl, ch = _cells_for(env, lo, hi, action, rng)
     bounds = env.interval_kernel(lo, hi, action, ptr, cl, ch, half_open=half_open)
     _laws(bounds, ptr)
@@ -249,6 +254,8 @@ def test_successor_box_holds_every_draw(case):
     box (Gaussian noise: its 6-sigma tail is allowed one stray draw).  Would catch: a box
     that misses the clip or reflect image, the angular arc, or absorbing states."""
     env, action, seed, _ = case
+    if np.any((np.abs(env._unit[action]) > 0) & (np.abs(env._unit[action]) < 1e-9)):
+        return  # refused by the kernels (float rounding), see the test above
     rng = np.random.default_rng(seed)
     lo, hi = _source_boxes(env, rng, n=3, outside=env.spec.dynamics.boundary == "absorb")
     slo, shi = env.successor_box(lo, hi, action)
@@ -607,6 +614,11 @@ def test_map_env_is_an_interval_env_and_checks_its_inputs():
         env.successor_box(np.zeros((1, 3)), np.ones((1, 3)), 0)
     with pytest.raises(EnvError):
         env.box_labels(lo, np.full((1, 2), np.nan))
+    tilted = replace(
+        env.spec.dynamics, actions=(("east", (1.0, 1e-12)), *env.spec.dynamics.actions[1:])
+    )
+    with pytest.raises(EnvError, match="not bounded soundly"):
+        MapEnv(replace(env.spec, dynamics=tilted)).interval_kernel(lo, hi, 0, [0, 1], lo, hi)
 
 
 def test_absorb_boundary_label_on_boxes():

@@ -54,6 +54,8 @@ _BINS = 48
 _KSIG = 8.0
 #: Standard deviations of Gaussian noise inside :func:`successor_box`.
 BOX_KSIG = 6.0
+#: Direction components below this (but not 0) are refused: float rounding of the sampler.
+_TINY = 1e-9
 #: Entries per chunk of the vectorised computation (bounds the memory).
 _CHUNK = 1 << 15
 
@@ -508,6 +510,13 @@ def _check_action(m: KernelModel, action: int) -> int:
         raise EnvError(f"action must be an int, got {action!r}")
     if not 0 <= int(action) < len(m.unit):
         raise EnvError(f"action {action} out of range (0..{len(m.unit) - 1})")
+    u = np.abs(m.unit[int(action)])
+    if np.any((u > 0) & (u < _TINY)):
+        raise EnvError(
+            f"action {action}: a direction component of {float(u[(u > 0)].min()):.3g} is "
+            "not bounded soundly (the sampler's float rounding decides on which side of a "
+            "cell's edge such a move ends)"
+        )
     return int(action)
 
 
