@@ -39,7 +39,7 @@ Conventions (the learner and the checker rely on them):
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -120,13 +120,16 @@ class StepResult:
     """What one product step returns: the new batch and per-run reward, hit and died flags.
 
     ``hit``: the move's marks met the frontier; ``died``: the run was alive and this move sent
-    it to the rejecting sink.
+    it to the rejecting sink; ``letters``: when every run took an environment action, the
+    letter each run's new state was read as (a dead run's: of the successor it was not
+    moved to), else None.
     """
 
     batch: ProductBatch
     reward: np.ndarray
     hit: np.ndarray
     died: np.ndarray
+    letters: np.ndarray | None = None
 
 
 def frontier_update(
@@ -466,6 +469,7 @@ class Product:
                 s = np.where(alive[:, None], s, batch.s)
                 t = batch.t + alive
         else:
+            letters = None
             nq, nf, hit, s, t = self._step_mixed(batch, actions, actions < n_env, rng)
         alive_new = nq >= 0
         died = alive & ~alive_new
@@ -478,7 +482,7 @@ class Product:
             reward = np.where(hit, rc.M, 0.0)
         if not everyone:
             reward[~alive] = 0.0
-        return StepResult(ProductBatch(s, nq, nf, alive_new, t), reward, hit, died)
+        return StepResult(ProductBatch(s, nq, nf, alive_new, t), reward, hit, died, letters)
 
     def _step_mixed(
         self,
@@ -522,6 +526,77 @@ class Product:
                 )
             nq[jump_rows] = np.where(target == -2, -1, target)
         return nq, nf, hit, s, t
+
+    def step_word(
+        self,
+        batch: ProductBatch,
+        s_word: np.ndarray,
+        actions: np.ndarray,
+        rng: np.random.Generator | Sequence[np.random.Generator],
+        bounds: Sequence[int] | None = None,
+    ) -> tuple[StepResult, np.ndarray, np.ndarray]:
+        """:meth:`step` with environment actions, the word of a dead run going on; the labels.
+
+        The checker's step (:mod:`ltlsynth.check.traces`): ``s_word`` holds every run's
+        environment state, which for a dead run has moved on from where the product left
+        it.  Returns ``(result, s_word', labels')``: ``result`` is exactly :meth:`step`'s
+        (the same draws from ``rng``, in the same order, and the same batch, rewards and
+        hits), then each dead run's word state takes its step, also from ``rng``, and
+        ``labels'`` (``bool[N, L]``, the env's labels of ``s_word'``) is computed once for
+        all runs and serves the automaton, the recorded letters and the choice rules.
+
+        With ``bounds`` (``0 = b_0 < b_1 < ... = N``) the runs are independent groups,
+        rows ``b_i .. b_{i+1} - 1`` drawing from ``rng[i]`` exactly what :meth:`step_word`
+        of that group alone would draw; only the labelling and the automaton are shared.
+        """
+        actions = np.asarray(actions, dtype=np.int64)
+        n = len(batch)
+        if actions.shape != (n,):
+            raise EnvError(f"expected {n} actions, got an array of shape {actions.shape}")
+        if n and (int(actions.min()) < 0 or int(actions.max()) >= self.num_env_actions):
+            raise EnvError("step_word takes environment actions only")
+        if bounds is None:
+            rngs: Sequence[np.random.Generator] = [rng]  # type: ignore[list-item]
+            bounds = (0, n)
+        else:
+            rngs = rng  # type: ignore[assignment]
+        alive = batch.alive
+        everyone = bool(alive.all())
+        rc = self.reward
+        s = np.empty_like(batch.s, dtype=np.float64)
+        word = s if everyone else np.empty_like(s)
+        noise = np.empty(n) if rc.random else None
+        for i, g in enumerate(rngs):
+            lo, hi = int(bounds[i]), int(bounds[i + 1])
+            # what step() draws: the env's step of every run (dead ones are put back) ...
+            s[lo:hi] = self.env.step_batch(batch.s[lo:hi], actions[lo:hi], g)
+            if noise is not None:  # ... then the reward's random term
+                noise[lo:hi] = g.random(hi - lo)
+            if not everyone:
+                # then (the checker's own) the dead runs' words take their step
+                word[lo:hi] = s[lo:hi]
+                dead = lo + np.flatnonzero(~alive[lo:hi])
+                if dead.size:
+                    word[dead] = self.env.step_batch(s_word[dead], actions[dead], g)
+        if noise is not None:
+            noise *= rc.y * rc.m
+        if everyone:
+            t = batch.t + 1
+        else:
+            s = np.where(alive[:, None], s, batch.s)
+            t = batch.t + alive
+        labels = np.asarray(self.env.labels_batch(word), dtype=bool)
+        # dead runs sit in the sink row, which maps every letter to itself with no marks,
+        # so their letter (here their word's, in step() the discarded successor's) is moot
+        nq, nf, hit = self._advance(batch.q, batch.frontier, self.labels_to_valuation(labels))
+        alive_new = nq >= 0
+        died = alive & ~alive_new
+        reward = np.where(hit, rc.M, 0.0)
+        if noise is not None:
+            reward = reward + noise
+        if not everyone:
+            reward[~alive] = 0.0
+        return StepResult(ProductBatch(s, nq, nf, alive_new, t), reward, hit, died), word, labels
 
     def step_one(
         self, batch: ProductBatch, action: int, rng: np.random.Generator

@@ -26,7 +26,7 @@ from ltlsynth.cli import main
 from ltlsynth.errors import CheckError
 from ltlsynth.policyfile import save_policy
 from ltlsynth.scale import WORKER_DIED, InProcess, Job, Pool, RayExecutor
-from ltlsynth.scale.sweep import Grid, figures, run_sweep, sweep_job
+from ltlsynth.sweep import Grid, figures, run_sweep, sweep_job
 from tests.test_check_value import CORRIDOR_SPEC, fixed_policy
 
 ray = pytest.importorskip("ray")
@@ -126,6 +126,7 @@ def _cert(c: Any) -> dict[str, Any]:
     d = json.loads(c.to_json())
     d.pop("created")
     d.pop("seconds")
+    d.pop("content_sha256")  # the digest covers the date and the time too
     return d
 
 

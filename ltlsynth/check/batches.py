@@ -4,8 +4,9 @@ Batch ``c`` is runs ``c·CHUNK .. (c+1)·CHUNK − 1`` of :data:`ltlsynth.check.
 (512) runs, simulated from child ``c`` of ``SeedSequence([seed, CHECK_STREAM])`` — what
 ``SeedSequence(...).spawn`` hands out as its ``c``-th child (:class:`~ltlsynth.check.traces.
 TraceSampler`'s chunks).  The batch size is a constant, not a function of the number of
-workers, and each batch is judged (finite-trace verdict, three-valued verdict, value read)
-by :func:`check_batch` wherever it runs; the caller consumes batches in index order.  So
+workers (a job simulates a few consecutive batches together, :func:`check_batches`, each
+drawing exactly what it would draw alone), and each batch is judged (finite-trace verdict,
+three-valued verdict, value read) wherever it runs; the caller consumes batches in index order.  So
 ``ltlsynth check POLICY --runs N --seed S`` gives the same certificate — every count and
 bound — in one process, in a pool or on Ray with any number of workers, and the
 sequential methods (SPRT, confidence sequence), which read the runs in order and stop on
@@ -28,15 +29,30 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import torch
 
+from ltlsynth.check.finite import evaluate_finite
+from ltlsynth.check.readings import accepting_rounds
+from ltlsynth.check.setup import policy_setup
+from ltlsynth.check.traces import chunk_rng, simulate_chunks
+from ltlsynth.check.verdicts import VerdictChecker
 from ltlsynth.errors import CheckError
+from ltlsynth.scale.executor import Job, resolve
+from ltlsynth.synth.policy import Policy
 
 if TYPE_CHECKING:
-    from ltlsynth.check.run import CheckSetup
+    from ltlsynth.check.setup import CheckSetup
     from ltlsynth.check.traces import Traces
     from ltlsynth.scale.executor import Executor, Shared
 
-__all__ = ["BatchResult", "BatchTask", "batch_results", "check_batch", "register_setup"]
+__all__ = [
+    "BatchResult",
+    "BatchTask",
+    "batch_results",
+    "check_batch",
+    "check_batches",
+    "register_setup",
+]
 
 
 @dataclass(frozen=True)
@@ -61,6 +77,8 @@ class BatchResult:
     undetermined), ``proxy`` (the learner's success), ``first_hit``, ``returns``,
     ``predicted`` (the nets' ``max_a U(s0, q0, a)``, 0 where the automaton died on
     ``L(s0)``), and ``kept``: the traces with states of the runs kept for pictures.
+    ``rounds``: the accepting-frontier rounds each run completed within H
+    (:func:`ltlsynth.check.readings.accepting_rounds`), -1 for a run dead at H.
     """
 
     index: int
@@ -71,6 +89,7 @@ class BatchResult:
     returns: np.ndarray
     predicted: np.ndarray
     kept: Traces | None
+    rounds: np.ndarray | None = None
 
     @property
     def size(self) -> int:
@@ -84,8 +103,6 @@ _SETUPS: dict[str, tuple[Any, Any]] = {}
 
 def register_setup(token: str, setup: CheckSetup) -> None:
     """Give this process's ready setup to the batches of check ``token`` (no rebuild)."""
-    from ltlsynth.check.verdicts import VerdictChecker
-
     if token in _SETUPS:
         return
     if len(_SETUPS) >= 4:
@@ -96,9 +113,6 @@ def register_setup(token: str, setup: CheckSetup) -> None:
 def _setup(task: BatchTask) -> tuple[Any, Any]:
     got = _SETUPS.get(task.token)
     if got is None:
-        from ltlsynth.check.run import policy_setup
-        from ltlsynth.synth.policy import Policy
-
         setup = policy_setup(Policy.from_dict(task.policy), trust_env=task.trust_env)
         register_setup(task.token, setup)
         got = _SETUPS[task.token]
@@ -113,8 +127,6 @@ def _one_thread() -> Iterator[None]:
     are small, so one thread costs nothing, and the greedy action (an argmax) never sees a
     different rounding in another mode.
     """
-    import torch
-
     before = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
@@ -125,43 +137,72 @@ def _one_thread() -> Iterator[None]:
 
 def check_batch(handle: Shared | BatchTask, index: int) -> BatchResult:
     """Simulate and judge batch ``index`` of a check (module docstring): the job function."""
-    from ltlsynth.check.finite import evaluate_finite
-    from ltlsynth.check.traces import chunk_rng, simulate_chunk
-    from ltlsynth.scale.executor import resolve
+    return check_batches(handle, index, 1)[0]
 
+
+def check_batches(handle: Shared | BatchTask, first: int, count: int) -> list[BatchResult]:
+    """Batches ``first .. first + count - 1`` of a check, simulated together.
+
+    Each batch draws from its own generator exactly what it would alone
+    (:func:`~ltlsynth.check.traces.simulate_chunks`) and is judged alone, so the results
+    are :func:`check_batch`'s; one policy call per step for all of them is what is saved.
+    """
     task: BatchTask = resolve(handle)
     setup, checker = _setup(task)
-    first = index * task.chunk
-    keep = max(0, min(task.chunk, task.keep_states - first))
-    sampler_rng = chunk_rng(task.seed, index)
+    chunks = []
+    for index in range(first, first + count):
+        start = index * task.chunk
+        keep = max(0, min(task.chunk, task.keep_states - start))
+        chunks.append((task.chunk, chunk_rng(task.seed, index), keep, start))
+    out: list[BatchResult] = []
     with _one_thread():
-        tr = simulate_chunk(
+        traces = simulate_chunks(
             setup.product,
             setup.policy.act,
-            task.chunk,
+            chunks,
             task.horizon,
-            sampler_rng,
             aps=setup.aps,
             label_columns=setup.label_columns,
             gamma=task.gamma,
-            keep_states=keep,
-            first_index=first,
         )
-        bounded = np.asarray(evaluate_finite(setup.formula, tr.letters, setup.aps), dtype=bool)
-        verdicts = np.asarray(checker.classify(tr.letters), dtype=np.int8)
-        vals = setup.policy.values(tr.start, np.maximum(tr.q_start, 0))
-    predicted = np.where(tr.q_start >= 0, vals.max(axis=1), 0.0)
-    kept = tr.take(keep) if keep else None
-    return BatchResult(
-        index=index,
-        bounded=bounded,
-        verdicts=verdicts,
-        proxy=np.asarray(tr.proxy_success, dtype=bool),
-        first_hit=tr.first_hit,
-        returns=tr.returns,
-        predicted=predicted,
-        kept=kept,
-    )
+        for index, tr, (_, _, keep, _) in zip(
+            range(first, first + count), traces, chunks, strict=True
+        ):
+            bounded = np.asarray(evaluate_finite(setup.formula, tr.letters, setup.aps), bool)
+            verdicts = np.asarray(checker.classify(tr.letters), dtype=np.int8)
+            vals = setup.policy.values(tr.start, np.maximum(tr.q_start, 0))
+            predicted = np.where(tr.q_start >= 0, vals.max(axis=1), 0.0)
+            rounds = accepting_rounds(setup.product, tr.letters, tr.qs, setup.aps)
+            rounds[~np.asarray(tr.alive, dtype=bool)] = -1
+            out.append(
+                BatchResult(
+                    index=index,
+                    bounded=bounded,
+                    verdicts=verdicts,
+                    proxy=np.asarray(tr.proxy_success, dtype=bool),
+                    first_hit=tr.first_hit,
+                    returns=tr.returns,
+                    predicted=predicted,
+                    kept=tr.take(keep) if keep else None,
+                    rounds=rounds,
+                )
+            )
+    return out
+
+
+#: Batches simulated together by one job, by job number: one, one, two, four, then
+#: :data:`GROUP` (a sequential check that stops early computes little ahead).
+GROUP = 8
+
+
+def _groups(n_batches: int) -> Iterator[tuple[int, int]]:
+    first, size = 0, 1
+    for j in itertools.count():
+        if first >= n_batches:
+            return
+        size = min(GROUP, 1 << max(0, j - 1), n_batches - first)
+        yield first, size
+        first += size
 
 
 def batch_results(
@@ -197,19 +238,25 @@ def batch_results(
         keep_states=int(keep_states),
         chunk=int(chunk),
     )
-    from ltlsynth.scale.executor import Job
 
     handle = executor.share(task)
     n_batches = max(1, math.ceil(most_runs / chunk))
     jobs = (
-        Job(check_batch, (handle, c), key="check batch", inputs={"batch": c, "seed": seed})
-        for c in itertools.islice(itertools.count(), n_batches)
+        Job(
+            check_batches,
+            (handle, c, k),
+            key="check batch",
+            inputs={"batch": c, "seed": seed}
+            if k == 1
+            else {"batch": c, "batches": k, "seed": seed},
+        )
+        for c, k in _groups(n_batches)
     )
     stream = executor.run(jobs, ordered=True)
     try:
         for out in stream:
             if out.error is not None:
                 raise CheckError(f"{out.job.describe()} failed: {out.error.one_line()}")
-            yield out.value
+            yield from out.value
     finally:
         stream.close()

@@ -45,9 +45,13 @@ from functools import cached_property
 import numpy as np
 
 from ltlsynth.automata.automaton import Automaton, Edge
+from ltlsynth.automata.language import intersects
 from ltlsynth.automata.minimise import accepting_sccs, spread
+from ltlsynth.automata.translate import translate
+from ltlsynth.check.bounds import interval, interval_from_outcomes
 from ltlsynth.errors import CheckError, ResourceLimitError
 from ltlsynth.ltl.formula import Formula, Not
+from ltlsynth.ltl.parser import parse
 
 __all__ = [
     "SATISFIED",
@@ -252,11 +256,7 @@ class VerdictChecker:
     def __init__(
         self, formula: Formula | str, aps: Sequence[str], *, max_states: int = 10_000
     ) -> None:
-        from ltlsynth.automata.translate import translate
-
         if isinstance(formula, str):
-            from ltlsynth.ltl.parser import parse
-
             formula = parse(formula)
         if not isinstance(formula, Formula):
             raise CheckError(f"expected a Formula or its text, not {type(formula).__name__}")
@@ -437,8 +437,6 @@ class VerdictChecker:
         Decided as ``closure(L(φ)) ∩ L(¬φ) = ∅`` (Alpern & Schneider 1987; Sistla 1994):
         φ is safety iff its language contains its safety closure.
         """
-        from ltlsynth.automata.language import intersects
-
         return not intersects(_closure_automaton(self.automaton), self.negation)
 
     @property
@@ -449,8 +447,6 @@ class VerdictChecker:
     @cached_property
     def is_guarantee(self) -> bool:
         """Whether every satisfying run has a good prefix (φ is a guarantee/co-safety property)."""
-        from ltlsynth.automata.language import intersects
-
         return not intersects(_closure_automaton(self.negation), self.automaton)
 
     def notes(self) -> list[str]:
@@ -494,8 +490,6 @@ def interval_infinite(
     jointly with probability at least ``1 − δ``.  Only the fixed-size methods apply; for the
     sequential ones use :func:`interval_infinite_outcomes`.
     """
-    from ltlsynth.check.bounds import interval
-
     s = _count(satisfied, "satisfied")
     b = _count(violated, "violated")
     n = _count(runs, "runs")
@@ -516,8 +510,6 @@ def interval_infinite_outcomes(
     ``verdict ≠ VIOLATED``; each end is one-sided at ``1 − δ/2`` (the sequence's two
     gamblers each spend ``δ/2``), so both hold jointly with ``1 − δ`` at every run count.
     """
-    from ltlsynth.check.bounds import interval_from_outcomes
-
     v = np.asarray(verdicts)
     if v.ndim != 1 or (v.size and not np.isin(v, (-1, 0, 1)).all()):
         raise CheckError("verdicts must be a 1-d array of -1, 0 and 1")

@@ -6,24 +6,28 @@ from pathlib import Path
 from typing import Any
 
 import click
+import numpy as np
 
-from ltlsynth.errors import PolicyError
+from ltlsynth import plotting
+from ltlsynth.check.run import policy_env_loader
+from ltlsynth.envs.plot import figure_path, save_figure
+from ltlsynth.errors import LtlsynthError, PolicyError
+from ltlsynth.policyfile import load_policy
+from ltlsynth.product import Product
+from ltlsynth.spec import parse_spec
 
 __all__ = ["plot"]
 
 
 def _product_of(policy: Any) -> Any:
     """Rebuild the policy's product: its spec's environment (regions included), its automaton."""
-    from ltlsynth.envs.registry import load_env
-    from ltlsynth.product import Product
-    from ltlsynth.spec import parse_spec
-
+    # the policy's own map, never a file looked up on disk (docs/security.md)
+    loader = policy_env_loader(policy)
     if policy.spec_text:
-        base = str(Path(policy.spec_path).resolve().parent) if policy.spec_path else None
-        spec = parse_spec(policy.spec_text, source=policy.spec_path or "<policy>", base_dir=base)
+        spec = parse_spec(policy.spec_text, source=policy.spec_path or "<policy>", loader=loader)
         env = spec.load_env()
     elif policy.env_ref:
-        env = load_env(policy.env_ref)
+        env = loader(policy.env_ref, None)
     else:
         raise PolicyError("the policy names no environment to draw its runs in")
     product = Product(env, policy.automaton, policy.binding)
@@ -67,12 +71,6 @@ def plot(
 
     See docs/reading-the-output.md for what the curves mean.
     """
-    import numpy as np
-
-    from ltlsynth import plotting
-    from ltlsynth.envs.plot import figure_path, save_figure
-    from ltlsynth.policyfile import load_policy
-
     policy = load_policy(policy_file)
     if output is None:
         stem = policy_file.name.removesuffix(".pt").removesuffix(".policy")
@@ -105,9 +103,6 @@ def plot(
 
 def _formula_line(policy: Any) -> str:
     """The spec's formula as one line, else the automaton's name."""
-    from ltlsynth.errors import LtlsynthError
-    from ltlsynth.spec import parse_spec
-
     if policy.spec_text:
         try:
             return str(parse_spec(policy.spec_text, source="<policy>", resolve=False).formula)

@@ -211,7 +211,14 @@ class Executor:
     def __enter__(self) -> Executor:
         return self
 
-    def __exit__(self, *exc: object) -> None:
+    def __exit__(self, exc_type: type[BaseException] | None, *exc: object) -> None:
+        if exc_type is not None and not issubclass(exc_type, Exception):
+            self.abort()  # Ctrl-C, SIGTERM (SystemExit): stop the workers, do not wait
+        else:
+            self.close()
+
+    def abort(self) -> None:
+        """Stop at once: cancel what has not started and stop running work (default: close)."""
         self.close()
 
     # -- the loop
@@ -381,6 +388,26 @@ class Pool(Executor):
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
 
+    def abort(self) -> None:
+        """Cancel the queued jobs, terminate the workers and reap them (no job is waited for).
+
+        ``shutdown(wait=True)`` would wait for every running job (a whole training), and
+        ``wait=False`` leaves the workers running past the driver's exit; terminating them
+        and joining the pool's management thread lets multiprocessing release its
+        semaphores, so an interrupted sweep leaves neither processes nor warnings.
+        """
+        pool, self._pool = self._pool, None
+        if pool is None:
+            return
+        procs = list(getattr(pool, "_processes", {}).values())  # the pool's own handles
+        pool.shutdown(wait=False, cancel_futures=True)
+        for p in procs:
+            if p.is_alive():
+                p.terminate()
+        for p in procs:
+            p.join(timeout=5)
+        pool.shutdown(wait=True)
+
 
 class RayExecutor(Executor):
     """Run jobs as Ray core tasks: a local Ray with ``workers`` CPUs, or a cluster's.
@@ -476,6 +503,14 @@ class RayExecutor(Executor):
         self._started = False
 
 
+def worker_cap() -> int:
+    """The most local workers allowed: the CPUs this process may run on."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
 def make_executor(
     workers: int | None = None,
     *,
@@ -490,6 +525,11 @@ def make_executor(
     """
     if workers is not None and workers < 1:
         raise ScaleError(f"--workers must be at least 1, not {workers}")
+    if workers is not None and address is None and workers > worker_cap():
+        raise ScaleError(
+            f"--workers {workers}: more than the {worker_cap()} CPUs this process may use "
+            "(a worker per CPU is the most that helps; a Ray cluster has its own)"
+        )
     if ray or address is not None:
         return RayExecutor(workers, address=address, max_retries=max_retries)
     if workers is not None and workers > 1:

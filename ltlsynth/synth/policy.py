@@ -22,7 +22,9 @@ corrected: :meth:`~ltlsynth.synth.correction.CellCorrection.to_plain`),
 "qnets", "centroids" or "kernel", see :data:`MODELS` -- its shape and, for nets, the input
 box), ``weights`` (name -> tensor), ``config`` (the algorithm's options),
 ``history`` (one dict per cycle), ``summary``, ``provenance`` (versions of ltlsynth, torch,
-numpy, python; seed; UTC date).
+numpy, python; seed; UTC date), ``env_map`` (only for an environment read from a ``.toml``
+map: ``{"text": the map file's text, "sha256": its SHA-256, "path": the file's absolute
+path when it was read}``; the check simulates this map, never a file found on disk).
 
 :func:`~ltlsynth.policyfile.load_policy` refuses anything else — a missing, truncated or
 foreign file, a pickled object, a wrong format or version, missing or ill-typed keys — with
@@ -32,7 +34,9 @@ is executed.
 
 from __future__ import annotations
 
+import copy
 import datetime as _dt
+import hashlib
 import math
 import platform
 from collections.abc import Mapping
@@ -42,10 +46,14 @@ from typing import Any
 import numpy as np
 import torch
 
-from ltlsynth.automata.automaton import Automaton, Edge
+import ltlsynth
+from ltlsynth.automata.automaton import Automaton
+from ltlsynth.automata.hoa import write_hoa
+from ltlsynth.automata.plain import automaton_from_plain, automaton_to_plain
 from ltlsynth.errors import LtlsynthError, PolicyError
+from ltlsynth.synth.baselines.vq import CentroidTable
 from ltlsynth.synth.correction import CellCorrection
-from ltlsynth.synth.idle import IdleRule
+from ltlsynth.synth.idle import ClearanceMemo, IdleRule
 from ltlsynth.synth.protocol import ProductLike
 from ltlsynth.synth.qnets import QNets, masked_values
 
@@ -57,6 +65,7 @@ __all__ = [
     "automaton_from_plain",
     "automaton_to_plain",
     "check_header",
+    "map_record",
     "plain",
     "policy_from_nets",
 ]
@@ -68,7 +77,6 @@ FORMAT_VERSION = 1
 
 def _models() -> dict[str, Any]:
     from ltlsynth.synth.baselines.fvi import KernelQ
-    from ltlsynth.synth.baselines.vq import CentroidTable
 
     return {"centroids": CentroidTable, "kernel": KernelQ}
 
@@ -113,6 +121,9 @@ class Policy:
     #: The local correction of the choice (:mod:`ltlsynth.synth.correction`) when the kept
     #: candidate was the corrected one; None: the nets' own values.
     correction: CellCorrection | None = None
+    #: The map the policy was trained on, when its environment is a ``.toml`` map:
+    #: ``{"text", "sha256", "path"}`` (see the module docstring); None otherwise.
+    env_map: Mapping[str, str] | None = None
 
     def __post_init__(self) -> None:
         self.action_mask = np.asarray(self.action_mask, dtype=bool)
@@ -158,23 +169,42 @@ class Policy:
         if qs.size and (qs.min() < 0 or qs.max() >= num_q):
             raise PolicyError(f"automaton state out of range 0..{num_q - 1}")
         dev = next(iter(self.nets.buffers())).device
-        with torch.no_grad():
+        with torch.inference_mode():
             st = torch.as_tensor(np.asarray(states), dtype=torch.float32, device=dev)
             qt = torch.as_tensor(qs, device=dev)
-            vals = masked_values(self.nets(st, qt), self._mask_t.to(dev)[qt])
+            # QNets: each net on its own rows only, the dense forward's floats bit for bit
+            # (QNets.forward_grouped; tests/test_packing.py)
+            nets = self.nets
+            raw = nets.forward_grouped(st, qt) if isinstance(nets, QNets) else nets(st, qt)
+            vals = masked_values(raw, self._mask_t.to(dev)[qt])
         return vals.cpu().double().numpy()
 
-    def act(self, states: np.ndarray, qs: np.ndarray) -> np.ndarray:
+    def act(
+        self,
+        states: np.ndarray,
+        qs: np.ndarray,
+        letters: np.ndarray | None = None,
+        runs: np.ndarray | None = None,
+        memo: ClearanceMemo | None = None,
+    ) -> np.ndarray:
         """The greedy actions ``int64[N]`` for env states ``[N, n]`` at automaton states ``[N]``.
 
-        Dead runs (``q = -1``) get action 0; the product ignores it.
+        Dead runs (``q = -1``) get action 0; the product ignores it.  ``letters`` (the
+        automaton letter of each row's state, :meth:`Product.labels_to_valuation`), when the
+        caller has them, spares the idle rule its own labelling of the states; ``memo``
+        (:meth:`choice_memo`) and ``runs`` (the rows' run numbers in it) let a simulation
+        carry the idle rule's clearance from step to step.  Neither changes an action.
         """
         qs = np.asarray(qs, dtype=np.int64)
         out = np.zeros(qs.shape[0], dtype=np.int64)
         live = qs >= 0
         if not live.any():
             return out
-        st, ql = np.asarray(states)[live], qs[live]
+        every = bool(live.all())
+        st = np.asarray(states) if every else np.asarray(states)[live]
+        ql = qs if every else qs[live]
+        lt = None if letters is None else (letters if every else np.asarray(letters)[live])
+        rn = None if runs is None else (runs if every else np.asarray(runs)[live])
         vals = self.values(st, ql)
         if self.correction is not None:
             vals = self.correction.apply(torch.as_tensor(vals), st, ql).numpy()
@@ -184,9 +214,20 @@ class Policy:
                     "this policy's choice reads its environment's labels (the idle rule): "
                     "bind it to its product first (Policy.bind)"
                 )
-            vals = self._idle.apply(torch.as_tensor(vals), st, ql).numpy()
+            vals = self._idle.apply(
+                torch.as_tensor(vals), st, ql, letters=lt, runs=rn, memo=memo
+            ).numpy()
+        if every:
+            return np.argmax(vals, axis=1).astype(np.int64, copy=False)
         out[live] = np.argmax(vals, axis=1)
         return out
+
+    def choice_memo(self, n: int) -> ClearanceMemo | None:
+        """A memo for :meth:`act` over ``n`` runs of one simulation (None: nothing to carry)."""
+        idle = self._idle
+        if idle is None or not idle.stay_margin or idle._clearance is None:
+            return None
+        return ClearanceMemo(n, int(idle._probes.shape[1]))
 
     def act_one(self, state: np.ndarray, q: int) -> int:
         """The greedy action in one product state."""
@@ -227,6 +268,7 @@ class Policy:
             "algorithm": self.algorithm,
             **({} if self.idle_action is None else {"idle_rule": self._idle_rule_plain()}),
             **({} if self.correction is None else {"correction": self.correction.to_plain()}),
+            **({} if self.env_map is None else {"env_map": dict(self.env_map)}),
             "architecture": arch,
             "weights": {k: v.detach().cpu().clone() for k, v in self.nets.state_dict().items()},
             "config": plain(self.config),
@@ -313,6 +355,11 @@ class Policy:
                 idle_action=idle_action,
                 idle_stay_margin=stay_margin,
                 correction=correction,
+                env_map=(
+                    {str(k): str(v) for k, v in _get(d, "env_map", dict, source).items()}
+                    if "env_map" in d
+                    else None
+                ),
             )
         except PolicyError:
             raise
@@ -343,8 +390,6 @@ def policy_from_nets(
     idle rule (:mod:`ltlsynth.synth.idle`), with ``stay_margin`` on accepting loops; it comes
     bound to ``product``.
     """
-    import copy
-
     mask = np.asarray(product.action_mask(np.arange(product.num_q)), dtype=bool)
     env = product.env
     jumps = [f"jump{i}" for i in range(product.num_actions - product.num_env_actions)]
@@ -367,6 +412,7 @@ def policy_from_nets(
         idle_action=env.idle_action if idle_rule else None,
         idle_stay_margin=stay_margin if idle_rule and env.idle_action is not None else None,
         correction=correction,
+        env_map=map_record(env),
     ).bind(product)
 
 
@@ -392,49 +438,22 @@ def plain(x: Any) -> Any:
     return str(x)
 
 
-# ---------------------------------------------------------------------- automaton as plain data
-def automaton_to_plain(a: Automaton) -> dict[str, Any]:
-    """The automaton as lists/strings/ints (guards as hex strings: they can exceed 64 bits)."""
-    return {
-        "aps": list(a.aps),
-        "num_states": a.num_states,
-        "initial": list(a.initial),
-        "edges": [[e.src, format(e.guard, "x"), e.dst, sorted(e.marks)] for e in a.edges],
-        "num_sets": a.num_sets,
-        "jumps": [list(j) for j in a.jumps],
-        "accepting_part": None if a.accepting_part is None else sorted(a.accepting_part),
-        "state_based": a.state_based,
-        "state_names": None if a.state_names is None else list(a.state_names),
-        "name": a.name,
-    }
-
-
-def automaton_from_plain(d: Mapping[str, Any]) -> Automaton:
-    """Inverse of :func:`automaton_to_plain`."""
-    acc = d.get("accepting_part")
-    names = d.get("state_names")
-    return Automaton(
-        aps=tuple(str(x) for x in d["aps"]),
-        num_states=int(d["num_states"]),
-        initial=tuple(int(x) for x in d["initial"]),
-        edges=tuple(
-            Edge(int(s), int(str(g), 16), int(t), frozenset(int(m) for m in mk))
-            for s, g, t, mk in d["edges"]
-        ),
-        num_sets=int(d["num_sets"]),
-        jumps=tuple((int(s), int(t)) for s, t in d["jumps"]),
-        accepting_part=None if acc is None else frozenset(int(x) for x in acc),
-        state_based=bool(d.get("state_based", False)),
-        state_names=None if names is None else tuple(str(x) for x in names),
-        name=str(d.get("name", "")),
-    )
+def map_record(env: Any) -> dict[str, str] | None:
+    """The ``env_map`` of an environment read from a map file (through any wrappers)."""
+    seen = 0
+    while env is not None and seen < 16:
+        text = getattr(env, "source_text", "")
+        if isinstance(text, str) and text:
+            return {
+                "text": text,
+                "sha256": hashlib.sha256(text.encode("utf-8")).hexdigest(),
+                "path": str(getattr(env, "source_path", "")),
+            }
+        env, seen = getattr(env, "env", None), seen + 1
+    return None
 
 
 def _hoa_text(a: Automaton) -> str:
-    try:
-        from ltlsynth.automata.hoa import write_hoa
-    except ImportError:  # the HOA writer is optional for the file; the plain form is exact
-        return ""
     try:
         return str(write_hoa(a))
     except LtlsynthError:
@@ -443,8 +462,6 @@ def _hoa_text(a: Automaton) -> str:
 
 def provenance(seed: int) -> dict[str, Any]:
     """Versions of ltlsynth, torch, numpy and python, the seed and the UTC date."""
-    import ltlsynth
-
     return {
         "ltlsynth": ltlsynth.__version__,
         "torch": str(torch.__version__),
