@@ -39,7 +39,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import ndtr
 
 from ltlsynth.envs.regions import INSIDE, OUTSIDE
 from ltlsynth.errors import EnvError
@@ -58,6 +57,13 @@ BOX_KSIG = 6.0
 _TINY = 1e-9
 #: Entries per chunk of the vectorised computation (bounds the memory).
 _CHUNK = 1 << 15
+
+def ndtr(x: np.ndarray | float) -> np.ndarray:
+    """The standard normal CDF (scipy's, imported on first use: maps load without scipy)."""
+    from scipy.special import ndtr as _ndtr
+
+    return np.asarray(_ndtr(x))
+
 
 Iv = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # a, b, a closed, b closed
 
