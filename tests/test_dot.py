@@ -161,3 +161,16 @@ def test_title_is_the_users_formula_with_the_translated_one_below():
     same = to_dot(ldba(), formula="G a", translated="G a")
     assert "simplified" not in same
     assert "demo" in to_dot(ldba())  # without a formula, the automaton's name
+
+
+def test_the_legend_names_only_what_the_picture_has():
+    """Would catch a title describing a dashed initial box or ε-jumps on an automaton that
+    has neither (a deterministic automaton whose states are all in the accepting part)."""
+    full = to_dot(ldba())
+    assert "dashed box: initial part; shaded box: accepting part; ε: jumps" in full
+    no_jumps = to_dot(ldba().with_(jumps=()))
+    assert "dashed box: initial part; shaded box: accepting part<" in no_jumps.replace("\n", "")
+    assert "ε: jumps" not in no_jumps
+    det = ldba().with_(jumps=(), accepting_part=frozenset({0, 1, 2}))
+    text = to_dot(det)
+    assert "shaded box: accepting part" in text and "dashed box" not in text

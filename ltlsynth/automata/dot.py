@@ -53,6 +53,18 @@ def _uniform_marks(a: Automaton, q: int) -> frozenset[int] | None:
     return next(iter(ms)) if len(ms) == 1 else None if ms else frozenset()
 
 
+def _legend(a: Automaton) -> str:
+    """The title's key to the boxes and the ε edges, naming only what the picture has."""
+    acc = a.accepting_part or frozenset()
+    parts = []
+    if any(q not in acc for q in range(a.num_states)):
+        parts.append("dashed box: initial part")
+    parts.append("shaded box: accepting part")
+    if a.jumps:
+        parts.append("ε: jumps")
+    return "; ".join(parts)
+
+
 def to_dot(
     a: Automaton,
     *,
@@ -75,9 +87,11 @@ def to_dot(
         lines.append(f"{translated_as}: {translated}")
     clustered = a.accepting_part is not None
     if clustered:
-        lines.append("dashed box: initial part; shaded box: accepting part; ε: jumps")
+        lines.append(_legend(a))
     g = graphviz.Digraph(name=(formula or plain) or "automaton")
-    g.attr(rankdir="LR", fontname="Helvetica")
+    # room between ranks and nodes, and labels kept off the arrowheads: edge labels sit at
+    # the edge's middle, and with Graphviz's defaults a label ran into the next arrowhead
+    g.attr(rankdir="LR", fontname="Helvetica", ranksep="0.9", nodesep="0.45")
     if lines:
         title = "<br/>".join(
             html.escape(t) if i == 0 else f'<font point-size="10">{html.escape(t)}</font>'
@@ -85,7 +99,7 @@ def to_dot(
         )
         g.attr(label=f"<{title}>", labelloc="t")
     g.attr("node", shape="circle", fontname="Helvetica")
-    g.attr("edge", fontname="Helvetica")
+    g.attr("edge", fontname="Helvetica", arrowsize="0.7", labelfloat="false")
     state_based = a.state_based and all(
         _uniform_marks(a, q) is not None for q in range(a.num_states)
     )
