@@ -44,7 +44,9 @@ def test_the_value_calibration_shows_one_interval_and_its_sentence_names_it():
     # a prediction inside the empirical-Bernstein interval but outside the t interval
     mid = (v["lower"] + v["t_lower"]) / 2 if v["lower"] < v["t_lower"] else v["lower"]
     cert = replace(cert, value={**v, "predicted_mean": mid})
-    for text, method in ((render_markdown(cert), v["method"]), (render_html(cert), None)):
+    # the Markdown escapes its text (backslash escapes): read it as a renderer does
+    md = re.sub(r"\\([!-/:-@\[-`{-~])", r"\1", render_markdown(cert))
+    for text, method in ((md, v["method"]), (render_html(cert), None)):
         assert "Student t" not in text
         assert f"inside the {method or html.escape(v['method'])} interval" in text
 

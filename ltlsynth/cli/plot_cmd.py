@@ -9,7 +9,7 @@ import click
 import numpy as np
 
 from ltlsynth import plotting
-from ltlsynth.check.run import policy_env_loader
+from ltlsynth.check.setup import policy_env_loader
 from ltlsynth.envs.plot import figure_path, save_figure
 from ltlsynth.errors import LtlsynthError, PolicyError
 from ltlsynth.policyfile import load_policy
