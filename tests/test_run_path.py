@@ -26,7 +26,15 @@ from ltlsynth.spec import load_spec
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ["--cycles", "1", "--episodes", "1", "--hidden", "8", "--epochs", "2"]
 #: Fields of a certificate that name where and when it was made, not what it found.
-CIRCUMSTANCES = {"created", "seconds", "policy_path", "policy_sha256", "spec_path", "versions", "content_sha256"}
+CIRCUMSTANCES = {
+    "created",
+    "seconds",
+    "policy_path",
+    "policy_sha256",
+    "spec_path",
+    "versions",
+    "content_sha256",
+}
 
 
 def _counting(codes: dict[str, Any]) -> tuple[Counter[str], Any]:
