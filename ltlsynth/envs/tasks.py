@@ -60,6 +60,98 @@ def formula_key(formula: object) -> str:
     return str(simplify(f))
 
 
+# ---------------------------------------------------------------------- sound interval kernels
+# The grid envs move a state by whole units, so a box of states maps, piece by piece, to
+# shifted copies of itself.  Each env describes a box by *pieces*: closed sub-boxes that
+# cover it, each with the list of (shift, probability) outcomes every state of the piece
+# shares (a piece is closed, so it may hold a few boundary points that in fact behave like
+# a neighbouring piece; that only widens the bounds).  The bounds over a box are then the
+# extremes over its pieces, and they are exact where the box is one piece, as a cell of a
+# grid env holding the states a run can reach (``k + [0.01, 0.99]`` per coordinate) is.
+Piece = tuple[np.ndarray, np.ndarray, list[tuple[np.ndarray, float]]]
+
+
+def _successor_box_of(pieces: list[list[Piece]], d: int) -> tuple[np.ndarray, np.ndarray]:
+    lo = np.empty((len(pieces), d))
+    hi = np.empty((len(pieces), d))
+    for m, ps in enumerate(pieces):
+        los = [plo + sh for plo, _, outs in ps for sh, p in outs if p > 0]
+        his = [phi + sh for _, phi, outs in ps for sh, p in outs if p > 0]
+        lo[m] = np.min(los, axis=0)
+        hi[m] = np.max(his, axis=0)
+    return lo, hi
+
+
+def _successor_pieces_of(
+    pieces: list[list[Piece]], d: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    owner, los, his = [], [], []
+    for m, ps in enumerate(pieces):
+        for plo, phi, outs in ps:
+            for sh, p in outs:
+                if p > 0:
+                    owner.append(m)
+                    los.append(plo + sh)
+                    his.append(phi + sh)
+    return (
+        np.array(owner, dtype=np.int64),
+        np.array(los, dtype=np.float64).reshape(-1, d),
+        np.array(his, dtype=np.float64).reshape(-1, d),
+    )
+
+
+def _kernel_of(
+    pieces: list[list[Piece]], ptr: np.ndarray, cell_lo: np.ndarray, cell_hi: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Bounds of the interface ``interval_kernel`` from the pieces of each source box."""
+    ptr = np.asarray(ptr, dtype=np.int64)
+    cl = np.asarray(cell_lo, dtype=np.float64)
+    ch = np.asarray(cell_hi, dtype=np.float64)
+    low = np.zeros(len(cl))
+    up = np.zeros(len(cl))
+    rest_low = np.zeros(len(pieces))
+    rest_up = np.zeros(len(pieces))
+    for m, ps in enumerate(pieces):
+        a, b = int(ptr[m]), int(ptr[m + 1])
+        lo_m = np.full(b - a, np.inf)
+        up_m = np.zeros(b - a)
+        rl, ru = np.inf, 0.0
+        for plo, phi, outs in ps:
+            p_in = np.zeros(b - a)  # mass surely inside the interior of each cell
+            p_touch = np.zeros(b - a)  # mass that may land in the closed cell
+            p_out = 0.0  # mass surely outside every closed candidate cell
+            p_not_in = 0.0  # mass that may land outside every candidate interior
+            for sh, p in outs:
+                slo, shi = plo + sh, phi + sh
+                inside = np.all((slo > cl[a:b]) & (shi < ch[a:b]), axis=1)
+                touch = np.all((slo <= ch[a:b]) & (shi >= cl[a:b]), axis=1)
+                p_in += p * inside
+                p_touch += p * touch
+                if not touch.any():
+                    p_out += p
+                if not inside.any():
+                    p_not_in += p
+            lo_m = np.minimum(lo_m, p_in)
+            up_m = np.maximum(up_m, p_touch)
+            rl = min(rl, p_out)
+            ru = max(ru, p_not_in)
+        low[a:b] = np.minimum(lo_m, 1.0)
+        up[a:b] = np.minimum(up_m, 1.0)
+        rest_low[m] = min(rl, 1.0)
+        rest_up[m] = min(ru, 1.0)
+    return low, up, rest_low, rest_up
+
+
+def _boxes(lo: np.ndarray, hi: np.ndarray, d: int) -> tuple[np.ndarray, np.ndarray]:
+    lo = np.asarray(lo, dtype=np.float64).reshape(-1, d)
+    hi = np.asarray(hi, dtype=np.float64).reshape(-1, d)
+    if lo.shape != hi.shape or bool((lo > hi).any()) or not (
+        np.isfinite(lo).all() and np.isfinite(hi).all()
+    ):
+        raise EnvError("boxes must be finite with lo <= hi")
+    return lo, hi
+
+
 class Corridor(LabelledEnv):
     r"""A 1-D corridor ``[0, L]`` with a hole at the left end and the goal at the right end.
 
@@ -174,6 +266,79 @@ class Corridor(LabelledEnv):
         if formula_key(formula) == formula_key("G !hole"):
             return np.full(n, 2, dtype=np.int64)
         return np.full(n, 1 if self.slip <= 0.5 else 0, dtype=np.int64)
+
+    # ------------------------------------------------------------------ sound kernels
+    #: Every successor of a box lies in :meth:`successor_box` (no unbounded noise), so the
+    #: sound abstraction may shrink a cell to the hull of what can reach it.
+    successor_box_exact = True
+
+    def start_box(self) -> tuple[np.ndarray, np.ndarray]:
+        """The closed hull of the start distribution's support."""
+        c = self.start_cell
+        return np.array([c + _CELL_LO]), np.array([c + _CELL_LO + _CELL_SPAN])
+
+    def sound_grid(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(origin, cell size, counts)``: the unit cells ``[k, k + 1]``, ``k = -1..L``."""
+        return np.array([-1.0]), np.array([1.0]), np.array([self.length + 2])
+
+    def _pieces(self, lo: np.ndarray, hi: np.ndarray, action: int) -> list[list[Piece]]:
+        d = {0: -1.0, 1: 1.0}.get(int(action), 0.0)
+        L = float(self.length)
+        out: list[list[Piece]] = []
+        for (a,), (b,) in zip(lo, hi, strict=True):
+            ps: list[Piece] = []
+            stay = [(np.zeros(1), 1.0)]
+            if a <= 0.0:
+                ps.append((np.array([a]), np.array([min(b, 0.0)]), stay))
+            if b >= L:
+                ps.append((np.array([max(a, L)]), np.array([b]), stay))
+            if b > 0.0 and a < L:
+                mlo, mhi = np.array([max(a, 0.0)]), np.array([min(b, L)])
+                if d == 0.0:
+                    ps.append((mlo, mhi, stay))
+                else:
+                    outs = [(np.array([d]), 1.0 - self.slip), (np.array([-d]), self.slip)]
+                    ps.append((mlo, mhi, outs))
+            out.append(ps)
+        return out
+
+    def successor_box(
+        self, lo: np.ndarray, hi: np.ndarray, action: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """A box holding every successor of every state of each box (moves are +-1)."""
+        lo, hi = _boxes(lo, hi, 1)
+        return _successor_box_of(self._pieces(lo, hi, action), 1)
+
+    def successor_pieces(
+        self, lo: np.ndarray, hi: np.ndarray, action: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(owner, lo, hi)``: boxes whose union holds every successor of box ``owner``
+        (one per piece and outcome; finer than the one :meth:`successor_box`)."""
+        lo, hi = _boxes(lo, hi, 1)
+        return _successor_pieces_of(self._pieces(lo, hi, action), 1)
+
+    def interval_kernel(
+        self,
+        lo: np.ndarray,
+        hi: np.ndarray,
+        action: int,
+        ptr: np.ndarray,
+        cell_lo: np.ndarray,
+        cell_hi: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Sound bounds on moving from each box into each candidate cell (the interface of
+        :mod:`ltlsynth.envs.base`); exact for a box inside one unit cell's interior."""
+        lo, hi = _boxes(lo, hi, 1)
+        return _kernel_of(self._pieces(lo, hi, action), ptr, cell_lo, cell_hi)
+
+    def box_labels(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(must, may)``: ``goal`` is ``x >= L``, ``hole`` is ``x <= 0`` on a closed box."""
+        lo, hi = _boxes(lo, hi, 1)
+        a, b = lo[:, 0], hi[:, 0]
+        L = float(self.length)
+        must = np.stack([a >= L, b <= 0.0], axis=1)
+        may = np.stack([b >= L, a <= 0.0], axis=1)
+        return must, may
 
     def __repr__(self) -> str:
         return f"Corridor(length={self.length}, slip={self.slip}, start_cell={self.start_cell})"
@@ -376,6 +541,93 @@ class Room(LabelledEnv):
             return np.full(len(c), 4, dtype=np.int64)
         policy = self._solve()[1]
         return policy[c[:, 0], c[:, 1]].astype(np.int64)
+
+    # ------------------------------------------------------------------ sound kernels
+    #: Every successor of a box lies in :meth:`successor_box` (see :class:`Corridor`).
+    successor_box_exact = True
+
+    def start_box(self) -> tuple[np.ndarray, np.ndarray]:
+        """The closed hull of the start distribution's support."""
+        c = np.asarray(self.start, dtype=np.float64)
+        return c + _CELL_LO, c + _CELL_LO + _CELL_SPAN
+
+    def sound_grid(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(origin, cell size, counts)``: the room's unit cells."""
+        return np.zeros(2), np.ones(2), np.array([self.width, self.height])
+
+    def _pieces(self, lo: np.ndarray, hi: np.ndarray, action: int) -> list[list[Piece]]:
+        mv = self._MOVES[int(action)]
+        p = self.slip
+        outcomes = (
+            [(mv, 1.0)] if not mv.any() else [(mv, 1 - p), (mv[::-1], p / 2), (-mv[::-1], p / 2)]
+        )
+        w, h = self.width, self.height
+        out: list[list[Piece]] = []
+        for a, b in zip(lo, hi, strict=True):
+            # the unit cells the closed box touches (labels and walls follow floor, clipped)
+            i0 = int(np.clip(np.floor(a[0]), 0, w - 1))
+            i1 = int(np.clip(np.floor(b[0]), 0, w - 1))
+            j0 = int(np.clip(np.floor(a[1]), 0, h - 1))
+            j1 = int(np.clip(np.floor(b[1]), 0, h - 1))
+            ps: list[Piece] = []
+            for i in range(i0, i1 + 1):
+                for j in range(j0, j1 + 1):
+                    clo = np.array([a[0] if i == i0 else i, a[1] if j == j0 else j], float)
+                    chi = np.array([b[0] if i == i1 else i + 1, b[1] if j == j1 else j + 1], float)
+                    absorbed = self._hole[i, j] or self._goal[i, j]
+                    acc: dict[tuple[int, int], float] = {}
+                    for d, pr in outcomes:
+                        tx, ty = i + int(d[0]), j + int(d[1])
+                        ok = (0 <= tx < w and 0 <= ty < h) and not absorbed
+                        key = (int(d[0]), int(d[1])) if ok else (0, 0)
+                        acc[key] = acc.get(key, 0.0) + pr
+                    outs = [(np.array(k, dtype=np.float64), v) for k, v in acc.items()]
+                    ps.append((clo, chi, outs))
+            out.append(ps)
+        return out
+
+    def successor_box(
+        self, lo: np.ndarray, hi: np.ndarray, action: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """A box holding every successor of every state of each box."""
+        lo, hi = _boxes(lo, hi, 2)
+        return _successor_box_of(self._pieces(lo, hi, action), 2)
+
+    def successor_pieces(
+        self, lo: np.ndarray, hi: np.ndarray, action: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(owner, lo, hi)``: boxes whose union holds every successor of box ``owner``
+        (one per piece and outcome; finer than the one :meth:`successor_box`)."""
+        lo, hi = _boxes(lo, hi, 2)
+        return _successor_pieces_of(self._pieces(lo, hi, action), 2)
+
+    def interval_kernel(
+        self,
+        lo: np.ndarray,
+        hi: np.ndarray,
+        action: int,
+        ptr: np.ndarray,
+        cell_lo: np.ndarray,
+        cell_hi: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Sound bounds on moving from each box into each candidate cell (the interface of
+        :mod:`ltlsynth.envs.base`); exact for a box inside one unit cell's interior."""
+        lo, hi = _boxes(lo, hi, 2)
+        return _kernel_of(self._pieces(lo, hi, action), ptr, cell_lo, cell_hi)
+
+    def box_labels(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(must, may)`` over the unit cells a closed box touches (floor, clipped)."""
+        lo, hi = _boxes(lo, hi, 2)
+        must = np.zeros((len(lo), 2), dtype=bool)
+        may = np.zeros((len(lo), 2), dtype=bool)
+        for m, (a, b) in enumerate(zip(lo, hi, strict=True)):
+            i0, i1 = (int(np.clip(np.floor(v), 0, self.width - 1)) for v in (a[0], b[0]))
+            j0, j1 = (int(np.clip(np.floor(v), 0, self.height - 1)) for v in (a[1], b[1]))
+            g = self._goal[i0 : i1 + 1, j0 : j1 + 1]
+            hl = self._hole[i0 : i1 + 1, j0 : j1 + 1]
+            must[m] = [g.all(), hl.all()]
+            may[m] = [g.any(), hl.any()]
+        return must, may
 
     def __repr__(self) -> str:
         return f"Room({self.width} x {self.height}, holes={self.holes}, goals={self.goals})"
