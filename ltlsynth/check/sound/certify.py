@@ -139,11 +139,11 @@ def model_bounds(
     states = np.ones(n, dtype=bool)
     rej = rejecting_region(imdp, model.num_sets, states)
     rej[model.rej] = rej[model.unk] = True
-    r = max_reach(imdp, rej, tol=tol, deadline=deadline)
+    r = max_reach(imdp, rej, tol=tol, deadline=deadline, watch=watch)
     acc = accepting_region(imdp, model.num_sets, states)
     acc[model.unk] = True
     acc[model.rej] = False
-    a = max_reach(imdp, acc, tol=tol, deadline=deadline)
+    a = max_reach(imdp, acc, tol=tol, deadline=deadline, watch=watch)
     lower_state = 1.0 - r.upper
     upper_state = a.upper
     return {

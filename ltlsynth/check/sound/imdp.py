@@ -266,6 +266,35 @@ def rejecting_region(
     return out
 
 
+def _prob1(imdp: IntervalMDP, target: np.ndarray) -> np.ndarray:
+    """States with ``Pmax(F target) = 1`` (the nested fixpoint of Baier & Katoen, Alg. 46,
+    with the support condition).
+
+    Keep ``X``; a row is *safe* for ``X`` when its ``low > 0`` entries all lead into ``X``
+    and the upper bounds into ``X`` sum to at least 1 (exact test: admitting a row by a
+    rounding error would claim probability 1 where it is not); the next ``X`` is the set of
+    states that reach ``target`` over the ``up > 0`` entries of safe rows into ``X``.  The
+    maximiser wins with probability 1 on the fixpoint by resolving every safe row with full
+    support inside ``X``.
+    """
+    n, m = imdp.num_states, imdp.num_rows
+    e_row = imdp.row_of_entry
+    e_src = imdp.state_of_row[e_row]
+    e_dst = imdp.succ
+    keep = np.ones(n, dtype=bool)
+    while True:
+        into = keep[e_dst]
+        bad = np.zeros(m, dtype=bool)
+        bad[e_row[(imdp.low > 0) & ~into]] = True
+        cap = np.bincount(e_row, np.where(into, imdp.up, 0.0), minlength=m)
+        safe = ~bad & (cap >= 1.0) & keep[imdp.state_of_row]
+        ok = safe[e_row] & into & (imdp.up > 0)
+        new = _backward_reach(n, e_src[ok], e_dst[ok], target & keep) | (target & keep)
+        if np.array_equal(new, keep):
+            return keep
+        keep = new
+
+
 # ---------------------------------------------------------------------- the Bellman step
 def _pad(row_ptr: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Padded entry indices ``[len(rows), w]`` of ``rows`` (``-1``: padding), one width."""
@@ -427,7 +456,9 @@ def max_reach(
     e_src = imdp.state_of_row[e_row]
     pos = imdp.up > 0
     can = _backward_reach(n, e_src[pos], imdp.succ[pos], target)
-    rest = can & ~target
+    one = _prob1(imdp, target) & ~target
+    rest = can & ~target & ~one
+    target = target | one
     comp, _ = end_components(imdp, rest, slack=0.0)
     k = int(comp.max()) + 1 if (comp >= 0).any() else 0
     _, node = np.unique(np.where(comp >= 0, comp, k + np.arange(n)), return_inverse=True)

@@ -278,20 +278,26 @@ def build_model(
     frontier_s: list[int] = []
     frontier_p: list[int] = []
     q0 = product.q0
+    # The run the policy tracks reads L(s0) from q0; the run that judges φ (free jumps)
+    # may also jump before the first letter.
+    firsts = [q0]
+    if free_jumps:
+        firsts += [int(t) for t, dead in zip(jt[q0], jt_dead[q0], strict=True) if t >= 0 and not dead]
     for c, ls in zip(start_cells.tolist(), letters_of(start_cells), strict=True):
         for v in ls:
-            if product.dead[q0]:
-                init.append(REJ)
-            else:
-                t = int(nxt[q0, v])
-                if t < 0:
+            for qa in firsts:
+                if product.dead[qa]:
                     init.append(REJ)
                 else:
-                    i, new = sid(KIND_S, c, t)
-                    init.append(i)
-                    if new:
-                        frontier_s.append(i)
-            init_cell.append(c)
+                    t = int(nxt[qa, v])
+                    if t < 0:
+                        init.append(REJ)
+                    else:
+                        i, new = sid(KIND_S, c, t)
+                        init.append(i)
+                        if new:
+                            frontier_s.append(i)
+                init_cell.append(c)
     add_rows([REJ, UNK], [[(REJ, 1.0, 1.0, 0)], [(UNK, 1.0, 1.0, 0)]])
 
     kernel_cache: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, np.ndarray, float, float]] = {}
