@@ -88,8 +88,11 @@ def test_exit_status_follows_the_judgement(policy_file: Path) -> None:
         r = _invoke(*base, "--threshold", f"{theta:.6f}")
         assert r.exit_code == code, r.output
         assert f"judgement: {word}" in r.stdout
-        # the sentence states the bound the judgement rests on
-        assert r.stdout.startswith(f"P(φ within 20 steps) {bound} with confidence 0.9")
+        # the sound figure (or why there is none) leads; the bounded sentence states the
+        # bound the judgement rests on
+        first = r.stdout.splitlines()[0]
+        assert first.startswith(("P(φ) ", "No sound bound on P(φ)"))
+        assert f"H-bounded (the first 20 steps only): P(φ within 20 steps) {bound} with confidence 0.9" in r.stdout
 
 
 def test_sprt_stops_early_and_decides(policy_file: Path) -> None:

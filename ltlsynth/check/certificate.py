@@ -40,13 +40,18 @@ __all__ = [
     "BoundRow",
     "Certificate",
     "Trajectory",
+    "choose_headline",
+    "headline_sentence",
     "judge",
     "judgement_rule",
     "verdict_sentence",
 ]
 
 SCHEMA = "ltlsynth-certificate"
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+#: The versions :meth:`Certificate.from_json` reads (version 1 lacks the sound figures and
+#: the headline; they read as "no sound figure" and the bounded headline).
+READABLE_VERSIONS = (1, 2)
 JUDGEMENTS = ("PASS", "FAIL", "INCONCLUSIVE")
 
 #: Bounds on what a certificate file may hold (bytes, items, points).
@@ -145,6 +150,18 @@ class Certificate:
     seconds: float
     schema_version: int = SCHEMA_VERSION
     not_established: tuple[str, ...] = field(default=())
+    # the sound bound on P(φ) itself (check/sound): None with the reason where there is none
+    sound_lower: float | None = None
+    sound_upper: float | None = None
+    sound_reason: str | None = None
+    sound_cells: int = 0
+    sound_seconds: float = 0.0
+    sound_model: Mapping[str, Any] | None = None
+    sound_gap_cells: tuple[tuple[float, ...], ...] = ()
+    # the figure that leads the report (choose_headline)
+    headline: str = "bounded"
+    headline_lower: float = 0.0
+    headline_upper: float = 1.0
 
     # ------------------------------------------------------------------ derived text
     @property
@@ -175,6 +192,12 @@ class Certificate:
             "infinite_upper",
             "threshold",
             "judgement",
+            "sound_lower",
+            "sound_upper",
+            "sound_reason",
+            "headline",
+            "headline_lower",
+            "headline_upper",
         )
         return {k: getattr(self, k) for k in keys}
 
@@ -236,10 +259,10 @@ class Certificate:
         if d.get("schema") != SCHEMA:
             raise CheckError(f"{source}: not an ltlsynth certificate (schema {d.get('schema')!r})")
         ver = d.get("schema_version")
-        if ver != SCHEMA_VERSION:
+        if ver not in READABLE_VERSIONS or isinstance(ver, bool):
             raise CheckError(
                 f"{source}: certificate schema version {ver!r} is not supported (this ltlsynth "
-                f"reads version {SCHEMA_VERSION})"
+                f"reads versions {', '.join(map(str, READABLE_VERSIONS))})"
             )
         kw: dict[str, Any] = {}
         for name, kind in _SCHEMA.items():
@@ -251,10 +274,68 @@ class Certificate:
             v.trajectory(i, t)
             for i, t in enumerate(v.items("trajectories", d, LIMITS["trajectories"]))
         )
+        for name, kind in _OPTIONAL.items():
+            if name in d:
+                kw[name] = v.check(name, d[name], kind)
+        if "sound_gap_cells" in d:
+            kw["sound_gap_cells"] = v.boxes("sound_gap_cells", d["sound_gap_cells"])
         kw["schema_version"] = SCHEMA_VERSION
         cert = cls(**kw)
         v.consistent(cert)
-        return cert
+        # the headline is derived, never trusted from the file
+        from dataclasses import replace
+
+        return replace(cert, **choose_headline(cert))
+
+
+# ---------------------------------------------------------------------- the headline
+def choose_headline(cert: Any) -> dict[str, Any]:
+    """Name the figure that leads the report: ``{headline, headline_lower, headline_upper}``.
+
+    ``"sound"`` when the certificate has a sound bound on P(φ) that says something (a lower
+    bound above 0 or an upper bound below 1: ``[0, 1]`` is true of every policy and must not
+    lead); else ``"reading"`` when the H-bounded figure is constant by construction
+    (``bounded_constant``) and a reading exists; else ``"bounded"``, the H-bounded figure.
+    """
+    lo, hi = getattr(cert, "sound_lower", None), getattr(cert, "sound_upper", None)
+    if lo is not None and (lo > 0.0 or (hi is not None and hi < 1.0)):
+        return {
+            "headline": "sound",
+            "headline_lower": float(lo),
+            "headline_upper": float(hi if hi is not None else 1.0),
+        }
+    r_lo, r_hi = getattr(cert, "reading_lower", None), getattr(cert, "reading_upper", None)
+    if getattr(cert, "bounded_constant", False) and getattr(cert, "reading", None) and r_lo is not None:
+        return {
+            "headline": "reading",
+            "headline_lower": float(r_lo),
+            "headline_upper": float(r_hi if r_hi is not None else 1.0),
+        }
+    return {"headline": "bounded", "headline_lower": float(cert.lower), "headline_upper": float(cert.upper)}
+
+
+def _model_name(c: Any) -> str:
+    m = c.sound_model or {}
+    name = str(m.get("path") or m.get("name") or c.env or "the environment")
+    return name.rsplit("/", 1)[-1]
+
+
+def headline_sentence(c: Any) -> str:
+    """The sentence for the sound figure, e.g. 'P(φ) ≥ 0.93 for every start state in the start
+    region — sound for the model in mars-melas.toml (4210 cells, 12.3 s)'; where there is no
+    sound figure, the reason.  Plain text: the renderers escape it."""
+    if c.sound_lower is None:
+        return f"No sound bound on P(φ): {c.sound_reason or 'not computed'}."
+    where = f"sound for the model in {_model_name(c)} ({c.sound_cells} cells, {c.sound_seconds:.1f} s)"
+    lo, hi = c.sound_lower, c.sound_upper
+    if lo > 0.0:
+        text = f"P(φ) ≥ {math.floor(lo * 1e4) / 1e4:.4f} for every start state in the start region"
+        if hi is not None and hi < 1.0:
+            text += f", and ≤ {math.ceil(hi * 1e4) / 1e4:.4f}"
+        return f"{text} — {where}"
+    if hi is not None and hi < 1.0:
+        return f"P(φ) ≤ {math.ceil(hi * 1e4) / 1e4:.4f} from every start state in the start region — {where}"
+    return f"P(φ) is only bounded by [0, 1] on this abstraction — {where}"
 
 
 # ---------------------------------------------------------------------- the judgement
@@ -384,6 +465,17 @@ _SCHEMA: dict[str, str] = {
 }
 
 
+#: Fields added in schema version 2 (absent from version 1 files: their defaults).
+_OPTIONAL: dict[str, str] = {
+    "sound_lower": "opt_prob",
+    "sound_upper": "opt_prob",
+    "sound_reason": "opt_text",
+    "sound_cells": "count",
+    "sound_seconds": "real",
+    "sound_model": "opt_dict",
+}
+
+
 class _Validator:
     def __init__(self, source: str) -> None:
         self.source = source
@@ -486,6 +578,17 @@ class _Validator:
         elif x is not None and not isinstance(x, bool | int | float):
             raise self.fail(f"{name!r} holds a {type(x).__name__}")
 
+    def boxes(self, name: str, x: Any) -> tuple[tuple[float, ...], ...]:
+        """A list of at most ``LIMITS['list']`` rows of 3..33 finite numbers."""
+        if not isinstance(x, list) or len(x) > LIMITS["list"]:
+            raise self.fail(f"{name!r} must be a list of at most {LIMITS['list']} boxes")
+        out = []
+        for row in x:
+            if not isinstance(row, list) or not 3 <= len(row) <= 33:
+                raise self.fail(f"{name!r} holds something that is not a box")
+            out.append(tuple(self.check(name, c, "real") for c in row))
+        return tuple(out)
+
     def bound_row(self, i: int, r: Any) -> BoundRow:
         where = f"bounds[{i}]"
         if not isinstance(r, dict):
@@ -536,5 +639,11 @@ class _Validator:
             raise self.fail("the verdict counts do not add up to the runs")
         if not (c.lower <= c.upper and c.infinite_lower <= c.infinite_upper):
             raise self.fail("a lower bound exceeds its upper bound")
+        if (
+            c.sound_lower is not None
+            and c.sound_upper is not None
+            and c.sound_lower > c.sound_upper + 1e-9
+        ):
+            raise self.fail("the sound lower bound exceeds the sound upper bound")
         if len(c.first_hit_counts) + 1 != len(c.first_hit_bins) and c.first_hit_counts:
             raise self.fail("the first-hit histogram's bins and counts do not match")

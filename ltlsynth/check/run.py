@@ -225,6 +225,10 @@ def check_policy(
     abstraction_samples: int = 64,
     executor: Executor | None = None,
     source: str | os.PathLike[str] | None = None,
+    sound: bool = True,
+    sound_cells: int | None = None,
+    sound_seconds: float | None = None,
+    sound_gap: float | None = None,
 ) -> Certificate:
     """Check ``policy`` (a :class:`Policy` or a policy file) and return its certificate.
 
@@ -237,7 +241,10 @@ def check_policy(
     ``executor`` (:mod:`ltlsynth.scale`: in-process, a pool, Ray) computes the batches of
     runs; the certificate is the same whichever it is (:mod:`ltlsynth.scale.batches`).
     ``source`` names the file a :class:`Policy` object was loaded from, for the certificate's
-    path and SHA-256 (a path given as ``policy`` is hashed as it is read).
+    path and SHA-256 (a path given as ``policy`` is hashed as it is read).  ``sound`` (on by
+    default) adds the sound bound on P(φ) of :mod:`ltlsynth.check.sound` where the
+    environment has a sound interval kernel, refined within ``sound_cells`` explored cells and
+    ``sound_seconds`` or until the bounds are ``sound_gap`` apart.
     """
     from ltlsynth.automata.automaton import Automaton
     from ltlsynth.check import bounds as B
@@ -354,6 +361,8 @@ def check_policy(
     if abstraction is not None:
         abstraction_result = _abstraction(setup, abstraction, abstraction_samples, seed)
 
+    sound_fields = _sound(setup, sound, sound_cells, sound_seconds, sound_gap)
+
     aut: Automaton = pol.automaton
     cert = Certificate(
         formula=to_spot(setup.formula),
@@ -402,11 +411,70 @@ def check_policy(
         created=_dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         seconds=round(time.perf_counter() - started, 3),
         not_established=(),
+        **sound_fields,
     )
     from dataclasses import replace
 
+    from ltlsynth.check.certificate import choose_headline
+
+    cert = replace(cert, **choose_headline(cert))
     notes = rec.checker.notes() + _finite_semantics_notes(setup.formula)
     return replace(cert, not_established=tuple(not_established(cert, notes)))
+
+
+def _model_identity(env: Any) -> dict[str, Any]:
+    """The model the sound figure is about: the env's reference, its map file and SHA-256."""
+    ref = str(getattr(env, "ref", "") or "")
+    spec = getattr(env, "spec", None)
+    out: dict[str, Any] = {"ref": ref, "name": str(getattr(spec, "name", "") or ref or type(env).__name__)}
+    path = Path(ref) if ref else None
+    if path is not None and path.suffix == ".toml" and path.is_file():
+        out["path"] = str(path)
+        out["sha256"] = _sha256_file(path)
+    elif ref.endswith(".toml"):
+        out["path"] = ref
+    return out
+
+
+def _sound(
+    setup: CheckSetup,
+    enabled: bool,
+    cells: int | None,
+    seconds: float | None,
+    gap: float | None,
+) -> dict[str, Any]:
+    """The certificate's ``sound_*`` fields (:mod:`ltlsynth.check.sound`)."""
+    if not enabled:
+        return {"sound_reason": "not computed (--no-sound)"}
+    from ltlsynth.check.sound import certify as S
+
+    env = setup.product.env
+    identity = _model_identity(env)
+    possible, notes = S.policy_possible(setup.policy, setup.product)
+    res = S.sound_bounds(
+        setup.product,
+        possible,
+        max_cells=S.DEFAULT_CELLS if cells is None else int(cells),
+        seconds=S.DEFAULT_SECONDS if seconds is None else float(seconds),
+        gap=S.DEFAULT_GAP if gap is None else float(gap),
+        notes=notes,
+    )
+    model = {
+        **identity,
+        "notes": list(res.notes),
+        "rounds": [dict(r) for r in res.rounds],
+        "converged": res.converged,
+        **res.extra,
+    }
+    return {
+        "sound_lower": res.lower,
+        "sound_upper": res.upper,
+        "sound_reason": res.reason,
+        "sound_cells": int(res.cells),
+        "sound_seconds": round(float(res.seconds), 3),
+        "sound_model": model,
+        "sound_gap_cells": res.gap_cells,
+    }
 
 
 def _infinite(

@@ -71,9 +71,65 @@ class _Progress:
             self._bar.__exit__(None, None, None)
 
 
+def parse_sound_budget(text: str | None) -> tuple[int | None, float | None]:
+    """``--sound-budget CELLS[,SECONDS]`` (e.g. ``20000,60``) as ``(cells, seconds)``."""
+    from ltlsynth.errors import CheckError
+
+    if text is None:
+        return None, None
+    parts = [p.strip() for p in str(text).split(",")]
+    try:
+        if len(parts) > 2 or not parts[0]:
+            raise ValueError
+        cells = int(parts[0])
+        seconds = float(parts[1].rstrip("s")) if len(parts) == 2 and parts[1] else None
+    except ValueError:
+        raise CheckError(
+            f"--sound-budget must be CELLS or CELLS,SECONDS (e.g. 20000,60), not {text!r}"
+        ) from None
+    if cells < 1 or cells > 2_000_000 or (seconds is not None and not 0 < seconds <= 86_400):
+        raise CheckError("--sound-budget: cells in 1..2000000 and seconds in (0, 86400]")
+    return cells, seconds
+
+
+def sound_options(f: Any) -> Any:
+    """``--sound/--no-sound``, ``--sound-budget``, ``--sound-gap`` (check and run)."""
+    f = click.option(
+        "--sound-gap",
+        type=click.FloatRange(min=0, max=1),
+        default=None,
+        show_default="0.01",
+        help="Refine the sound abstraction until its bounds on P(φ) are this close.",
+    )(f)
+    f = click.option(
+        "--sound-budget",
+        default=None,
+        show_default="20000,60",
+        help="Budget of the sound abstraction: CELLS[,SECONDS].",
+    )(f)
+    return click.option(
+        "--sound/--no-sound",
+        default=True,
+        show_default=True,
+        help="Compute the sound bound on P(φ) (interval abstraction) where the env supports it.",
+    )(f)
+
+
 def print_certificate(cert: Any, out_dir: Path | None) -> None:
-    """The human summary of a certificate on stdout."""
-    click.echo(cert.sentence)
+    """The human summary of a certificate on stdout.
+
+    The sound figure on P(φ) leads (or the reason there is none), then the Monte Carlo
+    bound from bad prefixes, then the H-bounded figure, each named for what it is.
+    """
+    from ltlsynth.check.certificate import headline_sentence
+
+    click.echo(headline_sentence(cert))
+    click.echo(
+        f"Monte Carlo, bad prefixes: P(φ) ≤ {cert.infinite_upper:.4f} with confidence "
+        f"{cert.confidence:g} ({cert.violated} of {cert.runs} runs show a bad prefix within "
+        f"{cert.horizon} steps)"
+    )
+    click.echo(f"H-bounded (the first {cert.horizon} steps only): {cert.sentence}")
     click.echo(
         f"H-bounded: {cert.bounded_satisfied}/{cert.runs} runs satisfy φ within "
         f"{cert.horizon} steps (estimate {cert.estimate:.4f}, {cert.confidence:g} "
@@ -182,6 +238,7 @@ def print_certificate(cert: Any, out_dir: Path | None) -> None:
 )
 @click.option("--json", "as_json", is_flag=True, help="Print the certificate as JSON on stdout.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
+@sound_options
 @executor_options
 @trust_env_option
 def check(
@@ -199,6 +256,9 @@ def check(
     output: str | None,
     as_json: bool,
     quiet: bool,
+    sound: bool,
+    sound_budget: str | None,
+    sound_gap: float | None,
     workers: int | None,
     use_ray: bool,
     ray_address: str | None,
@@ -215,6 +275,7 @@ def check(
     if cell_samples is not None and cell is None:
         raise CheckError("--abstraction-samples needs --abstraction (the cell side)")
     extra: dict[str, Any] = {} if cell_samples is None else {"abstraction_samples": cell_samples}
+    sound_cells, sound_seconds = parse_sound_budget(sound_budget)
     with (
         executor_from(workers, use_ray, ray_address) as executor,
         _Progress(not quiet and not as_json) as progress,
@@ -232,6 +293,10 @@ def check(
             progress=progress,
             indifference=indifference,
             executor=executor,
+            sound=sound,
+            sound_cells=sound_cells,
+            sound_seconds=sound_seconds,
+            sound_gap=sound_gap,
             **extra,
         )
     out_dir = None

@@ -300,6 +300,12 @@ def synth(as_json: bool, allow_fail: bool, **kw: Any) -> None:
     _judge(outcome, load_spec(find_spec_file(kw["spec"])).options.threshold, allow_fail)
 
 
+def _sound_options(f: Any) -> Any:
+    from ltlsynth.cli.check_cmd import sound_options
+
+    return sound_options(f)
+
+
 @click.command(context_settings={"show_default": True}, epilog=PROGRESS_EPILOG)
 @_common_options
 @click.option(
@@ -308,7 +314,16 @@ def synth(as_json: bool, allow_fail: bool, **kw: Any) -> None:
     default=None,
     help="Monte Carlo runs (default: the spec's).",
 )
-def run(as_json: bool, allow_fail: bool, runs: int | None, **kw: Any) -> None:
+@_sound_options
+def run(
+    as_json: bool,
+    allow_fail: bool,
+    runs: int | None,
+    sound: bool,
+    sound_budget: str | None,
+    sound_gap: float | None,
+    **kw: Any,
+) -> None:
     """Synthesise a policy for SPEC, certify it with the statistical checker, and report.
 
     The report (certificate.json, report.html, report.md, pictures) goes to the folder
@@ -317,14 +332,23 @@ def run(as_json: bool, allow_fail: bool, runs: int | None, **kw: Any) -> None:
     spec's threshold, 4 when the check is INCONCLUSIVE, 2 for bad input, else 0.
     """
     from ltlsynth.check.run import check_policy
-    from ltlsynth.cli.check_cmd import exit_code, print_certificate
+    from ltlsynth.cli.check_cmd import exit_code, parse_sound_budget, print_certificate
     from ltlsynth.report.render import write_report
     from ltlsynth.spec import find_spec_file, load_spec
 
     spec_file = find_spec_file(kw["spec"])  # a file, or the name of a bundled spec
+    sound_cells, sound_seconds = parse_sound_budget(sound_budget)
     outcome = _run_synth(**kw)
     policy_path = Path(outcome.summary["policy"])
-    cert = check_policy(policy_path, runs=runs, seed=kw["seed"])
+    cert = check_policy(
+        policy_path,
+        runs=runs,
+        seed=kw["seed"],
+        sound=sound,
+        sound_cells=sound_cells,
+        sound_seconds=sound_seconds,
+        sound_gap=sound_gap,
+    )
     out_dir = policy_path.parent / (Path(spec_file).stem + ".report")
     write_report(cert, out_dir)
     if as_json:

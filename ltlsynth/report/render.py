@@ -26,6 +26,7 @@ __all__ = ["SECTIONS", "context", "render_html", "render_markdown", "write_repor
 #: The sections of a report, by their HTML id, in order (tests look for each one).
 SECTIONS: tuple[tuple[str, str], ...] = (
     ("verdict", "Verdict"),
+    ("sound", "The sound bound on P(φ)"),
     ("property", "The property"),
     ("bounded", "The H-bounded property"),
     ("bounds", "Estimates and bounds by method"),
@@ -63,6 +64,44 @@ def _fmt(x: Any, digits: int = 4) -> str:
     return str(x)
 
 
+_MD_SPECIAL = set("\\`*_{}[]()<>#+!|~")
+
+
+def md_text(x: Any) -> str:
+    """Plain text for Markdown: every character Markdown or HTML would read is escaped, line
+    breaks become spaces (text from a certificate is data from a stranger)."""
+    out = []
+    for ch in " ".join(str(x).splitlines()):
+        if ch in _MD_SPECIAL:
+            out.append("\\" + ch)
+        elif ch == "&":
+            out.append("&amp;")
+        else:
+            out.append(ch)
+    return "".join(out)
+
+
+def _sound_context(cert: Certificate) -> dict[str, Any]:
+    from ltlsynth.check.certificate import headline_sentence
+
+    model = dict(cert.sound_model) if cert.sound_model else {}
+    rounds = [r for r in model.get("rounds", []) if isinstance(r, dict)]
+    notes = [str(n) for n in model.get("notes", []) if isinstance(n, str)]
+    return {
+        "sound_sentence": headline_sentence(cert),
+        "sound_rounds": rounds,
+        "sound_notes": notes,
+        "sound_model_rows": [
+            (k, str(model[k])) for k in ("name", "path", "sha256", "ref") if model.get(k)
+        ],
+        "bad_prefix_sentence": (
+            f"P(φ) ≤ {cert.infinite_upper:.4f} with confidence {cert.confidence:g} — Monte "
+            f"Carlo, bad prefixes: {cert.violated} of {cert.runs} runs show a bad prefix within "
+            f"{cert.horizon} steps"
+        ),
+    }
+
+
 def context(cert: Certificate, pics: list[Picture]) -> dict[str, Any]:
     """The template variables."""
     from ltlsynth.check.bounds import DESCRIPTIONS
@@ -85,6 +124,8 @@ def context(cert: Certificate, pics: list[Picture]) -> dict[str, Any]:
         "abstraction_sentence": (abstraction or {}).get("sentence", ""),
         "value": dict(cert.value) if cert.value else None,
         "judgement_class": {"PASS": "pass", "FAIL": "fail"}.get(cert.judgement or "", "none"),
+        "md": md_text,
+        **_sound_context(cert),
     }
 
 

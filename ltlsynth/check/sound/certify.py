@@ -44,6 +44,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "DEFAULT_CELLS",
+    "DEFAULT_GAP",
     "DEFAULT_SECONDS",
     "SoundResult",
     "base_partition",
@@ -55,10 +56,14 @@ __all__ = [
 #: Default cell budget and time budget (seconds) of the refinement.
 DEFAULT_CELLS = 20_000
 DEFAULT_SECONDS = 60.0
+#: Default gap target: refinement stops once the bounds are this close.
+DEFAULT_GAP = 0.01
 #: Base cells of the first partition of a continuous map (about; square cells).
 BASE_CELLS = 1024
 #: Splits never go deeper than this below a base cell.
 MAX_DEPTH = 10
+#: Refinement stops when two rounds shrank the gap by less than this.
+STALL = 1e-3
 #: Convergence tolerance of the interval iteration.
 VI_TOL = 1e-9
 
@@ -225,6 +230,16 @@ def sound_bounds(
             best = {**entry, "model": model, "bounds": b, "upper_free": upper}
         if not refine or upper - b["lower"] <= gap or time.monotonic() > deadline:
             break
+        if callable(getattr(env, "sound_grid", None)):
+            break  # the env's own cells are its states: splitting cannot tighten the kernel
+        if len(rounds) >= 3:
+            g = [r["upper"] - r["lower"] for r in rounds[-3:]]
+            if g[0] - g[2] < STALL:
+                notes.append(
+                    f"refinement stopped after {len(rounds)} rounds: the gap moved by less "
+                    f"than {STALL:g} in the last two"
+                )
+                break
         chosen = _to_split(model, b, part, max_cells - explored)
         if chosen.size == 0:
             break
