@@ -27,8 +27,14 @@ class Line(LabelledEnv):
     idle_action = None
     L = 10.0
 
-    def __init__(self, regions: dict[str, tuple[float, float]], start: tuple[float, float],
-                 jitter: float = 0.2, origin: float = -0.37, size: float = 0.5) -> None:
+    def __init__(
+        self,
+        regions: dict[str, tuple[float, float]],
+        start: tuple[float, float],
+        jitter: float = 0.2,
+        origin: float = -0.37,
+        size: float = 0.5,
+    ) -> None:
         self.regions = dict(regions)
         self.label_names = tuple(self.regions)
         self.start = (float(start[0]), float(start[1]))
@@ -40,7 +46,9 @@ class Line(LabelledEnv):
     def reset_batch(self, n: int, rng: np.random.Generator) -> np.ndarray:
         return rng.uniform(self.start[0], self.start[1], size=(n, 1))
 
-    def step_batch(self, states: np.ndarray, actions: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    def step_batch(
+        self, states: np.ndarray, actions: np.ndarray, rng: np.random.Generator
+    ) -> np.ndarray:
         x = np.asarray(states, dtype=np.float64).reshape(-1)
         a = np.asarray(actions, dtype=np.int64)
         u = 1.0 - rng.random(len(x))  # (0, 1]
@@ -75,9 +83,13 @@ class Line(LabelledEnv):
             return min(a, self.L), min(b + 1.0, self.L)
         return max(a - self.jitter, 0.0), min(b + self.jitter, self.L)
 
-    def successor_box(self, lo: np.ndarray, hi: np.ndarray, action: int) -> tuple[np.ndarray, np.ndarray]:
+    def successor_box(
+        self, lo: np.ndarray, hi: np.ndarray, action: int
+    ) -> tuple[np.ndarray, np.ndarray]:
         lo, hi = np.asarray(lo).reshape(-1), np.asarray(hi).reshape(-1)
-        out = [self._reach(max(a, 0.0), min(b, self.L), action) for a, b in zip(lo, hi, strict=True)]
+        out = [
+            self._reach(max(a, 0.0), min(b, self.L), action) for a, b in zip(lo, hi, strict=True)
+        ]
         return np.array([[o[0]] for o in out]), np.array([[o[1]] for o in out])
 
     def _mass(self, x: float, action: int, c: float, e: float, closed: bool) -> float:
@@ -107,7 +119,24 @@ class Line(LabelledEnv):
 
     def _points(self, a: float, b: float, c: float, e: float, action: int) -> list[float]:
         r = self.jitter
-        cand = [a, b, c, e, c - 1, e - 1, c + 1, e + 1, self.L - 1, 1.0, c - r, c + r, e - r, e + r, r, self.L - r]
+        cand = [
+            a,
+            b,
+            c,
+            e,
+            c - 1,
+            e - 1,
+            c + 1,
+            e + 1,
+            self.L - 1,
+            1.0,
+            c - r,
+            c + r,
+            e - r,
+            e + r,
+            r,
+            self.L - r,
+        ]
         return [p for p in cand if a <= p <= b]
 
     def interval_kernel(self, lo, hi, action, ptr, cell_lo, cell_hi):
@@ -132,8 +161,13 @@ class Line(LabelledEnv):
                 tot_open.append(vo)
             # candidate cells cover the successor box; what is not in an interior lies on a
             # face or is an atom at a face: bound it by 1 - the smallest interior total
-            pts_all = sorted({p for k in range(s, t) for p in self._points(a, b, cl[k], ch[k], action)})
-            worst = min(sum(self._mass(x, action, cl[k], ch[k], False) for k in range(s, t)) for x in pts_all)
+            pts_all = sorted(
+                {p for k in range(s, t) for p in self._points(a, b, cl[k], ch[k], action)}
+            )
+            worst = min(
+                sum(self._mass(x, action, cl[k], ch[k], False) for k in range(s, t))
+                for x in pts_all
+            )
             # (a leak below 1e-9 is rounding here: the kernel's masses are sums of a few
             # lengths, and a true leak is an atom or a face of positive measure)
             leak = 1.0 - worst
@@ -178,8 +212,13 @@ def monte_carlo(product, act, formula, n: int, horizon: int, seed: int = 0) -> d
 
     aps = tuple(sorted(formula.aps()))
     cols = product.env.label_index([product.binding.get(a, a) for a in aps])
-    tr = simulate_chunk(product, act, n, horizon, chunk_rng(seed, 0), aps=aps,
-                        label_columns=cols, gamma=0.9)
+    tr = simulate_chunk(
+        product, act, n, horizon, chunk_rng(seed, 0), aps=aps, label_columns=cols, gamma=0.9
+    )
     ver = VerdictChecker(formula, aps).classify(tr.letters)
-    return {"runs": n, "alive": int(tr.alive.sum()), "not_violated": int((ver != -1).sum()),
-            "satisfied": int((ver == 1).sum())}
+    return {
+        "runs": n,
+        "alive": int(tr.alive.sum()),
+        "not_violated": int((ver != -1).sum()),
+        "satisfied": int((ver == 1).sum()),
+    }

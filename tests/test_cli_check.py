@@ -92,7 +92,8 @@ def test_exit_status_follows_the_judgement(policy_file: Path) -> None:
         # bound the judgement rests on
         first = r.stdout.splitlines()[0]
         assert first.startswith(("P(φ) ", "No sound bound on P(φ)"))
-        assert f"H-bounded (the first 20 steps only): P(φ within 20 steps) {bound} with confidence 0.9" in r.stdout
+        bounded = f"H-bounded (the first 20 steps only): P(φ within 20 steps) {bound}"
+        assert f"{bounded} with confidence 0.9" in r.stdout
 
 
 def test_sprt_stops_early_and_decides(policy_file: Path) -> None:

@@ -66,8 +66,13 @@ def cell_chain(env: Room | Corridor, table: np.ndarray) -> FiniteMDP:
     if isinstance(env, Room):
         P = env.cell_transitions()
         n = env.width * env.height
-        rows = [[{int(j): float(P[table[i], i, j]) for j in np.flatnonzero(P[table[i], i])}] for i in range(n)]
-        lab = [int(env._goal.reshape(-1)[i]) | (int(env._hole.reshape(-1)[i]) << 1) for i in range(n)]
+        rows = [
+            [{int(j): float(P[table[i], i, j]) for j in np.flatnonzero(P[table[i], i])}]
+            for i in range(n)
+        ]
+        lab = [
+            int(env._goal.reshape(-1)[i]) | (int(env._hole.reshape(-1)[i]) << 1) for i in range(n)
+        ]
         init = env.start[0] * env.height + env.start[1]
     else:
         L, p = env.length, env.slip
@@ -101,7 +106,9 @@ class TablePolicy:
     def possible(self, lo: np.ndarray, hi: np.ndarray, qs: np.ndarray) -> np.ndarray:
         cells = cell_index(self.env, (lo + hi) / 2)
         # every box handed to the policy lies inside one unit cell (the effective boxes)
-        assert np.array_equal(cells, cell_index(self.env, lo)) and np.array_equal(cells, cell_index(self.env, hi))
+        assert np.array_equal(cells, cell_index(self.env, lo)) and np.array_equal(
+            cells, cell_index(self.env, hi)
+        )
         mask = np.zeros((len(qs), self.prod.num_actions), dtype=bool)
         for r, (c, q) in enumerate(zip(cells.tolist(), np.asarray(qs).tolist(), strict=True)):
             j = self.jumps.get((c, q), -1)
@@ -109,7 +116,9 @@ class TablePolicy:
         return mask
 
 
-def optimal_jumps(chain: FiniteMDP, prod: Product) -> tuple[dict[tuple[int, int], int], object, np.ndarray]:
+def optimal_jumps(
+    chain: FiniteMDP, prod: Product
+) -> tuple[dict[tuple[int, int], int], object, np.ndarray]:
     """Jump eagerly where a jump keeps the best value of the chain × LDBA; the product
     choice of every state (for ``policy_probability``) is returned beside the jumps."""
     pm = product(chain, prod)
@@ -132,7 +141,9 @@ def optimal_jumps(chain: FiniteMDP, prod: Product) -> tuple[dict[tuple[int, int]
     return jumps, pm, choice
 
 
-def exact_figures(env, formula: str, table: np.ndarray) -> tuple[float, float, TablePolicy, Product]:
+def exact_figures(
+    env, formula: str, table: np.ndarray
+) -> tuple[float, float, TablePolicy, Product]:
     """(the policy's exact acceptance probability, Storm's P(φ)), the policy, the product."""
     from tests.test_gfm import storm_pmax
 
@@ -149,7 +160,9 @@ def tables(env, rng: np.random.Generator, k: int) -> list[np.ndarray]:
     n = env.width * env.height if isinstance(env, Room) else env.length + 2
     out = [rng.integers(0, env.num_actions, size=n) for _ in range(k)]
     if isinstance(env, Room):
-        opt = env.optimal_actions(np.array([[i + 0.5, j + 0.5] for i in range(env.width) for j in range(env.height)]))
+        opt = env.optimal_actions(
+            np.array([[i + 0.5, j + 0.5] for i in range(env.width) for j in range(env.height)])
+        )
         out.append(opt)
     else:
         out.append(np.full(n, 1 if env.slip <= 0.5 else 0))
@@ -200,7 +213,10 @@ def test_room_bounds_equal_exact_values_more(room, formula):
 
 
 @pytest.mark.parametrize("formula", FORMULAS)
-@pytest.mark.parametrize("slip", [0.2, pytest.param(0.0, marks=pytest.mark.slow), pytest.param(0.6, marks=pytest.mark.slow)])
+@pytest.mark.parametrize(
+    "slip",
+    [0.2, pytest.param(0.0, marks=pytest.mark.slow), pytest.param(0.6, marks=pytest.mark.slow)],
+)
 def test_corridor_bounds_equal_exact_values(formula, slip):
     """The same on the corridor (absorbing ends, slips), including the known optimum."""
     pytest.importorskip("stormpy")
@@ -210,13 +226,13 @@ def test_corridor_bounds_equal_exact_values(formula, slip):
         assert mismatches(env, formula, table) == []
     if formula == "F goal & G !hole":
         good = np.full(env.length + 2, 1 if slip <= 0.5 else 0)
-        acc, _, pol, prod = exact_figures(env, formula, good)
+        _, _, pol, prod = exact_figures(env, formula, good)
         res = sound_bounds(prod, pol.possible, refine=False)
         assert res.lower == pytest.approx(env.exact_value(formula), abs=TOL)
 
 
 def test_room_optimum_is_its_known_value():
-    """The optimal table on the default room gives L = U = 1 - slip = 0.8 (the docstring's value)."""
+    """The optimal table on the default room gives L = U = 1 - slip = 0.8 (its docstring's)."""
     env = Room()
     f = "F goal & G !hole"
     prod = Product(env, translate(parse(f)))

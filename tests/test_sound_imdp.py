@@ -60,7 +60,12 @@ def random_imdp(seed: int, *, n_max: int = 6, positive: bool = False, sets: int 
                 lo = np.maximum(0.0, p - rng.uniform(0, 0.5, k))
                 lo[rng.random(k) < 0.3] = 0.0
             up = np.minimum(1.0, p + rng.uniform(0, 0.4, k) * (rng.random(k) < 0.7))
-            rs.append({int(t): (float(a), float(b), int(state_marks[t])) for t, a, b in zip(succ, lo, up, strict=True)})
+            rs.append(
+                {
+                    int(t): (float(a), float(b), int(state_marks[t]))
+                    for t, a, b in zip(succ, lo, up, strict=True)
+                }
+            )
         rows.append(rs)
     return IntervalMDP.from_rows(rows)
 
@@ -107,14 +112,34 @@ def vertex_mdp(m: IntervalMDP) -> tuple[FiniteMDP, np.ndarray]:
 
 def _dummy_product(fm: FiniteMDP, marks: np.ndarray, sets: int) -> ProductMDP:
     n = fm.num_states
-    return ProductMDP(fm, marks, sets, np.arange(n), np.zeros(n, np.int64), -1, -1,
-                      np.zeros(fm.num_choices, np.int64), 1, 0)
+    return ProductMDP(
+        fm,
+        marks,
+        sets,
+        np.arange(n),
+        np.zeros(n, np.int64),
+        -1,
+        -1,
+        np.zeros(fm.num_choices, np.int64),
+        1,
+        0,
+    )
 
 
 # ----------------------------------------------------------------------------- Storm side
 def _drn_interval(m: IntervalMDP, target: np.ndarray) -> str:
-    lines = ["@type: MDP", "@parameters", "", "@reward_models", "", "@nr_states",
-             str(m.num_states), "@nr_choices", str(m.num_rows), "@model"]
+    lines = [
+        "@type: MDP",
+        "@parameters",
+        "",
+        "@reward_models",
+        "",
+        "@nr_states",
+        str(m.num_states),
+        "@nr_choices",
+        str(m.num_rows),
+        "@model",
+    ]
     for s in range(m.num_states):
         lab = (" init" if s == 0 else "") + (" goal" if target[s] else "")
         lines.append(f"state {s}{lab}")
@@ -132,12 +157,20 @@ def _drn_interval(m: IntervalMDP, target: np.ndarray) -> str:
 
 
 def _drn_plain(fm: FiniteMDP, labels: dict[str, np.ndarray], init: int) -> str:
-    lines = ["@type: MDP", "@parameters", "", "@reward_models", "", "@nr_states",
-             str(fm.num_states), "@nr_choices", str(fm.num_choices), "@model"]
+    lines = [
+        "@type: MDP",
+        "@parameters",
+        "",
+        "@reward_models",
+        "",
+        "@nr_states",
+        str(fm.num_states),
+        "@nr_choices",
+        str(fm.num_choices),
+        "@model",
+    ]
     for s in range(fm.num_states):
-        lab = (" init" if s == init else "") + "".join(
-            f" {k}" for k, v in labels.items() if v[s]
-        )
+        lab = (" init" if s == init else "") + "".join(f" {k}" for k, v in labels.items() if v[s])
         lines.append(f"state {s}{lab}")
         for i, c in enumerate(fm.choices(s)):
             lines.append(f"\taction {i}")
@@ -166,7 +199,10 @@ def storm_interval_pmax(m: IntervalMDP, target: np.ndarray) -> float:
         model = stormpy.build_model_from_drn[stormpy.Interval](str(p))
     prop = stormpy.parse_properties('Pmax=? [F "goal"]')[0]
     res = stormpy.model_checking(
-        model, prop, only_initial_states=False, environment=_storm_env(stormpy),
+        model,
+        prop,
+        only_initial_states=False,
+        environment=_storm_env(stormpy),
         uncertainty_resolution_mode=stormpy.UncertaintyResolutionMode.COOPERATIVE,
     )
     return float(res.get_value(0))
@@ -179,14 +215,18 @@ def storm_ltl(fm: FiniteMDP, labels: dict[str, np.ndarray], formula: str, init: 
         p.write_text(_drn_plain(fm, labels, init))
         model = stormpy.build_model_from_drn(str(p))
     prop = stormpy.parse_properties(formula)[0]
-    res = stormpy.model_checking(model, prop, only_initial_states=True, environment=_storm_env(stormpy))
+    res = stormpy.model_checking(
+        model, prop, only_initial_states=True, environment=_storm_env(stormpy)
+    )
     return float(res.get_value(model.initial_states[0]))
 
 
 # ----------------------------------------------------------------------------- tests
 def test_sort_and_fill_is_the_polytope_maximum():
-    """The robust step equals the best vertex on a hand-made row (breaks if the fill order is wrong)."""
-    m = IntervalMDP.from_rows([[{0: (0.1, 0.6), 1: (0.2, 0.5), 2: (0.0, 0.4)}], [{1: (1, 1)}], [{2: (1, 1)}]])
+    """The robust step equals the best vertex on a hand-made row (a wrong fill order breaks it)."""
+    m = IntervalMDP.from_rows(
+        [[{0: (0.1, 0.6), 1: (0.2, 0.5), 2: (0.0, 0.4)}], [{1: (1, 1)}], [{2: (1, 1)}]]
+    )
     x = np.array([0.3, 1.0, 0.0])
     best = max(float(v @ x) for v in vertices(m.low[:3], m.up[:3]))
     worst = min(float(v @ x) for v in vertices(m.low[:3], m.up[:3]))
@@ -258,7 +298,9 @@ def test_acceptance_bounds_equal_vertex_mdp_and_storm_ltl(seed):
     # where the first letter's marks are on the edge into the start; test from state 0 only
     # when 0 carries no marks of its own (otherwise the two readings differ at step 0 only,
     # which acceptance ignores anyway).
-    lit = {k: (f'"{k}"' if v.any() else "false") for k, v in labels.items()}  # DRN drops unused labels
+    lit = {
+        k: (f'"{k}"' if v.any() else "false") for k, v in labels.items()
+    }  # DRN drops unused labels
     phi = f"G F {lit['m0']} & G F {lit['m1']}"
     pmin = storm_ltl(fm, labels, f"Pmin=? [ {phi} ]", 0)
     pmax = storm_ltl(fm, labels, f"Pmax=? [ {phi} ]", 0)
@@ -286,21 +328,25 @@ def test_planted_collapse_bug_is_caught():
     maximiser may stay in forever; the reference comparison catches that planted variant,
     and the real iteration (with the collapse) matches the reference."""
     # states 0 <-> 1 may loop forever; 1 may also exit to goal (2) or bad (3) half-half.
-    m = IntervalMDP.from_rows([
-        [{1: (1.0, 1.0)}],
-        [{0: (0.0, 1.0), 2: (0.0, 0.4)}, {2: (0.5, 0.5), 3: (0.5, 0.5)}],
-        [{2: (1, 1)}],
-        [{3: (1, 1)}],
-    ])
+    m = IntervalMDP.from_rows(
+        [
+            [{1: (1.0, 1.0)}],
+            [{0: (0.0, 1.0), 2: (0.0, 0.4)}, {2: (0.5, 0.5), 3: (0.5, 0.5)}],
+            [{2: (1, 1)}],
+            [{3: (1, 1)}],
+        ]
+    )
     target = np.array([False, False, True, False])
     ref = max_reachability(vertex_mdp(m)[0], target)
     assert ref[0] == pytest.approx(1.0)  # looping and leaking 0.4 each time reaches goal a.s.
-    m = IntervalMDP.from_rows([
-        [{1: (1.0, 1.0)}],
-        [{0: (1.0, 1.0)}, {2: (0.5, 0.5), 3: (0.5, 0.5)}],
-        [{2: (1, 1)}],
-        [{3: (1, 1)}],
-    ])
+    m = IntervalMDP.from_rows(
+        [
+            [{1: (1.0, 1.0)}],
+            [{0: (1.0, 1.0)}, {2: (0.5, 0.5), 3: (0.5, 0.5)}],
+            [{2: (1, 1)}],
+            [{3: (1, 1)}],
+        ]
+    )
     ref = max_reachability(vertex_mdp(m)[0], target)
     assert ref[0] == pytest.approx(0.5)
     x = np.array([1.0, 1.0, 1.0, 0.0])

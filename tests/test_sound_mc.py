@@ -52,7 +52,9 @@ def random_case(seed: int, formula: str, env_cls: type[Line] = Line):
         "h": (float(pts[2]), float(pts[2] + rng.uniform(0.05, 0.6))),
     }
     s0 = float(rng.uniform(0.0, 9.0))
-    env = env_cls(regions, (s0, s0 + float(rng.uniform(0.0, 1.0))), jitter=float(rng.uniform(0.05, 0.4)))
+    env = env_cls(
+        regions, (s0, s0 + float(rng.uniform(0.0, 1.0))), jitter=float(rng.uniform(0.05, 0.4))
+    )
     prod = Product(env, translate(parse(formula)))
     k = int(rng.integers(2, 9))
     breaks = np.concatenate([[0.0], np.sort(rng.uniform(0, 10, k - 1)), [10.0 + 1e-9]])
@@ -67,7 +69,7 @@ def random_case(seed: int, formula: str, env_cls: type[Line] = Line):
 
 
 def violations(seed: int, formula: str, env_cls: type[Line] = Line, cells: int = 600) -> list[str]:
-    env, prod, pol = random_case(seed, formula, env_cls)
+    _, prod, pol = random_case(seed, formula, env_cls)
     res = sound_bounds(prod, pol.possible, max_cells=cells, seconds=4.0, gap=0.005, base_cells=100)
     assert res.lower is not None and res.upper is not None, res.reason
     mc = monte_carlo(prod, pol.act, parse(formula), RUNS, HORIZON, seed=seed)

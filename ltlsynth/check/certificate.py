@@ -305,13 +305,18 @@ def choose_headline(cert: Any) -> dict[str, Any]:
             "headline_upper": float(hi if hi is not None else 1.0),
         }
     r_lo, r_hi = getattr(cert, "reading_lower", None), getattr(cert, "reading_upper", None)
-    if getattr(cert, "bounded_constant", False) and getattr(cert, "reading", None) and r_lo is not None:
+    constant = getattr(cert, "bounded_constant", False)
+    if constant and getattr(cert, "reading", None) and r_lo is not None:
         return {
             "headline": "reading",
             "headline_lower": float(r_lo),
             "headline_upper": float(r_hi if r_hi is not None else 1.0),
         }
-    return {"headline": "bounded", "headline_lower": float(cert.lower), "headline_upper": float(cert.upper)}
+    return {
+        "headline": "bounded",
+        "headline_lower": float(cert.lower),
+        "headline_upper": float(cert.upper),
+    }
 
 
 def _model_name(c: Any) -> str:
@@ -326,7 +331,8 @@ def headline_sentence(c: Any) -> str:
     sound figure, the reason.  Plain text: the renderers escape it."""
     if c.sound_lower is None:
         return f"No sound bound on P(φ): {c.sound_reason or 'not computed'}."
-    where = f"sound for the model in {_model_name(c)} ({c.sound_cells} cells, {c.sound_seconds:.1f} s)"
+    size = f"{c.sound_cells} cells, {c.sound_seconds:.1f} s"
+    where = f"sound for the model in {_model_name(c)} ({size})"
     lo, hi = c.sound_lower, c.sound_upper
     if lo > 0.0:
         text = f"P(φ) ≥ {math.floor(lo * 1e4) / 1e4:.4f} for every start state in the start region"
@@ -334,7 +340,8 @@ def headline_sentence(c: Any) -> str:
             text += f", and ≤ {math.ceil(hi * 1e4) / 1e4:.4f}"
         return f"{text} — {where}"
     if hi is not None and hi < 1.0:
-        return f"P(φ) ≤ {math.ceil(hi * 1e4) / 1e4:.4f} from every start state in the start region — {where}"
+        up = math.ceil(hi * 1e4) / 1e4
+        return f"P(φ) ≤ {up:.4f} from every start state in the start region — {where}"
     return f"P(φ) is only bounded by [0, 1] on this abstraction — {where}"
 
 

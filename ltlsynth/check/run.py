@@ -426,7 +426,8 @@ def _model_identity(env: Any) -> dict[str, Any]:
     """The model the sound figure is about: the env's reference, its map file and SHA-256."""
     ref = str(getattr(env, "ref", "") or "")
     spec = getattr(env, "spec", None)
-    out: dict[str, Any] = {"ref": ref, "name": str(getattr(spec, "name", "") or ref or type(env).__name__)}
+    name = str(getattr(spec, "name", "") or ref or type(env).__name__)
+    out: dict[str, Any] = {"ref": ref, "name": name}
     path = Path(ref) if ref else None
     if path is not None and path.suffix == ".toml" and path.is_file():
         out["path"] = str(path)
@@ -458,6 +459,7 @@ def _sound(
         seconds=S.DEFAULT_SECONDS if seconds is None else float(seconds),
         gap=S.DEFAULT_GAP if gap is None else float(gap),
         notes=notes,
+        act=setup.policy.act,
     )
     model = {
         **identity,

@@ -60,8 +60,17 @@ DEFAULT_SECONDS = 60.0
 DEFAULT_GAP = 0.01
 #: Base cells of the first partition of a continuous map (about; square cells).
 BASE_CELLS = 1024
+#: The most base cells the step-based first grid may have.
+MAX_BASE_CELLS = 400_000
 #: Splits never go deeper than this below a base cell.
 MAX_DEPTH = 10
+#: Simulated runs (and their steps) that steer the exploration (:func:`hot_codes`).
+HOT_RUNS = 200
+HOT_STEPS = 400
+#: States farther than this from a simulated run's are left to the unknown sink.
+MAX_DEPTH_FROM_RUNS = 8
+#: The most product states one model may have.
+MAX_STATES = 400_000
 #: Refinement stops when two rounds shrank the gap by less than this.
 STALL = 1e-3
 #: Convergence tolerance of the interval iteration.
@@ -93,7 +102,7 @@ def policy_possible(policy: Any, product: Product) -> tuple[PossibleFn, list[str
     """
     notes: list[str] = []
     try:
-        from ltlsynth.check.sound.actions import possible_actions  # type: ignore[attr-defined]
+        from ltlsynth.check.sound.actions import possible_actions
     except ImportError:
         possible_actions = None
     if possible_actions is None:
@@ -129,8 +138,30 @@ def base_partition(env: Any, cells: int = BASE_CELLS) -> Partition:
         raise EnvError("the environment's state space is unbounded")
     ext = hi - lo
     side = float((np.prod(ext) / max(cells, 1)) ** (1.0 / len(ext)))
+    step = _step_reach(env, lo, hi)
+    if step is not None and step / 2 < side:
+        # Cells wider than a step hold spurious end components (the abstraction forgets where
+        # in the cell a run is, so "it may never leave" is possible for the adversary): start
+        # at half the longest step, if the domain allows it.
+        fine = step / 2
+        if float(np.prod(np.ceil(ext / fine))) <= MAX_BASE_CELLS:
+            side = fine
     shape = np.maximum(1, np.ceil(ext / side - 1e-9)).astype(np.int64)
     return Partition(lo, ext / shape, shape)
+
+
+def _step_reach(env: Any, lo: np.ndarray, hi: np.ndarray) -> float | None:
+    """The longest one-step displacement of any action from the domain's centre (from the
+    env's ``successor_box`` of a point), or None where the env cannot say."""
+    p = ((lo + hi) / 2)[None]
+    far = 0.0
+    try:
+        for a in range(int(env.num_actions)):
+            slo, shi = env.successor_box(p, p, a)
+            far = max(far, float(np.max(np.maximum(p - np.asarray(slo), np.asarray(shi) - p))))
+    except LtlsynthError:
+        return None
+    return far if far > 0 and np.isfinite(far) else None
 
 
 def model_bounds(
@@ -171,6 +202,8 @@ def sound_bounds(
     refine: bool = True,
     base_cells: int = BASE_CELLS,
     notes: list[str] | None = None,
+    act: Any = None,
+    max_depth: int | None = MAX_DEPTH_FROM_RUNS,
 ) -> SoundResult:
     """Compute the sound bounds, refining until the gap, the cells or the seconds are spent.
 
@@ -178,7 +211,10 @@ def sound_bounds(
     :class:`EnvError`) gives a result with ``lower = upper = None`` and the reason.
     ``max_cells`` bounds the explored cells (the partition's leaves that some product state
     stands for); ``seconds`` the wall time of the whole refinement (the last round's bounds
-    are kept; each is sound).
+    are kept; each is sound).  With ``act`` (the policy's ``act(states, qs)``) a few
+    simulated runs steer the exploration: the product states they visit come first, and
+    states farther than ``max_depth`` steps from them are left to the unknown sink (which
+    only loosens the bounds; soundness never depends on the runs).
     """
     t0 = time.monotonic()
     deadline = t0 + seconds
@@ -198,13 +234,30 @@ def sound_bounds(
     while True:
         t_round = time.monotonic()
         try:
-            model = build_model(product, part, possible, deadline=deadline)
+            hot = None if act is None else hot_codes(product, act, part)
+            depth = None if hot is None else max_depth
+            model = build_model(
+                product,
+                part,
+                possible,
+                deadline=deadline,
+                hot=hot,
+                max_depth=depth,
+                max_states=MAX_STATES,
+            )
             b = model_bounds(model, deadline=deadline)
             upper = b["upper"]
             if has_jumps:
                 free = build_model(
-                    product, part, possible, deadline=deadline, free_jumps=True,
+                    product,
+                    part,
+                    possible,
+                    deadline=deadline,
+                    free_jumps=True,
                     env_mask=model.env_mask,
+                    hot=hot,
+                    max_depth=depth,
+                    max_states=MAX_STATES,
                 )
                 upper = max(model_bounds(free, deadline=deadline)["upper"], b["lower"])
         except EnvError as exc:
@@ -261,6 +314,34 @@ def sound_bounds(
     )
 
 
+def hot_codes(
+    product: Product,
+    act: Any,
+    part: Partition,
+    runs: int = HOT_RUNS,
+    horizon: int = HOT_STEPS,
+    seed: int = 0,
+) -> set[int]:
+    """Codes ``cell * num_q + q`` of the product states that simulated runs visit."""
+    rng = np.random.default_rng(np.random.SeedSequence([seed, int.from_bytes(b"sound", "big")]))
+    batch = product.reset(runs, rng)
+    pts, qs = [batch.s], [batch.q]
+    for _ in range(horizon):
+        a = np.asarray(act(batch.s, batch.q), dtype=np.int64)
+        batch = product.step(batch, a, rng).batch
+        pts.append(batch.s)
+        qs.append(batch.q)
+        if not batch.alive.any():
+            break
+    s = np.concatenate(pts)
+    q = np.concatenate(qs)
+    live = q >= 0
+    s, q = s[live], q[live]
+    ptr, leaf = part.candidates(s, s)
+    owner = np.repeat(np.arange(len(s)), np.diff(ptr))
+    return set(np.unique(leaf * product.num_q + q[owner]).tolist())
+
+
 def _cell_gaps(model: SoundModel, b: dict[str, Any], leaves: int) -> np.ndarray:
     gap = np.full(leaves, -1.0)
     s = model.kind == KIND_S
@@ -285,7 +366,9 @@ def _to_split(model: SoundModel, b: dict[str, Any], part: Partition, room: int) 
     return pick[:can]
 
 
-def _gap_cells(model: SoundModel, b: dict[str, Any], keep: int = 400) -> tuple[tuple[float, ...], ...]:
+def _gap_cells(
+    model: SoundModel, b: dict[str, Any], keep: int = 400
+) -> tuple[tuple[float, ...], ...]:
     """The loosest explored cells, ``(lo..., hi..., gap)``, widest first (for the picture)."""
     gap = _cell_gaps(model, b, len(model.explored))
     idx = np.flatnonzero(gap > 1e-6)

@@ -92,7 +92,9 @@ class IntervalMDP:
         for name in ("row_groups", "row_ptr", "succ", "marks"):
             set_(self, name, np.ascontiguousarray(np.asarray(getattr(self, name)), dtype=np.int64))
         for name in ("low", "up"):
-            set_(self, name, np.ascontiguousarray(np.asarray(getattr(self, name)), dtype=np.float64))
+            set_(
+                self, name, np.ascontiguousarray(np.asarray(getattr(self, name)), dtype=np.float64)
+            )
         rg, rp = self.row_groups, self.row_ptr
         n, m, e = len(rg) - 1, len(rp) - 1, len(self.succ)
         if n < 1 or rg[0] != 0 or rg[-1] != m or bool((np.diff(rg) < 1).any()):
@@ -146,10 +148,12 @@ class IntervalMDP:
                     su.append(t)
                     lo.append(iv[0])
                     up.append(iv[1])
-                    mk.append(iv[2] if len(iv) > 2 else 0)  # type: ignore[misc]
+                    mk.append(iv[2] if len(iv) > 2 else 0)
                 rp.append(len(su))
             rg.append(len(rp) - 1)
-        return cls(np.array(rg), np.array(rp), np.array(su), np.array(lo), np.array(up), np.array(mk))
+        return cls(
+            np.array(rg), np.array(rp), np.array(su), np.array(lo), np.array(up), np.array(mk)
+        )
 
 
 # ---------------------------------------------------------------------- graph analysis
@@ -319,8 +323,14 @@ def _width_classes(deg: np.ndarray) -> list[np.ndarray]:
 class _Plain:
     """Rows stepped by sort-and-fill: ``max_{p in polytope} sum p x`` (Givan et al. 2000)."""
 
-    def __init__(self, row_ptr: np.ndarray, succ: np.ndarray, low: np.ndarray, up: np.ndarray,
-                 rows: np.ndarray) -> None:
+    def __init__(
+        self,
+        row_ptr: np.ndarray,
+        succ: np.ndarray,
+        low: np.ndarray,
+        up: np.ndarray,
+        rows: np.ndarray,
+    ) -> None:
         self.blocks = []
         deg = row_ptr[rows + 1] - row_ptr[rows]
         for cls in _width_classes(deg):
@@ -361,8 +371,15 @@ class _Ratio:
     evaluated.  A row that cannot leave (``B = 0``) is worth nothing (``-inf``).
     """
 
-    def __init__(self, row_ptr: np.ndarray, succ: np.ndarray, low: np.ndarray, up: np.ndarray,
-                 rows: np.ndarray, own: np.ndarray) -> None:
+    def __init__(
+        self,
+        row_ptr: np.ndarray,
+        succ: np.ndarray,
+        low: np.ndarray,
+        up: np.ndarray,
+        rows: np.ndarray,
+        own: np.ndarray,
+    ) -> None:
         self.blocks = []
         self.n = len(rows)
         deg = row_ptr[rows + 1] - row_ptr[rows]
@@ -478,7 +495,11 @@ def max_reach(
     owner = np.concatenate([node[sor[plain_rows]], node[sor[mec_rows]]])
     order = np.argsort(owner, kind="stable")
     owner_sorted = owner[order]
-    starts = np.flatnonzero(np.r_[True, owner_sorted[1:] != owner_sorted[:-1]]) if owner.size else np.zeros(0, np.int64)
+    starts = (
+        np.flatnonzero(np.r_[True, owner_sorted[1:] != owner_sorted[:-1]])
+        if owner.size
+        else np.zeros(0, np.int64)
+    )
     groups = owner_sorted[starts] if owner.size else np.zeros(0, np.int64)
     xl = fixed.copy()
     xu = fixed.copy()

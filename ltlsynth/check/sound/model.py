@@ -24,7 +24,10 @@ letter, as :meth:`Product.reset` is called by the checker), so each start cell `
 letter ``v`` it may carry gives the start state ``S(c, δ(q0, v))``.
 
 Where the environment declares ``successor_box_exact`` (its successor boxes hold every
-successor: no unbounded noise), each cell is first shrunk to its *effective box*, the hull
+successor: no unbounded noise), the kernel's ``rest`` is dropped wherever the successor box
+lies inside the domain (the candidate cells then cover it, and mass on their faces belongs
+to a closed cell that holds it), and, where the env also offers ``successor_pieces``, each
+cell is first shrunk to its *effective box*, the hull
 of the parts of the start region and of the successor boxes (under every action) that meet
 it — every state a run can be in while in that cell lies there.  The labels, the policy's
 actions and the kernel are then taken on the effective box, which makes the abstraction of
@@ -188,6 +191,8 @@ def build_model(
     deadline: float | None = None,
     free_jumps: bool = False,
     env_mask: dict[int, np.ndarray] | None = None,
+    hot: set[int] | None = None,
+    max_depth: int | None = None,
 ) -> SoundModel:
     """Explore the interval MDP of the closed loop on ``part`` (module docstring).
 
@@ -196,14 +201,32 @@ def build_model(
     ``env_mask[c]`` (every action where it has no entry): the model for the upper bound on
     P(φ) when the automaton has jumps (the run that judges φ may jump otherwise than the
     run the policy tracks).  ``max_states`` and ``deadline`` bound the exploration; what is
-    left unexplored leads to the unknown sink (sound for both bounds).
+    left unexplored leads to the unknown sink (sound for both bounds).  ``hot`` (codes
+    ``cell * num_q + q`` of states simulated runs visited) steers the exploration: states are
+    expanded in the order of their distance from a hot state, and ``max_depth`` stops it that
+    far from the hot states — where the budget runs out, it runs out far from the runs.
     """
-    env = product.env
+    env: Any = product.env
     for name in ("successor_box", "interval_kernel", "box_labels"):
         if not callable(getattr(env, name, None)):
             raise CheckError(f"the environment has no sound kernel ({name} is missing)")
     slo, shi = start_box(env)
-    if getattr(env, "successor_box_exact", False):
+    complete = bool(getattr(env, "successor_box_exact", False))
+    # Half-open cells (an env's kernel that takes ``half_open``): every state belongs to
+    # exactly one cell, so a run cannot be "on a face" of two cells at once — with closed
+    # cells the upper bounds let the adversary slide along faces from cell to cell.
+    import inspect
+
+    try:
+        kw_half = (
+            {"half_open": True}
+            if "half_open" in inspect.signature(env.interval_kernel).parameters
+            else {}
+        )
+    except (TypeError, ValueError):
+        kw_half = {}
+    dom_lo, dom_hi = part.domain
+    if complete and callable(getattr(env, "successor_pieces", None)):
         eff_lo, eff_hi, _ = effective_boxes(env, part, slo, shi, deadline)
         empty = ~(eff_lo <= eff_hi).all(axis=1)
         eff_lo[empty], eff_hi[empty] = part.lo[empty], part.hi[empty]
@@ -224,7 +247,9 @@ def build_model(
         if need:
             idx = np.array(need, dtype=np.int64)
             must, may = env.box_labels(eff_lo[idx], eff_hi[idx])
-            for c, ls in zip(need, _letters(product, np.asarray(must), np.asarray(may)), strict=True):
+            for c, ls in zip(
+                need, _letters(product, np.asarray(must), np.asarray(may)), strict=True
+            ):
                 letter_cache[c] = ls
         return [letter_cache[c] for c in cells.tolist()]
 
@@ -270,19 +295,33 @@ def build_model(
         return sid(KIND_S, c, t)[0], int(mk[q, v])
 
     # start states
-    ptr, start_cells = part.candidates(slo[None], shi[None])
+    _, start_cells = part.candidates(slo[None], shi[None])
     if start_cells.size == 0:
         raise CheckError("the start region lies outside the abstraction's domain")
     init: list[int] = []
     init_cell: list[int] = []
-    frontier_s: list[int] = []
+    done_s: set[int] = set()
+    pending: dict[int, int] = {}  # S states to expand -> their distance from a hot state
     frontier_p: list[int] = []
+    hot_codes = hot or set()
+    cur = 0
+
+    def push(state: int) -> None:
+        if state in done_s or state <= 1:
+            return
+        d = 0 if (cells[state] * nq + qs_[state]) in hot_codes else cur + 1
+        old_d = pending.get(state)
+        if old_d is None or d < old_d:
+            pending[state] = d
+
     q0 = product.q0
     # The run the policy tracks reads L(s0) from q0; the run that judges φ (free jumps)
     # may also jump before the first letter.
     firsts = [q0]
     if free_jumps:
-        firsts += [int(t) for t, dead in zip(jt[q0], jt_dead[q0], strict=True) if t >= 0 and not dead]
+        firsts += [
+            int(t) for t, dead in zip(jt[q0], jt_dead[q0], strict=True) if t >= 0 and not dead
+        ]
     for c, ls in zip(start_cells.tolist(), letters_of(start_cells), strict=True):
         for v in ls:
             for qa in firsts:
@@ -296,13 +335,14 @@ def build_model(
                         i, new = sid(KIND_S, c, t)
                         init.append(i)
                         if new:
-                            frontier_s.append(i)
+                            pending[i] = 0
                 init_cell.append(c)
     add_rows([REJ, UNK], [[(REJ, 1.0, 1.0, 0)], [(UNK, 1.0, 1.0, 0)]])
 
-    kernel_cache: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, np.ndarray, float, float]] = {}
+    kernel_cache: dict[
+        tuple[int, int], tuple[np.ndarray, np.ndarray, np.ndarray, float, float]
+    ] = {}
     truncated = False
-    done_s: set[int] = set()
 
     def kernels(pairs: list[tuple[int, int]]) -> None:
         by_action: dict[int, list[int]] = {}
@@ -314,20 +354,32 @@ def build_model(
             blo, bhi = env.successor_box(eff_lo[cs_u], eff_hi[cs_u], a)
             ptr, cand = part.candidates(np.asarray(blo), np.asarray(bhi))
             low, up, rl, ru = env.interval_kernel(
-                eff_lo[cs_u], eff_hi[cs_u], a, ptr, part.lo[cand], part.hi[cand]
+                eff_lo[cs_u], eff_hi[cs_u], a, ptr, part.lo[cand], part.hi[cand], **kw_half
             )
             low, up = np.asarray(low, dtype=np.float64), np.asarray(up, dtype=np.float64)
             rl, ru = np.asarray(rl, dtype=np.float64), np.asarray(ru, dtype=np.float64)
+            if complete:
+                # Every successor lies in the successor box; where that box lies in the
+                # domain, the candidate cells (the leaves meeting it) cover it, so no mass
+                # leaves their closed union.  Mass on their faces is attributed to a cell
+                # whose closed box holds it, which the upper bounds allow: no rest.
+                blo_a, bhi_a = np.asarray(blo), np.asarray(bhi)
+                inside = (blo_a >= dom_lo).all(axis=1) & (bhi_a <= dom_hi).all(axis=1)
+                rl = np.where(inside, 0.0, rl)
+                ru = np.where(inside, 0.0, ru)
             for m, c in enumerate(cs_u.tolist()):
                 sl = slice(int(ptr[m]), int(ptr[m + 1]))
                 keep = up[sl] > 0
                 kernel_cache[(c, a)] = (
-                    cand[sl][keep], np.clip(low[sl][keep], 0, 1), np.clip(up[sl][keep], 0, 1),
-                    float(np.clip(rl[m], 0, 1)), float(np.clip(ru[m], 0, 1)),
+                    cand[sl][keep],
+                    np.clip(low[sl][keep], 0, 1),
+                    np.clip(up[sl][keep], 0, 1),
+                    float(np.clip(rl[m], 0, 1)),
+                    float(np.clip(ru[m], 0, 1)),
                 )
 
     env_masks: dict[int, np.ndarray] = {}
-    while frontier_s or frontier_p:
+    while pending or frontier_p:
         if (deadline is not None and time.monotonic() > deadline) or len(kinds) > max_states:
             truncated = True
             break
@@ -337,21 +389,27 @@ def build_model(
             new_s: list[int] = []
             for i in frontier_p:
                 c, q = cells[i], qs_[i]
-                for v in letters_of(np.array([c]))[0]:
+                for v in letter_cache[c]:
                     t, m_ = after_letter(c, q, v)
-                    if t >= len(kinds) - 1 and kinds[t] == KIND_S and t not in done_s:
-                        pass
                     src_p.append(i)
                     ent_p.append([(t, 1.0, 1.0, m_)])
-                    if t > UNK and t not in done_s:
+                    if t > UNK:
                         new_s.append(t)
             add_rows(src_p, ent_p)
             frontier_p = []
-            frontier_s.extend(s for s in new_s if s not in done_s)
-        if not frontier_s:
+            cur -= 1  # a letter is no step: the states behind it are as far as the P state
+            for t in new_s:
+                push(t)
+            cur += 1
+        if not pending:
             break
-        layer = np.array(sorted(set(s for s in frontier_s if s not in done_s)), dtype=np.int64)
-        frontier_s = []
+        cur = min(pending.values())
+        if max_depth is not None and cur > max_depth:
+            truncated = True
+            break
+        layer = np.array(sorted(k for k, d in pending.items() if d == cur), dtype=np.int64)
+        for k in layer.tolist():
+            del pending[k]
         if layer.size == 0:
             continue
         done_s.update(layer.tolist())
@@ -371,7 +429,14 @@ def build_model(
                 env_masks[c] = mask[r, :n_env] if prev is None else (prev | mask[r, :n_env])
         empty = ~mask.any(axis=1)
         mask[empty] = valid[empty]  # a possible-action function that allows nothing: all
-        kernels([(c, a) for c, row in zip(lc.tolist(), mask, strict=True) for a in np.flatnonzero(row[:n_env]).tolist()])
+        pairs = [
+            (c, a)
+            for c, row in zip(lc.tolist(), mask, strict=True)
+            for a in np.flatnonzero(row[:n_env]).tolist()
+        ]
+        kernels(pairs)
+        if pairs:
+            letters_of(np.unique(np.concatenate([kernel_cache[p][0] for p in pairs])))
         src, entries = [], []
         new_p: list[int] = []
         for r, (i, c, q) in enumerate(zip(layer.tolist(), lc.tolist(), lq.tolist(), strict=True)):
@@ -383,19 +448,18 @@ def build_model(
                         target = REJ
                     else:
                         target, new = sid(KIND_S, c, t)
-                        if new:
-                            frontier_s.append(target)
+                        push(target)
                     src.append(i)
                     entries.append([(target, 1.0, 1.0, 0)])
                     continue
                 cand, low, up, rl, ru = kernel_cache[(c, a)]
                 row: list[tuple[int, float, float, int]] = []
                 for e, lo_, up_ in zip(cand.tolist(), low.tolist(), up.tolist(), strict=True):
-                    ls = letters_of(np.array([e]))[0]
+                    ls = letter_cache[e]
                     if len(ls) == 1:
                         t_, m_ = after_letter(e, q, ls[0])
-                        if t_ > UNK and t_ not in done_s:
-                            frontier_s.append(t_)
+                        if t_ > UNK:
+                            push(t_)
                     else:
                         t_, new = sid(KIND_P, e, q)
                         m_ = 0

@@ -116,7 +116,9 @@ class Partition:
         f_hi = np.floor((qhi - self.origin) / self.size + 1e-9)
         i0 = np.clip(f_lo, 0, self.shape - 1).astype(np.int64)
         i1 = np.clip(f_hi, 0, self.shape - 1).astype(np.int64)
-        outside = ((f_hi < 0) | (f_lo > self.shape - 1)).any(axis=1) | (qhi < qlo).any(axis=1)
+        outside = np.asarray(
+            ((f_hi < 0) | (f_lo > self.shape - 1)).any(axis=1) | (qhi < qlo).any(axis=1)
+        )
         cnt = np.where(outside[:, None], 0, i1 - i0 + 1)
         per = np.prod(cnt, axis=1)
         if int(per.sum()) > MAX_PAIRS:
