@@ -279,7 +279,11 @@ def sound_bounds(
             "truncated": model.truncated,
         }
         rounds.append(entry)
-        if best is None or b["lower"] >= best["lower"]:
+        better = best is None or b["lower"] > best["lower"] + 1e-12 or (
+            abs(b["lower"] - best["lower"]) <= 1e-12
+            and upper - b["lower"] < best["upper_free"] - best["lower"] - 1e-12
+        )
+        if better:
             best = {**entry, "model": model, "bounds": b, "upper_free": upper}
         if not refine or upper - b["lower"] <= gap or time.monotonic() > deadline:
             break
