@@ -330,7 +330,8 @@ def headline_sentence(c: Any) -> str:
     region — sound for the model in mars-melas.toml (4210 cells, 12.3 s)'; where there is no
     sound figure, the reason.  Plain text: the renderers escape it."""
     if c.sound_lower is None:
-        return f"No sound bound on P(φ): {c.sound_reason or 'not computed'}."
+        why = c.sound_reason or "not computed (a certificate from before the sound check)"
+        return f"No sound bound on P(φ): {why}."
     size = f"{c.sound_cells} cells, {c.sound_seconds:.1f} s"
     where = f"sound for the model in {_model_name(c)} ({size})"
     lo, hi = c.sound_lower, c.sound_upper
