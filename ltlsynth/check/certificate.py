@@ -25,11 +25,13 @@ import json
 import math
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
 from ltlsynth._io import write_atomic
+from ltlsynth.check.bounds import METHODS
+from ltlsynth.check.readings import reading_name, reading_note
 from ltlsynth.errors import CheckError
 
 __all__ = [
@@ -44,14 +46,16 @@ __all__ = [
     "headline_sentence",
     "judge",
     "judgement_rule",
+    "reading_leads",
+    "reading_sentence",
     "verdict_sentence",
 ]
 
 SCHEMA = "ltlsynth-certificate"
 SCHEMA_VERSION = 2
-#: The versions :meth:`Certificate.from_json` reads (version 1 lacks the sound figures and
-#: the headline; they read as "no sound figure" and the bounded headline).
-READABLE_VERSIONS = (1, 2)
+#: The versions :meth:`Certificate.from_dict` reads (version 1 lacks the fields added
+#: later — the sound figures, the headline, the reading: they read as their defaults).
+READ_VERSIONS = (1, 2)
 JUDGEMENTS = ("PASS", "FAIL", "INCONCLUSIVE")
 
 #: Bounds on what a certificate file may hold (bytes, items, points).
@@ -61,6 +65,10 @@ LIMITS: dict[str, int] = {
     "list": 10_000,  # items of a list (histogram bins, history, rows)
     "trajectories": 200,
     "points": 20_000,  # points of one trajectory
+    "all_points": 100_000,  # points of all trajectories together (the map picture)
+    # counted in the text before it is parsed, so that parsing stays within seconds
+    "commas": 2_000_000,  # values in all lists and objects
+    "containers": 500_000,  # lists and objects
     "depth": 12,  # nesting of free-form dicts (versions, abstraction)
 }
 
@@ -150,6 +158,20 @@ class Certificate:
     seconds: float
     schema_version: int = SCHEMA_VERSION
     not_established: tuple[str, ...] = field(default=())
+    #: The run-by-run outcomes and the sequential rule's parameters, from which a reader
+    #: recomputes every figure (:mod:`ltlsynth.check.certificate_verify`); None past
+    #: ``REPLAY_MAX_RUNS`` runs.
+    replay: Mapping[str, Any] | None = None
+    #: The map simulated, when the environment is a ``.toml`` map: ``{"text", "sha256"}``
+    #: (the policy's own copy); the report draws it, and never opens a path.
+    env_map: Mapping[str, Any] | None = None
+    # a reading for formulas whose H-bounded figure is constant (ltlsynth.check.readings)
+    bounded_constant: bool = False
+    reading: str | None = None
+    reading_note: str | None = None
+    reading_satisfied: int | None = None
+    reading_lower: float | None = None
+    reading_upper: float | None = None
     # the sound bound on P(φ) itself (check/sound): None with the reason where there is none
     sound_lower: float | None = None
     sound_upper: float | None = None
@@ -198,6 +220,11 @@ class Certificate:
             "headline",
             "headline_lower",
             "headline_upper",
+            "bounded_constant",
+            "reading",
+            "reading_satisfied",
+            "reading_lower",
+            "reading_upper",
         )
         return {k: getattr(self, k) for k in keys}
 
@@ -209,7 +236,7 @@ class Certificate:
             out[f.name] = _plain(getattr(self, f.name))
         out["sentence"] = self.sentence
         out["rule"] = self.rule
-        return out
+        return _hook("seal")(_finite(out))
 
     def to_json(self, indent: int | None = 1) -> str:
         """The certificate as JSON text (NaN and infinities are written as null)."""
@@ -231,6 +258,15 @@ class Certificate:
                 raise CheckError(f"{source}: not a certificate (not UTF-8 text)") from None
         if len(text) > LIMITS["file_bytes"]:
             raise CheckError(f"{source}: certificate larger than {LIMITS['file_bytes']} bytes")
+        for what, count in (
+            ("commas", text.count(",")),
+            ("containers", text.count("[") + text.count("{")),
+        ):
+            if count > LIMITS[what]:
+                raise CheckError(
+                    f"{source}: certificate refused unread: more than {LIMITS[what]} "
+                    f"{'values' if what == 'commas' else 'lists and objects'} in the file"
+                )
         try:
             data = json.loads(text, parse_constant=_no_constant)
         except (json.JSONDecodeError, RecursionError, ValueError) as exc:
@@ -259,33 +295,59 @@ class Certificate:
         if d.get("schema") != SCHEMA:
             raise CheckError(f"{source}: not an ltlsynth certificate (schema {d.get('schema')!r})")
         ver = d.get("schema_version")
-        if ver not in READABLE_VERSIONS or isinstance(ver, bool):
+        if ver not in READ_VERSIONS or isinstance(ver, bool):
             raise CheckError(
                 f"{source}: certificate schema version {ver!r} is not supported (this ltlsynth "
-                f"reads versions {', '.join(map(str, READABLE_VERSIONS))})"
+                f"reads versions {', '.join(map(str, READ_VERSIONS))})"
             )
+        trajs = d.get("trajectories")
+        if isinstance(trajs, list) and len(trajs) <= LIMITS["trajectories"]:
+            total = sum(
+                len(t["points"])
+                for t in trajs
+                if isinstance(t, dict) and isinstance(t.get("points"), list)
+            )
+            if total > LIMITS["all_points"]:
+                raise v.fail(
+                    f"its trajectories hold {total} points, more than {LIMITS['all_points']}"
+                )
         kw: dict[str, Any] = {}
         for name, kind in _SCHEMA.items():
             if name not in d:
                 raise CheckError(f"{source}: malformed certificate (no {name!r})")
             kw[name] = v.check(name, d[name], kind)
+        for name, (kind, default) in _OPTIONAL.items():
+            kw[name] = v.check(name, d[name], kind) if name in d else default
         kw["bounds"] = tuple(v.bound_row(i, r) for i, r in enumerate(v.items("bounds", d)))
         kw["trajectories"] = tuple(
             v.trajectory(i, t)
             for i, t in enumerate(v.items("trajectories", d, LIMITS["trajectories"]))
         )
-        for name, kind in _OPTIONAL.items():
-            if name in d:
-                kw[name] = v.check(name, d[name], kind)
         if "sound_gap_cells" in d:
             kw["sound_gap_cells"] = v.boxes("sound_gap_cells", d["sound_gap_cells"])
         kw["schema_version"] = SCHEMA_VERSION
+        kw["replay"] = v.check("replay", d.get("replay"), "opt_dict")
+        kw["env_map"] = v.check("env_map", d.get("env_map"), "opt_dict")
         cert = cls(**kw)
+        _hook("verify_digest")(d, source)
         v.consistent(cert)
-        # the headline is derived, never trusted from the file
-        from dataclasses import replace
 
-        return replace(cert, **choose_headline(cert))
+        shown = _hook("verify_figures")(cert, d, source)
+        # the headline is derived from the (verified) figures, never trusted from the file
+        return replace(shown, **choose_headline(shown))
+
+
+#: The digest and the recomputation of the figures, installed by
+#: :mod:`ltlsynth.check.certificate_verify` (which reads this module's types, so this module
+#: cannot import it; importing :mod:`ltlsynth.check` installs it).
+HOOKS: dict[str, Any] = {}
+
+
+def _hook(name: str) -> Any:
+    try:
+        return HOOKS[name]
+    except KeyError:  # pragma: no cover - ltlsynth/check/__init__.py imports the verifier
+        raise CheckError("the certificate verifier is not installed") from None
 
 
 # ---------------------------------------------------------------------- the headline
@@ -304,12 +366,11 @@ def choose_headline(cert: Any) -> dict[str, Any]:
             "headline_lower": float(lo),
             "headline_upper": float(hi if hi is not None else 1.0),
         }
-    r_lo, r_hi = getattr(cert, "reading_lower", None), getattr(cert, "reading_upper", None)
-    constant = getattr(cert, "bounded_constant", False)
-    if constant and getattr(cert, "reading", None) and r_lo is not None:
+    if reading_leads(cert):
+        r_hi = cert.reading_upper
         return {
             "headline": "reading",
-            "headline_lower": float(r_lo),
+            "headline_lower": float(cert.reading_lower),
             "headline_upper": float(r_hi if r_hi is not None else 1.0),
         }
     return {
@@ -317,6 +378,18 @@ def choose_headline(cert: Any) -> dict[str, Any]:
         "headline_lower": float(cert.lower),
         "headline_upper": float(cert.upper),
     }
+
+
+def reading_leads(cert: Any) -> bool:
+    """Whether the statistical figure is the reading: the H-bounded figure is constant by
+    construction (``bounded_constant``) and a reading was computed.  The verdict sentence
+    (:func:`verdict_sentence`, which the verifier recomputes) and :func:`choose_headline`
+    both ask this, so the sentence and the headline never disagree."""
+    return bool(
+        getattr(cert, "bounded_constant", False)
+        and getattr(cert, "reading", None)
+        and getattr(cert, "reading_lower", None) is not None
+    )
 
 
 def _model_name(c: Any) -> str:
@@ -367,12 +440,29 @@ def judgement_rule(threshold: float | None, method: str) -> str:
         f"< θ, INCONCLUSIVE otherwise (more runs, or a θ farther from the estimate, decide)."
     )
     if method == "sprt":
-        rule += (
-            " With Wald's SPRT the judgement is the test's decision (accept: PASS, reject: "
-            "FAIL, none within the budget: INCONCLUSIVE); the interval shown is the "
-            "confidence sequence run alongside."
+        rule = (
+            f"θ = {threshold:g}, by Wald's SPRT: the judgement is the test's decision "
+            "(accept: PASS, reject: FAIL, none within the budget: INCONCLUSIVE). Its error "
+            "probabilities are bounded only outside the indifference region θ ± δ (the SPRT "
+            "row of the table): for a probability inside it either decision may come out. "
+            "The interval shown is the confidence sequence run alongside."
         )
     return rule
+
+
+def reading_sentence(c: Certificate) -> str:
+    """E.g. 'P(accepting-rounds>=2 within 400 steps) ≥ 0.99 with confidence 0.99 — ...'."""
+    lo = 0.0 if c.reading_lower is None else c.reading_lower
+    hi = 1.0 if c.reading_upper is None else c.reading_upper
+    fixed = c.method in ("cp", "wilson", "hoeffding", "bayes")
+    how = f"{c.method_name if fixed else 'betting confidence sequence'}, {c.runs} runs"
+    what = f"P({c.reading} within {c.horizon} steps)"
+    conf = f"{c.confidence:g}"
+    if c.judgement == "FAIL" or (c.judgement is None and lo == 0.0 and hi < 1.0):
+        return f"{what} ≤ {hi:.4f} with confidence {conf} — {how}"
+    if c.judgement == "INCONCLUSIVE":
+        return f"{what} ∈ [{lo:.4f}, {hi:.4f}] with confidence {conf} — {how}"
+    return f"{what} ≥ {lo:.4f} with confidence {conf} — {how}"
 
 
 def verdict_sentence(c: Certificate) -> str:
@@ -382,6 +472,8 @@ def verdict_sentence(c: Certificate) -> str:
     without a threshold), the upper bound for FAIL (and without a threshold when the lower
     bound is 0, where "≥ 0" would say nothing), both for INCONCLUSIVE.
     """
+    if reading_leads(c):  # the H-bounded figure is constant: the reading is the sentence
+        return reading_sentence(c)
     how = f"{c.method_name}, {c.runs} runs"
     conf = f"{c.confidence:g}"
     if c.method == "bayes":
@@ -390,6 +482,15 @@ def verdict_sentence(c: Certificate) -> str:
             f"probability {conf} — {how}"
         )
     what = f"P(φ within {c.horizon} steps)"
+    sprt = next((r for r in c.bounds if r.method == "sprt"), None)
+    if c.method == "sprt" and sprt is not None and c.threshold is not None:
+        region = f"indifference region [{sprt.lower:g}, {sprt.upper:g}]"
+        err = f"error probability ≤ {1 - c.confidence:g} outside the {region}"
+        if c.judgement == "PASS":
+            return f"{what} ≥ {c.threshold:g}: Wald's SPRT accepts ({err}) — {how}"
+        if c.judgement == "FAIL":
+            return f"{what} < {c.threshold:g}: Wald's SPRT rejects ({err}) — {how}"
+        return f"{what} vs {c.threshold:g}: Wald's SPRT reached no decision ({region}) — {how}"
     if c.judgement == "FAIL" or (c.judgement is None and c.lower == 0.0 and c.upper < 1.0):
         return f"{what} ≤ {c.upper:.4f} with confidence {conf} — {how}"
     if c.judgement == "INCONCLUSIVE":
@@ -458,7 +559,7 @@ _SCHEMA: dict[str, str] = {
     "abstraction": "opt_dict",
     "history": "dicts",
     "automaton": "opt_dict",
-    "seed": "count",
+    "seed": "seed",
     "seed_stream": "text",
     "chunk": "count",
     "spec_text": "text",
@@ -473,14 +574,20 @@ _SCHEMA: dict[str, str] = {
 }
 
 
-#: Fields added in schema version 2 (absent from version 1 files: their defaults).
-_OPTIONAL: dict[str, str] = {
-    "sound_lower": "opt_prob",
-    "sound_upper": "opt_prob",
-    "sound_reason": "opt_text",
-    "sound_cells": "count",
-    "sound_seconds": "real",
-    "sound_model": "opt_dict",
+# Fields added in schema version 2, with the defaults an older certificate gets.
+_OPTIONAL: dict[str, tuple[str, Any]] = {
+    "bounded_constant": ("bool", False),
+    "reading": ("opt_text", None),
+    "reading_note": ("opt_text", None),
+    "reading_satisfied": ("opt_count", None),
+    "reading_lower": ("opt_prob", None),
+    "reading_upper": ("opt_prob", None),
+    "sound_lower": ("opt_prob", None),
+    "sound_upper": ("opt_prob", None),
+    "sound_reason": ("opt_text", None),
+    "sound_cells": ("count", 0),
+    "sound_seconds": ("real", 0.0),
+    "sound_model": ("opt_dict", None),
 }
 
 
@@ -502,8 +609,6 @@ class _Validator:
         return x
 
     def check(self, name: str, x: Any, kind: str) -> Any:
-        from ltlsynth.check.bounds import METHODS
-
         opt = kind.startswith("opt_")
         if opt:
             if x is None:
@@ -520,6 +625,10 @@ class _Validator:
         if kind == "count":
             if isinstance(x, bool) or not isinstance(x, int) or x < 0 or x > 1 << 62:
                 raise self.fail(f"{name!r} must be a non-negative integer")
+            return x
+        if kind == "seed":
+            if isinstance(x, bool) or not isinstance(x, int) or not 0 <= x < 1 << 63:
+                raise self.fail(f"{name!r} must be an integer in 0..2^63-1")
             return x
         if kind == "real":
             if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
@@ -653,5 +762,18 @@ class _Validator:
             and c.sound_lower > c.sound_upper + 1e-9
         ):
             raise self.fail("the sound lower bound exceeds the sound upper bound")
+        if c.reading is not None or c.reading_note is not None:
+            # the reading's name and sentence reach the reports: only what ltlsynth writes
+            k = (c.reading or "").partition(">=")[2]
+            ok = k.isascii() and k.isdigit() and len(k) <= 6
+            if not (ok and c.reading == reading_name(int(k))):
+                raise self.fail(f"unknown reading {c.reading!r}")
+            if c.reading_note != reading_note(c.horizon, int(k)):
+                raise self.fail("the reading's note is not the one ltlsynth writes for it")
+        if c.reading_satisfied is not None and c.reading_satisfied > c.runs:
+            raise self.fail("more runs satisfy the reading than were run")
+        rl, ru = c.reading_lower, c.reading_upper
+        if (rl is None) != (ru is None) or (rl is not None and ru is not None and rl > ru):
+            raise self.fail("the reading's bounds are incomplete or crossed")
         if len(c.first_hit_counts) + 1 != len(c.first_hit_bins) and c.first_hit_counts:
             raise self.fail("the first-hit histogram's bins and counts do not match")

@@ -7,13 +7,17 @@ one line on stderr and exit code 2 (``--debug`` re-raises it with its traceback)
 
 from __future__ import annotations
 
+import contextlib
 import importlib
+import signal
 import sys
 from typing import Any
 
 import click
 
+from ltlsynth import limits
 from ltlsynth.errors import LtlsynthError
+from ltlsynth.trust import reset_trust, trust_env_module
 
 #: command name -> "module:function" (a click.Command), imported on first use.
 COMMANDS: dict[str, str] = {
@@ -37,7 +41,7 @@ class LazyGroup(click.Group):
     """A click group whose subcommands are imported on demand."""
 
     def list_commands(self, ctx: click.Context) -> list[str]:
-        return sorted(name for name in COMMANDS if self._load(name) is not None)
+        return sorted(COMMANDS)
 
     def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
         return self._load(cmd_name)
@@ -48,12 +52,7 @@ class LazyGroup(click.Group):
         if target is None:
             return None
         module_name, attr = target.split(":")
-        try:
-            module = importlib.import_module(module_name)
-        except ModuleNotFoundError as exc:
-            if exc.name == module_name:  # not written yet
-                return None
-            raise
+        module = importlib.import_module(module_name)
         cmd = getattr(module, attr)
         assert isinstance(cmd, click.Command)
         return cmd
@@ -69,6 +68,11 @@ class LtlsynthGroup(LazyGroup):
             if ctx.obj and ctx.obj.get("debug"):
                 raise
             fail(exc)
+        except click.UsageError as exc:  # a bad option: one line too, with where to look
+            where = exc.ctx.command_path if exc.ctx is not None else "ltlsynth"
+            message = " ".join(exc.format_message().split())
+            click.echo(f"ltlsynth: error: {where}: {message} (see --help)", err=True)
+            sys.exit(2)
         finally:
             _reset_process_state()
 
@@ -79,17 +83,13 @@ def _reset_process_state() -> None:
     One process may run several commands (tests, notebooks with CliRunner); an option of
     one must not carry over to the next.
     """
-    registry = sys.modules.get("ltlsynth.envs.registry")
-    if registry is not None:
-        registry.reset_trust()
+    reset_trust()
     limits = sys.modules.get("ltlsynth.limits")
     if limits is not None:
         limits.reset_defaults()
 
 
 def _trust(ctx: click.Context, param: click.Parameter, values: tuple[str, ...]) -> None:
-    from ltlsynth.envs.registry import trust_env_module
-
     try:
         for name in values:
             trust_env_module(name)
@@ -117,8 +117,6 @@ def trust_env_option(f: Any) -> Any:
 
 
 def _set_limit(ctx: click.Context, param: click.Parameter, value: Any) -> None:
-    from ltlsynth import limits
-
     if param.name == "limit_max_states":
         limits.set_defaults(max_states=value)
     elif param.name == "limit_max_edges":
@@ -136,7 +134,6 @@ def limit_options(f: Any = None, *, states: bool = True, timeout: bool = True) -
     also those deep inside the pipeline; ``states=False``/``timeout=False`` leave out an
     option a command already has under that name.
     """
-    from ltlsynth import limits
 
     def deco(g: Any) -> Any:
         opts = []
@@ -185,6 +182,25 @@ def limit_options(f: Any = None, *, states: bool = True, timeout: bool = True) -
     return deco if f is None else deco(f)
 
 
+def _exit_on_sigterm() -> None:
+    """Turn SIGTERM (``timeout``, ``kill``) into ``SystemExit(143)`` in the main thread.
+
+    Python's default for SIGTERM ends the process at once: no ``finally`` runs, a process
+    pool's workers are orphaned, and multiprocessing's resource tracker reports leaked
+    semaphores.  As an exception it unwinds like Ctrl-C, so the executors stop their
+    workers (:meth:`ltlsynth.scale.executor.Executor.__exit__`) and atomic writes leave no
+    partial file.
+    """
+    if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
+        # ValueError: not the main thread (an embedding program's worker thread)
+        with contextlib.suppress(ValueError):
+            signal.signal(signal.SIGTERM, _sigterm)
+
+
+def _sigterm(signum: int, frame: object) -> None:
+    raise SystemExit(128 + signum)
+
+
 def fail(exc: LtlsynthError) -> None:
     """Print ``exc`` as one line on stderr (with a caret line for parse errors) and exit 2."""
     click.echo(f"ltlsynth: error: {exc.one_line()}", err=True)
@@ -202,3 +218,4 @@ def main(ctx: click.Context, debug: bool) -> None:
     """Synthesise and certify policies whose traces satisfy an LTL property."""
     ctx.ensure_object(dict)
     ctx.obj["debug"] = debug
+    _exit_on_sigterm()

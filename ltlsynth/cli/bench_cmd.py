@@ -31,8 +31,13 @@ from pathlib import Path
 from typing import Any
 
 import click
+import numpy as np
+import torch
 
-from ltlsynth._io import write_atomic
+import ltlsynth
+from ltlsynth._io import check_writable, write_atomic
+from ltlsynth.pipeline import train_and_evaluate
+from ltlsynth.progress import ProgressBar
 from ltlsynth.scale.executor import Job, ScaleError
 from ltlsynth.scale.options import executor_from, executor_options
 
@@ -57,6 +62,9 @@ PAPER: dict[str, dict[str, tuple[float | None, ...]]] = {
     },
 }
 
+#: The most seeds of one table (each seed is a job per experiment and method).
+MAX_SEEDS = 10_000
+
 #: The methods: name -> (algorithm, overrides).
 METHODS: dict[str, tuple[str, dict[str, Any]]] = {
     "LCNFQ": ("lcnfq", {}),
@@ -74,34 +82,20 @@ def specs_dir() -> Path:
     return Path(__file__).resolve().parents[2] / "specs"
 
 
-def _checker() -> Any:
-    """``ltlsynth.check.check_policy`` once the checker has landed, else None."""
-    try:
-        from ltlsynth.check import check_policy
-    except ImportError:
-        return None
-    return check_policy
-
-
 def run_job(exp: str, method: str, seed: int, runs: int) -> dict[str, Any]:
     """Train one method on one experiment with one seed; its figures (one process, 1 thread)."""
-    import torch
-
-    from ltlsynth.pipeline import synthesise
-    from ltlsynth.synth.lcnfq import rollout, stream
-
     torch.set_num_threads(1)
     algo, overrides = METHODS[method]
     spec = specs_dir() / EXPERIMENTS[exp]
-    t0 = time.perf_counter()
-    out = synthesise(spec, None, algo=algo, seed=seed, **overrides)
-    seconds = time.perf_counter() - t0
+    # The certified column: the lower Clopper-Pearson bound on P(φ within H) from the
+    # checker (the spec's runs and confidence, the checker's own seed stream).
+    ev = train_and_evaluate(
+        spec, algo=algo, seed=seed, check=True, check_seed=seed, fresh_runs=runs, **overrides
+    )
+    out, fresh, seconds, cpu_seconds = ev.outcome, ev.fresh, ev.seconds, ev.cpu
+    assert fresh is not None and ev.certificate is not None
     s = out.summary
-    fresh = rollout(out.product, out.policy.act, runs, int(s["horizon"]), stream(seed, "fresh"))
-    checker = _checker()
-    # The certified column: the lower Clopper-Pearson bound on P(φ within H) from
-    # `ltlsynth check` (the spec's runs and confidence, the checker's own seed stream).
-    certified = None if checker is None else float(checker(out.policy, seed=seed).lower)
+    certified = float(ev.certificate.lower)
     curve = [
         (int(h.get("env_steps", 0)), float(h.get("success_rate", 0.0)))
         for h in out.policy.history
@@ -116,6 +110,7 @@ def run_job(exp: str, method: str, seed: int, runs: int) -> dict[str, Any]:
         "value_s0": float(s["value_s0"] or 0.0),
         "success": float(fresh.success_rate),
         "seconds": seconds,
+        "cpu_seconds": cpu_seconds,
         "iterations": int(s["cycles"]),
         "stop_reason": str(s["stop_reason"]),
         "certified": certified,
@@ -163,10 +158,41 @@ def _table(rows: list[dict[str, Any]], exp: str) -> list[str]:
             f"{min(rs, key=lambda r: (r['success'], r['seed']))['seed']}) "
             f"| {_mean_sd([r['seconds'] for r in rs], '.2f')} "
             f"| {_mean_sd([r['iterations'] for r in rs], '.1f')} "
-            f"| {_mean_sd(cert, '.3f') if cert else 'n/a (checker not landed)'} "
+            f"| {_mean_sd(cert, '.3f')} "
             f"| {_paper_cell(p[0], '.0f')}, {_paper_cell(p[1], '.4f')}, "
             f"{_paper_cell(None if p[2] is None else 100 * p[2], '.0f')} %, "
             f"{_paper_cell(p[3], '.2f')}, {_paper_cell(p[4], '.0f')} |"
+        )
+    return out
+
+
+def _quantiles(xs: list[float], fmt: str) -> str:
+    """``median [q1, q3] (min–max)`` of ``xs`` (inclusive quartiles)."""
+    if not xs:
+        return "—"
+    if len(xs) == 1:
+        return format(xs[0], fmt)
+    q1, q2, q3 = statistics.quantiles(xs, n=4, method="inclusive")
+    return f"{q2:{fmt}} [{q1:{fmt}}, {q3:{fmt}}] ({min(xs):{fmt}}–{max(xs):{fmt}})"
+
+
+def _distributions(rows: list[dict[str, Any]], exp: str) -> list[str]:
+    """Time and samples over the seeds as distributions, not one figure: a run's path (and
+    so its samples and time) depends on the CPU's float kernels (docs/lcnfq.md, "Time and
+    samples on another machine"), so a single seed's figure does not carry."""
+    out = [
+        "| Algorithm | seeds | experience samples | env steps | CPU time (s) | wall time (s) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for method in METHODS:
+        rs = [r for r in rows if r["exp"] == exp and r["method"] == method]
+        if not rs:
+            continue
+        cpu = [float(r["cpu_seconds"]) for r in rs if "cpu_seconds" in r]
+        out.append(
+            f"| {method} | {len(rs)} | {_quantiles([r['samples'] for r in rs], '.0f')} "
+            f"| {_quantiles([r['env_steps'] for r in rs], '.0f')} "
+            f"| {_quantiles(cpu, '.2f')} | {_quantiles([r['seconds'] for r in rs], '.2f')} |"
         )
     return out
 
@@ -217,11 +243,6 @@ def math_nan() -> float:
 
 
 def _machine() -> dict[str, str]:
-    import numpy as np
-    import torch
-
-    import ltlsynth
-
     try:
         load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
     except OSError:
@@ -229,9 +250,51 @@ def _machine() -> dict[str, str]:
     return {
         "machine": f"{platform.node()} ({platform.machine()}, {os.cpu_count()} CPUs, "
         f"load average {load} at the end)",
+        "cpu": _cpu_model(),
         "versions": f"ltlsynth {ltlsynth.__version__}, torch {torch.__version__}, numpy "
         f"{np.__version__}, Python {platform.python_version()}",
     }
+
+
+#: The vector extensions the report names (those the float kernels dispatch on).
+VECTOR_FLAGS = (
+    "sse4_2",
+    "avx",
+    "avx2",
+    "fma",
+    "avx512f",
+    "avx512dq",
+    "avx512bw",
+    "avx512vl",
+    "avx512_vnni",
+    "amx_tile",
+    "neon",
+    "asimd",
+    "sve",
+)
+
+
+def _cpu_model() -> str:
+    """The CPU model, its vector extensions and the kernels torch dispatches to."""
+    model, flags = platform.processor() or platform.machine(), set()
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as fh:
+            for line in fh:
+                key, _, value = line.partition(":")
+                key = key.strip()
+                if key in ("model name", "Hardware") and model in ("", platform.machine()):
+                    model = value.strip()
+                elif key in ("flags", "Features"):
+                    flags = set(value.split())
+                    break
+    except OSError:
+        pass
+    ext = [f for f in VECTOR_FLAGS if f in flags]
+    try:
+        cap = torch.backends.cpu.get_cpu_capability()
+    except Exception:  # older torch
+        cap = "n/a"
+    return f"{model}; vector extensions: {' '.join(ext) or 'n/a'}; torch kernels: {cap}"
 
 
 def markdown(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
@@ -251,18 +314,22 @@ def markdown(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
         if not any(r["exp"] == exp for r in rows):
             continue
         out += [f"## {title}", "", *_table(rows, exp), "", *_ranking(rows, exp), ""]
+        out += [
+            "Time and samples over the seeds: median [quartiles] (range). On another CPU "
+            "the same seed can take another path (its float kernels differ), so compare "
+            "distributions, not seeds.",
+            "",
+            *_distributions(rows, exp),
+            "",
+        ]
     out += [
         f"- Seeds: {meta['seeds']}; fresh test runs per policy: {meta['runs']}.",
         f"- Machine: {meta['machine']}; workers: {meta['workers']} (one torch thread each); "
         f"wall time {meta['wall']:.0f} s.",
+        f"- CPU: {meta.get('cpu', 'n/a')}.",
         f"- Versions: {meta['versions']}.",
         f"- Command: `{meta['command']}`; date {meta['date']}.",
-        "- Certified lower bound: "
-        + (
-            "from `ltlsynth.check.check_policy`."
-            if meta["checker"]
-            else "n/a — the checker (`ltlsynth.check.check_policy`) has not landed on main yet."
-        ),
+        "- Certified lower bound: from `ltlsynth.check.check_policy`.",
         "- Training times on a shared machine are inflated by its load; the sample counts "
         "do not depend on it.",
         "",
@@ -315,7 +382,9 @@ def html_report(rows: list[dict[str, Any]], meta: dict[str, Any], md: str) -> st
         elif line:
             parts.append(f"<p>{_inline(line)}</p>")
     page = "\n".join(parts).replace("</h2>\n<tr>", "</h2>\n<table><tr>")
+    page = page.replace("</p>\n<tr>", "</p>\n<table><tr>")
     page = page.replace("</tr>\n<p>", "</tr></table>\n<p>")
+    page = page.replace("</tr>\n<h2>", "</tr></table>\n<h2>")
     figs = []
     for exp in EXPERIMENTS:
         if not any(r["exp"] == exp for r in rows):
@@ -360,10 +429,20 @@ def bench() -> None:
 
 
 @bench.command()
-@click.option("--seeds", type=click.IntRange(min=1), default=None, help="Seeds (default 20).")
-@click.option("--first-seed", type=click.IntRange(min=0), default=0, show_default=True)
-@click.option("--quick", is_flag=True, help="Two seeds: a check that it all runs (~2 min).")
-@click.option("--runs", type=click.IntRange(min=1), default=100, show_default=True)
+@click.option(
+    "--seeds",
+    type=click.IntRange(min=1, max=MAX_SEEDS),
+    default=None,
+    help=f"Seeds (default 20, at most {MAX_SEEDS}).",
+)
+@click.option("--first-seed", type=click.IntRange(min=0, max=2**62), default=0, show_default=True)
+@click.option(
+    "--quick",
+    is_flag=True,
+    help="Two seeds of every method: a check that it all runs (several minutes on two "
+    "cores; the progress bar shows the rate and the time left).",
+)
+@click.option("--runs", type=click.IntRange(min=1, max=10**6), default=100, show_default=True)
 @executor_options
 @click.option(
     "-o",
@@ -404,10 +483,14 @@ def table1(
     unknown = [m for m in chosen if m not in METHODS]
     if unknown:
         raise click.BadParameter(f"unknown method(s) {unknown}; choose from {list(METHODS)}")
+    if not chosen:
+        raise click.BadParameter(f"no method given; choose from {list(METHODS)}")
+    out = Path(output)  # every output is checked before the first job
+    for path in (out, out.with_suffix(".html"), *([Path(json_out)] if json_out else [])):
+        check_writable(path)
     jobs = _jobs(seed_list, [only] if only else list(EXPERIMENTS), chosen)
     rows: list[dict[str, Any]] = []
     t0 = time.perf_counter()
-    checker = _checker()
     if workers is None and not use_ray and ray_address is None:
         workers = 2  # a process pool of two: this command's default on a 2-core machine
     work = [
@@ -417,7 +500,7 @@ def table1(
     failures: list[str] = []
     with (
         executor_from(workers, use_ray, ray_address) as executor,
-        click.progressbar(length=len(work), label="table1", file=sys.stderr) as bar,
+        ProgressBar("table1", total=len(work), unit="jobs") as bar,
     ):
         for done in executor.run(work):
             if done.ok:
@@ -425,7 +508,7 @@ def table1(
             else:
                 assert done.error is not None
                 failures.append(f"{done.job.describe()}: {done.error.one_line()}")
-            bar.update(1)
+            bar.advance()
     for line in failures:  # reported with their inputs; the other jobs went on
         click.echo(f"ltlsynth: error: job failed: {line}", err=True)
     if not rows:
@@ -438,11 +521,9 @@ def table1(
         "wall": time.perf_counter() - t0,
         "command": "ltlsynth bench table1 " + " ".join(sys.argv[3:] if len(sys.argv) > 3 else []),
         "date": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
-        "checker": checker is not None,
         **_machine(),
     }
     md = markdown(rows, meta)
-    out = Path(output)
     out.parent.mkdir(parents=True, exist_ok=True)
     write_atomic(out, md)
     write_atomic(out.with_suffix(".html"), html_report(rows, meta, md))

@@ -21,7 +21,17 @@ from typing import Any
 
 import click
 
+from ltlsynth.check.certificate import (
+    Certificate,
+    choose_headline,
+    headline_sentence,
+    reading_leads,
+)
+from ltlsynth.check.run import check_policy
 from ltlsynth.cli import trust_env_option
+from ltlsynth.errors import CheckError
+from ltlsynth.progress import ProgressBar
+from ltlsynth.report.render import check_report_folder, write_report
 from ltlsynth.scale.options import executor_from, executor_options
 
 __all__ = ["EXIT_FAIL", "EXIT_INCONCLUSIVE", "check", "exit_code", "report"]
@@ -37,44 +47,8 @@ def exit_code(judgement: str | None) -> int:
     return {"FAIL": EXIT_FAIL, "INCONCLUSIVE": EXIT_INCONCLUSIVE}.get(judgement or "", 0)
 
 
-class _Progress:
-    """A progress bar on stderr (rich), only when stderr is a terminal."""
-
-    def __init__(self, enabled: bool) -> None:
-        self.enabled = enabled and sys.stderr.isatty()
-        self._bar: Any = None
-        self._task: Any = None
-
-    def __enter__(self) -> _Progress:
-        if self.enabled:
-            from rich.console import Console
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
-
-            self._bar = Progress(
-                "checking",
-                BarColumn(),
-                MofNCompleteColumn(),
-                TimeElapsedColumn(),
-                console=Console(stderr=True),
-                transient=True,
-            )
-            self._bar.__enter__()
-            self._task = self._bar.add_task("runs", total=None)
-        return self
-
-    def __call__(self, done: int, total: int | None) -> None:
-        if self._bar is not None:
-            self._bar.update(self._task, completed=done, total=total)
-
-    def __exit__(self, *exc: object) -> None:
-        if self._bar is not None:
-            self._bar.__exit__(None, None, None)
-
-
 def parse_sound_budget(text: str | None) -> tuple[int | None, float | None]:
     """``--sound-budget CELLS[,SECONDS]`` (e.g. ``20000,60``) as ``(cells, seconds)``."""
-    from ltlsynth.errors import CheckError
-
     if text is None:
         return None, None
     parts = [p.strip() for p in str(text).split(",")]
@@ -118,22 +92,45 @@ def sound_options(f: Any) -> Any:
 def print_certificate(cert: Any, out_dir: Path | None) -> None:
     """The human summary of a certificate on stdout.
 
-    The sound figure on P(φ) leads (or the reason there is none), then the Monte Carlo
-    bound from bad prefixes, then the H-bounded figure, each named for what it is.
+    The headline leads (:func:`~ltlsynth.check.certificate.choose_headline`): the sound
+    figure on P(φ) (or the reason there is none), then the Monte Carlo bound from bad
+    prefixes, then the H-bounded figure, each named for what it is; where the H-bounded
+    figure is constant by construction and no sound figure leads, the reading leads.
     """
-    from ltlsynth.check.certificate import headline_sentence
-
-    click.echo(headline_sentence(cert))
-    click.echo(
+    reading = None
+    if cert.reading is not None:
+        reading = (
+            f"reading {cert.reading}: {cert.reading_satisfied}/{cert.runs} runs "
+            f"[{cert.reading_lower:.4f}, {cert.reading_upper:.4f}]. {cert.reading_note}"
+        )
+    bad_prefix = (
         f"Monte Carlo, bad prefixes: P(φ) ≤ {cert.infinite_upper:.4f} with confidence "
         f"{cert.confidence:g} ({cert.violated} of {cert.runs} runs show a bad prefix within "
         f"{cert.horizon} steps)"
     )
-    click.echo(f"H-bounded (the first {cert.horizon} steps only): {cert.sentence}")
+    if choose_headline(cert)["headline"] == "reading":
+        click.echo(cert.sentence)
+        click.echo(reading)
+        click.echo(headline_sentence(cert))
+        click.echo(bad_prefix)
+    else:
+        click.echo(headline_sentence(cert))
+        click.echo(bad_prefix)
+        if reading_leads(cert):
+            click.echo(f"Reading (the H-bounded figure is constant): {cert.sentence}")
+        else:
+            click.echo(f"H-bounded (the first {cert.horizon} steps only): {cert.sentence}")
+        if reading is not None:
+            click.echo(reading)
     click.echo(
         f"H-bounded: {cert.bounded_satisfied}/{cert.runs} runs satisfy φ within "
         f"{cert.horizon} steps (estimate {cert.estimate:.4f}, {cert.confidence:g} "
         f"{cert.method_name} [{cert.lower:.4f}, {cert.upper:.4f}], stopped by {cert.stopped})"
+        + (
+            "  (the same on every word the map allows: not the headline)"
+            if cert.bounded_constant
+            else ""
+        )
     )
     click.echo(
         f"infinite-trace: {cert.satisfied} satisfied, {cert.violated} violated, "
@@ -159,10 +156,10 @@ def print_certificate(cert: Any, out_dir: Path | None) -> None:
 @click.argument("policy", type=click.Path(dir_okay=False))
 @click.option(
     "--runs",
-    type=click.IntRange(min=1),
+    type=click.IntRange(min=1, max=10**9),
     default=None,
     show_default=_FROM_SPEC,
-    help="Monte Carlo runs (a fixed number; excludes --epsilon).",
+    help="Monte Carlo runs (a fixed number, at most 10^9; excludes --epsilon).",
 )
 @click.option(
     "--epsilon",
@@ -202,7 +199,7 @@ def print_certificate(cert: Any, out_dir: Path | None) -> None:
 )
 @click.option(
     "--seed",
-    type=click.IntRange(min=0),
+    type=click.IntRange(min=0, max=2**63 - 1),
     default=None,
     show_default=_FROM_SPEC,
     help="Seed of the checker's own stream.",
@@ -236,6 +233,7 @@ def print_certificate(cert: Any, out_dir: Path | None) -> None:
     default=None,
     help="Write certificate.json, report.html, report.md and pictures into this folder.",
 )
+@click.option("--force", is_flag=True, help="Replace a report already in the -o folder.")
 @click.option("--json", "as_json", is_flag=True, help="Print the certificate as JSON on stdout.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 @sound_options
@@ -254,6 +252,7 @@ def check(
     cell_samples: int | None,
     indifference: float,
     output: str | None,
+    force: bool,
     as_json: bool,
     quiet: bool,
     sound: bool,
@@ -267,18 +266,19 @@ def check(
 
     Exit status: 0 PASS or no threshold, 3 FAIL, 4 INCONCLUSIVE, 2 bad input.
     """
-    from ltlsynth.check.run import check_policy
-    from ltlsynth.errors import CheckError
-
     if runs is not None and epsilon is not None:
         raise CheckError("--runs and --epsilon are alternatives: give one of them")
+    if method == "sprt" and epsilon is not None:
+        raise CheckError("--epsilon has no meaning for the SPRT (it stops when it decides)")
     if cell_samples is not None and cell is None:
         raise CheckError("--abstraction-samples needs --abstraction (the cell side)")
     extra: dict[str, Any] = {} if cell_samples is None else {"abstraction_samples": cell_samples}
     sound_cells, sound_seconds = parse_sound_budget(sound_budget)
+    if output is not None:  # before any work: a bad -o must not cost the simulation
+        check_report_folder(output, force=force)
     with (
         executor_from(workers, use_ray, ray_address) as executor,
-        _Progress(not quiet and not as_json) as progress,
+        ProgressBar("check", unit="runs", enabled=not quiet and not as_json) as progress,
     ):
         cert = check_policy(
             policy,
@@ -297,12 +297,11 @@ def check(
             sound_cells=sound_cells,
             sound_seconds=sound_seconds,
             sound_gap=sound_gap,
+            on_warning=lambda m: click.echo(f"ltlsynth: warning: {m}", err=True),
             **extra,
         )
     out_dir = None
     if output is not None:
-        from ltlsynth.report.render import write_report
-
         out_dir = Path(output)
         write_report(cert, out_dir)
     if as_json:
@@ -321,12 +320,15 @@ def check(
     required=True,
     help="Folder for report.html, report.md, the pictures and a copy of the certificate.",
 )
+@click.option("--force", is_flag=True, help="Replace a report already in the -o folder.")
 @click.option("--json", "as_json", is_flag=True, help="Print the certificate's headline as JSON.")
-def report(certificate: str, output: str, as_json: bool) -> None:
-    """Render CERTIFICATE (the certificate.json of ltlsynth check) into a report again."""
-    from ltlsynth.check.certificate import Certificate
-    from ltlsynth.report.render import write_report
+def report(certificate: str, output: str, force: bool, as_json: bool) -> None:
+    """Render CERTIFICATE (the certificate.json of ltlsynth check) into a report again.
 
+    The certificate is verified first: its digest, and every figure it shows recomputed from
+    its counts (docs/checking.md, "Trusting a certificate").
+    """
+    check_report_folder(output, force=force)
     cert = Certificate.load(certificate)
     write_report(cert, output)
     if as_json:

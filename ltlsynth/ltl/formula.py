@@ -9,7 +9,7 @@ holds exactly.  Language-preserving rewriting lives in :mod:`ltlsynth.ltl.rewrit
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any, ClassVar
 
 __all__ = [
@@ -36,6 +36,16 @@ __all__ = [
 ]
 
 
+#: How ``str(f)`` prints a formula: Spot's syntax, :func:`ltlsynth.ltl.printer.to_spot`, which
+#: installs itself here when :mod:`ltlsynth.ltl` is imported (the printer is built on these
+#: classes, so this module cannot import it).
+def _class_name(f: Formula) -> str:
+    return type(f).__name__
+
+
+_TEXT: list[Callable[[Formula], str]] = [_class_name]
+
+
 class Formula:
     """Base class of all LTL formula nodes.
 
@@ -43,7 +53,7 @@ class Formula:
     ``a | b``, ``a >> b`` (implies).
     """
 
-    __slots__ = ("__weakref__", "_hash")
+    __slots__ = ("__weakref__", "_hash", "_text")
     _cache: ClassVar[dict[tuple[Any, ...], Formula]] = {}
     #: Short operator name, e.g. ``"U"`` or ``"ap"``.
     kind: ClassVar[str] = ""
@@ -101,9 +111,15 @@ class Formula:
         return ()
 
     def __str__(self) -> str:
-        from ltlsynth.ltl.printer import to_spot
-
-        return to_spot(self)
+        # Printed once per node: the translator names every automaton it builds by its
+        # formula, thousands of times per formula on the larger ones.
+        try:
+            return str(self._text)  # type: ignore[attr-defined]
+        except AttributeError:
+            text = _TEXT[0](self)
+            if _TEXT[0] is not _class_name:  # cache Spot's syntax only, never the stand-in
+                object.__setattr__(self, "_text", text)
+            return text
 
     def __repr__(self) -> str:
         return f"parse({str(self)!r})"

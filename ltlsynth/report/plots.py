@@ -16,14 +16,25 @@ from typing import Any
 
 import numpy as np
 
+from ltlsynth.automata.dot import to_dot
+from ltlsynth.automata.plain import automaton_from_plain
 from ltlsynth.check.certificate import Certificate
+from ltlsynth.envs.maps import MapEnv, map_env_from_text
+from ltlsynth.envs.plot import _patches, label_colours
+from ltlsynth.envs.registry import list_envs, load_env
 from ltlsynth.errors import LtlsynthError
+from ltlsynth.spec import parse_spec
 
 __all__ = ["Picture", "automaton_svg", "first_hit_svg", "map_svg", "pictures", "training_svg"]
 
 #: Verdict colours: bounded φ held (green) or not (red); line styles by the infinite verdict.
 HELD, FAILED = "#1a9850", "#d73027"
 STYLES = {1: "-", 0: "--", -1: ":"}
+#: Larger automata are not drawn (Graphviz's layout time grows fast with the size).
+MAX_DRAWN_STATES = 300
+MAX_DRAWN_EDGES = 3_000
+#: Points drawn of one sample trajectory (longer ones are thinned evenly).
+MAX_DRAWN_POINTS = 1_500
 
 
 @dataclass(frozen=True)
@@ -114,17 +125,31 @@ def first_hit_svg(cert: Certificate) -> Picture:
 
 
 def _safe_env(cert: Certificate) -> Any:
-    """The certificate's environment, if it can be loaded without importing code."""
-    from ltlsynth.spec import parse_spec
+    """The certificate's environment, if it can be had without importing code or opening files.
 
-    spec = parse_spec(cert.spec_text, source=cert.spec_path or "<spec>", resolve=False)
-    if ":" in spec.env_ref and not spec.env_ref.endswith(".toml"):
-        raise LtlsynthError(f"environment {spec.env_ref!r} is Python code; not loaded")
-    return spec.load_env()
+    A map environment is drawn from the map the certificate carries (``env_map``, the map
+    the check simulated); a path in the certificate is never opened.
+    """
+    spec = parse_spec(cert.spec_text, source="<spec of the certificate>", resolve=False)
+    ref = spec.env_ref
+    if ref.endswith(".toml"):
+        stored = getattr(cert, "env_map", None)
+        if not stored or not isinstance(stored.get("text"), str):
+            raise LtlsynthError("the certificate does not carry its map")
+        return map_env_from_text(stored["text"], ref=ref)
+    if ":" in ref:
+        raise LtlsynthError(f"environment {ref!r} is Python code; not loaded")
+    if ref not in {e.name for e in list_envs()}:
+        raise LtlsynthError(f"environment {ref!r} is not a registered environment")
+    return load_env(ref)
 
 
-def map_svg(cert: Certificate) -> Picture:
-    """The environment with the sample trajectories, coloured by their bounded verdict."""
+def map_svg(cert: Certificate, env: Any = None) -> Picture:
+    """The environment with the sample trajectories, coloured by their bounded verdict.
+
+    ``env``: the certificate's environment when the caller has it (``ltlsynth run``);
+    else it is rebuilt from the certificate's spec text.
+    """
     cap = (
         f"{len(cert.trajectories)} sample runs: green where φ held within {cert.horizon} steps, "
         "red where it did not; solid = satisfied, dashed = undetermined, dotted = violated "
@@ -133,21 +158,17 @@ def map_svg(cert: Certificate) -> Picture:
     if not cert.trajectories:
         return Picture("map", cap, None, "no sample trajectories in the certificate")
     dim = len(cert.trajectories[0].points[0]) if cert.trajectories[0].points else 0
-    env: Any = None
     why = ""
-    try:
-        env = _safe_env(cert)
-    except (LtlsynthError, OSError) as exc:
-        why = str(exc)
+    if env is None:
+        try:
+            env = _safe_env(cert)
+        except (LtlsynthError, OSError) as exc:
+            why = str(exc)
     fig, ax = _figure(7.5, 5.5)
     from matplotlib.lines import Line2D
 
-    from ltlsynth.envs.maps import MapEnv
-
     base = getattr(env, "env", env)
     if dim == 2 and isinstance(base, MapEnv):
-        from ltlsynth.envs.plot import _patches, label_colours
-
         sp = base.spec
         colours = label_colours(base.label_names)
         extent = (0.0, sp.width, 0.0, sp.height)
@@ -172,6 +193,8 @@ def map_svg(cert: Certificate) -> Picture:
         handles = []
     for t in cert.trajectories:
         p = np.asarray(t.points, dtype=float)
+        if p.shape[0] > MAX_DRAWN_POINTS:  # thinned evenly: the picture cannot show more
+            p = p[np.linspace(0, p.shape[0] - 1, MAX_DRAWN_POINTS).round().astype(int)]
         colour = HELD if t.bounded else FAILED
         style = STYLES.get(t.verdict, "-")
         if dim >= 2:
@@ -197,19 +220,43 @@ def map_svg(cert: Certificate) -> Picture:
     return Picture("map", cap, _svg(fig))
 
 
+def automaton_caption(plain: Any) -> str:
+    """The automaton picture's caption: it names only the parts the drawn automaton has."""
+    head = "The limit-deterministic Büchi automaton of φ that the policy was trained on"
+    if not isinstance(plain, dict):
+        return head + "."
+    parts = []
+    acc = plain.get("accepting_part")
+    if plain.get("jumps"):
+        parts.append("its initial and accepting parts in two boxes, ε-jumps dashed")
+    elif acc is not None and len(acc) < int(plain.get("num_states", 0)):
+        parts.append("its initial and accepting parts in two boxes")
+    if int(plain.get("num_sets", 0)):
+        parts.append("accepting marks as coloured numbers")
+    return head + (f" ({'; '.join(parts)})." if parts else ".")
+
+
 def automaton_svg(cert: Certificate) -> Picture:
     """The LDBA the policy runs on, drawn by Graphviz (missing Graphviz is said, not fatal)."""
-    cap = (
-        "The limit-deterministic Büchi automaton of φ that the policy was trained on "
-        "(ε-jumps dashed, accepting marks as coloured numbers)."
-    )
+    cap = automaton_caption(cert.automaton)
     if cert.automaton is None:
         return Picture("automaton", cap, None, "the certificate holds no automaton")
+    edges = cert.automaton.get("edges")
+    states = cert.automaton.get("num_states")
+    if (
+        not isinstance(states, int)
+        or states > MAX_DRAWN_STATES
+        or (isinstance(edges, list) and len(edges) > MAX_DRAWN_EDGES)
+    ):
+        return Picture(
+            "automaton",
+            cap,
+            None,
+            f"the automaton is too large to draw (more than {MAX_DRAWN_STATES} states or "
+            f"{MAX_DRAWN_EDGES} edges)",
+        )
     try:
         import graphviz
-
-        from ltlsynth.automata.dot import to_dot
-        from ltlsynth.synth.policy import automaton_from_plain
 
         aut = automaton_from_plain(cert.automaton)
         data = graphviz.Source(to_dot(aut)).pipe(format="svg")
@@ -225,9 +272,9 @@ def automaton_svg(cert: Certificate) -> Picture:
     return Picture("automaton", cap, data.decode("utf-8", "replace"))
 
 
-def pictures(cert: Certificate) -> list[Picture]:
-    """Every picture of the report, in the report's order."""
-    return [automaton_svg(cert), map_svg(cert), training_svg(cert), first_hit_svg(cert)]
+def pictures(cert: Certificate, env: Any = None) -> list[Picture]:
+    """Every picture of the report, in the report's order (``env``: see :func:`map_svg`)."""
+    return [automaton_svg(cert), map_svg(cert, env), training_svg(cert), first_hit_svg(cert)]
 
 
 _SCRIPT = re.compile(r"<script\b.*?</script\s*>", re.IGNORECASE | re.DOTALL)

@@ -66,6 +66,7 @@ from typing import Any, Protocol
 import numpy as np
 import torch
 
+from ltlsynth import config as C
 from ltlsynth.errors import LtlsynthError
 from ltlsynth.synth import packing
 from ltlsynth.synth.correction import CellCorrection, fit_correction
@@ -79,7 +80,7 @@ from ltlsynth.synth.experience import (
     mask_table,
     with_idle_rows,
 )
-from ltlsynth.synth.idle import IdleRule
+from ltlsynth.synth.idle import ClearanceMemo, IdleRule
 from ltlsynth.synth.protocol import BoundedEnv, EnvLike, ProductLike
 from ltlsynth.synth.qnets import (
     ACTIVATIONS,
@@ -150,7 +151,7 @@ class LcnfqConfig:
 
     # -- the nets B_q (ltlsynth.synth.qnets) -------------------------------------------
     #: Hidden units of each one-hidden-layer net B_q.
-    hidden: int = 64
+    hidden: int = C.HIDDEN
     #: Hidden activation, "tanh" or "relu".
     activation: str = "tanh"
     #: How the nets represent values: "identity" (the paper's) or "log", fitting
@@ -179,13 +180,13 @@ class LcnfqConfig:
 
     # -- the objective ------------------------------------------------------------------
     #: Discount gamma (a spec's ``discount``).
-    gamma: float = 0.95
+    gamma: float = C.DISCOUNT
 
     # -- collection (Section 3: the experience set E) -----------------------------------
     #: Exploration episodes per cycle.
-    episodes: int = 4
+    episodes: int = C.EPISODES
     #: Steps of one exploration episode (a spec's ``episode_length``).
-    episode_length: int = 100
+    episode_length: int = C.EPISODE_LENGTH
     #: Exploration rate: linear decay from ``epsilon_start`` to ``epsilon_end`` over the first
     #: ``epsilon_decay`` cycles.
     epsilon_start: float = 1.0
@@ -257,11 +258,11 @@ class LcnfqConfig:
     correct_prior: float = 5.0
     #: Greedy test runs after each cycle, fresh draws every cycle (their env steps are
     #: counted in ``env_steps``).
-    test_runs: int = 20
+    test_runs: int = C.TEST_RUNS
     #: When every test run of a cycle succeeded, this many more fresh runs confirm it (a
     #: sequential test: the extra runs are spent only on policies that look perfect); None:
     #: no confirmation.
-    confirm_runs: int | None = 100
+    confirm_runs: int | None = C.CONFIRM_RUNS
     #: Stop the confirmation runs at the first one that enters the rejecting sink (the
     #: candidate is then not perfect); the cycle's evidence is the test runs plus the runs
     #: that failed at that step (:func:`rollout`'s ``stop_at_failure``).  On every Mars seed
@@ -275,14 +276,14 @@ class LcnfqConfig:
     #: among several perfect-looking cycles, a candidate is biased towards lucky runs (the
     #: winner's curse): on Exp 1 seed 87 the kept cycle had passed 120 of 120 and succeeds
     #: in 97 % of fresh runs (``docs/lcnfq.md``).  None: no exam.
-    exam_runs: int | None = 100
+    exam_runs: int | None = C.EXAM_RUNS
     #: The one-sided normal quantile of the Wilson lower bound that ranks the cycles'
     #: policies by their test evidence (1.645: 95 %).
     confidence_z: float = 1.645
     #: Steps H of a test run (a spec's ``horizon``); None: the episode length.
-    test_horizon: int | None = None
+    test_horizon: int | None = C.HORIZON
     #: Most cycles (a spec's ``cycles``).
-    cycles: int = 40
+    cycles: int = C.CYCLES
     #: Most experience samples (a spec's ``samples``); None: no limit.
     max_samples: int | None = None
     #: Stop when the ranking score (the Wilson lower bound of the test success) has not
@@ -295,7 +296,7 @@ class LcnfqConfig:
     stop_after_perfect: int | None = 3
 
     # -- execution ---------------------------------------------------------------------
-    seed: int = 0
+    seed: int = C.SEED
     #: "cpu" or "cuda[:i]".
     device: str = "cpu"
     #: Torch intra-op threads during a cycle (fixed, so float reductions are reproducible).
@@ -460,14 +461,33 @@ def rollout(
     hits = np.zeros(runs, dtype=np.int64)
     died_at = np.full(runs, -1, dtype=np.int64)
     steps = 0
+    # a chooser of make_greedy carries the idle rule's clearance from step to step
+    # (ClearanceMemo: the same choices, fewer distance computations)
+    memo_for = getattr(chooser, "memo_for", None)
+    if memo_for is None:  # a Policy's act
+        memo_for = getattr(getattr(chooser, "__self__", None), "choice_memo", None)
+    memo = memo_for(runs) if callable(memo_for) else None
+    # ... and reads the letters the product step computed (None: it labels them itself)
+    letters: np.ndarray | None = None
     for t in range(horizon):
         alive = np.asarray(batch.alive, dtype=bool)
         if not alive.any():
             break
         steps += int(alive.sum())
         actions = np.zeros(runs, dtype=np.int64)
-        actions[alive] = chooser(batch.s[alive], batch.q[alive])
+        if callable(memo_for):
+            rows = np.flatnonzero(alive)
+            actions[rows] = chooser(  # type: ignore[call-arg]
+                batch.s[rows],
+                batch.q[rows],
+                runs=rows,
+                memo=memo,
+                letters=None if letters is None else letters[rows],
+            )
+        else:
+            actions[alive] = chooser(batch.s[alive], batch.q[alive])
         res = product.step(batch, actions, rng)
+        letters = res.letters
         hits += np.asarray(res.hit, dtype=bool) & alive
         died = alive & ~np.asarray(res.batch.alive, dtype=bool)
         died_at[died] = t
@@ -1532,7 +1552,13 @@ def make_greedy(
     dev = torch.device(device)
     mask_t = torch.as_tensor(mask, device=dev)
 
-    def choose(s: np.ndarray, q: np.ndarray) -> np.ndarray:
+    def choose(
+        s: np.ndarray,
+        q: np.ndarray,
+        runs: np.ndarray | None = None,
+        memo: ClearanceMemo | None = None,
+        letters: np.ndarray | None = None,
+    ) -> np.ndarray:
         # inference_mode and the plain forward: the same values, fewer Python-level steps
         with torch.inference_mode():
             st = torch.as_tensor(s, dtype=torch.float32, device=dev)
@@ -1544,9 +1570,16 @@ def make_greedy(
             if correction is not None:
                 vals = correction.apply(vals, s, np.asarray(q))
             if idle is not None:
-                vals = idle.apply(vals, s, np.asarray(q))
+                vals = idle.apply(vals, s, np.asarray(q), letters=letters, runs=runs, memo=memo)
             return vals.argmax(dim=-1).cpu().numpy()
 
+    def memo_for(n: int) -> ClearanceMemo | None:
+        """A :class:`ClearanceMemo` for ``n`` runs of :func:`rollout` (None: none needed)."""
+        if idle is None or not idle.stay_margin or idle._clearance is None:
+            return None
+        return ClearanceMemo(n, int(idle._probes.shape[1]))
+
+    choose.memo_for = memo_for  # type: ignore[attr-defined]
     return choose
 
 

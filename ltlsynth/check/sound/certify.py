@@ -34,6 +34,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ltlsynth.check.sound.actions import possible_actions
 from ltlsynth.check.sound.imdp import accepting_region, max_reach, rejecting_region
 from ltlsynth.check.sound.model import KIND_S, PossibleFn, SoundModel, build_model
 from ltlsynth.check.sound.partition import Partition
@@ -97,21 +98,10 @@ class SoundResult:
 def policy_possible(policy: Any, product: Product) -> tuple[PossibleFn, list[str]]:
     """The policy's possible actions on boxes, and a list that collects why they are loose.
 
-    Uses :func:`ltlsynth.check.sound.actions.possible_actions` where it exists; otherwise
-    every valid action is possible (sound, loose), and the list says so.
+    Uses :func:`ltlsynth.check.sound.actions.possible_actions`; where it cannot bound the
+    policy's choice it says why (its ``reason``), and the list collects those reasons.
     """
     notes: list[str] = []
-    try:
-        from ltlsynth.check.sound.actions import possible_actions
-    except ImportError:
-        possible_actions = None
-    if possible_actions is None:
-        notes.append("the policy's choice on a cell is not bounded: every valid action is possible")
-
-        def every(lo: np.ndarray, hi: np.ndarray, qs: np.ndarray) -> np.ndarray:
-            return product.action_mask(qs)
-
-        return every, notes
 
     def fn(lo: np.ndarray, hi: np.ndarray, qs: np.ndarray) -> np.ndarray:
         pa = possible_actions(policy, product, lo, hi, qs)
@@ -279,9 +269,13 @@ def sound_bounds(
             "truncated": model.truncated,
         }
         rounds.append(entry)
-        better = best is None or b["lower"] > best["lower"] + 1e-12 or (
-            abs(b["lower"] - best["lower"]) <= 1e-12
-            and upper - b["lower"] < best["upper_free"] - best["lower"] - 1e-12
+        better = (
+            best is None
+            or b["lower"] > best["lower"] + 1e-12
+            or (
+                abs(b["lower"] - best["lower"]) <= 1e-12
+                and upper - b["lower"] < best["upper_free"] - best["lower"] - 1e-12
+            )
         )
         if better:
             best = {**entry, "model": model, "bounds": b, "upper_free": upper}

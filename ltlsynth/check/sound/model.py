@@ -36,6 +36,7 @@ a grid env with unit cells exact.
 
 from __future__ import annotations
 
+import inspect
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -43,7 +44,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ltlsynth.check.sound.imdp import IntervalMDP
+from ltlsynth.check.sound.imdp import IntervalMDP, _ranges
 from ltlsynth.check.sound.partition import Partition
 from ltlsynth.errors import CheckError
 
@@ -215,7 +216,6 @@ def build_model(
     # Half-open cells (an env's kernel that takes ``half_open``): every state belongs to
     # exactly one cell, so a run cannot be "on a face" of two cells at once — with closed
     # cells the upper bounds let the adversary slide along faces from cell to cell.
-    import inspect
 
     try:
         kw_half = (
@@ -482,8 +482,6 @@ def build_model(
     cnt_all = np.concatenate(ent_row_cnt)
     order = np.argsort(src_all, kind="stable")
     starts_e = np.concatenate([[0], np.cumsum(cnt_all)])
-    from ltlsynth.check.sound.imdp import _ranges
-
     ents = _ranges(starts_e[:-1][order], cnt_all[order])
     n = len(kinds)
     rg = np.concatenate([[0], np.cumsum(np.bincount(src_all, minlength=n))])
