@@ -15,7 +15,7 @@ estimate of the greedy policy's H-bounded success with a Clopper-Pearson interva
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -292,6 +292,7 @@ def train_and_evaluate(
     check_runs: int | None = None,
     check_seed: int | None = None,
     fresh_runs: int | None = None,
+    check_options: Mapping[str, Any] | None = None,
     on_cycle: OnCycle | None = None,
     progress: Progress | None = None,
     checkpoint: bool = False,
@@ -303,9 +304,10 @@ def train_and_evaluate(
     and its product built once, and the check runs on that product with the policy object
     (the policy file, when ``output`` is given, is written once, for the user, and only
     hashed for the certificate).  ``check``: the statistical checker with ``check_runs``
-    (None: the spec's) and ``check_seed`` (None: the spec's); ``fresh_runs``: that many
-    fresh greedy runs of the training's horizon.  ``overrides`` are the engine's fields
-    (:func:`synthesise`).
+    (None: the spec's) and ``check_seed`` (None: the spec's), and ``check_options``, more
+    keywords of :func:`~ltlsynth.check.run.check_policy` (the sound bound's);
+    ``fresh_runs``: that many fresh greedy runs of the training's horizon.  ``overrides``
+    are the engine's fields (:func:`synthesise`).
     """
     spec = _spec(spec)
     t0, c0 = time.perf_counter(), time.process_time()
@@ -323,6 +325,7 @@ def train_and_evaluate(
             product=out.product,
             source=output,
             progress=progress,
+            **dict(check_options or {}),
         )
     fresh = None
     if fresh_runs:

@@ -235,7 +235,7 @@ def test_the_patrol_certificate_leads_with_the_reading(patrol_cert, capsys) -> N
     cert = patrol_cert
     assert cert.bounded_constant and cert.bounded_satisfied == 0
     assert cert.reading == f"accepting-rounds>={READING_ROUNDS}"
-    assert choose_headline(cert)[0] == "reading"
+    assert choose_headline(cert)["headline"] == cert.headline == "reading"
     assert cert.sentence.startswith(f"P({cert.reading} within 60 steps)")
     assert cert.reading_satisfied is not None and cert.reading_lower is not None
     assert cert.reading_upper is not None

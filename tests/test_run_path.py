@@ -25,7 +25,8 @@ from ltlsynth.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ["--cycles", "1", "--episodes", "1", "--hidden", "8", "--epochs", "2"]
-#: Fields of a certificate that name where and when it was made, not what it found.
+#: Fields of a certificate that name where and when it was made, not what it found (the
+#: digest hashes them, so it is one of them).
 CIRCUMSTANCES = {
     "created",
     "seconds",

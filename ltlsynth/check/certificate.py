@@ -25,7 +25,7 @@ import json
 import math
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -43,15 +43,18 @@ __all__ = [
     "Certificate",
     "Trajectory",
     "choose_headline",
+    "headline_sentence",
     "judge",
     "judgement_rule",
+    "reading_leads",
     "reading_sentence",
     "verdict_sentence",
 ]
 
 SCHEMA = "ltlsynth-certificate"
 SCHEMA_VERSION = 2
-#: The versions :meth:`Certificate.from_dict` reads (fields added later have defaults).
+#: The versions :meth:`Certificate.from_dict` reads (version 1 lacks the fields added
+#: later — the sound figures, the headline, the reading: they read as their defaults).
 READ_VERSIONS = (1, 2)
 JUDGEMENTS = ("PASS", "FAIL", "INCONCLUSIVE")
 
@@ -169,6 +172,18 @@ class Certificate:
     reading_satisfied: int | None = None
     reading_lower: float | None = None
     reading_upper: float | None = None
+    # the sound bound on P(φ) itself (check/sound): None with the reason where there is none
+    sound_lower: float | None = None
+    sound_upper: float | None = None
+    sound_reason: str | None = None
+    sound_cells: int = 0
+    sound_seconds: float = 0.0
+    sound_model: Mapping[str, Any] | None = None
+    sound_gap_cells: tuple[tuple[float, ...], ...] = ()
+    # the figure that leads the report (choose_headline)
+    headline: str = "bounded"
+    headline_lower: float = 0.0
+    headline_upper: float = 1.0
 
     # ------------------------------------------------------------------ derived text
     @property
@@ -199,6 +214,12 @@ class Certificate:
             "infinite_upper",
             "threshold",
             "judgement",
+            "sound_lower",
+            "sound_upper",
+            "sound_reason",
+            "headline",
+            "headline_lower",
+            "headline_upper",
             "bounded_constant",
             "reading",
             "reading_satisfied",
@@ -277,7 +298,7 @@ class Certificate:
         if ver not in READ_VERSIONS or isinstance(ver, bool):
             raise CheckError(
                 f"{source}: certificate schema version {ver!r} is not supported (this ltlsynth "
-                f"reads version {SCHEMA_VERSION})"
+                f"reads versions {', '.join(map(str, READ_VERSIONS))})"
             )
         trajs = d.get("trajectories")
         if isinstance(trajs, list) and len(trajs) <= LIMITS["trajectories"]:
@@ -302,6 +323,8 @@ class Certificate:
             v.trajectory(i, t)
             for i, t in enumerate(v.items("trajectories", d, LIMITS["trajectories"]))
         )
+        if "sound_gap_cells" in d:
+            kw["sound_gap_cells"] = v.boxes("sound_gap_cells", d["sound_gap_cells"])
         kw["schema_version"] = SCHEMA_VERSION
         kw["replay"] = v.check("replay", d.get("replay"), "opt_dict")
         kw["env_map"] = v.check("env_map", d.get("env_map"), "opt_dict")
@@ -309,7 +332,9 @@ class Certificate:
         _hook("verify_digest")(d, source)
         v.consistent(cert)
 
-        return _hook("verify_figures")(cert, d, source)
+        shown = _hook("verify_figures")(cert, d, source)
+        # the headline is derived from the (verified) figures, never trusted from the file
+        return replace(shown, **choose_headline(shown))
 
 
 #: The digest and the recomputation of the figures, installed by
@@ -323,6 +348,75 @@ def _hook(name: str) -> Any:
         return HOOKS[name]
     except KeyError:  # pragma: no cover - ltlsynth/check/__init__.py imports the verifier
         raise CheckError("the certificate verifier is not installed") from None
+
+
+# ---------------------------------------------------------------------- the headline
+def choose_headline(cert: Any) -> dict[str, Any]:
+    """Name the figure that leads the report: ``{headline, headline_lower, headline_upper}``.
+
+    ``"sound"`` when the certificate has a sound bound on P(φ) that says something (a lower
+    bound above 0 or an upper bound below 1: ``[0, 1]`` is true of every policy and must not
+    lead); else ``"reading"`` when the H-bounded figure is constant by construction
+    (``bounded_constant``) and a reading exists; else ``"bounded"``, the H-bounded figure.
+    """
+    lo, hi = getattr(cert, "sound_lower", None), getattr(cert, "sound_upper", None)
+    if lo is not None and (lo > 0.0 or (hi is not None and hi < 1.0)):
+        return {
+            "headline": "sound",
+            "headline_lower": float(lo),
+            "headline_upper": float(hi if hi is not None else 1.0),
+        }
+    if reading_leads(cert):
+        r_hi = cert.reading_upper
+        return {
+            "headline": "reading",
+            "headline_lower": float(cert.reading_lower),
+            "headline_upper": float(r_hi if r_hi is not None else 1.0),
+        }
+    return {
+        "headline": "bounded",
+        "headline_lower": float(cert.lower),
+        "headline_upper": float(cert.upper),
+    }
+
+
+def reading_leads(cert: Any) -> bool:
+    """Whether the statistical figure is the reading: the H-bounded figure is constant by
+    construction (``bounded_constant``) and a reading was computed.  The verdict sentence
+    (:func:`verdict_sentence`, which the verifier recomputes) and :func:`choose_headline`
+    both ask this, so the sentence and the headline never disagree."""
+    return bool(
+        getattr(cert, "bounded_constant", False)
+        and getattr(cert, "reading", None)
+        and getattr(cert, "reading_lower", None) is not None
+    )
+
+
+def _model_name(c: Any) -> str:
+    m = c.sound_model or {}
+    name = str(m.get("path") or m.get("name") or c.env or "the environment")
+    return name.rsplit("/", 1)[-1]
+
+
+def headline_sentence(c: Any) -> str:
+    """The sentence for the sound figure, e.g. 'P(φ) ≥ 0.93 for every start state in the start
+    region — sound for the model in mars-melas.toml (4210 cells, 12.3 s)'; where there is no
+    sound figure, the reason.  Plain text: the renderers escape it."""
+    if c.sound_lower is None:
+        why = c.sound_reason or "not computed (a certificate from before the sound check)"
+        return f"No sound bound on P(φ): {why}."
+    size = f"{c.sound_cells} cells, {c.sound_seconds:.1f} s"
+    where = f"sound for the model in {_model_name(c)} ({size})"
+    lo, hi = c.sound_lower, c.sound_upper
+    if lo > 0.0:
+        text = f"P(φ) ≥ {math.floor(lo * 1e4) / 1e4:.4f} for every start state in the start region"
+        if hi is not None and hi < 1.0:
+            text += f", and ≤ {math.ceil(hi * 1e4) / 1e4:.4f}"
+        return f"{text} — {where}"
+    if hi is not None and hi < 1.0:
+        up = math.ceil(hi * 1e4) / 1e4
+        return f"P(φ) ≤ {up:.4f} from every start state in the start region — {where}"
+    return f"P(φ) is only bounded by [0, 1] on this abstraction — {where}"
 
 
 # ---------------------------------------------------------------------- the judgement
@@ -356,22 +450,6 @@ def judgement_rule(threshold: float | None, method: str) -> str:
     return rule
 
 
-def choose_headline(cert: Certificate) -> tuple[str, float, float]:
-    """The figure that leads the certificate: ``(headline, lower, upper)``.
-
-    ``"sound"`` when there is a sound bound on P(φ) (``sound_lower``); else ``"reading"``
-    when the H-bounded figure is constant by construction (``bounded_constant``) and a
-    reading was computed; else ``"bounded"``, the H-bounded figure.
-    """
-    sound = getattr(cert, "sound_lower", None)
-    if sound is not None:
-        upper = getattr(cert, "sound_upper", None)
-        return "sound", float(sound), float(1.0 if upper is None else upper)
-    if cert.bounded_constant and cert.reading is not None and cert.reading_lower is not None:
-        return "reading", float(cert.reading_lower), float(cert.reading_upper or 1.0)
-    return "bounded", float(cert.lower), float(cert.upper)
-
-
 def reading_sentence(c: Certificate) -> str:
     """E.g. 'P(accepting-rounds>=2 within 400 steps) ≥ 0.99 with confidence 0.99 — ...'."""
     lo = 0.0 if c.reading_lower is None else c.reading_lower
@@ -394,7 +472,7 @@ def verdict_sentence(c: Certificate) -> str:
     without a threshold), the upper bound for FAIL (and without a threshold when the lower
     bound is 0, where "≥ 0" would say nothing), both for INCONCLUSIVE.
     """
-    if choose_headline(c)[0] == "reading":
+    if reading_leads(c):  # the H-bounded figure is constant: the reading is the sentence
         return reading_sentence(c)
     how = f"{c.method_name}, {c.runs} runs"
     conf = f"{c.confidence:g}"
@@ -504,6 +582,12 @@ _OPTIONAL: dict[str, tuple[str, Any]] = {
     "reading_satisfied": ("opt_count", None),
     "reading_lower": ("opt_prob", None),
     "reading_upper": ("opt_prob", None),
+    "sound_lower": ("opt_prob", None),
+    "sound_upper": ("opt_prob", None),
+    "sound_reason": ("opt_text", None),
+    "sound_cells": ("count", 0),
+    "sound_seconds": ("real", 0.0),
+    "sound_model": ("opt_dict", None),
 }
 
 
@@ -611,6 +695,17 @@ class _Validator:
         elif x is not None and not isinstance(x, bool | int | float):
             raise self.fail(f"{name!r} holds a {type(x).__name__}")
 
+    def boxes(self, name: str, x: Any) -> tuple[tuple[float, ...], ...]:
+        """A list of at most ``LIMITS['list']`` rows of 3..33 finite numbers."""
+        if not isinstance(x, list) or len(x) > LIMITS["list"]:
+            raise self.fail(f"{name!r} must be a list of at most {LIMITS['list']} boxes")
+        out = []
+        for row in x:
+            if not isinstance(row, list) or not 3 <= len(row) <= 33:
+                raise self.fail(f"{name!r} holds something that is not a box")
+            out.append(tuple(self.check(name, c, "real") for c in row))
+        return tuple(out)
+
     def bound_row(self, i: int, r: Any) -> BoundRow:
         where = f"bounds[{i}]"
         if not isinstance(r, dict):
@@ -661,6 +756,12 @@ class _Validator:
             raise self.fail("the verdict counts do not add up to the runs")
         if not (c.lower <= c.upper and c.infinite_lower <= c.infinite_upper):
             raise self.fail("a lower bound exceeds its upper bound")
+        if (
+            c.sound_lower is not None
+            and c.sound_upper is not None
+            and c.sound_lower > c.sound_upper + 1e-9
+        ):
+            raise self.fail("the sound lower bound exceeds the sound upper bound")
         if c.reading is not None or c.reading_note is not None:
             # the reading's name and sentence reach the reports: only what ltlsynth writes
             k = (c.reading or "").partition(">=")[2]

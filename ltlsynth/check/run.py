@@ -35,6 +35,7 @@ from ltlsynth.check.batches import batch_results
 from ltlsynth.check.certificate import (
     Certificate,
     Trajectory,
+    choose_headline,
     judge,
 )
 from ltlsynth.check.certificate_verify import HIST_BINS, _bound_table, make_replay
@@ -46,6 +47,7 @@ from ltlsynth.check.readings import (
     reading_note,
 )
 from ltlsynth.check.setup import CheckSetup, map_on_disk_differs, policy_setup
+from ltlsynth.check.sound import certify as S
 from ltlsynth.check.traces import CHECK_STREAM, CHUNK, Traces, concat
 from ltlsynth.check.value import calibrate
 from ltlsynth.check.verdicts import VerdictChecker, interval_infinite, interval_infinite_outcomes
@@ -200,6 +202,10 @@ def check_policy(
     spec: Spec | None = None,
     product: Product | None = None,
     on_warning: Callable[[str], None] | None = None,
+    sound: bool = True,
+    sound_cells: int | None = None,
+    sound_seconds: float | None = None,
+    sound_gap: float | None = None,
 ) -> Certificate:
     """Check ``policy`` (a :class:`Policy` or a policy file) and return its certificate.
 
@@ -216,7 +222,10 @@ def check_policy(
     ``product``: the spec and product the :class:`Policy` was just trained on (``ltlsynth
     run``), used as they are instead of rebuilding them from the policy's spec text.
     ``on_warning`` hears what the certificate notes but the caller should see at once (a map
-    file on disk that differs from the one inside the policy).
+    file on disk that differs from the one inside the policy).  ``sound`` (on by default)
+    adds the sound bound on P(φ) of :mod:`ltlsynth.check.sound` where the environment has a
+    sound interval kernel, refined within ``sound_cells`` explored cells and
+    ``sound_seconds`` or until the bounds are ``sound_gap`` apart.
     """
     started = time.perf_counter()
     policy_path, policy_sha = "", ""
@@ -340,6 +349,8 @@ def check_policy(
     if abstraction is not None:
         abstraction_result = _abstraction(setup, abstraction, abstraction_samples, seed)
 
+    sound_fields = _sound(setup, sound, sound_cells, sound_seconds, sound_gap)
+
     aut: Automaton = pol.automaton
     cert = Certificate(
         formula=to_spot(setup.formula),
@@ -400,8 +411,9 @@ def check_policy(
         ),
         bounded_constant=constancy.constant,
         **reading,
+        **sound_fields,
     )
-
+    cert = replace(cert, **choose_headline(cert))
     notes = rec.checker.notes() + _finite_semantics_notes(setup.formula)
     differs = map_on_disk_differs(pol)
     if differs is not None:
@@ -416,6 +428,61 @@ def check_policy(
             f"headline: the figure shown first is the reading {reading['reading']}."
         )
     return replace(cert, not_established=tuple(not_established(cert, notes)))
+
+
+def _model_identity(env: Any) -> dict[str, Any]:
+    """The model the sound figure is about: the env's reference, its map file and SHA-256."""
+    ref = str(getattr(env, "ref", "") or "")
+    spec = getattr(env, "spec", None)
+    name = str(getattr(spec, "name", "") or ref or type(env).__name__)
+    out: dict[str, Any] = {"ref": ref, "name": name}
+    path = Path(ref) if ref else None
+    if path is not None and path.suffix == ".toml" and path.is_file():
+        out["path"] = str(path)
+        out["sha256"] = _sha256_file(path)
+    elif ref.endswith(".toml"):
+        out["path"] = ref
+    return out
+
+
+def _sound(
+    setup: CheckSetup,
+    enabled: bool,
+    cells: int | None,
+    seconds: float | None,
+    gap: float | None,
+) -> dict[str, Any]:
+    """The certificate's ``sound_*`` fields (:mod:`ltlsynth.check.sound`)."""
+    if not enabled:
+        return {"sound_reason": "not computed (--no-sound)"}
+    env = setup.product.env
+    identity = _model_identity(env)
+    possible, notes = S.policy_possible(setup.policy, setup.product)
+    res = S.sound_bounds(
+        setup.product,
+        possible,
+        max_cells=S.DEFAULT_CELLS if cells is None else int(cells),
+        seconds=S.DEFAULT_SECONDS if seconds is None else float(seconds),
+        gap=S.DEFAULT_GAP if gap is None else float(gap),
+        notes=notes,
+        act=setup.policy.act,
+    )
+    model = {
+        **identity,
+        "notes": list(res.notes),
+        "rounds": [dict(r) for r in res.rounds],
+        "converged": res.converged,
+        **res.extra,
+    }
+    return {
+        "sound_lower": res.lower,
+        "sound_upper": res.upper,
+        "sound_reason": res.reason,
+        "sound_cells": int(res.cells),
+        "sound_seconds": round(float(res.seconds), 3),
+        "sound_model": model,
+        "sound_gap_cells": res.gap_cells,
+    }
 
 
 def _reading(

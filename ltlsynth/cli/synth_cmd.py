@@ -25,7 +25,7 @@ from typing import Any
 import click
 
 from ltlsynth.cli import limit_options, trust_env_option
-from ltlsynth.cli.check_cmd import exit_code, print_certificate
+from ltlsynth.cli.check_cmd import exit_code, parse_sound_budget, print_certificate, sound_options
 from ltlsynth.config import progress_epilog
 from ltlsynth.errors import PolicyError, SpecError
 from ltlsynth.pipeline import ALGORITHMS, Evaluation, SynthOutcome, failure, train_and_evaluate
@@ -145,6 +145,7 @@ def _run_synth(
     algo: str = "lcnfq",
     check: bool = False,
     runs: int | None = None,
+    check_options: dict[str, Any] | None = None,
 ) -> tuple[Spec, Evaluation]:
     """Parse SPEC once, train on it and (with ``check``) check the policy in memory."""
     spec_file = find_spec_file(spec)  # a file, or the name of a bundled spec (ltlsynth specs)
@@ -154,6 +155,8 @@ def _run_synth(
     check_writable(out)  # before any work: a bad -o must not cost a training run
     parsed = load_spec(spec_file)
     common: dict[str, Any] = {"seed": seed, "check": check, "check_runs": runs, "check_seed": seed}
+    if check_options:
+        common["check_options"] = dict(check_options)
     if algo != "lcnfq":
         lcnfq_only = {"--cycles": cycles, "--episodes": episodes, "--hidden": hidden}
         lcnfq_only.update({"--epochs": epochs})
@@ -306,7 +309,16 @@ def synth(as_json: bool, allow_fail: bool, **kw: Any) -> None:
     default=None,
     help="Monte Carlo runs (default: the spec's).",
 )
-def run(as_json: bool, allow_fail: bool, runs: int | None, **kw: Any) -> None:
+@sound_options
+def run(
+    as_json: bool,
+    allow_fail: bool,
+    runs: int | None,
+    sound: bool,
+    sound_budget: str | None,
+    sound_gap: float | None,
+    **kw: Any,
+) -> None:
     """Synthesise a policy for SPEC, certify it with the statistical checker, and report.
 
     The report (certificate.json, report.html, report.md, pictures) goes to the folder
@@ -314,7 +326,14 @@ def run(as_json: bool, allow_fail: bool, runs: int | None, **kw: Any) -> None:
     failed (a warning names why; ``--allow-fail`` goes on) or the check FAILs against the
     spec's threshold, 4 when the check is INCONCLUSIVE, 2 for bad input, else 0.
     """
-    spec, ev = _run_synth(**kw, check=True, runs=runs)
+    sound_cells, sound_seconds = parse_sound_budget(sound_budget)
+    sound_kw = {
+        "sound": sound,
+        "sound_cells": sound_cells,
+        "sound_seconds": sound_seconds,
+        "sound_gap": sound_gap,
+    }
+    spec, ev = _run_synth(**kw, check=True, runs=runs, check_options=sound_kw)
     outcome, cert = ev.outcome, ev.certificate
     assert cert is not None
     policy_path = Path(outcome.summary["policy"])

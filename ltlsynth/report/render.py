@@ -22,7 +22,7 @@ from markupsafe import Markup
 
 from ltlsynth._io import default_mode, probe_folder
 from ltlsynth.check.bounds import DESCRIPTIONS
-from ltlsynth.check.certificate import Certificate
+from ltlsynth.check.certificate import Certificate, headline_sentence
 from ltlsynth.errors import LtlsynthError
 from ltlsynth.report.plots import Picture, inline, pictures
 
@@ -41,6 +41,7 @@ __all__ = [
 #: The sections of a report, by their HTML id, in order (tests look for each one).
 SECTIONS: tuple[tuple[str, str], ...] = (
     ("verdict", "Verdict"),
+    ("sound", "The sound bound on P(φ)"),
     ("property", "The property"),
     ("bounded", "The H-bounded property"),
     ("bounds", "Estimates and bounds by method"),
@@ -125,6 +126,25 @@ def _fmt(x: Any, digits: int = 4) -> str:
     return str(x)
 
 
+def _sound_context(cert: Certificate) -> dict[str, Any]:
+    model = dict(cert.sound_model) if cert.sound_model else {}
+    rounds = [r for r in model.get("rounds", []) if isinstance(r, dict)]
+    notes = [str(n) for n in model.get("notes", []) if isinstance(n, str)]
+    return {
+        "sound_sentence": headline_sentence(cert),
+        "sound_rounds": rounds,
+        "sound_notes": notes,
+        "sound_model_rows": [
+            (k, str(model[k])) for k in ("name", "path", "sha256", "ref") if model.get(k)
+        ],
+        "bad_prefix_sentence": (
+            f"P(φ) ≤ {cert.infinite_upper:.4f} with confidence {cert.confidence:g} — Monte "
+            f"Carlo, bad prefixes: {cert.violated} of {cert.runs} runs show a bad prefix within "
+            f"{cert.horizon} steps"
+        ),
+    }
+
+
 def context(cert: Certificate, pics: list[Picture]) -> dict[str, Any]:
     """The template variables."""
     by_name = {p.name: p for p in pics}
@@ -145,6 +165,7 @@ def context(cert: Certificate, pics: list[Picture]) -> dict[str, Any]:
         "abstraction_sentence": (abstraction or {}).get("sentence", ""),
         "value": dict(cert.value) if cert.value else None,
         "judgement_class": {"PASS": "pass", "FAIL": "fail"}.get(cert.judgement or "", "none"),
+        **_sound_context(cert),
     }
 
 
