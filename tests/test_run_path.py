@@ -35,6 +35,7 @@ CIRCUMSTANCES = {
     "spec_path",
     "versions",
     "content_sha256",
+    "sound_seconds",
 }
 
 
@@ -79,6 +80,11 @@ def test_run_parses_the_spec_once_and_translates_once(tmp_path: Path) -> None:
 def _cert(path: Path) -> dict[str, Any]:
     d = json.loads(path.read_text())
     d["history"] = [{k: v for k, v in h.items() if k != "seconds"} for h in d["history"]]
+    # The sound bound runs under a budget of seconds as well as cells, so how far its
+    # refinement gets depends on the machine's speed at the time: it is compared by its
+    # presence only.
+    for k in [k for k in d if k.startswith("sound_")]:
+        d[k] = d[k] is not None
     return {k: v for k, v in d.items() if k not in CIRCUMSTANCES}
 
 

@@ -93,9 +93,10 @@ def print_certificate(cert: Any, out_dir: Path | None) -> None:
     """The human summary of a certificate on stdout.
 
     The headline leads (:func:`~ltlsynth.check.certificate.choose_headline`): the sound
-    figure on P(φ) (or the reason there is none), then the Monte Carlo bound from bad
-    prefixes, then the H-bounded figure, each named for what it is; where the H-bounded
-    figure is constant by construction and no sound figure leads, the reading leads.
+    figure on P(φ) where it says something (L > 0 or U < 1), then the Monte Carlo bound from
+    bad prefixes, then the H-bounded figure, each named for what it is; where the sound
+    figure is [0, 1] or missing, the H-bounded figure leads (or the reading, where the
+    H-bounded figure is constant by construction) and the sound line follows it.
     """
     reading = None
     if cert.reading is not None:
@@ -108,9 +109,14 @@ def print_certificate(cert: Any, out_dir: Path | None) -> None:
         f"{cert.confidence:g} ({cert.violated} of {cert.runs} runs show a bad prefix within "
         f"{cert.horizon} steps)"
     )
-    if choose_headline(cert)["headline"] == "reading":
+    lead = choose_headline(cert)["headline"]
+    if lead == "reading":
         click.echo(cert.sentence)
         click.echo(reading)
+        click.echo(headline_sentence(cert))
+        click.echo(bad_prefix)
+    elif lead == "bounded":  # the sound figure says nothing here ([0, 1], or none): after
+        click.echo(f"H-bounded (the first {cert.horizon} steps only): {cert.sentence}")
         click.echo(headline_sentence(cert))
         click.echo(bad_prefix)
     else:
