@@ -212,7 +212,7 @@ def test_the_certificate_of_the_fast_path_is_the_plain_ones(monkeypatch) -> None
     """The certificate (every count, bound, trajectory) of a check is unchanged by the fast
     path; only its time and date differ."""
     pol = _policy("mars_exp2.ltl", 3)
-    fast = check_policy(pol, runs=2600, horizon=60).to_dict()
+    fast = check_policy(pol, runs=2600, horizon=60, sound=False).to_dict()
 
     def plain(product, act, chunks, horizon, **kw):
         owner = getattr(act, "__self__", None)
@@ -223,7 +223,7 @@ def test_the_certificate_of_the_fast_path_is_the_plain_ones(monkeypatch) -> None
         ]
 
     monkeypatch.setattr(T, "simulate_chunks", plain)
-    slow = check_policy(pol, runs=2600, horizon=60).to_dict()
+    slow = check_policy(pol, runs=2600, horizon=60, sound=False).to_dict()
     for d in (fast, slow):
         for key in ("created", "seconds", "content_sha256"):  # the digest covers the time
             d.pop(key)

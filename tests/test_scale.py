@@ -229,7 +229,8 @@ def test_the_certificate_is_the_same_in_every_mode(
     """
     pol = fixed_policy(MID_SPEC)
     certs = {
-        name: _cert(check_policy(pol, seed=3, executor=ex, **kw)) for name, ex in modes.items()
+        name: _cert(check_policy(pol, seed=3, executor=ex, sound=False, **kw))
+        for name, ex in modes.items()
     }
     base = certs["in-process"]
     assert 0 < base["bounded_satisfied"] < base["runs"]
@@ -244,7 +245,9 @@ def test_check_cli_options_give_the_same_json(ray_executor: RayExecutor, tmp_pat
     save_policy(fixed_policy(MID_SPEC), path)
     out = {}
     for extra in ((), ("--workers", "2"), ("--ray",)):
-        r = CliRunner().invoke(main, ["check", str(path), "--runs", "700", "--json", *extra])
+        r = CliRunner().invoke(
+            main, ["check", str(path), "--runs", "700", "--no-sound", "--json", *extra]
+        )
         assert r.exit_code == 0, r.output
         d = json.loads(r.stdout)
         d.pop("created"), d.pop("seconds")
