@@ -1,24 +1,7 @@
-"""Cross-check LTL translators against each other and against ltlsynth's LTL semantics.
+"""The four checks of a cross-check run for one formula (the package docstring lists them).
 
-The checks follow LBTT (Tauriainen, Heljanko: *Testing LTL formula translation into Büchi
-automata*, STTT 4(1), 2002) and Spot's ltlcross, which clones it.  For a formula φ every tool
-``i`` translates φ into ``P_i`` and ¬φ into ``N_i``; then
-
-1. **intersection**: ``P_i ⊗ N_j`` is empty for all ``i, j`` (else the shortest lasso word we
-   find is accepted by both, so one of them is wrong);
-2. **semantics** (ltlsynth's addition): on ``K`` random lasso words ``u·v^ω`` each ``P_i``
-   accepts exactly the words where φ holds (:func:`ltlsynth.ltl.semantics.holds`) and each
-   ``N_i`` exactly the others;
-3. **cross-comparison**: on a random labelled state space ``S`` without deadlocks, the set of
-   states of ``S`` from which ``P_i ⊗ S`` has an accepting run is the same for every ``i``
-   (likewise for the ``N_i``);
-4. **consistency**: for every ``i`` those two sets cover all of ``S``: each infinite path of
-   ``S`` satisfies φ or ¬φ, so ``P_i`` or ``N_i`` must accept it.
-
-Every failure carries a lasso word; because we have a semantic oracle, the message also says
-whether φ holds on it, which tells which automaton is wrong.  Tools are shell commands with
-ltlcross's ``%`` sequences (see :func:`expand_command`) or in-process callables; a tool that
-times out, crashes or prints something unreadable is a per-tool failure, never an exception.
+Intersection, semantics, cross-comparison and consistency, after LBTT and Spot's ltlcross;
+see :mod:`ltlsynth.crosscheck` for what each establishes and how failures are reported.
 """
 
 from __future__ import annotations
