@@ -21,7 +21,7 @@ from gymnasium import spaces
 from ltlsynth.envs.base import LabelledEnv
 from ltlsynth.errors import EnvError
 
-__all__ = ["FromGym", "ToGym"]
+__all__ = ["MOUNTAIN_CAR_GOAL", "FromGym", "ToGym", "mountain_car"]
 
 LabelFn = Callable[[np.ndarray], Iterable[str] | np.ndarray | Sequence[bool]]
 
@@ -147,6 +147,36 @@ class FromGym(LabelledEnv):
         if isinstance(sp, spaces.Box):
             return sp.low.astype(np.float64).reshape(-1), sp.high.astype(np.float64).reshape(-1)
         return np.full(self.state_dim, -np.inf), np.full(self.state_dim, np.inf)
+
+
+#: Where MountainCar's goal label holds: the car's position at or past the flag.
+MOUNTAIN_CAR_GOAL = 0.5
+
+
+def _mountain_car_set_state(env: gymnasium.Env, state: np.ndarray) -> None:
+    env.unwrapped.state = np.array(state, dtype=np.float64)  # type: ignore[attr-defined]
+
+
+def mountain_car() -> FromGym:
+    """Return gymnasium's MountainCar (Moore 1990) through :class:`FromGym`, label ``goal``.
+
+    The state is (position, velocity); the actions push left, coast, push right; ``goal``
+    holds where the position is at least :data:`MOUNTAIN_CAR_GOAL` (the flag).  The env is
+    the unwrapped ``MountainCarEnv``, without gymnasium's 200-step time limit: the spec's
+    horizon is the limit, and a car past the flag is absorbing (the env terminates there).
+    It is the task on which NFQ was first shown (Riedmiller, ECML 2005).  ``set_state`` is
+    given (the state is the pair itself), so runs may restart anywhere.
+    """
+    from gymnasium.envs.classic_control.mountain_car import MountainCarEnv
+
+    return FromGym(
+        MountainCarEnv(),
+        lambda obs: [bool(obs[0] >= MOUNTAIN_CAR_GOAL)],
+        ["goal"],
+        action_names=["left", "coast", "right"],
+        set_state=_mountain_car_set_state,
+        ref="mountaincar",
+    )
 
 
 class ToGym(gymnasium.Env):

@@ -95,6 +95,11 @@ _BUNDLED: tuple[EnvInfo, ...] = (
         "two regions a, b and a hazard h, for G F a & G F b",
         "ltlsynth.envs.tasks:patrol",
     ),
+    EnvInfo(
+        "mountaincar",
+        "gymnasium's MountainCar through FromGym; goal: past the flag",
+        "ltlsynth.envs.gym:mountain_car",
+    ),
 )
 
 _REGISTRY: dict[str, EnvInfo] = {e.name: e for e in _BUNDLED}
