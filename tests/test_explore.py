@@ -182,16 +182,16 @@ def test_picks_favour_the_less_visited_cells() -> None:
     assert share == pytest.approx(expect, abs=0.02)
 
 
-def test_progress_reports_the_level_and_how_long_since_a_new_cell_there() -> None:
-    """A run that reached q1 (one move from acceptance) at row 3 and found no new q1 cell
-    after row 5 has stalled for rows - 6."""
+def test_progress_reports_the_level_and_how_long_since_it_was_reached() -> None:
+    """A run that first reached q1 (one move from acceptance) at row 3 and nothing closer
+    since has made no progress for rows - 4 samples, however many new q1 cells it found."""
     s2 = np.array([[1.0, 1.0], [4.0, 1.0], [7.0, 1.0], [1.0, 1.0], [1.0, 1.5], [4.0, 4.0],
                    [1.2, 1.0], [4.2, 4.0]])  # fmt: skip
     q2 = np.array([0, 0, 0, 1, 1, 1, 1, 1])
     a = Archive.of(s2, q2, np.ones(8, bool), np.array([2, 1, 0]), np.zeros(2), np.full(2, 10.0),
                    np.full(2, 2.5))  # fmt: skip
     pr = progress(a, 10, hit=False)
-    assert pr.level == 1 and pr.reached == (0, 1) and pr.last_new == 6 and pr.stalled_for == 4
+    assert pr.level == 1 and pr.reached == (0, 1) and pr.since == 4 and pr.stalled_for == 6
 
 
 def test_grid_sides() -> None:

@@ -292,6 +292,7 @@ def collect_episodes(
     counts: VisitCounts | None = None,
     uniform_share: float = 0.0,
     restart: np.ndarray | None = None,
+    start: Callable[[Any], Any] | None = None,
 ) -> int:
     """Run ``episodes`` ε-greedy episodes of at most ``length`` steps; add them to ``experience``.
 
@@ -321,6 +322,9 @@ def collect_episodes(
     reached an env state with a hopeless letter ends its episode there and a fresh one
     starts in its place (a new reset), so the ``episodes x length`` steps of a round are
     spent on runs that can still reach the goal instead of on runs stuck in the unsafe trap.
+
+    ``start`` (a batch -> batch function, :meth:`ltlsynth.synth.explore.Explorer.starts`)
+    may put some of the fresh runs elsewhere before the first step (Go-Explore's restarts).
     """
     mask = mask_table(product)
     n_env = int(getattr(product, "num_env_actions", None) or mask.shape[1])
@@ -331,6 +335,8 @@ def collect_episodes(
         np.add.at(d_sum, experience.a[known], experience.s2[known] - experience.s[known])
         d_num = np.bincount(experience.a[known], minlength=n_env).astype(np.float64)
     batch = product.reset(episodes, rng)
+    if start is not None:
+        batch = start(batch)
     held = np.zeros(episodes, dtype=np.int64)
     left = np.zeros(episodes, dtype=np.int64)
     p_end = 1.0 / max(hold, 1.0)

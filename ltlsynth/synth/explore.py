@@ -21,9 +21,9 @@ has already visited (as Go-Explore's exploration phase does):
   :meth:`Archive.pick` draws restart states among the most advanced level (the smallest
   distance to acceptance reached), a cell with probability proportional to
   ``1 / sqrt(1 + visits)``, the count-based novelty weight of Go-Explore.
-- :func:`progress`: how far E got (the most advanced level, when it was first reached, the
-  last new cell at it, whether any row met the frontier), from which the trainer stops a
-  run early, with the reason, when exploration stalls.
+- :func:`progress`: how far E got (the most advanced level and when it was first reached),
+  from which the trainer stops a run early, with the reason, when no run has met the
+  frontier and the level has not advanced for a budget of samples.
 
 Everything here is a pure function of E (and the automaton's tables): the archive is
 rebuilt from E each cycle, so a resumed training explores exactly as the uninterrupted one.
@@ -31,7 +31,7 @@ rebuilt from E each cycle, so a resumed training explores exactly as the uninter
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -39,6 +39,7 @@ import numpy as np
 __all__ = [
     "UNREACHABLE",
     "Archive",
+    "Explorer",
     "Progress",
     "can_restart",
     "distance_to_acceptance",
@@ -227,15 +228,15 @@ class Progress:
     level: int
     #: automaton states reached after an env step
     reached: tuple[int, ...]
-    #: the row of E at which the last new archive cell of the most advanced level appeared
-    last_new: int
+    #: the row of E after which the most advanced level was first reached (0: at the start)
+    since: int
     #: rows of E
     rows: int
 
     @property
     def stalled_for(self) -> int:
-        """Rows of E since the last new cell at the most advanced level."""
-        return self.rows - self.last_new
+        """Rows of E since the most advanced level was first reached: samples without progress."""
+        return self.rows - self.since
 
 
 def progress(archive: Archive, rows: int, hit: bool) -> Progress:
@@ -248,7 +249,7 @@ def progress(archive: Archive, rows: int, hit: bool) -> Progress:
         hit=hit,
         level=level,
         reached=tuple(sorted({int(q) for q in archive.q})),
-        last_new=int(archive.first[at].max()) + 1,
+        since=int(archive.first[at].min()) + 1,
         rows=rows,
     )
 
@@ -284,3 +285,129 @@ def restart_batch(batch: Any, rows: np.ndarray, s: np.ndarray, q: np.ndarray, fu
     out["alive"][rows] = True
     out["t"][rows] = 0
     return type(batch)(**out)
+
+
+@dataclass
+class Explorer:
+    """The trainer's exploration aid: restarts from the archive, and the early stop.
+
+    Built once per training (:meth:`of`); every answer is a function of the experience set
+    E it is given.  Until some row of E has met the accepting frontier, a share
+    ``restart_share`` of each cycle's episodes starts from archive entries picked by
+    :meth:`Archive.pick` instead of the reset distribution (where the env allows it,
+    :func:`can_restart`); after that, collection is the learner's own.  ``patience``: when
+    no row has met the frontier and the most advanced level of the archive was first
+    reached that many rows of E ago (no progress through the automaton since),
+    :meth:`stalled` gives the reason to stop.
+    """
+
+    product: Any
+    lo: np.ndarray
+    hi: np.ndarray
+    sides: np.ndarray
+    restart_share: float = 0.5
+    patience: int | None = 8000
+    restart: bool = True
+    #: restarts go on until this many rows of E have met the frontier
+    hits_needed: int = 1
+    _letters: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+
+    @classmethod
+    def of(
+        cls,
+        product: Any,
+        box: tuple[np.ndarray, np.ndarray],
+        cell: float | None,
+        restart_share: float,
+        patience: int | None,
+        hits_needed: int = 1,
+    ) -> Explorer:
+        """The explorer of ``product``: cells of ``cell`` over ``box`` (:func:`grid_sides`)."""
+        lo, hi = (np.asarray(b, dtype=np.float64).reshape(-1) for b in box)
+        return cls(
+            product,
+            lo,
+            hi,
+            grid_sides(lo, hi, cell),
+            restart_share,
+            patience,
+            can_restart(product.env),
+            hits_needed,
+        )
+
+    def _seen(self, e: Any) -> np.ndarray:
+        """``bool[num_letters]``: the letters E's successor states were read as (cached by rows)."""
+        n_old = self._letters.shape[0]
+        if len(e) > n_old:
+            new = self.product.labels_to_valuation(self.product.env.labels_batch(e.s2[n_old:]))
+            self._letters = np.concatenate([self._letters, np.asarray(new, dtype=np.int64)])
+        seen = np.zeros(self.product.num_letters, dtype=bool)
+        seen[self._letters[: len(e)]] = True
+        return seen
+
+    def archive(self, e: Any) -> Archive:
+        """The archive of E's environment rows (a jump moves the automaton only)."""
+        dist = product_distance(self.product, self._seen(e))
+        env_rows = np.asarray(e.a) < int(self.product.num_env_actions)
+        return Archive.of(e.s2, e.q2, env_rows, dist, self.lo, self.hi, self.sides)
+
+    def hits(self, e: Any) -> int:
+        """How many rows of E met the accepting frontier (earned the reward M)."""
+        return int(np.count_nonzero(np.asarray(e.r) >= 0.5 * float(self.product.reward.M)))
+
+    def hit(self, e: Any) -> bool:
+        """Whether some row of E met the accepting frontier."""
+        return self.hits(e) > 0
+
+    def starts(self, e: Any, episodes: int, rng: np.random.Generator) -> Any:
+        """The ``start`` of :func:`~ltlsynth.synth.experience.collect_episodes`, or None.
+
+        None while E is empty, once ``hits_needed`` of its rows have met the frontier, or
+        where the env cannot be restarted: then collection draws nothing more from ``rng``
+        than without it.
+        """
+        k = round(self.restart_share * episodes)
+        if not self.restart or k <= 0 or len(e) == 0 or self.hits(e) >= self.hits_needed:
+            return None
+        arch = self.archive(e)
+        if len(arch) == 0:
+            return None
+        full = int(self.product.full)
+
+        def start(batch: Any) -> Any:
+            pick = arch.pick(k, rng)
+            rows = np.arange(len(batch) - k, len(batch))
+            return restart_batch(batch, rows, arch.s[pick], arch.q[pick], full)
+
+        return start
+
+    def stalled(self, e: Any) -> str | None:
+        """Why exploration has stalled (one sentence), or None while it has not."""
+        if self.patience is None or len(e) == 0 or self.hit(e):
+            return None
+        arch = self.archive(e)
+        pr = progress(arch, len(e), hit=False)
+        if pr.stalled_for < self.patience:
+            return None
+        dist = arch.level
+        never = [
+            q
+            for q in range(self.product.num_q)
+            if q not in pr.reached and not bool(self.product.dead[q])
+        ]
+        if len(arch) == 0:
+            where = "no run survived an environment step"
+        else:
+            best = sorted({int(q) for q, d in zip(arch.q, dist, strict=True) if d == pr.level})
+            cells = int((dist == pr.level).sum())
+            where = (
+                f"the closest to acceptance reached is automaton state(s) "
+                f"{', '.join(map(str, best))}, {pr.level} automaton move(s) from it, in "
+                f"{cells} cell(s), and no closer one in the {pr.stalled_for} samples since "
+                "it was first reached"
+            )
+        return (
+            f"exploration stalled: no run met the accepting frontier in {len(e)} samples; "
+            f"{where}; automaton states never reached: "
+            f"{', '.join(map(str, never)) if never else 'none'}"
+        )
