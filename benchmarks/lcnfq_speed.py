@@ -91,12 +91,20 @@ def worker(spec: str, seed: int, out: str, overrides: dict[str, Any] | None = No
             finally:
                 spent[name] += time.process_time() - t0
 
+        wrapper.__wrapped__ = fn  # type: ignore[attr-defined]
         return wrapper
 
     lcnfq.Trainer._collect = timed("collect", lcnfq.Trainer._collect)  # type: ignore[method-assign]
     lcnfq.Trainer.targets = timed("targets", lcnfq.Trainer.targets)  # type: ignore[method-assign]
     lcnfq.CounterfactualFit.fit = timed("fit", lcnfq.CounterfactualFit.fit)  # type: ignore[method-assign]
-    lcnfq.rollout = timed("test", lcnfq.rollout)
+    # the test runs: ``rollout`` wherever the learner's modules call it (one module before
+    # the package, loop and selection after)
+    test_runs = timed("test", lcnfq.rollout)
+    for name, module in list(sys.modules.items()):
+        if name.startswith("ltlsynth.synth.lcnfq") and getattr(module, "rollout", None) is (
+            test_runs.__wrapped__
+        ):
+            module.rollout = test_runs  # type: ignore[attr-defined]
     lcnfq.Trainer.step = timed("total", lcnfq.Trainer.step)  # type: ignore[method-assign]
 
     captured: dict[str, Any] = {}

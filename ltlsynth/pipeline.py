@@ -34,14 +34,8 @@ from ltlsynth.product import Product
 from ltlsynth.spec import Spec, load_spec
 from ltlsynth.synth.baselines.fvi import FviConfig, train_fvi
 from ltlsynth.synth.baselines.vq import VqConfig, train_vq
-from ltlsynth.synth.lcnfq import (
-    CycleRecord,
-    LcnfqConfig,
-    RolloutResult,
-    Trainer,
-    rollout,
-    stream,
-)
+from ltlsynth.synth.lcnfq import CycleRecord, LcnfqConfig, Trainer
+from ltlsynth.synth.lcnfq.rollouts import RolloutResult, rollout, stream
 from ltlsynth.synth.policy import CHECKPOINT_FORMAT, FORMAT_VERSION, Policy, policy_from_nets
 
 __all__ = [
@@ -378,7 +372,7 @@ def evaluate(
 ) -> dict[str, Any]:
     """Monte Carlo estimate of the greedy policy's H-bounded success, with a Clopper-Pearson CI.
 
-    The runs use their own seed stream (:data:`ltlsynth.synth.lcnfq.STREAMS`'s
+    The runs use their own seed stream (:data:`ltlsynth.synth.lcnfq.rollouts.STREAMS`'s
     ``evaluate``), disjoint from training and testing.
     """
     out = rollout(product, policy.act, runs, horizon, stream(seed, "evaluate"))

@@ -48,8 +48,8 @@ def greedy_runs(
 ) -> list[Run]:
     """Run ``chooser`` on ``runs`` product runs for ``horizon`` steps, keeping every state.
 
-    The same loop and judgement as :func:`ltlsynth.synth.lcnfq.rollout` (which keeps only
-    the outcome); a run's states stop changing once it is dead.
+    The same loop and judgement as :func:`ltlsynth.synth.lcnfq.rollouts.rollout` (which keeps
+    only the outcome); a run's states stop changing once it is dead.
     """
     batch = product.reset(runs, rng)
     hits = np.zeros(runs, dtype=bool)

@@ -128,7 +128,7 @@ class Traces:
     def proxy_success(self) -> np.ndarray:
         """The learner's old judgement: a frontier hit within ``H`` and alive at ``H``.
 
-        This is :func:`ltlsynth.synth.lcnfq.rollout`'s ``success``; on reach-and-stay
+        This is :func:`ltlsynth.synth.lcnfq.rollouts.rollout`'s ``success``; on reach-and-stay
         properties it equals the H-bounded finite-trace verdict (tests check that).
         """
         return (self.first_hit >= 0) & self.alive

@@ -35,7 +35,7 @@ from torch import nn
 from ltlsynth import config as C
 from ltlsynth.errors import LtlsynthError
 from ltlsynth.synth.experience import mask_table
-from ltlsynth.synth.lcnfq import rollout, stream
+from ltlsynth.synth.lcnfq.rollouts import rollout, stream
 from ltlsynth.synth.protocol import BoundedEnv, ProductLike
 from ltlsynth.synth.qnets import masked_argmax, masked_max
 

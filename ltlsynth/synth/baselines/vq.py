@@ -38,7 +38,7 @@ from ltlsynth.synth.experience import (
     count_guided_actions,
     mask_table,
 )
-from ltlsynth.synth.lcnfq import RolloutResult, rollout, stream
+from ltlsynth.synth.lcnfq.rollouts import RolloutResult, rollout, stream
 from ltlsynth.synth.protocol import BoundedEnv, ProductLike
 from ltlsynth.synth.qnets import masked_argmax
 
