@@ -81,7 +81,8 @@ class Trainer:
     """LCNFQ on one product, one cycle at a time (so the CLI can show progress and checkpoint).
 
     Call :meth:`run` for the whole algorithm, or :meth:`step` repeatedly until
-    :attr:`finished`.  One cycle (:meth:`_step`) reads collect -> fit -> evaluate -> stop.
+    :attr:`finished`.  One cycle (:meth:`_step`) reads collect -> fit -> evaluate -> keep the
+    best -> stop.
     """
 
     product: ProductLike
@@ -97,8 +98,8 @@ class Trainer:
     perfect_cycles: int = 0
     seconds: float = 0.0
     stop_reason: str = ""
-    #: The nets and correction of the :data:`EXAM_POOL` best cycles by score (the later on
-    #: ties), the candidates that the exam at the stop may keep.
+    #: The nets and correction of the :data:`~.selection.EXAM_POOL` best cycles by score (the
+    #: later on ties), the candidates that the exam at the stop may keep.
     pool: dict[int, tuple[dict[str, torch.Tensor], CellCorrection | None]] = field(
         default_factory=dict
     )
