@@ -39,6 +39,8 @@ GROUPS: dict[str, tuple[str, ...]] = {
         "explore_uniform",
         "restart_hopeless",
         "count_actions",
+        "go_explore",
+        "explore_patience",
     ),
     "fit": (
         "fit",
@@ -126,6 +128,14 @@ class LcnfqConfig:
     #: Count-guided exploration tries first the action least tried from the current cell at
     #: q (then the least-visited lookahead cell).
     count_actions: bool = False
+    #: Go-Explore restarts (:mod:`ltlsynth.synth.explore`): until E holds a frontier hit,
+    #: this share of each cycle's episodes starts from the most advanced (cell, automaton
+    #: state) pairs E has reached, the less visited ones first; 0: off.
+    go_explore: float = 0.5
+    #: Stop early, with the reason, when no run has met the accepting frontier and the
+    #: most advanced automaton state reached was first reached this many samples ago;
+    #: None: never.
+    explore_patience: int | None = 8000
 
     # -- fit: the fit: fitted Q-iteration with Rprop (fit.py) ------------------------------
     #: "counterfactual" (every net on all of E read from its automaton state, fitted
@@ -262,6 +272,11 @@ class LcnfqConfig:
                 "count_cell_moves must be > 0",
             ),
             (0.0 <= self.explore_uniform <= 1.0, "explore_uniform must be in [0, 1]"),
+            (0.0 <= self.go_explore <= 1.0, "go_explore must be in [0, 1]"),
+            (
+                self.explore_patience is None or self.explore_patience >= 1,
+                "explore_patience must be >= 1",
+            ),
             (self.fit in FITS, f"fit must be one of {FITS}"),
             (
                 not (self.survival and self.fit == "projection"),

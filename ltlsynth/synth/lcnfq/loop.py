@@ -63,6 +63,7 @@ from ltlsynth.synth.experience import (
     hopeless_letters,
     mask_table,
 )
+from ltlsynth.synth.explore import Explorer
 from ltlsynth.synth.idle import IdleRule
 from ltlsynth.synth.lcnfq import choice, fit, selection, snapshot
 from ltlsynth.synth.lcnfq.config import LcnfqConfig
@@ -163,6 +164,9 @@ class Trainer:
         self.correction: CellCorrection | None = None
         self.best_correction: CellCorrection | None = None
         self._cf_cache: tuple[int, int, CounterfactualSet] | None = None
+        self.explorer = Explorer.of(
+            p, box, cfg.explore_counts, cfg.go_explore, cfg.explore_patience
+        )
 
     # ------------------------------------------------------------------ one cycle
     @property
@@ -213,6 +217,7 @@ class Trainer:
                 counts=self._visit_counts(),
                 uniform_share=cfg.explore_uniform,
                 restart=self._hopeless() if cfg.restart_hopeless else None,
+                start=self.explorer.starts(self.experience, cfg.episodes, self.rng),
             )
         if self.cycle == 0 and len(self.experience):
             self._scale_from_data()

@@ -93,7 +93,8 @@ def budget_spent(tr: Trainer) -> bool:
 
 
 def apply_stopping_rules(tr: Trainer) -> None:
-    """Stop on confirmed success, on no improvement, or at the cycle budget.
+    """Stop on confirmed success, on no improvement, at the cycle budget, or when
+    exploration stalls before any run met the accepting frontier (``explore_patience``).
 
     With ``patience_after_budget`` the no-improvement rule counts only the cycles after
     the sample budget is spent: a policy that has not been confirmed while experience can
@@ -111,6 +112,8 @@ def apply_stopping_rules(tr: Trainer) -> None:
         tr.stop_reason = f"no improvement for {cfg.patience} cycles"
     elif tr.cycle >= cfg.cycles:
         tr.stop_reason = f"cycle budget ({cfg.cycles})"
+    elif stalled := tr.explorer.stalled(tr.experience):  # explore.py: fail early
+        tr.stop_reason = stalled
     if tr.stop_reason:
         exam(tr)
 
