@@ -5,6 +5,7 @@ Usage::
     python benchmarks/tasks.py [--seeds 2] [--first-seed 0 | --seed-list 0,3] [--runs 100]
         [--jobs N] [--tasks NAME,NAME...] [--spec PATH ...] [--json FILE]
         [--config KEY=VALUE ...] [--cpu-limit S] [--ceilings] [--list]
+    python benchmarks/tasks.py --compare FIRST.json SECOND.json
 
 Each task is a spec file of ``benchmarks/tasks/`` (its maps in ``benchmarks/tasks/maps/``),
 listed with what it covers and its *ceiling* in ``benchmarks/tasks/suite.toml``.  No spec
@@ -33,9 +34,10 @@ an ablation (the default run has none); ``--jobs N`` trains N runs at a time (on
 thread each; the results do not depend on N); ``--json FILE`` writes every row
 (``-``: standard output, the table then goes to standard error).  A task whose environment
 cannot be loaded here (gymnasium missing) is skipped with a line saying so.
-``--cpu-limit S`` stops a run after the cycle that passes S CPU seconds, and its row says
-how far it got (a budget for hopeless runs, so that a table costs minutes, not hours; it
-is the benchmark's, not a learner setting).
+``--compare FIRST SECOND`` prints the ablation table of two ``--json`` files (success and
+env steps per task side by side).  ``--cpu-limit S`` stops a run after the cycle that
+passes S CPU seconds, and its row says how far it got (a budget for hopeless runs, so that
+a table costs minutes, not hours; it is the benchmark's, not a learner setting).
 """
 
 from __future__ import annotations
@@ -258,7 +260,10 @@ def table(
             continue
         ok = [r for r in per if "error" not in r]
         errs = [f"seed {r['seed']}: {r['error']}" for r in per if "error" in r]
-        succ = " / ".join(f"{100 * r['success']:.0f} %" for r in ok)
+        succ = " / ".join(
+            f"cut at cycle {r['cycles']}" if r.get("gave_up") else f"{100 * r['success']:.0f} %"
+            for r in ok
+        )
         good = sum(r["success"] >= r["goal"] - 1e-9 for r in ok)
         solved += good == len(per)
         why = "; ".join(
@@ -278,6 +283,34 @@ def table(
         f"{solved} of {len({r['task'] for r in rows})} tasks at the goal on every seed "
         f"(goal: {GOAL:.0%} of the ceiling, of 1 where none is known)"
     )
+    return "\n".join(out)
+
+
+def compare(before: dict[str, Any], after: dict[str, Any]) -> str:
+    """An ablation table of two ``--json`` files: per task, success and env steps side by side."""
+    out = [
+        "| task | success, first | success, second | at the goal (first / second) | env steps, "
+        "first (mean) | env steps, second (mean) |",
+        "|---|---|---|---|---|---|",
+    ]
+    names = list(dict.fromkeys(r["task"] for r in before["rows"] + after["rows"]))
+    tot = [0, 0]
+    for name in names:
+        cols = []
+        for doc in (before, after):
+            per = [r for r in doc["rows"] if r["task"] == name and "error" not in r]
+            succ = " / ".join(
+                "cut" if r.get("gave_up") else f"{100 * r['success']:.0f} %" for r in per
+            )
+            good = sum(r["success"] >= r["goal"] - 1e-9 for r in per)
+            steps = f"{statistics.fmean(r['env_steps'] for r in per):.0f}" if per else "-"
+            cols.append((succ or "-", good, len(per), steps))
+        (s0, g0, n0, e0), (s1, g1, n1, e1) = cols
+        tot[0] += g0
+        tot[1] += g1
+        out.append(f"| {name} | {s0} | {s1} | {g0} of {n0} / {g1} of {n1} | {e0} | {e1} |")
+    out.append("")
+    out.append(f"runs at the goal: {tot[0]} (first) and {tot[1]} (second)")
     return "\n".join(out)
 
 
@@ -307,8 +340,19 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("--ceilings", action="store_true", help="recompute the ceilings, then stop")
     ap.add_argument("--list", action="store_true", help="list the tasks and what they cover")
+    ap.add_argument(
+        "--compare",
+        nargs=2,
+        metavar=("FIRST", "SECOND"),
+        default=None,
+        help="print the ablation table of two --json files, then stop",
+    )
     ap.add_argument("-v", "--verbose", action="store_true")
     args = ap.parse_args(argv)
+    if args.compare:
+        first, second = (json.loads(Path(f).read_text(encoding="utf-8")) for f in args.compare)
+        print(compare(first, second))
+        return 0
     overrides = parse_overrides(args.config)
     tasks = load_manifest()
     if args.tasks:
