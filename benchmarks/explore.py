@@ -87,7 +87,10 @@ def main(argv: list[str] | None = None) -> int:
         f"Samples to the first accepting-frontier hit, exploration alone (seeds "
         f"{seeds[0]}..{seeds[-1]}, at most {args.cycles} cycles; -: none)"
     )
-    print("| task | plain | with restarts | found (plain / restarts) | median ratio |")
+    print(
+        "| task | plain | with restarts | found (plain / restarts) | median ratio, "
+        "restarts / plain (seeds both found) |"
+    )
     print("|---|---|---|---|---|")
     t0 = time.process_time()
     for name, path in tasks:
@@ -97,17 +100,11 @@ def main(argv: list[str] | None = None) -> int:
         except Exception as exc:  # a task whose env cannot load here (gymnasium missing)
             print(f"| {name} | skipped: {type(exc).__name__}: {exc} | | | |")
             continue
-        cap = args.cycles * 10**9  # a miss ranks after every hit
-
         def show(xs: list[int | None]) -> str:
             return " ".join("-" if x is None else str(x) for x in xs)
 
-        ratios = [
-            (g if g is not None else cap) / (p if p is not None else cap)
-            for p, g in zip(plain, go, strict=True)
-            if p is not None or g is not None
-        ]
-        ratio = f"{statistics.median(ratios):.2f}" if ratios else "-"
+        both = [g / p for p, g in zip(plain, go, strict=True) if p is not None and g is not None]
+        ratio = f"{statistics.median(both):.2f}" if both else "-"
         found = f"{sum(x is not None for x in plain)} / {sum(x is not None for x in go)}"
         print(f"| {name} | {show(plain)} | {show(go)} | {found} of {len(seeds)} | {ratio} |")
     print(f"\n{time.process_time() - t0:.0f} s CPU")
