@@ -238,6 +238,7 @@ def synthesise(
             seed=cfg.seed,
             idle_rule=trainer.idle_rule is not None,
             stay_margin=None if trainer.idle_rule is None else trainer.idle_rule.stay_margin,
+            inward=trainer.idle_rule is not None and trainer.idle_rule.inward,
             correction=res.correction,
         )
 

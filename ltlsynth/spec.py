@@ -36,7 +36,7 @@ from ltlsynth.automata.translate import translate
 from ltlsynth.config import OPTIONS, Options, format_value, options_table
 from ltlsynth.data import bundled_spec
 from ltlsynth.envs.base import LabelledEnv
-from ltlsynth.envs.regions import Region
+from ltlsynth.envs.regions import INSIDE, OUTSIDE, Region
 from ltlsynth.envs.registry import load_env
 from ltlsynth.errors import LtlsynthError, ParseError, SpecError
 from ltlsynth.ltl.formula import Formula
@@ -134,6 +134,42 @@ class WithRegions(LabelledEnv):
             return own
         extra = np.stack([r.contains(states) for r in self._shapes], axis=1)
         return np.concatenate([own, extra], axis=1)
+
+    def label_clearance(self, states: np.ndarray) -> np.ndarray | None:
+        """The wrapped env's clearance and each region's boundary distance, the least of
+        them (a lower bound on the distance to a change of any label column); None where one
+        of them cannot say."""
+        inner = getattr(self.env, "label_clearance", None)
+        out = None if inner is None else inner(states)
+        if out is None:
+            return None
+        out = np.asarray(out, dtype=np.float64).copy()
+        for region in self._shapes:
+            d = region.boundary_distance(np.asarray(states, dtype=np.float64))
+            if d is None:
+                return None
+            np.minimum(out, np.asarray(d, dtype=np.float64), out=out)
+        return out
+
+    def box_labels(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(must, may)`` over boxes: the wrapped env's (none must and all may where it has
+        no ``box_labels``), then each region's :meth:`Region.box_membership`."""
+        lo = np.asarray(lo, dtype=np.float64)
+        hi = np.asarray(hi, dtype=np.float64)
+        inner = getattr(self.env, "box_labels", None)
+        n_own = len(self.env.label_names)
+        if inner is None:
+            must = np.zeros((len(lo), n_own), dtype=bool)
+            may = np.ones((len(lo), n_own), dtype=bool)
+        else:
+            must, may = (np.asarray(x, dtype=bool) for x in inner(lo, hi))
+        if not self._shapes:
+            return must, may
+        mem = np.stack([r.box_membership(lo, hi) for r in self._shapes], axis=1)
+        return (
+            np.concatenate([must, mem == INSIDE], axis=1),
+            np.concatenate([may, mem != OUTSIDE], axis=1),
+        )
 
     def __getattr__(self, name: str) -> Any:
         # Everything else (bounds, start_state, spec, ...) is the wrapped environment's.

@@ -682,6 +682,13 @@ class MapEnv(LabelledEnv):
         return out.T
 
     # ---------------------------------------------------- sound bounds over boxes
+    @property
+    def successor_box_exact(self) -> bool:
+        """Whether :meth:`successor_box` holds every successor: without noise (the step
+        lengths are bounded, the stay disc too); direction or position noise is Gaussian,
+        whose tail the box leaves out."""
+        return not self._kernel.noisy()
+
     def successor_box(
         self, lo: np.ndarray, hi: np.ndarray, action: int
     ) -> tuple[np.ndarray, np.ndarray]:

@@ -442,12 +442,15 @@ def validate_policy(d: Mapping[str, Any], source: str, *, check_automaton: bool 
         if (
             not isinstance(rule, Mapping)
             or "action" not in rule
-            or set(rule) - {"action", "stay_margin"}
+            or set(rule) - {"action", "stay_margin", "inward"}
         ):
             raise _fail(
                 source,
-                "idle_rule must be {'action': the env's idle action[, 'stay_margin': km]}",
+                "idle_rule must be {'action': the env's idle action[, 'stay_margin': km]"
+                "[, 'inward': true/false]}",
             )
+        if "inward" in rule and not isinstance(rule["inward"], bool):
+            raise _fail(source, "idle_rule.inward must be true or false")
         _int(rule["action"], source, "idle_rule.action", 0, nea - 1)
         if "stay_margin" in rule:
             m = rule["stay_margin"]

@@ -31,6 +31,22 @@ other env the rule reads the labels at probe points around ``s`` (two rings of a
 diagonal directions, :func:`probe_offsets`).  Nearer a label change the fitted values
 choose, as they do without the rule.
 
+The inward step.  The margin holds for a horizon; over an infinite one the walk of idle
+steps comes back to the margin again and again (a walk in the plane is recurrent), and each
+time the fitted values choose there, a run may step out: under "stay there forever" the
+probability of the property is then below the horizon's figure, and a sound bound on it is
+0.  So on an accepting loop within the margin the rule takes, instead of the fitted choice,
+an action whose every successor keeps the letter — by the same Bellman argument such an
+action is worth as much as idling, ``r_p / (1 - γ)`` — and among those the one that leads
+deepest into the region: the greatest clearance at the point its nominal displacement
+reaches (:func:`inward_offsets`; the clip to the env's bounds keeps the score 1-Lipschitz
+in ``s``, which the sound check's bounds over boxes use).  "Every successor keeps the
+letter" is decided over the action's successor box (``successor_box``, ``box_labels``:
+sound, never sampled).  Where no action keeps the letter surely, the fitted values choose,
+as before.  The step needs an env with ``successor_box``, ``box_labels``,
+``label_clearance`` and ``bounds`` (a map has them); a policy file says whether its rule
+takes it (``idle_rule.inward``; older files do not).
+
 Why at the choice and not in the fit: a fitted net extrapolates the idle column where the
 data hold no idle row, and greedy runs then stall on an overvalued "stay" (traced on Mars
 Experiment 1, ``docs/lcnfq.md``).  Adding idle rows to the fit
@@ -51,16 +67,45 @@ from ltlsynth.synth.protocol import ProductLike
 __all__ = [
     "BEST",
     "FITTED",
+    "INWARD",
     "WORST",
     "ClearanceMemo",
     "IdleRule",
     "idle_codes",
+    "inward_offsets",
+    "inward_supported",
     "probe_offsets",
     "stay_margin",
 ]
 
 #: Codes of :func:`idle_codes`: keep the fitted value, never idle, always idle.
 FITTED, WORST, BEST = 0, -1, 1
+#: Code of a row the inward step rules (:meth:`IdleRule.row_codes`): an accepting loop
+#: within the stay margin of a label change.
+INWARD = 2
+
+
+def inward_supported(env: Any) -> bool:
+    """Whether ``env`` has what the inward step reads (module docstring)."""
+    return all(
+        callable(getattr(env, name, None))
+        for name in ("successor_box", "box_labels", "label_clearance", "bounds")
+    )
+
+
+def inward_offsets(env: Any, num_actions: int) -> np.ndarray:
+    """``float64[A, d]``: each action's nominal displacement, the centre of its successor box
+    from the centre of the env's ``bounds()`` minus that centre (a move's mean step; ~0 for
+    the idle action)."""
+    lo, hi = (np.asarray(v, dtype=np.float64) for v in env.bounds())
+    p = ((lo + hi) / 2.0)[None, :]
+    out = np.zeros((num_actions, p.shape[1]))
+    for a in range(num_actions):
+        slo, shi = env.successor_box(p, p, a)
+        out[a] = (
+            np.asarray(slo, dtype=np.float64)[0] + np.asarray(shi, dtype=np.float64)[0]
+        ) / 2 - p[0]
+    return out
 
 
 def idle_codes(delta: np.ndarray, marks: np.ndarray, dead: np.ndarray, full: int) -> np.ndarray:
@@ -163,11 +208,18 @@ class IdleRule:
     """The idle rule for one product: adjusts the idle column of a batch of action values."""
 
     def __init__(
-        self, product: ProductLike, idle: int, *, stay_margin: float | None = None
+        self,
+        product: ProductLike,
+        idle: int,
+        *,
+        stay_margin: float | None = None,
+        inward: bool = False,
     ) -> None:
         """``stay_margin``: also take the idle action on a loop marking every set, where the
         letter is the same at every probe point this close (:func:`stay_margin`); None: the
-        fitted values choose there."""
+        fitted values choose there.  ``inward``: within the margin take the inward step
+        (module docstring) instead of the fitted choice; ValueError where the env lacks what
+        it reads or there is no margin."""
         if not 0 <= idle < product.num_env_actions:
             raise ValueError(f"idle action {idle} is not an environment action")
         if stay_margin is not None and not (math.isfinite(stay_margin) and stay_margin >= 0):
@@ -183,13 +235,34 @@ class IdleRule:
         self._probes = probe_offsets(int(product.env.state_dim), self.stay_margin or 0.0)
         #: The env's exact clearance from a label change, when it has one (a map does).
         self._clearance = getattr(product.env, "label_clearance", None)
+        self.inward = bool(inward)
+        if self.inward:
+            if self.stay_margin is None:
+                raise ValueError("the inward step needs a stay margin")
+            if not inward_supported(product.env):
+                raise ValueError(
+                    "the inward step needs an env with successor_box, box_labels, "
+                    "label_clearance and bounds"
+                )
+            self._env = product.env
+            self._num_env = int(product.num_env_actions)
+            self._offsets = inward_offsets(product.env, self._num_env)
+            blo, bhi = (np.asarray(v, dtype=np.float64) for v in product.env.bounds())
+            self._bounds = (blo, bhi)
+            cols = getattr(product, "label_columns", None)
+            self._cols = (
+                np.arange(len(product.env.label_names))
+                if cols is None
+                else np.asarray(cols, dtype=np.int64)
+            )
 
     @classmethod
     def of(cls, product: ProductLike, horizon: int | None = None) -> IdleRule | None:
         """The rule for ``product``'s env, or None when the env declares no idle action.
 
         With ``horizon`` the rule also takes the idle action on accepting loops, at the
-        :func:`stay_margin` of the env's ``idle_jitter`` over that many steps.
+        :func:`stay_margin` of the env's ``idle_jitter`` over that many steps, and the inward
+        step within it where the env supports it (:func:`inward_supported`).
         """
         env = product.env
         if env.idle_action is None:
@@ -199,7 +272,45 @@ class IdleRule:
             if horizon is None
             else stay_margin(float(getattr(env, "idle_jitter", 0.0)), int(horizon))
         )
-        return cls(product, int(env.idle_action), stay_margin=margin)
+        inward = margin is not None and margin > 0 and inward_supported(env)
+        return cls(product, int(env.idle_action), stay_margin=margin, inward=inward)
+
+    def inward_scores(self, states: np.ndarray) -> np.ndarray:
+        """``float64[N, A_env]``: the inward step's score of each env action at each state,
+        the clearance at the clipped nominal successor (module docstring)."""
+        states = np.asarray(states, dtype=np.float64)
+        n, a = states.shape[0], self._num_env
+        pts = states[:, None, :] + self._offsets[None, :, :]
+        pts = np.clip(pts, self._bounds[0], self._bounds[1]).reshape(n * a, -1)
+        got = self._clearance(pts) if n else np.zeros(0)
+        if got is None:
+            return np.full((n, a), -np.inf)
+        return np.asarray(got, dtype=np.float64).reshape(n, a)
+
+    def inward_keeps(self, states: np.ndarray) -> np.ndarray:
+        """``bool[N, A_env]``: whether every successor of the action keeps the state's labels
+        (those the formula reads), over its successor box."""
+        states = np.asarray(states, dtype=np.float64)
+        n = states.shape[0]
+        own = np.asarray(self._env.labels_batch(states), dtype=bool)[:, self._cols]
+        keep = np.zeros((n, self._num_env), dtype=bool)
+        for a in range(self._num_env):
+            slo, shi = self._env.successor_box(states, states, a)
+            must, may = self._env.box_labels(np.asarray(slo), np.asarray(shi))
+            must = np.asarray(must, dtype=bool)[:, self._cols]
+            may = np.asarray(may, dtype=bool)[:, self._cols]
+            keep[:, a] = ((must == own) & (may == own)).all(axis=1)
+        return keep
+
+    def inward_pick(self, states: np.ndarray, valid: np.ndarray) -> np.ndarray:
+        """``int64[N]``: the inward step's action at each state among the ``valid`` env
+        actions (``bool[N, A_env]``), ties to the lowest index; -1 where no valid action
+        keeps the letter surely."""
+        score = self.inward_scores(states)
+        score[~(self.inward_keeps(states) & valid)] = -np.inf
+        pick = score.argmax(axis=1).astype(np.int64)
+        pick[~np.isfinite(score.max(axis=1, initial=-np.inf))] = -1
+        return pick
 
     def letters(self, states: np.ndarray) -> np.ndarray:
         """The letter (valuation index) of each state."""
@@ -216,7 +327,8 @@ class IdleRule:
         """The code of idling at each ``(s, q)`` (``q >= 0``), the stay margin applied.
 
         With a stay margin, a BEST row with a label change within the margin (by the env's
-        ``label_clearance``, else by the probe points) is FITTED.  (Without one,
+        ``label_clearance``, else by the probe points) is FITTED, or INWARD with the inward
+        step.  (Without one,
         :meth:`apply` leaves BEST rows to the fitted values.)  ``letters``: the states'
         letters (:meth:`letters`) when the caller has them already; ``memo`` and ``runs``
         (the rows' run numbers in it): a simulation's :class:`ClearanceMemo`, the same codes.
@@ -248,7 +360,7 @@ class IdleRule:
             letters, near = every[:n], every[n:].reshape(near_rows.size, k)
             changes = near_rows[(near != letters[near_rows][:, None]).any(axis=1)]
         codes = self.codes[qs, letters]
-        codes[changes[codes[changes] == BEST]] = FITTED
+        codes[changes[codes[changes] == BEST]] = INWARD if self.inward else FITTED
         return codes
 
     def apply(
@@ -282,9 +394,21 @@ class IdleRule:
         lt = None if letters is None else np.asarray(letters, dtype=np.int64)[pick]
         rn = None if runs is None else np.asarray(runs)[pick]
         codes = self.row_codes(np.asarray(states)[pick], qs[pick], lt, rn, memo)
+        out: np.ndarray | None = None
+        inward = np.flatnonzero(codes == INWARD)
+        if inward.size:
+            rows = pick[inward]
+            ne = self._num_env
+            chosen = self.inward_pick(np.asarray(states)[rows], np.isfinite(v[rows, :ne]))
+            ok = chosen >= 0
+            if ok.any():
+                out = v.copy()
+                out[rows[ok], chosen[ok]] = np.inf
+            codes = codes.copy()
+            codes[inward] = FITTED  # done here (or, where no action keeps the letter, fitted)
         ruled = codes != FITTED
         if not ruled.any():
-            return vals
+            return vals if out is None else torch.as_tensor(out, device=vals.device)
         pick, codes = pick[ruled], codes[ruled]
         sub = v[pick]
         col = sub[:, self.idle].copy()
@@ -293,6 +417,6 @@ class IdleRule:
         if self.stay_margin is not None:
             col[(codes == BEST) & valid] = np.inf
         col[(codes == WORST) & valid & has_other] = -np.inf
-        out = v.copy()
+        out = v.copy() if out is None else out
         out[pick, self.idle] = col
         return torch.as_tensor(out, device=vals.device)

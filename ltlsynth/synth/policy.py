@@ -118,6 +118,9 @@ class Policy:
     #: which of a label change the choice does not take the idle action on an accepting
     #: loop; None: the rule leaves accepting loops to the fitted values.
     idle_stay_margin: float | None = None
+    #: With the idle rule's stay margin: whether within it the rule takes the inward step
+    #: (:mod:`ltlsynth.synth.idle`); files written before it have none (False).
+    idle_inward: bool = False
     #: The local correction of the choice (:mod:`ltlsynth.synth.correction`) when the kept
     #: candidate was the corrected one; None: the nets' own values.
     correction: CellCorrection | None = None
@@ -140,6 +143,8 @@ class Policy:
                 f"the idle rule's stay margin must be a finite number >= 0 with an idle "
                 f"action, got {m!r}"
             )
+        if self.idle_inward and m is None:
+            raise PolicyError("the idle rule's inward step needs a stay margin")
 
     def bind(self, product: ProductLike) -> Policy:
         """Attach the product the policy acts in (needed by the idle rule); return ``self``.
@@ -154,7 +159,17 @@ class Policy:
                     f"the policy's choice rules the idle action {self.idle_action}, but its "
                     f"environment declares {'none' if declared is None else declared}"
                 )
-            self._idle = IdleRule(product, self.idle_action, stay_margin=self.idle_stay_margin)
+            try:
+                self._idle = IdleRule(
+                    product,
+                    self.idle_action,
+                    stay_margin=self.idle_stay_margin,
+                    inward=self.idle_inward,
+                )
+            except ValueError as exc:
+                raise PolicyError(
+                    f"the policy's idle rule does not fit its product: {exc}"
+                ) from exc
         return self
 
     @property
@@ -240,6 +255,8 @@ class Policy:
         rule: dict[str, Any] = {"action": self.idle_action}
         if self.idle_stay_margin is not None:
             rule["stay_margin"] = float(self.idle_stay_margin)
+        if self.idle_inward:
+            rule["inward"] = True
         return rule
 
     def to_dict(self) -> dict[str, Any]:
@@ -315,7 +332,7 @@ class Policy:
             if mask.shape != shape or automaton.num_states != shape[0]:
                 raise PolicyError(f"{source}: action mask, automaton and nets disagree in shape")
             spec = _get(d, "spec", dict, source)
-            idle_action, stay_margin = None, None
+            idle_action, stay_margin, inward = None, None, False
             if "idle_rule" in d:
                 rule = _get(d, "idle_rule", dict, source)
                 act = rule.get("action")
@@ -327,6 +344,11 @@ class Policy:
                     if isinstance(m, bool) or not isinstance(m, (int, float)):
                         raise PolicyError(f"{source}: the idle rule's stay margin must be a number")
                     stay_margin = float(m)
+                inward = rule.get("inward", False)
+                if not isinstance(inward, bool):
+                    raise PolicyError(
+                        f"{source}: the idle rule's inward flag must be true or false"
+                    )
             correction = None
             if "correction" in d:
                 correction = CellCorrection.from_plain(
@@ -354,6 +376,7 @@ class Policy:
                 algorithm=algorithm,
                 idle_action=idle_action,
                 idle_stay_margin=stay_margin,
+                idle_inward=inward,
                 correction=correction,
                 env_map=(
                     {str(k): str(v) for k, v in _get(d, "env_map", dict, source).items()}
@@ -383,12 +406,13 @@ def policy_from_nets(
     idle_rule: bool = False,
     correction: CellCorrection | None = None,
     stay_margin: float | None = None,
+    inward: bool = False,
 ) -> Policy:
     """Wrap a trained value model for ``product`` as a Policy (``algorithm``: who made it).
 
     With ``idle_rule`` (and an env that declares an idle action) the policy chooses by the
-    idle rule (:mod:`ltlsynth.synth.idle`), with ``stay_margin`` on accepting loops; it comes
-    bound to ``product``.
+    idle rule (:mod:`ltlsynth.synth.idle`), with ``stay_margin`` on accepting loops and, with
+    ``inward``, the inward step within it; it comes bound to ``product``.
     """
     mask = np.asarray(product.action_mask(np.arange(product.num_q)), dtype=bool)
     env = product.env
@@ -411,6 +435,9 @@ def policy_from_nets(
         algorithm=algorithm,
         idle_action=env.idle_action if idle_rule else None,
         idle_stay_margin=stay_margin if idle_rule and env.idle_action is not None else None,
+        idle_inward=bool(
+            inward and idle_rule and env.idle_action is not None and stay_margin is not None
+        ),
         correction=correction,
         env_map=map_record(env),
     ).bind(product)

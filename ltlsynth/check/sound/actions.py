@@ -78,7 +78,7 @@ from ltlsynth.envs.maps import MapEnv
 from ltlsynth.errors import CheckError
 from ltlsynth.synth.baselines.fvi import KernelQ
 from ltlsynth.synth.baselines.vq import CentroidTable
-from ltlsynth.synth.idle import BEST, FITTED, WORST, idle_codes, probe_offsets
+from ltlsynth.synth.idle import BEST, FITTED, WORST, idle_codes, inward_offsets, probe_offsets
 from ltlsynth.synth.policy import Policy
 from ltlsynth.synth.qnets import QNets
 
@@ -183,7 +183,7 @@ def _mask(
     if policy.idle_action is None:
         return fitted, None
     idle = int(policy.idle_action)
-    fit_s, worst_s, best_s = _idle_outcomes(policy, product, lo, hi, qs, valid)
+    fit_s, worst_s, best_s, inward = _idle_outcomes(policy, product, lo, hi, qs, valid)
     without = dom.copy()
     without[:, idle, :] = False
     worst = valid & ~without.any(axis=1)
@@ -191,6 +191,7 @@ def _mask(
     mask = fitted & fit_s[:, None]
     mask |= worst & worst_s[:, None]
     mask[:, idle] |= best_s
+    mask |= inward
     return mask, None
 
 
@@ -651,8 +652,9 @@ def _idle_outcomes(
     hi: np.ndarray,
     qs: np.ndarray,
     valid: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Which of the idle rule's outcomes (fitted, without idle, idle) each box can show."""
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Which of the idle rule's outcomes (fitted, without idle, idle) each box can show, and
+    ``bool[M, A]``: the actions its inward step may take there."""
     idle = int(policy.idle_action)  # type: ignore[arg-type]
     full = (1 << max(product.automaton.num_sets, 1)) - 1
     codes = idle_codes(product.delta, product.marks, product.dead, full)[qs]  # [M, V]
@@ -664,19 +666,76 @@ def _idle_outcomes(
     worst_s = has[WORST] & fires
     fit_s = has[FITTED] | (has[WORST] & ~fires)
     best_s = np.zeros(len(qs), dtype=bool)
+    inward = np.zeros(valid.shape, dtype=bool)
     margin = policy.idle_stay_margin
     if margin is None:
         fit_s |= has[BEST]
-        return fit_s, worst_s, best_s
+        return fit_s, worst_s, best_s, inward
     best_rows = has[BEST] & idle_ok
     fit_s |= has[BEST] & ~idle_ok
     if margin == 0:
-        return fit_s, worst_s, best_rows
+        return fit_s, worst_s, best_rows, inward
     rows = np.flatnonzero(best_rows)
     may_fire, may_not = _stay_clear(product, lo[rows], hi[rows], float(margin), letters[rows])
     best_s[rows] = may_fire
-    fit_s[rows] |= may_not
-    return fit_s, worst_s, best_s
+    if not policy.idle_inward:
+        fit_s[rows] |= may_not
+        return fit_s, worst_s, best_s, inward
+    near = rows[may_not]
+    step, fallback = _inward_step(policy, product, lo[near], hi[near], valid[near])
+    inward[near] = step
+    fit_s[near] |= fallback
+    return fit_s, worst_s, best_s, inward
+
+
+def _inward_step(
+    policy: Policy, product: Any, lo: np.ndarray, hi: np.ndarray, valid: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The inward step's possible actions on each box (``bool[M, A]``), and ``bool[M]``:
+    whether somewhere in the box no action may keep the letter surely (then the fitted
+    choice is possible too).
+
+    ``K`` (the actions whose successor box from the *whole* box keeps the box's labels, all
+    of them known there) is kept at every point of the box.  The score — the clearance at
+    the clipped nominal successor — is 1-Lipschitz in the state, so over the box it lies
+    within the half-diagonal of its value at the centre; an action is possible where its
+    greatest score reaches the least score of the best member of ``K``.  With ``K`` empty
+    every valid env action is possible, and the fitted choice too.
+    """
+    env = product.env
+    m, a_all = valid.shape
+    ne = int(policy.num_env_actions)
+    out = np.zeros((m, a_all), dtype=bool)
+    if not m:
+        return out, np.zeros(0, dtype=bool)
+    cols = np.asarray(product.label_columns, dtype=np.int64)
+    must, may = _box_labels(env, lo, hi)
+    own = must[:, cols]
+    known = (own == may[:, cols]).all(axis=1)
+    keep = np.zeros((m, ne), dtype=bool)
+    for a in range(ne):
+        slo, shi = env.successor_box(lo, hi, a)
+        smust, smay = _box_labels(env, np.asarray(slo), np.asarray(shi))
+        keep[:, a] = known & ((smust[:, cols] == own) & (smay[:, cols] == own)).all(axis=1)
+    keep &= valid[:, :ne]
+    blo, bhi = (np.asarray(v, dtype=np.float64) for v in env.bounds())
+    centre = (lo + hi) / 2.0
+    hd = np.linalg.norm(hi - lo, axis=1) / 2.0
+    pts = np.clip(centre[:, None, :] + inward_offsets(env, ne)[None], blo, bhi)
+    got = env.label_clearance(pts.reshape(m * ne, -1))
+    has = keep.any(axis=1)
+    if got is None:
+        out[:, :ne] = valid[:, :ne]
+        return out, np.ones(m, dtype=bool)
+    c = np.asarray(got, dtype=np.float64).reshape(m, ne)
+    fin = np.isfinite(c)
+    eps = 1e-9 * (1.0 + np.abs(np.where(fin, c, 0.0)) + hd[:, None])
+    s_lo = np.where(fin, c - hd[:, None] - eps, c)
+    s_hi = np.where(fin, c + hd[:, None] + eps, c)
+    best_lo = np.where(keep, s_lo, -np.inf).max(axis=1)
+    cand = valid[:, :ne] & (s_hi >= best_lo[:, None])
+    out[:, :ne] = np.where(has[:, None], cand, valid[:, :ne])
+    return out, ~has
 
 
 def _stay_clear(
@@ -735,11 +794,15 @@ def possible_letters(product: Any, lo: np.ndarray, hi: np.ndarray) -> np.ndarray
 
 
 def _box_labels(env: Any, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(must, may)`` from the env's ``box_labels``; for a wrapper that adds label columns
-    (a spec's inline regions: ``env.env`` and ``env.regions``) the wrapped env's, then
-    the added regions by their bounding boxes (may where the box meets one, never must)."""
+    """``(must, may)`` from the env's ``box_labels`` (a spec's inline regions'
+    :class:`~ltlsynth.spec.WithRegions` has its own); for another wrapper that adds label
+    columns (``env.env`` and ``env.regions``) the wrapped env's, then the added regions by
+    their bounding boxes (may where the box meets one, never must)."""
     inner = getattr(env, "__dict__", {}).get("env")
     extra = getattr(env, "__dict__", {}).get("regions")
+    if callable(getattr(type(env), "box_labels", None)):
+        must, may = env.box_labels(lo, hi)
+        return np.asarray(must, dtype=bool), np.asarray(may, dtype=bool)
     if inner is not None and isinstance(extra, dict) and extra:
         must, may = _box_labels(inner, lo, hi)
         add = np.zeros((len(lo), len(extra)), dtype=bool)

@@ -65,7 +65,7 @@ BASE_CELLS = 1024
 MAX_BASE_CELLS = 400_000
 #: Splits never go deeper than this below a base cell.
 MAX_DEPTH = 10
-#: Simulated runs (and their steps) that steer the exploration (:func:`hot_codes`).
+#: Simulated runs (and their steps) that steer the exploration (:func:`simulate_visits`).
 HOT_RUNS = 200
 HOT_STEPS = 400
 #: States farther than this from a simulated run's are left to the unknown sink.
@@ -221,10 +221,13 @@ def sound_bounds(
     rounds: list[dict[str, Any]] = []
     best: dict[str, Any] | None = None
     model: SoundModel | None = None
+    # the simulated runs that steer the exploration: simulated once, placed in each round's
+    # partition
+    visits = None if act is None else simulate_visits(product, act)
     while True:
         t_round = time.monotonic()
         try:
-            hot = None if act is None else hot_codes(product, act, part)
+            hot = None if visits is None else place_visits(product, part, *visits)
             depth = None if hot is None else max_depth
             model = build_model(
                 product,
@@ -283,7 +286,11 @@ def sound_bounds(
             break
         if callable(getattr(env, "sound_grid", None)):
             break  # the env's own cells are its states: splitting cannot tighten the kernel
-        if len(rounds) >= 3:
+        # While cells with mixed labels can still be split, a gap that does not move is no
+        # stall: an invariant (a region the runs must never leave) shows in the bounds only
+        # once its edge is resolved, and until then they stay where they were.
+        edges_left = bool((model.mixed & (part.depth < MAX_DEPTH)).any())
+        if len(rounds) >= 3 and not edges_left:
             g = [r["upper"] - r["lower"] for r in rounds[-3:]]
             if g[0] - g[2] < STALL:
                 notes.append(
@@ -312,15 +319,14 @@ def sound_bounds(
     )
 
 
-def hot_codes(
+def simulate_visits(
     product: Product,
     act: Any,
-    part: Partition,
     runs: int = HOT_RUNS,
     horizon: int = HOT_STEPS,
     seed: int = 0,
-) -> set[int]:
-    """Codes ``cell * num_q + q`` of the product states that simulated runs visit."""
+) -> tuple[np.ndarray, np.ndarray]:
+    """The live product states ``(s[N, d], q[N])`` that simulated runs of ``act`` visit."""
     rng = np.random.default_rng(np.random.SeedSequence([seed, int.from_bytes(b"sound", "big")]))
     batch = product.reset(runs, rng)
     pts, qs = [batch.s], [batch.q]
@@ -334,7 +340,11 @@ def hot_codes(
     s = np.concatenate(pts)
     q = np.concatenate(qs)
     live = q >= 0
-    s, q = s[live], q[live]
+    return s[live], q[live]
+
+
+def place_visits(product: Product, part: Partition, s: np.ndarray, q: np.ndarray) -> set[int]:
+    """Codes ``cell * num_q + q`` of the partition's product states holding the visits."""
     ptr, leaf = part.candidates(s, s)
     owner = np.repeat(np.arange(len(s)), np.diff(ptr))
     return set(np.unique(leaf * product.num_q + q[owner]).tolist())
@@ -348,8 +358,22 @@ def _cell_gaps(model: SoundModel, b: dict[str, Any], leaves: int) -> np.ndarray:
     return gap
 
 
+def _into_mixed(model: SoundModel, leaves: int) -> np.ndarray:
+    """``bool[leaves]``: the explored cells without mixed labels from which some transition
+    (upper bound > 0) enters a cell with mixed labels."""
+    imdp = model.imdp
+    src = imdp.state_of_row[imdp.row_of_entry]
+    dst_cell = model.cell[imdp.succ]
+    hit = (imdp.up > 0) & (dst_cell >= 0) & (model.kind[src] == KIND_S)
+    hit &= model.mixed[np.maximum(dst_cell, 0)]
+    out = np.zeros(leaves, dtype=bool)
+    out[model.cell[src[hit]]] = True
+    return out & ~model.mixed
+
+
 def _to_split(model: SoundModel, b: dict[str, Any], part: Partition, room: int) -> np.ndarray:
-    """The leaves to split next: mixed-label cells first, then the widest gaps."""
+    """The leaves to split next: mixed-label cells first, then the cells that may step into
+    one (where an invariant's edge is decided), then the widest gaps."""
     per_split = (1 << part.d) - 1
     can = room // per_split
     if can <= 0:
@@ -357,10 +381,13 @@ def _to_split(model: SoundModel, b: dict[str, Any], part: Partition, room: int) 
     deep = part.depth < MAX_DEPTH
     gap = _cell_gaps(model, b, part.num_leaves)
     mixed = np.flatnonzero(model.mixed & deep)
+    edge = np.flatnonzero(_into_mixed(model, part.num_leaves) & deep)
+    first = np.concatenate([mixed, edge])
     loose = np.flatnonzero((gap > 1e-6) & deep & ~model.mixed)
+    loose = np.setdiff1d(loose, edge, assume_unique=True)
     loose = loose[np.argsort(-gap[loose], kind="stable")]
     quota = max(1, min(can, math.ceil(0.3 * max(int(model.explored.sum()), 1))))
-    pick = np.concatenate([mixed, loose])[: min(can, max(quota, len(mixed)))]
+    pick = np.concatenate([first, loose])[: min(can, max(quota, len(first)))]
     return pick[:can]
 
 
