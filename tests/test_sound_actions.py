@@ -59,6 +59,12 @@ class BoxWorld(LabelledEnv):
         move = np.array([[-1, 0], [1, 0], [0, 1], [0, -1], [0, 0]], dtype=float)
         return np.clip(s + move[a], 0, SIDE)
 
+    def successor_box(
+        self, lo: np.ndarray, hi: np.ndarray, action: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        move = np.array([[-1, 0], [1, 0], [0, 1], [0, -1], [0, 0]], dtype=float)[action]
+        return np.clip(lo + move, 0, SIDE), np.clip(hi + move, 0, SIDE)
+
     def labels_batch(self, states: np.ndarray) -> np.ndarray:
         s = np.asarray(states, dtype=np.float64).reshape(-1, 2)
         out = np.zeros((len(s), 3), dtype=bool)
@@ -185,13 +191,15 @@ def setups(draw: st.DrawFn, kind: str = "qnets") -> tuple[Policy, Product]:
                 np.float32
             ),
         )
-    idle = draw(st.sampled_from(["none", "plain", "margin0", "margin"]))
+    idle = draw(st.sampled_from(["none", "plain", "margin0", "margin", "inward", "inward"]))
     margin = {
         "none": None,
         "plain": None,
         "margin0": 0.0,
         "margin": draw(st.sampled_from([0.3, 1.0])),
+        "inward": draw(st.sampled_from([0.3, 1.0, 2.5])),
     }[idle]
+    inward = idle == "inward" and env.label_clearance is not None
     mask = np.asarray(product.action_mask(np.arange(product.num_q)), dtype=bool)
     if draw(st.booleans()):  # a policy file's own mask: some jumps or moves switched off
         off = np.random.default_rng(seed + 2).random(mask.shape) < 0.2
@@ -204,6 +212,7 @@ def setups(draw: st.DrawFn, kind: str = "qnets") -> tuple[Policy, Product]:
         num_env_actions=product.num_env_actions,
         idle_action=None if idle == "none" else 4,
         idle_stay_margin=margin,
+        idle_inward=inward,
         correction=correction,
     ).bind(product)
     return policy, product
@@ -296,6 +305,13 @@ def test_a_point_box_gives_exactly_the_action_act_gives(setup, data) -> None:
         c = None if fn is None else fn(lo)
         if c is not None:
             clear &= np.abs(c - policy.idle_stay_margin) > 1e-6
+    if policy.idle_inward:  # the inward step's own near ties (equal clearances) keep both
+        rule = policy._idle
+        sc = rule.inward_scores(lo)
+        sc[~rule.inward_keeps(lo)] = -np.inf
+        top = np.sort(sc, axis=1)
+        both = np.isfinite(top[:, -2]) & (np.abs(top[:, -1] - top[:, -2]) <= 1e-6)
+        clear &= ~both
     sure = clear & (gap > 0)
     assert res.exact[sure].all(), (np.flatnonzero(sure & ~res.exact), res.mask[sure & ~res.exact])
 
@@ -311,7 +327,7 @@ def test_each_value_model_is_exact_at_points(kind: str) -> None:
     def run(setup) -> None:
         policy, product = setup
         policy = dataclasses.replace(
-            policy, correction=None, idle_action=None, idle_stay_margin=None
+            policy, correction=None, idle_action=None, idle_stay_margin=None, idle_inward=False
         )
         rng = np.random.default_rng(1)
         lo = rng.uniform(0, SIDE, size=(300, 2))
@@ -440,6 +456,33 @@ def test_an_idle_rule_that_ignores_the_stay_margin_is_caught(
         sa,
         "_stay_clear",
         lambda product, lo, hi, m, own: (np.ones(len(lo), bool), np.zeros(len(lo), bool)),
+    )
+    bad = possible_actions(policy, product, lo, hi, qs)
+    assert (~np.take_along_axis(bad.mask, got, axis=1)).any()
+
+
+def test_an_inward_step_left_to_the_fitted_values_is_caught(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """With the inward step, boxes within the margin of a BEST letter's edge step inward
+    whatever the nets say; a mask that leaves them to the fitted values (as without the
+    step) misses those choices."""
+    policy, product = _fixed_setup()
+    policy.idle_action = 4
+    policy.idle_stay_margin = 1.0
+    policy.idle_inward = True
+    policy.bind(product)
+    lo, hi, qs = _grid(product)
+    res = possible_actions(policy, product, lo, hi, qs)
+    got = acted(policy, sample_points(lo, hi, 30, np.random.default_rng(2)), qs)
+    assert np.take_along_axis(res.mask, got, axis=1).all()
+    monkeypatch.setattr(
+        sa,
+        "_inward_step",
+        lambda policy, product, lo, hi, valid: (
+            np.zeros(valid.shape, dtype=bool),
+            np.ones(len(lo), dtype=bool),
+        ),
     )
     bad = possible_actions(policy, product, lo, hi, qs)
     assert (~np.take_along_axis(bad.mask, got, axis=1)).any()

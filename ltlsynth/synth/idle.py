@@ -395,7 +395,8 @@ class IdleRule:
         rn = None if runs is None else np.asarray(runs)[pick]
         codes = self.row_codes(np.asarray(states)[pick], qs[pick], lt, rn, memo)
         out: np.ndarray | None = None
-        inward = np.flatnonzero(codes == INWARD)
+        # the inward step replaces the idle action where that is valid (as BEST does)
+        inward = np.flatnonzero((codes == INWARD) & np.isfinite(v[pick, self.idle]))
         if inward.size:
             rows = pick[inward]
             ne = self._num_env
@@ -404,8 +405,9 @@ class IdleRule:
             if ok.any():
                 out = v.copy()
                 out[rows[ok], chosen[ok]] = np.inf
-            codes = codes.copy()
-            codes[inward] = FITTED  # done here (or, where no action keeps the letter, fitted)
+        if (codes == INWARD).any():
+            # done above, or fitted: no action keeps the letter surely, or idling is invalid
+            codes = np.where(codes == INWARD, FITTED, codes).astype(codes.dtype)
         ruled = codes != FITTED
         if not ruled.any():
             return vals if out is None else torch.as_tensor(out, device=vals.device)

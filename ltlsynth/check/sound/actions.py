@@ -696,7 +696,8 @@ def _inward_step(
     choice is possible too).
 
     ``K`` (the actions whose successor box from the *whole* box keeps the box's labels, all
-    of them known there) is kept at every point of the box.  The score — the clearance at
+    of them known there) is kept at every point of the box; an action can be kept at some
+    point only if the box's successor box may show the box's labels.  The score — the clearance at
     the clipped nominal successor — is 1-Lipschitz in the state, so over the box it lies
     within the half-diagonal of its value at the centre; an action is possible where its
     greatest score reaches the least score of the best member of ``K``.  With ``K`` empty
@@ -713,11 +714,19 @@ def _inward_step(
     own = must[:, cols]
     known = (own == may[:, cols]).all(axis=1)
     keep = np.zeros((m, ne), dtype=bool)
+    may_keep = np.zeros((m, ne), dtype=bool)
+    point = (hi == lo).all(axis=1)
     for a in range(ne):
         slo, shi = env.successor_box(lo, hi, a)
-        smust, smay = _box_labels(env, np.asarray(slo), np.asarray(shi))
-        keep[:, a] = known & ((smust[:, cols] == own) & (smay[:, cols] == own)).all(axis=1)
+        smust, smay = (x[:, cols] for x in _box_labels(env, np.asarray(slo), np.asarray(shi)))
+        keep[:, a] = known & ((smust == own) & (smay == own)).all(axis=1)
+        # a point's successor boxes from the cell are its own; else the cell's successor
+        # box holds each point's, so a kept letter is one it may show and need not leave
+        may_keep[:, a] = np.where(
+            point, keep[:, a], ~known | ((smay | ~own) & (~smust | own)).all(axis=1)
+        )
     keep &= valid[:, :ne]
+    may_keep &= valid[:, :ne]
     blo, bhi = (np.asarray(v, dtype=np.float64) for v in env.bounds())
     centre = (lo + hi) / 2.0
     hd = np.linalg.norm(hi - lo, axis=1) / 2.0
@@ -733,7 +742,7 @@ def _inward_step(
     s_lo = np.where(fin, c - hd[:, None] - eps, c)
     s_hi = np.where(fin, c + hd[:, None] + eps, c)
     best_lo = np.where(keep, s_lo, -np.inf).max(axis=1)
-    cand = valid[:, :ne] & (s_hi >= best_lo[:, None])
+    cand = may_keep & (s_hi >= best_lo[:, None])
     out[:, :ne] = np.where(has[:, None], cand, valid[:, :ne])
     return out, ~has
 

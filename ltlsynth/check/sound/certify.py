@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import torch
 
 from ltlsynth.check.sound.actions import possible_actions
 from ltlsynth.check.sound.imdp import accepting_region, max_reach, rejecting_region
@@ -326,17 +327,25 @@ def simulate_visits(
     horizon: int = HOT_STEPS,
     seed: int = 0,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The live product states ``(s[N, d], q[N])`` that simulated runs of ``act`` visit."""
+    """The live product states ``(s[N, d], q[N])`` that simulated runs of ``act`` visit.
+
+    The policy's small nets run on one thread here, as the checker's batches do: on a busy
+    machine a second one waits for a core at every op (traced: 12x slower at load 6)."""
     rng = np.random.default_rng(np.random.SeedSequence([seed, int.from_bytes(b"sound", "big")]))
     batch = product.reset(runs, rng)
     pts, qs = [batch.s], [batch.q]
-    for _ in range(horizon):
-        a = np.asarray(act(batch.s, batch.q), dtype=np.int64)
-        batch = product.step(batch, a, rng).batch
-        pts.append(batch.s)
-        qs.append(batch.q)
-        if not batch.alive.any():
-            break
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        for _ in range(horizon):
+            a = np.asarray(act(batch.s, batch.q), dtype=np.int64)
+            batch = product.step(batch, a, rng).batch
+            pts.append(batch.s)
+            qs.append(batch.q)
+            if not batch.alive.any():
+                break
+    finally:
+        torch.set_num_threads(before)
     s = np.concatenate(pts)
     q = np.concatenate(qs)
     live = q >= 0
