@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from ltlsynth.envs.mars import coprates, melas
 from ltlsynth.envs.regions import Box, Complement, Disc, Polygon, Region, Union
 from ltlsynth.spec import load_spec
-from ltlsynth.synth.idle import BEST, FITTED, IdleRule
+from ltlsynth.synth.idle import BEST, FITTED, INWARD, IdleRule
 
 coord = st.floats(-5.0, 5.0, allow_nan=False)
 
@@ -104,8 +104,9 @@ def test_a_maps_clearance_is_its_regions_nearest_boundary(make) -> None:
 
 def test_the_rover_idles_in_target_2_only_clear_of_its_rim() -> None:
     """In the automaton state that loops on target 2 with every set marked, "stay" is taken
-    0.8 km inside the rim (the margin is 0.69 km) and left to the nets 0.5 km inside it.
-    Breaks if the map's clearance is not what the rule reads, or the margin is ignored."""
+    0.8 km inside the rim (the margin is 0.69 km) and 0.5 km inside it the inward step
+    chooses (the nets without it).  Breaks if the map's clearance is not what the rule
+    reads, or the margin is ignored."""
     product = load_spec("specs/mars_exp1.ltl").product()
     rule = IdleRule.of(product, 300)
     assert rule is not None and rule.stay_margin == pytest.approx(0.6928, abs=1e-4)
@@ -114,7 +115,9 @@ def test_the_rover_idles_in_target_2_only_clear_of_its_rim() -> None:
     c, r = np.asarray(t2.center), t2.radius
     s = c + np.array([[r - 0.8, 0.0], [r - 0.5, 0.0], [0.0, 0.0]])
     codes = rule.row_codes(s, np.full(3, q))
-    assert codes.tolist() == [BEST, FITTED, BEST]
+    assert rule.inward and codes.tolist() == [BEST, INWARD, BEST]
+    plain = IdleRule(product, rule.idle, stay_margin=rule.stay_margin)
+    assert plain.row_codes(s, np.full(3, q)).tolist() == [BEST, FITTED, BEST]
 
 
 def test_an_absorbing_maps_edge_is_a_label_change_too() -> None:
