@@ -302,7 +302,7 @@ class Spec:
         """The product-ready LDBA of the formula (translated once)."""
         aut = self._cache.get("automaton")
         if aut is None:
-            aut = translate(self.formula, kind="ldba")
+            aut = translate(self.formula, kind="ldba", generalised=False)
             self._cache["automaton"] = aut
         return aut
 

@@ -12,6 +12,7 @@ the reading, and no bundled spec gets a headline that is constant by constructio
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -214,14 +215,36 @@ formula
 
 @pytest.fixture(scope="module")
 def patrol_cert(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
-    """A certificate of a short training on the patrol spec (two cycles)."""
+    """A certificate of a short training on the patrol spec (two cycles), without the sound
+    bound (which leads where it says something: the next test), and with it."""
     from ltlsynth.check.run import check_policy
     from ltlsynth.pipeline import synthesise
 
     spec = tmp_path_factory.mktemp("patrol") / "patrol.ltl"
     spec.write_text(PATROL_FAST)
     policy = synthesise(str(spec), None).policy
-    return check_policy(policy, threshold=0.5)
+    return check_policy(policy, threshold=0.5, sound=False)
+
+
+def test_with_the_sound_bound_the_patrol_certificate_leads_with_what_says_most(
+    tmp_path: Path,
+) -> None:
+    """With the sound bound, the headline is the sound figure where it says something
+    (L > 0 or U < 1) and the reading otherwise; never the constant bounded figure."""
+    from ltlsynth.check.certificate import Certificate
+    from ltlsynth.check.run import check_policy
+    from ltlsynth.pipeline import synthesise
+    from ltlsynth.policyfile.files import load_policy, save_policy
+
+    spec = tmp_path / "patrol.ltl"
+    spec.write_text(PATROL_FAST)
+    save_policy(synthesise(str(spec), None).policy, tmp_path / "p.pt")
+    cert = check_policy(load_policy(tmp_path / "p.pt"), threshold=0.5)
+    says = (cert.sound_lower or 0.0) > 0 or (
+        cert.sound_upper if cert.sound_upper is not None else 1.0
+    ) < 1
+    assert cert.headline == ("sound" if says else "reading")
+    assert Certificate.from_json(cert.to_json()).headline == cert.headline
 
 
 def test_the_patrol_certificate_leads_with_the_reading(patrol_cert, capsys) -> None:  # type: ignore[no-untyped-def]
