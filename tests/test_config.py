@@ -131,13 +131,10 @@ def _digest(policy) -> str:
 #: The tiny Exp 2 run of the weight digests, and the overrides of each recorded digest.
 TINY = {"cycles": 2, "episodes": 2, "hidden": 8, "epochs": 2}
 DIGESTS = {
-    # recorded before the defaults moved, and unchanged with Go-Explore off
-    "mars_exp2 cycles=2 episodes=2 hidden=8 epochs=2": {
-        "go_explore": 0.0,
-        "explore_patience": 10**9,
-    },
-    # the default since Go-Explore restarts (docs/lcnfq.md, the exploration ablation)
-    "mars_exp2 cycles=2 episodes=2 hidden=8 epochs=2 (go_explore default)": {},
+    # recorded before the defaults moved; Go-Explore restarts are off by default
+    "mars_exp2 cycles=2 episodes=2 hidden=8 epochs=2": {},
+    # with the restarts on: the restarted runs are drawn from the trainer's own stream
+    "mars_exp2 cycles=2 episodes=2 hidden=8 epochs=2 go_explore=0.5": {"go_explore": 0.5},
 }
 
 
@@ -146,8 +143,8 @@ def test_a_bundled_spec_gives_the_weights_it_gave_before(key: str):
     """Catches a changed default altering a bundled spec's training: the weights of a tiny
     Exp 2 run, bit for bit, against the digest recorded before the defaults moved (float
     reductions differ across CPUs, so only on the kind of machine that recorded it).  With
-    Go-Explore off the weights are those of the learner before it, so the switch adds
-    nothing to a run it leaves off."""
+    Go-Explore off (the default) the weights are those of the learner before it, so the
+    switch adds nothing to a run it leaves off; with it on they are reproducible too."""
     m = REFERENCE["machine"]
     if (torch.__version__, platform.machine()) != (m["torch"], m["machine"]):
         pytest.skip("the reference digest was recorded with another torch or CPU")

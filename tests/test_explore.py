@@ -223,3 +223,46 @@ def test_can_restart_maps_but_not_gym_envs_without_set_state() -> None:
     assert can_restart(load_env("mars-melas"))
     assert can_restart(mountain_car())
     assert not can_restart(FromGym(gym.make("CartPole-v1"), lambda o: [], []))
+
+
+def test_the_trainer_stops_early_with_the_reason_when_exploration_stalls() -> None:
+    """Episodes of 5 steps can never reach the room's goal 8 moves away: with a patience
+    of 20 samples the training stops after 4 cycles, not at the cycle budget, and says
+    which automaton state was never reached.  Breaks if the stall rule is not consulted,
+    or counts cycles instead of samples."""
+    from ltlsynth.pipeline import lcnfq_config
+    from ltlsynth.spec import load_spec
+    from ltlsynth.synth.lcnfq import Trainer
+
+    spec = load_spec(ROOT / "benchmarks" / "tasks" / "room_reach_avoid.ltl")
+    product = spec.product()
+    cfg = lcnfq_config(
+        spec, episodes=1, episode_length=5, explore_patience=20, cycles=40, hidden=8, epochs=1
+    )
+    res = Trainer(product, cfg).run()
+    assert res.stop_reason.startswith("exploration stalled: no run met the accepting frontier")
+    assert "never reached: " in res.stop_reason and len(res.history) < 10
+    assert 20 <= res.samples < 40
+
+
+def test_restarted_episodes_start_where_the_archive_was() -> None:
+    """With go_explore, the second cycle's restarted episodes begin at archived states
+    (their first rows' states are states E had reached), the others at the start."""
+    from ltlsynth.pipeline import lcnfq_config
+    from ltlsynth.spec import load_spec
+    from ltlsynth.synth.lcnfq import Trainer
+
+    spec = load_spec(ROOT / "benchmarks" / "tasks" / "room_reach_avoid.ltl")
+    product = spec.product()
+    cfg = lcnfq_config(spec, episodes=4, episode_length=3, go_explore=0.5, hidden=8, epochs=1)
+    tr = Trainer(product, cfg)
+    tr.step()
+    before = tr.experience.s2.copy()
+    n0 = len(tr.experience)
+    tr.step()
+    e = tr.experience
+    assert not tr.explorer.hit(e)
+    starts = e.s[n0 : n0 + 4]  # the first step of each of the 4 episodes of cycle 2
+    from_archive = [bool((np.abs(before - s).sum(axis=1) == 0).any()) for s in starts]
+    assert from_archive[2] and from_archive[3]  # the last two runs were restarted
+    assert not from_archive[0] and not from_archive[1]  # fresh starts in the start cell

@@ -130,8 +130,10 @@ class LcnfqConfig:
     count_actions: bool = False
     #: Go-Explore restarts (:mod:`ltlsynth.synth.explore`): until E holds a frontier hit,
     #: this share of each cycle's episodes starts from the most advanced (cell, automaton
-    #: state) pairs E has reached, the less visited ones first; 0: off.
-    go_explore: float = 0.5
+    #: state) pairs E has reached, the less visited ones first; 0: off (the default: on the
+    #: task suite it found the frontier more often but did not win on success,
+    #: docs/lcnfq.md).
+    go_explore: float = 0.0
     #: Stop early, with the reason, when no run has met the accepting frontier and the
     #: most advanced automaton state reached was first reached this many samples ago;
     #: None: never.
