@@ -17,6 +17,7 @@ from typing import Any
 import gymnasium
 import numpy as np
 from gymnasium import spaces
+from gymnasium.envs.classic_control.mountain_car import MountainCarEnv
 
 from ltlsynth.envs.base import LabelledEnv
 from ltlsynth.errors import EnvError
@@ -167,8 +168,6 @@ def mountain_car() -> FromGym:
     It is the task on which NFQ was first shown (Riedmiller, ECML 2005).  ``set_state`` is
     given (the state is the pair itself), so runs may restart anywhere.
     """
-    from gymnasium.envs.classic_control.mountain_car import MountainCarEnv
-
     return FromGym(
         MountainCarEnv(),
         lambda obs: [bool(obs[0] >= MOUNTAIN_CAR_GOAL)],
