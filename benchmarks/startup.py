@@ -4,6 +4,10 @@ Prints the wall time (best and median of ``--repeat`` runs, hyperfine-style: one
 first) of ``python -c pass`` — the baseline, measured in the same run — and of
 ``ltlsynth translate 'a U b'`` and ``ltlsynth ltl 'a U b'``, with each command's ratio to
 the baseline and its time above it.  Issue 25's aim: both commands under 0.15 s wall.
+``python -c 'import numpy'`` is printed beside them for scale (the translation's small
+automata need no numpy).  The package's bytecode is compiled first, as an installed
+package's is: with ``PYTHONDONTWRITEBYTECODE`` set and stale ``__pycache__`` files every
+run would otherwise recompile the changed modules and measure that.
 
     python benchmarks/startup.py [--repeat 20]
 
@@ -14,6 +18,7 @@ With ``--importtime`` it also prints the ten slowest imports of ``ltlsynth trans
 from __future__ import annotations
 
 import argparse
+import compileall
 import os
 import shutil
 import statistics
@@ -43,8 +48,12 @@ def main() -> None:
     ap.add_argument("--importtime", action="store_true")
     args = ap.parse_args()
     cmd = _command()
+    import ltlsynth
+
+    compileall.compile_dir(os.path.dirname(ltlsynth.__file__), quiet=1)
     rows = [
         ("python -c pass (baseline)", [sys.executable, "-c", "pass"]),
+        ("python -c 'import numpy' (for scale)", [sys.executable, "-c", "import numpy"]),
         ("ltlsynth translate 'a U b'", [*cmd, "translate", "a U b"]),
         ("ltlsynth ltl 'a U b'", [*cmd, "ltl", "a U b"]),
     ]

@@ -47,13 +47,15 @@ def test_importing_the_automata_layer_imports_nothing_heavy():
     [
         (["ltl", "a U b"], []),
         (["ltl", "G(req -> F grant)", "--to", "unicode", "--classify"], []),
-        (["translate", "a U b"], ["numpy"]),
-        (["translate", "G F a & G F b", "--format", "stats"], ["numpy"]),
+        (["translate", "a U b"], []),
+        (["translate", "G F a & G F b", "--format", "stats"], []),
+        (["translate", "G (a -> F b) & F G c", "--acc", "state"], []),
     ],
 )
 def test_light_commands_import_nothing_heavy(argv: list[str], allowed: list[str]):
     """Catches ``ltlsynth ltl``/``translate`` paying for torch, scipy, sympy, … (the HOA and
-    stats outputs need none of them; numpy only where the minimisation's simulation runs)."""
+    stats outputs need none of them; nor numpy: the minimisation's simulations of small
+    automata run on Python-int bitsets)."""
     code = (
         "from ltlsynth.cli import main\n"
         f"try: main({argv!r})\n"

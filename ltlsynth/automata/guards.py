@@ -334,7 +334,12 @@ def cubes(guard: int, k: int) -> tuple[Cube, ...]:
     else:
         raw, _ = _isop(guard, guard, 0, k)
         result = [tuple(sorted(c)) for c in raw]
-        if k <= SYMPY_MAX_APS and bin(guard).count("1") <= SYMPY_MAX_MINTERMS and len(result) > 1:
+        if (
+            k <= SYMPY_MAX_APS
+            and bin(guard).count("1") <= SYMPY_MAX_MINTERMS
+            and len(result) > 1
+            and not _all_essential(result, guard, k)
+        ):
             alt = _sympy_cubes(guard, k)
             if alt is not None and _cost(alt) < _cost(result):
                 result = alt
@@ -343,6 +348,27 @@ def cubes(guard: int, k: int) -> tuple[Cube, ...]:
         _CUBES.clear()
     _CUBES[key] = ordered
     return ordered
+
+
+def _all_essential(cover: Sequence[Cube], guard: int, k: int) -> bool:
+    """Whether every cube of ``cover`` is an essential prime implicant of ``guard``.
+
+    A cube ``c`` is one when some minterm ``m`` of it has no neighbour ``m ⊕ e_i`` in
+    ``guard`` across any of ``c``'s literals: every implicant containing ``m`` then keeps
+    all of ``c``'s literals, so lies inside ``c``.  A cover of such cubes is a minimum one
+    (cubes and literals): any cover needs, for each ``c``, a cube holding ``c``'s witness,
+    inside ``c`` and inside no other cube of the cover.  Then sympy's ``SOPform`` cannot
+    be cheaper and is not asked (nor imported).
+    """
+    for cube in cover:
+        g = cube_guard(cube, k)
+        flips = [1 << i for i, _ in cube]
+        for m in valuations(g):
+            if not any(guard >> (m ^ f) & 1 for f in flips):
+                break
+        else:
+            return False
+    return True
 
 
 def _cost(cs: Sequence[Cube]) -> tuple[int, int]:

@@ -49,10 +49,12 @@ from contextlib import contextmanager
 from contextvars import ContextVar
 from typing import TYPE_CHECKING, Any
 
-from ltlsynth.automata import guards as Gd
 from ltlsynth.automata.automaton import Automaton, Edge
 from ltlsynth.automata.graphs import accepting_sccs, scc_ids, sccs, spread
 from ltlsynth.automata.simulation import (
+    BITSET_MAX_CELLS,
+    direct_simulation_bits,
+    letter_classes_of,
     prune_postponable_jumps,
     reduce_by_delayed_simulation,
     share_jumps,
@@ -455,16 +457,17 @@ def direct_simulation(aut: Automaton, states: Sequence[int]) -> dict[int, set[in
     :data:`SIMULATION_MAX_CELLS` (pairs, or edges, × letter classes) only the identity is
     returned (a valid, if useless, simulation), to bound the time.
     """
-    import numpy as np  # deferred: `ltlsynth translate` starts without numpy
-
     n = len(states)
     idx = {q: i for i, q in enumerate(states)}
     out = aut.out
-    guards = {e.guard for q in states for e in out[q]}
-    classes = Gd.letter_classes(sorted(guards), Gd.full(aut.num_aps))
+    classes = letter_classes_of(aut, states)
     num_edges = sum(len(out[q]) for q in states)
     if max(n * n, num_edges) * len(classes) > SIMULATION_MAX_CELLS:
         return {q: {q} for q in states}
+    if n * n * len(classes) <= BITSET_MAX_CELLS:
+        return direct_simulation_bits(aut, states, classes)
+    import numpy as np  # deferred: `ltlsynth translate` starts without numpy
+
     succ = np.full((n, len(classes)), -1, dtype=np.int64)
     marks = np.zeros((n, len(classes)), dtype=np.int64)
     for q in states:

@@ -97,19 +97,231 @@ DELAYED_MAX_STATES = 300
 #: (pairs of states × letter classes), to bound its time (each fixed-point sweep costs that).
 DELAYED_MAX_CELLS = 400_000
 
+#: Below this many pair-letter cells (pairs of states × letter classes) the simulations run
+#: on Python ints as bitsets (:func:`_bit_tables`): for the small automata of most
+#: formulas that is faster than numpy's sweeps, and ``ltlsynth translate`` then never
+#: imports numpy (whose import alone costs a tenth of a second).  Both paths compute the
+#: same unique fixed points, so the relation does not depend on which one runs
+#: (``tests/test_simulation.py`` compares them).
+BITSET_MAX_CELLS = 30_000
+
 if TYPE_CHECKING:
     import numpy as np
 
 
-def _tables(aut: Automaton, states: Sequence[int]) -> tuple[np.ndarray, np.ndarray] | None:
+def letter_classes_of(aut: Automaton, states: Sequence[int]) -> list[int]:
+    """The letter classes that the guards of ``states``' edges induce."""
+    out = aut.out
+    return Gd.letter_classes(
+        sorted({e.guard for q in states for e in out[q]}), Gd.full(aut.num_aps)
+    )
+
+
+class _BitTables:
+    """A deterministic part's successor and mark tables over the letter classes, as lists.
+
+    ``succ[x][c]`` is the index of ``x``'s successor on class ``c`` (-1: none) and
+    ``marks[x][c]`` its mark bits; ``inv[c][t]`` is the bitset of the states whose
+    ``c``-successor is ``t`` and ``has[c]`` that of the states with a ``c``-edge.
+    """
+
+    __slots__ = ("classes", "has", "inv", "marks", "n", "succ")
+
+    def __init__(self, succ: list[list[int]], marks: list[list[int]], classes: int) -> None:
+        n = len(succ)
+        self.n, self.classes, self.succ, self.marks = n, classes, succ, marks
+        self.inv = [[0] * n for _ in range(classes)]
+        self.has = [0] * classes
+        for y in range(n):
+            bit = 1 << y
+            for c, t in enumerate(succ[y]):
+                if t >= 0:
+                    self.inv[c][t] |= bit
+                    self.has[c] |= bit
+
+    def pre(self, c: int, row: int) -> int:
+        """The states whose ``c``-successor is in the bitset ``row``."""
+        inv = self.inv[c]
+        out = 0
+        while row:
+            low = row & -row
+            out |= inv[low.bit_length() - 1]
+            row ^= low
+        return out
+
+    def refine(self, rel: list[int]) -> None:
+        """Shrink ``rel`` in place to the greatest fixed point of "every letter that ``x``
+        reads, ``y`` reads, and the successors are related" below it."""
+        succ, pre = self.succ, self.pre
+        changed = True
+        while changed:
+            changed = False
+            for x in range(self.n):
+                r = old = rel[x]
+                for c, t in enumerate(succ[x]):
+                    if t >= 0:
+                        r &= pre(c, rel[t])
+                        if not r:
+                            break
+                if r != old:
+                    rel[x] = r
+                    changed = True
+
+    def relation(self, states: Sequence[int], rel: list[int]) -> dict[int, set[int]]:
+        """``rel`` as ``states[x] -> {states[y]}``."""
+        out: dict[int, set[int]] = {}
+        for x, q in enumerate(states):
+            row, got = rel[x], set()
+            while row:
+                low = row & -row
+                got.add(states[low.bit_length() - 1])
+                row ^= low
+            out[q] = got
+        return out
+
+
+def _bit_tables(
+    aut: Automaton, states: Sequence[int], classes: list[int], *, check: bool
+) -> _BitTables:
+    """The tables of :class:`_BitTables` (``check``: refuse non-closed or nondeterministic
+    ``states`` with ``ValueError``, as :func:`_tables` does)."""
+    idx = {q: i for i, q in enumerate(states)}
+    out = aut.out
+    k = len(classes)
+    succ: list[list[int]] = []
+    marks: list[list[int]] = []
+    for q in states:
+        srow, mrow = [-1] * k, [0] * k
+        for e in out[q]:
+            d = idx.get(e.dst)
+            if d is None:
+                if check:
+                    raise ValueError("delayed_simulation needs states closed under edges")
+                continue
+            m = 0
+            for i in e.marks:
+                m |= 1 << i
+            g = e.guard
+            for c, cl in enumerate(classes):
+                if cl & g:
+                    if check and srow[c] >= 0:
+                        raise ValueError("delayed_simulation needs deterministic states")
+                    srow[c] = d
+                    mrow[c] = m
+        succ.append(srow)
+        marks.append(mrow)
+    return _BitTables(succ, marks, k)
+
+
+def direct_simulation_bits(
+    aut: Automaton, states: Sequence[int], classes: list[int]
+) -> dict[int, set[int]]:
+    """:func:`ltlsynth.automata.minimise.direct_simulation` on Python-int bitsets.
+
+    The same greatest fixed point (so the same relation), refined row by row in place: the
+    initial relation asks, on every class ``x`` reads, an edge of ``y`` with at least ``x``'s
+    marks, and :meth:`_BitTables.refine` then asks for related successors.
+    """
+    t = _bit_tables(aut, states, classes, check=False)
+    n = t.n
+    ok: dict[tuple[int, int], int] = {}
+    rel = []
+    for x in range(n):
+        r = (1 << n) - 1
+        for c, s in enumerate(t.succ[x]):
+            if s < 0:
+                continue
+            m = t.marks[x][c]
+            mask = ok.get((c, m))
+            if mask is None:
+                mask = 0
+                for y in range(n):
+                    if t.succ[y][c] >= 0 and not m & ~t.marks[y][c]:
+                        mask |= 1 << y
+                ok[c, m] = mask
+            r &= mask
+        rel.append(r)
+    t.refine(rel)
+    return t.relation(states, rel)
+
+
+def _delayed_simulation_bits(
+    aut: Automaton, states: Sequence[int], classes: list[int]
+) -> dict[int, set[int]]:
+    """:func:`delayed_simulation` on Python-int bitsets: the same three fixed points.
+
+    Greatest fixed points are refined from the top and least ones grown from the bottom in
+    place (a monotone operator reaches the same extreme fixed point in any update order).
+    """
+    t = _bit_tables(aut, states, classes, check=True)
+    n, succ, pre, has = t.n, t.succ, t.pre, t.has
+    rel = []
+    for x in range(n):
+        r = (1 << n) - 1
+        for c, s in enumerate(succ[x]):
+            if s >= 0:
+                r &= has[c]
+        rel.append(r)
+    t.refine(rel)
+    for i in range(aut.num_sets):
+        if all(rel[x] == 1 << x for x in range(n)):
+            break  # only the identity is left: no set can remove more
+        mx = [[(t.marks[x][c] >> i) & 1 for c in range(t.classes)] for x in range(n)]
+        on = [0] * t.classes  # states whose c-edge carries set i
+        for x in range(n):
+            for c in range(t.classes):
+                if mx[x][c]:
+                    on[c] |= 1 << x
+        if not any(on):
+            continue  # no edge carries set i: nothing is ever pending
+        off = [has[c] & ~on[c] for c in range(t.classes)]
+        # Stuck_i (greatest fixed point): some common letter whose y-edge lacks i leads on.
+        stuck = [(1 << n) - 1] * n
+        changed = True
+        while changed:
+            changed = False
+            for x in range(n):
+                r = 0
+                for c, s in enumerate(succ[x]):
+                    if s >= 0:
+                        r |= pre(c, stuck[s]) & off[c]
+                r &= stuck[x]
+                if r != stuck[x]:
+                    stuck[x] = r
+                    changed = True
+        # Lose_i(b) (least fixed point); the bit after a letter is (b or x's edge has i)
+        # and not y's edge has i.
+        lose0 = [0] * n
+        lose1 = list(stuck)
+        changed = True
+        while changed:
+            changed = False
+            for x in range(n):
+                r0, r1 = lose0[x], lose1[x]
+                for c, s in enumerate(succ[x]):
+                    if s < 0:
+                        continue
+                    g0, g1 = pre(c, lose0[s]), pre(c, lose1[s])
+                    both = (g1 & off[c]) | (g0 & on[c])
+                    r1 |= both
+                    r0 |= both if mx[x][c] else g0
+                if r0 != lose0[x] or r1 != lose1[x]:
+                    lose0[x], lose1[x] = r0, r1
+                    changed = True
+        for x in range(n):
+            rel[x] &= ~lose0[x]
+    return t.relation(states, rel)
+
+
+def _tables(
+    aut: Automaton, states: Sequence[int], classes: list[int]
+) -> tuple[np.ndarray, np.ndarray] | None:
     """Successor and mark tables over the letter classes, or ``None`` past the budget."""
     import numpy as np  # deferred: `ltlsynth translate` starts without numpy
 
     n = len(states)
     idx = {q: i for i, q in enumerate(states)}
     out = aut.out
-    guards = {e.guard for q in states for e in out[q]}
-    classes = Gd.letter_classes(sorted(guards), Gd.full(aut.num_aps))
     if n * n * len(classes) > DELAYED_MAX_CELLS:
         return None
     succ = np.full((n, len(classes)), -1, dtype=np.int64)
@@ -136,13 +348,16 @@ def delayed_simulation(aut: Automaton, states: Sequence[int]) -> dict[int, set[i
     See the module docstring for the game and the fixed points.  Past
     :data:`DELAYED_MAX_CELLS` only the identity is returned (a valid, if useless, relation).
     """
+    n = len(states)
+    classes = letter_classes_of(aut, states)
+    if n * n * len(classes) <= BITSET_MAX_CELLS:
+        return _delayed_simulation_bits(aut, states, classes)
     import numpy as np  # deferred: `ltlsynth translate` starts without numpy
 
-    got = _tables(aut, states)
+    got = _tables(aut, states, classes)
     if got is None:
         return {q: {q} for q in states}
     succ, marks = got
-    n = len(states)
     has = succ >= 0
     # Missing successors point at a sentinel row/column n; every sweep is one gather of
     # shape (n, n, classes) over the padded matrix (within DELAYED_MAX_CELLS).
