@@ -16,10 +16,13 @@ For each policy the table gives, measured in the same run:
   (wall clock), and the time a 10^6-run certificate takes at that pace;
 * with ``--before REF``: the same ``check_policy`` run by the checkout at ``REF`` (in a
   subprocess, on the same workers), its time, the speed-up,
-  and whether the two certificates are identical (every field but the date, the time and
-  the versions).  ``--million`` runs the 10^6-run certificate itself.  ``--runs 0`` prints
-  the paces only, the 10^6-run column then being the simulation's CPU time on ``--workers``
-  cores (a projection, not a measurement).
+  and whether the two certificates are identical (every field but the date, the
+  versions, every ``seconds`` field and the digest that covers them).  ``--no-sound``
+  checks without the sound bound, whose refinement runs for a seconds budget (so its
+  depth differs from run to run on a busy machine).  ``--million`` runs the 10^6-run
+  certificate itself.  ``--runs 0`` prints the paces only, the 10^6-run column then
+  being the simulation's CPU time on ``--workers`` cores (a projection, not a
+  measurement).
 
 Steps count ``N·H`` environment steps (dead runs included: the word goes on).  On a shared
 machine compare the ratios within one run; CPU seconds are steadier than wall seconds.
@@ -49,18 +52,26 @@ from ltlsynth.check.run import check_policy
 from ltlsynth.scale.executor import make_executor
 workers = int(sys.argv[4])
 t0 = time.perf_counter()
+kw = {"sound": False} if sys.argv[6] == "no-sound" else {}
 with make_executor(workers if workers > 1 else None) as ex:
-    c = check_policy(sys.argv[2], runs=int(sys.argv[3]), executor=ex)
+    c = check_policy(sys.argv[2], runs=int(sys.argv[3]), executor=ex, **kw)
 wall = time.perf_counter() - t0
-d = c.to_dict()
-for k in ("created", "seconds", "versions"):
-    d.pop(k, None)
-json.dump({"wall": wall, "cert": d}, open(sys.argv[5], "w"), sort_keys=True)
+TIMES = ("created", "seconds", "sound_seconds", "versions", "content_sha256")
+def strip(x):
+    if isinstance(x, dict):
+        return {k: strip(v) for k, v in x.items() if k not in TIMES}
+    if isinstance(x, list):
+        return [strip(v) for v in x]
+    return x
+json.dump({"wall": wall, "cert": strip(c.to_dict())}, open(sys.argv[5], "w"), sort_keys=True)
 """
 
 
-def certificate(root: Path, policy: Path, runs: int, workers: int) -> tuple[float, dict]:
-    """``check_policy`` of the checkout at ``root`` in a fresh process: (wall s, certificate)."""
+def certificate(
+    root: Path, policy: Path, runs: int, workers: int, sound: bool = True
+) -> tuple[float, dict]:
+    """``check_policy`` of the checkout at ``root`` in a fresh process: (wall s, certificate
+    without its times: the date, every ``seconds`` field, the versions and the digest)."""
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "c.json"
         env = dict(os.environ, PYTHONPATH=str(root))
@@ -74,6 +85,7 @@ def certificate(root: Path, policy: Path, runs: int, workers: int) -> tuple[floa
                 str(runs),
                 str(workers),
                 str(out),
+                "sound" if sound else "no-sound",
             ],
             check=True,
             env=env,
@@ -133,6 +145,12 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--before", type=Path, help="a reference checkout to compare with")
     ap.add_argument("--million", action="store_true", help="also time 10^6 runs")
+    ap.add_argument(
+        "--no-sound",
+        action="store_true",
+        help="check without the sound bound (its refinement runs for a seconds budget, "
+        "the same at every pace)",
+    )
     args = ap.parse_args()
     print(f"cpus: {os.cpu_count()}; runs {args.runs} on {args.workers} workers")
     head = (
@@ -154,15 +172,16 @@ def main() -> None:
             line += f"{'-':>8} {'-':>9} {1e6 * h / (sim * args.workers) / 60:>8.1f}m"
             print(line, flush=True)
             continue
-        wall, cert = certificate(ROOT, pol, args.runs, args.workers)
+        sound = not args.no_sound
+        wall, cert = certificate(ROOT, pol, args.runs, args.workers, sound)
         rate = args.runs * h / wall
         line += f"{wall:>8.1f} {rate:>9.3g} {1e6 * h / rate / 60:>8.1f}m"
         if args.before:
-            wall0, cert0 = certificate(args.before, pol, args.runs, args.workers)
+            wall0, cert0 = certificate(args.before, pol, args.runs, args.workers, sound)
             line += f" {wall0:>9.1f} {wall0 / wall:>9.2f} {cert0 == cert!s:>9}"
         print(line, flush=True)
         if args.million:
-            w6, c6 = certificate(ROOT, pol, 1_000_000, args.workers)
+            w6, c6 = certificate(ROOT, pol, 1_000_000, args.workers, sound)
             print(
                 f"  10^6 runs: {w6:.0f} s wall on {args.workers} workers "
                 f"({1e6 * h / w6:.3g} steps/s), estimate {c6['estimate']:.6f}",

@@ -45,6 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ltlsynth.automata.automaton import Automaton
+from ltlsynth.automata.graphs import sccs, spread
 from ltlsynth.envs.base import LabelledEnv
 from ltlsynth.errors import AutomatonError, EnvError, ResourceLimitError, SpecError
 
@@ -245,36 +246,37 @@ class Product:
 
     # ------------------------------------------------------------------ compilation
     def _dead_states(self) -> np.ndarray:
-        """States from which no accepting cycle (an SCC holding every set) is reachable."""
-        import networkx as nx
+        """States from which no accepting cycle (an SCC holding every set) is reachable.
 
+        Letter edges form the SCCs; jumps count for reachability only.  (The graph
+        algorithms of :mod:`ltlsynth.automata.graphs`: no networkx import for a product.)
+        """
         n = self.num_q
-        g = nx.DiGraph()
-        g.add_nodes_from(range(n))
         inner: dict[tuple[int, int], int] = {}
         for q in range(n):
-            for v in range(self.num_letters):
+            for v in np.flatnonzero(self.delta[q] >= 0).tolist():
                 d = int(self.delta[q, v])
-                if d >= 0:
-                    g.add_edge(q, d)
-                    inner[(q, d)] = inner.get((q, d), 0) | int(self.marks[q, v])
-        good: set[int] = set()
-        for scc in nx.strongly_connected_components(g):
-            seen = 0
-            cyclic = False
-            for (a, b), m in inner.items():
-                if a in scc and b in scc:
-                    cyclic = True
-                    seen |= m
-            if cyclic and seen == self.full:
-                good |= scc
+                inner[(q, d)] = inner.get((q, d), 0) | int(self.marks[q, v])
+        succ: list[list[int]] = [[] for _ in range(n)]
+        for a, b in inner:
+            succ[a].append(b)
+        comp = [0] * n
+        for c, nodes in enumerate(sccs(succ)):
+            for x in nodes:
+                comp[x] = c
+        seen: dict[int, int] = {}
+        for (a, b), m in inner.items():
+            if comp[a] == comp[b]:  # an edge inside an SCC: the SCC has a cycle
+                seen[comp[a]] = seen.get(comp[a], 0) | m
+        good = [seen.get(comp[q], -1) == self.full for q in range(n)]
+        pred: list[list[int]] = [[] for _ in range(n)]
+        for a, b in inner:
+            pred[b].append(a)
         for q, js in enumerate(self.automaton.jumps_from):
             for d in js:
-                g.add_edge(q, d)
-        live: set[int] = set(good)
-        for q in good:
-            live |= nx.ancestors(g, q)
-        return np.array([q not in live for q in range(n)], dtype=bool)
+                pred[d].append(q)
+        live = spread(pred, good)
+        return np.array([not x for x in live], dtype=bool)
 
     def _compile(self) -> None:
         """Build the internal tables of the hot path (row ``-1`` is the sink)."""

@@ -51,6 +51,7 @@ from ltlsynth.synth.protocol import ProductLike
 __all__ = [
     "BEST",
     "FITTED",
+    "UNKNOWN",
     "WORST",
     "ClearanceMemo",
     "IdleRule",
@@ -61,6 +62,8 @@ __all__ = [
 
 #: Codes of :func:`idle_codes`: keep the fitted value, never idle, always idle.
 FITTED, WORST, BEST = 0, -1, 1
+#: A row whose code :meth:`IdleRule.apply` is to find itself (its ``known`` argument).
+UNKNOWN = 2
 
 
 def idle_codes(delta: np.ndarray, marks: np.ndarray, dead: np.ndarray, full: int) -> np.ndarray:
@@ -259,6 +262,7 @@ class IdleRule:
         letters: np.ndarray | None = None,
         runs: np.ndarray | None = None,
         memo: ClearanceMemo | None = None,
+        known: np.ndarray | None = None,
     ) -> torch.Tensor:
         """``vals`` ``[N, A]`` (masked: -inf at invalid actions) with the idle column ruled.
 
@@ -268,6 +272,9 @@ class IdleRule:
         accepting idle loop, read their letters (the env's labels), so a choice that rarely
         idles costs little; ``letters`` (every row's, :meth:`letters`) spares even that, and
         ``memo``/``runs`` carry the clearance between steps (:meth:`row_codes`).
+        ``known``: the rows' codes where the caller has taken them already
+        (:meth:`row_codes` of the rows whose state has an accepting idle loop, so that the
+        memo is not asked twice in one step; :data:`UNKNOWN` elsewhere).
         """
         # numpy on the small [N, A] table: a handful of array ops, each far cheaper than a
         # torch op's dispatch (the rule runs at every step of every test run)
@@ -281,7 +288,19 @@ class IdleRule:
             return vals
         lt = None if letters is None else np.asarray(letters, dtype=np.int64)[pick]
         rn = None if runs is None else np.asarray(runs)[pick]
-        codes = self.row_codes(np.asarray(states)[pick], qs[pick], lt, rn, memo)
+        if known is None:
+            codes = self.row_codes(np.asarray(states)[pick], qs[pick], lt, rn, memo)
+        else:
+            codes = np.asarray(known)[pick].copy()
+            ask = np.flatnonzero(codes == UNKNOWN)
+            if ask.size:
+                codes[ask] = self.row_codes(
+                    np.asarray(states)[pick[ask]],
+                    qs[pick[ask]],
+                    None if lt is None else lt[ask],
+                    None if rn is None else rn[ask],
+                    memo,
+                )
         ruled = codes != FITTED
         if not ruled.any():
             return vals
