@@ -21,9 +21,8 @@ from hypothesis import strategies as st
 
 from ltlsynth.check.run import policy_setup
 from ltlsynth.spec import load_spec
-from ltlsynth.synth import policy as P
-from ltlsynth.synth.idle import ClearanceMemo, stay_margin
-from ltlsynth.synth.policy import FiniteGrid, Policy, policy_from_nets
+from ltlsynth.synth.idle import ClearanceMemo, FiniteGrid, stay_margin
+from ltlsynth.synth.policy import Policy, policy_from_nets
 from ltlsynth.synth.qnets import QNets
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -142,7 +141,7 @@ def test_without_the_bound_an_overflowing_net_would_change_the_choice(monkeypatc
     pol, product = _policy(3, 200.0)
     s, q, letters = _rows(pol, product)
     plain = pol.act(s, q)
-    monkeypatch.setattr(P.FiniteGrid, "finite", lambda self, st, ql: np.ones(len(ql), bool))
+    monkeypatch.setattr(FiniteGrid, "finite", lambda self, st, ql: np.ones(len(ql), bool))
     bad = pol.act(s, q, letters=letters, runs=np.arange(len(q)), memo=ClearanceMemo(len(q), 2))
     assert (bad != plain).any()
 

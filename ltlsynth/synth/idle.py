@@ -47,6 +47,7 @@ import numpy as np
 import torch
 
 from ltlsynth.synth.protocol import ProductLike
+from ltlsynth.synth.qnets import QNets
 
 __all__ = [
     "BEST",
@@ -54,6 +55,7 @@ __all__ = [
     "UNKNOWN",
     "WORST",
     "ClearanceMemo",
+    "FiniteGrid",
     "IdleRule",
     "idle_codes",
     "probe_offsets",
@@ -254,6 +256,47 @@ class IdleRule:
         codes[changes[codes[changes] == BEST]] = FITTED
         return codes
 
+    def settle(
+        self,
+        states: np.ndarray,
+        qs: np.ndarray,
+        letters: np.ndarray,
+        runs: np.ndarray | None,
+        memo: ClearanceMemo | None,
+        mask: np.ndarray,
+        finite: Any,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The rows (``q >= 0``) whose greedy choice is the idle action whatever the values,
+        and the codes of the rows looked at (:data:`UNKNOWN` elsewhere, for :meth:`apply`'s
+        ``known``).
+
+        A row whose idle action is valid (``mask[q, idle]``) and whose code is BEST gets
+        the idle column at ``+inf`` in :meth:`apply`, so the argmax is the idle action
+        provided no other value of the row is ``+inf`` or NaN; ``finite(states, qs)``
+        (:meth:`FiniteGrid.finite`) says where the values cannot be either.  Such rows need
+        no nets: skipping them changes no action (``tests/test_settled_idle.py``).  Every
+        row whose state has an accepting idle loop is looked at, as :meth:`apply` would,
+        so the memo is asked once per row and step.
+        """
+        qs = np.asarray(qs, dtype=np.int64)
+        looked = np.flatnonzero(self.best_q[qs])
+        known = np.full(qs.shape[0], UNKNOWN, dtype=np.int8)
+        stays = np.zeros(qs.shape[0], dtype=bool)
+        if not looked.size:
+            return stays, known
+        codes = self.row_codes(
+            states[looked],
+            qs[looked],
+            np.asarray(letters, dtype=np.int64)[looked],
+            None if runs is None else runs[looked],
+            memo,
+        )
+        known[looked] = codes
+        ok = (codes == BEST) & np.asarray(mask, dtype=bool)[qs[looked], self.idle]
+        ok &= finite(states[looked], qs[looked])
+        stays[looked[ok]] = True
+        return stays, known
+
     def apply(
         self,
         vals: torch.Tensor,
@@ -315,3 +358,73 @@ class IdleRule:
         out = v.copy()
         out[pick, self.idle] = col
         return torch.as_tensor(out, device=vals.device)
+
+
+class FiniteGrid:
+    """Where a policy's nets surely output finite values: a grid over their input box.
+
+    For :class:`QNets` with ``tanh`` hidden units and finite weights, interval arithmetic
+    over each cell of a grid on the nets' input box (the hidden pre-activations are linear,
+    so their range over a box is its centre's value plus or minus the radius times
+    ``|w1|``; ``tanh`` is monotone; the output layer is linear again) bounds every score of
+    every net there.  A cell is *finite* for net ``q`` when all its scores lie within
+    :data:`MAX_SCORE` (``e^88`` is float32's largest, so the log value map's ``exp``
+    cannot overflow, and no NaN can arise from bounded terms).  States outside the box are
+    never finite.  Built once per policy (:data:`CELLS` cells per net, in float64).
+    """
+
+    #: The largest score a finite cell may reach (float32's ``exp`` overflows past 88.7).
+    MAX_SCORE = 80.0
+    #: Most cells of the grid (per net); the sides are as equal as that allows.
+    CELLS = 4096
+
+    def __init__(self, low: np.ndarray, high: np.ndarray, side: int, ok: np.ndarray) -> None:
+        self.low, self.high, self.side, self.ok = low, high, side, ok  # ok: bool[Q, cells]
+        self.width = np.where(high > low, (high - low) / side, 1.0)
+
+    @classmethod
+    def of(cls, nets: torch.nn.Module, which: np.ndarray | None = None) -> FiniteGrid | None:
+        """The grid of ``nets`` (``which``: ``bool[Q]``, the nets to bound; the others have
+        no finite cell), or None for a value model it cannot bound."""
+        if not isinstance(nets, QNets) or nets.activation != "tanh":
+            return None
+        sel = np.ones(nets.num_q, dtype=bool) if which is None else np.asarray(which, dtype=bool)
+        with torch.no_grad():
+            w1, b1, w2, b2 = (
+                t.detach().cpu().double().numpy()[sel] for t in (nets.w1, nets.b1, nets.w2, nets.b2)
+            )
+        if not all(np.isfinite(t).all() for t in (w1, b1, w2, b2)):
+            return None
+        low, high = nets.input_box()
+        if not (np.isfinite(low).all() and np.isfinite(high).all()):
+            return None
+        d = int(low.shape[0])
+        side = max(1, math.floor(cls.CELLS ** (1.0 / d) + 1e-9))
+        edges = [np.linspace(low[i], high[i], side + 1) for i in range(d)]
+        lo = np.stack(np.meshgrid(*[e[:-1] for e in edges], indexing="ij"), -1).reshape(-1, d)
+        hi = np.stack(np.meshgrid(*[e[1:] for e in edges], indexing="ij"), -1).reshape(-1, d)
+        centre, half = (low + high) / 2.0, (high - low) / 2.0
+        half = np.where(half > 0, half, 1.0)
+        xlo, xhi = (lo - centre) / half, (hi - centre) / half  # normalised cell corners
+        mid, rad = (xlo + xhi) / 2.0, np.abs(xhi - xlo) / 2.0
+        pre = np.einsum("kd,qdh->qkh", mid, w1) + b1[:, None, :]
+        spread = np.einsum("kd,qdh->qkh", rad, np.abs(w1))
+        t_lo, t_hi = np.tanh(pre - spread), np.tanh(pre + spread)
+        tc, tr = (t_lo + t_hi) / 2.0, (t_hi - t_lo) / 2.0
+        out_c = np.einsum("qkh,qho->qko", tc, w2) + b2[:, None, :]
+        out_r = np.einsum("qkh,qho->qko", tr, np.abs(w2))
+        # a unit of slack for the float32 rounding of the nets' own evaluation
+        ok = np.zeros((nets.num_q, lo.shape[0]), dtype=bool)
+        ok[sel] = (np.abs(out_c) + out_r + 1.0 <= cls.MAX_SCORE).all(axis=2)
+        return cls(low, high, side, ok)
+
+    def finite(self, states: np.ndarray, qs: np.ndarray) -> np.ndarray:
+        """``bool[N]``: whether each row's state lies in a finite cell of net ``qs``."""
+        s = np.asarray(states, dtype=np.float64)
+        inside = ((s >= self.low) & (s <= self.high)).all(axis=1)
+        idx = np.clip(np.floor((s - self.low) / self.width), 0, self.side - 1)
+        idx = np.where(np.isfinite(idx), idx, 0).astype(np.int64)
+        flat = np.zeros(s.shape[0], dtype=np.int64)
+        for i in range(s.shape[1]):
+            flat = flat * self.side + idx[:, i]
+        return inside & self.ok[np.asarray(qs, dtype=np.int64), flat]

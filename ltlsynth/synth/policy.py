@@ -53,7 +53,7 @@ from ltlsynth.automata.plain import automaton_from_plain, automaton_to_plain
 from ltlsynth.errors import LtlsynthError, PolicyError
 from ltlsynth.synth.baselines.vq import CentroidTable
 from ltlsynth.synth.correction import CellCorrection
-from ltlsynth.synth.idle import BEST, UNKNOWN, ClearanceMemo, IdleRule
+from ltlsynth.synth.idle import ClearanceMemo, FiniteGrid, IdleRule
 from ltlsynth.synth.protocol import ProductLike
 from ltlsynth.synth.qnets import QNets, masked_values
 
@@ -261,33 +261,11 @@ class Policy:
         memo: ClearanceMemo | None,
     ) -> tuple[np.ndarray, np.ndarray] | None:
         """The live rows whose choice the idle rule settles without the nets, and the codes
-        of the rows it has looked at (:data:`~ltlsynth.synth.idle.UNKNOWN` elsewhere).
-
-        A row whose idle action is valid and whose code is BEST (an accepting idle loop, no
-        label change within the stay margin) gets the idle column at ``+inf``, so the
-        argmax is the idle action whatever the other values are, provided none of them is
-        ``+inf`` or NaN.  :class:`FiniteGrid` says where the nets cannot output either;
-        the other rows are left to the full choice.  So skipping the nets there
-        changes no action (``tests/test_check_fast_path.py`` compares whole certificates).
-        None when the rule cannot settle rows without the nets (no stay margin, no letters
-        from the caller).
-        """
+        it has read (:meth:`IdleRule.settle`); None when it cannot settle any."""
         idle = self._idle
         if idle is None or not idle.stay_margin or lt is None:
             return None
-        looked = np.flatnonzero(idle.best_q[ql])
-        known = np.full(ql.shape[0], UNKNOWN, dtype=np.int8)
-        stays = np.zeros(ql.shape[0], dtype=bool)
-        if not looked.size:
-            return stays, known
-        codes = idle.row_codes(
-            st[looked], ql[looked], lt[looked], None if rn is None else rn[looked], memo
-        )
-        known[looked] = codes
-        ok = (codes == BEST) & self.action_mask[ql[looked], idle.idle]
-        ok &= self._finite_rows(st[looked], ql[looked])
-        stays[looked[ok]] = True
-        return stays, known
+        return idle.settle(st, ql, lt, rn, memo, self.action_mask, self._finite_rows)
 
     def _finite_rows(self, st: np.ndarray, ql: np.ndarray) -> np.ndarray:
         """``bool[N]``: rows where the nets surely output finite values (no ``+inf``, no NaN).
@@ -446,76 +424,6 @@ class Policy:
             raise
         except (LtlsynthError, KeyError, TypeError, ValueError, RuntimeError) as exc:
             raise PolicyError(f"{source}: malformed policy file ({exc})") from None
-
-
-class FiniteGrid:
-    """Where a policy's nets surely output finite values: a grid over their input box.
-
-    For :class:`QNets` with ``tanh`` hidden units and finite weights, interval arithmetic
-    over each cell of a grid on the nets' input box (the hidden pre-activations are linear,
-    so their range over a box is its centre's value plus or minus the radius times
-    ``|w1|``; ``tanh`` is monotone; the output layer is linear again) bounds every score of
-    every net there.  A cell is *finite* for net ``q`` when all its scores lie within
-    :data:`MAX_SCORE` (``e^88`` is float32's largest, so the log value map's ``exp``
-    cannot overflow, and no NaN can arise from bounded terms).  States outside the box are
-    never finite.  Built once per policy (:data:`CELLS` cells per net, in float64).
-    """
-
-    #: The largest score a finite cell may reach (float32's ``exp`` overflows past 88.7).
-    MAX_SCORE = 80.0
-    #: Most cells of the grid (per net); the sides are as equal as that allows.
-    CELLS = 4096
-
-    def __init__(self, low: np.ndarray, high: np.ndarray, side: int, ok: np.ndarray) -> None:
-        self.low, self.high, self.side, self.ok = low, high, side, ok  # ok: bool[Q, cells]
-        self.width = np.where(high > low, (high - low) / side, 1.0)
-
-    @classmethod
-    def of(cls, nets: torch.nn.Module, which: np.ndarray | None = None) -> FiniteGrid | None:
-        """The grid of ``nets`` (``which``: ``bool[Q]``, the nets to bound; the others have
-        no finite cell), or None for a value model it cannot bound."""
-        if not isinstance(nets, QNets) or nets.activation != "tanh":
-            return None
-        sel = np.ones(nets.num_q, dtype=bool) if which is None else np.asarray(which, dtype=bool)
-        with torch.no_grad():
-            w1, b1, w2, b2 = (
-                t.detach().cpu().double().numpy()[sel] for t in (nets.w1, nets.b1, nets.w2, nets.b2)
-            )
-        if not all(np.isfinite(t).all() for t in (w1, b1, w2, b2)):
-            return None
-        low, high = nets.input_box()
-        if not (np.isfinite(low).all() and np.isfinite(high).all()):
-            return None
-        d = int(low.shape[0])
-        side = max(1, math.floor(cls.CELLS ** (1.0 / d) + 1e-9))
-        edges = [np.linspace(low[i], high[i], side + 1) for i in range(d)]
-        lo = np.stack(np.meshgrid(*[e[:-1] for e in edges], indexing="ij"), -1).reshape(-1, d)
-        hi = np.stack(np.meshgrid(*[e[1:] for e in edges], indexing="ij"), -1).reshape(-1, d)
-        centre, half = (low + high) / 2.0, (high - low) / 2.0
-        half = np.where(half > 0, half, 1.0)
-        xlo, xhi = (lo - centre) / half, (hi - centre) / half  # normalised cell corners
-        mid, rad = (xlo + xhi) / 2.0, np.abs(xhi - xlo) / 2.0
-        pre = np.einsum("kd,qdh->qkh", mid, w1) + b1[:, None, :]
-        spread = np.einsum("kd,qdh->qkh", rad, np.abs(w1))
-        t_lo, t_hi = np.tanh(pre - spread), np.tanh(pre + spread)
-        tc, tr = (t_lo + t_hi) / 2.0, (t_hi - t_lo) / 2.0
-        out_c = np.einsum("qkh,qho->qko", tc, w2) + b2[:, None, :]
-        out_r = np.einsum("qkh,qho->qko", tr, np.abs(w2))
-        # a unit of slack for the float32 rounding of the nets' own evaluation
-        ok = np.zeros((nets.num_q, lo.shape[0]), dtype=bool)
-        ok[sel] = (np.abs(out_c) + out_r + 1.0 <= cls.MAX_SCORE).all(axis=2)
-        return cls(low, high, side, ok)
-
-    def finite(self, states: np.ndarray, qs: np.ndarray) -> np.ndarray:
-        """``bool[N]``: whether each row's state lies in a finite cell of net ``qs``."""
-        s = np.asarray(states, dtype=np.float64)
-        inside = ((s >= self.low) & (s <= self.high)).all(axis=1)
-        idx = np.clip(np.floor((s - self.low) / self.width), 0, self.side - 1)
-        idx = np.where(np.isfinite(idx), idx, 0).astype(np.int64)
-        flat = np.zeros(s.shape[0], dtype=np.int64)
-        for i in range(s.shape[1]):
-            flat = flat * self.side + idx[:, i]
-        return inside & self.ok[np.asarray(qs, dtype=np.int64), flat]
 
 
 def policy_from_nets(

@@ -18,7 +18,7 @@ import torch
 
 from ltlsynth.synth.correction import CellCorrection
 from ltlsynth.synth.correction import fit_correction as _fit_cells
-from ltlsynth.synth.idle import ClearanceMemo, IdleRule
+from ltlsynth.synth.idle import ClearanceMemo, FiniteGrid, IdleRule
 from ltlsynth.synth.qnets import QNets, masked_argmax, masked_values
 
 if TYPE_CHECKING:
@@ -42,6 +42,13 @@ def make_greedy(
     """
     dev = torch.device(device)
     mask_t = torch.as_tensor(mask, device=dev)
+    grid: list[FiniteGrid | None] = []  # the nets' bound, built on first need
+
+    def finite(s: np.ndarray, q: np.ndarray) -> np.ndarray:
+        if not grid:
+            grid.append(FiniteGrid.of(nets, None if idle is None else idle.best_q))
+        g = grid[0]
+        return np.zeros(len(q), dtype=bool) if g is None else g.finite(s, q)
 
     def choose(
         s: np.ndarray,
@@ -49,6 +56,33 @@ def make_greedy(
         runs: np.ndarray | None = None,
         memo: ClearanceMemo | None = None,
         letters: np.ndarray | None = None,
+    ) -> np.ndarray:
+        if idle is not None and idle.stay_margin and letters is not None and len(q):
+            # rows the idle rule settles need no nets (IdleRule.settle: the same actions)
+            stays, known = idle.settle(s, np.asarray(q), letters, runs, memo, mask, finite)
+            if stays.any():
+                out = np.full(len(q), idle.idle, dtype=np.int64)
+                rest = np.flatnonzero(~stays)
+                if rest.size:
+                    out[rest] = _choose(
+                        s[rest],
+                        np.asarray(q)[rest],
+                        None if runs is None else runs[rest],
+                        memo,
+                        letters[rest],
+                        known[rest],
+                    )
+                return out
+            return _choose(s, q, runs, memo, letters, known)
+        return _choose(s, q, runs, memo, letters, None)
+
+    def _choose(
+        s: np.ndarray,
+        q: np.ndarray,
+        runs: np.ndarray | None,
+        memo: ClearanceMemo | None,
+        letters: np.ndarray | None,
+        known: np.ndarray | None,
     ) -> np.ndarray:
         # inference_mode and the plain forward: the same values, fewer Python-level steps
         with torch.inference_mode():
@@ -61,7 +95,9 @@ def make_greedy(
             if correction is not None:
                 vals = correction.apply(vals, s, np.asarray(q))
             if idle is not None:
-                vals = idle.apply(vals, s, np.asarray(q), letters=letters, runs=runs, memo=memo)
+                vals = idle.apply(
+                    vals, s, np.asarray(q), letters=letters, runs=runs, memo=memo, known=known
+                )
             return vals.argmax(dim=-1).cpu().numpy()
 
     def memo_for(n: int) -> ClearanceMemo | None:
