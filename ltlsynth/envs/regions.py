@@ -363,12 +363,53 @@ class Polygon(Region):
         object.__setattr__(self, "_lo", v.min(axis=0))
         object.__setattr__(self, "_hi", v.max(axis=0))
         object.__setattr__(self, "_edge_table", edge_table(v))
+        # Horizontal slabs between consecutive vertex heights: for y in [ys[k], ys[k+1])
+        # the edges whose half-open y-span holds y are the same, those of row k (padded
+        # with -1; a last row of -1 for heights outside every slab).
+        ys = np.unique(v[:, 1])
+        lo_e, hi_e = np.minimum(v[:, 1], w[:, 1]), np.maximum(v[:, 1], w[:, 1])
+        rows = [np.flatnonzero((lo_e <= y) & (y < hi_e)) for y in ys[:-1]]
+        width = max([1, *(len(r) for r in rows)])
+        slabs = np.full((len(rows) + 1, width), -1, dtype=np.int64)
+        for k, r in enumerate(rows):
+            slabs[k, : len(r)] = r
+        object.__setattr__(self, "_slab_y", ys)
+        object.__setattr__(self, "_slabs", slabs)
+        object.__setattr__(self, "_up", dy > 0)
 
     @property
     def dim(self) -> int:
         return 2
 
     def _inside(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Membership of the points ``(x, y)`` by the slabs: only the edges whose y-span
+        holds a point's height can cross its ray, so only those are tested, with the same
+        float ops per (edge, point) as :meth:`_inside_all_edges` (the same booleans;
+        ``tests/test_regions_slabs.py``)."""
+        n = len(x)
+        if n == 0:
+            return np.zeros(0, dtype=bool)
+        ys: np.ndarray = self._slab_y  # type: ignore[attr-defined]
+        slabs: np.ndarray = self._slabs  # type: ignore[attr-defined]
+        k = np.searchsorted(ys, y, side="right") - 1
+        k[(k < 0) | (k >= len(ys) - 1)] = len(slabs) - 1  # no slab: no edge crosses
+        e = slabs[k]  # [N, W] edge indices, -1: none
+        real = e >= 0
+        e = np.where(real, e, 0)
+        x0: np.ndarray = self._x0  # type: ignore[attr-defined]
+        y0: np.ndarray = self._y0  # type: ignore[attr-defined]
+        slope: np.ndarray = self._slope  # type: ignore[attr-defined]
+        yc = y[:, None]
+        right = x[:, None] < x0[e] + (yc - y0[e]) * slope[e]
+        right &= real
+        if self.rule == "evenodd":
+            return np.logical_xor.reduce(right, axis=1)
+        up = self._up[e]  # type: ignore[attr-defined]
+        wind = np.count_nonzero(right & up, axis=1) - np.count_nonzero(right & ~up, axis=1)
+        return wind != 0
+
+    def _inside_all_edges(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """The crossing test against every edge (the reference of :meth:`_inside`)."""
         x0: np.ndarray = self._x0  # type: ignore[attr-defined]
         y0: np.ndarray = self._y0  # type: ignore[attr-defined]
         y1: np.ndarray = self._y1  # type: ignore[attr-defined]
@@ -381,7 +422,10 @@ class Polygon(Region):
         step = max(1, _INSIDE_CHUNK // max(1, len(x0)))
         if n > step:
             return np.concatenate(
-                [self._inside(x[i : i + step], y[i : i + step]) for i in range(0, n, step)]
+                [
+                    self._inside_all_edges(x[i : i + step], y[i : i + step])
+                    for i in range(0, n, step)
+                ]
             )
         x0c, y0c, y1c, sc = x0[:, None], y0[:, None], y1[:, None], slope[:, None]
         below0 = y0c <= y
