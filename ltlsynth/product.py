@@ -41,6 +41,7 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -568,6 +569,11 @@ class Product:
         s = np.empty_like(batch.s, dtype=np.float64)
         word = s if everyone else np.empty_like(s)
         noise = np.empty(n) if rc.random else None
+        if len(rngs) > 1 and _steps_by_draws(self.env):
+            # an env that separates its draws from its arithmetic (MapEnv.draw_step): each
+            # group draws what it would alone, in the same order, and one call moves all
+            self._step_groups(batch, s_word, actions, rngs, bounds, s, word, noise)
+            rngs = []
         for i, g in enumerate(rngs):
             lo, hi = int(bounds[i]), int(bounds[i + 1])
             # what step() draws: the env's step of every run (dead ones are put back) ...
@@ -600,6 +606,42 @@ class Product:
             reward[~alive] = 0.0
         return StepResult(ProductBatch(s, nq, nf, alive_new, t), reward, hit, died), word, labels
 
+    def _step_groups(
+        self,
+        batch: ProductBatch,
+        s_word: np.ndarray,
+        actions: np.ndarray,
+        rngs: Sequence[np.random.Generator],
+        bounds: Sequence[int],
+        s: np.ndarray,
+        word: np.ndarray,
+        noise: np.ndarray | None,
+    ) -> None:
+        """:meth:`step_word`'s per-group loop for an env with ``draw_step``/``apply_step``:
+        the same draws from each group's generator in the same order (the env's step of
+        the group, the reward's noise, the dead runs' words), the arithmetic once."""
+        env: Any = self.env
+        alive = batch.alive
+        everyone = word is s
+        draws, dead_rows, dead_draws = [], [], []
+        for i, g in enumerate(rngs):
+            lo, hi = int(bounds[i]), int(bounds[i + 1])
+            draws.append(env.draw_step(actions[lo:hi], g))
+            if noise is not None:
+                noise[lo:hi] = g.random(hi - lo)
+            if not everyone:
+                dead = lo + np.flatnonzero(~alive[lo:hi])
+                if dead.size:
+                    dead_rows.append(dead)
+                    dead_draws.append(env.draw_step(actions[dead], g))
+        join = type(draws[0]).join
+        s[:] = env.apply_step(batch.s, actions, join(draws))
+        if not everyone:
+            word[:] = s
+            if dead_rows:
+                dead = np.concatenate(dead_rows)
+                word[dead] = env.apply_step(s_word[dead], actions[dead], join(dead_draws))
+
     def step_one(
         self, batch: ProductBatch, action: int, rng: np.random.Generator
     ) -> tuple[ProductBatch, float, bool, bool]:
@@ -608,3 +650,13 @@ class Product:
             raise EnvError(f"step_one takes a batch of one run, not {len(batch)}")
         r = self.step(batch, np.array([action], dtype=np.int64), rng)
         return r.batch, float(r.reward[0]), bool(r.hit[0]), bool(r.died[0])
+
+
+def _steps_by_draws(env: Any) -> bool:
+    """Whether ``env``'s ``step_batch`` is defined beside ``draw_step`` and ``apply_step``
+    (by the same class: a subclass that overrides ``step_batch`` alone, or a wrapper that
+    forwards attributes, steps its own way)."""
+    for c in type(env).__mro__:
+        if "step_batch" in c.__dict__:
+            return "draw_step" in c.__dict__ and "apply_step" in c.__dict__
+    return False

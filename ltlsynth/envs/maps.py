@@ -461,6 +461,34 @@ def dump_map(env_or_spec: MapEnv | MapSpec, path: str | os.PathLike[str]) -> Non
 
 
 # --------------------------------------------------------------------------- the env
+@dataclass(frozen=True)
+class StepDraws:
+    """The random numbers of one :meth:`MapEnv.step_batch`, per row (``disc``: per idle row,
+    in row order): the angular noise, the step lengths, the Gaussian noise and the idle
+    jitter offsets."""
+
+    th: np.ndarray | None
+    length: np.ndarray
+    noise: tuple[np.ndarray, np.ndarray] | None
+    disc: np.ndarray
+
+    @staticmethod
+    def join(parts: list[StepDraws]) -> StepDraws:
+        """The draws of consecutive groups of rows, as one."""
+        head = parts[0]
+        return StepDraws(
+            None if head.th is None else np.concatenate([p.th for p in parts]),
+            np.concatenate([p.length for p in parts]),
+            None
+            if head.noise is None
+            else (
+                np.concatenate([p.noise[0] for p in parts]),  # type: ignore[index]
+                np.concatenate([p.noise[1] for p in parts]),  # type: ignore[index]
+            ),
+            np.concatenate([p.disc for p in parts]),
+        )
+
+
 class MapEnv(LabelledEnv):
     """The labelled MDP of a :class:`MapSpec` (states are points of R^2).
 
@@ -579,18 +607,23 @@ class MapEnv(LabelledEnv):
     def step_batch(
         self, states: np.ndarray, actions: np.ndarray, rng: np.random.Generator
     ) -> np.ndarray:
-        # Both coordinates at once ([N, 2] arrays): the same float ops per coordinate and
-        # the same draws from rng in the same order as coordinate by coordinate.
-        s = np.asarray(states, dtype=np.float64).reshape(-1, 2)
         a = np.asarray(actions, dtype=np.int64)
-        n = len(s)
+        return self.apply_step(states, a, self.draw_step(a, rng))
+
+    def draw_step(self, actions: np.ndarray, rng: np.random.Generator) -> StepDraws:
+        """What :meth:`step_batch` draws from ``rng`` for ``actions``, in its order.
+
+        The draws depend on the actions only, and every later operation is elementwise, so
+        the draws of several groups of runs (each from its own generator) joined
+        (:meth:`StepDraws.join`) and applied at once (:meth:`apply_step`) give each
+        group's :meth:`step_batch` (the checker's chunks, :meth:`Product.step_word`).
+        """
+        a = np.asarray(actions, dtype=np.int64)
+        n = len(a)
         dy = self.spec.dynamics
-        u = self._unit[a]  # [N, 2]
+        th = None
         if dy.noise == "angular" and dy.noise_sigma > 0:
             th = rng.normal(0.0, dy.noise_sigma, size=n)
-            c, si = np.cos(th), np.sin(th)
-            ux, uy = u[:, 0], u[:, 1]
-            u = np.stack([c * ux - si * uy, si * ux + c * uy], axis=1)
         if dy.step == "uniform":
             length = rng.random(n)
             np.subtract(1.0, length, out=length)  # uniform on (0, 1]
@@ -599,17 +632,37 @@ class MapEnv(LabelledEnv):
             length = np.full(n, dy.step_length)
         else:
             length = np.clip(rng.normal(dy.step_length, dy.step_sigma, size=n), 0.0, dy.step_max)
-        out = u * length[:, None]
-        out += s
-        stay = self._is_stay[a]
+        noise = None
         if dy.noise == "gaussian" and dy.noise_sigma > 0:
-            moving = ~stay
             noise_x = rng.normal(0.0, dy.noise_sigma, size=n)
             noise_y = rng.normal(0.0, dy.noise_sigma, size=n)
+            noise = (noise_x, noise_y)
+        k = int(np.count_nonzero(self._is_stay[a]))
+        disc = _uniform_disc(rng, k, dy.stay_radius) if k else np.zeros((0, 2))
+        return StepDraws(th, length, noise, disc)
+
+    def apply_step(self, states: np.ndarray, actions: np.ndarray, draws: StepDraws) -> np.ndarray:
+        """The successors of ``states`` under ``actions`` with the draws of :meth:`draw_step`."""
+        # Both coordinates at once ([N, 2] arrays): the same float ops per coordinate and
+        # the same draws from rng in the same order as coordinate by coordinate.
+        s = np.asarray(states, dtype=np.float64).reshape(-1, 2)
+        a = np.asarray(actions, dtype=np.int64)
+        dy = self.spec.dynamics
+        u = self._unit[a]  # [N, 2]
+        if draws.th is not None:
+            c, si = np.cos(draws.th), np.sin(draws.th)
+            ux, uy = u[:, 0], u[:, 1]
+            u = np.stack([c * ux - si * uy, si * ux + c * uy], axis=1)
+        out = u * draws.length[:, None]
+        out += s
+        stay = self._is_stay[a]
+        if draws.noise is not None:
+            moving = ~stay
+            noise_x, noise_y = draws.noise
             out += np.stack([noise_x * moving, noise_y * moving], axis=1)
         idx = np.flatnonzero(stay)
         if len(idx):
-            out[idx] = s[idx] + _uniform_disc(rng, len(idx), dy.stay_radius)
+            out[idx] = s[idx] + draws.disc
         if dy.boundary == "clip":
             np.clip(out, 0.0, self._hi, out=out)
         elif dy.boundary == "reflect":

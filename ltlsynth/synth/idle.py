@@ -381,6 +381,8 @@ class FiniteGrid:
     def __init__(self, low: np.ndarray, high: np.ndarray, side: int, ok: np.ndarray) -> None:
         self.low, self.high, self.side, self.ok = low, high, side, ok  # ok: bool[Q, cells]
         self.width = np.where(high > low, (high - low) / side, 1.0)
+        d = int(low.shape[0])
+        self._place = side ** np.arange(d - 1, -1, -1, dtype=np.int64)  # row-major cells
 
     @classmethod
     def of(cls, nets: torch.nn.Module, which: np.ndarray | None = None) -> FiniteGrid | None:
@@ -422,9 +424,8 @@ class FiniteGrid:
         """``bool[N]``: whether each row's state lies in a finite cell of net ``qs``."""
         s = np.asarray(states, dtype=np.float64)
         inside = ((s >= self.low) & (s <= self.high)).all(axis=1)
-        idx = np.clip(np.floor((s - self.low) / self.width), 0, self.side - 1)
-        idx = np.where(np.isfinite(idx), idx, 0).astype(np.int64)
-        flat = np.zeros(s.shape[0], dtype=np.int64)
-        for i in range(s.shape[1]):
-            flat = flat * self.side + idx[:, i]
+        with np.errstate(invalid="ignore"):  # NaN rows are outside; their index is moot
+            idx = ((s - self.low) / self.width).astype(np.int64)  # floor where inside
+        np.clip(idx, 0, self.side - 1, out=idx)
+        flat = idx @ self._place
         return inside & self.ok[np.asarray(qs, dtype=np.int64), flat]
