@@ -16,8 +16,9 @@ For each policy the table gives, measured in the same run:
   (wall clock), and the time a 10^6-run certificate takes at that pace;
 * with ``--before REF``: the same ``check_policy`` run by the checkout at ``REF`` (in a
   subprocess, on the same workers), its time, the speed-up,
-  and whether the two certificates are identical (every field but the date, the
-  versions, every ``seconds`` field and the digest that covers them).  ``--no-sound``
+  the simulation's pace there (``sim before``, in a fresh process) and the ratio of the
+  two paces (``sim x``), and whether the two certificates are identical (every field but
+  the date, the versions, every ``seconds`` field and the digest that covers them).  ``--no-sound``
   checks without the sound bound, whose refinement runs for a seconds budget (so its
   depth differs from run to run on a busy machine).  ``--million`` runs the 10^6-run
   certificate itself.  ``--runs 0`` prints the paces only, the 10^6-run column then
@@ -95,6 +96,30 @@ def certificate(
     return float(got["wall"]), got["cert"]
 
 
+_SIM = r"""
+import sys
+sys.path.insert(0, sys.argv[2])
+import check_pace  # puts its own checkout first on the path: the reference goes before it
+sys.path.insert(0, sys.argv[1])
+import ltlsynth
+assert ltlsynth.__file__.startswith(sys.argv[1]), ltlsynth.__file__
+print(check_pace.sim_rate(check_pace.Path(sys.argv[3])))
+"""
+
+
+def sim_rate_at(root: Path, policy: Path) -> float:
+    """:func:`sim_rate` of the checkout at ``root``, in a fresh process."""
+    env = dict(os.environ, PYTHONPATH=str(root))
+    out = subprocess.run(
+        [sys.executable, "-c", _SIM, str(root), str(Path(__file__).parent), str(policy)],
+        check=True,
+        env=env,
+        capture_output=True,
+        text=True,
+    ).stdout
+    return float(out.strip().splitlines()[-1])
+
+
 def sim_rate(policy: Path) -> float:
     """Steps per CPU second of one eight-chunk job of the checker's simulation."""
     import torch
@@ -158,7 +183,7 @@ def main() -> None:
         f"{'check s':>8} {'check/s':>9} {'10^6 runs':>10}"
     )
     if args.before:
-        head += f" {'before s':>9} {'speed-up':>9} {'same cert':>9}"
+        head += f" {'before s':>9} {'speed-up':>9} {'same cert':>9} {'sim before':>10} {'sim x':>6}"
     print(head)
     for pol in args.policy:
         from ltlsynth.check.run import policy_setup
@@ -178,7 +203,9 @@ def main() -> None:
         line += f"{wall:>8.1f} {rate:>9.3g} {1e6 * h / rate / 60:>8.1f}m"
         if args.before:
             wall0, cert0 = certificate(args.before, pol, args.runs, args.workers, sound)
+            sim0 = sim_rate_at(args.before, pol)
             line += f" {wall0:>9.1f} {wall0 / wall:>9.2f} {cert0 == cert!s:>9}"
+            line += f" {sim0:>10.3g} {sim / sim0:>6.2f}"
         print(line, flush=True)
         if args.million:
             w6, c6 = certificate(ROOT, pol, 1_000_000, args.workers, sound)
