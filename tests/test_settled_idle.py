@@ -66,9 +66,10 @@ def test_a_finite_cell_bounds_every_score_of_its_net(
         assert ok[~outside].all()
 
 
-def _policy(seed: int, big: float = 0.0) -> tuple[Policy, object]:
-    """Untrained nets on Mars Experiment 1 with the idle rule; ``big`` adds to the first
-    action's score in the accepting states (``exp`` overflows float32 past 88.7)."""
+def _policy(seed: int, big: float = 0.0, inward: bool = False) -> tuple[Policy, object]:
+    """Untrained nets on Mars Experiment 1 with the idle rule (``inward``: with its inward
+    step); ``big`` adds to the first action's score in the accepting states (``exp``
+    overflows float32 past 88.7)."""
     spec_path = ROOT / "specs" / "mars_exp1.ltl"
     product = load_spec(spec_path).product()
     g = torch.Generator().manual_seed(seed)
@@ -90,8 +91,9 @@ def _policy(seed: int, big: float = 0.0) -> tuple[Policy, object]:
         spec_path=str(spec_path),
         idle_rule=True,
         stay_margin=stay_margin(float(product.env.idle_jitter), 300),
+        inward=inward,
     )
-    assert pol._idle is not None
+    assert pol._idle is not None and pol._idle.inward == inward
     with torch.no_grad():
         pol.nets.b2[torch.as_tensor(pol._idle.best_q), 0] += big
     return pol, product
@@ -109,11 +111,12 @@ def _rows(pol: Policy, product, n: int = 400) -> tuple[np.ndarray, ...]:
     return s, q, letters
 
 
-@pytest.mark.parametrize("big", [0.0, 200.0])
-def test_the_settled_choice_is_the_full_choice(big: float) -> None:
+@pytest.mark.parametrize(("big", "inward"), [(0.0, False), (200.0, False), (0.0, True)])
+def test_the_settled_choice_is_the_full_choice(big: float, inward: bool) -> None:
     """With letters and a memo (the settled path) the actions are those of the plain call;
-    on ordinary nets many rows are settled, on overflowing ones none of theirs is."""
-    pol, product = _policy(3, big)
+    on ordinary nets many rows are settled, on overflowing ones none of theirs is; the
+    inward step's rows (within the margin) are left to the full choice."""
+    pol, product = _policy(3, big, inward)
     s, q, letters = _rows(pol, product)
     plain = pol.act(s, q)
     seen: list[int] = []
