@@ -716,9 +716,15 @@ def _inward_step(
     keep = np.zeros((m, ne), dtype=bool)
     may_keep = np.zeros((m, ne), dtype=bool)
     point = (hi == lo).all(axis=1)
+    boxes = [env.successor_box(lo, hi, a) for a in range(ne)]  # one labelling call for all
+    all_must, all_may = _box_labels(
+        env,
+        np.concatenate([np.asarray(b[0]) for b in boxes]),
+        np.concatenate([np.asarray(b[1]) for b in boxes]),
+    )
     for a in range(ne):
-        slo, shi = env.successor_box(lo, hi, a)
-        smust, smay = (x[:, cols] for x in _box_labels(env, np.asarray(slo), np.asarray(shi)))
+        smust = all_must[a * m : (a + 1) * m, cols]
+        smay = all_may[a * m : (a + 1) * m, cols]
         keep[:, a] = known & ((smust == own) & (smay == own)).all(axis=1)
         # a point's successor boxes from the cell are its own; else the cell's successor
         # box holds each point's, so a kept letter is one it may show and need not leave

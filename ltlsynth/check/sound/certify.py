@@ -70,7 +70,7 @@ MAX_DEPTH = 10
 HOT_RUNS = 200
 HOT_STEPS = 400
 #: States farther than this from a simulated run's are left to the unknown sink.
-MAX_DEPTH_FROM_RUNS = 8
+MAX_DEPTH_FROM_RUNS = 16
 #: The most product states one model may have.
 MAX_STATES = 400_000
 #: Refinement stops when two rounds shrank the gap by less than this.
