@@ -108,7 +108,7 @@ def main() -> None:
 
     from ltlsynth.check.run import check_policy, policy_setup
     from ltlsynth.check.sound.certify import policy_possible, sound_bounds
-    from ltlsynth.synth.policy import load_policy
+    from ltlsynth.policyfile.files import load_policy
 
     given = dict(p.split("=", 1) for p in args.policy)
     tmp = Path(tempfile.mkdtemp(prefix="ltlsynth-sound-bench-"))
