@@ -249,14 +249,16 @@ class IdleRule:
                     "the inward step needs an env with successor_box, box_labels, "
                     "label_clearance and bounds"
                 )
-            self._env = product.env
+            env: Any = product.env  # an IntervalEnv with a clearance (checked above)
+            self._env = env
             self._num_env = int(product.num_env_actions)
-            self._offsets = inward_offsets(product.env, self._num_env)
-            blo, bhi = (np.asarray(v, dtype=np.float64) for v in product.env.bounds())
+            self._offsets = inward_offsets(env, self._num_env)
+            blo, bhi = (np.asarray(v, dtype=np.float64) for v in env.bounds())
             self._bounds = (blo, bhi)
+            self._inward_clearance: Any = env.label_clearance
             cols = getattr(product, "label_columns", None)
             self._cols = (
-                np.arange(len(product.env.label_names))
+                np.arange(len(env.label_names))
                 if cols is None
                 else np.asarray(cols, dtype=np.int64)
             )
@@ -287,7 +289,7 @@ class IdleRule:
         n, a = states.shape[0], self._num_env
         pts = states[:, None, :] + self._offsets[None, :, :]
         pts = np.clip(pts, self._bounds[0], self._bounds[1]).reshape(n * a, -1)
-        got = self._clearance(pts) if n else np.zeros(0)
+        got = self._inward_clearance(pts) if n else np.zeros(0)
         if got is None:
             return np.full((n, a), -np.inf)
         return np.asarray(got, dtype=np.float64).reshape(n, a)

@@ -738,7 +738,7 @@ def _inward_step(
     hd = np.linalg.norm(hi - lo, axis=1) / 2.0
     pts = np.clip(centre[:, None, :] + inward_offsets(env, ne)[None], blo, bhi)
     got = env.label_clearance(pts.reshape(m * ne, -1))
-    has = keep.any(axis=1)
+    has: np.ndarray = np.asarray(keep.any(axis=1), dtype=bool)
     if got is None:
         out[:, :ne] = valid[:, :ne]
         return out, np.ones(m, dtype=bool)
