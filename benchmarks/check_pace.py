@@ -16,10 +16,14 @@ For each policy the table gives, measured in the same run:
   (wall clock), and the time a 10^6-run certificate takes at that pace;
 * with ``--before REF``: the same ``check_policy`` run by the checkout at ``REF`` (in a
   subprocess, on the same workers), its time, the speed-up,
-  and whether the two certificates are identical (every field but the date, the time and
-  the versions).  ``--million`` runs the 10^6-run certificate itself.  ``--runs 0`` prints
-  the paces only, the 10^6-run column then being the simulation's CPU time on ``--workers``
-  cores (a projection, not a measurement).
+  the simulation's pace there (``sim before``, in a fresh process) and the ratio of the
+  two paces (``sim x``), and whether the two certificates are identical (every field but
+  the date, the versions, every ``seconds`` field and the digest that covers them).  ``--no-sound``
+  checks without the sound bound, whose refinement runs for a seconds budget (so its
+  depth differs from run to run on a busy machine).  ``--million`` runs the 10^6-run
+  certificate itself.  ``--runs 0`` prints the paces only, the 10^6-run column then
+  being the simulation's CPU time on ``--workers`` cores (a projection, not a
+  measurement).
 
 Steps count ``N·H`` environment steps (dead runs included: the word goes on).  On a shared
 machine compare the ratios within one run; CPU seconds are steadier than wall seconds.
@@ -49,18 +53,26 @@ from ltlsynth.check.run import check_policy
 from ltlsynth.scale.executor import make_executor
 workers = int(sys.argv[4])
 t0 = time.perf_counter()
+kw = {"sound": False} if sys.argv[6] == "no-sound" else {}
 with make_executor(workers if workers > 1 else None) as ex:
-    c = check_policy(sys.argv[2], runs=int(sys.argv[3]), executor=ex)
+    c = check_policy(sys.argv[2], runs=int(sys.argv[3]), executor=ex, **kw)
 wall = time.perf_counter() - t0
-d = c.to_dict()
-for k in ("created", "seconds", "versions"):
-    d.pop(k, None)
-json.dump({"wall": wall, "cert": d}, open(sys.argv[5], "w"), sort_keys=True)
+TIMES = ("created", "seconds", "sound_seconds", "versions", "content_sha256")
+def strip(x):
+    if isinstance(x, dict):
+        return {k: strip(v) for k, v in x.items() if k not in TIMES}
+    if isinstance(x, list):
+        return [strip(v) for v in x]
+    return x
+json.dump({"wall": wall, "cert": strip(c.to_dict())}, open(sys.argv[5], "w"), sort_keys=True)
 """
 
 
-def certificate(root: Path, policy: Path, runs: int, workers: int) -> tuple[float, dict]:
-    """``check_policy`` of the checkout at ``root`` in a fresh process: (wall s, certificate)."""
+def certificate(
+    root: Path, policy: Path, runs: int, workers: int, sound: bool = True
+) -> tuple[float, dict]:
+    """``check_policy`` of the checkout at ``root`` in a fresh process: (wall s, certificate
+    without its times: the date, every ``seconds`` field, the versions and the digest)."""
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "c.json"
         env = dict(os.environ, PYTHONPATH=str(root))
@@ -74,6 +86,7 @@ def certificate(root: Path, policy: Path, runs: int, workers: int) -> tuple[floa
                 str(runs),
                 str(workers),
                 str(out),
+                "sound" if sound else "no-sound",
             ],
             check=True,
             env=env,
@@ -81,6 +94,30 @@ def certificate(root: Path, policy: Path, runs: int, workers: int) -> tuple[floa
         )
         got = json.loads(out.read_text())
     return float(got["wall"]), got["cert"]
+
+
+_SIM = r"""
+import sys
+sys.path.insert(0, sys.argv[2])
+import check_pace  # puts its own checkout first on the path: the reference goes before it
+sys.path.insert(0, sys.argv[1])
+import ltlsynth
+assert ltlsynth.__file__.startswith(sys.argv[1]), ltlsynth.__file__
+print(check_pace.sim_rate(check_pace.Path(sys.argv[3])))
+"""
+
+
+def sim_rate_at(root: Path, policy: Path) -> float:
+    """:func:`sim_rate` of the checkout at ``root``, in a fresh process."""
+    env = dict(os.environ, PYTHONPATH=str(root))
+    out = subprocess.run(
+        [sys.executable, "-c", _SIM, str(root), str(Path(__file__).parent), str(policy)],
+        check=True,
+        env=env,
+        capture_output=True,
+        text=True,
+    ).stdout
+    return float(out.strip().splitlines()[-1])
 
 
 def sim_rate(policy: Path) -> float:
@@ -133,6 +170,12 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--before", type=Path, help="a reference checkout to compare with")
     ap.add_argument("--million", action="store_true", help="also time 10^6 runs")
+    ap.add_argument(
+        "--no-sound",
+        action="store_true",
+        help="check without the sound bound (its refinement runs for a seconds budget, "
+        "the same at every pace)",
+    )
     args = ap.parse_args()
     print(f"cpus: {os.cpu_count()}; runs {args.runs} on {args.workers} workers")
     head = (
@@ -140,7 +183,7 @@ def main() -> None:
         f"{'check s':>8} {'check/s':>9} {'10^6 runs':>10}"
     )
     if args.before:
-        head += f" {'before s':>9} {'speed-up':>9} {'same cert':>9}"
+        head += f" {'before s':>9} {'speed-up':>9} {'same cert':>9} {'sim before':>10} {'sim x':>6}"
     print(head)
     for pol in args.policy:
         from ltlsynth.check.run import policy_setup
@@ -154,15 +197,18 @@ def main() -> None:
             line += f"{'-':>8} {'-':>9} {1e6 * h / (sim * args.workers) / 60:>8.1f}m"
             print(line, flush=True)
             continue
-        wall, cert = certificate(ROOT, pol, args.runs, args.workers)
+        sound = not args.no_sound
+        wall, cert = certificate(ROOT, pol, args.runs, args.workers, sound)
         rate = args.runs * h / wall
         line += f"{wall:>8.1f} {rate:>9.3g} {1e6 * h / rate / 60:>8.1f}m"
         if args.before:
-            wall0, cert0 = certificate(args.before, pol, args.runs, args.workers)
+            wall0, cert0 = certificate(args.before, pol, args.runs, args.workers, sound)
+            sim0 = sim_rate_at(args.before, pol)
             line += f" {wall0:>9.1f} {wall0 / wall:>9.2f} {cert0 == cert!s:>9}"
+            line += f" {sim0:>10.3g} {sim / sim0:>6.2f}"
         print(line, flush=True)
         if args.million:
-            w6, c6 = certificate(ROOT, pol, 1_000_000, args.workers)
+            w6, c6 = certificate(ROOT, pol, 1_000_000, args.workers, sound)
             print(
                 f"  10^6 runs: {w6:.0f} s wall on {args.workers} workers "
                 f"({1e6 * h / w6:.3g} steps/s), estimate {c6['estimate']:.6f}",

@@ -53,7 +53,7 @@ from ltlsynth.automata.plain import automaton_from_plain, automaton_to_plain
 from ltlsynth.errors import LtlsynthError, PolicyError
 from ltlsynth.synth.baselines.vq import CentroidTable
 from ltlsynth.synth.correction import CellCorrection
-from ltlsynth.synth.idle import ClearanceMemo, IdleRule
+from ltlsynth.synth.idle import ClearanceMemo, FiniteGrid, IdleRule
 from ltlsynth.synth.protocol import ProductLike
 from ltlsynth.synth.qnets import QNets, masked_values
 
@@ -132,6 +132,8 @@ class Policy:
         self.action_mask = np.asarray(self.action_mask, dtype=bool)
         self._mask_t = torch.as_tensor(self.action_mask)
         self._idle: IdleRule | None = None
+        self._finite_grid: FiniteGrid | None = None  # _finite_rows's bound, once known
+        self._finite_known = False
         if self.idle_action is not None and not 0 <= self.idle_action < self.num_env_actions:
             raise PolicyError(
                 f"the idle action {self.idle_action} is not one of the policy's "
@@ -220,22 +222,79 @@ class Policy:
         ql = qs if every else qs[live]
         lt = None if letters is None else (letters if every else np.asarray(letters)[live])
         rn = None if runs is None else (runs if every else np.asarray(runs)[live])
+        if self.idle_action is not None and self._idle is None:
+            raise PolicyError(
+                "this policy's choice reads its environment's labels (the idle rule): "
+                "bind it to its product first (Policy.bind)"
+            )
+        settled = self._settled_idle(st, ql, lt, rn, memo)
+        if settled is not None:
+            stays, known = settled
+            choice = np.full(ql.shape[0], self.idle_action, dtype=np.int64)
+            rest = np.flatnonzero(~stays)
+            if rest.size:
+                choice[rest] = self._greedy(
+                    st[rest],
+                    ql[rest],
+                    None if lt is None else lt[rest],
+                    None if rn is None else rn[rest],
+                    memo,
+                    known[rest],
+                )
+        else:
+            choice = self._greedy(st, ql, lt, rn, memo, None)
+        if every:
+            return choice
+        out[live] = choice
+        return out
+
+    def _greedy(
+        self,
+        st: np.ndarray,
+        ql: np.ndarray,
+        lt: np.ndarray | None,
+        rn: np.ndarray | None,
+        memo: ClearanceMemo | None,
+        known: np.ndarray | None,
+    ) -> np.ndarray:
+        """The greedy choice on live rows: the values, the correction, the idle rule."""
         vals = self.values(st, ql)
         if self.correction is not None:
             vals = self.correction.apply(torch.as_tensor(vals), st, ql).numpy()
-        if self.idle_action is not None:
-            if self._idle is None:
-                raise PolicyError(
-                    "this policy's choice reads its environment's labels (the idle rule): "
-                    "bind it to its product first (Policy.bind)"
-                )
+        if self._idle is not None:
             vals = self._idle.apply(
-                torch.as_tensor(vals), st, ql, letters=lt, runs=rn, memo=memo
+                torch.as_tensor(vals), st, ql, letters=lt, runs=rn, memo=memo, known=known
             ).numpy()
-        if every:
-            return np.argmax(vals, axis=1).astype(np.int64, copy=False)
-        out[live] = np.argmax(vals, axis=1)
-        return out
+        return np.argmax(vals, axis=1).astype(np.int64, copy=False)
+
+    def _settled_idle(
+        self,
+        st: np.ndarray,
+        ql: np.ndarray,
+        lt: np.ndarray | None,
+        rn: np.ndarray | None,
+        memo: ClearanceMemo | None,
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        """The live rows whose choice the idle rule settles without the nets, and the codes
+        it has read (:meth:`IdleRule.settle`); None when it cannot settle any."""
+        idle = self._idle
+        if idle is None or not idle.stay_margin or lt is None:
+            return None
+        return idle.settle(st, ql, lt, rn, memo, self.action_mask, self._finite_rows)
+
+    def _finite_rows(self, st: np.ndarray, ql: np.ndarray) -> np.ndarray:
+        """``bool[N]``: rows where the nets surely output finite values (no ``+inf``, no NaN).
+
+        By :class:`FiniteGrid` (None for value models it cannot bound: then no row).
+        """
+        if not self._finite_known:
+            idle = self._idle
+            self._finite_grid = FiniteGrid.of(self.nets, None if idle is None else idle.best_q)
+            self._finite_known = True
+        grid = self._finite_grid
+        if grid is None:
+            return np.zeros(ql.shape[0], dtype=bool)
+        return grid.finite(st, ql)
 
     def choice_memo(self, n: int) -> ClearanceMemo | None:
         """A memo for :meth:`act` over ``n`` runs of one simulation (None: nothing to carry)."""
