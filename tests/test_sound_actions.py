@@ -310,7 +310,8 @@ def test_a_point_box_gives_exactly_the_action_act_gives(setup, data) -> None:
         sc = rule.inward_scores(lo)
         sc[~rule.inward_keeps(lo)] = -np.inf
         top = np.sort(sc, axis=1)
-        both = np.isfinite(top[:, -2]) & (np.abs(top[:, -1] - top[:, -2]) <= 1e-6)
+        with np.errstate(invalid="ignore"):  # inf - inf where two scores are infinite
+            both = np.isfinite(top[:, -2]) & ~(np.abs(top[:, -1] - top[:, -2]) > 1e-6)
         clear &= ~both
     sure = clear & (gap > 0)
     assert res.exact[sure].all(), (np.flatnonzero(sure & ~res.exact), res.mask[sure & ~res.exact])
