@@ -111,6 +111,8 @@ FAST = LcnfqConfig(
     explore_uniform=0.0,
     rprop_carry=False,
     stop_after_perfect=None,
+    # the fixed block of test runs every cycle (the sequential selection has its own tests)
+    sequential=False,
 )
 
 

@@ -498,3 +498,125 @@ def test_the_exam_pool_survives_a_checkpoint_and_a_bad_one_is_refused() -> None:
     snap["pool"][0]["code"] = "import os"
     with pytest.raises(PolicyError, match="pool"):
         validate_checkpoint(ckpt, "x")
+
+
+# ---------------------------------------------------------------------- the sequential selection
+SEQ = FAST.replace(
+    sequential=True, screen_runs=5, confirm_runs=30, exam_runs=20, stop_after_perfect=1
+)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), runs=st.integers(1, 40), k=st.integers(1, 6))
+def test_rollout_stopped_by_a_decided_verdict_is_the_full_rollout_cut_there(
+    seed: int, runs: int, k: int
+) -> None:
+    """``stop_when`` stops at the first step at which ``k`` runs have failed, and returns
+    exactly the full rollout's runs that had died by then, with the steps up to that step.
+
+    Breaks if the stop counts unfinished runs, drops a run that died before the stop step,
+    miscounts the steps saved, or draws differently from the full rollout before the stop.
+    """
+    p = bridge_product()
+    right = list(Bridge.actions).index("right")
+
+    def choose(s: np.ndarray, q: np.ndarray) -> np.ndarray:
+        return np.full(len(q), right)
+
+    full = rollout(p, choose, runs, 6, np.random.default_rng(seed))
+    calls: list[int] = []
+
+    def decided(failures: int) -> bool:
+        calls.append(failures)
+        return failures >= k
+
+    cut = rollout(p, choose, runs, 6, np.random.default_rng(seed), stop_when=decided)
+    times = np.sort(full.died_at[full.died_at >= 0])
+    if times.size < k:
+        assert cut.success.tolist() == full.success.tolist() and cut.steps == full.steps
+        return
+    t = int(times[k - 1])
+    gone = (full.died_at >= 0) & (full.died_at <= t)
+    assert not cut.success.any() and cut.success.size == int(gone.sum()) >= k
+    assert cut.died_at.tolist() == full.died_at[gone].tolist()
+    alive_before = [int(((full.died_at < 0) | (full.died_at >= j)).sum()) for j in range(t + 1)]
+    assert cut.steps == sum(alive_before) <= full.steps
+    assert calls and calls[-1] == int(gone.sum()) and all(c < k for c in calls[:-1])
+
+
+def test_the_screen_stops_once_it_cannot_beat_the_kept_candidate() -> None:
+    """With a kept candidate no screen can beat, the screen ends at its first certain
+    failure; with none kept it judges all its runs on the same draws.  Breaks if the screen
+    stops on a verdict that is not certain, or runs on after it is."""
+    p = Product(Slip(), bridge_product().automaton, reward=RewardConfig())
+    dash = 1
+    out = {}
+    for best in (-1.0, 0.99):
+        tr = Trainer(p, SEQ.replace(value_gate=False, correct_cell=None, seed=4))
+        tr.best_success = best
+        tr.greedy = lambda nets=None, correction=None: (  # type: ignore[method-assign]
+            lambda s, q: np.full(len(q), dash)
+        )
+        out[best] = (tr._evaluate(), dict(tr.eval_parts))
+    (full, parts_full), (cut, parts_cut) = out[-1.0], out[0.99]
+    assert full.success.size == SEQ.screen_runs and not full.success.all()
+    first = full.died_at[full.died_at >= 0].min()
+    assert cut.success.size == int((full.died_at == first).sum()) and not cut.success.any()
+    assert cut.steps < full.steps and parts_cut["test"] == cut.steps
+    assert parts_full["confirm"] == parts_cut["confirm"] == 0  # an imperfect screen is not confirmed
+
+
+def test_only_a_perfect_screen_is_confirmed_and_one_confirmed_cycle_stops() -> None:
+    """On Landed every run succeeds: the first judged cycle passes its screen, is confirmed,
+    examined, and training stops there, every step counted by kind.  Breaks if a confirmed
+    cycle does not stop training, or the breakdown does not add up to the env steps."""
+    p = Product(Landed(), bridge_product().automaton, reward=RewardConfig())
+    tr = Trainer(p, SEQ.replace(value_gate=False, seed=2))
+    res = tr.run()
+    kept = res.history[res.best_cycle]
+    assert len(res.history) == 1 and kept.success_rate == 1.0
+    n = SEQ.screen_runs + SEQ.confirm_runs + SEQ.exam_runs
+    assert kept.test_count == n and res.env_steps == res.samples + n * SEQ.horizon
+    assert sum(tr.eval_parts.values()) == res.history[-1].eval_steps
+    assert tr.eval_parts["exam"] == SEQ.exam_runs * SEQ.horizon
+
+
+def test_the_value_gate_judges_no_candidate_that_expects_no_hit() -> None:
+    """Nets that never learn (no fit epochs, zero outputs: U(s0) = 0) are never judged with
+    the gate, and judged every cycle without it.  Breaks if the gate lets a candidate whose
+    own values see no hit within the horizon spend test runs, or blocks one that does."""
+    cfg = SEQ.replace(epochs=0, cycles=3, patience=99, seed=1)
+    gated = Trainer(bridge_product(), cfg).run()
+    assert all(r.test_count == 0 for r in gated.history)
+    assert gated.env_steps == gated.samples
+    open_ = Trainer(bridge_product(), cfg.replace(value_gate=False)).run()
+    assert all(r.test_count >= 1 for r in open_.history) and open_.env_steps > open_.samples
+    assert open_.samples == gated.samples  # the selection never changes collection
+
+
+def test_a_failed_exam_after_one_confirmed_cycle_trains_on() -> None:
+    """With the sequential selection one confirmed cycle stops training; when its candidate
+    then fails the exam, no confirmed candidate is left, so training goes on (here to the
+    cycle budget, each cycle's candidate failing its own exam).  Breaks if a failed exam
+    still ends training, or an examined candidate is examined again."""
+    p = Product(Slip(), reach_avoid_automaton(), reward=RewardConfig())
+    cfg = SEQ.replace(value_gate=False, correct_cell=None, cycles=3, seed=5)
+    tr = Trainer(p, cfg)
+    stay = list(Slip.actions).index("stay")
+
+    def greedy(nets=None, correction=None):  # type: ignore[no-untyped-def]
+        act = 1 if nets is not None else stay  # the exam passes its nets: it dashes
+        return lambda s, q: np.full(len(q), act)
+
+    tr.greedy = greedy  # type: ignore[method-assign]
+    res = tr.run()
+    assert res.stop_reason == "cycle budget (3)" and len(res.history) == 3
+    assert all(0 < r.exam_runs <= cfg.exam_runs and r.success_rate < 1.0 for r in res.history)
+    assert tr.perfect_cycles == 0
+
+
+def reach_avoid_automaton() -> Automaton:
+    """The automaton of ``tests.test_lcnfq.reach_avoid``."""
+    from tests.test_lcnfq import reach_avoid
+
+    return reach_avoid()

@@ -54,6 +54,9 @@ GROUPS: dict[str, tuple[str, ...]] = {
     ),
     "choice": ("idle_choice", "idle_stay", "correct_cell", "correct_cell_moves", "correct_prior"),
     "selection": (
+        "sequential",
+        "screen_runs",
+        "value_gate",
         "test_runs",
         "test_horizon",
         "confirm_runs",
@@ -185,6 +188,20 @@ class LcnfqConfig:
     correct_prior: float = 5.0
 
     # -- selection: selection: judging and keeping candidates (selection.py) ---------------
+    #: Sequential model selection (:meth:`~ltlsynth.synth.lcnfq.loop.Trainer._evaluate`):
+    #: a cycle's candidate is first screened on ``screen_runs`` fresh runs, which stop as
+    #: soon as their certain failures (runs in the sink) leave it no chance to beat the kept
+    #: candidate's score; only a candidate that passes every screen run goes on to the
+    #: ``confirm_runs`` confirmation.  Off: the fixed block of ``test_runs`` runs every
+    #: cycle.  Measured in ``docs/lcnfq.md`` ("What model selection costs").
+    sequential: bool = True
+    #: Runs of the screen of a cycle's candidate (with ``sequential``).
+    screen_runs: int = 5
+    #: Judge no candidate whose value at the start, ``U(s0)``, is below the value of one
+    #: accepting hit at the horizon (``r_p·γ^H``): by its own nets' estimate the greedy
+    #: policy reaches nothing within the horizon (the first cycles' nets, before any reward
+    #: reached them), so its runs would stall for the whole horizon (with ``sequential``).
+    value_gate: bool = True
     #: Greedy test runs after each cycle, fresh draws every cycle (their env steps are
     #: counted in ``env_steps``).
     test_runs: int = C.TEST_RUNS
@@ -223,8 +240,10 @@ class LcnfqConfig:
     #: Count for ``patience`` only the cycles with the sample budget (``max_samples``) spent.
     patience_after_budget: bool = True
     #: Stop once this many cycles' greedy policies succeeded in every test run and every
-    #: confirmation run; None: off.
-    stop_after_perfect: int | None = 3
+    #: confirmation run; None: off.  With ``sequential`` a candidate that then fails its
+    #: exam takes its cycle off the count, and training goes on.  (3 before the sequential
+    #: selection: each perfect cycle costs ``confirm_runs`` runs of the whole horizon.)
+    stop_after_perfect: int | None = 1
 
     # -- execution --------------------------------------------------------------
     seed: int = C.SEED
@@ -271,6 +290,7 @@ class LcnfqConfig:
             (self.epochs >= 0, "epochs must be >= 0"),
             (self.rprop_lr > 0, "rprop_lr must be > 0"),
             (self.test_runs >= 1, "test_runs must be >= 1"),
+            (self.screen_runs >= 1, "screen_runs must be >= 1"),
             (self.confirm_runs is None or self.confirm_runs >= 1, "confirm_runs must be >= 1"),
             (self.exam_runs is None or self.exam_runs >= 1, "exam_runs must be >= 1"),
             (self.confidence_z >= 0, "confidence_z must be >= 0"),

@@ -103,6 +103,12 @@ class Trainer:
     pool: dict[int, tuple[dict[str, torch.Tensor], CellCorrection | None]] = field(
         default_factory=dict
     )
+    #: Env steps of model selection so far, by kind: "test" (the test runs), "corrected"
+    #: (the corrected choice on the same draws), "confirm" and "exam".  Their sum is the
+    #: last record's ``eval_steps``.
+    eval_parts: dict[str, int] = field(
+        default_factory=lambda: {"test": 0, "corrected": 0, "confirm": 0, "exam": 0}
+    )
 
     def __post_init__(self) -> None:
         p, cfg = self.product, self.config
@@ -233,6 +239,8 @@ class Trainer:
         corrected choice on the same runs (:meth:`fit_correction`); the better one goes on.
         """
         cfg = self.config
+        if cfg.sequential:
+            return self._evaluate_sequential()
         res = rollout(
             self.product,
             self.greedy(),
@@ -240,6 +248,7 @@ class Trainer:
             cfg.horizon,
             stream(cfg.seed, "test", self.cycle),
         )
+        self.eval_parts["test"] += res.steps
         self.correction = None
         if cfg.correct_cell is not None and not bool(res.success.all()):
             corr = self.fit_correction()
@@ -253,6 +262,7 @@ class Trainer:
                     stream(cfg.seed, "test", self.cycle),
                 )
                 both = res.steps + alt.steps
+                self.eval_parts["corrected"] += alt.steps
                 if int(alt.success.sum()) > int(res.success.sum()):
                     res, self.correction = alt, corr
                 res = dataclasses.replace(res, steps=both)
@@ -266,6 +276,7 @@ class Trainer:
                 stream(cfg.seed, "confirm", self.cycle),
                 stop_at_failure=cfg.confirm_stop,
             )
+            self.eval_parts["confirm"] += more.steps
             res = RolloutResult(
                 success=np.concatenate([res.success, more.success]),
                 hits=np.concatenate([res.hits, more.hits]),
@@ -274,6 +285,78 @@ class Trainer:
                 died_at=np.concatenate([res.died_at, more.died_at]),
             )
         return res
+
+    def _evaluate_sequential(self) -> RolloutResult:
+        """Judge the greedy policy in stages, each stopped once its verdict is decided.
+
+        1. **Gate** (``value_gate``): a candidate whose ``U(s0)`` is below ``r_p·γ^H``, the
+           value of a single accepting hit at the horizon, expects by its own nets no hit
+           within the horizon; it is not judged (no runs, score 0).
+        2. **Screen**: ``screen_runs`` fresh runs (``stream(seed, "test", cycle)``).  After
+           every step at which a run enters the sink, the screen stops when even the other
+           runs all succeeding would leave its Wilson lower bound below the kept
+           candidate's score: its verdict, "not better", is then certain.  With
+           ``correct_cell``, a screen that is not perfect gives the corrected choice the
+           same draws, judged by the same rule; the better of the two goes on.
+        3. **Confirmation**: only a candidate that succeeded in every screen run gets
+           ``confirm_runs`` more (``stream(seed, "confirm", cycle)``), stopped at its first
+           run that enters the sink with ``confirm_stop`` (it can no longer be perfect).
+
+        Only certain failures stop a stage: a success is certain only at the horizon.
+        """
+        cfg = self.config
+        self.correction = None
+        if cfg.value_gate and self.value_s0() < self._hit_at_horizon():
+            none = np.zeros(0, dtype=bool)
+            return RolloutResult(none, np.zeros(0, np.int64), none, 0, np.zeros(0, np.int64))
+        n, z, best = cfg.screen_runs, cfg.confidence_z, self.best_success
+
+        def decided(failures: int) -> bool:
+            return wilson_lower(n - failures, n, z) < best
+
+        def screen(correction: CellCorrection | None) -> RolloutResult:
+            return rollout(
+                self.product,
+                self.greedy(correction=correction),
+                n,
+                cfg.horizon,
+                stream(cfg.seed, "test", self.cycle),
+                stop_when=decided,
+            )
+
+        res = screen(None)
+        self.eval_parts["test"] += res.steps
+        if cfg.correct_cell is not None and not _perfect(res, n):
+            corr = self.fit_correction()
+            if corr is not None:
+                alt = screen(corr)  # the same draws (common random numbers)
+                self.eval_parts["corrected"] += alt.steps
+                both = res.steps + alt.steps
+                if _better(alt, res):
+                    res, self.correction = alt, corr
+                res = dataclasses.replace(res, steps=both)
+        if cfg.confirm_runs is not None and _perfect(res, n):
+            more = rollout(
+                self.product,
+                self.greedy(correction=self.correction),
+                cfg.confirm_runs,
+                cfg.horizon,
+                stream(cfg.seed, "confirm", self.cycle),
+                stop_at_failure=cfg.confirm_stop,
+            )
+            self.eval_parts["confirm"] += more.steps
+            res = RolloutResult(
+                success=np.concatenate([res.success, more.success]),
+                hits=np.concatenate([res.hits, more.hits]),
+                alive=np.concatenate([res.alive, more.alive]),
+                steps=res.steps + more.steps,
+                died_at=np.concatenate([res.died_at, more.died_at]),
+            )
+        return res
+
+    def _hit_at_horizon(self) -> float:
+        """``r_p·γ^H``: the discounted value of one accepting hit at the test horizon."""
+        return float(self.product.reward.M) * self.config.gamma**self.config.horizon
 
     def _record(self, eps: float, loss: float, res: RolloutResult, seconds: float) -> CycleRecord:
         eval_steps = (self.history[-1].eval_steps if self.history else 0) + res.steps
@@ -437,6 +520,16 @@ class Trainer:
     def load_state_dict(self, d: dict[str, Any]) -> None:
         """Restore a snapshot taken by :meth:`state_dict` (same product and architecture)."""
         snapshot.load_state_dict(self, d)
+
+
+def _perfect(res: RolloutResult, runs: int) -> bool:
+    """Whether every one of ``runs`` runs was judged and succeeded (none stopped early)."""
+    return int(res.success.size) == runs and bool(res.success.all())
+
+
+def _better(a: RolloutResult, b: RolloutResult) -> bool:
+    """Whether ``a`` succeeded in more runs than ``b`` (``b``, the plain choice, on ties)."""
+    return int(a.success.sum()) > int(b.success.sum())
 
 
 def _reward_range(product: ProductLike) -> tuple[float, float]:

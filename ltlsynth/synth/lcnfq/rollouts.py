@@ -75,6 +75,7 @@ def rollout(
     rng: np.random.Generator,
     *,
     stop_at_failure: bool = False,
+    stop_when: Callable[[int], bool] | None = None,
 ) -> RolloutResult:
     """Run ``chooser`` for ``horizon`` steps on ``runs`` product runs; judge each one.
 
@@ -83,6 +84,10 @@ def rollout(
     at which a run enters the rejecting sink (the first failure that is certain before the
     horizon), and the result holds only the runs that failed at that step: the others'
     outcomes are unknown.  Up to that step the draws are those of the full rollout.
+    ``stop_when(failures)`` generalises it: after a step at which a run entered the sink, it
+    is called with the number of runs that have failed so far, and when it returns True the
+    batch stops and the result holds every run that failed so far (a sequential test that
+    has decided the batch's verdict from its certain failures).
     """
     batch = product.reset(runs, rng)
     hits = np.zeros(runs, dtype=np.int64)
@@ -119,6 +124,17 @@ def rollout(
         died = alive & ~np.asarray(res.batch.alive, dtype=bool)
         died_at[died] = t
         batch = res.batch
+        if died.any() and stop_when is not None:
+            gone = died_at >= 0
+            if stop_when(int(gone.sum())):
+                n = int(gone.sum())
+                return RolloutResult(
+                    success=np.zeros(n, dtype=bool),
+                    hits=hits[gone],
+                    alive=np.zeros(n, dtype=bool),
+                    steps=steps,
+                    died_at=died_at[gone],
+                )
         if stop_at_failure and died.any():
             n = int(died.sum())
             return RolloutResult(

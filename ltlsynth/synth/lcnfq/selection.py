@@ -105,14 +105,29 @@ def apply_stopping_rules(tr: Trainer) -> None:
     tr.cycle += 1
     done_after = cfg.stop_after_perfect
     spent = budget_spent(tr)
-    if done_after is not None and tr.perfect_cycles >= done_after:
+    by_perfect = done_after is not None and tr.perfect_cycles >= done_after
+    if by_perfect:
         tr.stop_reason = f"every test run succeeded in {done_after} cycles"
-    elif spent and tr.best_success > 0 and tr.since_improvement >= cfg.patience:
-        tr.stop_reason = f"no improvement for {cfg.patience} cycles"
-    elif tr.cycle >= cfg.cycles:
-        tr.stop_reason = f"cycle budget ({cfg.cycles})"
+    else:
+        tr.stop_reason = _other_stop(tr, spent)
     if tr.stop_reason:
         exam(tr)
+        # with the sequential selection one perfect cycle stops training, so a candidate
+        # that fails its exam leaves no confirmed one: go on, unless another rule stops
+        # (the failed exam took its cycle off the perfect count)
+        if cfg.sequential and by_perfect and done_after is not None:
+            if tr.perfect_cycles < done_after:
+                tr.stop_reason = _other_stop(tr, spent)
+
+
+def _other_stop(tr: Trainer, spent: bool) -> str:
+    """The reason of the no-improvement rule or the cycle budget ("" when neither fires)."""
+    cfg = tr.config
+    if spent and tr.best_success > 0 and tr.since_improvement >= cfg.patience:
+        return f"no improvement for {cfg.patience} cycles"
+    if tr.cycle >= cfg.cycles:
+        return f"cycle budget ({cfg.cycles})"
+    return ""
 
 
 def exam(tr: Trainer) -> None:
@@ -162,6 +177,7 @@ def exam(tr: Trainer) -> None:
             score=wilson_lower(ok, runs, cfg.confidence_z),
         )
         steps += res.steps
+        tr.eval_parts["exam"] += res.steps
         if not bool(res.success.all()):
             tr.perfect_cycles -= 1
     kept = best()

@@ -48,6 +48,7 @@ def state_dict(tr: Trainer) -> dict[str, Any]:
         "perfect_cycles": tr.perfect_cycles,
         "seconds": tr.seconds,
         "stop_reason": tr.stop_reason,
+        "eval_parts": dict(tr.eval_parts),
         **(
             {} if tr.best_correction is None else {"best_correction": tr.best_correction.to_plain()}
         ),
@@ -79,6 +80,7 @@ def load_state_dict(tr: Trainer, d: dict[str, Any]) -> None:
     tr.perfect_cycles = int(d.get("perfect_cycles", 0))
     tr.seconds = float(d["seconds"])
     tr.stop_reason = str(d["stop_reason"])
+    tr.eval_parts.update({str(k): int(v) for k, v in d.get("eval_parts", {}).items()})
     p = tr.product
 
     def correction(plain: Any) -> CellCorrection:
