@@ -15,9 +15,10 @@ training, and the checked success; then the mean per spec, and the ratio of the 
 steps to the paper's LCNFQ sample count (Table 1 of Hasanbeig, Abate, Kroening,
 arXiv 1809.07823: 7168 and 2680; the aim is at most 2).
 
-``--baseline`` also trains every seed with the model selection of before the sequential
-tests (``--config`` of :data:`BASELINE`), in the same run, and prints both rows, so that the
-ratio compares figures of one machine under one load.  ``--config KEY=VALUE`` (repeatable)
+``--baseline`` also trains every seed as the learner did before the sequential tests
+(:data:`BASELINE`: the fixed blocks, three perfect cycles, and Exp 2's spec options of then),
+in the same run, and prints both rows, so that before and after are figures of one machine
+under one load.  ``--config KEY=VALUE`` (repeatable)
 overrides a field of :class:`ltlsynth.synth.lcnfq.LcnfqConfig` (Python literals).
 """
 
@@ -36,8 +37,12 @@ ROOT = Path(__file__).resolve().parents[1]
 #: The paper's LCNFQ sample counts (Table 1).
 PAPER_SAMPLES = {"exp1": 7168, "exp2": 2680}
 
-#: The model selection before the sequential tests: fixed blocks of 20 + 100 runs each cycle.
-BASELINE: dict[str, Any] = {"sequential": False}
+#: The learner before the sequential tests, per spec: fixed blocks of 20 + 100 runs each
+#: cycle, three perfect cycles to stop, and Exp 2's two fit options that its spec set then.
+BASELINE: dict[str, dict[str, Any]] = {
+    "exp1": {"sequential": False, "stop_after_perfect": 3},
+    "exp2": {"sequential": False, "stop_after_perfect": 3, "twin": True, "idle_rows": True},
+}
 
 PARTS = ("test", "corrected", "confirm", "exam")
 
@@ -110,9 +115,12 @@ def table(rows: list[dict[str, Any]]) -> str:
     groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
     for r in rows:
         groups.setdefault((r["name"], r["label"]), []).append(r)
-    lines += ["", "| spec | config | seeds | mean samples | mean env steps | ÷ paper's samples "
-              "| mean CPU s | mean success | seeds ≥ 99 % (exp1) / ≥ 98 % (exp2) |",
-              "|" + "---|" * 9]
+    lines += [
+        "",
+        "| spec | config | seeds | mean samples | mean env steps | ÷ paper's samples "
+        "| mean CPU s | mean success | seeds ≥ 99 % (exp1) / ≥ 98 % (exp2) |",
+        "|" + "---|" * 9,
+    ]
     for (name, label), rs in groups.items():
         steps = statistics.mean(r["env_steps"] for r in rs)
         bar = 0.99 if name == "exp1" else 0.98
@@ -138,11 +146,11 @@ def main(argv: list[str] | None = None) -> int:
     overrides = parse_overrides(args.config)
     seeds = [int(x) for x in args.seed_list.split(",") if x.strip()]
     names = [args.only] if args.only else ["exp1", "exp2"]
-    configs = [("default" if not overrides else "with --config", overrides)]
-    if args.baseline:
-        configs.insert(0, ("fixed blocks", {**overrides, **BASELINE}))
     rows = []
     for name in names:
+        configs = [("default" if not overrides else "with --config", overrides)]
+        if args.baseline:
+            configs.insert(0, ("before", {**overrides, **BASELINE[name]}))
         for seed in seeds:
             for label, ov in configs:
                 r = run_one(name, seed, args.check_runs, ov)

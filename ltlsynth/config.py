@@ -33,6 +33,7 @@ __all__ = [
     "HIDDEN",
     "HORIZON",
     "OPTIONS",
+    "SCREEN_RUNS",
     "SEED",
     "TEST_RUNS",
     "OptionInfo",
@@ -57,8 +58,10 @@ HIDDEN = 64
 EPISODES = 4
 #: LCNFQ's most cycles (a spec's ``cycles``).
 CYCLES = 40
-#: LCNFQ's greedy test runs after each cycle.
+#: LCNFQ's greedy test runs after each cycle (the fixed block, without the sequential selection).
 TEST_RUNS = 20
+#: LCNFQ's screen of each cycle's candidate (the sequential selection's first stage).
+SCREEN_RUNS = 5
 #: LCNFQ's confirmation runs for a cycle that passed every test run.
 CONFIRM_RUNS = 100
 #: LCNFQ's exam of the kept candidate when training stops.
@@ -88,6 +91,7 @@ ENGINE_DEFAULTS: dict[str, Any] = {
     "max_samples": None,
     "hidden": HIDDEN,
     "test_runs": TEST_RUNS,
+    "screen_runs": SCREEN_RUNS,
     "confirm_runs": CONFIRM_RUNS,
     "exam_runs": EXAM_RUNS,
 }
@@ -234,13 +238,16 @@ def progress_epilog() -> str:
         "discounted reward from the start (1 per accepting-frontier hit, discounted by the "
         f"spec's discount), so it lies between 0 and 1/(1-discount) ({1 / (1 - DISCOUNT):g} "
         f"at {DISCOUNT:g}) and is not a probability; 'greedy success' is the share of the "
-        f"cycle's fresh test runs ({TEST_RUNS}, and {CONFIRM_RUNS} confirmation runs when "
-        f"all {TEST_RUNS} succeed) in which the greedy policy hit the accepting frontier and "
-        f"stayed alive; when one of the {TEST_RUNS} fails, the corrected choice (the nets' "
-        "values plus their mean residual on the experience, per cell) is tried on the same "
-        "runs, and '(corrected choice)' marks a cycle where it did better. The kept policy "
-        "is the cycle with the best Wilson lower bound of that success; when training stops "
-        f"and it succeeded in every run, it is examined on {EXAM_RUNS} more fresh runs first "
+        f"cycle's fresh test runs ({SCREEN_RUNS} screen runs, stopped once their failures "
+        "leave no chance to beat the kept policy, and "
+        f"{CONFIRM_RUNS} confirmation runs when all {SCREEN_RUNS} succeed; none while the "
+        "nets' U(s0) expects no hit within the horizon) in which the greedy policy hit the "
+        "accepting frontier and stayed alive; when one of them fails, the corrected choice "
+        "(the nets' values plus their mean residual on the experience, per cell) is tried "
+        "on the same runs, and '(corrected choice)' marks a cycle where it did better. The "
+        "kept policy is the cycle with the best Wilson lower bound of that success; when "
+        "training stops and it succeeded in every run, it is examined on "
+        f"{EXAM_RUNS} more fresh runs first "
         "(the next best when one fails). That is a figure on few runs: the check of "
         "'ltlsynth run' / 'ltlsynth check' (fresh runs, bounds) is the one to trust. See "
         "docs/reading-the-output.md."

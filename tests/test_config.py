@@ -38,6 +38,7 @@ CONFIGURED = {
     "test_horizon",
     "hidden",
     "test_runs",
+    "screen_runs",
     "confirm_runs",
     "exam_runs",
 }
@@ -116,7 +117,8 @@ def test_bundled_specs_train_with_the_configuration_they_had(name: str):
 def test_progress_text_is_generated_from_the_defaults():
     """Catches the --help text stating run counts that are not the learner's."""
     text = C.progress_epilog()
-    assert f"({C.TEST_RUNS}, and {C.CONFIRM_RUNS} confirmation runs" in text
+    assert f"({C.SCREEN_RUNS} screen runs," in text
+    assert f"{C.CONFIRM_RUNS} confirmation runs when all {C.SCREEN_RUNS} succeed" in text
     assert f"examined on {C.EXAM_RUNS} more fresh runs" in text
 
 

@@ -247,17 +247,33 @@ def test_a_policy_file_whose_survival_weights_have_the_wrong_width_is_refused(
 SPECS = Path(__file__).resolve().parents[1] / "specs"
 
 
-def test_the_fit_options_reach_the_engine_only_from_the_spec_that_sets_them() -> None:
-    """mars_exp2 sets clipped_double_q and idle_rows; mars_exp1 and the engine leave them off."""
-    from ltlsynth.pipeline import lcnfq_config
-    from ltlsynth.spec import load_spec
+#: The options a bundled spec may set (docs/lcnfq.md, "What a spec sets"): the task's facts
+#: (the horizon H, the threshold), the run's seed, the experiment's sample budget, and the
+#: one learner option left, the exploration episode length.
+SPEC_OPTIONS = {"seed", "horizon", "threshold", "samples", "episode_length"}
 
-    exp1 = lcnfq_config(load_spec(SPECS / "mars_exp1.ltl"))
-    exp2 = lcnfq_config(load_spec(SPECS / "mars_exp2.ltl"))
+
+def test_no_bundled_spec_sets_a_learner_option_and_the_options_still_reach_the_engine() -> None:
+    """No bundled spec sets a learner option beyond :data:`SPEC_OPTIONS` (one default for
+    every task: mars_exp2 no longer sets clipped_double_q and idle_rows); a spec that sets
+    them still reaches the engine.  Breaks if a bundled spec carries a fit option again, or
+    the two options stop reaching :class:`LcnfqConfig`."""
+    from ltlsynth.pipeline import lcnfq_config
+    from ltlsynth.spec import load_spec, parse_spec
+
     assert not LcnfqConfig().twin and not LcnfqConfig().idle_rows
-    assert not exp1.twin and not exp1.idle_rows
-    assert exp2.twin and exp2.idle_rows
-    assert not lcnfq_config(load_spec(SPECS / "mars_exp2.ltl"), twin=False).twin
+    for path in sorted(SPECS.glob("*.ltl")):
+        spec = load_spec(path)
+        assert set(spec.options.non_default()) <= SPEC_OPTIONS, path.name
+        cfg = lcnfq_config(spec)
+        assert not cfg.twin and not cfg.idle_rows
+    text = (
+        "env mars-coprates\noption clipped_double_q = true\noption idle_rows = true\n"
+        "formula F target\n"
+    )
+    cfg = lcnfq_config(parse_spec(text))
+    assert cfg.twin and cfg.idle_rows
+    assert not lcnfq_config(parse_spec(text), twin=False).twin
 
 
 def test_an_inline_region_keeps_the_maps_idle_action() -> None:

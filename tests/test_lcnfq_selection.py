@@ -563,7 +563,8 @@ def test_the_screen_stops_once_it_cannot_beat_the_kept_candidate() -> None:
     first = full.died_at[full.died_at >= 0].min()
     assert cut.success.size == int((full.died_at == first).sum()) and not cut.success.any()
     assert cut.steps < full.steps and parts_cut["test"] == cut.steps
-    assert parts_full["confirm"] == parts_cut["confirm"] == 0  # an imperfect screen is not confirmed
+    # an imperfect screen is not confirmed
+    assert parts_full["confirm"] == parts_cut["confirm"] == 0
 
 
 def test_only_a_perfect_screen_is_confirmed_and_one_confirmed_cycle_stops() -> None:

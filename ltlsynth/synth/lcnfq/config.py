@@ -196,7 +196,7 @@ class LcnfqConfig:
     #: cycle.  Measured in ``docs/lcnfq.md`` ("What model selection costs").
     sequential: bool = True
     #: Runs of the screen of a cycle's candidate (with ``sequential``).
-    screen_runs: int = 5
+    screen_runs: int = C.SCREEN_RUNS
     #: Judge no candidate whose value at the start, ``U(s0)``, is below the value of one
     #: accepting hit at the horizon (``r_p·γ^H``): by its own nets' estimate the greedy
     #: policy reaches nothing within the horizon (the first cycles' nets, before any reward

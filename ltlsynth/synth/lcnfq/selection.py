@@ -115,9 +115,13 @@ def apply_stopping_rules(tr: Trainer) -> None:
         # with the sequential selection one perfect cycle stops training, so a candidate
         # that fails its exam leaves no confirmed one: go on, unless another rule stops
         # (the failed exam took its cycle off the perfect count)
-        if cfg.sequential and by_perfect and done_after is not None:
-            if tr.perfect_cycles < done_after:
-                tr.stop_reason = _other_stop(tr, spent)
+        if (
+            cfg.sequential
+            and by_perfect
+            and done_after is not None
+            and tr.perfect_cycles < done_after
+        ):
+            tr.stop_reason = _other_stop(tr, spent)
 
 
 def _other_stop(tr: Trainer, spent: bool) -> str:
