@@ -14,11 +14,14 @@ The algorithm of Section 3, as :class:`Trainer` runs it, one *cycle* at a time
    experience* (every env transition of E read from every automaton state a run can be in
    there, Toro Icarte et al., ICML 2018), all nets together; ``fit="projection"`` is the
    paper's projection E_q with its backward schedule.
-3. **Evaluate** (:meth:`Trainer._evaluate`).  Run the greedy policy
-   (:mod:`~ltlsynth.synth.lcnfq.choice`) on ``test_runs`` fresh runs of ``test_horizon``
-   steps (new draws every cycle) and, when all of them succeed, on ``confirm_runs`` more (a
-   two-stage sequential test; the confirmation stops at its first run that enters the sink,
-   ``confirm_stop``); record its success over all of them
+3. **Evaluate** (:meth:`Trainer._evaluate`).  Judge the greedy policy
+   (:mod:`~ltlsynth.synth.lcnfq.choice`) sequentially (``sequential``): not at all while
+   ``U(s0)`` expects no hit within the horizon (``value_gate``); else on ``screen_runs``
+   fresh runs of ``test_horizon`` steps (new draws every cycle), stopped once their certain
+   failures decide that it cannot beat the kept candidate; and, when all of them succeed,
+   on ``confirm_runs`` more (stopped at the first run that enters the sink,
+   ``confirm_stop``).  Without ``sequential``: a fixed block of ``test_runs`` runs, then
+   the confirmation.  Record its success over all of them
    (:func:`~ltlsynth.synth.lcnfq.rollouts.rollout`), its Wilson lower bound, the value
    ``U(s0) = max_a B_q0(s0, a)`` (mean over a fixed set of start states), the samples used,
    every env step so far (the test runs' included: they are environment interaction too)
@@ -26,8 +29,8 @@ The algorithm of Section 3, as :class:`Trainer` runs it, one *cycle* at a time
 4. **Keep the best** (:mod:`~ltlsynth.synth.lcnfq.selection`): the greedy policy with the
    best evidence seen (the highest Wilson lower bound of its success; the later on ties).
 5. **Stop** when ``stop_after_perfect`` cycles have succeeded in every test and
-   confirmation run, when the ranking score has not improved for ``patience`` cycles, or at
-   the cycle budget (the sample budget stops collection, not training); the candidate about
+   confirmation run (with ``sequential``, a failed exam trains on), when the ranking
+   score has not improved for ``patience`` cycles, or at the cycle budget (the sample budget stops collection, not training); the candidate about
    to be kept then takes an exam on fresh runs.  No rule reads the wall clock.
 
 How the defaults differ from the paper, and the measurements behind them: ``docs/lcnfq.md``.
