@@ -30,8 +30,9 @@ The algorithm of Section 3, as :class:`Trainer` runs it, one *cycle* at a time
    best evidence seen (the highest Wilson lower bound of its success; the later on ties).
 5. **Stop** when ``stop_after_perfect`` cycles have succeeded in every test and
    confirmation run (with ``sequential``, a failed exam trains on), when the ranking
-   score has not improved for ``patience`` cycles, or at the cycle budget (the sample budget stops collection, not training); the candidate about
-   to be kept then takes an exam on fresh runs.  No rule reads the wall clock.
+   score has not improved for ``patience`` cycles, or at the cycle budget (the sample
+   budget stops collection, not training); the candidate about to be kept then takes an
+   exam on fresh runs.  No rule reads the wall clock.
 
 How the defaults differ from the paper, and the measurements behind them: ``docs/lcnfq.md``.
 
