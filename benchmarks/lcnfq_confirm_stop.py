@@ -6,7 +6,8 @@ Usage::
         [--seed-list 2,5,16]
 
 For each Mars spec and seed it trains LCNFQ once with the default but ``confirm_stop`` off
-(a candidate's 100 confirmation runs all go to the horizon), recording every cycle's test and
+(a candidate's 100 confirmation runs all go to the horizon) and the fixed-block selection
+(``sequential=False``, three perfect cycles), recording every cycle's test and
 confirmation runs with the step at which each run entered the sink.  Collection and fitting
 do not depend on the evaluation (its runs draw from their own streams), so the cycles of a
 training with ``confirm_stop`` are the same up to its stop.  The script replays the trainer's
@@ -94,8 +95,11 @@ def run_seed(name: str, seed: int) -> dict[str, Any]:
 
     torch.set_num_threads(1)
     spec = load_spec(ROOT / "specs" / f"mars_{name}.ltl")
-    # the full confirmation, whatever the default: the stopped one is replayed from it
-    trainer = Trainer(spec.product(), lcnfq_config(spec, seed=seed, confirm_stop=False))
+    # the full confirmation, whatever the default: the stopped one is replayed from it; the
+    # replay is of the fixed blocks and three perfect cycles (the sequential selection's
+    # costs: benchmarks/lcnfq_selection_cost.py)
+    cfg = lcnfq_config(spec, seed=seed, confirm_stop=False, sequential=False, stop_after_perfect=3)
+    trainer = Trainer(spec.product(), cfg)
     evals: list[Any] = []
     evaluate = trainer._evaluate
 
