@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import copy
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -280,7 +281,8 @@ def test_patience_waits_for_the_sample_budget_when_asked() -> None:
     or if it also holds back the rule once the budget is spent (then it must act exactly
     as without the flag).
     """
-    base = {**FAST.to_dict(), "patience": 1, "cycles": 6, "stop_after_perfect": None}
+    base: dict[str, Any] = {**FAST.to_dict(), "patience": 1, "cycles": 6}
+    base["stop_after_perfect"] = None
     open_budget = LcnfqConfig(**{**base, "patience_after_budget": True, "max_samples": 10**6})
     res = Trainer(bridge_product(), open_budget).run()
     assert len(res.history) == 6 and res.stop_reason.startswith("cycle budget")
@@ -356,7 +358,7 @@ def test_confirm_stop_ends_the_confirmation_at_its_first_failed_run() -> None:
             calls[0] += 1  # the screen takes `horizon` calls; the confirmation dashes
             return np.full(len(q), stay if calls[0] <= cfg.horizon else dash)
 
-        tr.greedy = lambda nets=None, correction=None, c=choose: c  # type: ignore[method-assign]
+        tr.greedy = lambda nets=None, correction=None, c=choose: c  # type: ignore[method-assign,misc]
         outcome[flag] = tr._evaluate()
     full, cut = outcome[False], outcome[True]
     assert full.success.size == 35 and full.success[:5].all() and not full.success[5:].all()
@@ -435,7 +437,7 @@ def test_the_exam_catches_a_lucky_candidate_and_keeps_the_next_best() -> None:
     tr.perfect_cycles = 2
     dash, stay = 1, list(Slip.actions).index("stay")
 
-    def greedy(nets=None, correction=None):  # type: ignore[no-untyped-def]
+    def greedy(nets: Any = None, correction: object = None) -> Any:
         bad = float(nets.b2.detach().flatten()[0]) == 1.0
         return lambda s, q: np.full(len(q), dash if bad else stay)
 
@@ -501,8 +503,13 @@ def test_the_exam_pool_survives_a_checkpoint_and_a_bad_one_is_refused() -> None:
 
 
 # ---------------------------------------------------------------------- the sequential selection
+SEQ_CONFIRM, SEQ_EXAM = 30, 20
 SEQ = FAST.replace(
-    sequential=True, screen_runs=5, confirm_runs=30, exam_runs=20, stop_after_perfect=1
+    sequential=True,
+    screen_runs=5,
+    confirm_runs=SEQ_CONFIRM,
+    exam_runs=SEQ_EXAM,
+    stop_after_perfect=1,
 )
 
 
@@ -576,10 +583,10 @@ def test_only_a_perfect_screen_is_confirmed_and_one_confirmed_cycle_stops() -> N
     res = tr.run()
     kept = res.history[res.best_cycle]
     assert len(res.history) == 1 and kept.success_rate == 1.0
-    n = SEQ.screen_runs + SEQ.confirm_runs + SEQ.exam_runs
+    n = SEQ.screen_runs + SEQ_CONFIRM + SEQ_EXAM
     assert kept.test_count == n and res.env_steps == res.samples + n * SEQ.horizon
     assert sum(tr.eval_parts.values()) == res.history[-1].eval_steps
-    assert tr.eval_parts["exam"] == SEQ.exam_runs * SEQ.horizon
+    assert tr.eval_parts["exam"] == SEQ_EXAM * SEQ.horizon
 
 
 def test_the_value_gate_judges_no_candidate_that_expects_no_hit() -> None:
@@ -605,14 +612,14 @@ def test_a_failed_exam_after_one_confirmed_cycle_trains_on() -> None:
     tr = Trainer(p, cfg)
     stay = list(Slip.actions).index("stay")
 
-    def greedy(nets=None, correction=None):  # type: ignore[no-untyped-def]
+    def greedy(nets: object = None, correction: object = None) -> Any:
         act = 1 if nets is not None else stay  # the exam passes its nets: it dashes
         return lambda s, q: np.full(len(q), act)
 
     tr.greedy = greedy  # type: ignore[method-assign]
     res = tr.run()
     assert res.stop_reason == "cycle budget (3)" and len(res.history) == 3
-    assert all(0 < r.exam_runs <= cfg.exam_runs and r.success_rate < 1.0 for r in res.history)
+    assert all(0 < r.exam_runs <= SEQ_EXAM and r.success_rate < 1.0 for r in res.history)
     assert tr.perfect_cycles == 0
 
 
