@@ -41,10 +41,12 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from ltlsynth.automata.automaton import Automaton
+from ltlsynth.automata.graphs import sccs, spread
 from ltlsynth.envs.base import LabelledEnv
 from ltlsynth.errors import AutomatonError, EnvError, ResourceLimitError, SpecError
 
@@ -245,36 +247,37 @@ class Product:
 
     # ------------------------------------------------------------------ compilation
     def _dead_states(self) -> np.ndarray:
-        """States from which no accepting cycle (an SCC holding every set) is reachable."""
-        import networkx as nx
+        """States from which no accepting cycle (an SCC holding every set) is reachable.
 
+        Letter edges form the SCCs; jumps count for reachability only.  (The graph
+        algorithms of :mod:`ltlsynth.automata.graphs`: no networkx import for a product.)
+        """
         n = self.num_q
-        g = nx.DiGraph()
-        g.add_nodes_from(range(n))
         inner: dict[tuple[int, int], int] = {}
         for q in range(n):
-            for v in range(self.num_letters):
+            for v in np.flatnonzero(self.delta[q] >= 0).tolist():
                 d = int(self.delta[q, v])
-                if d >= 0:
-                    g.add_edge(q, d)
-                    inner[(q, d)] = inner.get((q, d), 0) | int(self.marks[q, v])
-        good: set[int] = set()
-        for scc in nx.strongly_connected_components(g):
-            seen = 0
-            cyclic = False
-            for (a, b), m in inner.items():
-                if a in scc and b in scc:
-                    cyclic = True
-                    seen |= m
-            if cyclic and seen == self.full:
-                good |= scc
+                inner[(q, d)] = inner.get((q, d), 0) | int(self.marks[q, v])
+        succ: list[list[int]] = [[] for _ in range(n)]
+        for a, b in inner:
+            succ[a].append(b)
+        comp = [0] * n
+        for c, nodes in enumerate(sccs(succ)):
+            for x in nodes:
+                comp[x] = c
+        seen: dict[int, int] = {}
+        for (a, b), m in inner.items():
+            if comp[a] == comp[b]:  # an edge inside an SCC: the SCC has a cycle
+                seen[comp[a]] = seen.get(comp[a], 0) | m
+        good = [seen.get(comp[q], -1) == self.full for q in range(n)]
+        pred: list[list[int]] = [[] for _ in range(n)]
+        for a, b in inner:
+            pred[b].append(a)
         for q, js in enumerate(self.automaton.jumps_from):
             for d in js:
-                g.add_edge(q, d)
-        live: set[int] = set(good)
-        for q in good:
-            live |= nx.ancestors(g, q)
-        return np.array([q not in live for q in range(n)], dtype=bool)
+                pred[d].append(q)
+        live = spread(pred, good)
+        return np.array([not x for x in live], dtype=bool)
 
     def _compile(self) -> None:
         """Build the internal tables of the hot path (row ``-1`` is the sink)."""
@@ -566,6 +569,11 @@ class Product:
         s = np.empty_like(batch.s, dtype=np.float64)
         word = s if everyone else np.empty_like(s)
         noise = np.empty(n) if rc.random else None
+        if len(rngs) > 1 and _steps_by_draws(self.env):
+            # an env that separates its draws from its arithmetic (MapEnv.draw_step): each
+            # group draws what it would alone, in the same order, and one call moves all
+            self._step_groups(batch, s_word, actions, rngs, bounds, s, word, noise)
+            rngs = []
         for i, g in enumerate(rngs):
             lo, hi = int(bounds[i]), int(bounds[i + 1])
             # what step() draws: the env's step of every run (dead ones are put back) ...
@@ -598,6 +606,42 @@ class Product:
             reward[~alive] = 0.0
         return StepResult(ProductBatch(s, nq, nf, alive_new, t), reward, hit, died), word, labels
 
+    def _step_groups(
+        self,
+        batch: ProductBatch,
+        s_word: np.ndarray,
+        actions: np.ndarray,
+        rngs: Sequence[np.random.Generator],
+        bounds: Sequence[int],
+        s: np.ndarray,
+        word: np.ndarray,
+        noise: np.ndarray | None,
+    ) -> None:
+        """:meth:`step_word`'s per-group loop for an env with ``draw_step``/``apply_step``:
+        the same draws from each group's generator in the same order (the env's step of
+        the group, the reward's noise, the dead runs' words), the arithmetic once."""
+        env: Any = self.env
+        alive = batch.alive
+        everyone = word is s
+        draws, dead_rows, dead_draws = [], [], []
+        for i, g in enumerate(rngs):
+            lo, hi = int(bounds[i]), int(bounds[i + 1])
+            draws.append(env.draw_step(actions[lo:hi], g))
+            if noise is not None:
+                noise[lo:hi] = g.random(hi - lo)
+            if not everyone:
+                dead = lo + np.flatnonzero(~alive[lo:hi])
+                if dead.size:
+                    dead_rows.append(dead)
+                    dead_draws.append(env.draw_step(actions[dead], g))
+        join = type(draws[0]).join
+        s[:] = env.apply_step(batch.s, actions, join(draws))
+        if not everyone:
+            word[:] = s
+            if dead_rows:
+                dead = np.concatenate(dead_rows)
+                word[dead] = env.apply_step(s_word[dead], actions[dead], join(dead_draws))
+
     def step_one(
         self, batch: ProductBatch, action: int, rng: np.random.Generator
     ) -> tuple[ProductBatch, float, bool, bool]:
@@ -606,3 +650,13 @@ class Product:
             raise EnvError(f"step_one takes a batch of one run, not {len(batch)}")
         r = self.step(batch, np.array([action], dtype=np.int64), rng)
         return r.batch, float(r.reward[0]), bool(r.hit[0]), bool(r.died[0])
+
+
+def _steps_by_draws(env: Any) -> bool:
+    """Whether ``env``'s ``step_batch`` is defined beside ``draw_step`` and ``apply_step``
+    (by the same class: a subclass that overrides ``step_batch`` alone, or a wrapper that
+    forwards attributes, steps its own way)."""
+    for c in type(env).__mro__:
+        if "step_batch" in c.__dict__:
+            return "draw_step" in c.__dict__ and "apply_step" in c.__dict__
+    return False

@@ -63,13 +63,16 @@ import numpy as np
 import torch
 
 from ltlsynth.synth.protocol import ProductLike
+from ltlsynth.synth.qnets import QNets
 
 __all__ = [
     "BEST",
     "FITTED",
     "INWARD",
+    "UNKNOWN",
     "WORST",
     "ClearanceMemo",
+    "FiniteGrid",
     "IdleRule",
     "idle_codes",
     "inward_offsets",
@@ -83,6 +86,8 @@ FITTED, WORST, BEST = 0, -1, 1
 #: Code of a row the inward step rules (:meth:`IdleRule.row_codes`): an accepting loop
 #: within the stay margin of a label change.
 INWARD = 2
+#: A row whose code :meth:`IdleRule.apply` is to find itself (its ``known`` argument).
+UNKNOWN = 3
 
 
 def inward_supported(env: Any) -> bool:
@@ -244,14 +249,16 @@ class IdleRule:
                     "the inward step needs an env with successor_box, box_labels, "
                     "label_clearance and bounds"
                 )
-            self._env = product.env
+            env: Any = product.env  # an IntervalEnv with a clearance (checked above)
+            self._env = env
             self._num_env = int(product.num_env_actions)
-            self._offsets = inward_offsets(product.env, self._num_env)
-            blo, bhi = (np.asarray(v, dtype=np.float64) for v in product.env.bounds())
+            self._offsets = inward_offsets(env, self._num_env)
+            blo, bhi = (np.asarray(v, dtype=np.float64) for v in env.bounds())
             self._bounds = (blo, bhi)
+            self._inward_clearance: Any = env.label_clearance
             cols = getattr(product, "label_columns", None)
             self._cols = (
-                np.arange(len(product.env.label_names))
+                np.arange(len(env.label_names))
                 if cols is None
                 else np.asarray(cols, dtype=np.int64)
             )
@@ -282,7 +289,7 @@ class IdleRule:
         n, a = states.shape[0], self._num_env
         pts = states[:, None, :] + self._offsets[None, :, :]
         pts = np.clip(pts, self._bounds[0], self._bounds[1]).reshape(n * a, -1)
-        got = self._clearance(pts) if n else np.zeros(0)
+        got = self._inward_clearance(pts) if n else np.zeros(0)
         if got is None:
             return np.full((n, a), -np.inf)
         return np.asarray(got, dtype=np.float64).reshape(n, a)
@@ -363,6 +370,47 @@ class IdleRule:
         codes[changes[codes[changes] == BEST]] = INWARD if self.inward else FITTED
         return codes
 
+    def settle(
+        self,
+        states: np.ndarray,
+        qs: np.ndarray,
+        letters: np.ndarray,
+        runs: np.ndarray | None,
+        memo: ClearanceMemo | None,
+        mask: np.ndarray,
+        finite: Any,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The rows (``q >= 0``) whose greedy choice is the idle action whatever the values,
+        and the codes of the rows looked at (:data:`UNKNOWN` elsewhere, for :meth:`apply`'s
+        ``known``).
+
+        A row whose idle action is valid (``mask[q, idle]``) and whose code is BEST gets
+        the idle column at ``+inf`` in :meth:`apply`, so the argmax is the idle action
+        provided no other value of the row is ``+inf`` or NaN; ``finite(states, qs)``
+        (:meth:`FiniteGrid.finite`) says where the values cannot be either.  Such rows need
+        no nets: skipping them changes no action (``tests/test_settled_idle.py``).  Every
+        row whose state has an accepting idle loop is looked at, as :meth:`apply` would,
+        so the memo is asked once per row and step.
+        """
+        qs = np.asarray(qs, dtype=np.int64)
+        looked = np.flatnonzero(self.best_q[qs])
+        known = np.full(qs.shape[0], UNKNOWN, dtype=np.int8)
+        stays = np.zeros(qs.shape[0], dtype=bool)
+        if not looked.size:
+            return stays, known
+        codes = self.row_codes(
+            states[looked],
+            qs[looked],
+            np.asarray(letters, dtype=np.int64)[looked],
+            None if runs is None else runs[looked],
+            memo,
+        )
+        known[looked] = codes
+        ok = (codes == BEST) & np.asarray(mask, dtype=bool)[qs[looked], self.idle]
+        ok &= finite(states[looked], qs[looked])
+        stays[looked[ok]] = True
+        return stays, known
+
     def apply(
         self,
         vals: torch.Tensor,
@@ -371,6 +419,7 @@ class IdleRule:
         letters: np.ndarray | None = None,
         runs: np.ndarray | None = None,
         memo: ClearanceMemo | None = None,
+        known: np.ndarray | None = None,
     ) -> torch.Tensor:
         """``vals`` ``[N, A]`` (masked: -inf at invalid actions) with the idle column ruled.
 
@@ -380,6 +429,9 @@ class IdleRule:
         accepting idle loop, read their letters (the env's labels), so a choice that rarely
         idles costs little; ``letters`` (every row's, :meth:`letters`) spares even that, and
         ``memo``/``runs`` carry the clearance between steps (:meth:`row_codes`).
+        ``known``: the rows' codes where the caller has taken them already
+        (:meth:`row_codes` of the rows whose state has an accepting idle loop, so that the
+        memo is not asked twice in one step; :data:`UNKNOWN` elsewhere).
         """
         # numpy on the small [N, A] table: a handful of array ops, each far cheaper than a
         # torch op's dispatch (the rule runs at every step of every test run)
@@ -393,7 +445,19 @@ class IdleRule:
             return vals
         lt = None if letters is None else np.asarray(letters, dtype=np.int64)[pick]
         rn = None if runs is None else np.asarray(runs)[pick]
-        codes = self.row_codes(np.asarray(states)[pick], qs[pick], lt, rn, memo)
+        if known is None:
+            codes = self.row_codes(np.asarray(states)[pick], qs[pick], lt, rn, memo)
+        else:
+            codes = np.asarray(known)[pick].copy()
+            ask = np.flatnonzero(codes == UNKNOWN)
+            if ask.size:
+                codes[ask] = self.row_codes(
+                    np.asarray(states)[pick[ask]],
+                    qs[pick[ask]],
+                    None if lt is None else lt[ask],
+                    None if rn is None else rn[ask],
+                    memo,
+                )
         out: np.ndarray | None = None
         # the inward step replaces the idle action where that is valid (as BEST does)
         inward = np.flatnonzero((codes == INWARD) & np.isfinite(v[pick, self.idle]))
@@ -422,3 +486,74 @@ class IdleRule:
         out = v.copy() if out is None else out
         out[pick, self.idle] = col
         return torch.as_tensor(out, device=vals.device)
+
+
+class FiniteGrid:
+    """Where a policy's nets surely output finite values: a grid over their input box.
+
+    For :class:`QNets` with ``tanh`` hidden units and finite weights, interval arithmetic
+    over each cell of a grid on the nets' input box (the hidden pre-activations are linear,
+    so their range over a box is its centre's value plus or minus the radius times
+    ``|w1|``; ``tanh`` is monotone; the output layer is linear again) bounds every score of
+    every net there.  A cell is *finite* for net ``q`` when all its scores lie within
+    :data:`MAX_SCORE` (``e^88`` is float32's largest, so the log value map's ``exp``
+    cannot overflow, and no NaN can arise from bounded terms).  States outside the box are
+    never finite.  Built once per policy (:data:`CELLS` cells per net, in float64).
+    """
+
+    #: The largest score a finite cell may reach (float32's ``exp`` overflows past 88.7).
+    MAX_SCORE = 80.0
+    #: Most cells of the grid (per net); the sides are as equal as that allows.
+    CELLS = 4096
+
+    def __init__(self, low: np.ndarray, high: np.ndarray, side: int, ok: np.ndarray) -> None:
+        self.low, self.high, self.side, self.ok = low, high, side, ok  # ok: bool[Q, cells]
+        self.width = np.where(high > low, (high - low) / side, 1.0)
+        d = int(low.shape[0])
+        self._place = side ** np.arange(d - 1, -1, -1, dtype=np.int64)  # row-major cells
+
+    @classmethod
+    def of(cls, nets: torch.nn.Module, which: np.ndarray | None = None) -> FiniteGrid | None:
+        """The grid of ``nets`` (``which``: ``bool[Q]``, the nets to bound; the others have
+        no finite cell), or None for a value model it cannot bound."""
+        if not isinstance(nets, QNets) or nets.activation != "tanh":
+            return None
+        sel = np.ones(nets.num_q, dtype=bool) if which is None else np.asarray(which, dtype=bool)
+        with torch.no_grad():
+            w1, b1, w2, b2 = (
+                t.detach().cpu().double().numpy()[sel] for t in (nets.w1, nets.b1, nets.w2, nets.b2)
+            )
+        if not all(np.isfinite(t).all() for t in (w1, b1, w2, b2)):
+            return None
+        low, high = nets.input_box()
+        if not (np.isfinite(low).all() and np.isfinite(high).all()):
+            return None
+        d = int(low.shape[0])
+        side = max(1, math.floor(cls.CELLS ** (1.0 / d) + 1e-9))
+        edges = [np.linspace(low[i], high[i], side + 1) for i in range(d)]
+        lo = np.stack(np.meshgrid(*[e[:-1] for e in edges], indexing="ij"), -1).reshape(-1, d)
+        hi = np.stack(np.meshgrid(*[e[1:] for e in edges], indexing="ij"), -1).reshape(-1, d)
+        centre, half = (low + high) / 2.0, (high - low) / 2.0
+        half = np.where(half > 0, half, 1.0)
+        xlo, xhi = (lo - centre) / half, (hi - centre) / half  # normalised cell corners
+        mid, rad = (xlo + xhi) / 2.0, np.abs(xhi - xlo) / 2.0
+        pre = np.einsum("kd,qdh->qkh", mid, w1) + b1[:, None, :]
+        spread = np.einsum("kd,qdh->qkh", rad, np.abs(w1))
+        t_lo, t_hi = np.tanh(pre - spread), np.tanh(pre + spread)
+        tc, tr = (t_lo + t_hi) / 2.0, (t_hi - t_lo) / 2.0
+        out_c = np.einsum("qkh,qho->qko", tc, w2) + b2[:, None, :]
+        out_r = np.einsum("qkh,qho->qko", tr, np.abs(w2))
+        # a unit of slack for the float32 rounding of the nets' own evaluation
+        ok = np.zeros((nets.num_q, lo.shape[0]), dtype=bool)
+        ok[sel] = (np.abs(out_c) + out_r + 1.0 <= cls.MAX_SCORE).all(axis=2)
+        return cls(low, high, side, ok)
+
+    def finite(self, states: np.ndarray, qs: np.ndarray) -> np.ndarray:
+        """``bool[N]``: whether each row's state lies in a finite cell of net ``qs``."""
+        s = np.asarray(states, dtype=np.float64)
+        inside = ((s >= self.low) & (s <= self.high)).all(axis=1)
+        with np.errstate(invalid="ignore"):  # NaN rows are outside; their index is moot
+            idx = ((s - self.low) / self.width).astype(np.int64)  # floor where inside
+        np.clip(idx, 0, self.side - 1, out=idx)
+        flat = idx @ self._place
+        return inside & self.ok[np.asarray(qs, dtype=np.int64), flat]
