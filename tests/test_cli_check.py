@@ -77,7 +77,9 @@ def test_exit_status_follows_the_judgement(policy_file: Path) -> None:
 
     θ is placed below, inside and above the interval of the same (seeded) check.
     """
-    base = ["check", str(policy_file), "--runs", "400", "-q"]
+    # a budget of cells only: the sound figure, and so which figure leads, is the same in
+    # every call below whatever the machine's speed
+    base = ["check", str(policy_file), "--runs", "400", "-q", "--sound-budget", "1500,86400"]
     d = json.loads(_invoke(*base, "--json").stdout)
     lo, hi = d["lower"], d["upper"]
     assert hi < 1.0  # some runs fail, so each case below exists
@@ -89,11 +91,14 @@ def test_exit_status_follows_the_judgement(policy_file: Path) -> None:
         r = _invoke(*base, "--threshold", f"{theta:.6f}")
         assert r.exit_code == code, r.output
         assert f"judgement: {word}" in r.stdout
-        # the sound figure (or why there is none) leads; the bounded sentence states the
-        # bound the judgement rests on
+        # the sound figure leads where it says something (else the bounded sentence); the
+        # bounded sentence states the bound the judgement rests on
         first = r.stdout.splitlines()[0]
-        assert first.startswith(("P(φ) ", "No sound bound on P(φ)"))
         bounded = f"H-bounded (the first 20 steps only): P(φ within 20 steps) {bound}"
+        if d["headline"] == "sound":
+            assert first.startswith("P(φ) ")
+        else:
+            assert first.startswith(bounded), first
         assert f"{bounded} with confidence 0.9" in r.stdout
 
 

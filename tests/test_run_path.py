@@ -77,14 +77,23 @@ def test_run_parses_the_spec_once_and_translates_once(tmp_path: Path) -> None:
     assert counts["translate ldba"] == 1
 
 
+#: A sound budget of cells only (the seconds far beyond what it takes), so that both paths
+#: refine alike and their sound figures, and so the headline, can be compared exactly.
+SOUND_CELLS = 1500
+SOUND_BUDGET = f"{SOUND_CELLS},86400"
+
+
+def _rounds_without_seconds(model: Any) -> Any:
+    if isinstance(model, dict) and "rounds" in model:
+        model = dict(model)
+        model["rounds"] = [{k: v for k, v in r.items() if k != "seconds"} for r in model["rounds"]]
+    return model
+
+
 def _cert(path: Path) -> dict[str, Any]:
     d = json.loads(path.read_text())
     d["history"] = [{k: v for k, v in h.items() if k != "seconds"} for h in d["history"]]
-    # The sound bound runs under a budget of seconds as well as cells, so how far its
-    # refinement gets depends on the machine's speed at the time: it is compared by its
-    # presence only.
-    for k in [k for k in d if k.startswith("sound_")]:
-        d[k] = d[k] is not None
+    d["sound_model"] = _rounds_without_seconds(d.get("sound_model"))
     return {k: v for k, v in d.items() if k not in CIRCUMSTANCES}
 
 
@@ -95,13 +104,14 @@ def test_run_certificate_is_the_one_of_synth_then_check_on_the_file(tmp_path: Pa
     a = tmp_path / "a"
     a.mkdir()
     opts = ["--cycles", "2", "--episodes", "2", "--hidden", "8", "--epochs", "2", "--runs", "40"]
+    opts += ["--sound-budget", SOUND_BUDGET]
     r = CliRunner().invoke(
         main, ["run", str(spec), *opts, "--allow-fail", "-q", "-o", str(a / "p.pt")]
     )
     assert r.exit_code in (0, 3, 4), r.output
     b = tmp_path / "b.pt"
     synthesise(spec, b, cycles=2, episodes=2, hidden=8, epochs=2)
-    cert = check_policy(b, runs=40)
+    cert = check_policy(b, runs=40, sound_cells=SOUND_CELLS, sound_seconds=86400)
     (tmp_path / "b.json").write_text(cert.to_json())
     assert _cert(a / "mars_exp2.report" / "certificate.json") == _cert(tmp_path / "b.json")
 
